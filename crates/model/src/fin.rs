@@ -1,0 +1,349 @@
+//! The N-ray fin: N rigid rays chained by N − 1 two-ray units (spec §5), and its inverse
+//! dynamics with the surge joint clamped (eq. 17, Section IV-A).
+//!
+//! Unit k joins rays k and k + 1 (0-based). Its "ray 1" torques act on ray k and its "ray 2"
+//! torques on ray k + 1, so an inner ray carries two membrane and two hydrodynamic
+//! contributions. Forces add over units; the surge velocity q̇0 is shared.
+//!
+//! Per ray i the actuator torque is `τ_i = τL,i + τΓ,i + τΦ,i` with the rigid part
+//! `τL,i = M_i q̈_i + b_i q̇_i + k_ci sgn(q̇_i) + g_i sin q_i` (eq. 18).
+
+use crate::ModelError;
+use crate::params::{CarriageParams, FluidParams, MembraneParams, RayParams, STANDARD_GRAVITY_M_S2};
+use crate::unit::{QuadratureSettings, TwoRayUnit, UnitState, column};
+
+/// Kinematic state of every ray of a fin at one instant (borrowed, so no allocation per sample).
+#[derive(Clone, Copy, Debug)]
+pub struct FinState<'a> {
+    /// Surge velocity q̇0, m/s (0 with the carriage clamped).
+    pub surge_velocity_m_s: f64,
+    /// Ray angles q_i, rad, one per ray.
+    pub angles_rad: &'a [f64],
+    /// Ray rates q̇_i, rad/s, one per ray.
+    pub rates_rad_s: &'a [f64],
+    /// Ray accelerations q̈_i, rad/s², one per ray.
+    pub accelerations_rad_s2: &'a [f64],
+}
+
+/// Inverse-dynamics result for one instant: the force on the body and each ray's torque parts.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FinOutput {
+    /// Total hydrodynamic force `[Fx, Fy, Fz]` (heave, sway, surge), N.
+    pub force_n: [f64; 3],
+    /// Actuator torque τ_i per ray, N m (sum of the three parts below).
+    pub torque_nm: Vec<f64>,
+    /// Hydrodynamic part τΦ,i per ray, N m.
+    pub hydro_torque_nm: Vec<f64>,
+    /// Membrane part τΓ,i per ray, N m.
+    pub membrane_torque_nm: Vec<f64>,
+    /// Rigid part τL,i per ray (inertia, friction, gravity), N m.
+    pub rigid_torque_nm: Vec<f64>,
+}
+
+impl FinOutput {
+    /// A zeroed output for `ray_count` rays, to be reused across samples.
+    pub fn new(ray_count: usize) -> Self {
+        Self {
+            force_n: [0.0; 3],
+            torque_nm: vec![0.0; ray_count],
+            hydro_torque_nm: vec![0.0; ray_count],
+            membrane_torque_nm: vec![0.0; ray_count],
+            rigid_torque_nm: vec![0.0; ray_count],
+        }
+    }
+}
+
+/// Exact first derivatives of a [`FinOutput`]'s force and total torques.
+///
+/// Matrices are dense, row-major `ray_count × ray_count`: entry `(i, j)` is `∂τ_i/∂x_j`.
+/// Torques depend on accelerations only through the diagonal inertia `M_i`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FinJacobian {
+    /// Number of rays N.
+    pub ray_count: usize,
+    /// `∂[Fx, Fy, Fz]/∂q_j`: three rows of N entries, N/rad.
+    pub force_wrt_angle: [Vec<f64>; 3],
+    /// `∂[Fx, Fy, Fz]/∂q̇_j`: three rows of N entries, N s/rad.
+    pub force_wrt_rate: [Vec<f64>; 3],
+    /// `∂[Fx, Fy, Fz]/∂q̇0`, N s/m.
+    pub force_wrt_surge_velocity: [f64; 3],
+    /// `∂τ_i/∂q_j`, N m/rad, N × N row-major.
+    pub torque_wrt_angle: Vec<f64>,
+    /// `∂τ_i/∂q̇_j`, N m s/rad, N × N row-major.
+    pub torque_wrt_rate: Vec<f64>,
+    /// `∂τ_i/∂q̈_i` (diagonal), kg m².
+    pub torque_wrt_acceleration: Vec<f64>,
+    /// `∂τ_i/∂q̇0`, N s.
+    pub torque_wrt_surge_velocity: Vec<f64>,
+}
+
+impl FinJacobian {
+    /// A zeroed Jacobian for `ray_count` rays, to be reused across samples.
+    pub fn new(ray_count: usize) -> Self {
+        let n = ray_count;
+        Self {
+            ray_count: n,
+            force_wrt_angle: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            force_wrt_rate: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            force_wrt_surge_velocity: [0.0; 3],
+            torque_wrt_angle: vec![0.0; n * n],
+            torque_wrt_rate: vec![0.0; n * n],
+            torque_wrt_acceleration: vec![0.0; n],
+            torque_wrt_surge_velocity: vec![0.0; n],
+        }
+    }
+
+    fn clear(&mut self) {
+        for row in self.force_wrt_angle.iter_mut().chain(self.force_wrt_rate.iter_mut()) {
+            row.fill(0.0);
+        }
+        self.force_wrt_surge_velocity = [0.0; 3];
+        self.torque_wrt_angle.fill(0.0);
+        self.torque_wrt_rate.fill(0.0);
+        self.torque_wrt_acceleration.fill(0.0);
+        self.torque_wrt_surge_velocity.fill(0.0);
+    }
+}
+
+/// A fin of N ≥ 2 rays joined by N − 1 membranes, in one fluid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fin {
+    rays: Vec<RayParams>,
+    units: Vec<TwoRayUnit>,
+    carriage: CarriageParams,
+    gravity_m_s2: f64,
+    coulomb_smoothing_rad_s: f64,
+}
+
+/// Everything needed to build a [`Fin`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct FinParams {
+    /// One entry per ray, N ≥ 2.
+    pub rays: Vec<RayParams>,
+    /// One entry per unit (between rays k and k + 1), N − 1 entries.
+    pub membranes: Vec<MembraneParams>,
+    /// The fluid around the whole fin.
+    pub fluid: FluidParams,
+    /// The surge joint.
+    pub carriage: CarriageParams,
+    /// Gravity acceleration along the rays' rest direction, m/s² (paper: 9.81).
+    pub gravity_m_s2: f64,
+    /// Width ε of the smooth Coulomb friction `k_c tanh(q̇/ε)`, rad/s; 0 keeps the true `sgn(q̇)`.
+    pub coulomb_smoothing_rad_s: f64,
+    /// Quadrature of the drag integral.
+    pub quadrature: QuadratureSettings,
+}
+
+impl FinParams {
+    /// The paper's Section IV fin with `ray_count` rays, every unit as in the simulation.
+    pub fn paper(ray_count: usize) -> Self {
+        let ray = RayParams::paper();
+        Self {
+            rays: vec![ray; ray_count],
+            membranes: vec![MembraneParams::paper(); ray_count.saturating_sub(1)],
+            fluid: FluidParams::paper(),
+            carriage: CarriageParams {
+                mass_kg: ray.mass_kg * ray_count as f64,
+                viscous_friction_n_s_m: 0.0,
+                coulomb_friction_n: 0.0,
+            },
+            gravity_m_s2: STANDARD_GRAVITY_M_S2,
+            coulomb_smoothing_rad_s: 0.0,
+            quadrature: QuadratureSettings::default(),
+        }
+    }
+}
+
+impl Fin {
+    /// Validates the parameters and builds the fin.
+    pub fn new(params: FinParams) -> Result<Self, ModelError> {
+        let n = params.rays.len();
+        if n < 2 {
+            return Err(ModelError::invalid("rays", format!("a fin needs at least 2 rays (got {n})")));
+        }
+        if params.membranes.len() != n - 1 {
+            return Err(ModelError::invalid(
+                "membranes",
+                format!("{n} rays need {} membranes (got {})", n - 1, params.membranes.len()),
+            ));
+        }
+        for (k, ray) in params.rays.iter().enumerate() {
+            ray.validate(&format!("rays[{k}]"))?;
+        }
+        params.carriage.validate()?;
+        if !params.gravity_m_s2.is_finite() {
+            return Err(ModelError::invalid("gravity_m_s2", "must be a finite number"));
+        }
+        if !(params.coulomb_smoothing_rad_s.is_finite() && params.coulomb_smoothing_rad_s >= 0.0) {
+            return Err(ModelError::invalid("coulomb_smoothing_rad_s", "must be a finite number ≥ 0"));
+        }
+        let mut units = Vec::with_capacity(n - 1);
+        for (k, membrane) in params.membranes.iter().enumerate() {
+            membrane.validate(&format!("membranes[{k}]"))?;
+            units.push(TwoRayUnit::with_quadrature(*membrane, params.fluid, params.quadrature)?);
+        }
+        Ok(Self {
+            rays: params.rays,
+            units,
+            carriage: params.carriage,
+            gravity_m_s2: params.gravity_m_s2,
+            coulomb_smoothing_rad_s: params.coulomb_smoothing_rad_s,
+        })
+    }
+
+    /// Number of rays N.
+    pub fn ray_count(&self) -> usize {
+        self.rays.len()
+    }
+
+    /// The rays' parameters.
+    pub fn rays(&self) -> &[RayParams] {
+        &self.rays
+    }
+
+    /// The N − 1 two-ray units, unit k between rays k and k + 1.
+    pub fn units(&self) -> &[TwoRayUnit] {
+        &self.units
+    }
+
+    /// The surge joint's parameters.
+    pub fn carriage(&self) -> &CarriageParams {
+        &self.carriage
+    }
+
+    /// Gravity, m/s².
+    pub fn gravity_m_s2(&self) -> f64 {
+        self.gravity_m_s2
+    }
+
+    /// Coulomb smoothing width ε, rad/s (0 = true sign).
+    pub fn coulomb_smoothing_rad_s(&self) -> f64 {
+        self.coulomb_smoothing_rad_s
+    }
+
+    /// A copy of this fin with another Coulomb smoothing width ε (rad/s, 0 = true sign).
+    pub fn with_coulomb_smoothing(&self, smoothing_rad_s: f64) -> Result<Self, ModelError> {
+        if !(smoothing_rad_s.is_finite() && smoothing_rad_s >= 0.0) {
+            return Err(ModelError::invalid("coulomb_smoothing_rad_s", "must be a finite number ≥ 0"));
+        }
+        let mut fin = self.clone();
+        fin.coulomb_smoothing_rad_s = smoothing_rad_s;
+        Ok(fin)
+    }
+
+    fn check_state(&self, state: &FinState) {
+        let n = self.ray_count();
+        assert!(
+            state.angles_rad.len() == n && state.rates_rad_s.len() == n && state.accelerations_rad_s2.len() == n,
+            "FinState slices must have one entry per ray ({n})"
+        );
+    }
+
+    /// Rigid torque of ray `ray` (eq. 18) and its derivatives `(value, ∂/∂q, ∂/∂q̇, ∂/∂q̈)`.
+    fn rigid_torque(&self, ray: usize, angle: f64, rate: f64, acceleration: f64) -> [f64; 4] {
+        let params = &self.rays[ray];
+        let inertia = params.joint_inertia_kg_m2();
+        let gravity = params.gravity_torque_nm(self.gravity_m_s2);
+        let kc = params.coulomb_friction_nm;
+        let (friction, friction_slope) = if self.coulomb_smoothing_rad_s > 0.0 {
+            let t = (rate / self.coulomb_smoothing_rad_s).tanh();
+            (kc * t, kc * (1.0 - t * t) / self.coulomb_smoothing_rad_s)
+        } else {
+            let sign = if rate > 0.0 {
+                1.0
+            } else if rate < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+            (kc * sign, 0.0)
+        };
+        let (sin, cos) = angle.sin_cos();
+        let b = params.viscous_friction_nm_s_rad;
+        [inertia * acceleration + b * rate + friction + gravity * sin, gravity * cos, b + friction_slope, inertia]
+    }
+
+    /// Inverse dynamics with the surge joint clamped: forces and torque parts at one instant.
+    ///
+    /// Panics if the state's slices do not have one entry per ray.
+    pub fn inverse_dynamics(&self, state: &FinState, out: &mut FinOutput) {
+        self.check_state(state);
+        out.force_n = [0.0; 3];
+        out.hydro_torque_nm.fill(0.0);
+        out.membrane_torque_nm.fill(0.0);
+        for (k, unit) in self.units.iter().enumerate() {
+            let unit_state = UnitState {
+                surge_velocity_m_s: state.surge_velocity_m_s,
+                angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
+                rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
+            };
+            let forces = unit.forces(&unit_state);
+            for (total, part) in out.force_n.iter_mut().zip(forces.force_n) {
+                *total += part;
+            }
+            out.hydro_torque_nm[k] += forces.generalized_force[1];
+            out.hydro_torque_nm[k + 1] += forces.generalized_force[2];
+            out.membrane_torque_nm[k] += forces.membrane_torque_nm[0];
+            out.membrane_torque_nm[k + 1] += forces.membrane_torque_nm[1];
+        }
+        for i in 0..self.ray_count() {
+            let rigid = self.rigid_torque(i, state.angles_rad[i], state.rates_rad_s[i], state.accelerations_rad_s2[i]);
+            out.rigid_torque_nm[i] = rigid[0];
+            out.torque_nm[i] = rigid[0] + out.membrane_torque_nm[i] + out.hydro_torque_nm[i];
+        }
+    }
+
+    /// [`Fin::inverse_dynamics`] plus the exact first derivatives of force and total torques.
+    pub fn inverse_dynamics_with_jacobian(&self, state: &FinState, out: &mut FinOutput, jacobian: &mut FinJacobian) {
+        self.check_state(state);
+        let n = self.ray_count();
+        if jacobian.ray_count != n {
+            *jacobian = FinJacobian::new(n);
+        }
+        jacobian.clear();
+        out.force_n = [0.0; 3];
+        out.hydro_torque_nm.fill(0.0);
+        out.membrane_torque_nm.fill(0.0);
+        for (k, unit) in self.units.iter().enumerate() {
+            let unit_state = UnitState {
+                surge_velocity_m_s: state.surge_velocity_m_s,
+                angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
+                rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
+            };
+            let (forces, d) = unit.forces_with_jacobian(&unit_state);
+            for c in 0..3 {
+                out.force_n[c] += forces.force_n[c];
+                let row = &d.force_n[c];
+                jacobian.force_wrt_angle[c][k] += row[column::ANGLE_1];
+                jacobian.force_wrt_angle[c][k + 1] += row[column::ANGLE_2];
+                jacobian.force_wrt_rate[c][k] += row[column::RATE_1];
+                jacobian.force_wrt_rate[c][k + 1] += row[column::RATE_2];
+                jacobian.force_wrt_surge_velocity[c] += row[column::SURGE_VELOCITY];
+            }
+            out.hydro_torque_nm[k] += forces.generalized_force[1];
+            out.hydro_torque_nm[k + 1] += forces.generalized_force[2];
+            out.membrane_torque_nm[k] += forces.membrane_torque_nm[0];
+            out.membrane_torque_nm[k + 1] += forces.membrane_torque_nm[1];
+            // Rays k (local 0) and k + 1 (local 1) each get hydrodynamic + membrane rows.
+            for local in 0..2 {
+                let ray = k + local;
+                let hydro = &d.generalized_force[1 + local];
+                let membrane = &d.membrane_torque_nm[local];
+                let row = ray * n;
+                jacobian.torque_wrt_angle[row + k] += hydro[column::ANGLE_1] + membrane[column::ANGLE_1];
+                jacobian.torque_wrt_angle[row + k + 1] += hydro[column::ANGLE_2] + membrane[column::ANGLE_2];
+                jacobian.torque_wrt_rate[row + k] += hydro[column::RATE_1];
+                jacobian.torque_wrt_rate[row + k + 1] += hydro[column::RATE_2];
+                jacobian.torque_wrt_surge_velocity[ray] += hydro[column::SURGE_VELOCITY];
+            }
+        }
+        for i in 0..n {
+            let rigid = self.rigid_torque(i, state.angles_rad[i], state.rates_rad_s[i], state.accelerations_rad_s2[i]);
+            out.rigid_torque_nm[i] = rigid[0];
+            out.torque_nm[i] = rigid[0] + out.membrane_torque_nm[i] + out.hydro_torque_nm[i];
+            jacobian.torque_wrt_angle[i * n + i] += rigid[1];
+            jacobian.torque_wrt_rate[i * n + i] += rigid[2];
+            jacobian.torque_wrt_acceleration[i] = rigid[3];
+        }
+    }
+}

@@ -1,0 +1,491 @@
+//! The two-ray unit: hydrodynamic force, generalized hydrodynamic forces and membrane torque.
+//!
+//! Everything here is written once, generic over the scalar type, so that the same code gives
+//! plain values (`f64`) and exact first derivatives (forward-mode dual numbers from num-dual).
+//!
+//! Fast path for the drag integral (spec §2). With the exact surface element,
+//! `f_n ds = −½ρC_n N D² h² P|P| / δ² dh dw̄` with `δ² = a + b h²`,
+//! `a = D²(1 − 2w̄(1−w̄)(1−C))`, `b = S²`; `P(w̄) = p0 + p1 w̄ + p2 w̄²` does not depend on h.
+//! So for fixed w̄ the h-integrals `I2 = ∫ h²/δ² dh` and `I3 = ∫ h³/δ² dh` are closed form:
+//! with `x = bH²/a`,
+//! `∫_0^H h²/δ² dh = (H³/a)·(√x − atan √x)/x^{3/2}` and `∫_0^H h³/δ² dh = (H⁴/a)·(x − ln(1+x))/(2x²)`,
+//! evaluated by their Taylor series in x when x is small (q1 − q2 → 0). The remaining integral
+//! over w̄ is split at the roots of P in (0, 1), where `P|P|` changes sign, and each piece is
+//! integrated by Gauss–Legendre: on a piece `P|P| = ±P²` is a polynomial, so the integrand is
+//! smooth (analytic) and the rule converges geometrically.
+//!
+//! The paper's surface element `ds = w_max dh dw̄` has no closed-form h-integral; it uses a
+//! tensor Gauss–Legendre rule in h on the same w̄ pieces.
+
+use crate::ModelError;
+use crate::params::{FluidParams, MembraneParams, SurfaceElement};
+use crate::quadrature::GaussLegendre;
+use num_dual::{DualNum, DualNumCopy, DualSVec64};
+
+/// Columns of every derivative row of a two-ray unit: `[q1, q2, q̇0, q̇1, q̇2]`.
+///
+/// The unit's outputs do not depend on the surge position q0 (the fin is invariant under
+/// translation along the body) nor on accelerations, so those columns are identically zero and
+/// are not stored.
+pub mod column {
+    /// ∂/∂q1 (first ray's angle, rad).
+    pub const ANGLE_1: usize = 0;
+    /// ∂/∂q2 (second ray's angle, rad).
+    pub const ANGLE_2: usize = 1;
+    /// ∂/∂q̇0 (surge velocity, m/s).
+    pub const SURGE_VELOCITY: usize = 2;
+    /// ∂/∂q̇1 (first ray's rate, rad/s).
+    pub const RATE_1: usize = 3;
+    /// ∂/∂q̇2 (second ray's rate, rad/s).
+    pub const RATE_2: usize = 4;
+    /// Number of columns.
+    pub const COUNT: usize = 5;
+}
+
+/// Kinematic state of a two-ray unit. The surge position q0 does not enter the forces.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitState {
+    /// Surge velocity q̇0 of the body along z, m/s (0 with the carriage clamped).
+    pub surge_velocity_m_s: f64,
+    /// Ray angles [q1, q2], rad.
+    pub angles_rad: [f64; 2],
+    /// Ray rates [q̇1, q̇2], rad/s.
+    pub rates_rad_s: [f64; 2],
+}
+
+/// Everything a two-ray unit exerts for one state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitForces {
+    /// Hydrodynamic force on the membrane `[Fx, Fy, Fz]` (heave, sway, surge), N (eq. 13).
+    pub force_n: [f64; 3],
+    /// Generalized hydrodynamic forces `Φ = [Φ0, τΦ1, τΦ2] = [−Fz (N), τΦ1 (N m), τΦ2 (N m)]`
+    /// (eqs. 14-16): the torques the rays must overcome against the water.
+    pub generalized_force: [f64; 3],
+    /// Membrane restoring torques `[τΓ1, τΓ2]`, N m, with `τΓ2 = −τΓ1` (eqs. 5-7).
+    pub membrane_torque_nm: [f64; 2],
+}
+
+/// First derivatives of [`UnitForces`]: each row is a gradient over [`column`]s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitJacobian {
+    /// ∂[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2].
+    pub force_n: [[f64; column::COUNT]; 3],
+    /// ∂[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2].
+    pub generalized_force: [[f64; column::COUNT]; 3],
+    /// ∂[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2].
+    pub membrane_torque_nm: [[f64; column::COUNT]; 2],
+}
+
+/// Numerical settings of the drag integral.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QuadratureSettings {
+    /// Gauss–Legendre points on each w̄ piece between roots of P. Default 10, which keeps every
+    /// output within 1e-11 of an adaptive reference for the paper's fins (see the tests).
+    pub points_per_piece: usize,
+    /// Gauss–Legendre points along h, used only by [`SurfaceElement::Paper`]. Default 16.
+    pub points_along_ray: usize,
+}
+
+impl Default for QuadratureSettings {
+    fn default() -> Self {
+        Self { points_per_piece: 10, points_along_ray: 16 }
+    }
+}
+
+/// A two-ray unit: two rigid rays a distance D apart with an elastic membrane, in a fluid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TwoRayUnit {
+    membrane: MembraneParams,
+    fluid: FluidParams,
+    rule_along_fin: GaussLegendre,
+    rule_along_ray: GaussLegendre,
+}
+
+/// The scalar the generic model is written in: `f64`, or a dual number over `f64`.
+pub(crate) trait ModelScalar: DualNumCopy + DualNum<Primitive = f64> {}
+impl<T: DualNumCopy + DualNum<Primitive = f64>> ModelScalar for T {}
+
+/// Dual number carrying the five unit derivative columns.
+pub(crate) type UnitDual = DualSVec64<{ column::COUNT }>;
+
+/// Below this `x = bH²/a` the h-integrals are summed as series (relative error < 1e-17).
+const SERIES_THRESHOLD: f64 = 0.01;
+/// Series terms used below [`SERIES_THRESHOLD`]: 0.01^10 = 1e-20.
+const SERIES_TERMS: usize = 10;
+
+impl TwoRayUnit {
+    /// Builds a unit with the default quadrature, after validating membrane and fluid.
+    pub fn new(membrane: MembraneParams, fluid: FluidParams) -> Result<Self, ModelError> {
+        Self::with_quadrature(membrane, fluid, QuadratureSettings::default())
+    }
+
+    /// Builds a unit with explicit quadrature settings.
+    pub fn with_quadrature(
+        membrane: MembraneParams,
+        fluid: FluidParams,
+        quadrature: QuadratureSettings,
+    ) -> Result<Self, ModelError> {
+        membrane.validate("membrane")?;
+        fluid.validate()?;
+        if quadrature.points_per_piece == 0 || quadrature.points_along_ray == 0 {
+            return Err(ModelError::invalid("quadrature", "needs at least one point per rule"));
+        }
+        Ok(Self {
+            membrane,
+            fluid,
+            rule_along_fin: GaussLegendre::new(quadrature.points_per_piece),
+            rule_along_ray: GaussLegendre::new(quadrature.points_along_ray),
+        })
+    }
+
+    /// The unit's membrane parameters.
+    pub fn membrane(&self) -> &MembraneParams {
+        &self.membrane
+    }
+
+    /// The unit's fluid parameters.
+    pub fn fluid(&self) -> &FluidParams {
+        &self.fluid
+    }
+
+    /// Hydrodynamic force, generalized forces and membrane torque for one state.
+    pub fn forces(&self, state: &UnitState) -> UnitForces {
+        let [q1, q2] = state.angles_rad;
+        let [qd1, qd2] = state.rates_rad_s;
+        let hydro = self.hydrodynamics(q1, q2, state.surge_velocity_m_s, qd1, qd2);
+        let membrane = self.membrane_torque(q1 - q2);
+        UnitForces {
+            force_n: [hydro[0], hydro[1], hydro[2]],
+            generalized_force: [-hydro[2], hydro[3], hydro[4]],
+            membrane_torque_nm: [membrane, -membrane],
+        }
+    }
+
+    /// [`TwoRayUnit::forces`] and its exact first derivatives (forward-mode dual numbers).
+    pub fn forces_with_jacobian(&self, state: &UnitState) -> (UnitForces, UnitJacobian) {
+        let [q1, q2] = state.angles_rad;
+        let [qd1, qd2] = state.rates_rad_s;
+        let seed = |value: f64, index: usize| UnitDual::from_re(value).derivative(index);
+        let q1 = seed(q1, column::ANGLE_1);
+        let q2 = seed(q2, column::ANGLE_2);
+        let qd0 = seed(state.surge_velocity_m_s, column::SURGE_VELOCITY);
+        let qd1 = seed(qd1, column::RATE_1);
+        let qd2 = seed(qd2, column::RATE_2);
+        let hydro = self.hydrodynamics(q1, q2, qd0, qd1, qd2);
+        let membrane = self.membrane_torque(q1 - q2);
+        let forces = UnitForces {
+            force_n: [hydro[0].re, hydro[1].re, hydro[2].re],
+            generalized_force: [-hydro[2].re, hydro[3].re, hydro[4].re],
+            membrane_torque_nm: [membrane.re, -membrane.re],
+        };
+        let minus = |row: [f64; column::COUNT]| row.map(|v| -v);
+        let membrane_row = gradient(&membrane);
+        let jacobian = UnitJacobian {
+            force_n: [gradient(&hydro[0]), gradient(&hydro[1]), gradient(&hydro[2])],
+            generalized_force: [minus(gradient(&hydro[2])), gradient(&hydro[3]), gradient(&hydro[4])],
+            membrane_torque_nm: [membrane_row, minus(membrane_row)],
+        };
+        (forces, jacobian)
+    }
+
+    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` for ray angles, surge velocity and ray rates.
+    pub(crate) fn hydrodynamics<T: ModelScalar>(&self, q1: T, q2: T, qd0: T, qd1: T, qd2: T) -> [T; 5] {
+        let spacing = self.membrane.spacing_m;
+        let half_rho_cn = 0.5 * self.fluid.density_kg_m3 * self.fluid.drag_coefficient;
+        let separation = q1 - q2;
+        let (sin_sep, cos_sep) = separation.sin_cos();
+        // 1 − cos q12 = 2 sin²(q12/2), without cancellation for small separations.
+        let half_sin = (separation * 0.5).sin();
+        let one_minus_cos = half_sin * half_sin * 2.0;
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let rate_sum = qd1 + qd2;
+        let p0 = qd1 - sin_sep * qd0 / spacing;
+        let p1 = cos_sep * rate_sum - qd1 * 2.0;
+        let p2 = one_minus_cos * rate_sum;
+
+        let mut breaks = [0.0, 1.0, 1.0, 1.0];
+        let piece_count = split_at_roots(p0.re(), p1.re(), p2.re(), &mut breaks);
+
+        let zero = T::from(0.0);
+        let mut sums = [zero; 5];
+        let b = sin_sep * sin_sep;
+        let spacing_sq = spacing * spacing;
+        let h_min = self.membrane.h_min_m;
+        let h_max = self.membrane.h_max_m;
+        for piece in 0..piece_count {
+            let (lower, upper) = (breaks[piece], breaks[piece + 1]);
+            let half = 0.5 * (upper - lower);
+            let mid = 0.5 * (upper + lower);
+            let sign = {
+                let w = mid;
+                let p = p0.re() + w * (p1.re() + w * p2.re());
+                if p < 0.0 { -1.0 } else { 1.0 }
+            };
+            let mut piece_sums = [zero; 5];
+            for (&node, &weight) in self.rule_along_fin.nodes.iter().zip(&self.rule_along_fin.weights) {
+                let w = mid + half * node;
+                let one_minus_w = 1.0 - w;
+                let poly = p0 + (p1 + p2 * w) * w;
+                let a = (one_minus_cos * (-2.0 * w * one_minus_w) + 1.0) * spacing_sq;
+                let (i2, i3) = match self.fluid.surface_element {
+                    SurfaceElement::Exact => {
+                        let (i2_max, i3_max) = h_integrals(a, b, h_max);
+                        if h_min > 0.0 {
+                            let (i2_min, i3_min) = h_integrals(a, b, h_min);
+                            (i2_max - i2_min, i3_max - i3_min)
+                        } else {
+                            (i2_max, i3_max)
+                        }
+                    }
+                    SurfaceElement::Paper => self.paper_h_integrals(a, b, one_minus_cos),
+                };
+                let weighted = poly * poly * weight;
+                let weighted_i2 = weighted * i2;
+                let weighted_i3 = weighted * i3;
+                // N_x/D = s1(w̄−1) − s2 w̄, N_y/D = −c1(w̄−1) + c2 w̄.
+                piece_sums[0] += weighted_i2 * (s1 * (-one_minus_w) - s2 * w);
+                piece_sums[1] += weighted_i2 * (c1 * one_minus_w + c2 * w);
+                piece_sums[2] += weighted_i3;
+                piece_sums[3] += weighted_i3 * (cos_sep * w + one_minus_w) * one_minus_w;
+                piece_sums[4] += weighted_i3 * (cos_sep * one_minus_w + w) * w;
+            }
+            let scale = sign * half;
+            for (sum, piece_sum) in sums.iter_mut().zip(piece_sums) {
+                *sum += piece_sum * scale;
+            }
+        }
+        let cube = half_rho_cn * spacing_sq * spacing;
+        [
+            sums[0] * (-cube),
+            sums[1] * (-cube),
+            sums[2] * sin_sep * (half_rho_cn * spacing_sq),
+            sums[3] * cube,
+            sums[4] * cube,
+        ]
+    }
+
+    /// `∫ h² w_max/δ³ dh` and `∫ h³ w_max/δ³ dh` over the membrane, by Gauss–Legendre in h: the
+    /// h-integrals of the paper's surface element `ds = w_max dh dw̄`.
+    fn paper_h_integrals<T: ModelScalar>(&self, a: T, b: T, one_minus_cos: T) -> (T, T) {
+        let h_min = self.membrane.h_min_m;
+        let h_max = self.membrane.h_max_m;
+        let spacing_sq = self.membrane.spacing_m * self.membrane.spacing_m;
+        let half = 0.5 * (h_max - h_min);
+        let mid = 0.5 * (h_max + h_min);
+        let mut i2 = T::from(0.0);
+        let mut i3 = T::from(0.0);
+        for (&node, &weight) in self.rule_along_ray.nodes.iter().zip(&self.rule_along_ray.weights) {
+            let h = mid + half * node;
+            let delta_sq = a + b * (h * h);
+            let width = (one_minus_cos * (2.0 * h * h) + spacing_sq).sqrt();
+            let common = width / (delta_sq * delta_sq.sqrt()) * (weight * half * h * h);
+            i2 += common;
+            i3 += common * h;
+        }
+        (i2, i3)
+    }
+
+    /// Membrane restoring torque on the first ray, `τΓ1 = sin q12 · Eζ · (Λ(h_max) − Λ(h_min))`,
+    /// N m (eqs. 5-7); the second ray gets `−τΓ1`.
+    pub(crate) fn membrane_torque<T: ModelScalar>(&self, separation: T) -> T {
+        let m = &self.membrane;
+        let half_sin = (separation * 0.5).sin();
+        // κ² = x² p²/D², p² = 2(1 − cos q12) = 4 sin²(q12/2).
+        let p_sq_over_d_sq = half_sin * half_sin * (4.0 / (m.spacing_m * m.spacing_m));
+        let lambda = |x: f64| -> T {
+            if x == 0.0 {
+                return T::from(0.0);
+            }
+            let kappa_sq = p_sq_over_d_sq * (x * x);
+            let x3_over_d = x * x * x / m.spacing_m;
+            let alpha = m.tension_ratio;
+            let nu = m.poisson_ratio;
+            let stretch = ((kappa_sq + 1.0).sqrt() * (-3.0 * alpha) + 8.0) * (0.25 * nu) + 1.0;
+            let first = stretch * (x3_over_d * alpha / 3.0);
+            let second = strip_series(kappa_sq) * (0.5 * x3_over_d * (1.0 + 0.25 * nu * (4.0 + alpha * alpha)));
+            first - second
+        };
+        let span = lambda(m.h_max_m) - lambda(m.h_min_m);
+        separation.sin() * span * m.stiffness_n_m
+    }
+}
+
+/// `g(κ²) = (sqrt(κ⁴ + κ²) − asinh κ)/κ³ = 2/3 − κ²/5 + 3κ⁴/28 − …`, exact for every κ ≥ 0.
+fn strip_series<T: ModelScalar>(kappa_sq: T) -> T {
+    if kappa_sq.re() < SERIES_THRESHOLD {
+        horner(&STRIP_COEFFICIENTS, kappa_sq)
+    } else {
+        let kappa = kappa_sq.sqrt();
+        (kappa * (kappa_sq + 1.0).sqrt() - kappa.asinh()) / (kappa * kappa_sq)
+    }
+}
+
+/// Coefficients c_n of κ^{2n+1} in `κ sqrt(1+κ²) − asinh κ`, n = 1..=SERIES_TERMS.
+const STRIP_COEFFICIENTS: [f64; SERIES_TERMS] = strip_coefficients();
+
+const fn strip_coefficients() -> [f64; SERIES_TERMS] {
+    let mut out = [0.0; SERIES_TERMS];
+    let mut binomial = 1.0; // binom(1/2, n)
+    let mut central = 1.0; // (2n)!/(4^n n!²)
+    let mut n = 1;
+    while n <= SERIES_TERMS {
+        let nf = n as f64;
+        binomial *= (0.5 - (nf - 1.0)) / nf;
+        central *= (2.0 * nf - 1.0) / (2.0 * nf);
+        let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+        out[n - 1] = binomial - sign * central / (2.0 * nf + 1.0);
+        n += 1;
+    }
+    out
+}
+
+/// `Σ_j (−x)^j/(2j+3)` and `Σ_j (−x)^j/(2j+4)`: the h-integral series.
+const I2_COEFFICIENTS: [f64; SERIES_TERMS] = alternating_reciprocals(3.0);
+const I3_COEFFICIENTS: [f64; SERIES_TERMS] = alternating_reciprocals(4.0);
+
+const fn alternating_reciprocals(offset: f64) -> [f64; SERIES_TERMS] {
+    let mut out = [0.0; SERIES_TERMS];
+    let mut j = 0;
+    while j < SERIES_TERMS {
+        let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+        out[j] = sign / (2.0 * j as f64 + offset);
+        j += 1;
+    }
+    out
+}
+
+fn horner<T: ModelScalar>(coefficients: &[f64], x: T) -> T {
+    let mut acc = T::from(coefficients[coefficients.len() - 1]);
+    for &c in coefficients.iter().rev().skip(1) {
+        acc = acc * x + c;
+    }
+    acc
+}
+
+/// `(∫_0^H h²/(a + b h²) dh, ∫_0^H h³/(a + b h²) dh)` for a > 0, b ≥ 0.
+fn h_integrals<T: ModelScalar>(a: T, b: T, h: f64) -> (T, T) {
+    let h_sq = h * h;
+    let x = b * h_sq / a;
+    let scale = a.recip() * (h_sq * h);
+    if x.re() < SERIES_THRESHOLD {
+        (scale * horner(&I2_COEFFICIENTS, x), scale * h * horner(&I3_COEFFICIENTS, x))
+    } else {
+        let u = x.sqrt();
+        let phi2 = (u - u.atan()) / (u * x);
+        let phi3 = (x - x.ln_1p()) / (x * x * 2.0);
+        (scale * phi2, scale * h * phi3)
+    }
+}
+
+/// Splits [0, 1] at the roots of `p0 + p1 w + p2 w²` inside (0, 1). `breaks` receives the piece
+/// boundaries (starting 0, ending 1); returns the number of pieces (1 to 3).
+fn split_at_roots(p0: f64, p1: f64, p2: f64, breaks: &mut [f64; 4]) -> usize {
+    let mut roots = [f64::NAN; 2];
+    let scale = p0.abs().max(p1.abs()).max(p2.abs());
+    if scale == 0.0 || !scale.is_finite() {
+        breaks[1] = 1.0;
+        return 1;
+    }
+    if p2.abs() <= 1e-300 {
+        if p1 != 0.0 {
+            roots[0] = -p0 / p1;
+        }
+    } else {
+        let discriminant = p1 * p1 - 4.0 * p2 * p0;
+        if discriminant >= 0.0 {
+            let q = -0.5 * (p1 + p1.signum() * discriminant.sqrt());
+            if q != 0.0 {
+                roots[0] = q / p2;
+                roots[1] = p0 / q;
+            } else {
+                roots[0] = 0.0; // p1 = 0 and p0 = 0: a double root at 0.
+            }
+        }
+    }
+    let mut inner: [f64; 2] = [f64::NAN; 2];
+    let mut count = 0;
+    for root in roots {
+        if root > 0.0 && root < 1.0 {
+            inner[count] = root;
+            count += 1;
+        }
+    }
+    if count == 2 && inner[0] > inner[1] {
+        inner.swap(0, 1);
+    }
+    breaks[0] = 0.0;
+    for (k, root) in inner.iter().take(count).enumerate() {
+        breaks[k + 1] = *root;
+    }
+    breaks[count + 1] = 1.0;
+    count + 1
+}
+
+fn gradient(value: &UnitDual) -> [f64; column::COUNT] {
+    let mut out = [0.0; column::COUNT];
+    if let Some(eps) = &value.eps.0 {
+        for (o, e) in out.iter_mut().zip(eps.iter()) {
+            *o = *e;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strip_series_matches_closed_form_near_the_threshold() {
+        for &s in &[0.0099, 0.0101, 0.05, 0.2] {
+            let kappa: f64 = f64::sqrt(s);
+            let closed = (kappa * (1.0 + s).sqrt() - kappa.asinh()) / (kappa * s);
+            let series = horner(&STRIP_COEFFICIENTS, s);
+            if s < 0.06 {
+                assert!((closed - series).abs() < 1e-13, "s = {s}: {closed} vs {series}");
+            }
+            assert!((strip_series(s) - closed).abs() < 1e-13);
+        }
+        assert!((STRIP_COEFFICIENTS[0] - 2.0 / 3.0).abs() < 1e-16);
+        assert!((STRIP_COEFFICIENTS[1] + 0.2).abs() < 1e-16);
+        assert!((STRIP_COEFFICIENTS[2] - 3.0 / 28.0).abs() < 1e-16);
+    }
+
+    #[test]
+    fn h_integrals_series_and_closed_form_agree_across_the_threshold() {
+        let a = 0.0064;
+        let h = 0.12;
+        for &x in &[0.009_999_999, 0.010_000_001] {
+            let b = x * a / (h * h);
+            let (i2, i3) = h_integrals(a, b, h);
+            // Simpson with many panels as an independent check.
+            let n = 20_000;
+            let step = h / n as f64;
+            let (mut s2, mut s3) = (0.0, 0.0);
+            for k in 0..=n {
+                let t = k as f64 * step;
+                let w = if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+                s2 += w * t * t / (a + b * t * t);
+                s3 += w * t * t * t / (a + b * t * t);
+            }
+            s2 *= step / 3.0;
+            s3 *= step / 3.0;
+            assert!((i2 - s2).abs() < 1e-12 * s2, "{i2} vs {s2}");
+            assert!((i3 - s3).abs() < 1e-12 * s3, "{i3} vs {s3}");
+        }
+    }
+
+    #[test]
+    fn roots_split_the_interval_in_order() {
+        let mut breaks = [0.0; 4];
+        // (w − 0.25)(w − 0.75) = w² − w + 0.1875
+        let n = split_at_roots(0.1875, -1.0, 1.0, &mut breaks);
+        assert_eq!(n, 3);
+        assert!((breaks[1] - 0.25).abs() < 1e-15 && (breaks[2] - 0.75).abs() < 1e-15);
+        assert_eq!(split_at_roots(1.0, 0.0, 0.0, &mut breaks), 1);
+        let n = split_at_roots(-0.5, 1.0, 0.0, &mut breaks);
+        assert_eq!(n, 2);
+        assert!((breaks[1] - 0.5).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,2 @@
+//! The `finopt` command-line tool.
+fn main() {}
