@@ -1,1 +1,447 @@
-//! finopt-problems: problem files (TOML) describing a fin, its fluid and a gait.
+//! finopt-problems: problem files (TOML) describing a fin, its fluid, its carriage and a gait.
+//!
+//! A problem file names every quantity with its SI unit in the key (`spacing_m`, `mass_kg`,
+//! `amplitude_deg`). Unknown keys are rejected (`deny_unknown_fields`), and every value is
+//! checked for physical sense; errors name the key, e.g. `membrane.spacing_m: must be > 0`.
+//!
+//! ```toml
+//! name = "two_ray_paper"
+//! [fin]
+//! ray_count = 2
+//! [ray]                      # every ray (eq. 18); [[rays]] lists them one by one instead
+//! mass_kg = 0.01
+//! length_m = 0.12
+//! inertia_kg_m2 = 72e-6
+//! viscous_friction_nm_s_rad = 0.02
+//! coulomb_friction_nm = 0.001
+//! [membrane]                 # every unit (eqs. 5-9); [[membranes]] lists them one by one
+//! spacing_m = 0.08
+//! h_min_m = 0.0
+//! h_max_m = 0.12
+//! stiffness_n_m = 360.0
+//! poisson_ratio = 0.5
+//! tension_ratio = 1.0
+//! [fluid]                    # eq. 11
+//! density_kg_m3 = 1022.0
+//! drag_coefficient = 2.8
+//! surface_element = "exact"  # or "paper"
+//! [gait]                     # optional default traveling wave (eq. 1)
+//! amplitude_deg = 30.0
+//! frequency_hz = 1.0
+//! phase_deg = 60.0
+//! ```
+
+use finopt_model::{
+    CarriageParams, Fin, FinParams, FluidParams, MembraneParams, ModelError, QuadratureSettings, RayParams,
+    STANDARD_GRAVITY_M_S2, SurfaceElement, TravelingWave,
+};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Why a problem file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or does not match the schema (unknown or missing key, wrong type).
+    #[error("{origin}: {message}")]
+    Parse {
+        /// Where the text came from (a path or `<string>`).
+        origin: String,
+        /// The TOML parser's message, which names the key and its line.
+        message: String,
+    },
+    /// A value is non-physical or inconsistent.
+    #[error("{origin}: {key}: {reason}")]
+    Invalid {
+        /// Where the text came from.
+        origin: String,
+        /// The offending key, e.g. `membrane.spacing_m`.
+        key: String,
+        /// Why it was rejected.
+        reason: String,
+    },
+}
+
+/// The `[fin]` section.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FinSection {
+    /// Number of rays N ≥ 2.
+    pub ray_count: usize,
+    /// Gravity along the rays' rest direction, m/s² (default 9.81).
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: f64,
+    /// Smooth Coulomb friction width ε in `k_c tanh(q̇/ε)`, rad/s (default 0: the true sign).
+    #[serde(default)]
+    pub coulomb_smoothing_rad_s: f64,
+}
+
+fn default_gravity() -> f64 {
+    STANDARD_GRAVITY_M_S2
+}
+
+/// One ray's rigid-body parameters (`[ray]` or an entry of `[[rays]]`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RaySection {
+    /// Ray mass m_i, kg.
+    pub mass_kg: f64,
+    /// Ray length l_i, m.
+    pub length_m: f64,
+    /// Moment of inertia about the ray's centre of mass I_zi, kg m².
+    pub inertia_kg_m2: f64,
+    /// Viscous joint friction b_i, N m s/rad.
+    pub viscous_friction_nm_s_rad: f64,
+    /// Coulomb joint friction k_ci, N m.
+    pub coulomb_friction_nm: f64,
+}
+
+/// One membrane's geometry and material (`[membrane]` or an entry of `[[membranes]]`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MembraneSection {
+    /// Distance D between the two rays' joints, m.
+    pub spacing_m: f64,
+    /// Radial start of the membrane along the rays, m.
+    pub h_min_m: f64,
+    /// Radial end of the membrane along the rays, m.
+    pub h_max_m: f64,
+    /// Young's modulus × thickness Eζ, N/m.
+    pub stiffness_n_m: f64,
+    /// Poisson ratio ν.
+    pub poisson_ratio: f64,
+    /// Tension ratio α = D/ℓ ≥ 1.
+    pub tension_ratio: f64,
+}
+
+/// How the drag integral measures the membrane's area.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfaceElementName {
+    /// The true area `ds = |r_h × r_w̄| dh dw̄`.
+    #[default]
+    Exact,
+    /// The paper's `ds = dh dw` (drops the Jacobian of w = w̄ w_max).
+    Paper,
+}
+
+/// The `[fluid]` section.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSection {
+    /// Fluid density ρ, kg/m³.
+    pub density_kg_m3: f64,
+    /// Normal drag coefficient C_n.
+    pub drag_coefficient: f64,
+    /// `"exact"` (default) or `"paper"`.
+    #[serde(default)]
+    pub surface_element: SurfaceElementName,
+}
+
+/// The `[carriage]` section: the surge joint q0.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CarriageSection {
+    /// Total moving mass along surge M0, kg (default: the sum of the ray masses).
+    pub mass_kg: Option<f64>,
+    /// Viscous friction b0, N s/m (default 0).
+    #[serde(default)]
+    pub viscous_friction_n_s_m: f64,
+    /// Coulomb friction kc0, N (default 0).
+    #[serde(default)]
+    pub coulomb_friction_n: f64,
+}
+
+/// The `[gait]` section: a default traveling wave `q_i = A sin(2πft − (i−1)φ0)`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GaitSection {
+    /// Ray amplitude A, degrees.
+    pub amplitude_deg: f64,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+    /// Phase shift between neighbouring rays φ0, degrees.
+    pub phase_deg: f64,
+}
+
+/// The whole problem file, as written.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemFile {
+    /// Short name of the problem (default: the file stem).
+    pub name: Option<String>,
+    /// Free-text description: where the numbers come from.
+    pub description: Option<String>,
+    /// Ray count, gravity, friction smoothing.
+    pub fin: FinSection,
+    /// Parameters shared by every ray (give this or `rays`).
+    pub ray: Option<RaySection>,
+    /// Parameters of each ray, N entries (give this or `ray`).
+    pub rays: Option<Vec<RaySection>>,
+    /// Parameters shared by every membrane (give this or `membranes`).
+    pub membrane: Option<MembraneSection>,
+    /// Parameters of each membrane, N − 1 entries (give this or `membrane`).
+    pub membranes: Option<Vec<MembraneSection>>,
+    /// The fluid.
+    pub fluid: FluidSection,
+    /// The surge joint (optional).
+    pub carriage: Option<CarriageSection>,
+    /// The default gait used by `simulate` (optional).
+    pub gait: Option<GaitSection>,
+}
+
+/// A validated problem: a fin ready to build and an optional default gait.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    /// The problem's name.
+    pub name: String,
+    /// The problem's description (may be empty).
+    pub description: String,
+    /// The fin's parameters (validated).
+    pub fin: FinParams,
+    /// The default traveling wave, if the file has one.
+    pub gait: Option<TravelingWave>,
+}
+
+impl Problem {
+    /// Reads, parses and validates a problem file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
+        let path = path.as_ref();
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ProblemError::Io { path: path.to_path_buf(), source })?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem");
+        Self::from_toml_str(&text, &path.display().to_string(), stem)
+    }
+
+    /// Parses and validates problem text; `origin` names it in errors, `default_name` is used
+    /// when the file has no `name`.
+    pub fn from_toml_str(text: &str, origin: &str, default_name: &str) -> Result<Self, ProblemError> {
+        let file: ProblemFile =
+            toml::from_str(text).map_err(|e| ProblemError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+        file.into_problem(origin, default_name)
+    }
+
+    /// Builds the model of the fin.
+    pub fn build_fin(&self) -> Result<Fin, ProblemError> {
+        Fin::new(self.fin.clone()).map_err(|e| model_error("", e, "problem"))
+    }
+
+    /// Number of rays.
+    pub fn ray_count(&self) -> usize {
+        self.fin.rays.len()
+    }
+
+    /// A copy with every membrane's spacing D set to `spacing_m` (used by sweeps).
+    pub fn with_spacing_m(&self, spacing_m: f64) -> Result<Self, ProblemError> {
+        let mut out = self.clone();
+        for (k, membrane) in out.fin.membranes.iter_mut().enumerate() {
+            membrane.spacing_m = spacing_m;
+            membrane.validate(&format!("membranes[{k}]")).map_err(|e| model_error("", e, &self.name))?;
+        }
+        Ok(out)
+    }
+}
+
+fn model_error(prefix: &str, error: ModelError, origin: &str) -> ProblemError {
+    let ModelError::InvalidParameter { key, reason } = error;
+    let key = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
+    ProblemError::Invalid { origin: origin.to_string(), key, reason }
+}
+
+impl ProblemFile {
+    /// Validates the file and turns it into a [`Problem`].
+    pub fn into_problem(self, origin: &str, default_name: &str) -> Result<Problem, ProblemError> {
+        let invalid = |key: &str, reason: String| ProblemError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            reason,
+        };
+        let n = self.fin.ray_count;
+        if n < 2 {
+            return Err(invalid("fin.ray_count", format!("a fin needs at least 2 rays (got {n})")));
+        }
+        let rays: Vec<RayParams> = match (self.ray, self.rays) {
+            (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
+            (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
+            (Some(ray), None) => {
+                let ray = ray_params(&ray);
+                ray.validate("ray").map_err(|e| model_error("", e, origin))?;
+                vec![ray; n]
+            }
+            (None, Some(list)) => {
+                if list.len() != n {
+                    return Err(invalid("rays", format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len())));
+                }
+                list.iter().map(ray_params).collect()
+            }
+        };
+        let membranes: Vec<MembraneParams> = match (self.membrane, self.membranes) {
+            (Some(_), Some(_)) => {
+                return Err(invalid("membranes", "give either [membrane] or [[membranes]], not both".into()));
+            }
+            (None, None) => {
+                return Err(invalid("membrane", "missing: give [membrane] (all units) or [[membranes]]".into()));
+            }
+            (Some(m), None) => {
+                let m = membrane_params(&m);
+                m.validate("membrane").map_err(|e| model_error("", e, origin))?;
+                vec![m; n - 1]
+            }
+            (None, Some(list)) => {
+                if list.len() != n - 1 {
+                    return Err(invalid(
+                        "membranes",
+                        format!("fin.ray_count = {n} needs {} [[membranes]] (got {})", n - 1, list.len()),
+                    ));
+                }
+                list.iter().map(membrane_params).collect()
+            }
+        };
+        let fluid = FluidParams {
+            density_kg_m3: self.fluid.density_kg_m3,
+            drag_coefficient: self.fluid.drag_coefficient,
+            surface_element: match self.fluid.surface_element {
+                SurfaceElementName::Exact => SurfaceElement::Exact,
+                SurfaceElementName::Paper => SurfaceElement::Paper,
+            },
+        };
+        let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
+        let carriage = match self.carriage {
+            Some(c) => CarriageParams {
+                mass_kg: c.mass_kg.unwrap_or(ray_mass),
+                viscous_friction_n_s_m: c.viscous_friction_n_s_m,
+                coulomb_friction_n: c.coulomb_friction_n,
+            },
+            None => CarriageParams { mass_kg: ray_mass, viscous_friction_n_s_m: 0.0, coulomb_friction_n: 0.0 },
+        };
+        let gait = match self.gait {
+            None => None,
+            Some(g) => {
+                check_finite(&invalid, "gait.amplitude_deg", g.amplitude_deg)?;
+                check_finite(&invalid, "gait.phase_deg", g.phase_deg)?;
+                check_finite(&invalid, "gait.frequency_hz", g.frequency_hz)?;
+                if g.frequency_hz <= 0.0 {
+                    return Err(invalid("gait.frequency_hz", format!("must be > 0 (got {})", g.frequency_hz)));
+                }
+                Some(TravelingWave::from_degrees(g.amplitude_deg, g.frequency_hz, g.phase_deg))
+            }
+        };
+        let fin = FinParams {
+            rays,
+            membranes,
+            fluid,
+            carriage,
+            gravity_m_s2: self.fin.gravity_m_s2,
+            coulomb_smoothing_rad_s: self.fin.coulomb_smoothing_rad_s,
+            quadrature: QuadratureSettings::default(),
+        };
+        // Full validation (every ray and membrane, the fluid, the carriage) by the model itself.
+        Fin::new(fin.clone()).map_err(|e| model_error("", e, origin))?;
+        let name = self.name.unwrap_or_else(|| default_name.to_string());
+        Ok(Problem { name, description: self.description.unwrap_or_default(), fin, gait })
+    }
+}
+
+fn check_finite(
+    invalid: &impl Fn(&str, String) -> ProblemError,
+    key: &str,
+    value: f64,
+) -> Result<(), ProblemError> {
+    if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {value})"))) }
+}
+
+fn ray_params(section: &RaySection) -> RayParams {
+    RayParams {
+        mass_kg: section.mass_kg,
+        length_m: section.length_m,
+        inertia_kg_m2: section.inertia_kg_m2,
+        viscous_friction_nm_s_rad: section.viscous_friction_nm_s_rad,
+        coulomb_friction_nm: section.coulomb_friction_nm,
+    }
+}
+
+fn membrane_params(section: &MembraneSection) -> MembraneParams {
+    MembraneParams {
+        spacing_m: section.spacing_m,
+        h_min_m: section.h_min_m,
+        h_max_m: section.h_max_m,
+        stiffness_n_m: section.stiffness_n_m,
+        poisson_ratio: section.poisson_ratio,
+        tension_ratio: section.tension_ratio,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER: &str = r#"
+        [fin]
+        ray_count = 2
+        [ray]
+        mass_kg = 0.01
+        length_m = 0.12
+        inertia_kg_m2 = 72e-6
+        viscous_friction_nm_s_rad = 0.02
+        coulomb_friction_nm = 0.001
+        [membrane]
+        spacing_m = 0.08
+        h_min_m = 0.0
+        h_max_m = 0.12
+        stiffness_n_m = 360.0
+        poisson_ratio = 0.5
+        tension_ratio = 1.0
+        [fluid]
+        density_kg_m3 = 1022.0
+        drag_coefficient = 2.8
+    "#;
+
+    #[test]
+    fn parses_the_paper_fin() {
+        let problem = Problem::from_toml_str(PAPER, "<test>", "paper").unwrap();
+        assert_eq!(problem.fin, FinParams::paper(2));
+        assert_eq!(problem.name, "paper");
+        assert!(problem.gait.is_none());
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = 0.08\nspacing = 1");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("spacing"), "{err}");
+    }
+
+    #[test]
+    fn non_physical_values_name_the_key() {
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = -0.08");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.spacing_m") && err.contains("> 0"), "{err}");
+        let text = PAPER.replace("tension_ratio = 1.0", "tension_ratio = 0.5");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.tension_ratio"), "{err}");
+        let text = PAPER.replace("h_max_m = 0.12", "h_max_m = nan");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.h_max_m"), "{err}");
+    }
+
+    #[test]
+    fn per_ray_lists_must_match_the_ray_count() {
+        let text = PAPER.replace("[ray]", "[[rays]]");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("rays") && err.contains("needs 2"), "{err}");
+    }
+
+    #[test]
+    fn gait_frequency_must_be_positive() {
+        let text = format!("{PAPER}\n[gait]\namplitude_deg = 30\nfrequency_hz = 0\nphase_deg = 60\n");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("gait.frequency_hz"), "{err}");
+    }
+}
