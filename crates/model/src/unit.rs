@@ -290,46 +290,61 @@ impl TwoRayUnit {
     /// N m (eqs. 5-7); the second ray gets `−τΓ1`.
     pub(crate) fn membrane_torque<T: ModelScalar>(&self, separation: T) -> T {
         let m = &self.membrane;
+        let alpha = m.tension_ratio;
+        let nu = m.poisson_ratio;
         let half_sin = (separation * 0.5).sin();
         // κ² = x² p²/D², p² = 2(1 − cos q12) = 4 sin²(q12/2).
         let p_sq_over_d_sq = half_sin * half_sin * (4.0 / (m.spacing_m * m.spacing_m));
+        // Λ(x) = (x³/D)·[(α/3)(1 + ν(8 − 3α sqrt(1+κ²))/4) − ½ g(κ²)(1 + ν(4+α²)/4)]. At κ = 0
+        // the bracket is (α−1)/3 − ν(α−1)²/3, which is 0 for α = 1: the two terms of eq. 7 cancel
+        // to leading order. Written as that constant plus terms that are each O(κ²)
+        // (sqrt(1+κ²) − 1 and g(κ²) − 2/3, both without cancellation), Λ keeps full relative
+        // precision as q1 − q2 → 0.
+        let at_rest = (alpha - 1.0) / 3.0 - nu * (alpha - 1.0) * (alpha - 1.0) / 3.0;
+        let stretch_slope = -0.25 * alpha * alpha * nu;
+        let strip_factor = -0.5 * (1.0 + 0.25 * nu * (4.0 + alpha * alpha));
         let lambda = |x: f64| -> T {
             if x == 0.0 {
                 return T::from(0.0);
             }
             let kappa_sq = p_sq_over_d_sq * (x * x);
-            let x3_over_d = x * x * x / m.spacing_m;
-            let alpha = m.tension_ratio;
-            let nu = m.poisson_ratio;
-            let stretch = ((kappa_sq + 1.0).sqrt() * (-3.0 * alpha) + 8.0) * (0.25 * nu) + 1.0;
-            let first = stretch * (x3_over_d * alpha / 3.0);
-            let second = strip_series(kappa_sq) * (0.5 * x3_over_d * (1.0 + 0.25 * nu * (4.0 + alpha * alpha)));
-            first - second
+            // sqrt(1 + s) − 1 = s/(sqrt(1 + s) + 1)
+            let root_excess = kappa_sq / ((kappa_sq + 1.0).sqrt() + 1.0);
+            let bracket = root_excess * stretch_slope + strip_excess(kappa_sq) * strip_factor + at_rest;
+            bracket * (x * x * x / m.spacing_m)
         };
         let span = lambda(m.h_max_m) - lambda(m.h_min_m);
         separation.sin() * span * m.stiffness_n_m
     }
 }
 
-/// `g(κ²) = (sqrt(κ⁴ + κ²) − asinh κ)/κ³ = 2/3 − κ²/5 + 3κ⁴/28 − …`, exact for every κ ≥ 0.
-fn strip_series<T: ModelScalar>(kappa_sq: T) -> T {
-    if kappa_sq.re() < SERIES_THRESHOLD {
-        horner(&STRIP_COEFFICIENTS, kappa_sq)
+/// Below this κ² the strip function is summed as a series (27 terms: 0.25^26 ≈ 2e-16, times
+/// coefficients below 1e-2).
+const STRIP_SERIES_THRESHOLD: f64 = 0.25;
+/// Terms of the strip series.
+const STRIP_TERMS: usize = 27;
+
+/// `g(κ²) − 2/3`, where `g(κ²) = (sqrt(κ⁴ + κ²) − asinh κ)/κ³ = 2/3 − κ²/5 + 3κ⁴/28 − …`:
+/// the series below [`STRIP_SERIES_THRESHOLD`], the closed form above (where g − 2/3 ≤ −0.04,
+/// so the subtraction loses at most a factor 20 of precision).
+fn strip_excess<T: ModelScalar>(kappa_sq: T) -> T {
+    if kappa_sq.re() < STRIP_SERIES_THRESHOLD {
+        horner(&STRIP_COEFFICIENTS[1..], kappa_sq) * kappa_sq
     } else {
         let kappa = kappa_sq.sqrt();
-        (kappa * (kappa_sq + 1.0).sqrt() - kappa.asinh()) / (kappa * kappa_sq)
+        (kappa * (kappa_sq + 1.0).sqrt() - kappa.asinh()) / (kappa * kappa_sq) - 2.0 / 3.0
     }
 }
 
-/// Coefficients c_n of κ^{2n+1} in `κ sqrt(1+κ²) − asinh κ`, n = 1..=SERIES_TERMS.
-const STRIP_COEFFICIENTS: [f64; SERIES_TERMS] = strip_coefficients();
+/// Coefficients c_n of κ^{2n+1} in `κ sqrt(1+κ²) − asinh κ`, n = 1..=STRIP_TERMS.
+const STRIP_COEFFICIENTS: [f64; STRIP_TERMS] = strip_coefficients();
 
-const fn strip_coefficients() -> [f64; SERIES_TERMS] {
-    let mut out = [0.0; SERIES_TERMS];
+const fn strip_coefficients() -> [f64; STRIP_TERMS] {
+    let mut out = [0.0; STRIP_TERMS];
     let mut binomial = 1.0; // binom(1/2, n)
     let mut central = 1.0; // (2n)!/(4^n n!²)
     let mut n = 1;
-    while n <= SERIES_TERMS {
+    while n <= STRIP_TERMS {
         let nf = n as f64;
         binomial *= (0.5 - (nf - 1.0)) / nf;
         central *= (2.0 * nf - 1.0) / (2.0 * nf);
@@ -437,19 +452,42 @@ mod tests {
     use super::*;
 
     #[test]
-    fn strip_series_matches_closed_form_near_the_threshold() {
-        for &s in &[0.0099, 0.0101, 0.05, 0.2] {
-            let kappa: f64 = f64::sqrt(s);
-            let closed = (kappa * (1.0 + s).sqrt() - kappa.asinh()) / (kappa * s);
-            let series = horner(&STRIP_COEFFICIENTS, s);
-            if s < 0.06 {
-                assert!((closed - series).abs() < 1e-13, "s = {s}: {closed} vs {series}");
+    fn strip_excess_matches_closed_form_and_series_across_the_threshold() {
+        let closed = |s: f64| {
+            let kappa = s.sqrt();
+            (kappa * (1.0 + s).sqrt() - kappa.asinh()) / (kappa * s) - 2.0 / 3.0
+        };
+        // Leading terms of the series: −s/5 + 3s²/28.
+        for s in [1e-12_f64, 1e-8, 1e-4] {
+            let leading = -s / 5.0 + 3.0 * s * s / 28.0;
+            assert!((strip_excess(s) - leading).abs() <= s.powi(3) + 1e-15 * s, "s = {s}");
+        }
+        for s in [0.2499_f64, 0.2501, 0.5, 3.0] {
+            assert!((strip_excess(s) - closed(s)).abs() < 1e-14, "s = {s}");
+            let series = horner(&STRIP_COEFFICIENTS[1..], s) * s;
+            if s < 0.26 {
+                assert!((series - closed(s)).abs() < 1e-14, "s = {s}: {series} vs {}", closed(s));
             }
-            assert!((strip_series(s) - closed).abs() < 1e-13);
         }
         assert!((STRIP_COEFFICIENTS[0] - 2.0 / 3.0).abs() < 1e-16);
         assert!((STRIP_COEFFICIENTS[1] + 0.2).abs() < 1e-16);
         assert!((STRIP_COEFFICIENTS[2] - 3.0 / 28.0).abs() < 1e-16);
+    }
+
+    /// For α = 1 the membrane torque vanishes like q12³: τΓ1 ≈ Eζ K q12³ (h_max⁵ − h_min⁵)/D³ with
+    /// K = −ν/8 + (1 + 5ν/4)/10 (expansion of eq. 7 by hand). Tiny separations keep full precision.
+    #[test]
+    fn membrane_torque_keeps_relative_precision_as_separation_vanishes() {
+        let membrane = MembraneParams { h_min_m: 0.02, ..MembraneParams::paper() };
+        let unit = TwoRayUnit::new(membrane, FluidParams::paper()).unwrap();
+        let nu = membrane.poisson_ratio;
+        let k = -nu / 8.0 + (1.0 + 1.25 * nu) / 10.0;
+        let span = (membrane.h_max_m.powi(5) - membrane.h_min_m.powi(5)) / membrane.spacing_m.powi(3);
+        for q12 in [1e-9_f64, 1e-7, 1e-6, -1e-6] {
+            let expected = membrane.stiffness_n_m * k * q12.powi(3) * span;
+            let got = unit.membrane_torque(q12);
+            assert!((got - expected).abs() <= 1e-10 * expected.abs(), "q12 = {q12}: {got} vs {expected}");
+        }
     }
 
     #[test]
