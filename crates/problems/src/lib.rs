@@ -31,10 +31,16 @@
 //! phase_deg = 60.0
 //! ```
 
+pub mod gait;
+pub mod optimization;
+pub mod optimize_file;
+
 use finopt_model::{
     CarriageParams, Fin, FinParams, FluidParams, MembraneParams, ModelError, QuadratureSettings, RayParams,
     STANDARD_GRAVITY_M_S2, SurfaceElement, TravelingWave,
 };
+use gait::Gait;
+use optimization::{Limits, Objective, OptimizationProblem};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -195,9 +201,14 @@ pub struct ProblemFile {
     pub carriage: Option<CarriageSection>,
     /// The default gait used by `simulate` (optional).
     pub gait: Option<GaitSection>,
+    /// The gait optimization: family, bounds, start, objective (optional).
+    pub optimize: Option<optimize_file::OptimizeSection>,
+    /// Actuator and membrane limits (optional).
+    pub limits: Option<optimize_file::LimitsSection>,
 }
 
-/// A validated problem: a fin ready to build and an optional default gait.
+/// A validated problem: a fin ready to build, an optional default gait, limits and an optional
+/// optimization.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
     /// The problem's name.
@@ -208,6 +219,10 @@ pub struct Problem {
     pub fin: FinParams,
     /// The default traveling wave, if the file has one.
     pub gait: Option<TravelingWave>,
+    /// The limits (all optional).
+    pub limits: Limits,
+    /// The optimization problem of the `[optimize]` section, if any.
+    pub optimization: Option<OptimizationProblem>,
 }
 
 impl Problem {
@@ -231,6 +246,50 @@ impl Problem {
     /// Builds the model of the fin.
     pub fn build_fin(&self) -> Result<Fin, ProblemError> {
         Fin::new(self.fin.clone()).map_err(|e| model_error("", e, "problem"))
+    }
+
+    /// The objective and constraints of this problem evaluated for any gait (of any family):
+    /// the `[optimize]` section's objective, M and smoothing when there is one, else mean thrust
+    /// at 64 samples; the problem's limits. The gait's parameters are the variables, unbounded,
+    /// and its frequency is fixed.
+    pub fn evaluation_for(&self, gait: &Gait) -> Result<OptimizationProblem, ProblemError> {
+        let invalid = |key: &str, reason: String| ProblemError::Invalid {
+            origin: self.name.clone(),
+            key: key.to_string(),
+            reason,
+        };
+        if gait.ray_count() != self.ray_count() {
+            return Err(invalid(
+                "gait.ray_count",
+                format!("the gait has {} rays, the fin {}", gait.ray_count(), self.ray_count()),
+            ));
+        }
+        let (objective, samples_per_period, fin, smoothed_fin) = match &self.optimization {
+            Some(o) => (o.objective, o.samples_per_period, o.fin.clone(), o.smoothed_fin.clone()),
+            None => {
+                let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..self.fin.clone() })
+                    .map_err(|e| model_error("", e, &self.name))?;
+                let smoothed = fin
+                    .with_coulomb_smoothing(optimize_file::DEFAULT_COULOMB_SMOOTHING_RAD_S)
+                    .map_err(|e| model_error("", e, &self.name))?;
+                (Objective::MeanThrust, optimize_file::DEFAULT_SAMPLES_PER_PERIOD, fin, smoothed)
+            }
+        };
+        let count = gait.layout.parameter_count();
+        Ok(OptimizationProblem {
+            name: self.name.clone(),
+            fin,
+            smoothed_fin,
+            layout: gait.layout.clone(),
+            fixed_frequency_hz: gait.frequency_hz,
+            variable_names: gait.layout.parameter_names(),
+            lower: vec![f64::NEG_INFINITY; count],
+            upper: vec![f64::INFINITY; count],
+            start: gait.parameters.clone(),
+            samples_per_period,
+            objective,
+            limits: self.limits.clone(),
+        })
     }
 
     /// Number of rays.
@@ -345,7 +404,13 @@ impl ProblemFile {
         // Full validation (every ray and membrane, the fluid, the carriage) by the model itself.
         Fin::new(fin.clone()).map_err(|e| model_error("", e, origin))?;
         let name = self.name.unwrap_or_else(|| default_name.to_string());
-        Ok(Problem { name, description: self.description.unwrap_or_default(), fin, gait })
+        let limits_section = self.limits.unwrap_or_default();
+        let limits = optimize_file::parse_limits(origin, n, &limits_section)?;
+        let optimization = match &self.optimize {
+            None => None,
+            Some(section) => Some(optimize_file::build_optimization(origin, &name, &fin, section, &limits_section)?),
+        };
+        Ok(Problem { name, description: self.description.unwrap_or_default(), fin, gait, limits, optimization })
     }
 }
 

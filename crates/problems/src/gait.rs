@@ -1,0 +1,667 @@
+//! Gait families: periodic ray motions with analytic q, q̇, q̈ and their parameter derivatives.
+//!
+//! Every family writes ray i's angle as a 2π-periodic shape of the phase `θ = 2πft`,
+//! `q_i(t) = g_i(θ)`, so `q̇_i = ω g_i'(θ)` and `q̈_i = ω² g_i''(θ)` with `ω = 2πf`. Sampling a
+//! period at fixed phases `θ_j = 2πj/M` keeps the shapes independent of the frequency, which
+//! makes f an ordinary (differentiable) variable.
+//!
+//! Families (rays indexed i = 0..N−1 here; the files and the docs number them from 1):
+//! - `traveling-sine`: `g_i = A sin(θ − iφ0)`; parameters `amplitude_deg`, `phase_deg`.
+//! - `per-ray-sine`: `g_i = A_i sin(θ − φ_i)`, `φ_0 = 0`; parameters `amplitude_deg[N]`,
+//!   `phase_deg[N−1]` (rays 2..N).
+//! - `fourier`: `g_i = c_i0 + Σ_k a_ik cos kθ + b_ik sin kθ`, k = 1..K; parameters per ray
+//!   (`offset_deg` if enabled), then `a1_deg, b1_deg, …, aK_deg, bK_deg`.
+//! - `wave-shape`: one shared shape `W(θ) = c0 + Σ_k a_k cos kθ + b_k sin kθ`, `g_i = W(θ − iφ0)`;
+//!   parameters the shape's coefficients and `phase_deg`.
+//!
+//! All angle parameters are in degrees (so variables of one problem share a scale); the
+//! frequency is in Hz and may be a parameter of any family (the last one).
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// Which family a gait belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GaitFamily {
+    /// One amplitude and one inter-ray phase shift (eq. 1).
+    TravelingSine,
+    /// An amplitude and a phase per ray.
+    PerRaySine,
+    /// A truncated Fourier series per ray (non-sinusoidal).
+    Fourier,
+    /// A traveling wave of one shared non-sinusoidal shape.
+    WaveShape,
+}
+
+impl GaitFamily {
+    /// The family's name as written in files (`traveling-sine`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::TravelingSine => "traveling-sine",
+            Self::PerRaySine => "per-ray-sine",
+            Self::Fourier => "fourier",
+            Self::WaveShape => "wave-shape",
+        }
+    }
+}
+
+/// The shape of a gait family for a given fin: how many parameters and what they mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaitLayout {
+    /// The family.
+    pub family: GaitFamily,
+    /// Number of rays N.
+    pub ray_count: usize,
+    /// Harmonics K (fourier, wave-shape; 1 for the sine families).
+    pub harmonics: usize,
+    /// Whether the Fourier families carry a constant offset term.
+    pub offset: bool,
+    /// Whether the frequency is a parameter (the last one).
+    pub frequency_is_parameter: bool,
+}
+
+impl GaitLayout {
+    /// Number of shape parameters (without the frequency).
+    pub fn shape_parameter_count(&self) -> usize {
+        let n = self.ray_count;
+        let per_series = 2 * self.harmonics + usize::from(self.offset);
+        match self.family {
+            GaitFamily::TravelingSine => 2,
+            GaitFamily::PerRaySine => 2 * n - 1,
+            GaitFamily::Fourier => n * per_series,
+            GaitFamily::WaveShape => per_series + 1,
+        }
+    }
+
+    /// Number of parameters, the frequency included when it is one.
+    pub fn parameter_count(&self) -> usize {
+        self.shape_parameter_count() + usize::from(self.frequency_is_parameter)
+    }
+
+    /// Names of the parameters with their units, in order (`amplitude_deg`, `ray3.b2_deg`, ...).
+    pub fn parameter_names(&self) -> Vec<String> {
+        let n = self.ray_count;
+        let mut names = Vec::with_capacity(self.parameter_count());
+        let series = |prefix: &str, names: &mut Vec<String>| {
+            if self.offset {
+                names.push(format!("{prefix}offset_deg"));
+            }
+            for k in 1..=self.harmonics {
+                names.push(format!("{prefix}a{k}_deg"));
+                names.push(format!("{prefix}b{k}_deg"));
+            }
+        };
+        match self.family {
+            GaitFamily::TravelingSine => {
+                names.push("amplitude_deg".into());
+                names.push("phase_deg".into());
+            }
+            GaitFamily::PerRaySine => {
+                for i in 1..=n {
+                    names.push(format!("ray{i}.amplitude_deg"));
+                }
+                for i in 2..=n {
+                    names.push(format!("ray{i}.phase_deg"));
+                }
+            }
+            GaitFamily::Fourier => {
+                for i in 1..=n {
+                    series(&format!("ray{i}."), &mut names);
+                }
+            }
+            GaitFamily::WaveShape => {
+                series("shape.", &mut names);
+                names.push("phase_deg".into());
+            }
+        }
+        if self.frequency_is_parameter {
+            names.push("frequency_hz".into());
+        }
+        names
+    }
+}
+
+/// Shape values of every ray at one phase, and their derivatives with respect to parameters.
+///
+/// `value[i]`, `slope[i]`, `curvature[i]` are `g_i, g_i', g_i''` in rad (per rad of phase);
+/// `d_value[i * P + p]` etc. are their derivatives with respect to parameter p (P parameters,
+/// the frequency's column, if any, is zero since shapes do not depend on f).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShapeSample {
+    /// g_i(θ), rad.
+    pub value: Vec<f64>,
+    /// g_i'(θ), rad per rad of phase.
+    pub slope: Vec<f64>,
+    /// g_i''(θ), rad per rad² of phase.
+    pub curvature: Vec<f64>,
+    /// ∂g_i/∂p, row-major N × P.
+    pub d_value: Vec<f64>,
+    /// ∂g_i'/∂p, row-major N × P.
+    pub d_slope: Vec<f64>,
+    /// ∂g_i''/∂p, row-major N × P.
+    pub d_curvature: Vec<f64>,
+}
+
+impl ShapeSample {
+    /// A zeroed sample for `ray_count` rays and `parameter_count` parameters.
+    pub fn new(ray_count: usize, parameter_count: usize) -> Self {
+        let n = ray_count;
+        let np = n * parameter_count;
+        Self {
+            value: vec![0.0; n],
+            slope: vec![0.0; n],
+            curvature: vec![0.0; n],
+            d_value: vec![0.0; np],
+            d_slope: vec![0.0; np],
+            d_curvature: vec![0.0; np],
+        }
+    }
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+impl GaitLayout {
+    /// Frequency in Hz: the last parameter if it is one, else `fixed_frequency_hz`.
+    pub fn frequency_hz(&self, parameters: &[f64], fixed_frequency_hz: f64) -> f64 {
+        if self.frequency_is_parameter { parameters[self.parameter_count() - 1] } else { fixed_frequency_hz }
+    }
+
+    /// Evaluates every ray's shape at `phase_rad`; with `derivatives`, also their parameter
+    /// derivatives (otherwise the `d_*` fields are left untouched).
+    pub fn shape(&self, parameters: &[f64], phase_rad: f64, derivatives: bool, out: &mut ShapeSample) {
+        let n = self.ray_count;
+        let np = self.parameter_count();
+        debug_assert_eq!(parameters.len(), np);
+        if derivatives {
+            out.d_value.fill(0.0);
+            out.d_slope.fill(0.0);
+            out.d_curvature.fill(0.0);
+        }
+        match self.family {
+            GaitFamily::TravelingSine | GaitFamily::PerRaySine => {
+                for i in 0..n {
+                    let (amplitude_index, phase_index) = match self.family {
+                        GaitFamily::TravelingSine => (0, Some(1)),
+                        _ => (i, if i == 0 { None } else { Some(n + i - 1) }),
+                    };
+                    let amplitude = parameters[amplitude_index] * DEG;
+                    let lag = match (self.family, phase_index) {
+                        (GaitFamily::TravelingSine, Some(p)) => i as f64 * parameters[p] * DEG,
+                        (_, Some(p)) => parameters[p] * DEG,
+                        (_, None) => 0.0,
+                    };
+                    let (sin, cos) = (phase_rad - lag).sin_cos();
+                    out.value[i] = amplitude * sin;
+                    out.slope[i] = amplitude * cos;
+                    out.curvature[i] = -amplitude * sin;
+                    if derivatives {
+                        let row = i * np;
+                        out.d_value[row + amplitude_index] = DEG * sin;
+                        out.d_slope[row + amplitude_index] = DEG * cos;
+                        out.d_curvature[row + amplitude_index] = -DEG * sin;
+                        if let Some(p) = phase_index {
+                            // ∂/∂lag of A sin(θ − lag) = −A cos(θ − lag); lag = i φ0 or φ_i.
+                            let dlag = match self.family {
+                                GaitFamily::TravelingSine => i as f64 * DEG,
+                                _ => DEG,
+                            };
+                            out.d_value[row + p] = -amplitude * cos * dlag;
+                            out.d_slope[row + p] = amplitude * sin * dlag;
+                            out.d_curvature[row + p] = amplitude * cos * dlag;
+                        }
+                    }
+                }
+            }
+            GaitFamily::Fourier => {
+                let per = 2 * self.harmonics + usize::from(self.offset);
+                for i in 0..n {
+                    let first = i * per;
+                    self.series(parameters, first, phase_rad, i, derivatives, np, out);
+                }
+            }
+            GaitFamily::WaveShape => {
+                let per = 2 * self.harmonics + usize::from(self.offset);
+                let phase_index = per;
+                let phi = parameters[phase_index] * DEG;
+                for i in 0..n {
+                    let lag = i as f64 * phi;
+                    self.series(parameters, 0, phase_rad - lag, i, derivatives, np, out);
+                    if derivatives {
+                        // d/dφ0 of W(θ − iφ0) = −i W'(·) (deg → rad).
+                        let row = i * np;
+                        let dlag = i as f64 * DEG;
+                        out.d_value[row + phase_index] = -out.slope[i] * dlag;
+                        out.d_slope[row + phase_index] = -out.curvature[i] * dlag;
+                        out.d_curvature[row + phase_index] = -self.third_derivative(parameters, 0, phase_rad - lag) * dlag;
+                    }
+                }
+            }
+        }
+    }
+
+    /// One Fourier series (coefficients from `first`) at `phase`, written to ray `ray`.
+    #[allow(clippy::too_many_arguments)]
+    fn series(
+        &self,
+        parameters: &[f64],
+        first: usize,
+        phase: f64,
+        ray: usize,
+        derivatives: bool,
+        np: usize,
+        out: &mut ShapeSample,
+    ) {
+        let mut value = 0.0;
+        let mut slope = 0.0;
+        let mut curvature = 0.0;
+        let mut index = first;
+        let row = ray * np;
+        if self.offset {
+            value += parameters[index] * DEG;
+            if derivatives {
+                out.d_value[row + index] = DEG;
+            }
+            index += 1;
+        }
+        for k in 1..=self.harmonics {
+            let kf = k as f64;
+            let (sin, cos) = (kf * phase).sin_cos();
+            let a = parameters[index] * DEG;
+            let b = parameters[index + 1] * DEG;
+            value += a * cos + b * sin;
+            slope += kf * (b * cos - a * sin);
+            curvature -= kf * kf * (a * cos + b * sin);
+            if derivatives {
+                out.d_value[row + index] = DEG * cos;
+                out.d_value[row + index + 1] = DEG * sin;
+                out.d_slope[row + index] = -DEG * kf * sin;
+                out.d_slope[row + index + 1] = DEG * kf * cos;
+                out.d_curvature[row + index] = -DEG * kf * kf * cos;
+                out.d_curvature[row + index + 1] = -DEG * kf * kf * sin;
+            }
+            index += 2;
+        }
+        out.value[ray] = value;
+        out.slope[ray] = slope;
+        out.curvature[ray] = curvature;
+    }
+
+    /// W'''(phase) of the series starting at `first`.
+    fn third_derivative(&self, parameters: &[f64], first: usize, phase: f64) -> f64 {
+        let mut index = first + usize::from(self.offset);
+        let mut out = 0.0;
+        for k in 1..=self.harmonics {
+            let kf = k as f64;
+            let (sin, cos) = (kf * phase).sin_cos();
+            let a = parameters[index] * DEG;
+            let b = parameters[index + 1] * DEG;
+            out += kf * kf * kf * (a * sin - b * cos);
+            index += 2;
+        }
+        out
+    }
+}
+
+/// Phase of sample j of M over one period, `θ_j = 2πj/M`, rad.
+pub fn sample_phase_rad(sample: usize, samples_per_period: usize) -> f64 {
+    TAU * sample as f64 / samples_per_period as f64
+}
+
+/// A concrete gait: a family laid out for a fin, its shape parameters and its frequency.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gait {
+    /// Family and sizes (`frequency_is_parameter` is false: the frequency is below).
+    pub layout: GaitLayout,
+    /// Shape parameters in the order of [`GaitLayout::parameter_names`], degrees.
+    pub parameters: Vec<f64>,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+}
+
+/// A gait as a plain JSON document: what `evaluate` and `simulate --gait` read and what the
+/// optimizer writes.
+///
+/// ```json
+/// { "family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+///   "parameters": { "amplitude_deg": 30.0, "phase_deg": 60.0 } }
+/// ```
+/// `harmonics` (K ≥ 1) is required for `fourier` and `wave-shape`; `offset` (default false) adds
+/// the constant term. `parameters` must hold exactly the names of [`GaitLayout::parameter_names`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitDocument {
+    /// `traveling-sine`, `per-ray-sine`, `fourier` or `wave-shape`.
+    pub family: GaitFamily,
+    /// Number of rays N.
+    pub ray_count: usize,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+    /// Harmonics K of the Fourier families.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub harmonics: Option<usize>,
+    /// Whether the Fourier families have a constant offset term.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub offset: bool,
+    /// Named parameters, degrees.
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Why a gait document was rejected: the key and the reason.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{key}: {reason}")]
+pub struct GaitError {
+    /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`.
+    pub key: String,
+    /// Why.
+    pub reason: String,
+}
+
+fn gait_error(key: impl Into<String>, reason: impl Into<String>) -> GaitError {
+    GaitError { key: key.into(), reason: reason.into() }
+}
+
+impl GaitLayout {
+    /// Checks the sizes: N ≥ 2, K ≥ 1 where the family has harmonics.
+    pub fn validate(&self) -> Result<(), GaitError> {
+        if self.ray_count < 2 {
+            return Err(gait_error("ray_count", format!("a fin needs at least 2 rays (got {})", self.ray_count)));
+        }
+        match self.family {
+            GaitFamily::Fourier | GaitFamily::WaveShape if self.harmonics < 1 => {
+                Err(gait_error("harmonics", format!("must be ≥ 1 (got {})", self.harmonics)))
+            }
+            GaitFamily::TravelingSine | GaitFamily::PerRaySine if self.offset => {
+                Err(gait_error("offset", "only the fourier and wave-shape families have an offset term"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl Gait {
+    /// Builds a gait from a layout (its frequency flag is cleared), parameters and frequency.
+    pub fn new(mut layout: GaitLayout, parameters: Vec<f64>, frequency_hz: f64) -> Result<Self, GaitError> {
+        layout.frequency_is_parameter = false;
+        layout.validate()?;
+        if parameters.len() != layout.parameter_count() {
+            return Err(gait_error(
+                "parameters",
+                format!("{} needs {} parameters (got {})", layout.family.name(), layout.parameter_count(), parameters.len()),
+            ));
+        }
+        if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
+            return Err(gait_error("frequency_hz", format!("must be a finite number > 0 (got {frequency_hz})")));
+        }
+        for (name, value) in layout.parameter_names().iter().zip(&parameters) {
+            if !value.is_finite() {
+                return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {value})")));
+            }
+        }
+        Ok(Self { layout, parameters, frequency_hz })
+    }
+
+    /// A traveling sine wave (eq. 1) on `ray_count` rays.
+    pub fn traveling_sine(ray_count: usize, amplitude_deg: f64, phase_deg: f64, frequency_hz: f64) -> Result<Self, GaitError> {
+        let layout = GaitLayout {
+            family: GaitFamily::TravelingSine,
+            ray_count,
+            harmonics: 1,
+            offset: false,
+            frequency_is_parameter: false,
+        };
+        Self::new(layout, vec![amplitude_deg, phase_deg], frequency_hz)
+    }
+
+    /// Reads a gait from its JSON document.
+    pub fn from_document(document: &GaitDocument) -> Result<Self, GaitError> {
+        let harmonics = match (document.family, document.harmonics) {
+            (GaitFamily::Fourier | GaitFamily::WaveShape, None) => {
+                return Err(gait_error("harmonics", format!("required by the {} family", document.family.name())));
+            }
+            (GaitFamily::TravelingSine | GaitFamily::PerRaySine, Some(_)) => {
+                return Err(gait_error("harmonics", format!("the {} family has no harmonics", document.family.name())));
+            }
+            (_, Some(k)) => k,
+            (_, None) => 1,
+        };
+        let layout = GaitLayout {
+            family: document.family,
+            ray_count: document.ray_count,
+            harmonics,
+            offset: document.offset,
+            frequency_is_parameter: false,
+        };
+        layout.validate()?;
+        let names = layout.parameter_names();
+        for key in document.parameters.keys() {
+            if !names.contains(key) {
+                return Err(gait_error(
+                    format!("parameters.{key}"),
+                    format!("unknown parameter for {} (expected {})", document.family.name(), names.join(", ")),
+                ));
+            }
+        }
+        let mut parameters = Vec::with_capacity(names.len());
+        for name in &names {
+            let value = document
+                .parameters
+                .get(name)
+                .ok_or_else(|| gait_error(format!("parameters.{name}"), "missing"))?
+                .as_f64()
+                .ok_or_else(|| gait_error(format!("parameters.{name}"), "must be a number"))?;
+            parameters.push(value);
+        }
+        Self::new(layout, parameters, document.frequency_hz)
+    }
+
+    /// Parses a JSON gait document. If the text is an optimizer's result with a `gait` field,
+    /// that field is read.
+    pub fn from_json_str(text: &str) -> Result<Self, GaitError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| gait_error("<json>", format!("not valid JSON: {e}")))?;
+        let value = match value.get("gait") {
+            Some(inner) if value.get("family").is_none() => inner.clone(),
+            _ => value,
+        };
+        let document: GaitDocument =
+            serde_json::from_value(value).map_err(|e| gait_error("<gait>", e.to_string()))?;
+        Self::from_document(&document)
+    }
+
+    /// The gait as its JSON document.
+    pub fn to_document(&self) -> GaitDocument {
+        let mut parameters = serde_json::Map::new();
+        for (name, value) in self.layout.parameter_names().into_iter().zip(&self.parameters) {
+            parameters.insert(name, serde_json::Value::from(*value));
+        }
+        let has_harmonics = matches!(self.layout.family, GaitFamily::Fourier | GaitFamily::WaveShape);
+        GaitDocument {
+            family: self.layout.family,
+            ray_count: self.layout.ray_count,
+            frequency_hz: self.frequency_hz,
+            harmonics: has_harmonics.then_some(self.layout.harmonics),
+            offset: self.layout.offset,
+            parameters,
+        }
+    }
+
+    /// Number of rays.
+    pub fn ray_count(&self) -> usize {
+        self.layout.ray_count
+    }
+
+    /// Angles, rates and accelerations of every ray at time `time_s` (rad, rad/s, rad/s²),
+    /// written into the three slices (one entry per ray). `scratch` avoids allocation.
+    pub fn motion_at(
+        &self,
+        time_s: f64,
+        scratch: &mut ShapeSample,
+        angles_rad: &mut [f64],
+        rates_rad_s: &mut [f64],
+        accelerations_rad_s2: &mut [f64],
+    ) {
+        let omega = TAU * self.frequency_hz;
+        let phase = (omega * time_s).rem_euclid(TAU);
+        self.layout.shape(&self.parameters, phase, false, scratch);
+        for i in 0..self.ray_count() {
+            angles_rad[i] = scratch.value[i];
+            rates_rad_s[i] = omega * scratch.slope[i];
+            accelerations_rad_s2[i] = omega * omega * scratch.curvature[i];
+        }
+    }
+
+    /// A scratch sample sized for this gait (value fields only are used by `motion_at`).
+    pub fn scratch(&self) -> ShapeSample {
+        ShapeSample::new(self.ray_count(), self.layout.parameter_count())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use finopt_model::TravelingWave;
+
+    fn layout(family: GaitFamily, n: usize, k: usize, offset: bool, frequency: bool) -> GaitLayout {
+        GaitLayout { family, ray_count: n, harmonics: k, offset, frequency_is_parameter: frequency }
+    }
+
+    fn parameters_for(layout: &GaitLayout, seed: u64) -> Vec<f64> {
+        // A deterministic spread of values (degrees), distinct per index.
+        (0..layout.parameter_count())
+            .map(|p| 5.0 + 20.0 * (((p as u64 + 1) * 2654435761 + seed) % 1000) as f64 / 1000.0 - 8.0)
+            .collect()
+    }
+
+    #[test]
+    fn parameter_counts_match_the_issue() {
+        assert_eq!(layout(GaitFamily::Fourier, 8, 3, false, false).parameter_count(), 48);
+        assert_eq!(layout(GaitFamily::TravelingSine, 8, 1, false, true).parameter_count(), 3);
+        assert_eq!(layout(GaitFamily::PerRaySine, 2, 1, false, false).parameter_count(), 3);
+        assert_eq!(layout(GaitFamily::WaveShape, 16, 4, false, false).parameter_count(), 9);
+        for l in [
+            layout(GaitFamily::Fourier, 3, 2, true, true),
+            layout(GaitFamily::WaveShape, 4, 3, true, false),
+            layout(GaitFamily::PerRaySine, 5, 1, false, true),
+        ] {
+            assert_eq!(l.parameter_names().len(), l.parameter_count());
+        }
+    }
+
+    #[test]
+    fn traveling_sine_matches_the_model_kinematics() {
+        let gait = Gait::traveling_sine(4, 30.0, 45.0, 1.5).unwrap();
+        let wave = TravelingWave::from_degrees(30.0, 1.5, 45.0);
+        let mut scratch = gait.scratch();
+        let (mut q, mut qd, mut qdd) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+        for j in 0..50 {
+            let t = j as f64 * 0.0137;
+            gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
+            for i in 0..4 {
+                let m = wave.ray_motion(i, t);
+                assert!((q[i] - m.angle_rad).abs() < 1e-12);
+                assert!((qd[i] - m.rate_rad_s).abs() < 1e-10);
+                assert!((qdd[i] - m.acceleration_rad_s2).abs() < 1e-8);
+            }
+        }
+    }
+
+    #[test]
+    fn slope_and_curvature_are_phase_derivatives_of_the_shape() {
+        for l in [
+            layout(GaitFamily::TravelingSine, 3, 1, false, false),
+            layout(GaitFamily::PerRaySine, 3, 1, false, false),
+            layout(GaitFamily::Fourier, 3, 3, true, false),
+            layout(GaitFamily::WaveShape, 4, 3, true, false),
+        ] {
+            let p = parameters_for(&l, 7);
+            let at = |phase: f64| {
+                let mut s = ShapeSample::new(l.ray_count, l.parameter_count());
+                l.shape(&p, phase, false, &mut s);
+                s
+            };
+            let h = 1e-5;
+            for phase in [0.3, 2.0, 5.5] {
+                let (minus, mid, plus) = (at(phase - h), at(phase), at(phase + h));
+                for i in 0..l.ray_count {
+                    let slope = (plus.value[i] - minus.value[i]) / (2.0 * h);
+                    let curvature = (plus.slope[i] - minus.slope[i]) / (2.0 * h);
+                    assert!((slope - mid.slope[i]).abs() < 1e-8, "{:?} slope", l.family);
+                    assert!((curvature - mid.curvature[i]).abs() < 1e-8, "{:?} curvature", l.family);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parameter_derivatives_match_central_differences() {
+        for l in [
+            layout(GaitFamily::TravelingSine, 3, 1, false, true),
+            layout(GaitFamily::PerRaySine, 3, 1, false, false),
+            layout(GaitFamily::Fourier, 3, 2, true, true),
+            layout(GaitFamily::WaveShape, 4, 3, true, false),
+        ] {
+            let np = l.parameter_count();
+            let p = parameters_for(&l, 11);
+            let eval = |p: &[f64], derivatives: bool| {
+                let mut s = ShapeSample::new(l.ray_count, np);
+                l.shape(p, 1.234, derivatives, &mut s);
+                s
+            };
+            let exact = eval(&p, true);
+            let h = 1e-6;
+            for k in 0..np {
+                let (mut up, mut down) = (p.clone(), p.clone());
+                up[k] += h;
+                down[k] -= h;
+                let (a, b) = (eval(&up, false), eval(&down, false));
+                for i in 0..l.ray_count {
+                    let fd = |x: &[f64], y: &[f64]| (x[i] - y[i]) / (2.0 * h);
+                    let idx = i * np + k;
+                    assert!((fd(&a.value, &b.value) - exact.d_value[idx]).abs() < 1e-8, "{:?} value p{k}", l.family);
+                    assert!((fd(&a.slope, &b.slope) - exact.d_slope[idx]).abs() < 1e-8, "{:?} slope p{k}", l.family);
+                    assert!(
+                        (fd(&a.curvature, &b.curvature) - exact.d_curvature[idx]).abs() < 1e-7,
+                        "{:?} curvature p{k}",
+                        l.family
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_harmonic_wave_shape_is_a_traveling_sine() {
+        // W = b1 sin θ is A sin θ; the traveling wave W(θ − iφ0).
+        let wave_shape = layout(GaitFamily::WaveShape, 3, 1, false, false);
+        let sine = layout(GaitFamily::TravelingSine, 3, 1, false, false);
+        let (mut a, mut b) = (ShapeSample::new(3, 3), ShapeSample::new(3, 2));
+        wave_shape.shape(&[0.0, 25.0, 40.0], 0.9, false, &mut a);
+        sine.shape(&[25.0, 40.0], 0.9, false, &mut b);
+        for i in 0..3 {
+            assert!((a.value[i] - b.value[i]).abs() < 1e-14);
+            assert!((a.slope[i] - b.slope[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn documents_round_trip_and_bad_ones_name_the_key() {
+        let l = layout(GaitFamily::Fourier, 3, 2, true, false);
+        let gait = Gait::new(l.clone(), parameters_for(&l, 3), 1.7).unwrap();
+        let text = serde_json::to_string_pretty(&gait.to_document()).unwrap();
+        assert_eq!(Gait::from_json_str(&text).unwrap(), gait);
+        // A result file wrapping the gait is accepted.
+        let wrapped = format!("{{\"objective\": 1.0, \"gait\": {text}}}");
+        assert_eq!(Gait::from_json_str(&wrapped).unwrap(), gait);
+
+        let bad = text.replace("\"ray2.b1_deg\"", "\"ray2.c1_deg\"");
+        let err = Gait::from_json_str(&bad).unwrap_err();
+        assert_eq!(err.key, "parameters.ray2.c1_deg");
+        let bad = text.replace("\"harmonics\": 2", "\"harmonics\": 0");
+        assert_eq!(Gait::from_json_str(&bad).unwrap_err().key, "harmonics");
+        let bad = text.replace("\"frequency_hz\": 1.7", "\"frequency_hz\": -1.0");
+        assert_eq!(Gait::from_json_str(&bad).unwrap_err().key, "frequency_hz");
+        let unknown = r#"{"family": "square", "ray_count": 2, "frequency_hz": 1, "parameters": {}}"#;
+        assert!(Gait::from_json_str(unknown).unwrap_err().reason.contains("square"));
+    }
+}

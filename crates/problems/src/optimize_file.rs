@@ -1,0 +1,396 @@
+//! The `[optimize]` and `[limits]` sections of a problem file, and their validation into an
+//! [`OptimizationProblem`].
+//!
+//! ```toml
+//! [optimize]
+//! family = "fourier"              # traveling-sine | per-ray-sine | fourier | wave-shape
+//! harmonics = 3                   # K, fourier and wave-shape only
+//! offset = false                  # constant term, fourier and wave-shape only
+//! frequency_hz = 2.0              # fixed; or { lower = 0.5, upper = 3.0, start = 2.0 }
+//! samples_per_period = 64         # M
+//! objective = "mean-thrust"       # or "thrust-per-power"
+//! coulomb_smoothing_rad_s = 0.05  # ε of tanh(q̇/ε) for gradient solvers
+//! [optimize.bounds]               # [lower, upper] per variable, degrees
+//! coefficient_deg = [-45.0, 45.0] # every Fourier coefficient; "a1_deg" = every ray's a1; "ray3.a1_deg" one
+//! [optimize.start]
+//! traveling_sine = { amplitude_deg = 30.0, phase_deg = 45.0 }  # converted into the family
+//! values = { "ray1.b2_deg" = 1.0 }                               # explicit overrides
+//! [limits]
+//! torque_nm = 0.5                 # or one per ray: [0.5, 0.4, ...]
+//! speed_rad_s = 7.0
+//! angle_deg = 45.0
+//! separation_deg = 60.0
+//! mean_thrust_min_n = 0.3
+//! mean_power_max_w = 5.0
+//! ```
+
+use crate::ProblemError;
+use crate::gait::{GaitFamily, GaitLayout};
+use crate::optimization::{Limits, Objective, OptimizationProblem};
+use finopt_model::{Fin, FinParams};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// Default samples per period M.
+pub const DEFAULT_SAMPLES_PER_PERIOD: usize = 64;
+/// Default Coulomb smoothing width ε for gradient solvers, rad/s.
+pub const DEFAULT_COULOMB_SMOOTHING_RAD_S: f64 = 0.05;
+
+/// The frequency: fixed, or a bounded variable.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum FrequencySpec {
+    /// A fixed frequency, Hz.
+    Fixed(f64),
+    /// A variable frequency within bounds, Hz.
+    Free {
+        /// Lower bound, Hz.
+        lower: f64,
+        /// Upper bound, Hz.
+        upper: f64,
+        /// Starting value, Hz (default: the midpoint).
+        start: Option<f64>,
+    },
+}
+
+/// Names of the objectives in files.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObjectiveName {
+    /// Maximize the mean thrust.
+    #[default]
+    MeanThrust,
+    /// Maximize thrust per mean positive mechanical power.
+    ThrustPerPower,
+}
+
+/// A traveling-sine seed for the start point, converted into the problem's family.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SineSeed {
+    /// Amplitude A, degrees.
+    pub amplitude_deg: f64,
+    /// Phase shift φ0, degrees.
+    pub phase_deg: f64,
+}
+
+/// The `[optimize.start]` table.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StartSection {
+    /// A traveling sine converted into the family.
+    pub traveling_sine: Option<SineSeed>,
+    /// Explicit values per variable (the same name matching as bounds), overriding the seed.
+    #[serde(default)]
+    pub values: BTreeMap<String, f64>,
+}
+
+/// The `[optimize]` section.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeSection {
+    /// Gait family.
+    pub family: GaitFamily,
+    /// Harmonics K (fourier, wave-shape).
+    pub harmonics: Option<usize>,
+    /// Constant offset term (fourier, wave-shape).
+    #[serde(default)]
+    pub offset: bool,
+    /// Fixed frequency or bounds.
+    pub frequency_hz: FrequencySpec,
+    /// Samples per period M (default 64).
+    pub samples_per_period: Option<usize>,
+    /// Objective (default mean-thrust).
+    #[serde(default)]
+    pub objective: ObjectiveName,
+    /// Coulomb smoothing ε for gradient solvers, rad/s (default 0.05).
+    pub coulomb_smoothing_rad_s: Option<f64>,
+    /// Bounds per variable name (see the module docs for the matching rules).
+    #[serde(default)]
+    pub bounds: BTreeMap<String, [f64; 2]>,
+    /// Start point.
+    #[serde(default)]
+    pub start: StartSection,
+}
+
+/// One value or one per ray.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum PerRay {
+    /// The same value for every ray.
+    All(f64),
+    /// One value per ray.
+    Each(Vec<f64>),
+}
+
+/// The `[limits]` section.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSection {
+    /// Peak |τ_i|, N m.
+    pub torque_nm: Option<PerRay>,
+    /// Peak |q̇_i|, rad/s.
+    pub speed_rad_s: Option<f64>,
+    /// Peak |q_i|, degrees.
+    pub angle_deg: Option<f64>,
+    /// Peak |q_i − q_{i+1}|, degrees.
+    pub separation_deg: Option<f64>,
+    /// Floor on mean thrust, N.
+    pub mean_thrust_min_n: Option<f64>,
+    /// Cap on mean positive mechanical power, W.
+    pub mean_power_max_w: Option<f64>,
+}
+
+/// How specifically a bound or start key names a variable (higher wins).
+fn match_rank(key: &str, variable: &str) -> Option<u8> {
+    if key == variable {
+        return Some(3);
+    }
+    let suffix = variable.rsplit('.').next().unwrap_or(variable);
+    if key == suffix {
+        return Some(2);
+    }
+    let is_coefficient = suffix == "offset_deg"
+        || ((suffix.starts_with('a') || suffix.starts_with('b'))
+            && suffix.ends_with("_deg")
+            && suffix[1..suffix.len() - 4].chars().all(|c| c.is_ascii_digit())
+            && suffix.len() > 5);
+    if key == "coefficient_deg" && is_coefficient {
+        return Some(1);
+    }
+    None
+}
+
+/// The most specific entry of `table` for `variable`.
+fn lookup<'a, T>(table: &'a BTreeMap<String, T>, variable: &str) -> Option<&'a T> {
+    table
+        .iter()
+        .filter_map(|(key, value)| match_rank(key, variable).map(|rank| (rank, value)))
+        .max_by_key(|(rank, _)| *rank)
+        .map(|(_, value)| value)
+}
+
+fn positive_limit(origin: &str, key: &str, value: Option<f64>) -> Result<Option<f64>, ProblemError> {
+    match value {
+        Some(v) if !(v.is_finite() && v > 0.0) => Err(ProblemError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            reason: format!("must be a finite number > 0 (got {v})"),
+        }),
+        other => Ok(other),
+    }
+}
+
+/// Builds the optimization problem of a problem file's `[optimize]` and `[limits]` sections.
+pub fn build_optimization(
+    origin: &str,
+    name: &str,
+    fin_params: &FinParams,
+    section: &OptimizeSection,
+    limits: &LimitsSection,
+) -> Result<OptimizationProblem, ProblemError> {
+    let invalid =
+        |key: &str, reason: String| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason };
+    let n = fin_params.rays.len();
+    let harmonics = match (section.family, section.harmonics) {
+        (GaitFamily::Fourier | GaitFamily::WaveShape, None) => {
+            return Err(invalid("optimize.harmonics", format!("required by the {} family", section.family.name())));
+        }
+        (GaitFamily::TravelingSine | GaitFamily::PerRaySine, Some(_)) => {
+            return Err(invalid("optimize.harmonics", format!("the {} family has no harmonics", section.family.name())));
+        }
+        (_, Some(k)) => k,
+        (_, None) => 1,
+    };
+    let (fixed_frequency_hz, frequency_bounds) = match section.frequency_hz {
+        FrequencySpec::Fixed(f) => {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(invalid("optimize.frequency_hz", format!("must be a finite number > 0 (got {f})")));
+            }
+            (f, None)
+        }
+        FrequencySpec::Free { lower, upper, start } => {
+            if !(lower.is_finite() && lower > 0.0) {
+                return Err(invalid("optimize.frequency_hz.lower", format!("must be a finite number > 0 (got {lower})")));
+            }
+            if !upper.is_finite() || upper < lower {
+                return Err(invalid("optimize.frequency_hz.upper", format!("must be ≥ lower = {lower} (got {upper})")));
+            }
+            let start = start.unwrap_or(0.5 * (lower + upper));
+            if !(lower..=upper).contains(&start) {
+                return Err(invalid(
+                    "optimize.frequency_hz.start",
+                    format!("{start} is outside the bounds [{lower}, {upper}]"),
+                ));
+            }
+            (start, Some((lower, upper, start)))
+        }
+    };
+    let layout = GaitLayout {
+        family: section.family,
+        ray_count: n,
+        harmonics,
+        offset: section.offset,
+        frequency_is_parameter: frequency_bounds.is_some(),
+    };
+    layout.validate().map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
+    let samples_per_period = section.samples_per_period.unwrap_or(DEFAULT_SAMPLES_PER_PERIOD);
+    if samples_per_period < 4 {
+        return Err(invalid("optimize.samples_per_period", format!("must be ≥ 4 (got {samples_per_period})")));
+    }
+    let smoothing = section.coulomb_smoothing_rad_s.unwrap_or(DEFAULT_COULOMB_SMOOTHING_RAD_S);
+    if !(smoothing.is_finite() && smoothing > 0.0) {
+        return Err(invalid("optimize.coulomb_smoothing_rad_s", format!("must be a finite number > 0 (got {smoothing})")));
+    }
+
+    // Bounds: every shape variable needs one; the frequency's come from frequency_hz.
+    let names = layout.parameter_names();
+    let shape_count = layout.shape_parameter_count();
+    for key in section.bounds.keys() {
+        if !names[..shape_count].iter().any(|v| match_rank(key, v).is_some()) {
+            return Err(invalid(
+                &format!("optimize.bounds.{key}"),
+                format!("matches no variable of the {} family (variables: {})", section.family.name(), names.join(", ")),
+            ));
+        }
+    }
+    let mut lower = Vec::with_capacity(names.len());
+    let mut upper = Vec::with_capacity(names.len());
+    for name in &names[..shape_count] {
+        let [lo, hi] = *lookup(&section.bounds, name)
+            .ok_or_else(|| invalid(&format!("optimize.bounds.{name}"), "missing: every variable needs bounds".into()))?;
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err(invalid(&format!("optimize.bounds.{name}"), format!("must be finite (got [{lo}, {hi}])")));
+        }
+        if lo > hi {
+            return Err(invalid(&format!("optimize.bounds.{name}"), format!("lower {lo} > upper {hi}")));
+        }
+        lower.push(lo);
+        upper.push(hi);
+    }
+    if let Some((lo, hi, _)) = frequency_bounds {
+        lower.push(lo);
+        upper.push(hi);
+    }
+
+    // Start: the traveling-sine seed converted, else the bounds' midpoints; then overrides.
+    let mut start: Vec<f64> = lower.iter().zip(&upper).map(|(l, u)| 0.5 * (l + u)).collect();
+    if let Some(seed) = section.start.traveling_sine {
+        if !seed.amplitude_deg.is_finite() || !seed.phase_deg.is_finite() {
+            return Err(invalid("optimize.start.traveling_sine", "must be finite numbers".into()));
+        }
+        start[..shape_count].copy_from_slice(&sine_in_family(&layout, seed));
+    }
+    for (key, value) in &section.start.values {
+        if !value.is_finite() {
+            return Err(invalid(&format!("optimize.start.values.{key}"), format!("must be finite (got {value})")));
+        }
+        if !names[..shape_count].iter().any(|v| match_rank(key, v).is_some()) {
+            return Err(invalid(&format!("optimize.start.values.{key}"), "matches no variable".into()));
+        }
+    }
+    for (k, name) in names[..shape_count].iter().enumerate() {
+        if let Some(value) = lookup(&section.start.values, name) {
+            start[k] = *value;
+        }
+    }
+    for (k, name) in names.iter().enumerate() {
+        if !(lower[k]..=upper[k]).contains(&start[k]) {
+            return Err(invalid(
+                "optimize.start",
+                format!("{name} = {} is outside its bounds [{}, {}]", start[k], lower[k], upper[k]),
+            ));
+        }
+    }
+
+    let limits = parse_limits(origin, n, limits)?;
+
+    let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..fin_params.clone() })
+        .map_err(|e| invalid("fin", e.to_string()))?;
+    let smoothed_fin = fin.with_coulomb_smoothing(smoothing).map_err(|e| invalid("optimize", e.to_string()))?;
+    Ok(OptimizationProblem {
+        name: name.to_string(),
+        fin,
+        smoothed_fin,
+        layout,
+        fixed_frequency_hz,
+        variable_names: names,
+        lower,
+        upper,
+        start,
+        samples_per_period,
+        objective: match section.objective {
+            ObjectiveName::MeanThrust => Objective::MeanThrust,
+            ObjectiveName::ThrustPerPower => Objective::ThrustPerPower,
+        },
+        limits,
+    })
+}
+
+/// The shape parameters of `A sin(θ − iφ0)` in a family (exact for every family).
+pub fn sine_in_family(layout: &GaitLayout, seed: SineSeed) -> Vec<f64> {
+    let n = layout.ray_count;
+    let (a, phi) = (seed.amplitude_deg, seed.phase_deg);
+    let mut out = vec![0.0; layout.shape_parameter_count()];
+    match layout.family {
+        GaitFamily::TravelingSine => {
+            out[0] = a;
+            out[1] = phi;
+        }
+        GaitFamily::PerRaySine => {
+            for i in 0..n {
+                out[i] = a;
+                if i > 0 {
+                    out[n + i - 1] = i as f64 * phi;
+                }
+            }
+        }
+        GaitFamily::Fourier => {
+            // A sin(θ − iφ0) = −A sin(iφ0) cos θ + A cos(iφ0) sin θ.
+            let per = 2 * layout.harmonics + usize::from(layout.offset);
+            for i in 0..n {
+                let first = i * per + usize::from(layout.offset);
+                let lag = (i as f64 * phi).to_radians();
+                out[first] = -a * lag.sin();
+                out[first + 1] = a * lag.cos();
+            }
+        }
+        GaitFamily::WaveShape => {
+            let first = usize::from(layout.offset);
+            out[first + 1] = a; // b1
+            out[2 * layout.harmonics + usize::from(layout.offset)] = phi;
+        }
+    }
+    out
+}
+
+/// Validates the `[limits]` section for a fin of `ray_count` rays.
+pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> Result<Limits, ProblemError> {
+    let n = ray_count;
+    let invalid =
+        |key: &str, reason: String| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason };
+    let torque_nm = match &limits.torque_nm {
+        None => None,
+        Some(PerRay::All(v)) => Some(vec![*v; n]),
+        Some(PerRay::Each(list)) => {
+            if list.len() != n {
+                return Err(invalid("limits.torque_nm", format!("needs one value per ray ({n}), got {}", list.len())));
+            }
+            Some(list.clone())
+        }
+    };
+    if let Some(list) = &torque_nm {
+        for (i, v) in list.iter().enumerate() {
+            positive_limit(origin, &format!("limits.torque_nm[{i}]"), Some(*v))?;
+        }
+    }
+    Ok(Limits {
+        torque_nm,
+        speed_rad_s: positive_limit(origin, "limits.speed_rad_s", limits.speed_rad_s)?,
+        angle_rad: positive_limit(origin, "limits.angle_deg", limits.angle_deg)?.map(f64::to_radians),
+        separation_rad: positive_limit(origin, "limits.separation_deg", limits.separation_deg)?.map(f64::to_radians),
+        mean_thrust_min_n: positive_limit(origin, "limits.mean_thrust_min_n", limits.mean_thrust_min_n)?,
+        mean_power_max_w: positive_limit(origin, "limits.mean_power_max_w", limits.mean_power_max_w)?,
+    })
+
+}

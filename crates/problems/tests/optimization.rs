@@ -1,0 +1,106 @@
+//! Objectives, constraints and their gradients on the shipped optimization problems.
+
+use finopt_problems::Problem;
+use finopt_problems::optimization::{EvaluationRequest, Friction, OptimizationProblem};
+use std::path::PathBuf;
+
+fn load(name: &str) -> OptimizationProblem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../problems").join(name);
+    Problem::from_path(&path).unwrap().optimization.expect("an [optimize] section")
+}
+
+/// The independently computed optimum of two_ray_torque_limited: A = 44.8629°,
+/// φ0 = 33.4613°, mean thrust 0.989870 N with the torque limit active.
+#[test]
+fn two_ray_torque_limited_matches_the_known_optimum() {
+    let problem = load("two_ray_torque_limited.toml");
+    let eval = problem.evaluate(&[44.8629, 33.4613], &EvaluationRequest::values());
+    assert!((eval.mean_thrust_n - 0.989870).abs() < 2e-6, "mean thrust {}", eval.mean_thrust_n);
+    let (_, worst) = eval.worst_constraint().unwrap();
+    assert!(worst.abs() < 1e-4, "the torque limit should be active, worst margin {worst}");
+    let peak = eval.peak_torque_nm.iter().cloned().fold(0.0, f64::max);
+    assert!((peak - 0.5).abs() < 5e-5, "peak torque {peak}");
+}
+
+fn check_gradients(problem: &OptimizationProblem, x: &[f64]) {
+    let request = EvaluationRequest { samples_per_period: Some(16), ..EvaluationRequest::derivatives() };
+    let exact = problem.evaluate(x, &request);
+    let gradient = exact.objective_gradient.as_ref().unwrap();
+    let jacobian = exact.jacobian.as_ref().unwrap();
+    let values = EvaluationRequest { derivatives: false, ..request };
+    let scale = jacobian.norm_max().max(1e-12);
+    for p in 0..x.len() {
+        let h = 1e-5 * (1.0 + x[p].abs());
+        let (mut up, mut down) = (x.to_vec(), x.to_vec());
+        up[p] += h;
+        down[p] -= h;
+        let (a, b) = (problem.evaluate(&up, &values), problem.evaluate(&down, &values));
+        let fd = (a.objective - b.objective) / (2.0 * h);
+        let tol = 1e-6 * (1.0 + gradient[p].abs()) + 1e-7 * gradient.iter().map(|g| g.abs()).fold(0.0, f64::max);
+        assert!((fd - gradient[p]).abs() < tol, "{}: objective d/d{}: {} vs fd {}", problem.name, problem.variable_names[p], gradient[p], fd);
+        for r in 0..a.constraints.len() {
+            let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
+            let g = jacobian[(r, p)];
+            assert!((fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(), "{}: row {r} d/d{}: {g} vs fd {fd}", problem.name, problem.variable_names[p]);
+        }
+    }
+}
+
+/// Every family's exact objective gradient and constraint Jacobian agree with central
+/// differences (smoothed friction, where both are differentiable).
+#[test]
+fn gradients_match_central_differences_on_every_family() {
+    for name in [
+        "two_ray_torque_limited.toml",
+        "two_ray_efficiency.toml",
+        "eight_ray_sine.toml",
+        "rig_d7_servo.toml",
+        "rig_d9_servo_fourier.toml",
+        "sixteen_ray_wave_shape.toml",
+    ] {
+        let problem = load(name);
+        // A point off the start so that no parameter is at a symmetric special value.
+        let x: Vec<f64> = problem
+            .start
+            .iter()
+            .zip(problem.lower.iter().zip(&problem.upper))
+            .enumerate()
+            .map(|(k, (s, (l, u)))| (s + 0.013 * (k as f64 + 1.0) * (u - l) / 10.0).clamp(*l, *u))
+            .collect();
+        check_gradients(&problem, &x);
+    }
+}
+
+#[test]
+fn eight_ray_fourier_gradients_match_central_differences() {
+    let problem = load("eight_ray_fourier.toml");
+    assert_eq!(problem.variable_count(), 48);
+    let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.3 * ((k * 7 % 11) as f64 - 5.0)).collect();
+    check_gradients(&problem, &x);
+}
+
+/// Parallel and serial evaluation give identical numbers.
+#[test]
+fn parallel_evaluation_is_identical() {
+    let problem = load("eight_ray_fourier.toml");
+    let serial = problem.evaluate(&problem.start, &EvaluationRequest::derivatives());
+    let parallel = problem.evaluate(&problem.start, &EvaluationRequest { parallel: true, ..EvaluationRequest::derivatives() });
+    assert_eq!(serial.objective, parallel.objective);
+    assert_eq!(serial.constraints, parallel.constraints);
+    assert_eq!(serial.objective_gradient, parallel.objective_gradient);
+    assert!(serial.jacobian.unwrap() == parallel.jacobian.unwrap());
+}
+
+/// The true-sign and smoothed evaluations differ only through the Coulomb term.
+#[test]
+fn smoothing_changes_only_friction() {
+    let problem = load("two_ray_torque_limited.toml");
+    let x = [40.0, 40.0];
+    let true_sign = problem.evaluate(&x, &EvaluationRequest::values());
+    let smoothed = problem.evaluate(&x, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });
+    assert_eq!(true_sign.mean_thrust_n, smoothed.mean_thrust_n);
+    let kc = problem.fin.rays()[0].coulomb_friction_nm;
+    for (a, b) in true_sign.peak_torque_nm.iter().zip(&smoothed.peak_torque_nm) {
+        assert!((a - b).abs() <= kc + 1e-12);
+    }
+}
