@@ -4,7 +4,9 @@
 //! mean thrust of a two-ray gait at 64 samples ≤ 100 µs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use finopt_model::{Fin, FinOutput, FinParams, FinState, FluidParams, MembraneParams, TravelingWave, TwoRayUnit, UnitState};
+use finopt_model::{
+    Fin, FinOutput, FinParams, FinState, FluidParams, MembraneParams, TravelingWave, TwoRayUnit, UnitState,
+};
 use std::hint::black_box;
 
 /// States along one period of the paper's moderate gait (A = 30°, f = 2 Hz, φ0 = 60°).

@@ -30,11 +30,7 @@ pub struct TravelingWave {
 impl TravelingWave {
     /// Builds a wave from an amplitude and a phase shift in degrees and a frequency in Hz.
     pub fn from_degrees(amplitude_deg: f64, frequency_hz: f64, phase_shift_deg: f64) -> Self {
-        Self {
-            amplitude_rad: amplitude_deg.to_radians(),
-            frequency_hz,
-            phase_shift_rad: phase_shift_deg.to_radians(),
-        }
+        Self { amplitude_rad: amplitude_deg.to_radians(), frequency_hz, phase_shift_rad: phase_shift_deg.to_radians() }
     }
 
     /// Motion of ray `ray_index` (0-based) at time `time_s`.

@@ -77,28 +77,39 @@ pub struct UnitJacobian {
 }
 
 /// Numerical settings of the drag integral.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+///
+/// The integrand's nearest complex singularity (a zero of `δ² = a + b h²` in w̄) approaches the
+/// real interval as the separation |q1 − q2| grows, so the default picks the Gauss–Legendre
+/// size from `1 − cos(q1 − q2)`: 8 points per piece up to 50°, 10 up to 70°, 12 up to 85°,
+/// 16 up to 120° and 24 beyond (and, for the paper element, 16 points along the ray up to 90°,
+/// 24 beyond). Against an adaptive reference this keeps every output within 1e-10 of its
+/// period maximum for units up to D/h_max ≈ 1.2 (see `tests/reference.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct QuadratureSettings {
-    /// Gauss–Legendre points on each w̄ piece between roots of P. Default 10, which keeps every
-    /// output within 1e-11 of an adaptive reference for the paper's fins (see the tests).
-    pub points_per_piece: usize,
-    /// Gauss–Legendre points along h, used only by [`SurfaceElement::Paper`]. Default 16.
-    pub points_along_ray: usize,
+    /// Gauss–Legendre points on each w̄ piece between roots of P; `None` (default) chooses by
+    /// separation as above.
+    pub points_per_piece: Option<usize>,
+    /// Gauss–Legendre points along h, used only by [`SurfaceElement::Paper`]; `None` (default)
+    /// chooses by separation.
+    pub points_along_ray: Option<usize>,
 }
 
-impl Default for QuadratureSettings {
-    fn default() -> Self {
-        Self { points_per_piece: 10, points_along_ray: 16 }
-    }
-}
+/// `(1 − cos q12 upper limit, points per piece, points along the ray)`, by growing separation.
+const SCHEDULE: [(f64, usize, usize); 5] = [
+    (0.357_212, 8, 16),  // 50°
+    (0.657_980, 10, 16), // 70°
+    (0.912_844, 12, 16), // 85°
+    (1.5, 16, 24),       // 120°
+    (f64::INFINITY, 24, 24),
+];
 
 /// A two-ray unit: two rigid rays a distance D apart with an elastic membrane, in a fluid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TwoRayUnit {
     membrane: MembraneParams,
     fluid: FluidParams,
-    rule_along_fin: GaussLegendre,
-    rule_along_ray: GaussLegendre,
+    /// `(1 − cos q12 upper limit, rule along the fin, rule along the ray)`, by growing separation.
+    rules: Vec<(f64, GaussLegendre, GaussLegendre)>,
 }
 
 /// The scalar the generic model is written in: `f64`, or a dual number over `f64`.
@@ -127,15 +138,20 @@ impl TwoRayUnit {
     ) -> Result<Self, ModelError> {
         membrane.validate("membrane")?;
         fluid.validate()?;
-        if quadrature.points_per_piece == 0 || quadrature.points_along_ray == 0 {
+        if quadrature.points_per_piece == Some(0) || quadrature.points_along_ray == Some(0) {
             return Err(ModelError::invalid("quadrature", "needs at least one point per rule"));
         }
-        Ok(Self {
-            membrane,
-            fluid,
-            rule_along_fin: GaussLegendre::new(quadrature.points_per_piece),
-            rule_along_ray: GaussLegendre::new(quadrature.points_along_ray),
-        })
+        let rules = SCHEDULE
+            .iter()
+            .map(|&(limit, along_fin, along_ray)| {
+                (
+                    limit,
+                    GaussLegendre::new(quadrature.points_per_piece.unwrap_or(along_fin)),
+                    GaussLegendre::new(quadrature.points_along_ray.unwrap_or(along_ray)),
+                )
+            })
+            .collect();
+        Ok(Self { membrane, fluid, rules })
     }
 
     /// The unit's membrane parameters.
@@ -204,6 +220,13 @@ impl TwoRayUnit {
         let p1 = cos_sep * rate_sum - qd1 * 2.0;
         let p2 = one_minus_cos * rate_sum;
 
+        let one_minus_cos_value = one_minus_cos.re();
+        let (_, rule_along_fin, rule_along_ray) = self
+            .rules
+            .iter()
+            .find(|(limit, _, _)| one_minus_cos_value <= *limit)
+            .unwrap_or(&self.rules[self.rules.len() - 1]);
+
         let mut breaks = [0.0, 1.0, 1.0, 1.0];
         let piece_count = split_at_roots(p0.re(), p1.re(), p2.re(), &mut breaks);
 
@@ -223,7 +246,7 @@ impl TwoRayUnit {
                 if p < 0.0 { -1.0 } else { 1.0 }
             };
             let mut piece_sums = [zero; 5];
-            for (&node, &weight) in self.rule_along_fin.nodes.iter().zip(&self.rule_along_fin.weights) {
+            for (&node, &weight) in rule_along_fin.nodes.iter().zip(&rule_along_fin.weights) {
                 let w = mid + half * node;
                 let one_minus_w = 1.0 - w;
                 let poly = p0 + (p1 + p2 * w) * w;
@@ -238,7 +261,7 @@ impl TwoRayUnit {
                             (i2_max, i3_max)
                         }
                     }
-                    SurfaceElement::Paper => self.paper_h_integrals(a, b, one_minus_cos),
+                    SurfaceElement::Paper => self.paper_h_integrals(rule_along_ray, a, b, one_minus_cos),
                 };
                 let weighted = poly * poly * weight;
                 let weighted_i2 = weighted * i2;
@@ -267,7 +290,7 @@ impl TwoRayUnit {
 
     /// `∫ h² w_max/δ³ dh` and `∫ h³ w_max/δ³ dh` over the membrane, by Gauss–Legendre in h: the
     /// h-integrals of the paper's surface element `ds = w_max dh dw̄`.
-    fn paper_h_integrals<T: ModelScalar>(&self, a: T, b: T, one_minus_cos: T) -> (T, T) {
+    fn paper_h_integrals<T: ModelScalar>(&self, rule: &GaussLegendre, a: T, b: T, one_minus_cos: T) -> (T, T) {
         let h_min = self.membrane.h_min_m;
         let h_max = self.membrane.h_max_m;
         let spacing_sq = self.membrane.spacing_m * self.membrane.spacing_m;
@@ -275,7 +298,7 @@ impl TwoRayUnit {
         let mid = 0.5 * (h_max + h_min);
         let mut i2 = T::from(0.0);
         let mut i3 = T::from(0.0);
-        for (&node, &weight) in self.rule_along_ray.nodes.iter().zip(&self.rule_along_ray.weights) {
+        for (&node, &weight) in rule.nodes.iter().zip(&rule.weights) {
             let h = mid + half * node;
             let delta_sq = a + b * (h * h);
             let width = (one_minus_cos * (2.0 * h * h) + spacing_sq).sqrt();
@@ -503,7 +526,13 @@ mod tests {
             let (mut s2, mut s3) = (0.0, 0.0);
             for k in 0..=n {
                 let t = k as f64 * step;
-                let w = if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+                let w = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
                 s2 += w * t * t / (a + b * t * t);
                 s3 += w * t * t * t / (a + b * t * t);
             }

@@ -233,7 +233,8 @@ impl GaitLayout {
                         let dlag = i as f64 * DEG;
                         out.d_value[row + phase_index] = -out.slope[i] * dlag;
                         out.d_slope[row + phase_index] = -out.curvature[i] * dlag;
-                        out.d_curvature[row + phase_index] = -self.third_derivative(parameters, 0, phase_rad - lag) * dlag;
+                        out.d_curvature[row + phase_index] =
+                            -self.third_derivative(parameters, 0, phase_rad - lag) * dlag;
                     }
                 }
             }
@@ -387,7 +388,12 @@ impl Gait {
         if parameters.len() != layout.parameter_count() {
             return Err(gait_error(
                 "parameters",
-                format!("{} needs {} parameters (got {})", layout.family.name(), layout.parameter_count(), parameters.len()),
+                format!(
+                    "{} needs {} parameters (got {})",
+                    layout.family.name(),
+                    layout.parameter_count(),
+                    parameters.len()
+                ),
             ));
         }
         if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
@@ -402,7 +408,12 @@ impl Gait {
     }
 
     /// A traveling sine wave (eq. 1) on `ray_count` rays.
-    pub fn traveling_sine(ray_count: usize, amplitude_deg: f64, phase_deg: f64, frequency_hz: f64) -> Result<Self, GaitError> {
+    pub fn traveling_sine(
+        ray_count: usize,
+        amplitude_deg: f64,
+        phase_deg: f64,
+        frequency_hz: f64,
+    ) -> Result<Self, GaitError> {
         let layout = GaitLayout {
             family: GaitFamily::TravelingSine,
             ray_count,
@@ -464,8 +475,7 @@ impl Gait {
             Some(inner) if value.get("family").is_none() => inner.clone(),
             _ => value,
         };
-        let document: GaitDocument =
-            serde_json::from_value(value).map_err(|e| gait_error("<gait>", e.to_string()))?;
+        let document: GaitDocument = serde_json::from_value(value).map_err(|e| gait_error("<gait>", e.to_string()))?;
         Self::from_document(&document)
     }
 

@@ -32,6 +32,7 @@
 //! ```
 
 pub mod gait;
+pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
 
@@ -238,8 +239,8 @@ impl Problem {
     /// Parses and validates problem text; `origin` names it in errors, `default_name` is used
     /// when the file has no `name`.
     pub fn from_toml_str(text: &str, origin: &str, default_name: &str) -> Result<Self, ProblemError> {
-        let file: ProblemFile =
-            toml::from_str(text).map_err(|e| ProblemError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+        let file: ProblemFile = toml::from_str(text)
+            .map_err(|e| ProblemError::Parse { origin: origin.to_string(), message: e.to_string() })?;
         file.into_problem(origin, default_name)
     }
 
@@ -336,7 +337,10 @@ impl ProblemFile {
             }
             (None, Some(list)) => {
                 if list.len() != n {
-                    return Err(invalid("rays", format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len())));
+                    return Err(invalid(
+                        "rays",
+                        format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len()),
+                    ));
                 }
                 list.iter().map(ray_params).collect()
             }
@@ -414,11 +418,7 @@ impl ProblemFile {
     }
 }
 
-fn check_finite(
-    invalid: &impl Fn(&str, String) -> ProblemError,
-    key: &str,
-    value: f64,
-) -> Result<(), ProblemError> {
+fn check_finite(invalid: &impl Fn(&str, String) -> ProblemError, key: &str, value: f64) -> Result<(), ProblemError> {
     if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {value})"))) }
 }
 

@@ -21,6 +21,7 @@
 //! always use the true sign ([`Friction::True`]).
 
 use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
+use crate::nlp::{FineCheck, NlpProblem, NlpValues};
 use faer::Mat;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
 use rayon::prelude::*;
@@ -666,5 +667,78 @@ impl OptimizationProblem {
             force_n: out.force_n,
             torque_nm: out.torque_nm.clone(),
         })
+    }
+}
+
+/// Samples per period of the fine check of a returned point: this many times the problem's.
+pub const FINE_CHECK_FACTOR: usize = 4;
+
+impl OptimizationProblem {
+    /// A copy whose per-sample limits (torque, speed, angle, separation) are multiplied by
+    /// `factor` (< 1 tightens), for re-solving until a continuous-time check passes.
+    pub fn with_scaled_limits(&self, factor: f64) -> Self {
+        let mut out = self.clone();
+        let l = &mut out.limits;
+        if let Some(torque) = &mut l.torque_nm {
+            for t in torque.iter_mut() {
+                *t *= factor;
+            }
+        }
+        l.speed_rad_s = l.speed_rad_s.map(|v| v * factor);
+        l.angle_rad = l.angle_rad.map(|v| v * factor);
+        l.separation_rad = l.separation_rad.map(|v| v * factor);
+        out
+    }
+
+    fn nlp_values(evaluation: Evaluation) -> NlpValues {
+        NlpValues {
+            objective: evaluation.objective,
+            constraints: evaluation.constraints,
+            gradient: evaluation.objective_gradient,
+            jacobian: evaluation.jacobian,
+        }
+    }
+}
+
+impl NlpProblem for OptimizationProblem {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn variable_names(&self) -> &[String] {
+        &self.variable_names
+    }
+    fn lower_bounds(&self) -> &[f64] {
+        &self.lower
+    }
+    fn upper_bounds(&self) -> &[f64] {
+        &self.upper
+    }
+    fn start_point(&self) -> &[f64] {
+        &self.start
+    }
+    fn constraint_count(&self) -> usize {
+        OptimizationProblem::constraint_count(self, self.samples_per_period)
+    }
+    fn values(&self, x: &[f64]) -> NlpValues {
+        Self::nlp_values(self.evaluate(x, &EvaluationRequest::values()))
+    }
+    fn derivatives(&self, x: &[f64]) -> NlpValues {
+        Self::nlp_values(self.evaluate(x, &EvaluationRequest::derivatives()))
+    }
+    fn fine_check(&self, x: &[f64]) -> FineCheck {
+        let samples = FINE_CHECK_FACTOR * self.samples_per_period;
+        let request = EvaluationRequest { samples_per_period: Some(samples), ..EvaluationRequest::values() };
+        let evaluation = self.evaluate(x, &request);
+        let info = self.constraint_info(samples);
+        let worst = evaluation.worst_constraint().map(|(row, _)| info[row]);
+        let period = 1.0 / self.frequency_hz(x);
+        FineCheck {
+            samples_per_period: Some(samples),
+            objective: evaluation.objective,
+            violation: evaluation.violation(),
+            worst_constraint: worst.map(|w| w.kind.name().to_string()),
+            worst_ray: worst.and_then(|w| w.ray.map(|r| r + 1)),
+            worst_time_s: worst.and_then(|w| w.sample.map(|j| j as f64 * period / samples as f64)),
+        }
     }
 }

@@ -197,7 +197,10 @@ pub fn build_optimization(
             return Err(invalid("optimize.harmonics", format!("required by the {} family", section.family.name())));
         }
         (GaitFamily::TravelingSine | GaitFamily::PerRaySine, Some(_)) => {
-            return Err(invalid("optimize.harmonics", format!("the {} family has no harmonics", section.family.name())));
+            return Err(invalid(
+                "optimize.harmonics",
+                format!("the {} family has no harmonics", section.family.name()),
+            ));
         }
         (_, Some(k)) => k,
         (_, None) => 1,
@@ -211,7 +214,10 @@ pub fn build_optimization(
         }
         FrequencySpec::Free { lower, upper, start } => {
             if !(lower.is_finite() && lower > 0.0) {
-                return Err(invalid("optimize.frequency_hz.lower", format!("must be a finite number > 0 (got {lower})")));
+                return Err(invalid(
+                    "optimize.frequency_hz.lower",
+                    format!("must be a finite number > 0 (got {lower})"),
+                ));
             }
             if !upper.is_finite() || upper < lower {
                 return Err(invalid("optimize.frequency_hz.upper", format!("must be ≥ lower = {lower} (got {upper})")));
@@ -240,7 +246,10 @@ pub fn build_optimization(
     }
     let smoothing = section.coulomb_smoothing_rad_s.unwrap_or(DEFAULT_COULOMB_SMOOTHING_RAD_S);
     if !(smoothing.is_finite() && smoothing > 0.0) {
-        return Err(invalid("optimize.coulomb_smoothing_rad_s", format!("must be a finite number > 0 (got {smoothing})")));
+        return Err(invalid(
+            "optimize.coulomb_smoothing_rad_s",
+            format!("must be a finite number > 0 (got {smoothing})"),
+        ));
     }
 
     // Bounds: every shape variable needs one; the frequency's come from frequency_hz.
@@ -250,15 +259,20 @@ pub fn build_optimization(
         if !names[..shape_count].iter().any(|v| match_rank(key, v).is_some()) {
             return Err(invalid(
                 &format!("optimize.bounds.{key}"),
-                format!("matches no variable of the {} family (variables: {})", section.family.name(), names.join(", ")),
+                format!(
+                    "matches no variable of the {} family (variables: {})",
+                    section.family.name(),
+                    names.join(", ")
+                ),
             ));
         }
     }
     let mut lower = Vec::with_capacity(names.len());
     let mut upper = Vec::with_capacity(names.len());
     for name in &names[..shape_count] {
-        let [lo, hi] = *lookup(&section.bounds, name)
-            .ok_or_else(|| invalid(&format!("optimize.bounds.{name}"), "missing: every variable needs bounds".into()))?;
+        let [lo, hi] = *lookup(&section.bounds, name).ok_or_else(|| {
+            invalid(&format!("optimize.bounds.{name}"), "missing: every variable needs bounds".into())
+        })?;
         if !lo.is_finite() || !hi.is_finite() {
             return Err(invalid(&format!("optimize.bounds.{name}"), format!("must be finite (got [{lo}, {hi}])")));
         }
@@ -392,5 +406,4 @@ pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> R
         mean_thrust_min_n: positive_limit(origin, "limits.mean_thrust_min_n", limits.mean_thrust_min_n)?,
         mean_power_max_w: positive_limit(origin, "limits.mean_power_max_w", limits.mean_power_max_w)?,
     })
-
 }

@@ -37,11 +37,23 @@ fn check_gradients(problem: &OptimizationProblem, x: &[f64]) {
         let (a, b) = (problem.evaluate(&up, &values), problem.evaluate(&down, &values));
         let fd = (a.objective - b.objective) / (2.0 * h);
         let tol = 1e-6 * (1.0 + gradient[p].abs()) + 1e-7 * gradient.iter().map(|g| g.abs()).fold(0.0, f64::max);
-        assert!((fd - gradient[p]).abs() < tol, "{}: objective d/d{}: {} vs fd {}", problem.name, problem.variable_names[p], gradient[p], fd);
+        assert!(
+            (fd - gradient[p]).abs() < tol,
+            "{}: objective d/d{}: {} vs fd {}",
+            problem.name,
+            problem.variable_names[p],
+            gradient[p],
+            fd
+        );
         for r in 0..a.constraints.len() {
             let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
             let g = jacobian[(r, p)];
-            assert!((fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(), "{}: row {r} d/d{}: {g} vs fd {fd}", problem.name, problem.variable_names[p]);
+            assert!(
+                (fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(),
+                "{}: row {r} d/d{}: {g} vs fd {fd}",
+                problem.name,
+                problem.variable_names[p]
+            );
         }
     }
 }
@@ -84,7 +96,8 @@ fn eight_ray_fourier_gradients_match_central_differences() {
 fn parallel_evaluation_is_identical() {
     let problem = load("eight_ray_fourier.toml");
     let serial = problem.evaluate(&problem.start, &EvaluationRequest::derivatives());
-    let parallel = problem.evaluate(&problem.start, &EvaluationRequest { parallel: true, ..EvaluationRequest::derivatives() });
+    let parallel =
+        problem.evaluate(&problem.start, &EvaluationRequest { parallel: true, ..EvaluationRequest::derivatives() });
     assert_eq!(serial.objective, parallel.objective);
     assert_eq!(serial.constraints, parallel.constraints);
     assert_eq!(serial.objective_gradient, parallel.objective_gradient);
@@ -97,7 +110,8 @@ fn smoothing_changes_only_friction() {
     let problem = load("two_ray_torque_limited.toml");
     let x = [40.0, 40.0];
     let true_sign = problem.evaluate(&x, &EvaluationRequest::values());
-    let smoothed = problem.evaluate(&x, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });
+    let smoothed =
+        problem.evaluate(&x, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });
     assert_eq!(true_sign.mean_thrust_n, smoothed.mean_thrust_n);
     let kc = problem.fin.rays()[0].coulomb_friction_nm;
     for (a, b) in true_sign.peak_torque_nm.iter().zip(&smoothed.peak_torque_nm) {

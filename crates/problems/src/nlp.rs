@@ -1,0 +1,80 @@
+//! The interface solvers use: a bounded, constrained maximization problem with exact
+//! derivatives, independent of fins (so solvers can be tested on analytic problems too).
+//!
+//! Maximize `f(x)` subject to `c(x) ≤ 0` (every row) and `lower ≤ x ≤ upper`.
+
+use faer::Mat;
+
+/// Values (and optionally derivatives) at one point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NlpValues {
+    /// The objective f(x), to maximize.
+    pub objective: f64,
+    /// Constraint rows c(x), feasible when ≤ 0.
+    pub constraints: Vec<f64>,
+    /// ∇f(x), with derivatives.
+    pub gradient: Option<Vec<f64>>,
+    /// ∂c/∂x (rows: constraints, columns: variables), with derivatives.
+    pub jacobian: Option<Mat<f64>>,
+}
+
+impl NlpValues {
+    /// Largest violation `max(0, max_r c_r)` (0 without constraints).
+    pub fn violation(&self) -> f64 {
+        self.constraints.iter().fold(0.0f64, |worst, c| worst.max(*c))
+    }
+}
+
+/// A point checked on a finer grid or with the exact (non-smoothed) model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FineCheck {
+    /// Samples per period of the check, for sampled problems.
+    pub samples_per_period: Option<usize>,
+    /// The objective there.
+    pub objective: f64,
+    /// The largest violation there.
+    pub violation: f64,
+    /// The worst constraint's kind (`torque`, ...), if any.
+    pub worst_constraint: Option<String>,
+    /// The worst constraint's ray (1-based), if it concerns a ray.
+    pub worst_ray: Option<usize>,
+    /// The worst constraint's time within the period, s, if sampled.
+    pub worst_time_s: Option<f64>,
+}
+
+/// A constrained maximization problem as solvers see it.
+pub trait NlpProblem: Sync {
+    /// The problem's name.
+    fn name(&self) -> &str;
+    /// Names of the variables, with units.
+    fn variable_names(&self) -> &[String];
+    /// Lower bounds.
+    fn lower_bounds(&self) -> &[f64];
+    /// Upper bounds.
+    fn upper_bounds(&self) -> &[f64];
+    /// The problem's own starting point (inside the bounds).
+    fn start_point(&self) -> &[f64];
+    /// Number of constraint rows.
+    fn constraint_count(&self) -> usize;
+    /// Values with the exact model (for fins: the true Coulomb sign).
+    fn values(&self, x: &[f64]) -> NlpValues;
+    /// Values, gradient and Jacobian with the differentiable model (for fins: smoothed
+    /// Coulomb friction). Solvers that use derivatives must judge points by [`NlpProblem::values`].
+    fn derivatives(&self, x: &[f64]) -> NlpValues;
+    /// The check a returned point must pass (for fins: 4 × the samples, true sign).
+    fn fine_check(&self, x: &[f64]) -> FineCheck {
+        let values = self.values(x);
+        FineCheck {
+            samples_per_period: None,
+            objective: values.objective,
+            violation: values.violation(),
+            worst_constraint: None,
+            worst_ray: None,
+            worst_time_s: None,
+        }
+    }
+    /// Number of variables.
+    fn variable_count(&self) -> usize {
+        self.lower_bounds().len()
+    }
+}

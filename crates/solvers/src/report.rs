@@ -1,0 +1,106 @@
+//! What a solve returns: status, best point, counts, history and verification.
+
+use serde::Serialize;
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverStatus {
+    /// The convergence test passed (KKT residual, simplex size, swarm spread, or grid resolution)
+    /// at a feasible point.
+    Converged,
+    /// The iteration limit of the solver's settings was reached.
+    MaxIterations,
+    /// The evaluation budget ([`crate::RunSettings::max_evaluations`]) was spent.
+    MaxEvaluations,
+    /// The time budget ([`crate::RunSettings::max_time`]) was spent.
+    MaxTime,
+    /// No feasible point was found: the best point violates a constraint.
+    Infeasible,
+    /// The solver hit a numerical failure (NaN, a failed subproblem) it could not recover from.
+    NumericalError,
+}
+
+impl SolverStatus {
+    /// The status as printed (`converged`, `max-evaluations`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::MaxIterations => "max-iterations",
+            Self::MaxEvaluations => "max-evaluations",
+            Self::MaxTime => "max-time",
+            Self::Infeasible => "infeasible",
+            Self::NumericalError => "numerical-error",
+        }
+    }
+}
+
+/// Numbers of evaluations a solve made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct EvaluationCounts {
+    /// Evaluations of objective and constraints without derivatives.
+    pub values: usize,
+    /// Evaluations with the objective gradient and the constraint Jacobian.
+    pub gradients: usize,
+}
+
+/// One iteration of a solve, for convergence plots.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct HistoryEntry {
+    /// Iteration number, from 0.
+    pub iteration: usize,
+    /// Objective of the iterate (or the best point, for population solvers).
+    pub objective: f64,
+    /// Largest constraint violation of that point, `max(0, max c)`.
+    pub violation: f64,
+    /// Length of the step taken (∞-norm in variable units; 0 when not applicable).
+    pub step: f64,
+    /// Evaluations so far (values + gradients).
+    pub evaluations: usize,
+}
+
+/// The verification of a returned point at a finer sampling with the true Coulomb sign.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verification {
+    /// Samples per period of the check (4 × the problem's).
+    pub samples_per_period: usize,
+    /// The objective there.
+    pub objective: f64,
+    /// The mean thrust there, N.
+    pub mean_thrust_n: f64,
+    /// The largest constraint violation there (0 when feasible).
+    pub violation: f64,
+    /// Whether the point is feasible there (violation within the feasibility tolerance).
+    pub feasible: bool,
+    /// Which constraint is worst there (`torque`, `speed`, ...), if there are constraints.
+    pub worst_constraint: Option<String>,
+    /// Ray of the worst constraint (1-based), if it concerns a ray.
+    pub worst_ray: Option<usize>,
+    /// Time of the worst constraint within the period, s, if it is a sampled one.
+    pub worst_time_s: Option<f64>,
+}
+
+/// The result of a solve.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SolverReport {
+    /// The solver's name.
+    pub solver: String,
+    /// The problem's name.
+    pub problem: String,
+    /// How the solve ended.
+    pub status: SolverStatus,
+    /// The best point.
+    pub x: Vec<f64>,
+    /// Its objective at the problem's samples per period, true Coulomb sign.
+    pub objective: f64,
+    /// Its largest constraint violation there.
+    pub violation: f64,
+    /// Evaluations made.
+    pub counts: EvaluationCounts,
+    /// Wall time of the solve, s.
+    pub wall_time_s: f64,
+    /// Iteration history.
+    pub history: Vec<HistoryEntry>,
+    /// The fine-grid check of the point (set by [`crate::solve_and_verify`]).
+    pub verification: Option<Verification>,
+}
