@@ -1,12 +1,16 @@
 //! finopt-solvers: gait optimizers (argmin- and clarabel-based), rayon sweeps and the
 //! benchmark harness.
 //!
-//! Every solver implements [`Solver`]: it takes an [`OptimizationProblem`] (maximize an objective
-//! `f(x)` subject to `c(x) ≤ 0` and bounds `l ≤ x ≤ u`), a start point and [`RunSettings`], and
-//! returns a [`SolverReport`]. Solvers see the problem only through an [`Evaluator`], which counts
-//! evaluations and enforces the budget. Every returned point is then verified by
-//! [`verify`]: re-evaluated at 4 × the samples per period with the true Coulomb sign.
+//! Every solver implements [`Solver`]: it takes an [`NlpProblem`] (maximize an objective `f(x)`
+//! subject to `c(x) ≤ 0` and bounds `l ≤ x ≤ u`; a fin's [`OptimizationProblem`] is one), a start
+//! point and [`RunSettings`], and returns a [`SolverReport`]. Solvers see the problem only through
+//! an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point by the
+//! exact (true Coulomb sign) values. Every returned point is then verified by [`verify`]: for fins,
+//! re-evaluated at 4 × the samples per period with the true Coulomb sign.
+//!
+//! [`OptimizationProblem`]: finopt_problems::optimization::OptimizationProblem
 
+pub mod analytic;
 pub mod report;
 pub mod verify;
 
@@ -14,7 +18,7 @@ pub use finopt_problems as problems;
 pub use report::{EvaluationCounts, HistoryEntry, SolverReport, SolverStatus, Verification};
 pub use verify::{VERIFICATION_FACTOR, verify};
 
-use finopt_problems::optimization::{Evaluation, EvaluationRequest, Friction, OptimizationProblem};
+use finopt_problems::nlp::{NlpProblem, NlpValues};
 use std::time::{Duration, Instant};
 
 /// Why a solver could not run at all (as opposed to a run that ends without success, which is a
@@ -108,17 +112,18 @@ pub trait Solver: Sync {
     /// verified (see [`solve_and_verify`]).
     fn solve(
         &self,
-        problem: &OptimizationProblem,
+        problem: &dyn NlpProblem,
         start: &[f64],
         settings: &RunSettings,
         observer: &mut dyn Observer,
     ) -> Result<SolverReport, SolverError>;
 }
 
-/// Runs a solver and verifies its point at 4 × the samples per period with the true sign.
+/// Validates the settings and the start, runs a solver and verifies its point (for fins at 4 ×
+/// the samples per period with the true sign).
 pub fn solve_and_verify(
     solver: &dyn Solver,
-    problem: &OptimizationProblem,
+    problem: &dyn NlpProblem,
     start: &[f64],
     settings: &RunSettings,
     observer: &mut dyn Observer,
@@ -130,6 +135,18 @@ pub fn solve_and_verify(
             reason: format!("needs {} values (got {})", problem.variable_count(), start.len()),
         });
     }
+    for (k, ((value, lower), upper)) in start.iter().zip(problem.lower_bounds()).zip(problem.upper_bounds()).enumerate()
+    {
+        if !(value.is_finite() && lower <= value && value <= upper) {
+            return Err(SolverError::InvalidSetting {
+                setting: "start".into(),
+                reason: format!(
+                    "{} = {value} is outside its bounds [{lower}, {upper}]",
+                    problem.variable_names().get(k).map_or("variable", |s| s.as_str())
+                ),
+            });
+        }
+    }
     let mut report = solver.solve(problem, start, settings, observer)?;
     report.verification = Some(verify(problem, &report.x, settings.feasibility_tolerance));
     Ok(report)
@@ -137,23 +154,35 @@ pub fn solve_and_verify(
 
 /// The problem as solvers see it: counted evaluations, the budget, and the best point so far.
 ///
-/// Objective values here are to be MAXIMIZED, as in the problem; `c ≤ 0` is feasible.
+/// Objective values here are to be MAXIMIZED, as in the problem; `c ≤ 0` is feasible. The best
+/// point is judged by exact values only ([`NlpProblem::values`]).
 pub struct Evaluator<'a> {
-    problem: &'a OptimizationProblem,
+    problem: &'a dyn NlpProblem,
     settings: &'a RunSettings,
     started: Instant,
     counts: EvaluationCounts,
-    best: Option<(Vec<f64>, f64, f64)>,
+    best: Option<BestPoint>,
+}
+
+/// The best point an [`Evaluator`] has seen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BestPoint {
+    /// The point.
+    pub x: Vec<f64>,
+    /// Its exact objective.
+    pub objective: f64,
+    /// Its exact largest violation.
+    pub violation: f64,
 }
 
 impl<'a> Evaluator<'a> {
     /// Starts the clock and the counters.
-    pub fn new(problem: &'a OptimizationProblem, settings: &'a RunSettings) -> Self {
+    pub fn new(problem: &'a dyn NlpProblem, settings: &'a RunSettings) -> Self {
         Self { problem, settings, started: Instant::now(), counts: EvaluationCounts::default(), best: None }
     }
 
     /// The problem.
-    pub fn problem(&self) -> &'a OptimizationProblem {
+    pub fn problem(&self) -> &'a dyn NlpProblem {
         self.problem
     }
 
@@ -162,58 +191,55 @@ impl<'a> Evaluator<'a> {
         self.settings
     }
 
-    /// Values at `x` (true Coulomb sign), counted as one evaluation.
-    pub fn values(&mut self, x: &[f64]) -> Evaluation {
+    /// Exact values at `x`, counted as one evaluation; updates the best point.
+    pub fn values(&mut self, x: &[f64]) -> NlpValues {
         self.counts.values += 1;
-        let evaluation = self.problem.evaluate(x, &EvaluationRequest::values());
-        self.record(x, &evaluation);
-        evaluation
+        let values = self.problem.values(x);
+        self.record(x, &values);
+        values
     }
 
-    /// Values and derivatives at `x` with the smoothed Coulomb friction, counted as one
-    /// gradient evaluation. The best point is tracked with the true-sign values, so a
-    /// true-sign evaluation is made as well (and counted).
-    pub fn derivatives(&mut self, x: &[f64]) -> Evaluation {
+    /// Values and derivatives of the differentiable model at `x`, counted as one gradient
+    /// evaluation. They do not update the best point (call [`Evaluator::values`] for that, or
+    /// [`Evaluator::consider`] with exact values).
+    pub fn derivatives(&mut self, x: &[f64]) -> NlpValues {
         self.counts.gradients += 1;
-        let evaluation = self.problem.evaluate(x, &EvaluationRequest::derivatives());
-        self.record_with_friction(x, &evaluation, Friction::Smoothed);
-        evaluation
+        self.problem.derivatives(x)
     }
 
-    fn record_with_friction(&mut self, x: &[f64], evaluation: &Evaluation, friction: Friction) {
-        match friction {
-            Friction::True => self.record(x, evaluation),
-            Friction::Smoothed => {
-                // Smoothed friction changes torques by at most k_c: only the true-sign values
-                // may decide the best point.
-                let true_values = self.problem.evaluate(x, &EvaluationRequest::values());
-                self.counts.values += 1;
-                self.record(x, &true_values);
-            }
+    /// Offers exact values computed elsewhere (e.g. in parallel) for the best point, and counts
+    /// them as one evaluation.
+    pub fn consider(&mut self, x: &[f64], values: &NlpValues) {
+        self.counts.values += 1;
+        self.record(x, values);
+    }
+
+    /// Whether `a` (objective, violation) is better than `b` under the feasibility rules:
+    /// feasible beats infeasible; between feasible, higher objective; between infeasible, lower
+    /// violation.
+    pub fn is_better(&self, a: (f64, f64), b: (f64, f64)) -> bool {
+        let tolerance = self.settings.feasibility_tolerance;
+        let (a_feasible, b_feasible) = (a.1 <= tolerance, b.1 <= tolerance);
+        match (a_feasible, b_feasible) {
+            (true, false) => true,
+            (false, true) => false,
+            (true, true) => a.0 > b.0,
+            (false, false) => a.1 < b.1,
         }
     }
 
-    fn record(&mut self, x: &[f64], evaluation: &Evaluation) {
-        let violation = evaluation.violation();
-        let objective = evaluation.objective;
-        if !objective.is_finite() {
+    fn record(&mut self, x: &[f64], values: &NlpValues) {
+        let violation = values.violation();
+        let objective = values.objective;
+        if !objective.is_finite() || !violation.is_finite() {
             return;
         }
-        let tolerance = self.settings.feasibility_tolerance;
         let better = match &self.best {
             None => true,
-            Some((_, best_objective, best_violation)) => {
-                let (feasible, best_feasible) = (violation <= tolerance, *best_violation <= tolerance);
-                match (feasible, best_feasible) {
-                    (true, false) => true,
-                    (false, true) => false,
-                    (true, true) => objective > *best_objective,
-                    (false, false) => violation < *best_violation,
-                }
-            }
+            Some(best) => self.is_better((objective, violation), (best.objective, best.violation)),
         };
         if better {
-            self.best = Some((x.to_vec(), objective, violation));
+            self.best = Some(BestPoint { x: x.to_vec(), objective, violation });
         }
     }
 
@@ -238,25 +264,27 @@ impl<'a> Evaluator<'a> {
         }
     }
 
-    /// The best point so far: `(x, objective, violation)` (feasible first, then least violation).
-    pub fn best(&self) -> Option<&(Vec<f64>, f64, f64)> {
+    /// The best point so far.
+    pub fn best(&self) -> Option<&BestPoint> {
         self.best.as_ref()
     }
 
-    /// Builds the report from the best point, the status and the history.
+    /// Builds the report from the best point, the status and the history. A run that ends on
+    /// an infeasible best point is reported as [`SolverStatus::Infeasible`] whatever `status` says
+    /// (except a numerical error).
     pub fn report(&self, solver: &str, status: SolverStatus, history: Vec<HistoryEntry>) -> SolverReport {
         let (x, objective, violation) = match &self.best {
-            Some((x, objective, violation)) => (x.clone(), *objective, *violation),
-            None => (self.problem.start.clone(), f64::NAN, f64::INFINITY),
+            Some(best) => (best.x.clone(), best.objective, best.violation),
+            None => (self.problem.start_point().to_vec(), f64::NAN, f64::INFINITY),
         };
-        let status = if status == SolverStatus::Converged && violation > self.settings.feasibility_tolerance {
+        let status = if violation > self.settings.feasibility_tolerance && status != SolverStatus::NumericalError {
             SolverStatus::Infeasible
         } else {
             status
         };
         SolverReport {
             solver: solver.to_string(),
-            problem: self.problem.name.clone(),
+            problem: self.problem.name().to_string(),
             status,
             x,
             objective,
@@ -269,9 +297,9 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-/// Projects `x` onto the bounds.
-pub fn clamp_to_bounds(problem: &OptimizationProblem, x: &mut [f64]) {
-    for ((value, lower), upper) in x.iter_mut().zip(&problem.lower).zip(&problem.upper) {
+/// Projects `x` onto the problem's bounds.
+pub fn clamp_to_bounds(problem: &dyn NlpProblem, x: &mut [f64]) {
+    for ((value, lower), upper) in x.iter_mut().zip(problem.lower_bounds()).zip(problem.upper_bounds()) {
         *value = value.clamp(*lower, *upper);
     }
 }

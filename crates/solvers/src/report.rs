@@ -62,12 +62,10 @@ pub struct HistoryEntry {
 /// The verification of a returned point at a finer sampling with the true Coulomb sign.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verification {
-    /// Samples per period of the check (4 × the problem's).
-    pub samples_per_period: usize,
+    /// Samples per period of the check (4 × the problem's), for sampled problems.
+    pub samples_per_period: Option<usize>,
     /// The objective there.
     pub objective: f64,
-    /// The mean thrust there, N.
-    pub mean_thrust_n: f64,
     /// The largest constraint violation there (0 when feasible).
     pub violation: f64,
     /// Whether the point is feasible there (violation within the feasibility tolerance).
