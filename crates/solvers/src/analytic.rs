@@ -90,7 +90,7 @@ pub fn rosenbrock_on_disk() -> AnalyticProblem {
         lower: vec![-1.5, -1.5],
         upper: vec![1.5, 1.5],
         start: vec![-1.0, 1.0],
-        optimum: vec![0.907_233_960_511_089_1, 0.822_755_456_314_550_1],
+        optimum: vec![0.907_233_960_511_089_1, 0.822_755_456_314_55],
         optimum_value: -0.008_615_650_659_908_44,
         constraint_count: 1,
         function: |x| {
