@@ -12,6 +12,7 @@
 
 pub mod analytic;
 pub mod report;
+pub mod solver;
 pub mod verify;
 
 pub use finopt_problems as problems;

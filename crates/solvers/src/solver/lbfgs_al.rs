@@ -1,0 +1,28 @@
+//! L-BFGS inside an augmented Lagrangian (not implemented yet).
+
+use crate::{Observer, RunSettings, Solver, SolverError, SolverReport};
+use finopt_problems::nlp::NlpProblem;
+
+/// L-BFGS inside an augmented Lagrangian (not implemented yet).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LbfgsAugmentedLagrangian {}
+
+impl Solver for LbfgsAugmentedLagrangian {
+    fn name(&self) -> &'static str {
+        "lbfgs-al"
+    }
+
+    fn solve(
+        &self,
+        problem: &dyn NlpProblem,
+        _start: &[f64],
+        _settings: &RunSettings,
+        _observer: &mut dyn Observer,
+    ) -> Result<SolverReport, SolverError> {
+        Err(SolverError::Unsupported {
+            solver: self.name().into(),
+            problem: problem.name().into(),
+            reason: "not implemented yet".into(),
+        })
+    }
+}

@@ -1,0 +1,28 @@
+//! Particle swarm with feasibility rules (not implemented yet).
+
+use crate::{Observer, RunSettings, Solver, SolverError, SolverReport};
+use finopt_problems::nlp::NlpProblem;
+
+/// Particle swarm with feasibility rules (not implemented yet).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleSwarm {}
+
+impl Solver for ParticleSwarm {
+    fn name(&self) -> &'static str {
+        "pso"
+    }
+
+    fn solve(
+        &self,
+        problem: &dyn NlpProblem,
+        _start: &[f64],
+        _settings: &RunSettings,
+        _observer: &mut dyn Observer,
+    ) -> Result<SolverReport, SolverError> {
+        Err(SolverError::Unsupported {
+            solver: self.name().into(),
+            problem: problem.name().into(),
+            reason: "not implemented yet".into(),
+        })
+    }
+}
