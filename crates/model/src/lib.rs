@@ -5,7 +5,7 @@
 //! All quantities are SI, angles in radians.
 //!
 //! - [`kinematics`]: the traveling wave `q_i = A sin(2πft − (i−1)φ0)` (eqs. 1-3).
-//! - [`unit`]: the two-ray unit. Surface point `r(h, w̄) = [h(c1(1−w̄) + c2 w̄), h(s1(1−w̄) + s2 w̄),
+//! - [`unit`](mod@unit): the two-ray unit. Surface point `r(h, w̄) = [h(c1(1−w̄) + c2 w̄), h(s1(1−w̄) + s2 w̄),
 //!   q0 + D/2 − D w̄]` (eqs. 8-9); normal `N = r_h × r_w̄`, `δ = |N|` (eq. 10); normal velocity
 //!   `v_n = (D h/δ) P(w̄)`, `P = p0 + p1 w̄ + p2 w̄²` with `p0 = q̇1 − S q̇0/D`,
 //!   `p1 = C(q̇1 + q̇2) − 2q̇1`, `p2 = (1 − C)(q̇1 + q̇2)` (eq. 12); drag `f_n = −½ρC_n e_n v_n|v_n|`

@@ -65,7 +65,7 @@ pub struct UnitForces {
     pub membrane_torque_nm: [f64; 2],
 }
 
-/// First derivatives of [`UnitForces`]: each row is a gradient over [`column`]s.
+/// First derivatives of [`UnitForces`]: each row is a gradient over the [`column`](mod@column)s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UnitJacobian {
     /// ∂[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2].

@@ -990,7 +990,10 @@ fn study_settings(element: SurfaceElement) -> Vec<QuadratureSettings> {
     let mut out = Vec::new();
     for &points_along_ray in along_ray {
         for points_per_piece in [5, 6, 7, 8, 9, 10, 12, 16] {
-            out.push(QuadratureSettings { points_per_piece: Some(points_per_piece), points_along_ray: Some(points_along_ray) });
+            out.push(QuadratureSettings {
+                points_per_piece: Some(points_per_piece),
+                points_along_ray: Some(points_along_ray),
+            });
         }
     }
     out
@@ -1015,7 +1018,10 @@ fn quadrature_settings_study() {
             }
             println!(
                 "  {element:?} points_per_piece {:>2} points_along_ray {:>2}: {:.2e}  ({})",
-                settings.points_per_piece.unwrap_or(0), settings.points_along_ray.unwrap_or(0), worst.0, worst.1
+                settings.points_per_piece.unwrap_or(0),
+                settings.points_along_ray.unwrap_or(0),
+                worst.0,
+                worst.1
             );
         }
     }
@@ -1053,7 +1059,10 @@ fn quadrature_settings_study() {
         let along_ray: &[usize] = if element == SurfaceElement::Exact { &[16] } else { &[16, 24] };
         for &points_along_ray in along_ray {
             for points_per_piece in [6, 8, 10, 12, 16] {
-                let settings = QuadratureSettings { points_per_piece: Some(points_per_piece), points_along_ray: Some(points_along_ray) };
+                let settings = QuadratureSettings {
+                    points_per_piece: Some(points_per_piece),
+                    points_along_ray: Some(points_along_ray),
+                };
                 let mut worst_line = vec![0.0_f64; thetas.len()];
                 for row in &cases {
                     let mut line = format!(

@@ -49,12 +49,12 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {reason}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The operating system's reason.
-        source: std::io::Error,
+        /// The operating system's reason (kept in the message, not as a separate cause).
+        reason: std::io::Error,
     },
     /// The file is not valid TOML or does not match the schema (unknown or missing key, wrong type).
     #[error("{origin}: {message}")]
@@ -231,7 +231,7 @@ impl Problem {
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
         let path = path.as_ref();
         let text =
-            std::fs::read_to_string(path).map_err(|source| ProblemError::Io { path: path.to_path_buf(), source })?;
+            std::fs::read_to_string(path).map_err(|reason| ProblemError::Io { path: path.to_path_buf(), reason })?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem");
         Self::from_toml_str(&text, &path.display().to_string(), stem)
     }

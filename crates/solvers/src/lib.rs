@@ -5,12 +5,14 @@
 //! subject to `c(x) ≤ 0` and bounds `l ≤ x ≤ u`; a fin's [`OptimizationProblem`] is one), a start
 //! point and [`RunSettings`], and returns a [`SolverReport`]. Solvers see the problem only through
 //! an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point by the
-//! exact (true Coulomb sign) values. Every returned point is then verified by [`verify`]: for fins,
+//! exact (true Coulomb sign) values. Every returned point is then verified by [`verify()`]: for fins,
 //! re-evaluated at 4 × the samples per period with the true Coulomb sign.
 //!
 //! [`OptimizationProblem`]: finopt_problems::optimization::OptimizationProblem
 
 pub mod analytic;
+pub mod continuous;
+pub mod multistart;
 pub mod report;
 pub mod solver;
 pub mod verify;

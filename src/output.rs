@@ -1,0 +1,182 @@
+//! Atomic output files and CSV formatting.
+//!
+//! Each output is staged as a hidden temporary file in its target's directory (created before
+//! the computation, so a missing or read-only directory fails fast), filled, and renamed onto
+//! the target only once every output of the command has been written. On any error the
+//! temporary files are deleted, so a failed command leaves no output file, partial or whole.
+
+use anyhow::{Context, Result, bail};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use tempfile::NamedTempFile;
+
+/// An output file being written: a temporary file next to its final path.
+#[derive(Debug)]
+pub struct StagedFile {
+    flag: &'static str,
+    path: PathBuf,
+    temp: NamedTempFile,
+}
+
+impl StagedFile {
+    /// Reserves a temporary file for `path`, the value of option `flag` (named in errors).
+    pub fn create(flag: &'static str, path: &Path) -> Result<Self> {
+        if path.is_dir() {
+            bail!("{flag}: {} is a directory", path.display());
+        }
+        let dir = match path.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir,
+            _ => Path::new("."),
+        };
+        if !dir.is_dir() {
+            bail!("{flag}: directory {} does not exist", dir.display());
+        }
+        let stem = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let prefix = format!(".{stem}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // Like any new file: 0666 less the umask (tempfile's default 0600 would stick).
+            builder.permissions(std::fs::Permissions::from_mode(0o666));
+        }
+        let temp =
+            builder.tempfile_in(dir).with_context(|| format!("{flag}: cannot create a file in {}", dir.display()))?;
+        Ok(Self { flag, path: path.to_path_buf(), temp })
+    }
+
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// A buffered writer into the temporary file.
+    pub fn writer(&mut self) -> BufWriter<&mut std::fs::File> {
+        BufWriter::new(self.temp.as_file_mut())
+    }
+
+    /// Writes all of `bytes` to the temporary file.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
+        let flag = self.flag;
+        let path = self.path.display().to_string();
+        let mut writer = self.writer();
+        writer.write_all(bytes).and_then(|()| writer.flush()).with_context(|| format!("{flag}: cannot write {path}"))
+    }
+
+    fn error_context(&self) -> String {
+        format!("{}: cannot write {}", self.flag, self.path.display())
+    }
+}
+
+/// `path` with its directory resolved (the file itself need not exist yet).
+fn resolved(path: &Path) -> PathBuf {
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    match (dir.canonicalize(), path.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Checks that no two outputs of one command name the same file.
+pub fn check_distinct(files: &[&StagedFile]) -> Result<()> {
+    for (i, a) in files.iter().enumerate() {
+        for b in &files[..i] {
+            if resolved(&a.path) == resolved(&b.path) {
+                bail!("{} and {} name the same file {}", b.flag, a.flag, a.path.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Flushes every staged file to disk, then renames each onto its final path.
+pub fn commit(files: Vec<StagedFile>) -> Result<()> {
+    for file in &files {
+        file.temp.as_file().sync_all().with_context(|| file.error_context())?;
+    }
+    for file in files {
+        let context = file.error_context();
+        file.temp.persist(&file.path).map_err(|e| e.error).context(context)?;
+    }
+    Ok(())
+}
+
+/// A CSV writer of `f64` records into a staged file; numbers in their shortest exact form.
+pub struct CsvSink<W: Write> {
+    writer: csv::Writer<W>,
+}
+
+impl<W: Write> CsvSink<W> {
+    /// Starts a CSV with the given header.
+    pub fn new(inner: W, header: &[String]) -> Result<Self> {
+        let mut writer = csv::WriterBuilder::new().has_headers(false).from_writer(inner);
+        writer.write_record(header)?;
+        Ok(Self { writer })
+    }
+
+    /// Writes one record of numbers (shortest representation that reads back exactly).
+    pub fn row(&mut self, values: &[f64]) -> Result<()> {
+        self.writer.serialize(values)?;
+        Ok(())
+    }
+
+    /// Flushes the CSV writer and the writer beneath it.
+    pub fn finish(self) -> Result<()> {
+        let mut inner = self.writer.into_inner().map_err(|e| anyhow::anyhow!("{}", e.error()))?;
+        inner.flush()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn staged_files_appear_only_on_commit() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.csv");
+        let mut file = StagedFile::create("--out", &path).unwrap();
+        file.write_all(b"x\n").unwrap();
+        assert!(!path.exists());
+        commit(vec![file]).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "x\n");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary file left");
+
+        let other = dir.path().join("b.csv");
+        let file = StagedFile::create("--out", &other).unwrap();
+        drop(file);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "dropped file cleaned up");
+    }
+
+    #[test]
+    fn errors_name_the_flag() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = StagedFile::create("--plot", &dir.path().join("no/such/dir/p.svg")).unwrap_err();
+        assert!(format!("{err:#}").starts_with("--plot: directory ") && format!("{err:#}").ends_with("does not exist"));
+        let err = StagedFile::create("--out", dir.path()).unwrap_err();
+        assert!(format!("{err:#}").contains("is a directory"), "{err:#}");
+        let a = StagedFile::create("--out", &dir.path().join("x")).unwrap();
+        let b = StagedFile::create("--plot", &dir.path().join(".").join("x")).unwrap();
+        assert!(check_distinct(&[&a, &b]).unwrap_err().to_string().contains("same file"));
+    }
+
+    #[test]
+    fn csv_numbers_round_trip() {
+        let mut bytes = Vec::new();
+        let mut sink = CsvSink::new(&mut bytes, &["a".to_string(), "b".to_string()]).unwrap();
+        sink.row(&[0.1, 1.0 / 3.0]).unwrap();
+        sink.row(&[-2.5e-20, 12345.0]).unwrap();
+        sink.finish().unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "a,b");
+        assert_eq!(lines[1], "0.1,0.3333333333333333");
+        let values: Vec<f64> = lines[2].split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(values, vec![-2.5e-20, 12345.0]);
+    }
+}
