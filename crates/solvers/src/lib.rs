@@ -11,6 +11,7 @@
 //! [`OptimizationProblem`]: finopt_problems::optimization::OptimizationProblem
 
 pub mod analytic;
+pub mod bench;
 pub mod continuous;
 pub mod multistart;
 pub mod report;

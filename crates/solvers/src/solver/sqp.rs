@@ -1,11 +1,668 @@
-//! Sequential quadratic programming with clarabel QPs (not implemented yet).
+//! Sequential quadratic programming (Fletcher's Sℓ1QP) with clarabel QPs, a damped-BFGS
+//! Hessian and a box trust region.
+//!
+//! The solver minimizes `F(x) = −f(x)` subject to `c(x) ≤ 0` and `l ≤ x ≤ u`. It works in the
+//! scaled variables `y = x / s` with `s = u − l` (1 for an infinite range), so that the trust
+//! region `‖d‖∞ ≤ Δ` is a fraction of every variable's range whatever its unit (degrees, Hz).
+//!
+//! Each iteration at `x` solves the convex QP (in the scaled step `d`)
+//!
+//! ```text
+//! minimize    g·d + ½ dᵀB d + ν Σ_{r elastic} t_r
+//! subject to  c_r + J_r d ≤ t_r   (rows r with c_r > 0: elastic, t_r ≥ 0)
+//!             c_r + J_r d ≤ 0     (the other included rows)
+//!             max(−Δ, (l − x)/s) ≤ d ≤ min(Δ, (u − x)/s)
+//! ```
+//!
+//! with `g = s ⊙ ∇F`, `J = ∂c/∂x · diag(s)` (smoothed-friction derivatives, exact-value
+//! constants `c`), the damped BFGS approximation `B ≻ 0` of the Lagrangian's Hessian, and only the
+//! rows with `c_r > −active_set_threshold` (plus rows once found violated at a trial point). The
+//! elastic slacks keep the QP feasible (`d = 0` always is): far from feasibility it becomes the
+//! ℓ1 feasibility-restoration step. A step is judged by the exact ℓ1 merit
+//! `φ(x) = F(x) + ν Σ_r max(0, c_r(x))` over ALL rows at exact values: the ratio
+//! `ρ = (φ(x) − φ(x + s⊙d)) / (φ(x) − q(d))` of actual to predicted reduction accepts the step
+//! (`ρ ≥ acceptance_ratio`) and grows or shrinks `Δ`. A rejected step first gets a second-order
+//! correction (the QP again with constants `c(x + s⊙d) − J d`) against the Maratos effect.
+//!
+//! Rows far from their limits never bind: a row enters a QP only if `c_r > −active_set_threshold`
+//! and its linearization can reach 0 within the step box. Of those (up to several hundred for 48
+//! variables), each QP is solved by constraint generation: first with the rows active in the last
+//! QP and the nearest ones, then again with every left-out row that the step violates (rarely
+//! needed), which gives the same step as the QP with all of them, at a fraction of the cost.
+//!
+//! The penalty ν follows the "steering" rule of Byrd, Nocedal and Waltz: when the QP leaves
+//! linearized violation, ν grows ×10 until the step removes at least a tenth of the violation an
+//! ℓ1 feasibility LP could remove within the same trust region; then ν ≥ (1 + margin)·max λ so
+//! that the penalty is exact. When that LP can remove nothing while the point is infeasible, the
+//! point is a stationary point of the violation: the problem is (locally) infeasible.
+//!
+//! The run stops on the KKT test: `‖P(g + Jᵀλ)‖∞` (P projects out the bound multipliers) and
+//! `max_r |λ_r c_r|`, both relative to `max(1, ‖g‖∞)`, within [`RunSettings::tolerance`] at a point
+//! whose violation is within the smaller of the tolerance and [`RunSettings::feasibility_tolerance`],
+//! with λ the QP multipliers (clarabel's duals `z`: it minimizes `½xᵀPx + qᵀx` s.t. `Ax + s = b`,
+//! `s ∈ K`, so `Px + q + Aᵀz = 0`). It also stops when Δ falls below `min_trust_radius` or the model
+//! promises no decrease at machine precision; as infeasible when the violation is stationary (see
+//! above) or has not dropped by 1 % in `stall_iterations` iterations. Non-finite model values at a
+//! trial point (or a failed QP) shrink Δ to a quarter; `max_failures` in a row end the run with
+//! [`SolverStatus::NumericalError`]. The reported point is the [`Evaluator`]'s best by exact values.
 
-use crate::{Observer, RunSettings, Solver, SolverError, SolverReport};
-use finopt_problems::nlp::NlpProblem;
+use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use faer::Mat;
+use finopt_problems::nlp::{NlpProblem, NlpValues};
 
-/// Sequential quadratic programming with clarabel QPs (not implemented yet).
+/// Settings of [`Sqp`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SqpSettings {
+    /// Largest number of iterations (QP solves with their trial points). Default 200.
+    pub max_iterations: usize,
+    /// Initial trust radius Δ₀ as a fraction of every variable's range (`‖d‖∞ ≤ Δ` in variables
+    /// scaled by `u − l`). Default 0.1.
+    pub initial_trust_radius: f64,
+    /// Largest trust radius, as a fraction of the ranges. Default 1.0.
+    pub max_trust_radius: f64,
+    /// The run stops (converged at machine precision) when Δ falls below this, relative to the
+    /// ranges. Default 1e-12.
+    pub min_trust_radius: f64,
+    /// Initial ℓ1 penalty ν of the merit function and of the elastic slacks. Default 10.
+    pub initial_penalty: f64,
+    /// Largest penalty ν. Default 1e8.
+    pub max_penalty: f64,
+    /// After each QP, ν ≥ (1 + penalty_margin) · max λ_r (exact penalty). Default 0.5.
+    pub penalty_margin: f64,
+    /// Only constraint rows with `c_r > −active_set_threshold` enter the QP (constraints are scaled
+    /// by their limits, so 0.5 keeps the rows within 50 % of their limit); every row is still
+    /// checked at the trial point with exact values, and a row found violated there is kept in
+    /// the QP from then on. `f64::INFINITY` keeps all rows. Default 0.5.
+    pub active_set_threshold: f64,
+    /// Powell's damping of the BFGS update: `sᵀy ≥ bfgs_damping · sᵀBs` after damping, in (0, 1).
+    /// Default 0.2.
+    pub bfgs_damping: f64,
+    /// A step is accepted when the ratio ρ of actual to predicted merit reduction is at least this.
+    /// Default 1e-4.
+    pub acceptance_ratio: f64,
+    /// Below this ρ the trust radius shrinks to a quarter of the step. Default 0.25.
+    pub shrink_ratio: f64,
+    /// Above this ρ, with the step at the trust region's boundary, the radius doubles. Default 0.75.
+    pub expand_ratio: f64,
+    /// Try a second-order correction before rejecting a step. Default true.
+    pub second_order_correction: bool,
+    /// Consecutive failures (non-finite model values, failed QP) tolerated, each shrinking Δ, before
+    /// the run ends with [`SolverStatus::NumericalError`]. Default 10.
+    pub max_failures: usize,
+    /// An infeasible run stops (as infeasible) after this many consecutive iterations without
+    /// reducing the violation by 1 %. Default 30.
+    pub stall_iterations: usize,
+    /// Gap and feasibility tolerance of clarabel's QP solves. Default 1e-10.
+    pub qp_tolerance: f64,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            initial_trust_radius: 0.1,
+            max_trust_radius: 1.0,
+            min_trust_radius: 1e-12,
+            initial_penalty: 10.0,
+            max_penalty: 1e8,
+            penalty_margin: 0.5,
+            active_set_threshold: 0.5,
+            bfgs_damping: 0.2,
+            acceptance_ratio: 1e-4,
+            shrink_ratio: 0.25,
+            expand_ratio: 0.75,
+            second_order_correction: true,
+            max_failures: 10,
+            stall_iterations: 30,
+            qp_tolerance: 1e-10,
+        }
+    }
+}
+
+impl SqpSettings {
+    /// Checks the settings; the error names the setting.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        let invalid =
+            |setting: &str, reason: String| Err(SolverError::InvalidSetting { setting: setting.into(), reason });
+        let positive = |value: f64| value.is_finite() && value > 0.0;
+        if self.max_iterations == 0 {
+            return invalid("max_iterations", "must be ≥ 1".into());
+        }
+        if !positive(self.initial_trust_radius) {
+            return invalid(
+                "initial_trust_radius",
+                format!("must be a finite number > 0 (got {})", self.initial_trust_radius),
+            );
+        }
+        if !(positive(self.max_trust_radius) && self.max_trust_radius >= self.initial_trust_radius) {
+            return invalid(
+                "max_trust_radius",
+                format!("must be finite and ≥ initial_trust_radius (got {})", self.max_trust_radius),
+            );
+        }
+        if !(self.min_trust_radius.is_finite()
+            && self.min_trust_radius >= 0.0
+            && self.min_trust_radius < self.initial_trust_radius)
+        {
+            return invalid(
+                "min_trust_radius",
+                format!("must be ≥ 0 and < initial_trust_radius (got {})", self.min_trust_radius),
+            );
+        }
+        if !positive(self.initial_penalty) {
+            return invalid("initial_penalty", format!("must be a finite number > 0 (got {})", self.initial_penalty));
+        }
+        if !(positive(self.max_penalty) && self.max_penalty >= self.initial_penalty) {
+            return invalid("max_penalty", format!("must be finite and ≥ initial_penalty (got {})", self.max_penalty));
+        }
+        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 0.0) {
+            return invalid("penalty_margin", format!("must be a finite number ≥ 0 (got {})", self.penalty_margin));
+        }
+        if self.active_set_threshold.is_nan() || self.active_set_threshold <= 0.0 {
+            return invalid(
+                "active_set_threshold",
+                format!("must be > 0 (∞ keeps every row; got {})", self.active_set_threshold),
+            );
+        }
+        if !(self.bfgs_damping > 0.0 && self.bfgs_damping < 1.0) {
+            return invalid("bfgs_damping", format!("must be in (0, 1) (got {})", self.bfgs_damping));
+        }
+        if !(self.acceptance_ratio > 0.0 && self.acceptance_ratio < self.shrink_ratio) {
+            return invalid(
+                "acceptance_ratio",
+                format!("must be in (0, shrink_ratio) (got {})", self.acceptance_ratio),
+            );
+        }
+        if !(self.shrink_ratio < self.expand_ratio && self.expand_ratio < 1.0) {
+            return invalid(
+                "shrink_ratio",
+                format!(
+                    "needs acceptance_ratio < shrink_ratio < expand_ratio < 1 (got {} and {})",
+                    self.shrink_ratio, self.expand_ratio
+                ),
+            );
+        }
+        if self.stall_iterations == 0 {
+            return invalid("stall_iterations", "must be ≥ 1".into());
+        }
+        if !(positive(self.qp_tolerance) && self.qp_tolerance < 1e-2) {
+            return invalid("qp_tolerance", format!("must be in (0, 0.01) (got {})", self.qp_tolerance));
+        }
+        Ok(())
+    }
+}
+
+/// Sequential quadratic programming with clarabel QPs: Sℓ1QP with a box trust region scaled by
+/// the variable ranges, damped BFGS, elastic feasibility restoration and second-order corrections.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Sqp {}
+pub struct Sqp {
+    /// The settings.
+    pub settings: SqpSettings,
+}
+
+impl Sqp {
+    /// An SQP solver with these settings.
+    pub fn new(settings: SqpSettings) -> Self {
+        Self { settings }
+    }
+}
+
+/// An iterate: exact values and smoothed derivatives, in scaled variables.
+struct Iterate {
+    /// The point, in variable units.
+    x: Vec<f64>,
+    /// Exact objective f (maximized).
+    objective: f64,
+    /// Exact constraint rows.
+    constraints: Vec<f64>,
+    /// `s ⊙ ∇F = −s ⊙ ∇f` of the smoothed model.
+    gradient: Vec<f64>,
+    /// `∂c/∂x · diag(s)` of the smoothed model.
+    jacobian: Mat<f64>,
+}
+
+impl Iterate {
+    /// Sum of the exact violations `Σ_r max(0, c_r)`.
+    fn violation_sum(&self) -> f64 {
+        violation_sum(&self.constraints)
+    }
+}
+
+/// `Σ_r max(0, c_r)`.
+fn violation_sum(constraints: &[f64]) -> f64 {
+    constraints.iter().map(|c| c.max(0.0)).sum()
+}
+
+/// `max(0, max_r c_r)`.
+fn violation_max(constraints: &[f64]) -> f64 {
+    constraints.iter().fold(0.0f64, |worst, c| worst.max(*c))
+}
+
+/// Whether the values are all finite (with derivatives when `derivatives`).
+fn finite(values: &NlpValues, derivatives: bool) -> bool {
+    let base = values.objective.is_finite() && values.constraints.iter().all(|c| c.is_finite());
+    if !derivatives {
+        return base;
+    }
+    let gradient = values.gradient.as_ref().is_some_and(|g| g.iter().all(|v| v.is_finite()));
+    let jacobian =
+        values.jacobian.as_ref().is_some_and(|j| (0..j.nrows()).all(|r| (0..j.ncols()).all(|c| j[(r, c)].is_finite())));
+    base && gradient && jacobian
+}
+
+/// One QP (or, with `hessian: None` and `objective: false`, the ℓ1 feasibility LP).
+struct Subproblem<'a> {
+    /// B, row-major n × n; None for an LP.
+    hessian: Option<&'a [f64]>,
+    /// Whether `g·d` enters the objective.
+    objective: bool,
+    /// g.
+    gradient: &'a [f64],
+    /// J (all rows; only the candidates are used).
+    jacobian: &'a Mat<f64>,
+    /// The constant of each row (c, or for a correction c(x + d) − J d), all rows.
+    constants: &'a [f64],
+    /// The rows that may bind in the QP (the others are satisfied by every step in the box).
+    candidates: &'a [usize],
+    /// Lower bound of d (fixed variables have lower = upper = 0).
+    lower: &'a [f64],
+    /// Upper bound of d.
+    upper: &'a [f64],
+    /// Which variables are fixed (l = u).
+    fixed: &'a [bool],
+    /// ν.
+    penalty: f64,
+}
+
+/// A QP's solution.
+struct QpSolution {
+    /// The scaled step.
+    step: Vec<f64>,
+    /// The rows of the last QP solved (the others are satisfied at the step).
+    rows: Vec<usize>,
+    /// Multiplier of each of those rows.
+    multipliers: Vec<f64>,
+}
+
+/// Constraint generation starts with the rows whose linearization can reach 0 within this
+/// fraction of the expected step (with the rows active in the last QP): the rows that bind at the
+/// step are mostly among those, and the few others are added when the step violates them.
+const WORKING_SET_REACH: f64 = 0.1;
+
+/// Rounds of constraint generation before the QP is solved with every candidate row.
+const GENERATION_ROUNDS: usize = 8;
+
+impl Subproblem<'_> {
+    /// Marks the candidate rows whose linearization can reach 0 within `‖d‖∞ ≤ radius` (and the
+    /// step box).
+    fn reachable(&self, radius: f64) -> Vec<bool> {
+        let lower: Vec<f64> = self.lower.iter().map(|l| l.max(-radius)).collect();
+        let upper: Vec<f64> = self.upper.iter().map(|u| u.min(radius)).collect();
+        let mut mark = vec![false; self.constants.len()];
+        for r in
+            select_rows(self.constants, self.jacobian, |r| self.candidates.binary_search(&r).is_ok(), &lower, &upper)
+        {
+            mark[r] = true;
+        }
+        mark
+    }
+
+    /// Solves the QP by constraint generation: first with the `working` rows, then, while the step
+    /// violates the linearization of a left-out candidate row, again with those rows added.
+    /// Leaving rows out relaxes the QP, so a step that satisfies every left-out row solves the
+    /// whole QP. None when clarabel fails.
+    fn solve(&self, mut working: Vec<bool>, tolerance: f64) -> Option<QpSolution> {
+        for _ in 0..GENERATION_ROUNDS {
+            let rows: Vec<usize> = self.candidates.iter().copied().filter(|&r| working[r]).collect();
+            let qp = self.solve_rows(&rows, tolerance)?;
+            let mut missed = false;
+            for &r in self.candidates {
+                if !working[r] && self.constants[r] + row_dot(self.jacobian, r, &qp.step) > 1e-12 {
+                    working[r] = true;
+                    missed = true;
+                }
+            }
+            if !missed {
+                return Some(qp);
+            }
+        }
+        self.solve_rows(self.candidates, tolerance)
+    }
+
+    /// Solves the QP with only these rows, with clarabel; None when clarabel fails.
+    fn solve_rows(&self, rows: &[usize], tolerance: f64) -> Option<QpSolution> {
+        let n = self.gradient.len();
+        let elastic: Vec<usize> = (0..rows.len()).filter(|&k| self.constants[rows[k]] > 0.0).collect();
+        let e = elastic.len();
+        let free: Vec<usize> = (0..n).filter(|&j| !self.fixed[j]).collect();
+        let nf = n - free.len();
+        let m = rows.len();
+        // Row blocks: [fixed d_j = 0 (zero cone)] [constraint rows] [t ≥ 0] [d ≤ upper] [−d ≤ −lower].
+        let row_start = nf;
+        let slack_start = row_start + m;
+        let upper_start = slack_start + e;
+        let lower_start = upper_start + free.len();
+        let total_rows = lower_start + free.len();
+
+        let mut colptr = Vec::with_capacity(n + e + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        let mut fixed_index = 0;
+        let mut free_index = 0;
+        for j in 0..n {
+            if self.fixed[j] {
+                rowval.push(fixed_index);
+                nzval.push(1.0);
+                fixed_index += 1;
+            }
+            for (k, &r) in rows.iter().enumerate() {
+                let value = self.jacobian[(r, j)];
+                if value != 0.0 {
+                    rowval.push(row_start + k);
+                    nzval.push(value);
+                }
+            }
+            if !self.fixed[j] {
+                rowval.push(upper_start + free_index);
+                nzval.push(1.0);
+                rowval.push(lower_start + free_index);
+                nzval.push(-1.0);
+                free_index += 1;
+            }
+            colptr.push(rowval.len());
+        }
+        for (i, &k) in elastic.iter().enumerate() {
+            rowval.push(row_start + k);
+            nzval.push(-1.0);
+            rowval.push(slack_start + i);
+            nzval.push(-1.0);
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(total_rows, n + e, colptr, rowval, nzval);
+
+        let mut b = vec![0.0; total_rows];
+        for (k, &r) in rows.iter().enumerate() {
+            b[row_start + k] = -self.constants[r];
+        }
+        for (i, &j) in free.iter().enumerate() {
+            b[upper_start + i] = self.upper[j];
+            b[lower_start + i] = -self.lower[j];
+        }
+
+        // P: the upper triangle of B (zero columns for the slacks).
+        let mut p_colptr = Vec::with_capacity(n + e + 1);
+        let mut p_rowval = Vec::new();
+        let mut p_nzval = Vec::new();
+        p_colptr.push(0);
+        for j in 0..n {
+            if let Some(hessian) = self.hessian {
+                for i in 0..=j {
+                    p_rowval.push(i);
+                    p_nzval.push(hessian[i * n + j]);
+                }
+            }
+            p_colptr.push(p_rowval.len());
+        }
+        for _ in 0..e {
+            p_colptr.push(p_rowval.len());
+        }
+        let p = CscMatrix::new(n + e, n + e, p_colptr, p_rowval, p_nzval);
+
+        let mut q = vec![0.0; n + e];
+        if self.objective {
+            q[..n].copy_from_slice(self.gradient);
+        }
+        for value in &mut q[n..] {
+            *value = self.penalty;
+        }
+
+        let mut cones = Vec::with_capacity(2);
+        if nf > 0 {
+            cones.push(SupportedConeT::ZeroConeT(nf));
+        }
+        if total_rows > nf {
+            cones.push(SupportedConeT::NonnegativeConeT(total_rows - nf));
+        }
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: tolerance,
+            tol_gap_rel: tolerance,
+            tol_feas: tolerance,
+            presolve_enable: false,
+            max_threads: 1,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+        solver.solve();
+        use clarabel::solver::SolverStatus as Qp;
+        if !matches!(solver.solution.status, Qp::Solved | Qp::AlmostSolved) {
+            return None;
+        }
+        let solution = &solver.solution;
+        let mut step = solution.x[..n].to_vec();
+        // Interior-point solutions sit within the tolerance of the box: clip them into it.
+        for j in 0..n {
+            step[j] = if self.fixed[j] { 0.0 } else { step[j].clamp(self.lower[j], self.upper[j]) };
+        }
+        if step.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let multipliers = solution.z[row_start..row_start + m].iter().map(|z| z.max(0.0)).collect();
+        Some(QpSolution { step, rows: rows.to_vec(), multipliers })
+    }
+
+    /// The model's linearized violation `Σ_r max(0, constant_r + J_r d)` over the rows.
+    fn linear_violation(&self, step: &[f64]) -> f64 {
+        self.candidates.iter().map(|&r| (self.constants[r] + row_dot(self.jacobian, r, step)).max(0.0)).sum()
+    }
+
+    /// `g·d + ½ dᵀBd`.
+    fn quadratic(&self, step: &[f64]) -> f64 {
+        let n = step.len();
+        let hessian = self.hessian.unwrap_or(&[]);
+        let mut value = dot(self.gradient, step);
+        if !hessian.is_empty() {
+            for i in 0..n {
+                for j in 0..n {
+                    value += 0.5 * step[i] * hessian[i * n + j] * step[j];
+                }
+            }
+        }
+        value
+    }
+}
+
+/// The QP's rows: the `candidate` rows (near active, or once violated) whose linearization
+/// `constant_r + J_r d` can reach 0 within the step box `lower ≤ d ≤ upper`. The others can never
+/// bind in the QP, so leaving them out changes nothing but the QP's size.
+fn select_rows(
+    constants: &[f64],
+    jacobian: &Mat<f64>,
+    candidate: impl Fn(usize) -> bool,
+    lower: &[f64],
+    upper: &[f64],
+) -> Vec<usize> {
+    (0..constants.len())
+        .filter(|&r| {
+            if !candidate(r) {
+                return false;
+            }
+            let reach: f64 =
+                (0..lower.len()).map(|j| (jacobian[(r, j)] * upper[j]).max(jacobian[(r, j)] * lower[j])).sum();
+            constants[r] + reach > 0.0
+        })
+        .collect()
+}
+
+/// `a · b`.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `J_r · d`.
+fn row_dot(jacobian: &Mat<f64>, r: usize, step: &[f64]) -> f64 {
+    (0..step.len()).map(|j| jacobian[(r, j)] * step[j]).sum()
+}
+
+/// `∞`-norm.
+fn norm_inf(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// `g + Jᵀλ` over the given rows: the scaled gradient of the Lagrangian of the minimization.
+fn lagrangian_gradient(iterate: &Iterate, rows: &[usize], multipliers: &[f64]) -> Vec<f64> {
+    let mut out = iterate.gradient.clone();
+    for (&r, &lambda) in rows.iter().zip(multipliers) {
+        if lambda != 0.0 {
+            for (j, value) in out.iter_mut().enumerate() {
+                *value += lambda * iterate.jacobian[(r, j)];
+            }
+        }
+    }
+    out
+}
+
+/// Where the problem's scaling and bounds live during a solve.
+struct Scaling {
+    /// `s_j`: the range `u − l`, or 1 when infinite or zero.
+    scale: Vec<f64>,
+    /// Lower bounds.
+    lower: Vec<f64>,
+    /// Upper bounds.
+    upper: Vec<f64>,
+    /// `l_j = u_j`.
+    fixed: Vec<bool>,
+}
+
+impl Scaling {
+    fn new(problem: &dyn NlpProblem) -> Self {
+        let lower = problem.lower_bounds().to_vec();
+        let upper = problem.upper_bounds().to_vec();
+        let scale = lower
+            .iter()
+            .zip(&upper)
+            .map(|(l, u)| {
+                let range = u - l;
+                if range.is_finite() && range > 0.0 { range } else { 1.0 }
+            })
+            .collect();
+        let fixed = lower.iter().zip(&upper).map(|(l, u)| l == u).collect();
+        Self { scale, lower, upper, fixed }
+    }
+
+    /// `x + s ⊙ d`, clamped to the bounds.
+    fn moved(&self, x: &[f64], step: &[f64]) -> Vec<f64> {
+        (0..x.len()).map(|j| (x[j] + self.scale[j] * step[j]).clamp(self.lower[j], self.upper[j])).collect()
+    }
+
+    /// The box of the scaled step at `x`: bounds ∩ trust region.
+    fn step_box(&self, x: &[f64], radius: f64) -> (Vec<f64>, Vec<f64>) {
+        let n = x.len();
+        let mut lo = vec![0.0; n];
+        let mut hi = vec![0.0; n];
+        for j in 0..n {
+            if self.fixed[j] {
+                continue;
+            }
+            lo[j] = ((self.lower[j] - x[j]) / self.scale[j]).max(-radius).min(0.0);
+            hi[j] = ((self.upper[j] - x[j]) / self.scale[j]).min(radius).max(0.0);
+        }
+        (lo, hi)
+    }
+
+    /// The iterate from exact values and derivatives at `x`.
+    fn iterate(&self, x: Vec<f64>, exact: NlpValues, smooth: NlpValues) -> Iterate {
+        let n = x.len();
+        let gradient: Vec<f64> =
+            smooth.gradient.unwrap_or_default().iter().zip(&self.scale).map(|(g, s)| -g * s).collect();
+        let raw = smooth.jacobian.unwrap_or_else(|| Mat::zeros(exact.constraints.len(), n));
+        let jacobian = Mat::from_fn(raw.nrows(), n, |r, j| raw[(r, j)] * self.scale[j]);
+        Iterate { x, objective: exact.objective, constraints: exact.constraints, gradient, jacobian }
+    }
+
+    /// KKT residuals at the iterate with these multipliers: (stationarity, complementarity),
+    /// relative to `max(1, ‖g‖∞)`.
+    fn kkt(&self, iterate: &Iterate, rows: &[usize], multipliers: &[f64]) -> (f64, f64) {
+        let residual = lagrangian_gradient(iterate, rows, multipliers);
+        let mut stationarity = 0.0f64;
+        for (j, r) in residual.iter().enumerate() {
+            let at_lower = iterate.x[j] - self.lower[j] <= 1e-12 * self.scale[j];
+            let at_upper = self.upper[j] - iterate.x[j] <= 1e-12 * self.scale[j];
+            // Minimizing: at a lower bound a positive ∂L is balanced by the bound's multiplier.
+            let violation = if self.fixed[j] || (at_lower && at_upper) {
+                0.0
+            } else if at_lower {
+                (-r).max(0.0)
+            } else if at_upper {
+                r.max(0.0)
+            } else {
+                r.abs()
+            };
+            stationarity = stationarity.max(violation);
+        }
+        let complementarity =
+            rows.iter().zip(multipliers).fold(0.0f64, |m, (&r, &l)| m.max((l * iterate.constraints[r]).abs()));
+        let scale = norm_inf(&iterate.gradient).max(1.0);
+        (stationarity / scale, complementarity / scale)
+    }
+}
+
+/// The damped BFGS update of `b` (row-major n × n) with the step `s` and gradient change `y`
+/// (Powell: when `sᵀy < θ_min sᵀBs`, `y ← θ y + (1 − θ) Bs` with `θ = (1 − θ_min) sᵀBs / (sᵀBs − sᵀy)`,
+/// so that `sᵀy = θ_min sᵀBs > 0` and B stays positive definite).
+fn damped_bfgs(b: &mut [f64], s: &[f64], y: &[f64], damping: f64, first: bool) {
+    let n = s.len();
+    let ss = dot(s, s);
+    if ss.is_nan() || ss <= 0.0 {
+        return;
+    }
+    if first {
+        // Shanno–Phua scaling of the initial B = I to the curvature seen along the first step.
+        let sy = dot(s, y);
+        let yy = dot(y, y);
+        if sy > 0.0 && yy > 0.0 {
+            let gamma = yy / sy;
+            for i in 0..n {
+                for j in 0..n {
+                    b[i * n + j] = if i == j { gamma } else { 0.0 };
+                }
+            }
+        }
+    }
+    let bs: Vec<f64> = (0..n).map(|i| (0..n).map(|j| b[i * n + j] * s[j]).sum()).collect();
+    let sbs = dot(s, &bs);
+    if !(sbs > 0.0 && sbs.is_finite()) {
+        return;
+    }
+    let sy = dot(s, y);
+    let theta = if sy >= damping * sbs { 1.0 } else { (1.0 - damping) * sbs / (sbs - sy) };
+    let r: Vec<f64> = (0..n).map(|i| theta * y[i] + (1.0 - theta) * bs[i]).collect();
+    let sr = dot(s, &r);
+    if !(sr > 0.0 && sr.is_finite()) {
+        return;
+    }
+    // B ← B − (Bs)(Bs)ᵀ/(sᵀBs) + r rᵀ/(sᵀr).
+    let mut updated = b.to_vec();
+    for i in 0..n {
+        for j in 0..n {
+            updated[i * n + j] += -bs[i] * bs[j] / sbs + r[i] * r[j] / sr;
+        }
+    }
+    if updated.iter().all(|v| v.is_finite()) {
+        b.copy_from_slice(&updated);
+    }
+}
+
+/// Outcome of one trial point.
+enum Trial {
+    /// Exact values at the trial point were not finite.
+    NotFinite,
+    /// The trial point and its values, with the ratio ρ.
+    Evaluated { x: Vec<f64>, values: NlpValues, ratio: f64 },
+}
 
 impl Solver for Sqp {
     fn name(&self) -> &'static str {
@@ -15,14 +672,305 @@ impl Solver for Sqp {
     fn solve(
         &self,
         problem: &dyn NlpProblem,
-        _start: &[f64],
-        _settings: &RunSettings,
-        _observer: &mut dyn Observer,
+        start: &[f64],
+        settings: &RunSettings,
+        observer: &mut dyn Observer,
     ) -> Result<SolverReport, SolverError> {
-        Err(SolverError::Unsupported {
-            solver: self.name().into(),
-            problem: problem.name().into(),
-            reason: "not implemented yet".into(),
-        })
+        settings.validate()?;
+        self.settings.validate()?;
+        let config = &self.settings;
+        let n = problem.variable_count();
+        if start.len() != n {
+            return Err(SolverError::InvalidSetting {
+                setting: "start".into(),
+                reason: format!("needs {n} values (got {})", start.len()),
+            });
+        }
+        let scaling = Scaling::new(problem);
+        let mut evaluator = Evaluator::new(problem, settings);
+        let mut history = Vec::new();
+        let mut x0 = start.to_vec();
+        crate::clamp_to_bounds(problem, &mut x0);
+
+        let exact = evaluator.values(&x0);
+        let smooth = evaluator.derivatives(&x0);
+        if !(finite(&exact, false) && finite(&smooth, true)) {
+            return Ok(evaluator.report(self.name(), SolverStatus::NumericalError, history));
+        }
+        let row_count = exact.constraints.len();
+        let mut current = scaling.iterate(x0, exact, smooth);
+        let mut hessian: Vec<f64> = (0..n * n).map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 }).collect();
+        let mut first_update = true;
+        let mut penalty = config.initial_penalty;
+        let mut radius = config.initial_trust_radius;
+        // Length of the last QP step (scaled), the guess of the next one's.
+        let mut last_step = radius;
+        // Rows with a positive multiplier in the last QP.
+        let mut active: Vec<usize> = Vec::new();
+        // Rows once found violated at a trial point stay in the QP.
+        let mut forced = vec![false; row_count];
+        let mut failures = 0;
+        let mut best_violation = violation_max(&current.constraints);
+        let mut stalled_iterations = 0;
+        let mut status = SolverStatus::MaxIterations;
+
+        let entry = |iteration: usize, it: &Iterate, step: f64, evaluator: &Evaluator| HistoryEntry {
+            iteration,
+            objective: it.objective,
+            violation: violation_max(&it.constraints),
+            step,
+            evaluations: evaluator.counts().values + evaluator.counts().gradients,
+        };
+        let first = entry(0, &current, 0.0, &evaluator);
+        observer.on_iteration(&first);
+        history.push(first);
+
+        for iteration in 1..=config.max_iterations {
+            if let Some(spent) = evaluator.budget_spent() {
+                status = spent;
+                break;
+            }
+            let (lower, upper) = scaling.step_box(&current.x, radius);
+            let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
+            let rows = select_rows(&current.constraints, &current.jacobian, candidate, &lower, &upper);
+            // The QP's step is expected to be about as long as the last one.
+            let guess = radius.min(2.0 * last_step);
+            let mut subproblem = Subproblem {
+                hessian: Some(&hessian),
+                objective: true,
+                gradient: &current.gradient,
+                jacobian: &current.jacobian,
+                constants: &current.constraints,
+                candidates: &rows,
+                lower: &lower,
+                upper: &upper,
+                fixed: &scaling.fixed,
+                penalty,
+            };
+            // Constraint generation starts from the rows active in the last QP and those within
+            // reach of a fraction of the expected step.
+            let mut initial = subproblem.reachable(WORKING_SET_REACH * guess);
+            for &r in &active {
+                initial[r] = true;
+            }
+            let Some(mut qp) = subproblem.solve(initial.clone(), config.qp_tolerance) else {
+                failures += 1;
+                if failures > config.max_failures {
+                    status = SolverStatus::NumericalError;
+                    break;
+                }
+                radius *= 0.25;
+                let row = entry(iteration, &current, 0.0, &evaluator);
+                observer.on_iteration(&row);
+                history.push(row);
+                continue;
+            };
+            // Steering: with violation left in the linearization, raise ν until the step removes
+            // a tenth of what the ℓ1 feasibility LP could remove within the same trust region.
+            let violation_now: f64 = current.violation_sum();
+            let mut linear = subproblem.linear_violation(&qp.step);
+            let mut infeasible_stationary = false;
+            // (The LP is needed only when the step leaves more than 90 % of the violation: otherwise
+            // it removes at least a tenth of it, and so of anything achievable.)
+            if violation_now > 0.0 && linear > 0.9 * violation_now {
+                let feasibility = Subproblem { hessian: None, objective: false, penalty: 1.0, ..subproblem };
+                let achievable = match feasibility.solve(initial.clone(), config.qp_tolerance) {
+                    Some(lp) => (violation_now - feasibility.linear_violation(&lp.step)).max(0.0),
+                    None => violation_now - linear,
+                };
+                if achievable <= 1e-10 * violation_now
+                    && violation_max(&current.constraints) > settings.feasibility_tolerance
+                {
+                    infeasible_stationary = true;
+                }
+                while violation_now - linear < 0.1 * achievable && penalty < config.max_penalty {
+                    penalty = (penalty * 10.0).min(config.max_penalty);
+                    subproblem.penalty = penalty;
+                    match subproblem.solve(initial.clone(), config.qp_tolerance) {
+                        Some(next) => qp = next,
+                        None => break,
+                    }
+                    linear = subproblem.linear_violation(&qp.step);
+                }
+            }
+            if infeasible_stationary {
+                status = SolverStatus::Infeasible;
+                break;
+            }
+            // Exact penalty: ν above the multipliers of the hard rows (an elastic row's multiplier
+            // is at most ν already, and equals it while its slack is positive).
+            let largest_multiplier = qp
+                .rows
+                .iter()
+                .zip(&qp.multipliers)
+                .filter(|(r, _)| current.constraints[**r] <= 0.0)
+                .fold(0.0f64, |m, (_, l)| m.max(*l));
+            penalty = penalty.max(((1.0 + config.penalty_margin) * largest_multiplier).min(config.max_penalty));
+            subproblem.penalty = penalty;
+
+            // KKT test with the QP multipliers.
+            let (stationarity, complementarity) = scaling.kkt(&current, &qp.rows, &qp.multipliers);
+            let violation_now_max = violation_max(&current.constraints);
+            let feasible = violation_now_max <= settings.feasibility_tolerance;
+            if violation_now_max <= settings.tolerance.min(settings.feasibility_tolerance)
+                && stationarity <= settings.tolerance
+                && complementarity <= settings.tolerance
+            {
+                status = SolverStatus::Converged;
+                break;
+            }
+
+            let merit = |objective: f64, constraints: &[f64]| -objective + penalty * violation_sum(constraints);
+            let merit_now = merit(current.objective, &current.constraints);
+            let predicted = penalty * violation_now - subproblem.quadratic(&qp.step) - penalty * linear;
+            let step_norm = norm_inf(&qp.step);
+            last_step = step_norm;
+            let largest = qp.multipliers.iter().fold(0.0f64, |m, l| m.max(*l));
+            active = qp
+                .rows
+                .iter()
+                .zip(&qp.multipliers)
+                .filter(|(_, l)| **l > 1e-9 * largest.max(1.0))
+                .map(|(r, _)| *r)
+                .collect();
+            if predicted.is_nan() || predicted <= 1e-15 * merit_now.abs().max(1e-300) || step_norm == 0.0 {
+                // No model decrease is left at machine precision.
+                status = if feasible { SolverStatus::Converged } else { SolverStatus::Infeasible };
+                break;
+            }
+
+            let try_point = |evaluator: &mut Evaluator, step: &[f64]| {
+                let x = scaling.moved(&current.x, step);
+                let values = evaluator.values(&x);
+                if !finite(&values, false) {
+                    return Trial::NotFinite;
+                }
+                let ratio = (merit_now - merit(values.objective, &values.constraints)) / predicted;
+                Trial::Evaluated { x, values, ratio }
+            };
+            let mut trial = try_point(&mut evaluator, &qp.step);
+            let mut taken_step = qp.step.clone();
+            let mut replacement = None;
+            if let Trial::Evaluated { values, ratio, .. } = &trial {
+                for (r, c) in values.constraints.iter().enumerate() {
+                    if *c > 0.0 && !forced[r] && current.constraints[r] <= -config.active_set_threshold {
+                        forced[r] = true;
+                    }
+                }
+                // Second-order correction: re-solve with the constants c(x + d) − J d, which
+                // accounts for the constraints' curvature along d.
+                if *ratio < config.acceptance_ratio
+                    && config.second_order_correction
+                    && violation_sum(&values.constraints) > 0.0
+                    && evaluator.budget_spent().is_none()
+                {
+                    let mut corrected = current.constraints.clone();
+                    for (r, value) in corrected.iter_mut().enumerate() {
+                        *value = values.constraints[r] - row_dot(&current.jacobian, r, &qp.step);
+                    }
+                    let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
+                    let rows_now = select_rows(&corrected, &current.jacobian, candidate, &lower, &upper);
+                    let correction = Subproblem { constants: &corrected, candidates: &rows_now, ..subproblem };
+                    let mut initial = correction.reachable(WORKING_SET_REACH * step_norm);
+                    for (k, &r) in qp.rows.iter().enumerate() {
+                        initial[r] |= qp.multipliers[k] > 0.0;
+                    }
+                    for (r, c) in values.constraints.iter().enumerate() {
+                        initial[r] |= *c > 0.0;
+                    }
+                    if let Some(soc) = correction.solve(initial, config.qp_tolerance) {
+                        let second = try_point(&mut evaluator, &soc.step);
+                        if let Trial::Evaluated { ratio: soc_ratio, .. } = &second
+                            && *soc_ratio >= config.acceptance_ratio
+                        {
+                            replacement = Some((second, soc.step));
+                        }
+                    }
+                }
+            }
+
+            if let Some((second, step)) = replacement {
+                trial = second;
+                taken_step = step;
+            }
+            let mut accepted = None;
+            match trial {
+                Trial::NotFinite => {
+                    failures += 1;
+                    if failures > config.max_failures {
+                        status = SolverStatus::NumericalError;
+                        break;
+                    }
+                    radius = 0.25 * step_norm;
+                }
+                Trial::Evaluated { x, values, ratio } => {
+                    if ratio >= config.acceptance_ratio {
+                        let smooth = evaluator.derivatives(&x);
+                        if finite(&smooth, true) {
+                            failures = 0;
+                            accepted = Some((scaling.iterate(x, values, smooth), ratio));
+                        } else {
+                            failures += 1;
+                            if failures > config.max_failures {
+                                status = SolverStatus::NumericalError;
+                                break;
+                            }
+                            radius = 0.25 * step_norm;
+                        }
+                    } else {
+                        radius = 0.25 * step_norm;
+                    }
+                }
+            }
+
+            let mut moved = 0.0;
+            if let Some((next, ratio)) = accepted {
+                // BFGS on the Lagrangian with the new multipliers: y = ∇L(x⁺, λ) − ∇L(x, λ).
+                let s: Vec<f64> = (0..n).map(|j| (next.x[j] - current.x[j]) / scaling.scale[j]).collect();
+                let new_gradient = lagrangian_gradient(&next, &qp.rows, &qp.multipliers);
+                let old_gradient = lagrangian_gradient(&current, &qp.rows, &qp.multipliers);
+                let y: Vec<f64> = new_gradient.iter().zip(&old_gradient).map(|(a, b)| a - b).collect();
+                damped_bfgs(&mut hessian, &s, &y, config.bfgs_damping, first_update);
+                first_update = false;
+                let taken = norm_inf(&taken_step);
+                if ratio < config.shrink_ratio {
+                    radius = 0.25 * taken;
+                } else if ratio > config.expand_ratio && taken >= 0.99 * radius {
+                    radius = (2.0 * radius).min(config.max_trust_radius);
+                }
+                moved = (0..n).fold(0.0f64, |m, j| m.max((next.x[j] - current.x[j]).abs()));
+                current = next;
+            }
+
+            let row = entry(iteration, &current, moved, &evaluator);
+            observer.on_iteration(&row);
+            history.push(row);
+
+            let violation = violation_max(&current.constraints);
+            if violation > settings.feasibility_tolerance {
+                if violation < 0.99 * best_violation {
+                    best_violation = violation;
+                    stalled_iterations = 0;
+                } else {
+                    stalled_iterations += 1;
+                    if stalled_iterations >= config.stall_iterations {
+                        status = SolverStatus::Infeasible;
+                        break;
+                    }
+                }
+            } else {
+                best_violation = violation;
+                stalled_iterations = 0;
+            }
+            if radius < config.min_trust_radius {
+                status = if violation <= settings.feasibility_tolerance {
+                    SolverStatus::Converged
+                } else {
+                    SolverStatus::Infeasible
+                };
+                break;
+            }
+        }
+        Ok(evaluator.report(self.name(), status, history))
     }
 }

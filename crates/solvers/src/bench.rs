@@ -1,0 +1,256 @@
+//! The benchmark harness: every solver on every problem, repeated with different seeds, and a
+//! Dolan–Moré performance profile.
+//!
+//! A run counts as *solved* when its point passes verification (feasible on the fine grid) and
+//! its objective is within `solved_tolerance` (relative) of the best verified objective any
+//! solver reached on that problem. For problem p and solver s, the performance measure `t_{p,s}` is
+//! the median wall time of the solved runs (∞ when none solved it); the ratio is
+//! `r_{p,s} = t_{p,s} / min_s t_{p,s}` and the profile is `ρ_s(τ) = |{p : r_{p,s} ≤ τ}| / |P|`.
+//! Runs are made one after the other, so timings do not compete for cores (a solver may still
+//! use every core inside its own run).
+
+use crate::{NoObserver, RunSettings, Solver, SolverError, solve_and_verify};
+use finopt_problems::nlp::NlpProblem;
+use serde::Serialize;
+
+/// Settings of a benchmark.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchSettings {
+    /// Runs per solver and problem, with seeds `run.seed + r`. Default 3.
+    pub repeats: usize,
+    /// Budget and tolerances of every run.
+    pub run: RunSettings,
+    /// Relative distance to the best verified objective that still counts as solved. Default 1e-4.
+    pub solved_tolerance: f64,
+}
+
+impl Default for BenchSettings {
+    fn default() -> Self {
+        Self { repeats: 3, run: RunSettings::default(), solved_tolerance: 1e-4 }
+    }
+}
+
+impl BenchSettings {
+    /// Checks the settings; the error names the setting.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        if self.repeats == 0 {
+            return Err(SolverError::InvalidSetting { setting: "repeats".into(), reason: "must be ≥ 1".into() });
+        }
+        if !(self.solved_tolerance.is_finite() && self.solved_tolerance >= 0.0) {
+            return Err(SolverError::InvalidSetting {
+                setting: "solved_tolerance".into(),
+                reason: format!("must be a finite number ≥ 0 (got {})", self.solved_tolerance),
+            });
+        }
+        self.run.validate()
+    }
+}
+
+/// One run of one solver on one problem.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchRun {
+    /// The problem.
+    pub problem: String,
+    /// The solver.
+    pub solver: String,
+    /// Repeat index.
+    pub repeat: usize,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Final status (`unsupported` when the solver cannot take the problem).
+    pub status: String,
+    /// Objective at the problem's sampling.
+    pub objective: f64,
+    /// Violation at the problem's sampling.
+    pub violation: f64,
+    /// Whether verification passed.
+    pub verified_feasible: bool,
+    /// Objective on the fine grid.
+    pub verified_objective: f64,
+    /// Violation on the fine grid.
+    pub verified_violation: f64,
+    /// Evaluations made (values + gradients).
+    pub evaluations: usize,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Whether the run counts as solved (see the module docs).
+    pub solved: bool,
+}
+
+/// Per problem and solver: the table row.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchSummary {
+    /// The problem.
+    pub problem: String,
+    /// The solver.
+    pub solver: String,
+    /// Best verified-feasible objective over the repeats (NaN when none was feasible).
+    pub best_verified_objective: f64,
+    /// Smallest fine-grid violation over the repeats.
+    pub best_violation: f64,
+    /// Median evaluations.
+    pub median_evaluations: f64,
+    /// Median wall time, s.
+    pub median_time_s: f64,
+    /// Solved runs out of the repeats.
+    pub solved_runs: usize,
+    /// Runs made.
+    pub runs: usize,
+}
+
+/// A Dolan–Moré performance profile: `fraction[s][k]` is ρ_s(τ_k).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PerformanceProfile {
+    /// Ratios τ at which the profile is tabulated (from 1).
+    pub taus: Vec<f64>,
+    /// Solver names, in the order of `fraction`.
+    pub solvers: Vec<String>,
+    /// ρ_s(τ) for each solver and τ.
+    pub fraction: Vec<Vec<f64>>,
+}
+
+/// Everything a benchmark produced.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchResult {
+    /// Every run.
+    pub runs: Vec<BenchRun>,
+    /// One row per problem and solver.
+    pub summaries: Vec<BenchSummary>,
+    /// The performance profile over median solved times.
+    pub profile: PerformanceProfile,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 { values[n / 2] } else { 0.5 * (values[n / 2 - 1] + values[n / 2]) }
+}
+
+/// Runs every solver on every problem `settings.repeats` times from each problem's start.
+/// `progress` is called after each run with (runs done, runs in all).
+pub fn run_bench(
+    problems: &[&dyn NlpProblem],
+    solvers: &[&dyn Solver],
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<BenchResult, SolverError> {
+    settings.validate()?;
+    let total = problems.len() * solvers.len() * settings.repeats;
+    let mut runs = Vec::with_capacity(total);
+    for problem in problems {
+        for solver in solvers {
+            for repeat in 0..settings.repeats {
+                let seed = settings.run.seed.wrapping_add(repeat as u64);
+                let run = RunSettings { seed, ..settings.run.clone() };
+                let record = match solve_and_verify(*solver, *problem, problem.start_point(), &run, &mut NoObserver) {
+                    Ok(report) => {
+                        let v = report.verification.clone().expect("solve_and_verify verifies");
+                        BenchRun {
+                            problem: problem.name().to_string(),
+                            solver: solver.name().to_string(),
+                            repeat,
+                            seed,
+                            status: report.status.name().to_string(),
+                            objective: report.objective,
+                            violation: report.violation,
+                            verified_feasible: v.feasible,
+                            verified_objective: v.objective,
+                            verified_violation: v.violation,
+                            evaluations: report.counts.values + report.counts.gradients,
+                            wall_time_s: report.wall_time_s,
+                            solved: false,
+                        }
+                    }
+                    Err(SolverError::Unsupported { .. }) => BenchRun {
+                        problem: problem.name().to_string(),
+                        solver: solver.name().to_string(),
+                        repeat,
+                        seed,
+                        status: "unsupported".into(),
+                        objective: f64::NAN,
+                        violation: f64::NAN,
+                        verified_feasible: false,
+                        verified_objective: f64::NAN,
+                        verified_violation: f64::NAN,
+                        evaluations: 0,
+                        wall_time_s: f64::NAN,
+                        solved: false,
+                    },
+                    Err(other) => return Err(other),
+                };
+                runs.push(record);
+                progress(runs.len(), total);
+            }
+        }
+    }
+
+    // Solved: verified feasible and within the tolerance of the best verified objective.
+    for problem in problems {
+        let best = runs
+            .iter()
+            .filter(|r| r.problem == problem.name() && r.verified_feasible)
+            .map(|r| r.objective)
+            .fold(f64::NEG_INFINITY, f64::max);
+        for run in runs.iter_mut().filter(|r| r.problem == problem.name()) {
+            run.solved = run.verified_feasible
+                && best.is_finite()
+                && run.objective >= best - settings.solved_tolerance * best.abs().max(1e-12);
+        }
+    }
+
+    let mut summaries = Vec::new();
+    for problem in problems {
+        for solver in solvers {
+            let mine: Vec<&BenchRun> =
+                runs.iter().filter(|r| r.problem == problem.name() && r.solver == solver.name()).collect();
+            let feasible: Vec<f64> = mine.iter().filter(|r| r.verified_feasible).map(|r| r.objective).collect();
+            summaries.push(BenchSummary {
+                problem: problem.name().to_string(),
+                solver: solver.name().to_string(),
+                best_verified_objective: feasible.iter().copied().fold(f64::NAN, f64::max),
+                best_violation: mine.iter().map(|r| r.verified_violation).fold(f64::NAN, f64::min),
+                median_evaluations: median(&mut mine.iter().map(|r| r.evaluations as f64).collect::<Vec<_>>()),
+                median_time_s: median(
+                    &mut mine.iter().map(|r| r.wall_time_s).filter(|t| t.is_finite()).collect::<Vec<_>>(),
+                ),
+                solved_runs: mine.iter().filter(|r| r.solved).count(),
+                runs: mine.len(),
+            });
+        }
+    }
+
+    // Performance measure: median time of the solved runs.
+    let measure = |problem: &str, solver: &str| {
+        let mut times: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.problem == problem && r.solver == solver && r.solved)
+            .map(|r| r.wall_time_s)
+            .collect();
+        if times.is_empty() { f64::INFINITY } else { median(&mut times) }
+    };
+    let mut ratios = vec![Vec::with_capacity(problems.len()); solvers.len()];
+    for problem in problems {
+        let times: Vec<f64> = solvers.iter().map(|s| measure(problem.name(), s.name())).collect();
+        let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+        for (s, t) in times.iter().enumerate() {
+            ratios[s].push(if best.is_finite() && t.is_finite() { t / best.max(1e-12) } else { f64::INFINITY });
+        }
+    }
+    let largest = ratios.iter().flatten().copied().filter(|r| r.is_finite()).fold(1.0, f64::max);
+    let steps = 200;
+    let taus: Vec<f64> = (0..=steps).map(|k| largest.max(1.0).powf(k as f64 / steps as f64) * (1.0 + 1e-12)).collect();
+    let fraction = ratios
+        .iter()
+        .map(|r| {
+            taus.iter()
+                .map(|tau| r.iter().filter(|x| **x <= *tau).count() as f64 / problems.len().max(1) as f64)
+                .collect()
+        })
+        .collect();
+    let profile =
+        PerformanceProfile { taus, solvers: solvers.iter().map(|s| s.name().to_string()).collect(), fraction };
+    Ok(BenchResult { runs, summaries, profile })
+}
