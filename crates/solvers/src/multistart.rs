@@ -78,9 +78,14 @@ impl MultiStartReport {
         &self.outcomes[self.best_index].report
     }
 
-    /// Fraction of starts whose verified-feasible objective reaches `target`.
-    pub fn success_rate(&self, target: f64) -> f64 {
-        let hits = self.outcomes.iter().filter(|o| verified_objective(&o.report).is_some_and(|v| v >= target)).count();
+    /// Fraction of starts whose objective reaches `target` at a point feasible (within
+    /// `feasibility_tolerance`) at the problem's own sampling.
+    pub fn success_rate(&self, target: f64, feasibility_tolerance: f64) -> f64 {
+        let hits = self
+            .outcomes
+            .iter()
+            .filter(|o| o.report.violation <= feasibility_tolerance && o.report.objective >= target)
+            .count();
         hits as f64 / self.outcomes.len() as f64
     }
 }
@@ -123,9 +128,10 @@ pub fn start_point(
         .collect()
 }
 
-/// Runs `solver` from `settings.starts` starts in parallel and keeps the best verified result
-/// (verified-feasible first, then the higher objective; among infeasible ones the least
-/// verified violation). Each run gets the full `run` budget and seed `run.seed + index`.
+/// Runs `solver` from `settings.starts` starts in parallel and keeps the best result: feasible at
+/// the problem's own sampling first (violation ≤ `run.feasibility_tolerance`), then the higher
+/// objective; among infeasible ones the least violation. Every run's fine-grid verification is
+/// kept in its report. Each run gets the full `run` budget and seed `run.seed + index`.
 pub fn multistart(
     solver: &dyn Solver,
     problem: &dyn NlpProblem,
@@ -147,10 +153,8 @@ pub fn multistart(
         .collect();
     let outcomes = results.into_iter().collect::<Result<Vec<_>, _>>()?;
     let rank = |o: &StartOutcome| {
-        let v = o.report.verification.as_ref();
-        let feasible = v.is_some_and(|v| v.feasible);
-        let violation = v.map_or(f64::INFINITY, |v| v.violation);
-        (feasible, if feasible { o.report.objective } else { -violation })
+        let feasible = o.report.violation <= run.feasibility_tolerance && o.report.objective.is_finite();
+        (feasible, if feasible { o.report.objective } else { -o.report.violation })
     };
     let mut best_index = 0;
     for (k, outcome) in outcomes.iter().enumerate().skip(1) {
