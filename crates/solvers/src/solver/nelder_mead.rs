@@ -1,11 +1,259 @@
-//! Nelder–Mead with an exact penalty (not implemented yet).
+//! Nelder–Mead (argmin's [`argmin::solver::neldermead::NelderMead`] on `Vec<f64>`) with an exact
+//! penalty, bound projection and restarts.
+//!
+//! argmin minimizes; the cost of a point x is
+//!
+//! `φ(x) = −f(P(x)) + μ (v(P(x)) + b(x))`,
+//!
+//! where `P` projects onto the bounds (the problem is only ever evaluated inside them),
+//! `v = max(0, max_r c_r)` is the largest constraint violation (fin constraints are scaled by
+//! their limits, so v is a fraction of a limit) and `b(x) = max_d |x_d − P(x)_d| / (u_d − l_d)` is
+//! the relative distance outside the bounds (so the simplex does not wander on the flat outside).
+//! The max penalty is exact, i.e. a constrained maximizer of f minimizes φ, once
+//! `μ > Σ_r λ_r` (the sum of the Lagrange multipliers); `μ = penalty_weight × max(1, |f(x₀)|)`
+//! with the start x₀, since a scaled constraint's multiplier is of the order of the objective.
+//!
+//! A run starts from the simplex `x₀, x₀ ± s (u_d − l_d) e_d` (the sign flipped where the vertex
+//! would leave the bounds) and ends when the standard deviation of the vertices' costs falls
+//! below `tolerance × max(1, |f(x₀)|)` (argmin's test: the simplex has collapsed), after
+//! [`NelderMeadSettings::max_run_iterations`], or when the budget is spent. Then it restarts with
+//! a fresh simplex around the best point so far (judged by the [`Evaluator`] with the feasibility
+//! rules on exact values). A simplex that collapsed onto a constraint boundary creeps along it
+//! only by about its own size, so the restarts cycle through the sizes
+//! `s = initial_step × 10^−k`, k = 0 .. [`NelderMeadSettings::restart_scales`] − 1, flipping the
+//! orientation after every cycle: some size fits the remaining distance to the optimum. Two
+//! cycles of runs in a row that do not improve the best point (a feasible objective by more than
+//! `tolerance × max(1, |f(x₀)|)`, the first feasible point, or the violation of an infeasible one
+//! by more than `tolerance`) end the solve as converged.
+//!
+//! Every evaluation goes through the [`Evaluator`] (so counts and the best point are exact); the
+//! budget is never exceeded: once it is spent, further costs are `+∞` without evaluating and the
+//! solve stops after the current iteration.
 
-use crate::{Observer, RunSettings, Solver, SolverError, SolverReport};
+use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+use argmin::core::{CostFunction, IterState, Problem, Solver as _, State};
 use finopt_problems::nlp::NlpProblem;
+use std::cell::RefCell;
 
-/// Nelder–Mead with an exact penalty (not implemented yet).
+/// Settings of [`NelderMead`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct NelderMeadSettings {
+    /// Edge of the initial simplex along each variable, as a fraction of the variable's bound
+    /// range (in (0, 1]). Default 0.1.
+    pub initial_step: f64,
+    /// Number of simplex sizes the restarts cycle through: `initial_step × 10^−k` for
+    /// k = 0 .. restart_scales − 1 (≥ 1). Default 5 (down to 10⁻⁵ of the ranges).
+    pub restart_scales: usize,
+    /// Weight of the exact penalty relative to `max(1, |f(x₀)|)` (> 0). Default 10⁴.
+    pub penalty_weight: f64,
+    /// Most Nelder–Mead iterations of one run before it restarts (≥ 1). Default 2,000.
+    pub max_run_iterations: usize,
+    /// Most restarts after the first run (the solve then ends with `max-iterations`). Default 200.
+    pub max_restarts: usize,
+    /// Reflection coefficient α (> 0). Default 1.
+    pub reflection: f64,
+    /// Expansion coefficient γ (> 1). Default 2.
+    pub expansion: f64,
+    /// Contraction coefficient ρ (in (0, 0.5], argmin's range). Default 0.5.
+    pub contraction: f64,
+    /// Shrink coefficient σ (in (0, 1]). Default 0.5.
+    pub shrink: f64,
+}
+
+impl Default for NelderMeadSettings {
+    fn default() -> Self {
+        Self {
+            initial_step: 0.1,
+            restart_scales: 5,
+            penalty_weight: 1e4,
+            max_run_iterations: 2000,
+            max_restarts: 200,
+            reflection: 1.0,
+            expansion: 2.0,
+            contraction: 0.5,
+            shrink: 0.5,
+        }
+    }
+}
+
+impl NelderMeadSettings {
+    /// Checks the settings; the error names the setting.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        let invalid =
+            |setting: &str, reason: String| Err(SolverError::InvalidSetting { setting: setting.into(), reason });
+        let s = self;
+        if !(s.initial_step > 0.0 && s.initial_step <= 1.0) {
+            return invalid("initial_step", format!("must be in (0, 1] (got {})", s.initial_step));
+        }
+        if s.restart_scales == 0 {
+            return invalid("restart_scales", "must be ≥ 1".into());
+        }
+        if !(s.penalty_weight.is_finite() && s.penalty_weight > 0.0) {
+            return invalid("penalty_weight", format!("must be a finite number > 0 (got {})", s.penalty_weight));
+        }
+        if s.max_run_iterations == 0 {
+            return invalid("max_run_iterations", "must be ≥ 1".into());
+        }
+        if !(s.reflection.is_finite() && s.reflection > 0.0) {
+            return invalid("reflection", format!("must be a finite number > 0 (got {})", s.reflection));
+        }
+        if !(s.expansion.is_finite() && s.expansion > 1.0) {
+            return invalid("expansion", format!("must be a finite number > 1 (got {})", s.expansion));
+        }
+        if !(s.contraction > 0.0 && s.contraction <= 0.5) {
+            return invalid("contraction", format!("must be in (0, 0.5] (got {})", s.contraction));
+        }
+        if !(s.shrink > 0.0 && s.shrink <= 1.0) {
+            return invalid("shrink", format!("must be in (0, 1] (got {})", s.shrink));
+        }
+        Ok(())
+    }
+}
+
+/// Nelder–Mead with an exact penalty, bound projection and restarts.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct NelderMead {}
+pub struct NelderMead {
+    /// The settings.
+    pub settings: NelderMeadSettings,
+}
+
+impl NelderMead {
+    /// Nelder–Mead with these settings.
+    pub fn new(settings: NelderMeadSettings) -> Self {
+        Self { settings }
+    }
+}
+
+/// The penalized cost φ that argmin minimizes, evaluating through the shared [`Evaluator`].
+struct PenaltyCost<'r, 'a> {
+    evaluator: &'r RefCell<Evaluator<'a>>,
+    /// The penalty weight μ (objective units per unit of violation).
+    weight: f64,
+}
+
+impl PenaltyCost<'_, '_> {
+    /// φ at x, or +∞ once the budget is spent (then x is not evaluated).
+    fn phi(&self, x: &[f64]) -> f64 {
+        let mut evaluator = self.evaluator.borrow_mut();
+        let problem = evaluator.problem();
+        let mut inside = x.to_vec();
+        crate::clamp_to_bounds(problem, &mut inside);
+        let mut outside = 0.0f64;
+        for (k, (a, b)) in x.iter().zip(&inside).enumerate() {
+            let range = problem.upper_bounds()[k] - problem.lower_bounds()[k];
+            let range = if range.is_finite() && range > 0.0 { range } else { 1.0 };
+            outside = outside.max((a - b).abs() / range);
+        }
+        // The best point is already known (the start, or a restart's centre): no evaluation.
+        let (objective, violation) = match evaluator.best() {
+            Some(best) if best.x == inside => (best.objective, best.violation),
+            _ => {
+                if evaluator.budget_spent().is_some() {
+                    return f64::INFINITY;
+                }
+                let values = evaluator.values(&inside);
+                (values.objective, values.violation())
+            }
+        };
+        let phi = -objective + self.weight * (violation + outside);
+        if phi.is_nan() { f64::INFINITY } else { phi }
+    }
+}
+
+impl CostFunction for PenaltyCost<'_, '_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, x: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.phi(x))
+    }
+}
+
+/// How the runs went: the status and iterations.
+struct Progress {
+    status: Option<SolverStatus>,
+    iteration: usize,
+    history: Vec<HistoryEntry>,
+}
+
+impl NelderMead {
+    /// One Nelder–Mead run from `simplex`; pushes history. Returns whether the run ended on a
+    /// numerical error from argmin.
+    fn run(
+        &self,
+        cell: &RefCell<Evaluator<'_>>,
+        simplex: Vec<Vec<f64>>,
+        weight: f64,
+        sd_tolerance: f64,
+        progress: &mut Progress,
+        observer: &mut dyn Observer,
+    ) -> bool {
+        let s = &self.settings;
+        let solver = argmin::solver::neldermead::NelderMead::new(simplex)
+            .with_sd_tolerance(sd_tolerance)
+            .and_then(|nm| nm.with_alpha(s.reflection))
+            .and_then(|nm| nm.with_gamma(s.expansion))
+            .and_then(|nm| nm.with_rho(s.contraction))
+            .and_then(|nm| nm.with_sigma(s.shrink));
+        let Ok(mut solver) = solver else { return true };
+        let mut problem = Problem::new(PenaltyCost { evaluator: cell, weight });
+        let Ok((mut state, _)) = solver.init(&mut problem, IterState::new()) else { return true };
+        let mut previous = state.get_param().cloned();
+        for _ in 0..s.max_run_iterations {
+            if argmin::core::Solver::<PenaltyCost, _>::terminate(&mut solver, &state).terminated() {
+                break;
+            }
+            if let Some(spent) = cell.borrow().budget_spent() {
+                progress.status = Some(spent);
+                break;
+            }
+            match solver.next_iter(&mut problem, state) {
+                Ok((next, _)) => state = next,
+                Err(_) => return true,
+            }
+            // The step is the move of the simplex's best vertex.
+            let best_vertex = state.get_param().cloned();
+            let step = match (&previous, &best_vertex) {
+                (Some(a), Some(b)) => a.iter().zip(b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs())),
+                _ => 0.0,
+            };
+            previous = best_vertex;
+            let evaluator = cell.borrow();
+            let (objective, violation) =
+                evaluator.best().map_or((f64::NAN, f64::INFINITY), |b| (b.objective, b.violation));
+            let entry = HistoryEntry {
+                iteration: progress.iteration,
+                objective,
+                violation,
+                step,
+                evaluations: evaluator.counts().values,
+            };
+            progress.iteration += 1;
+            progress.history.push(entry);
+            observer.on_iteration(&entry);
+        }
+        if progress.status.is_none() {
+            progress.status = cell.borrow().budget_spent();
+        }
+        false
+    }
+}
+
+/// The simplex `x₀, x₀ + sign·δ_d e_d` with `δ_d = step × (u_d − l_d)` (or `step × max(1, |x₀_d|)`
+/// for an unbounded variable), each edge flipped when it would leave the bounds.
+fn simplex(problem: &dyn NlpProblem, center: &[f64], step: f64, sign: f64) -> Vec<Vec<f64>> {
+    let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
+    let mut vertices = vec![center.to_vec()];
+    for d in 0..center.len() {
+        let range = upper[d] - lower[d];
+        let delta = if range.is_finite() { step * range } else { step * center[d].abs().max(1.0) };
+        let mut vertex = center.to_vec();
+        let forward = center[d] + sign * delta;
+        vertex[d] = if forward >= lower[d] && forward <= upper[d] { forward } else { center[d] - sign * delta };
+        vertices.push(vertex);
+    }
+    vertices
+}
 
 impl Solver for NelderMead {
     fn name(&self) -> &'static str {
@@ -15,14 +263,72 @@ impl Solver for NelderMead {
     fn solve(
         &self,
         problem: &dyn NlpProblem,
-        _start: &[f64],
-        _settings: &RunSettings,
-        _observer: &mut dyn Observer,
+        start: &[f64],
+        settings: &RunSettings,
+        observer: &mut dyn Observer,
     ) -> Result<SolverReport, SolverError> {
-        Err(SolverError::Unsupported {
-            solver: self.name().into(),
-            problem: problem.name().into(),
-            reason: "not implemented yet".into(),
-        })
+        self.settings.validate()?;
+        settings.validate()?;
+        let n = problem.variable_count();
+        if n == 0 {
+            return Err(SolverError::Unsupported {
+                solver: self.name().into(),
+                problem: problem.name().into(),
+                reason: "the problem has no variables".into(),
+            });
+        }
+        if start.len() != n {
+            return Err(SolverError::InvalidSetting {
+                setting: "start".into(),
+                reason: format!("needs {n} values (got {})", start.len()),
+            });
+        }
+        let mut x0 = start.to_vec();
+        crate::clamp_to_bounds(problem, &mut x0);
+        let cell = RefCell::new(Evaluator::new(problem, settings));
+        let start_objective = cell.borrow_mut().values(&x0).objective;
+        let scale = if start_objective.is_finite() { start_objective.abs().max(1.0) } else { 1.0 };
+        let weight = self.settings.penalty_weight * scale;
+        let improvement = settings.tolerance * scale;
+
+        let mut progress = Progress { status: None, iteration: 0, history: Vec::new() };
+        let mut stalls = 0;
+        let mut status = SolverStatus::MaxIterations;
+        for run in 0..=self.settings.max_restarts {
+            let before = cell.borrow().best().cloned();
+            let center = before.as_ref().map_or_else(|| x0.clone(), |b| b.x.clone());
+            // Sizes initial_step × 10^−k, k = 0 .. restart_scales − 1, in turn; the orientation
+            // flips with every cycle.
+            let cycle = self.settings.restart_scales;
+            let sign = if (run / cycle) % 2 == 0 { 1.0 } else { -1.0 };
+            let size = self.settings.initial_step * 0.1f64.powi((run % cycle) as i32);
+            let vertices = simplex(problem, &center, size, sign);
+            if self.run(&cell, vertices, weight, settings.tolerance * scale, &mut progress, observer) {
+                status = SolverStatus::NumericalError;
+                break;
+            }
+            if let Some(spent) = progress.status {
+                status = spent;
+                break;
+            }
+            let evaluator = cell.borrow();
+            let feasible = |violation: f64| violation <= settings.feasibility_tolerance;
+            let improved = match (&before, evaluator.best()) {
+                (None, Some(_)) => true,
+                (Some(old), Some(new)) => match (feasible(old.violation), feasible(new.violation)) {
+                    (true, true) => new.objective > old.objective + improvement,
+                    (false, true) => true,
+                    (false, false) => new.violation < old.violation - settings.tolerance,
+                    (true, false) => false,
+                },
+                _ => false,
+            };
+            stalls = if improved { 0 } else { stalls + 1 };
+            if stalls >= 2 * self.settings.restart_scales {
+                status = SolverStatus::Converged;
+                break;
+            }
+        }
+        Ok(cell.into_inner().report(self.name(), status, progress.history))
     }
 }
