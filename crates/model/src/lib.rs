@@ -24,6 +24,7 @@ pub mod fin;
 pub mod kinematics;
 pub mod params;
 pub mod quadrature;
+pub mod selfprop;
 pub mod unit;
 
 pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState};
