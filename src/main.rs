@@ -1,17 +1,26 @@
-//! The `finopt` command-line tool: simulate and sweep gaits of robotic undulatory fins.
+//! The `finopt` command-line tool: check problem files, evaluate, simulate and sweep gaits of
+//! robotic undulatory fins.
 //!
-//! The CLI is thin: argument parsing ([`clap`]), problem loading ([`finopt_problems`]), the model
-//! ([`finopt_model`]) and, here, only output formatting (CSV, JSON, SVG plots) and atomic writes.
+//! The CLI is thin: argument parsing ([`clap`]), problem loading, gaits, simulation and
+//! evaluation ([`finopt_problems`]), the model ([`finopt_model`]) and, here, only output
+//! formatting (text, CSV, JSON, SVG plots) and atomic writes.
 //! Every error is reported as `error: <message>` on stderr with exit code 2, and no output file
 //! appears unless the whole command succeeded.
 
-mod analysis;
+mod bench;
+mod check;
+mod evaluate;
+mod export;
 mod gait;
+mod load;
+mod optimize;
 mod output;
 mod plot;
 mod range;
+mod selfprop;
 mod simulate;
 mod sweep;
+mod text;
 
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -29,23 +38,49 @@ struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Validates a problem file and prints it: fin, limits, variables with bounds and start,
+    /// constraint counts, and the objective and worst constraint margin at the start point.
+    Check(check::CheckArgs),
+    /// Objective and constraints of a problem for one gait of any family (true Coulomb sign):
+    /// mean thrust and power, peak torques, each constraint kind's worst margin, feasibility.
+    Evaluate(evaluate::EvaluateArgs),
     /// Inverse dynamics of one gait with the surge joint clamped: time series, summary and plot.
     ///
-    /// Samples t_j = j/(M f), j = 0..N·M−1, of the traveling wave q_i = A sin(2πft − (i−1)φ0);
-    /// writes angles, rates, forces and every torque part per sample (paper fig. 3).
+    /// Samples t_j = j/(M f), j = 0..N·M−1, of any gait family (a gait file, the traveling wave
+    /// q_i = A sin(2πft − (i−1)φ0) of the flags, or the problem's own gait); writes angles,
+    /// rates, forces and every torque part per sample (paper fig. 3).
     Simulate(simulate::SimulateArgs),
     /// Mean thrust and peak forces and torques over a grid of gaits (paper figs. 4-6).
     ///
     /// Every combination of amplitude, frequency, membrane spacing and phase is evaluated over
     /// one period at M samples, in parallel.
     Sweep(sweep::SweepArgs),
+    /// Maximizes a problem's objective over its `[optimize]` variables, verifies the optimum at
+    /// 4 × the samples with the true Coulomb sign and writes it (a gait file for `evaluate` and
+    /// `simulate --gait`), with an optional plot.
+    Optimize(optimize::OptimizeArgs),
+    /// Benchmarks solvers on every problem of a directory: a table per problem × solver and a
+    /// Dolan–Moré performance profile.
+    Bench(bench::BenchArgs),
+    /// Exports a gait as a servo joint table (CSV or JSON): ramps in and out, rates, predicted
+    /// torques and thrust, every sample checked against the problem's limits.
+    Export(export::ExportArgs),
+    /// Self-propulsion with the surge joint free (paper Section V): integrates the carriage
+    /// M0 q̈0 + b0 q̇0 + kc0 sgn(q̇0) + ½ρC_dA q̇0|q̇0| = Fz from rest; speed, steady speed, plot.
+    Selfprop(selfprop::SelfpropArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Check(args) => check::run(&args),
+        Command::Evaluate(args) => evaluate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Optimize(args) => optimize::run(&args),
+        Command::Bench(args) => bench::run(&args),
+        Command::Export(args) => export::run(&args),
+        Command::Selfprop(args) => selfprop::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,10 +1,12 @@
 //! SVG plots (plotters): the time series of `simulate` (paper fig. 3) and the phase sweeps of
 //! `sweep` (paper figs. 4-6).
 
-use crate::analysis::Sample;
 use anyhow::{Result, anyhow};
+use finopt_problems::simulation::Sample;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+pub mod results;
 
 /// Font of every text.
 const FONT: &str = "sans-serif";

@@ -1,11 +1,16 @@
-//! `finopt simulate`: the clamped inverse dynamics of one gait as a time series (paper fig. 3).
+//! `finopt simulate`: the clamped inverse dynamics of one gait (any family) as a time series
+//! (paper fig. 3).
 
-use crate::analysis::{GaitStats, Sampling, StatsAccumulator, Workspace, simulate_clamped};
-use crate::gait::{Angle, Gait, GaitRecord};
+use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_gait_file, sine_parameters};
+use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use crate::plot::{self, SimulationTrace};
 use anyhow::{Context, Result, bail};
 use finopt_problems::Problem;
+use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_problems::simulation::{
+    GaitSource, GaitStats, Sampling, StatsAccumulator, Workspace, default_gait, simulate_clamped,
+};
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -23,16 +28,25 @@ pub struct SimulateArgs {
     #[arg(value_name = "PROBLEM.toml")]
     pub problem: PathBuf,
 
-    /// Ray amplitude A, degrees [default: the problem's gait.amplitude_deg; required without a gait section].
+    /// Gait file (JSON, any family: traveling-sine, per-ray-sine, fourier, wave-shape); an
+    /// optimizer's result file is read through its `gait` field. Its ray count must be the fin's.
+    /// [default: the traveling-wave flags if any is given, else the problem's optimize.start
+    /// point, else its gait section]
+    #[arg(long, value_name = "GAIT.json", conflicts_with_all = ["amplitude_deg", "frequency_hz", "phase_deg"])]
+    pub gait: Option<PathBuf>,
+
+    /// Traveling sine: ray amplitude A, degrees [default: the problem's gait.amplitude_deg;
+    /// required without a gait section].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub amplitude_deg: Option<f64>,
 
-    /// Undulation frequency f, Hz, > 0 [default: the problem's gait.frequency_hz; required without a gait section].
+    /// Traveling sine: undulation frequency f, Hz, > 0 [default: the problem's gait.frequency_hz;
+    /// required without a gait section].
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub frequency_hz: Option<f64>,
 
-    /// Phase shift φ0 between neighbouring rays, degrees [default: the problem's gait.phase_deg;
-    /// required without a gait section].
+    /// Traveling sine: phase shift φ0 between neighbouring rays, degrees [default: the problem's
+    /// gait.phase_deg; required without a gait section].
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub phase_deg: Option<f64>,
 
@@ -62,7 +76,8 @@ pub struct SimulateArgs {
     pub out: PathBuf,
 
     /// Also write a JSON summary: mean thrust and forces (N), peak forces (N), peak torque per
-    /// ray (N m), mean power (W), the gait and the sampling.
+    /// ray (N m), peak angles and rates, mean power and mean positive power (W), the gait (as
+    /// a gait document) and the sampling.
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
 
@@ -71,25 +86,75 @@ pub struct SimulateArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// Resolves the gait: the problem's `[gait]` with any flag overriding its field.
-fn resolve_gait(problem: &Problem, args: &SimulateArgs) -> Result<Gait> {
+/// Where the simulated gait came from.
+#[derive(Clone, Debug, PartialEq)]
+enum GaitOrigin {
+    /// `--gait FILE`.
+    File(PathBuf),
+    /// The traveling-wave flags (the problem's `[gait]` filling unset ones).
+    Flags,
+    /// The problem's `[optimize]` start point or `[gait]`.
+    Problem(GaitSource),
+}
+
+impl GaitOrigin {
+    /// The `gait_source` of the summary: `file`, `flags`, `optimize.start` or `gait`.
+    fn key(&self) -> &'static str {
+        match self {
+            Self::File(_) => "file",
+            Self::Flags => "flags",
+            Self::Problem(source) => source.name(),
+        }
+    }
+
+    /// For the console: `from g.json`, `from the flags`, or the problem's optimize start.
+    fn text(&self) -> String {
+        match self {
+            Self::File(path) => format!("from {}", path.display()),
+            Self::Flags => "from the flags".to_string(),
+            Self::Problem(GaitSource::OptimizeStart) => "the problem's [optimize] start point".to_string(),
+            Self::Problem(GaitSource::GaitSection) => "the problem's [gait]".to_string(),
+        }
+    }
+}
+
+/// Resolves the gait: `--gait`, else the traveling-wave flags over the problem's `[gait]`, else
+/// the `[optimize]` start point, else the `[gait]`.
+fn resolve_gait(problem: &Problem, args: &SimulateArgs) -> Result<(Gait, GaitOrigin)> {
+    let n = problem.ray_count();
+    if let Some(path) = &args.gait {
+        let gait = read_gait_file(path)?;
+        check_ray_count(path, &gait, &problem.name, n)?;
+        return Ok((gait, GaitOrigin::File(path.clone())));
+    }
+    let flags = (args.amplitude_deg, args.frequency_hz, args.phase_deg);
+    if flags == (None, None, None) {
+        return match default_gait(problem) {
+            Some((gait, source)) => Ok((gait, GaitOrigin::Problem(source))),
+            None => bail!(
+                "{}: the problem has neither an [optimize] nor a [gait] section: give --gait GAIT.json or \
+                 --amplitude-deg, --frequency-hz and --phase-deg",
+                args.problem.display()
+            ),
+        };
+    }
     let gait = match &problem.gait {
         Some(wave) => {
-            let mut gait = Gait::from_wave(wave);
+            let mut gait = SineGait::from_wave(wave);
             if let Some(deg) = args.amplitude_deg {
-                gait.amplitude = Angle::from_deg(deg);
+                gait.amplitude_deg = deg;
             }
             if let Some(hz) = args.frequency_hz {
                 gait.frequency_hz = hz;
             }
             if let Some(deg) = args.phase_deg {
-                gait.phase = Angle::from_deg(deg);
+                gait.phase_deg = deg;
             }
             gait
         }
-        None => match (args.amplitude_deg, args.frequency_hz, args.phase_deg) {
-            (Some(a), Some(f), Some(p)) => {
-                Gait { amplitude: Angle::from_deg(a), frequency_hz: f, phase: Angle::from_deg(p) }
+        None => match flags {
+            (Some(amplitude_deg), Some(frequency_hz), Some(phase_deg)) => {
+                SineGait { amplitude_deg, frequency_hz, phase_deg }
             }
             (a, f, p) => {
                 let missing: Vec<&str> = [(a, "--amplitude-deg"), (f, "--frequency-hz"), (p, "--phase-deg")]
@@ -105,22 +170,8 @@ fn resolve_gait(problem: &Problem, args: &SimulateArgs) -> Result<Gait> {
             }
         },
     };
-    check_gait(&gait)?;
-    Ok(gait)
-}
-
-/// Rejects NaN/infinite angles and a non-positive or non-finite frequency, naming the flag.
-pub fn check_gait(gait: &Gait) -> Result<()> {
-    for (flag, value) in [("--amplitude-deg", gait.amplitude.deg), ("--phase-deg", gait.phase.deg)] {
-        if !value.is_finite() {
-            bail!("{flag}: must be a finite number (got {value})");
-        }
-    }
-    let f = gait.frequency_hz;
-    if !(f.is_finite() && f > 0.0) {
-        bail!("--frequency-hz: must be a finite number > 0 (got {f})");
-    }
-    Ok(())
+    check_sine_flags(&gait)?;
+    Ok((gait.to_gait(n), GaitOrigin::Flags))
 }
 
 /// The CSV header for `n` rays.
@@ -140,13 +191,23 @@ pub fn csv_header(n: usize) -> Vec<String> {
 struct Summary<'a> {
     problem: &'a str,
     ray_count: usize,
-    #[serde(flatten)]
-    gait: GaitRecord,
+    /// `file`, `flags`, `optimize.start` or `gait`.
+    gait_source: &'static str,
+    family: &'static str,
+    /// Traveling sine only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    amplitude_deg: Option<f64>,
+    frequency_hz: f64,
+    /// Traveling sine only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    phase_deg: Option<f64>,
     periods: usize,
     samples_per_period: usize,
     sample_count: usize,
-    /// Θ = A sqrt(2(1 − cos φ0)), the amplitude of every separation angle q_i − q_{i+1}.
-    separation_amplitude_deg: f64,
+    /// Traveling sine only: Θ = A sqrt(2(1 − cos φ0)), the amplitude of every separation angle
+    /// q_i − q_{i+1}.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    separation_amplitude_deg: Option<f64>,
     #[serde(rename = "mean_thrust_N")]
     mean_thrust_n: f64,
     #[serde(rename = "mean_Fx_N")]
@@ -169,19 +230,37 @@ struct Summary<'a> {
     peak_membrane_torque_nm: &'a [f64],
     #[serde(rename = "peak_rigid_torque_Nm")]
     peak_rigid_torque_nm: &'a [f64],
+    peak_angle_deg: Vec<f64>,
+    peak_rate_rad_s: &'a [f64],
+    peak_separation_deg: Vec<f64>,
     #[serde(rename = "mean_power_W")]
     mean_power_w: f64,
+    #[serde(rename = "mean_positive_power_W")]
+    mean_positive_power_w: f64,
+    gait: GaitDocument,
 }
 
-fn summary<'a>(problem: &'a Problem, gait: &Gait, sampling: Sampling, stats: &'a GaitStats) -> Summary<'a> {
+fn summary<'a>(
+    problem: &'a Problem,
+    gait: &Gait,
+    origin: &GaitOrigin,
+    sampling: Sampling,
+    stats: &'a GaitStats,
+) -> Summary<'a> {
+    let sine = sine_parameters(gait);
+    let degrees = |values: &[f64]| values.iter().map(|v| v.to_degrees()).collect::<Vec<f64>>();
     Summary {
         problem: &problem.name,
         ray_count: problem.ray_count(),
-        gait: gait.record(),
+        gait_source: origin.key(),
+        family: gait.layout.family.name(),
+        amplitude_deg: sine.map(|(a, _)| a),
+        frequency_hz: gait.frequency_hz,
+        phase_deg: sine.map(|(_, p)| p),
         periods: sampling.periods,
         samples_per_period: sampling.samples_per_period,
         sample_count: stats.sample_count,
-        separation_amplitude_deg: Angle::from_rad(gait.wave().separation_amplitude_rad()).deg,
+        separation_amplitude_deg: sine.map(|(a, p)| 2.0 * a.abs() * (0.5 * p.to_radians()).sin().abs()),
         mean_thrust_n: stats.mean_thrust_n(),
         mean_fx_n: stats.mean_force_n[0],
         mean_fy_n: stats.mean_force_n[1],
@@ -193,14 +272,19 @@ fn summary<'a>(problem: &'a Problem, gait: &Gait, sampling: Sampling, stats: &'a
         peak_hydro_torque_nm: &stats.peak_hydro_torque_nm,
         peak_membrane_torque_nm: &stats.peak_membrane_torque_nm,
         peak_rigid_torque_nm: &stats.peak_rigid_torque_nm,
+        peak_angle_deg: degrees(&stats.peak_angle_rad),
+        peak_rate_rad_s: &stats.peak_rate_rad_s,
+        peak_separation_deg: degrees(&stats.peak_separation_rad),
         mean_power_w: stats.mean_power_w,
+        mean_positive_power_w: stats.mean_positive_power_w,
+        gait: gait.to_document(),
     }
 }
 
 /// Runs `finopt simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
-    let problem = Problem::from_path(&args.problem)?;
-    let gait = resolve_gait(&problem, args)?;
+    let problem = load_problem(&args.problem)?;
+    let (gait, origin) = resolve_gait(&problem, args)?;
     let total = u64::from(args.periods) * u64::from(args.samples_per_period);
     if total > MAX_SAMPLES {
         bail!("--periods × --samples-per-period: at most {MAX_SAMPLES} samples (got {total})");
@@ -225,7 +309,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut csv = CsvSink::new(csv_file.writer(), &csv_header(n))?;
     let mut row = Vec::with_capacity(1 + 6 * n + 3);
     let mut write_result = Ok(());
-    simulate_clamped(&fin, &gait.wave(), sampling, &mut workspace, |sample| {
+    simulate_clamped(&fin, &gait, sampling, &mut workspace, |sample| {
         accumulator.push(&sample);
         if let Some(trace) = trace.as_mut()
             && sample.index % stride == 0
@@ -251,17 +335,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 
     let mut files = vec![csv_file];
     if let Some(mut file) = summary_file {
-        let mut json = serde_json::to_vec_pretty(&summary(&problem, &gait, sampling, &stats))?;
+        let mut json = serde_json::to_vec_pretty(&summary(&problem, &gait, &origin, sampling, &stats))?;
         json.push(b'\n');
         file.write_all(&json)?;
         files.push(file);
     }
     if let (Some(mut file), Some(trace)) = (plot_file, trace) {
-        let g = gait.record();
-        let title = format!(
-            "{}: A = {}°, f = {} Hz, φ0 = {}° ({} rays, clamped)",
-            problem.name, g.amplitude_deg, g.frequency_hz, g.phase_deg, n
-        );
+        let title = format!("{}: {} ({} rays, clamped)", problem.name, describe(&gait), n);
         let svg = plot::simulation_svg(&trace, &title).context("--plot: cannot draw the plot")?;
         file.write_all(svg.as_bytes())?;
         files.push(file);
@@ -269,15 +349,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
 
-    let g = gait.record();
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,
-        "{}: A = {}°, f = {} Hz, φ0 = {}°, {} samples: mean thrust {:.6e} N, mean power {:.6e} W",
+        "{}: {} ({}), {} samples: mean thrust {:.6e} N, mean power {:.6e} W",
         problem.name,
-        g.amplitude_deg,
-        g.frequency_hz,
-        g.phase_deg,
+        describe(&gait),
+        origin.text(),
         stats.sample_count,
         stats.mean_thrust_n(),
         stats.mean_power_w

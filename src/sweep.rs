@@ -1,13 +1,14 @@
 //! `finopt sweep`: mean thrust and peak forces and torques over a grid of gaits (figs. 4-6).
 
-use crate::analysis::{Sampling, Workspace, gait_stats, max_of};
-use crate::gait::{Angle, Gait};
+use crate::gait::SineGait;
+use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use crate::plot::{self, SweepCurve, short};
 use crate::range::{MAX_POINTS, parse_values, require_positive};
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_model::Fin;
 use finopt_problems::Problem;
+use finopt_problems::simulation::{Sampling, Workspace, gait_stats, max_of};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::io::{IsTerminal, Write};
@@ -84,22 +85,24 @@ pub struct SweepArgs {
 /// The axes of a sweep, outermost first (rows nest amplitude, frequency, spacing, phase).
 #[derive(Debug)]
 struct Grid {
-    amplitudes: Vec<Angle>,
+    /// Amplitudes A, degrees.
+    amplitudes_deg: Vec<f64>,
     frequencies_hz: Vec<f64>,
     /// The spacing shown for each fin, m.
     spacings_m: Vec<f64>,
-    phases: Vec<Angle>,
+    /// Phase shifts φ0, degrees.
+    phases_deg: Vec<f64>,
 }
 
 impl Grid {
     fn curve_count(&self) -> usize {
-        self.amplitudes.len() * self.frequencies_hz.len() * self.spacings_m.len()
+        self.amplitudes_deg.len() * self.frequencies_hz.len() * self.spacings_m.len()
     }
 
     /// `(amplitude, frequency, spacing, phase)` indices of row `row`.
     fn indices(&self, row: usize) -> (usize, usize, usize, usize) {
-        let p = row % self.phases.len();
-        let rest = row / self.phases.len();
+        let p = row % self.phases_deg.len();
+        let rest = row / self.phases_deg.len();
         let s = rest % self.spacings_m.len();
         let rest = rest / self.spacings_m.len();
         let f = rest % self.frequencies_hz.len();
@@ -109,7 +112,7 @@ impl Grid {
     /// Legend label of curve `(a, f, s)`: the varying parameters (all three when none varies).
     fn curve_label(&self, a: usize, f: usize, s: usize) -> String {
         let parts = [
-            (self.amplitudes.len(), format!("A = {}°", short(self.amplitudes[a].deg))),
+            (self.amplitudes_deg.len(), format!("A = {}°", short(self.amplitudes_deg[a]))),
             (self.frequencies_hz.len(), format!("f = {} Hz", short(self.frequencies_hz[f]))),
             (self.spacings_m.len(), format!("D = {} m", short(self.spacings_m[s]))),
         ];
@@ -120,8 +123,8 @@ impl Grid {
     /// The parameters every curve shares, for the title.
     fn fixed_label(&self) -> String {
         let mut parts = Vec::new();
-        if self.amplitudes.len() == 1 {
-            parts.push(format!("A = {}°", short(self.amplitudes[0].deg)));
+        if self.amplitudes_deg.len() == 1 {
+            parts.push(format!("A = {}°", short(self.amplitudes_deg[0])));
         }
         if self.frequencies_hz.len() == 1 {
             parts.push(format!("f = {} Hz", short(self.frequencies_hz[0])));
@@ -140,11 +143,11 @@ fn no_gait(args: &SweepArgs, flag: &str) -> anyhow::Error {
 
 /// Parses and validates every axis and builds one fin per spacing.
 fn grid_and_fins(problem: &Problem, args: &SweepArgs) -> Result<(Grid, Vec<Fin>)> {
-    let default = problem.gait.as_ref().map(Gait::from_wave);
-    let phases: Vec<Angle> = parse_values("--phase-deg", &args.phase_deg)?.into_iter().map(Angle::from_deg).collect();
-    let amplitudes = match &args.amplitude_deg {
-        Some(text) => parse_values("--amplitude-deg", text)?.into_iter().map(Angle::from_deg).collect(),
-        None => vec![default.ok_or_else(|| no_gait(args, "--amplitude-deg"))?.amplitude],
+    let default = problem.gait.as_ref().map(SineGait::from_wave);
+    let phases_deg = parse_values("--phase-deg", &args.phase_deg)?;
+    let amplitudes_deg = match &args.amplitude_deg {
+        Some(text) => parse_values("--amplitude-deg", text)?,
+        None => vec![default.ok_or_else(|| no_gait(args, "--amplitude-deg"))?.amplitude_deg],
     };
     let frequencies_hz = match &args.frequency_hz {
         Some(text) => {
@@ -162,7 +165,7 @@ fn grid_and_fins(problem: &Problem, args: &SweepArgs) -> Result<(Grid, Vec<Fin>)
         }
         None => None,
     };
-    let counts = [amplitudes.len(), frequencies_hz.len(), spacings.as_ref().map_or(1, Vec::len), phases.len()];
+    let counts = [amplitudes_deg.len(), frequencies_hz.len(), spacings.as_ref().map_or(1, Vec::len), phases_deg.len()];
     let total = counts.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n));
     match total {
         Some(total) if total <= MAX_POINTS => {}
@@ -188,7 +191,7 @@ fn grid_and_fins(problem: &Problem, args: &SweepArgs) -> Result<(Grid, Vec<Fin>)
             (values, fins)
         }
     };
-    Ok((Grid { amplitudes, frequencies_hz, spacings_m, phases }, fins))
+    Ok((Grid { amplitudes_deg, frequencies_hz, spacings_m, phases_deg }, fins))
 }
 
 /// A progress bar on stderr that shows up only for sweeps that take a while, and only on a
@@ -227,7 +230,7 @@ impl Progress {
 
 /// Runs `finopt sweep`.
 pub fn run(args: &SweepArgs) -> Result<()> {
-    let problem = Problem::from_path(&args.problem)?;
+    let problem = load_problem(&args.problem)?;
     let (grid, fins) = grid_and_fins(&problem, args)?;
     let sampling = Sampling { periods: 1, samples_per_period: args.samples_per_period as usize };
 
@@ -236,7 +239,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let staged: Vec<&StagedFile> = [Some(&csv_file), plot_file.as_ref()].into_iter().flatten().collect();
     check_distinct(&staged)?;
 
-    let total = grid.curve_count() * grid.phases.len();
+    let total = grid.curve_count() * grid.phases_deg.len();
     let n = problem.ray_count();
     let progress = Progress::new(total);
     let start = Instant::now();
@@ -246,14 +249,17 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             || Workspace::new(n),
             |workspace, row| {
                 let (a, f, s, p) = grid.indices(row);
-                let gait =
-                    Gait { amplitude: grid.amplitudes[a], frequency_hz: grid.frequencies_hz[f], phase: grid.phases[p] };
-                let stats = gait_stats(&fins[s], &gait.wave(), sampling, workspace);
+                let gait = SineGait {
+                    amplitude_deg: grid.amplitudes_deg[a],
+                    frequency_hz: grid.frequencies_hz[f],
+                    phase_deg: grid.phases_deg[p],
+                };
+                let stats = gait_stats(&fins[s], &gait.to_gait(n), sampling, workspace);
                 progress.tick();
                 [
-                    gait.amplitude.deg,
+                    gait.amplitude_deg,
                     gait.frequency_hz,
-                    gait.phase.deg,
+                    gait.phase_deg,
                     grid.spacings_m[s],
                     stats.mean_thrust_n(),
                     stats.peak_force_n[0],
@@ -282,7 +288,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
 
     let mut files = vec![csv_file];
     if let Some(mut file) = plot_file {
-        let np = grid.phases.len();
+        let np = grid.phases_deg.len();
         let curves: Vec<SweepCurve> = rows
             .chunks(np)
             .enumerate()
@@ -346,10 +352,10 @@ mod tests {
     #[test]
     fn rows_nest_amplitude_frequency_spacing_phase() {
         let grid = Grid {
-            amplitudes: vec![Angle::from_deg(10.0), Angle::from_deg(20.0)],
+            amplitudes_deg: vec![10.0, 20.0],
             frequencies_hz: vec![1.0, 2.0, 3.0],
             spacings_m: vec![0.05, 0.08],
-            phases: vec![Angle::from_deg(0.0), Angle::from_deg(90.0), Angle::from_deg(180.0)],
+            phases_deg: vec![0.0, 90.0, 180.0],
         };
         assert_eq!(grid.indices(0), (0, 0, 0, 0));
         assert_eq!(grid.indices(1), (0, 0, 0, 1));
@@ -359,10 +365,10 @@ mod tests {
         assert_eq!(grid.indices(35), (1, 2, 1, 2));
         assert_eq!(grid.curve_label(1, 2, 0), "A = 20°, f = 3 Hz, D = 0.05 m");
         let single = Grid {
-            amplitudes: vec![Angle::from_deg(30.0)],
+            amplitudes_deg: vec![30.0],
             frequencies_hz: vec![2.0],
             spacings_m: vec![0.08],
-            phases: vec![Angle::from_deg(0.0)],
+            phases_deg: vec![0.0],
         };
         assert_eq!(single.curve_label(0, 0, 0), "A = 30°, f = 2 Hz, D = 0.08 m");
         assert_eq!(single.fixed_label(), "A = 30°, f = 2 Hz, D = 0.08 m");

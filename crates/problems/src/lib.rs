@@ -31,10 +31,13 @@
 //! phase_deg = 60.0
 //! ```
 
+pub mod export;
 pub mod gait;
 pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
+pub mod report;
+pub mod simulation;
 
 use finopt_model::{
     CarriageParams, Fin, FinParams, FluidParams, MembraneParams, ModelError, QuadratureSettings, RayParams,

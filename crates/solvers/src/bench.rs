@@ -1,9 +1,12 @@
 //! The benchmark harness: every solver on every problem, repeated with different seeds, and a
 //! Dolan–Moré performance profile.
 //!
-//! A run counts as *solved* when its point passes verification (feasible on the fine grid) and
-//! its objective is within `solved_tolerance` (relative) of the best verified objective any
-//! solver reached on that problem. For problem p and solver s, the performance measure `t_{p,s}` is
+//! A run counts as *solved* when its point is feasible at the problem's own sampling (violation
+//! within the feasibility tolerance) and its objective is within `solved_tolerance` (relative) of
+//! the best such objective any solver reached on that problem. The fine-grid verification of
+//! every run is recorded beside it: at an optimum where a sampled limit is active it typically
+//! fails by a fraction of a percent (the quantity peaks between samples), for every solver alike;
+//! `finopt optimize --continuous` is the remedy. For problem p and solver s, the performance measure `t_{p,s}` is
 //! the median wall time of the solved runs (∞ when none solved it); the ratio is
 //! `r_{p,s} = t_{p,s} / min_s t_{p,s}` and the profile is `ρ_s(τ) = |{p : r_{p,s} ≤ τ}| / |P|`.
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
@@ -84,7 +87,10 @@ pub struct BenchSummary {
     pub problem: String,
     /// The solver.
     pub solver: String,
-    /// Best verified-feasible objective over the repeats (NaN when none was feasible).
+    /// Best objective over the repeats among points feasible at the problem's sampling (NaN when
+    /// none was).
+    pub best_objective: f64,
+    /// Best verified-feasible (fine-grid) objective over the repeats (NaN when none was).
     pub best_verified_objective: f64,
     /// Smallest fine-grid violation over the repeats.
     pub best_violation: f64,
@@ -187,15 +193,17 @@ pub fn run_bench(
         }
     }
 
-    // Solved: verified feasible and within the tolerance of the best verified objective.
+    // Solved: feasible at the problem's sampling and within the tolerance of the best such run.
+    let tolerance = settings.run.feasibility_tolerance;
+    let feasible = |r: &BenchRun| r.violation <= tolerance && r.objective.is_finite();
     for problem in problems {
         let best = runs
             .iter()
-            .filter(|r| r.problem == problem.name() && r.verified_feasible)
+            .filter(|r| r.problem == problem.name() && feasible(r))
             .map(|r| r.objective)
             .fold(f64::NEG_INFINITY, f64::max);
         for run in runs.iter_mut().filter(|r| r.problem == problem.name()) {
-            run.solved = run.verified_feasible
+            run.solved = feasible(run)
                 && best.is_finite()
                 && run.objective >= best - settings.solved_tolerance * best.abs().max(1e-12);
         }
@@ -206,11 +214,13 @@ pub fn run_bench(
         for solver in solvers {
             let mine: Vec<&BenchRun> =
                 runs.iter().filter(|r| r.problem == problem.name() && r.solver == solver.name()).collect();
-            let feasible: Vec<f64> = mine.iter().filter(|r| r.verified_feasible).map(|r| r.objective).collect();
+            let verified: Vec<f64> = mine.iter().filter(|r| r.verified_feasible).map(|r| r.objective).collect();
+            let sampled: Vec<f64> = mine.iter().filter(|r| feasible(r)).map(|r| r.objective).collect();
             summaries.push(BenchSummary {
                 problem: problem.name().to_string(),
                 solver: solver.name().to_string(),
-                best_verified_objective: feasible.iter().copied().fold(f64::NAN, f64::max),
+                best_objective: sampled.iter().copied().fold(f64::NAN, f64::max),
+                best_verified_objective: verified.iter().copied().fold(f64::NAN, f64::max),
                 best_violation: mine.iter().map(|r| r.verified_violation).fold(f64::NAN, f64::min),
                 median_evaluations: median(&mut mine.iter().map(|r| r.evaluations as f64).collect::<Vec<_>>()),
                 median_time_s: median(

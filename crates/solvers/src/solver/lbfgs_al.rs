@@ -45,7 +45,7 @@
 //! non-degenerate minimum in `z`, so L-BFGS converges to an active bound superlinearly instead of
 //! creeping towards it. The price is that `dx/dz = 0` at every bound, so a bound the Lagrangian
 //! wants to leave is a stationary point in `z` too: a start on a bound is moved inside by
-//! [`BOUND_INSET`] of the range, before each subproblem a variable sitting on a bound whose
+//! `BOUND_INSET` of the range, before each subproblem a variable sitting on a bound whose
 //! Lagrangian gradient points inside is moved the same way, and the convergence test uses the
 //! projected gradient in `x`. The transform also scales each variable by its range, which suits
 //! problems whose variables have different units (degrees and hertz).

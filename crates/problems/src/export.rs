@@ -1,0 +1,798 @@
+//! Joint tables for servos: a gait sampled at the servo rate, faded in and out, with the
+//! predicted torques and thrust, checked against a problem's limits.
+//!
+//! The commanded motion is `q_i(t) = e(t) g_i(t)` where `g` is the gait (its time runs from
+//! t = 0 through the ramps, so its phase is continuous) and `e` an envelope: 0 → 1 over the
+//! first `ramp_s` seconds, 1 during `periods` whole periods, 1 → 0 over the last `ramp_s`
+//! seconds, each ramp the quintic smoothstep `S(s) = 10s³ − 15s⁴ + 6s⁵` (C²: S, S', S'' are 0
+//! at s = 0 and 1, 0, 0 at s = 1). Rates and accelerations are exact:
+//! `q̇ = e'g + e ġ`, `q̈ = e''g + 2e'ġ + e g̈`.
+//!
+//! Rows are `t_k = k / rate`:
+//! - `ramp_s > 0`: duration `T = 2 ramp_s + periods / f`, rows `k = 0..=K` with
+//!   `K = ⌈T·rate⌉` (so `round(T·rate) + 1` rows when `T·rate` is a whole number); the last row
+//!   is at `t_K ≥ T` where the envelope is 0, so the table starts and ends with every ray at 0.
+//! - `ramp_s = 0`: no envelope, only the steady periods, rows `t_k < periods / f`, i.e.
+//!   `k = 0..K` with `K = ⌈periods·rate/f⌉` (exactly `periods·rate/f` rows when that is whole).
+//!
+//! Torques and thrust are the fin's inverse dynamics with the surge joint clamped.
+
+use crate::gait::{Gait, GaitDocument};
+use crate::optimization::Limits;
+use finopt_model::{Fin, FinOutput, FinState};
+use serde::Serialize;
+
+/// Most rows one export may hold.
+pub const MAX_ROWS: f64 = 10_000_000.0;
+
+/// Why an export failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ExportError {
+    /// A setting is out of range; `flag` names the command-line option.
+    #[error("{flag}: {reason}")]
+    Invalid {
+        /// The option, e.g. `--rate-hz`.
+        flag: String,
+        /// Why.
+        reason: String,
+    },
+    /// A sample exceeds one of the problem's limits.
+    #[error("{0}")]
+    Limit(LimitViolation),
+}
+
+fn invalid(flag: &str, reason: impl Into<String>) -> ExportError {
+    ExportError::Invalid { flag: flag.to_string(), reason: reason.into() }
+}
+
+/// Which limit a sample exceeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LimitKind {
+    /// `limits.angle_deg`.
+    Angle,
+    /// `limits.separation_deg` (between ray i and i + 1).
+    Separation,
+    /// `limits.speed_rad_s`.
+    Speed,
+    /// `limits.torque_nm`.
+    Torque,
+    /// Servo position counts outside `[0, counts − 1]`.
+    ServoRange,
+}
+
+/// The first sample (in time) that exceeds a limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimitViolation {
+    /// The limit.
+    pub kind: LimitKind,
+    /// Ray, 1-based (for the separation: the first ray of the pair).
+    pub ray: usize,
+    /// Time of the sample, s.
+    pub time_s: f64,
+    /// The sample's value, in `unit` (absolute value for symmetric limits).
+    pub value: f64,
+    /// The limit, in `unit`.
+    pub limit: f64,
+    /// Unit of `value` and `limit`.
+    pub unit: &'static str,
+}
+
+impl std::fmt::Display for LimitViolation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = self.time_s;
+        let (v, l, u) = (self.value, self.limit, self.unit);
+        let excess = (v - l).abs();
+        match self.kind {
+            LimitKind::Angle => write!(
+                f,
+                "ray {} exceeds the angle limit (limits.angle_deg) at t = {t:.4} s: |q| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
+                self.ray
+            ),
+            LimitKind::Separation => write!(
+                f,
+                "rays {} and {} exceed the separation limit (limits.separation_deg) at t = {t:.4} s: \
+                 |q{} − q{}| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
+                self.ray,
+                self.ray + 1,
+                self.ray,
+                self.ray + 1
+            ),
+            LimitKind::Speed => write!(
+                f,
+                "ray {} exceeds the speed limit (limits.speed_rad_s) at t = {t:.4} s: |q̇| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
+                self.ray
+            ),
+            LimitKind::Torque => write!(
+                f,
+                "ray {} exceeds the torque limit (limits.torque_nm) at t = {t:.4} s: |τ| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
+                self.ray
+            ),
+            LimitKind::ServoRange => write!(
+                f,
+                "ray {} leaves the servo's position range at t = {t:.4} s: {v} {u} outside [0, {l}] {u} (by {excess} {u}); \
+                 check --servo-centre, --servo-counts and --servo-range-deg",
+                self.ray
+            ),
+        }
+    }
+}
+
+/// Sampling of an export: servo rate, steady periods and ramp length.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExportSettings {
+    /// Servo update rate, Hz (> 0).
+    pub rate_hz: f64,
+    /// Steady periods (≥ 1).
+    pub periods: u32,
+    /// Length of each ramp, s (≥ 0; 0: no ramps).
+    pub ramp_s: f64,
+}
+
+impl ExportSettings {
+    /// Checks the settings; errors name the flag.
+    pub fn validate(&self) -> Result<(), ExportError> {
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
+            return Err(invalid("--rate-hz", format!("must be a finite number > 0 (got {})", self.rate_hz)));
+        }
+        if self.periods == 0 {
+            return Err(invalid("--periods", "must be ≥ 1 (got 0)"));
+        }
+        if !(self.ramp_s.is_finite() && self.ramp_s >= 0.0) {
+            return Err(invalid("--ramp-s", format!("must be a finite number ≥ 0 (got {})", self.ramp_s)));
+        }
+        Ok(())
+    }
+}
+
+/// The quintic smoothstep `S(s) = 10s³ − 15s⁴ + 6s⁵` and its first two derivatives, with s
+/// clamped to [0, 1].
+pub fn smoothstep(s: f64) -> [f64; 3] {
+    if s <= 0.0 {
+        return [0.0; 3];
+    }
+    if s >= 1.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let s2 = s * s;
+    [s2 * s * (10.0 + s * (-15.0 + 6.0 * s)), 30.0 * s2 * (1.0 - s) * (1.0 - s), 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)]
+}
+
+/// The envelope `[e, e', e'']` at time `t` for ramps of `ramp_s` and total duration
+/// `duration_s` (0 after the end); 1 everywhere when `ramp_s = 0`.
+pub fn envelope(t: f64, ramp_s: f64, duration_s: f64) -> [f64; 3] {
+    if ramp_s <= 0.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    if t < ramp_s {
+        let [e, d, dd] = smoothstep(t / ramp_s);
+        [e, d / ramp_s, dd / (ramp_s * ramp_s)]
+    } else if t > duration_s - ramp_s {
+        let [e, d, dd] = smoothstep((duration_s - t) / ramp_s);
+        [e, -d / ramp_s, dd / (ramp_s * ramp_s)]
+    } else {
+        [1.0, 0.0, 0.0]
+    }
+}
+
+/// The sampled joint table (one `Vec` per column; `angles_rad[i][k]` is ray i at row k).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointTable {
+    /// The sampling.
+    pub settings: ExportSettings,
+    /// Total duration `2 ramp + periods/f` (without ramps: `periods/f`), s.
+    pub duration_s: f64,
+    /// Start and end of the steady periods, s.
+    pub steady_s: [f64; 2],
+    /// Row times, s.
+    pub time_s: Vec<f64>,
+    /// Angles per ray, rad.
+    pub angles_rad: Vec<Vec<f64>>,
+    /// Rates per ray, rad/s.
+    pub rates_rad_s: Vec<Vec<f64>>,
+    /// Accelerations per ray, rad/s².
+    pub accelerations_rad_s2: Vec<Vec<f64>>,
+    /// Predicted actuator torques per ray, N m.
+    pub torques_nm: Vec<Vec<f64>>,
+    /// Predicted thrust Fz, N.
+    pub thrust_n: Vec<f64>,
+}
+
+impl JointTable {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    /// Whether the table has no rows (never, for a valid export).
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+
+    /// Number of rays.
+    pub fn ray_count(&self) -> usize {
+        self.angles_rad.len()
+    }
+
+    /// Mean thrust over the rows of the steady periods (`steady_s[0] ≤ t < steady_s[1]`), N.
+    pub fn mean_steady_thrust_n(&self) -> f64 {
+        let [a, b] = self.steady_s;
+        let eps = 1e-9 / self.settings.rate_hz;
+        let (sum, count) = self
+            .time_s
+            .iter()
+            .zip(&self.thrust_n)
+            .filter(|&(&t, _)| t >= a - eps && t < b - eps)
+            .fold((0.0, 0usize), |(s, c), (_, &f)| (s + f, c + 1));
+        if count == 0 { 0.0 } else { sum / count as f64 }
+    }
+
+    /// Peak |τ_i| per ray over every row, N m.
+    pub fn peak_torque_nm(&self) -> Vec<f64> {
+        self.torques_nm.iter().map(|c| c.iter().fold(0.0_f64, |m, v| m.max(v.abs()))).collect()
+    }
+}
+
+/// Samples `gait` at the servo rate with the ramps and the fin's clamped inverse dynamics.
+///
+/// `fin` should use the true Coulomb sign (no smoothing).
+pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<JointTable, ExportError> {
+    settings.validate()?;
+    let n = gait.ray_count();
+    if n != fin.ray_count() {
+        return Err(invalid("--problem", format!("the gait has {n} rays, the problem's fin {}", fin.ray_count())));
+    }
+    let ramp = settings.ramp_s;
+    let steady = f64::from(settings.periods) / gait.frequency_hz;
+    let duration = 2.0 * ramp + steady;
+    let exact = duration * settings.rate_hz;
+    let steps = (exact - 1e-9 * exact.max(1.0)).ceil().max(0.0);
+    let rows = if ramp > 0.0 { steps + 1.0 } else { steps.max(1.0) };
+    if rows > MAX_ROWS {
+        return Err(invalid(
+            "--rate-hz",
+            format!("{rows} rows exceed the maximum of {MAX_ROWS}: lower --rate-hz, --periods or --ramp-s"),
+        ));
+    }
+    let rows = rows as usize;
+    let mut table = JointTable {
+        settings,
+        duration_s: duration,
+        steady_s: [ramp, ramp + steady],
+        time_s: Vec::with_capacity(rows),
+        angles_rad: vec![Vec::with_capacity(rows); n],
+        rates_rad_s: vec![Vec::with_capacity(rows); n],
+        accelerations_rad_s2: vec![Vec::with_capacity(rows); n],
+        torques_nm: vec![Vec::with_capacity(rows); n],
+        thrust_n: Vec::with_capacity(rows),
+    };
+    let mut scratch = gait.scratch();
+    let (mut g, mut gd, mut gdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut out = FinOutput::new(n);
+    for k in 0..rows {
+        let t = k as f64 / settings.rate_hz;
+        gait.motion_at(t, &mut scratch, &mut g, &mut gd, &mut gdd);
+        let [e, ed, edd] = envelope(t, ramp, duration);
+        for i in 0..n {
+            q[i] = e * g[i];
+            qd[i] = ed * g[i] + e * gd[i];
+            qdd[i] = edd * g[i] + 2.0 * ed * gd[i] + e * gdd[i];
+        }
+        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+        fin.inverse_dynamics(&state, &mut out);
+        table.time_s.push(t);
+        for i in 0..n {
+            // `+ 0.0` turns the −0 of a zero envelope times a negative gait into 0.
+            table.angles_rad[i].push(q[i] + 0.0);
+            table.rates_rad_s[i].push(qd[i] + 0.0);
+            table.accelerations_rad_s2[i].push(qdd[i] + 0.0);
+            table.torques_nm[i].push(out.torque_nm[i] + 0.0);
+        }
+        table.thrust_n.push(out.force_n[2] + 0.0);
+    }
+    Ok(table)
+}
+
+/// Checks every row against the limits; the first violation in time (per row: angle,
+/// separation, speed, torque) is the error. A small relative tolerance (1e-9) absorbs rounding.
+pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportError> {
+    let n = table.ray_count();
+    if let Some(torque) = &limits.torque_nm
+        && torque.len() != n
+    {
+        return Err(invalid("--problem", format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
+    }
+    let over = |value: f64, limit: f64| value.abs() > limit * (1.0 + 1e-9);
+    let deg = 180.0 / std::f64::consts::PI;
+    for k in 0..table.len() {
+        let t = table.time_s[k];
+        let violation = |kind, ray: usize, value: f64, limit: f64, unit| {
+            Err(ExportError::Limit(LimitViolation { kind, ray: ray + 1, time_s: t, value, limit, unit }))
+        };
+        if let Some(limit) = limits.angle_rad {
+            for i in 0..n {
+                let q = table.angles_rad[i][k];
+                if over(q, limit) {
+                    return violation(LimitKind::Angle, i, q.abs() * deg, limit * deg, "deg");
+                }
+            }
+        }
+        if let Some(limit) = limits.separation_rad {
+            for i in 0..n - 1 {
+                let d = table.angles_rad[i][k] - table.angles_rad[i + 1][k];
+                if over(d, limit) {
+                    return violation(LimitKind::Separation, i, d.abs() * deg, limit * deg, "deg");
+                }
+            }
+        }
+        if let Some(limit) = limits.speed_rad_s {
+            for i in 0..n {
+                let v = table.rates_rad_s[i][k];
+                if over(v, limit) {
+                    return violation(LimitKind::Speed, i, v.abs(), limit, "rad/s");
+                }
+            }
+        }
+        if let Some(torque) = &limits.torque_nm {
+            for i in 0..n {
+                let tau = table.torques_nm[i][k];
+                if over(tau, torque[i]) {
+                    return violation(LimitKind::Torque, i, tau.abs(), torque[i], "N m");
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Position encoding of a servo: `counts = round(centre + direction · q_deg · counts/range)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ServoSettings {
+    /// Position counts over the range (Herkulex DRS-0201: 1024).
+    pub counts: u32,
+    /// Angle spanned by the counts, degrees (DRS-0201: 320).
+    pub range_deg: f64,
+    /// Count at q = 0 (DRS-0201: 512).
+    pub centre: f64,
+    /// +1 or −1 per ray.
+    pub direction: Vec<i32>,
+}
+
+impl ServoSettings {
+    /// Herkulex DRS-0201 defaults for `ray_count` rays (direction +1).
+    pub fn drs_0201(ray_count: usize) -> Self {
+        Self { counts: 1024, range_deg: 320.0, centre: 512.0, direction: vec![1; ray_count] }
+    }
+
+    /// Checks the settings for a fin of `ray_count` rays; errors name the flag.
+    pub fn validate(&self, ray_count: usize) -> Result<(), ExportError> {
+        if self.counts < 2 {
+            return Err(invalid("--servo-counts", format!("must be ≥ 2 (got {})", self.counts)));
+        }
+        if !(self.range_deg.is_finite() && self.range_deg > 0.0) {
+            return Err(invalid("--servo-range-deg", format!("must be a finite number > 0 (got {})", self.range_deg)));
+        }
+        let max = f64::from(self.counts - 1);
+        if !(self.centre.is_finite() && (0.0..=max).contains(&self.centre)) {
+            return Err(invalid("--servo-centre", format!("must be in [0, {max}] (got {})", self.centre)));
+        }
+        if self.direction.len() != ray_count {
+            return Err(invalid(
+                "--servo-direction",
+                format!("needs one entry (+1 or −1) per ray: {ray_count} (got {})", self.direction.len()),
+            ));
+        }
+        if let Some((i, d)) = self.direction.iter().enumerate().find(|(_, d)| d.abs() != 1) {
+            return Err(invalid("--servo-direction", format!("ray {}: must be 1 or -1 (got {d})", i + 1)));
+        }
+        Ok(())
+    }
+
+    /// The position count of ray `ray` (0-based) at `angle_rad`, unchecked.
+    pub fn raw_counts(&self, ray: usize, angle_rad: f64) -> f64 {
+        let q_deg = angle_rad.to_degrees();
+        (self.centre + f64::from(self.direction[ray]) * q_deg * f64::from(self.counts) / self.range_deg).round()
+    }
+
+    /// The position count of ray `ray` (0-based) at `angle_rad` at time `time_s`; an error if it
+    /// falls outside `[0, counts − 1]`.
+    pub fn counts_at(&self, ray: usize, angle_rad: f64, time_s: f64) -> Result<i64, ExportError> {
+        let c = self.raw_counts(ray, angle_rad);
+        let max = f64::from(self.counts - 1);
+        if !(0.0..=max).contains(&c) {
+            return Err(ExportError::Limit(LimitViolation {
+                kind: LimitKind::ServoRange,
+                ray: ray + 1,
+                time_s,
+                value: c,
+                limit: max,
+                unit: "counts",
+            }));
+        }
+        Ok(c as i64)
+    }
+}
+
+/// Units of the exported angle and rate columns.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Units {
+    /// rad, rad/s.
+    Rad,
+    /// deg, deg/s.
+    Deg,
+    /// Integer position counts, deg/s.
+    Servo(ServoSettings),
+}
+
+impl Units {
+    /// `rad`, `deg` or `servo`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Rad => "rad",
+            Self::Deg => "deg",
+            Self::Servo(_) => "servo",
+        }
+    }
+}
+
+/// A table column in export units.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Column {
+    /// Real numbers.
+    Real(Vec<f64>),
+    /// Integer servo counts.
+    Counts(Vec<i64>),
+}
+
+impl Column {
+    fn cell(&self, k: usize) -> String {
+        match self {
+            Self::Real(v) => number(v[k]),
+            Self::Counts(v) => format!("{}", v[k]),
+        }
+    }
+}
+
+/// The table's columns in export units, with their names:
+/// `t_s, q1_<a>..qN_<a>, qd1_<r>..qdN_<r>, tau1_Nm..tauN_Nm, Fz_N` where `<a>` is `rad`, `deg`
+/// or `counts` and `<r>` is `rad_s` or `deg_s` (`deg_s` for servos). Servo counts out of range
+/// are an error.
+pub fn columns(table: &JointTable, units: &Units) -> Result<Vec<(String, Column)>, ExportError> {
+    let n = table.ray_count();
+    if let Units::Servo(servo) = units {
+        servo.validate(n)?;
+    }
+    let (angle_unit, rate_unit) = match units {
+        Units::Rad => ("rad", "rad_s"),
+        Units::Deg => ("deg", "deg_s"),
+        Units::Servo(_) => ("counts", "deg_s"),
+    };
+    let rate_scale = if matches!(units, Units::Rad) { 1.0 } else { 180.0 / std::f64::consts::PI };
+    let mut out = Vec::with_capacity(3 * n + 2);
+    out.push(("t_s".to_string(), Column::Real(table.time_s.clone())));
+    for i in 0..n {
+        let q = &table.angles_rad[i];
+        let column = match units {
+            Units::Rad => Column::Real(q.clone()),
+            Units::Deg => Column::Real(q.iter().map(|v| v.to_degrees()).collect()),
+            Units::Servo(servo) => Column::Counts(
+                q.iter().zip(&table.time_s).map(|(&v, &t)| servo.counts_at(i, v, t)).collect::<Result<_, _>>()?,
+            ),
+        };
+        out.push((format!("q{}_{angle_unit}", i + 1), column));
+    }
+    for i in 0..n {
+        let column = Column::Real(table.rates_rad_s[i].iter().map(|v| v * rate_scale).collect());
+        out.push((format!("qd{}_{rate_unit}", i + 1), column));
+    }
+    for i in 0..n {
+        out.push((format!("tau{}_Nm", i + 1), Column::Real(table.torques_nm[i].clone())));
+    }
+    out.push(("Fz_N".to_string(), Column::Real(table.thrust_n.clone())));
+    Ok(out)
+}
+
+/// A number in its shortest exact form: `0` for ±0, exponent notation below 1e-4 or from
+/// 1e16 in magnitude (`1.25e-7`), plain decimals otherwise (`0.01`, `-3.5`).
+pub fn number(v: f64) -> String {
+    if v == 0.0 {
+        "0".to_string()
+    } else if v.is_finite() && (v.abs() < 1e-4 || v.abs() >= 1e16) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The columns as CSV text (header line, then one line per row; numbers in their shortest
+/// exact form, counts as integers).
+pub fn to_csv(columns: &[(String, Column)]) -> String {
+    let rows = columns.first().map_or(0, |(_, c)| match c {
+        Column::Real(v) => v.len(),
+        Column::Counts(v) => v.len(),
+    });
+    let mut text = columns.iter().map(|(name, _)| name.as_str()).collect::<Vec<_>>().join(",");
+    text.push('\n');
+    for k in 0..rows {
+        let cells: Vec<String> = columns.iter().map(|(_, c)| c.cell(k)).collect();
+        text.push_str(&cells.join(","));
+        text.push('\n');
+    }
+    text
+}
+
+/// The JSON export: metadata and the columns as arrays.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExportDocument {
+    /// The problem's name.
+    pub problem: String,
+    /// The gait.
+    pub gait: GaitDocument,
+    /// Servo rate, Hz.
+    pub rate_hz: f64,
+    /// Steady periods.
+    pub periods: u32,
+    /// Ramp length, s.
+    pub ramp_s: f64,
+    /// Total duration, s.
+    pub duration_s: f64,
+    /// `rad`, `deg` or `servo`.
+    pub units: String,
+    /// The servo encoding, for `servo` units.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub servo: Option<ServoDocument>,
+    /// Number of rows.
+    pub rows: usize,
+    /// Predicted mean thrust over the steady periods' rows, N.
+    pub mean_thrust_n: f64,
+    /// Predicted peak |τ_i| per ray over every row, N m.
+    pub peak_torque_nm: Vec<f64>,
+    /// Column name → values, in the CSV's order.
+    pub columns: serde_json::Map<String, serde_json::Value>,
+}
+
+/// The servo encoding in the JSON export.
+#[derive(Clone, Debug, Serialize)]
+pub struct ServoDocument {
+    /// Counts over the range.
+    pub counts: u32,
+    /// Range, degrees.
+    pub range_deg: f64,
+    /// Count at q = 0.
+    pub centre: f64,
+    /// ±1 per ray.
+    pub direction: Vec<i32>,
+}
+
+/// Builds the JSON export document.
+pub fn document(
+    problem: &str,
+    gait: &Gait,
+    table: &JointTable,
+    units: &Units,
+    columns: &[(String, Column)],
+) -> ExportDocument {
+    let mut map = serde_json::Map::new();
+    for (name, column) in columns {
+        map.insert(name.clone(), serde_json::to_value(column).unwrap_or(serde_json::Value::Null));
+    }
+    ExportDocument {
+        problem: problem.to_string(),
+        gait: gait.to_document(),
+        rate_hz: table.settings.rate_hz,
+        periods: table.settings.periods,
+        ramp_s: table.settings.ramp_s,
+        duration_s: table.duration_s,
+        units: units.name().to_string(),
+        servo: match units {
+            Units::Servo(s) => Some(ServoDocument {
+                counts: s.counts,
+                range_deg: s.range_deg,
+                centre: s.centre,
+                direction: s.direction.clone(),
+            }),
+            _ => None,
+        },
+        rows: table.len(),
+        mean_thrust_n: table.mean_steady_thrust_n(),
+        peak_torque_nm: table.peak_torque_nm(),
+        columns: map,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use finopt_model::FinParams;
+
+    fn fin(n: usize) -> Fin {
+        Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..FinParams::paper(n) }).unwrap()
+    }
+
+    fn settings(rate_hz: f64, periods: u32, ramp_s: f64) -> ExportSettings {
+        ExportSettings { rate_hz, periods, ramp_s }
+    }
+
+    #[test]
+    fn envelope_is_c2_at_the_joins() {
+        let (ramp, duration) = (0.8, 3.0);
+        let h = 1e-9;
+        for join in [0.0, ramp, duration - ramp, duration] {
+            let left = envelope(join - h, ramp, duration);
+            let right = envelope(join + h, ramp, duration);
+            for d in 0..3 {
+                assert!((left[d] - right[d]).abs() < 1e-6, "derivative {d} jumps at {join}: {left:?} {right:?}");
+            }
+        }
+        // The analytic derivatives are those of the value (central differences inside the ramps).
+        let h = 1e-5;
+        for t in [0.1, 0.4, 0.79, 2.3, 2.6, 2.95] {
+            let [_, d, dd] = envelope(t, ramp, duration);
+            let [ep, dp, _] = envelope(t + h, ramp, duration);
+            let [em, dm, _] = envelope(t - h, ramp, duration);
+            assert!(((ep - em) / (2.0 * h) - d).abs() < 1e-6, "e' at {t}");
+            assert!(((dp - dm) / (2.0 * h) - dd).abs() < 1e-4, "e'' at {t}");
+        }
+        assert_eq!(envelope(1.5, ramp, duration), [1.0, 0.0, 0.0]);
+        assert_eq!(envelope(0.0, ramp, duration), [0.0; 3]);
+        assert_eq!(envelope(duration, ramp, duration), [0.0; 3]);
+        assert_eq!(envelope(duration + 0.1, ramp, duration), [0.0; 3]);
+    }
+
+    #[test]
+    fn table_starts_and_ends_at_zero_and_its_derivatives_are_exact() {
+        let fin = fin(3);
+        let gait = Gait::traveling_sine(3, 20.0, 45.0, 1.7).unwrap();
+        let rate = 2000.0;
+        let table = build_table(&fin, &gait, settings(rate, 2, 0.5)).unwrap();
+        let duration = 1.0 + 2.0 / 1.7;
+        assert_eq!(table.len(), (duration * rate).ceil() as usize + 1);
+        let last = table.len() - 1;
+        assert!(table.time_s[last] >= duration - 1e-12);
+        for i in 0..3 {
+            for column in [&table.angles_rad[i], &table.rates_rad_s[i], &table.accelerations_rad_s2[i]] {
+                assert_eq!(column[0], 0.0);
+                assert_eq!(column[last], 0.0);
+            }
+            let dt = 1.0 / rate;
+            for k in 1..last {
+                let (q, qd) = (&table.angles_rad[i], &table.rates_rad_s[i]);
+                let fd = (q[k + 1] - q[k - 1]) / (2.0 * dt);
+                assert!((fd - qd[k]).abs() < 2e-4 * (1.0 + qd[k].abs()), "q̇ ray {i} row {k}: {fd} vs {}", qd[k]);
+                let fdd = (qd[k + 1] - qd[k - 1]) / (2.0 * dt);
+                let qdd = table.accelerations_rad_s2[i][k];
+                assert!((fdd - qdd).abs() < 2e-3 * (1.0 + qdd.abs()), "q̈ ray {i} row {k}: {fdd} vs {qdd}");
+                let fdd2 = (q[k + 1] - 2.0 * q[k] + q[k - 1]) / (dt * dt);
+                assert!((fdd2 - qdd).abs() < 1e-2 * (1.0 + qdd.abs()), "q̈ from q, ray {i} row {k}");
+            }
+        }
+        let mean = table.mean_steady_thrust_n();
+        assert!(mean.is_finite() && mean > 0.0, "{mean}");
+    }
+
+    #[test]
+    fn without_ramps_the_table_is_the_gait() {
+        let fin = fin(2);
+        let gait = Gait::traveling_sine(2, 30.0, 60.0, 2.0).unwrap();
+        let table = build_table(&fin, &gait, settings(100.0, 3, 0.0)).unwrap();
+        assert_eq!(table.len(), 150, "periods · rate / f rows");
+        assert_eq!(table.time_s[0], 0.0);
+        let mut scratch = gait.scratch();
+        let (mut q, mut qd, mut qdd) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+        let mut out = FinOutput::new(2);
+        for k in [0, 1, 37, 149] {
+            let t = k as f64 / 100.0;
+            assert_eq!(table.time_s[k], t);
+            gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
+            let state =
+                FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+            fin.inverse_dynamics(&state, &mut out);
+            for i in 0..2 {
+                assert_eq!(table.angles_rad[i][k], q[i]);
+                assert_eq!(table.rates_rad_s[i][k], qd[i]);
+                assert_eq!(table.accelerations_rad_s2[i][k], qdd[i]);
+                assert_eq!(table.torques_nm[i][k], out.torque_nm[i]);
+            }
+            assert_eq!(table.thrust_n[k], out.force_n[2]);
+        }
+    }
+
+    #[test]
+    fn bad_settings_name_the_flag() {
+        let fin = fin(2);
+        let gait = Gait::traveling_sine(2, 30.0, 60.0, 2.0).unwrap();
+        let flag = |s| match build_table(&fin, &gait, s).unwrap_err() {
+            ExportError::Invalid { flag, .. } => flag,
+            other => panic!("{other}"),
+        };
+        assert_eq!(flag(settings(0.0, 1, 1.0)), "--rate-hz");
+        assert_eq!(flag(settings(f64::NAN, 1, 1.0)), "--rate-hz");
+        assert_eq!(flag(settings(100.0, 0, 1.0)), "--periods");
+        assert_eq!(flag(settings(100.0, 1, -1.0)), "--ramp-s");
+        assert_eq!(flag(settings(100.0, 1, f64::NAN)), "--ramp-s");
+        assert_eq!(flag(settings(1e12, 1, 1.0)), "--rate-hz");
+        let three = Gait::traveling_sine(3, 30.0, 60.0, 2.0).unwrap();
+        let err = build_table(&fin, &three, settings(100.0, 1, 1.0)).unwrap_err();
+        assert!(err.to_string().contains("3 rays"), "{err}");
+    }
+
+    #[test]
+    fn servo_counts_follow_the_formula() {
+        let mut servo = ServoSettings::drs_0201(2);
+        servo.direction = vec![1, -1];
+        let q = 10.0_f64.to_radians();
+        // 512 ± 10 · 1024/320 = 512 ± 32.
+        assert_eq!(servo.counts_at(0, q, 0.0).unwrap(), 544);
+        assert_eq!(servo.counts_at(1, q, 0.0).unwrap(), 480);
+        assert_eq!(servo.counts_at(0, 0.0, 0.0).unwrap(), 512);
+        assert_eq!(servo.counts_at(0, 1.0_f64.to_radians(), 0.0).unwrap(), 515, "round(515.2)");
+        // 160° → 512 + 512 = 1024: out of range.
+        let err = servo.counts_at(0, 160.0_f64.to_radians(), 1.25).unwrap_err();
+        let ExportError::Limit(v) = &err else { panic!("{err}") };
+        assert_eq!((v.kind, v.ray, v.time_s, v.value, v.limit), (LimitKind::ServoRange, 1, 1.25, 1024.0, 1023.0));
+        assert!(err.to_string().contains("ray 1") && err.to_string().contains("1.25"), "{err}");
+        assert!(servo.counts_at(1, 160.0_f64.to_radians(), 0.0).is_ok(), "direction −1: 0 is in range");
+        assert!(servo.counts_at(1, -160.0_f64.to_radians(), 0.0).is_err());
+        servo.direction = vec![1, 2];
+        assert!(matches!(servo.validate(2), Err(ExportError::Invalid { flag, .. }) if flag == "--servo-direction"));
+        assert!(matches!(servo.validate(3), Err(ExportError::Invalid { flag, .. }) if flag == "--servo-direction"));
+    }
+
+    #[test]
+    fn headers_per_unit() {
+        let fin = fin(2);
+        let gait = Gait::traveling_sine(2, 10.0, 60.0, 2.0).unwrap();
+        let table = build_table(&fin, &gait, settings(50.0, 1, 0.2)).unwrap();
+        let header = |units| {
+            let csv = to_csv(&columns(&table, &units).unwrap());
+            csv.lines().next().unwrap().to_string()
+        };
+        assert_eq!(header(Units::Rad), "t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s,tau1_Nm,tau2_Nm,Fz_N");
+        assert_eq!(header(Units::Deg), "t_s,q1_deg,q2_deg,qd1_deg_s,qd2_deg_s,tau1_Nm,tau2_Nm,Fz_N");
+        let servo = Units::Servo(ServoSettings::drs_0201(2));
+        assert_eq!(header(servo.clone()), "t_s,q1_counts,q2_counts,qd1_deg_s,qd2_deg_s,tau1_Nm,tau2_Nm,Fz_N");
+        let csv = to_csv(&columns(&table, &servo).unwrap());
+        let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!((first[0], first[1], first[2]), ("0", "512", "512"));
+        assert!(first.iter().all(|c| *c == "0" || c.parse::<i64>().is_ok()), "no -0: {first:?}");
+        assert_eq!(
+            (number(-0.0), number(0.01), number(-3.5), number(1.25e-7)),
+            ("0".into(), "0.01".into(), "-3.5".into(), "1.25e-7".into())
+        );
+        for v in [1.0 / 3.0, -2.5e-20, 12345.678, 6.02e23] {
+            assert_eq!(number(v).parse::<f64>().unwrap(), v);
+        }
+    }
+
+    #[test]
+    fn a_limit_violation_names_ray_time_and_excess() {
+        let fin = fin(2);
+        let gait = Gait::traveling_sine(2, 40.0, 60.0, 2.0).unwrap();
+        let table = build_table(&fin, &gait, settings(100.0, 2, 0.5)).unwrap();
+        let limits = Limits { angle_rad: Some(30.0_f64.to_radians()), ..Limits::default() };
+        let err = check_limits(&table, &limits).unwrap_err();
+        let ExportError::Limit(v) = &err else { panic!("{err}") };
+        assert_eq!(v.kind, LimitKind::Angle);
+        assert!(v.value > 30.0 && (v.limit - 30.0).abs() < 1e-9 && v.unit == "deg", "{v:?}");
+        assert!(v.time_s > 0.0 && v.time_s < table.duration_s);
+        let k = table.time_s.iter().position(|&t| t == v.time_s).unwrap();
+        assert!((table.angles_rad[v.ray - 1][k].abs().to_degrees() - v.value).abs() < 1e-9);
+        // It is the first violating row.
+        for j in 0..k {
+            assert!(table.angles_rad.iter().all(|c| c[j].abs() <= 30.0_f64.to_radians() * (1.0 + 1e-9)));
+        }
+        let text = err.to_string();
+        assert!(text.contains(&format!("ray {}", v.ray)) && text.contains("angle") && text.contains("by "), "{text}");
+
+        let peak = table.peak_torque_nm();
+        let limits = Limits { torque_nm: Some(vec![peak[0] * 0.9, 10.0]), ..Limits::default() };
+        let err = check_limits(&table, &limits).unwrap_err();
+        let ExportError::Limit(v) = &err else { panic!("{err}") };
+        assert_eq!((v.kind, v.ray, v.unit), (LimitKind::Torque, 1, "N m"));
+        assert!(err.to_string().contains("N m"), "{err}");
+        let limits = Limits { torque_nm: Some(vec![peak[0], peak[1]]), ..Limits::default() };
+        assert!(check_limits(&table, &limits).is_ok());
+    }
+}

@@ -1,0 +1,280 @@
+//! `finopt bench`: every solver on every problem of a directory, repeated with different seeds;
+//! a table per problem × solver and a Dolan–Moré performance profile.
+
+use crate::load::load_problem;
+use crate::optimize::{progress_bar, solver_by_name, solver_error};
+use crate::output::{StagedFile, check_distinct, commit};
+use crate::plot::results::profile_svg;
+use crate::text::{num, sig, table};
+use anyhow::{Context, Result, bail};
+use finopt_problems::nlp::NlpProblem;
+use finopt_problems::optimization::OptimizationProblem;
+use finopt_solvers::bench::{BenchResult, BenchSettings, BenchSummary, run_bench};
+use finopt_solvers::solver::SOLVER_NAMES;
+use finopt_solvers::{RunSettings, Solver};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `finopt bench`.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Directory of problem files: every *.toml with an `[optimize]` section is benchmarked.
+    #[arg(long, value_name = "DIR", default_value = "problems")]
+    pub problems: PathBuf,
+
+    /// Comma-separated solvers [default: every solver: sqp,lbfgs-al,nelder-mead,pso,grid].
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub solvers: Option<Vec<String>>,
+
+    /// Runs per problem and solver (seeds S, S+1, …).
+    #[arg(long, value_name = "R", default_value_t = 3)]
+    pub repeats: usize,
+
+    /// Budget of point evaluations of every run [default: 100000].
+    #[arg(long, value_name = "N")]
+    pub max_evals: Option<usize>,
+
+    /// Seed of the first repeat.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+
+    /// Benchmark file (JSON): every run, the summaries and the performance profile.
+    #[arg(long, value_name = "BENCH.json")]
+    pub out: PathBuf,
+
+    /// Also write the table as Markdown.
+    #[arg(long, value_name = "BENCH.md")]
+    pub markdown: Option<PathBuf>,
+
+    /// Also plot the performance profile ρ_s(τ) against log₂ τ (SVG).
+    #[arg(long, value_name = "PROFILE.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// Whether every run of the pair was unsupported.
+fn unsupported(result: &BenchResult, s: &BenchSummary) -> bool {
+    let mut runs = result.runs.iter().filter(|r| r.problem == s.problem && r.solver == s.solver).peekable();
+    runs.peek().is_some() && runs.all(|r| r.status == "unsupported")
+}
+
+/// A median count: whole when it is (an odd number of runs), else with one decimal.
+fn count_cell(v: f64) -> String {
+    if !v.is_finite() {
+        "–".to_string()
+    } else if v.fract() == 0.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.1}")
+    }
+}
+
+/// The table rows: header, then one per problem × solver.
+fn rows(result: &BenchResult, units: &[(String, &'static str)]) -> Vec<Vec<String>> {
+    let mut rows = vec![
+        [
+            "problem",
+            "solver",
+            "best objective (feasible at M)",
+            "best verified objective (4M)",
+            "fine violation",
+            "median evals",
+            "median time (s)",
+            "solved",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for s in &result.summaries {
+        let unit = units.iter().find(|(n, _)| *n == s.problem).map_or("", |(_, u)| *u);
+        if unsupported(result, s) {
+            rows.push(vec![
+                s.problem.clone(),
+                s.solver.clone(),
+                "unsupported".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+            ]);
+            continue;
+        }
+        let cell = |v: f64| if v.is_finite() { format!("{} {unit}", sig(v, 7)) } else { "none feasible".into() };
+        rows.push(vec![
+            s.problem.clone(),
+            s.solver.clone(),
+            cell(s.best_objective),
+            cell(s.best_verified_objective),
+            if s.best_violation.is_finite() { num(s.best_violation) } else { "–".into() },
+            count_cell(s.median_evaluations),
+            if s.median_time_s.is_finite() { sig(s.median_time_s, 3) } else { "–".into() },
+            format!("{}/{}", s.solved_runs, s.runs),
+        ]);
+    }
+    rows
+}
+
+fn markdown(rows: &[Vec<String>]) -> String {
+    let mut text = String::new();
+    for (k, row) in rows.iter().enumerate() {
+        text.push_str(&format!("| {} |\n", row.join(" | ")));
+        if k == 0 {
+            let marks: Vec<&str> = (0..row.len()).map(|c| if c < 2 { "---" } else { "---:" }).collect();
+            text.push_str(&format!("| {} |\n", marks.join(" | ")));
+        }
+    }
+    text
+}
+
+/// Runs `finopt bench`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let names: Vec<String> = match &args.solvers {
+        None => SOLVER_NAMES.iter().map(|s| s.to_string()).collect(),
+        Some(list) => list.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+    };
+    if names.is_empty() {
+        bail!("--solvers: no solver named");
+    }
+    let mut solvers: Vec<Box<dyn Solver>> = Vec::new();
+    for name in &names {
+        if solvers.iter().any(|s| s.name() == name) {
+            bail!("--solvers: {name} is named twice");
+        }
+        solvers.push(
+            solver_by_name(name)
+                .map_err(|e| anyhow::anyhow!("{}", e.to_string().replacen("--solver", "--solvers", 1)))?,
+        );
+    }
+    if args.repeats == 0 {
+        bail!("--repeats: must be ≥ 1");
+    }
+    if args.max_evals == Some(0) {
+        bail!("--max-evals: must be ≥ 1");
+    }
+    if !args.problems.is_dir() {
+        bail!("--problems: {} is not a directory", args.problems.display());
+    }
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.problems)
+        .with_context(|| format!("--problems: cannot read {}", args.problems.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.is_file())
+        .collect();
+    paths.sort();
+    let mut problems: Vec<OptimizationProblem> = Vec::new();
+    for path in &paths {
+        let problem = load_problem(path)?;
+        if let Some(o) = problem.optimization {
+            if problems.iter().any(|p| p.name == o.name) {
+                bail!("--problems: two files define problem {} ({})", o.name, path.display());
+            }
+            problems.push(o);
+        }
+    }
+    if problems.is_empty() {
+        bail!("--problems: no problem file with an [optimize] section in {}", args.problems.display());
+    }
+    let out_file = StagedFile::create("--out", &args.out)?;
+    let md_file = args.markdown.as_deref().map(|p| StagedFile::create("--markdown", p)).transpose()?;
+    let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
+    {
+        let mut all = vec![&out_file];
+        all.extend(md_file.as_ref());
+        all.extend(plot_file.as_ref());
+        check_distinct(&all)?;
+    }
+
+    let defaults = RunSettings::default();
+    let settings = BenchSettings {
+        repeats: args.repeats,
+        run: RunSettings {
+            seed: args.seed,
+            max_evaluations: args.max_evals.unwrap_or(defaults.max_evaluations),
+            ..defaults
+        },
+        ..BenchSettings::default()
+    };
+    let problem_refs: Vec<&dyn NlpProblem> = problems.iter().map(|p| p as &dyn NlpProblem).collect();
+    let solver_refs: Vec<&dyn Solver> = solvers.iter().map(|s| s.as_ref()).collect();
+    let total = problem_refs.len() * solver_refs.len() * args.repeats;
+    let bar = progress_bar(Some(total as u64));
+    bar.set_message(format!("{} problems × {} solvers × {} repeats", problems.len(), solvers.len(), args.repeats));
+    let started = std::time::Instant::now();
+    let result = run_bench(&problem_refs, &solver_refs, &settings, &mut |done, _| bar.set_position(done as u64))
+        .map_err(solver_error)?;
+    bar.finish_and_clear();
+    let wall_time = started.elapsed().as_secs_f64();
+
+    let units: Vec<(String, &'static str)> = problems.iter().map(|p| (p.name.clone(), p.objective.unit())).collect();
+    let table_rows = rows(&result, &units);
+    let unsupported_pairs: Vec<String> = result
+        .summaries
+        .iter()
+        .filter(|s| unsupported(&result, s))
+        .map(|s| format!("{} on {}", s.solver, s.problem))
+        .collect();
+
+    let mut record = serde_json::to_value(&result)?;
+    // NaN cannot be JSON: serde_json writes null for it, which is what readers get.
+    record["settings"] = serde_json::json!({
+        "problems_dir": args.problems.display().to_string(),
+        "solvers": names,
+        "repeats": args.repeats,
+        "max_evaluations": settings.run.max_evaluations,
+        "seed": args.seed,
+        "solved_tolerance": settings.solved_tolerance,
+        "feasibility_tolerance": settings.run.feasibility_tolerance,
+        "wall_time_s": wall_time,
+    });
+    record["unsupported"] = serde_json::json!(unsupported_pairs);
+    let mut out_file = out_file;
+    let mut bytes = serde_json::to_vec_pretty(&record)?;
+    bytes.push(b'\n');
+    out_file.write_all(&bytes)?;
+    let mut files = vec![out_file];
+    if let Some(mut file) = md_file {
+        let mut text = format!(
+            "# finopt bench\n\n{} problems from `{}`, {} repeats, at most {} evaluations per run; \
+             objectives verified at 4× samples with the true Coulomb sign; solved = verified feasible and \
+             within {} (relative) of the best verified objective.\n\n",
+            problems.len(),
+            args.problems.display(),
+            args.repeats,
+            settings.run.max_evaluations,
+            num(settings.solved_tolerance)
+        );
+        text.push_str(&markdown(&table_rows));
+        if !unsupported_pairs.is_empty() {
+            text.push_str(&format!("\nUnsupported: {}.\n", unsupported_pairs.join(", ")));
+        }
+        file.write_all(text.as_bytes())?;
+        files.push(file);
+    }
+    if let Some(mut file) = plot_file {
+        let title = format!("finopt bench: {} problems, {} repeats", problems.len(), args.repeats);
+        let svg = profile_svg(&result.profile, &title).context("--plot")?;
+        file.write_all(svg.as_bytes())?;
+        files.push(file);
+    }
+    let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
+    commit(files)?;
+
+    let mut lines = vec![format!(
+        "{} runs ({} problems × {} solvers × {} repeats) in {} s, at most {} evaluations per run",
+        result.runs.len(),
+        problems.len(),
+        solvers.len(),
+        args.repeats,
+        sig(wall_time, 3),
+        settings.run.max_evaluations
+    )];
+    lines.extend(table(&table_rows, &[false, false, true, true, true, true, true], ""));
+    if !unsupported_pairs.is_empty() {
+        lines.push(format!("unsupported: {}", unsupported_pairs.join(", ")));
+    }
+    lines.push(format!("wrote {}", written.join(", ")));
+    let mut stdout = std::io::stdout().lock();
+    for line in lines {
+        let _ = writeln!(stdout, "{line}");
+    }
+    Ok(())
+}

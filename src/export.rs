@@ -1,0 +1,150 @@
+//! `finopt export`: a gait as a servo joint table (CSV or JSON) with ramps in and out,
+//! predicted torques and thrust, checked against the problem's limits before anything is
+//! written. The work is done by [`finopt_problems::export`].
+
+use crate::load::load_problem;
+use crate::output::{StagedFile, commit};
+use anyhow::{Context, Result, anyhow};
+use finopt_model::{Fin, FinParams};
+use finopt_problems::export::{
+    ExportSettings, ServoSettings, Units, build_table, check_limits, columns, document, to_csv,
+};
+use finopt_problems::gait::Gait;
+use std::path::PathBuf;
+
+/// Output format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// One row per servo sample, header line first.
+    Csv,
+    /// Metadata and the columns as arrays.
+    Json,
+}
+
+/// Units of the angle and rate columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitsName {
+    /// q in rad, q̇ in rad/s.
+    Rad,
+    /// q in degrees, q̇ in deg/s.
+    Deg,
+    /// q as integer servo position counts, q̇ in deg/s.
+    Servo,
+}
+
+/// Arguments of `finopt export`.
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// Gait file (JSON, any family) or an optimizer's result file (its `gait` field is read).
+    #[arg(value_name = "RESULT.json|GAIT.json")]
+    pub gait: PathBuf,
+
+    /// Problem file (TOML): the fin (for the predicted torques and thrust) and the limits every
+    /// exported sample must respect.
+    #[arg(long, value_name = "PROBLEM.toml")]
+    pub problem: PathBuf,
+
+    /// Servo update rate, Hz (> 0): rows at t_k = k / rate.
+    #[arg(long, value_name = "HZ", default_value_t = 100.0, allow_negative_numbers = true)]
+    pub rate_hz: f64,
+
+    /// Steady periods of the gait between the ramps (≥ 1).
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub periods: u32,
+
+    /// Length of the ramp in and of the ramp out, s (≥ 0; 0: only the steady periods, from
+    /// t = 0, without the last sample at the end of the last period).
+    #[arg(long, value_name = "S", default_value_t = 2.5, allow_negative_numbers = true)]
+    pub ramp_s: f64,
+
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+
+    /// Units of the angle and rate columns (servo: integer position counts and deg/s).
+    #[arg(long, value_enum, default_value_t = UnitsName::Rad)]
+    pub units: UnitsName,
+
+    /// Servo position counts over --servo-range-deg (Herkulex DRS-0201: 1024).
+    #[arg(long, value_name = "COUNTS", default_value_t = 1024)]
+    pub servo_counts: u32,
+
+    /// Angle spanned by --servo-counts, degrees (DRS-0201: 320).
+    #[arg(long, value_name = "DEG", default_value_t = 320.0, allow_negative_numbers = true)]
+    pub servo_range_deg: f64,
+
+    /// Servo count at q = 0 (DRS-0201: 512).
+    #[arg(long, value_name = "COUNT", default_value_t = 512.0, allow_negative_numbers = true)]
+    pub servo_centre: f64,
+
+    /// Direction of each ray's servo, +1 or −1, comma-separated, one per ray [default: all +1].
+    #[arg(long, value_name = "D1,D2,...", value_delimiter = ',', allow_negative_numbers = true)]
+    pub servo_direction: Option<Vec<i32>>,
+
+    /// Output file (written atomically, only if every sample respects the limits).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+/// Runs `finopt export`.
+pub fn run(args: &ExportArgs) -> Result<()> {
+    let problem = load_problem(&args.problem)?;
+    let text = std::fs::read_to_string(&args.gait).with_context(|| format!("cannot read {}", args.gait.display()))?;
+    let gait = Gait::from_json_str(&text).map_err(|e| anyhow!("{}: {e}", args.gait.display()))?;
+    if gait.ray_count() != problem.ray_count() {
+        anyhow::bail!(
+            "{}: ray_count: the gait has {} rays, the fin of problem {} (--problem) has {}",
+            args.gait.display(),
+            gait.ray_count(),
+            problem.name,
+            problem.ray_count()
+        );
+    }
+    let settings = ExportSettings { rate_hz: args.rate_hz, periods: args.periods, ramp_s: args.ramp_s };
+    settings.validate()?;
+    let units = match args.units {
+        UnitsName::Rad => Units::Rad,
+        UnitsName::Deg => Units::Deg,
+        UnitsName::Servo => {
+            let servo = ServoSettings {
+                counts: args.servo_counts,
+                range_deg: args.servo_range_deg,
+                centre: args.servo_centre,
+                direction: args.servo_direction.clone().unwrap_or_else(|| vec![1; problem.ray_count()]),
+            };
+            servo.validate(problem.ray_count())?;
+            Units::Servo(servo)
+        }
+    };
+    // Fail fast on an unwritable --out, before the computation.
+    let mut file = StagedFile::create("--out", &args.out)?;
+    let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..problem.fin.clone() })
+        .map_err(|e| anyhow!("{}: {e}", problem.name))?;
+    let table = build_table(&fin, &gait, settings)?;
+    check_limits(&table, &problem.limits)?;
+    let columns = columns(&table, &units)?;
+    let bytes = match args.format {
+        Format::Csv => to_csv(&columns).into_bytes(),
+        Format::Json => {
+            let doc = document(&problem.name, &gait, &table, &units, &columns);
+            let mut text = serde_json::to_string_pretty(&doc)?;
+            text.push('\n');
+            text.into_bytes()
+        }
+    };
+    file.write_all(&bytes)?;
+    commit(vec![file])?;
+    println!(
+        "exported {} rows ({:.3} s at {} Hz, {} steady periods, {} s ramps) to {}: mean steady thrust {:.6} N, \
+         peak torque {} N m",
+        table.len(),
+        table.duration_s,
+        settings.rate_hz,
+        settings.periods,
+        settings.ramp_s,
+        args.out.display(),
+        table.mean_steady_thrust_n(),
+        table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", ")
+    );
+    Ok(())
+}

@@ -1,0 +1,365 @@
+//! `finopt selfprop`: self-propulsion with the surge joint free (spec §4, paper Section V). The
+//! rays follow a gait, the carriage's q0 is integrated (Dormand–Prince 5(4)); writes the surge
+//! time series, a summary with the steady speed and a plot.
+
+use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_gait_file};
+use crate::load::load_problem;
+use crate::output::{CsvSink, StagedFile, check_distinct, commit};
+use anyhow::{Context, Result, bail};
+use finopt_model::selfprop::{BodyDrag, SelfPropulsion, SelfPropulsionRun, SelfPropulsionSettings};
+use finopt_problems::Problem;
+use finopt_problems::gait::Gait;
+use finopt_problems::simulation::default_gait;
+use plotters::prelude::*;
+use serde::Serialize;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Most output samples one run may write.
+const MAX_SAMPLES: f64 = 10_000_000.0;
+
+/// Arguments of `finopt selfprop`.
+#[derive(Debug, clap::Args)]
+pub struct SelfpropArgs {
+    /// Problem file (TOML); its `[carriage]` gives the mass M0, b0 and kc0.
+    #[arg(value_name = "PROBLEM.toml")]
+    pub problem: PathBuf,
+
+    /// Gait file (JSON, any family). [default: the traveling-wave flags if any is given, else the
+    /// problem's optimize.start point, else its gait section]
+    #[arg(long, value_name = "GAIT.json", conflicts_with_all = ["amplitude_deg", "frequency_hz", "phase_deg"])]
+    pub gait: Option<PathBuf>,
+
+    /// Traveling sine: ray amplitude A, degrees [default: the problem's gait.amplitude_deg].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub amplitude_deg: Option<f64>,
+
+    /// Traveling sine: frequency f, Hz [default: the problem's gait.frequency_hz].
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub frequency_hz: Option<f64>,
+
+    /// Traveling sine: phase shift φ0, degrees [default: the problem's gait.phase_deg].
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub phase_deg: Option<f64>,
+
+    /// Simulated time, s (> 0), starting at rest.
+    #[arg(long, value_name = "S", default_value_t = 20.0, allow_negative_numbers = true)]
+    pub duration_s: f64,
+
+    /// Body drag coefficient C_d (≥ 0) of ½ ρ C_d A q̇0|q̇0|; needs --body-area-m2.
+    #[arg(long, value_name = "CD", allow_negative_numbers = true, requires = "body_area_m2")]
+    pub body_drag_coefficient: Option<f64>,
+
+    /// Body frontal area A, m² (≥ 0); needs --body-drag-coefficient.
+    #[arg(long, value_name = "M2", allow_negative_numbers = true, requires = "body_drag_coefficient")]
+    pub body_area_m2: Option<f64>,
+
+    /// Output interval, s (> 0) [default: period/50].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub output_interval_s: Option<f64>,
+
+    /// Output CSV: t_s, q0_m, qd0_m_s, Fz_N, resistance_N per output sample.
+    #[arg(long, value_name = "RUN.csv")]
+    pub out: PathBuf,
+
+    /// Also write a JSON summary: steady_speed_m_s, time_to_95_s, mean_thrust_N, distance_m, ….
+    #[arg(long, value_name = "SUMMARY.json")]
+    pub json: Option<PathBuf>,
+
+    /// Also write an SVG plot of speed and position over time with the steady speed marked.
+    #[arg(long, value_name = "RUN.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// The JSON summary.
+#[derive(Debug, Serialize)]
+struct Summary {
+    problem: String,
+    gait: String,
+    duration_s: f64,
+    period_s: f64,
+    steady_speed_m_s: f64,
+    time_to_95_s: Option<f64>,
+    #[serde(rename = "mean_thrust_N")]
+    mean_thrust_n: f64,
+    #[serde(rename = "mean_resistance_N")]
+    mean_resistance_n: f64,
+    distance_m: f64,
+    steady_converged: bool,
+    steady_window_start_s: f64,
+    steady_periods: usize,
+    body_drag_coefficient: Option<f64>,
+    body_area_m2: Option<f64>,
+    accepted_steps: usize,
+    rejected_steps: usize,
+}
+
+fn resolve_gait(problem: &Problem, args: &SelfpropArgs) -> Result<Gait> {
+    let n = problem.ray_count();
+    if let Some(path) = &args.gait {
+        let gait = read_gait_file(path)?;
+        check_ray_count(path, &gait, &problem.name, n)?;
+        return Ok(gait);
+    }
+    let flags = (args.amplitude_deg, args.frequency_hz, args.phase_deg);
+    if flags == (None, None, None) {
+        return match default_gait(problem) {
+            Some((gait, _)) => Ok(gait),
+            None => bail!(
+                "{}: the problem has neither an [optimize] nor a [gait] section: give --gait GAIT.json or \
+                 --amplitude-deg, --frequency-hz and --phase-deg",
+                args.problem.display()
+            ),
+        };
+    }
+    let mut gait = match &problem.gait {
+        Some(wave) => SineGait::from_wave(wave),
+        None => match flags {
+            (Some(amplitude_deg), Some(frequency_hz), Some(phase_deg)) => {
+                SineGait { amplitude_deg, frequency_hz, phase_deg }
+            }
+            _ => bail!(
+                "{}: the problem has no [gait] section, so --amplitude-deg, --frequency-hz and --phase-deg are all \
+                 required",
+                args.problem.display()
+            ),
+        },
+    };
+    if let Some(v) = args.amplitude_deg {
+        gait.amplitude_deg = v;
+    }
+    if let Some(v) = args.frequency_hz {
+        gait.frequency_hz = v;
+    }
+    if let Some(v) = args.phase_deg {
+        gait.phase_deg = v;
+    }
+    check_sine_flags(&gait)?;
+    Ok(gait.to_gait(n))
+}
+
+fn check_positive(flag: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0) {
+        bail!("{flag}: must be a finite number > 0 (got {value})");
+    }
+    Ok(())
+}
+
+/// Runs `finopt selfprop`.
+pub fn run(args: &SelfpropArgs) -> Result<()> {
+    check_positive("--duration-s", args.duration_s)?;
+    if let Some(dt) = args.output_interval_s {
+        check_positive("--output-interval-s", dt)?;
+    }
+    let body_drag = match (args.body_drag_coefficient, args.body_area_m2) {
+        (Some(cd), Some(area)) => {
+            for (flag, v) in [("--body-drag-coefficient", cd), ("--body-area-m2", area)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    bail!("{flag}: must be a finite number ≥ 0 (got {v})");
+                }
+            }
+            Some(BodyDrag { drag_coefficient: cd, frontal_area_m2: area })
+        }
+        _ => None,
+    };
+    let problem = load_problem(&args.problem)?;
+    let gait = resolve_gait(&problem, args)?;
+    let period = 1.0 / gait.frequency_hz;
+    let mut settings = SelfPropulsionSettings::new(args.duration_s, period);
+    if let Some(dt) = args.output_interval_s {
+        settings.output_interval_s = dt;
+    }
+    if args.duration_s / settings.output_interval_s > MAX_SAMPLES {
+        bail!("--output-interval-s: more than {MAX_SAMPLES} samples over --duration-s {}", args.duration_s);
+    }
+
+    let mut csv_file = StagedFile::create("--out", &args.out)?;
+    let mut json_file = args.json.as_deref().map(|p| StagedFile::create("--json", p)).transpose()?;
+    let mut plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
+    {
+        let mut all = vec![&csv_file];
+        all.extend(json_file.as_ref());
+        all.extend(plot_file.as_ref());
+        check_distinct(&all)?;
+    }
+
+    let fin = problem.build_fin().with_context(|| args.problem.display().to_string())?;
+    let setup = SelfPropulsion::new(fin, body_drag).context("--body-drag-coefficient")?;
+    let mut scratch = gait.scratch();
+    let mut accelerations = vec![0.0; gait.ray_count()];
+    let result = setup
+        .simulate(|t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations), &settings)
+        .context("self-propulsion")?;
+
+    {
+        let header: Vec<String> =
+            ["t_s", "q0_m", "qd0_m_s", "Fz_N", "resistance_N"].iter().map(|s| s.to_string()).collect();
+        let mut sink = CsvSink::new(csv_file.writer(), &header)?;
+        for s in &result.samples {
+            sink.row(&[s.time_s, s.position_m, s.velocity_m_s, s.thrust_n, s.resistance_n])?;
+        }
+        sink.finish().with_context(|| format!("--out: cannot write {}", args.out.display()))?;
+    }
+    let steady = result.steady;
+    let gait_text = describe(&gait);
+    if let Some(file) = json_file.as_mut() {
+        let summary = Summary {
+            problem: problem.name.clone(),
+            gait: gait_text.clone(),
+            duration_s: args.duration_s,
+            period_s: period,
+            steady_speed_m_s: steady.speed_m_s,
+            time_to_95_s: steady.time_to_95_s,
+            mean_thrust_n: steady.thrust_n,
+            mean_resistance_n: steady.resistance_n,
+            distance_m: result.distance_m(),
+            steady_converged: steady.converged,
+            steady_window_start_s: steady.window_start_s,
+            steady_periods: steady.periods,
+            body_drag_coefficient: body_drag.map(|d| d.drag_coefficient),
+            body_area_m2: body_drag.map(|d| d.frontal_area_m2),
+            accepted_steps: result.stats.accepted_steps,
+            rejected_steps: result.stats.rejected_steps,
+        };
+        let mut text = serde_json::to_string_pretty(&summary)?;
+        text.push('\n');
+        file.write_all(text.as_bytes())?;
+    }
+    if let Some(file) = plot_file.as_mut() {
+        let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
+        let svg = plot_svg(&result, &title)?;
+        file.write_all(svg.as_bytes())?;
+    }
+    let mut files = vec![csv_file];
+    files.extend(json_file);
+    files.extend(plot_file);
+    commit(files)?;
+
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{}: {}", problem.name, gait_text)?;
+    writeln!(
+        out,
+        "steady speed {:.4} m/s ({}), mean thrust {:.4} N, time to 95 % {}, distance {:.3} m in {} s",
+        steady.speed_m_s,
+        if steady.converged {
+            format!("settled over the last {} periods", steady.periods)
+        } else {
+            "NOT settled: mean over the last 20 % of the run".to_string()
+        },
+        steady.thrust_n,
+        steady.time_to_95_s.map_or("never".to_string(), |t| format!("{t:.2} s")),
+        result.distance_m(),
+        args.duration_s
+    )?;
+    Ok(())
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    if span <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
+        let pad = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        return (lo - pad, hi + pad);
+    }
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+fn plot_error(error: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("--plot: {error}")
+}
+
+/// Two panels against time: (a) surge speed with the steady speed (dashed) and the 95 % time,
+/// (b) surge position.
+fn plot_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
+    const FONT: &str = "sans-serif";
+    let blue = RGBColor(31, 119, 180);
+    let orange = RGBColor(255, 127, 14);
+    let red = RGBColor(214, 39, 40);
+    let t_end = run.samples.last().map_or(1.0, |s| s.time_s).max(1e-9);
+    let steady = run.steady;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1200, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let root = root.titled(title, (FONT, 22)).map_err(plot_error)?;
+        let panels = root.split_evenly((2, 1));
+        // (a) speed.
+        let (lo, hi) = range(run.samples.iter().map(|s| s.velocity_m_s).chain([steady.speed_m_s]));
+        let mut chart = ChartBuilder::on(&panels[0])
+            .caption("(a) Surge speed q̇0", (FONT, 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_end, lo..hi)
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("speed (m/s)")
+            .axis_desc_style((FONT, 15))
+            .label_style((FONT, 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_error)?;
+        chart
+            .draw_series(LineSeries::new(run.samples.iter().map(|s| (s.time_s, s.velocity_m_s)), blue.stroke_width(2)))
+            .map_err(plot_error)?
+            .label("q̇0")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, steady.speed_m_s), (t_end, steady.speed_m_s)],
+                8,
+                5,
+                red.stroke_width(2),
+            ))
+            .map_err(plot_error)?
+            .label(format!("steady {:.4} m/s", steady.speed_m_s))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
+        if let Some(t95) = steady.time_to_95_s {
+            chart
+                .draw_series(std::iter::once(Circle::new((t95, 0.95 * steady.speed_m_s), 5, red.filled())))
+                .map_err(plot_error)?
+                .label(format!("95 % at {t95:.2} s"))
+                .legend(move |(x, y)| Circle::new((x + 10, y), 4, red.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 13))
+            .draw()
+            .map_err(plot_error)?;
+        // (b) position.
+        let (lo, hi) = range(run.samples.iter().map(|s| s.position_m));
+        let mut chart = ChartBuilder::on(&panels[1])
+            .caption("(b) Surge position q0", (FONT, 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t_end, lo..hi)
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("position (m)")
+            .axis_desc_style((FONT, 15))
+            .label_style((FONT, 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_error)?;
+        chart
+            .draw_series(LineSeries::new(run.samples.iter().map(|s| (s.time_s, s.position_m)), orange.stroke_width(2)))
+            .map_err(plot_error)?;
+        root.present().map_err(plot_error)?;
+    }
+    Ok(svg)
+}

@@ -1,0 +1,203 @@
+//! End-to-end tests of `finopt export`, run in temporary directories.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn finopt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_finopt")).args(args).output().expect("run finopt")
+}
+
+fn finopt_ok(args: &[&str]) -> String {
+    let out = finopt(args);
+    assert!(
+        out.status.success(),
+        "finopt {args:?} failed ({:?}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("stdout is UTF-8")
+}
+
+fn finopt_err(args: &[&str]) -> String {
+    let out = finopt(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "finopt {args:?} should exit 2; stderr:\n{stderr}");
+    assert!(stderr.starts_with("error:"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+fn problem(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")).display().to_string()
+}
+
+fn path(dir: &Path, name: &str) -> String {
+    dir.join(name).display().to_string()
+}
+
+fn sine_gait(dir: &Path, amplitude_deg: f64) -> String {
+    let gait = path(dir, &format!("gait_{amplitude_deg}.json"));
+    let text = format!(
+        r#"{{ "family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+             "parameters": {{ "amplitude_deg": {amplitude_deg}, "phase_deg": 60.0 }} }}"#
+    );
+    std::fs::write(&gait, text).unwrap();
+    gait
+}
+
+fn parse_rows(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect()
+}
+
+#[test]
+fn exports_a_low_amplitude_sine_as_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let gait = sine_gait(dir.path(), 10.0);
+    let out = path(dir.path(), "table.csv");
+    let p = problem("two_ray_torque_limited");
+    let stdout = finopt_ok(&[
+        "export",
+        &gait,
+        "--problem",
+        &p,
+        "--rate-hz",
+        "50",
+        "--periods",
+        "2",
+        "--ramp-s",
+        "0.5",
+        "--out",
+        &out,
+    ]);
+    assert!(stdout.contains("exported 101 rows"), "{stdout}");
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s,tau1_Nm,tau2_Nm,Fz_N");
+    let rows = parse_rows(&csv);
+    // Duration 2 · 0.5 s + 2 periods / 2 Hz = 2 s at 50 Hz: round(2 · 50) + 1 rows.
+    assert_eq!(rows.len(), 101);
+    let (first, last) = (&rows[0], &rows[100]);
+    assert_eq!(first[0], 0.0);
+    assert_eq!(last[0], 2.0);
+    for column in 1..=4 {
+        assert_eq!(first[column], 0.0, "first row column {column}");
+        assert_eq!(last[column], 0.0, "last row column {column}");
+    }
+    // Mid-export the amplitude is reached.
+    let peak = rows.iter().map(|r| r[1].abs()).fold(0.0, f64::max);
+    assert!((peak - 10.0_f64.to_radians()).abs() < 1e-3, "{peak}");
+
+    // No ramps: exactly periods · rate / f rows from t = 0.
+    let out0 = path(dir.path(), "steady.csv");
+    finopt_ok(&[
+        "export",
+        &gait,
+        "--problem",
+        &p,
+        "--rate-hz",
+        "50",
+        "--periods",
+        "2",
+        "--ramp-s",
+        "0",
+        "--out",
+        &out0,
+    ]);
+    let steady = parse_rows(&std::fs::read_to_string(&out0).unwrap());
+    assert_eq!(steady.len(), 50);
+    assert_eq!(steady[0][0], 0.0);
+    assert!((steady[0][2] - (-(60.0_f64.to_radians())).sin() * 10.0_f64.to_radians()).abs() < 1e-12);
+
+    // JSON with metadata.
+    let json = path(dir.path(), "table.json");
+    finopt_ok(&["export", &gait, "--problem", &p, "--format", "json", "--units", "deg", "--out", &json]);
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["problem"], "two_ray_torque_limited");
+    assert_eq!(doc["gait"]["family"], "traveling-sine");
+    assert_eq!(
+        (doc["rate_hz"].as_f64(), doc["periods"].as_u64(), doc["ramp_s"].as_f64()),
+        (Some(100.0), Some(10), Some(2.5))
+    );
+    assert_eq!(doc["units"], "deg");
+    assert_eq!(doc["rows"], 1001);
+    assert!(doc["mean_thrust_n"].as_f64().unwrap() > 0.0);
+    assert_eq!(doc["peak_torque_nm"].as_array().unwrap().len(), 2);
+    assert_eq!(doc["columns"]["q1_deg"].as_array().unwrap().len(), 1001);
+    assert_eq!(doc["columns"]["t_s"][1000].as_f64(), Some(10.0));
+}
+
+#[test]
+fn servo_units_write_integer_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let gait = sine_gait(dir.path(), 10.0);
+    let out = path(dir.path(), "servo.csv");
+    let p = problem("two_ray_torque_limited");
+    finopt_ok(&[
+        "export",
+        &gait,
+        "--problem",
+        &p,
+        "--units",
+        "servo",
+        "--servo-direction",
+        "1,-1",
+        "--periods",
+        "1",
+        "--ramp-s",
+        "0.5",
+        "--out",
+        &out,
+    ]);
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), "t_s,q1_counts,q2_counts,qd1_deg_s,qd2_deg_s,tau1_Nm,tau2_Nm,Fz_N");
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        for c in &cells[1..3] {
+            let v: i64 = c.parse().unwrap_or_else(|_| panic!("not an integer count: {c}"));
+            // ±10° ↔ ±32 counts around 512.
+            assert!((480..=544).contains(&v), "{v}");
+        }
+    }
+    assert!(csv.lines().nth(1).unwrap().starts_with("0,512,512,"));
+
+    let err =
+        finopt_err(&["export", &gait, "--problem", &p, "--units", "servo", "--servo-direction", "1,2", "--out", &out]);
+    assert!(err.contains("--servo-direction"), "{err}");
+    let err =
+        finopt_err(&["export", &gait, "--problem", &p, "--units", "servo", "--servo-centre", "1010", "--out", &out]);
+    assert!(err.contains("servo") && err.contains("ray 1"), "{err}");
+}
+
+#[test]
+fn a_gait_over_the_torque_limit_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let gait = sine_gait(dir.path(), 60.0);
+    let out = path(dir.path(), "table.csv");
+    let err = finopt_err(&["export", &gait, "--problem", &problem("two_ray_torque_limited"), "--out", &out]);
+    assert!(err.contains("torque limit") && err.contains("ray ") && err.contains("t = "), "{err}");
+    assert!(err.contains("0.5000 N m"), "{err}");
+    assert!(!Path::new(&out).exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the gait file: {err}");
+}
+
+#[test]
+fn bad_flags_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let gait = sine_gait(dir.path(), 10.0);
+    let out = path(dir.path(), "t.csv");
+    let p = problem("two_ray_torque_limited");
+    for (flag, value) in [
+        ("--rate-hz", "0"),
+        ("--rate-hz", "NaN"),
+        ("--periods", "0"),
+        ("--ramp-s", "-1"),
+        ("--format", "xml"),
+        ("--units", "furlongs"),
+    ] {
+        let err = finopt_err(&["export", &gait, "--problem", &p, flag, value, "--out", &out]);
+        assert!(err.contains(flag), "{flag} {value}: {err}");
+    }
+    let err = finopt_err(&["export", &gait, "--problem", &problem("eight_ray"), "--out", &out]);
+    assert!(err.contains("2 rays"), "{err}");
+    assert!(!Path::new(&out).exists());
+}

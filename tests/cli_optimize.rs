@@ -1,0 +1,223 @@
+//! End-to-end tests of `finopt optimize` and `finopt bench` on the shipped problem files, run in
+//! temporary directories.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn finopt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_finopt")).args(args).output().expect("run finopt")
+}
+
+fn finopt_ok(args: &[&str]) -> String {
+    let out = finopt(args);
+    assert!(
+        out.status.success(),
+        "finopt {args:?} failed ({:?}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("stdout is UTF-8")
+}
+
+fn finopt_err(args: &[&str]) -> String {
+    let out = finopt(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "finopt {args:?} should exit 2; stderr:\n{stderr}");
+    assert!(stderr.starts_with("error:"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+fn problem(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")).display().to_string()
+}
+
+fn path(dir: &Path, name: &str) -> String {
+    dir.join(name).display().to_string()
+}
+
+fn read_json(path: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("valid json")
+}
+
+fn relative(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn optimize_finds_the_known_torque_limited_optimum() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "r.json");
+    let svg = path(dir.path(), "r.svg");
+    let stdout = finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--out", &out, "--plot", &svg]);
+    assert!(stdout.contains("sqp") && stdout.contains("converged") && stdout.contains("amplitude_deg"), "{stdout}");
+    assert!(stdout.contains("verified"), "{stdout}");
+
+    let r = read_json(&out);
+    for key in [
+        "gait",
+        "problem",
+        "solver",
+        "status",
+        "objective",
+        "objective_unit",
+        "mean_thrust_N",
+        "mean_power_W",
+        "peak_torque_Nm",
+        "variables",
+        "constraint_margins",
+        "verification",
+        "statistics",
+        "history",
+    ] {
+        assert!(r.get(key).is_some(), "RESULT.json lacks {key}");
+    }
+    assert_eq!(r["status"], "converged");
+    assert_eq!(r["solver"], "sqp");
+    assert_eq!(r["objective_unit"], "N");
+    let a = r["variables"]["amplitude_deg"].as_f64().unwrap();
+    let phase = r["variables"]["phase_deg"].as_f64().unwrap();
+    let thrust = r["mean_thrust_N"].as_f64().unwrap();
+    assert!((a - 44.8629).abs() < 1e-3, "A = {a}");
+    assert!((phase - 33.4613).abs() < 1e-3, "φ0 = {phase}");
+    assert!(relative(thrust, 0.989870) < 1e-5, "mean thrust {thrust}");
+    assert_eq!(r["constraint_margins"][0]["kind"], "torque");
+    assert_eq!(r["verification"]["samples_per_period"], 256);
+    assert!(!r["history"].as_array().unwrap().is_empty());
+    assert!(r["statistics"]["wall_time_s"].as_f64().is_some());
+    let plot = std::fs::read_to_string(&svg).unwrap();
+    assert!(plot.starts_with("<svg") && plot.contains("torques"), "an SVG");
+
+    // The result is a gait file.
+    let stdout = finopt_ok(&["evaluate", &problem("two_ray_torque_limited"), "--gait", &out]);
+    let line = stdout.lines().find(|l| l.starts_with("mean thrust")).expect("mean thrust line");
+    let value: f64 = line.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!(relative(value, thrust) < 1e-6, "{line}");
+    let csv = path(dir.path(), "s.csv");
+    finopt_ok(&["simulate", &problem("two_ray_torque_limited"), "--gait", &out, "--out", &csv]);
+    assert!(Path::new(&csv).exists());
+}
+
+#[test]
+fn multistart_is_deterministic_for_a_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| {
+        let out = path(dir.path(), name);
+        finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--starts", "3", "--seed", "7", "--out", &out]);
+        read_json(&out)
+    };
+    let (a, b) = (run("a.json"), run("b.json"));
+    assert_eq!(a["variables"], b["variables"]);
+    assert_eq!(a["multistart"]["starts"], 3);
+    assert_eq!(a["multistart"]["runs"].as_array().unwrap().len(), 3);
+    assert!(a["multistart"]["success_count"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn other_solvers_and_continuous_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "nm.json");
+    let args = ["optimize", &problem("two_ray_torque_limited"), "--solver", "nelder-mead", "--max-evals", "2000"];
+    finopt_ok(&[&args[..], &["--out", &out]].concat());
+    let r = read_json(&out);
+    assert_eq!(r["solver"], "nelder-mead");
+    assert!(r["statistics"]["evaluations"].as_u64().unwrap() <= 2000);
+
+    let out = path(dir.path(), "c.json");
+    finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--continuous", "--out", &out]);
+    let r = read_json(&out);
+    let c = &r["continuous"];
+    assert!(!c["rounds"].as_array().unwrap().is_empty());
+    assert!(c["sampled_optimum"]["objective"].as_f64().unwrap() >= c["fine_optimum"]["objective"].as_f64().unwrap());
+}
+
+#[test]
+fn optimize_errors_exit_2_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "r.json");
+    let err = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--solver", "magic", "--out", &out]);
+    assert!(err.contains("--solver") && err.contains("sqp"), "{err}");
+
+    // A gait of another family as the start.
+    let gait = path(dir.path(), "g.json");
+    std::fs::write(
+        &gait,
+        r#"{"family": "per-ray-sine", "ray_count": 2, "frequency_hz": 2,
+            "parameters": {"ray1.amplitude_deg": 30, "ray2.amplitude_deg": 30, "ray2.phase_deg": 60}}"#,
+    )
+    .unwrap();
+    let err = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);
+    assert!(err.contains("--start") && err.contains("per-ray-sine") && err.contains("traveling-sine"), "{err}");
+
+    let err = finopt_err(&["optimize", &problem("two_ray_paper"), "--out", &out]);
+    assert!(err.contains("[optimize]"), "{err}");
+    assert!(!Path::new(&out).exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the gait file");
+}
+
+#[test]
+fn optimize_starts_from_a_gait_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let gait = path(dir.path(), "g.json");
+    std::fs::write(
+        &gait,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2,
+            "parameters": {"amplitude_deg": 40, "phase_deg": 40}}"#,
+    )
+    .unwrap();
+    let out = path(dir.path(), "r.json");
+    finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);
+    let thrust = read_json(&out)["mean_thrust_N"].as_f64().unwrap();
+    assert!(relative(thrust, 0.989870) < 1e-5, "{thrust}");
+
+    // Outside the bounds (A ≤ 60°).
+    std::fs::write(
+        &gait,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2,
+            "parameters": {"amplitude_deg": 70, "phase_deg": 40}}"#,
+    )
+    .unwrap();
+    let err = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);
+    assert!(err.contains("--start") && err.contains("amplitude_deg"), "{err}");
+}
+
+#[test]
+fn bench_writes_json_markdown_and_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    let problems = dir.path().join("problems");
+    std::fs::create_dir(&problems).unwrap();
+    std::fs::copy(problem("two_ray_torque_limited"), problems.join("two_ray_torque_limited.toml")).unwrap();
+    // A problem without [optimize] is skipped.
+    std::fs::copy(problem("two_ray_paper"), problems.join("two_ray_paper.toml")).unwrap();
+    let (out, md, svg) = (path(dir.path(), "b.json"), path(dir.path(), "b.md"), path(dir.path(), "p.svg"));
+    let problems = problems.display().to_string();
+    let stdout = finopt_ok(&[
+        "bench",
+        "--problems",
+        &problems,
+        "--solvers",
+        "sqp,nelder-mead",
+        "--repeats",
+        "1",
+        "--max-evals",
+        "3000",
+        "--out",
+        &out,
+        "--markdown",
+        &md,
+        "--plot",
+        &svg,
+    ]);
+    assert!(stdout.contains("sqp") && stdout.contains("nelder-mead"), "{stdout}");
+    let b = read_json(&out);
+    assert_eq!(b["summaries"].as_array().unwrap().len(), 2);
+    assert_eq!(b["runs"].as_array().unwrap().len(), 2);
+    assert_eq!(b["profile"]["solvers"].as_array().unwrap().len(), 2);
+    let markdown = std::fs::read_to_string(&md).unwrap();
+    assert!(markdown.contains("| two_ray_torque_limited | sqp |"), "{markdown}");
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+
+    let err = finopt_err(&["bench", "--problems", &problems, "--solvers", "sqp,magic", "--out", &out]);
+    assert!(err.contains("--solvers"), "{err}");
+}
