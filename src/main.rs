@@ -17,6 +17,7 @@ mod optimize;
 mod output;
 mod plot;
 mod range;
+mod replay;
 mod selfprop;
 mod simulate;
 mod sweep;
@@ -68,6 +69,10 @@ enum Command {
     /// Self-propulsion with the surge joint free (paper Section V): integrates the carriage
     /// M0 q̈0 + b0 q̇0 + kc0 sgn(q̇0) + ½ρC_dA q̇0|q̇0| = Fz from rest; speed, steady speed, plot.
     Selfprop(selfprop::SelfpropArgs),
+    /// Replays a measured run through the model (paper Section V-B): zero-phase Butterworth
+    /// low-pass, differentiated angles, inverse dynamics with the surge joint clamped; with a
+    /// measured thrust column, the least-squares drag coefficient C_n, R² and RMSE.
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -81,6 +86,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Selfprop(args) => selfprop::run(&args),
+        Command::Replay(args) => replay::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

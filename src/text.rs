@@ -104,10 +104,27 @@ pub fn constraint_table(reports: &[KindReport], indent: &str) -> Vec<String> {
             format!("{} {unit}", num_digits(r.value, 7)),
             format!("{} {unit}", num(r.limit)),
             location(r),
-            if r.satisfied() { "ok".to_string() } else { "VIOLATED".to_string() },
+            status(r.worst_margin).to_string(),
         ]);
     }
     table(&rows, &[false, true, true, true, true, false, false], indent)
+}
+
+/// Solvers' default feasibility tolerance on scaled constraints (1e-7 of a limit).
+const FEASIBILITY_TOLERANCE: f64 = 1e-7;
+
+/// `ok`, `active` (within 1e-6 of its limit), `active (within tolerance)` (over it by at most the
+/// solvers' 1e-7 feasibility tolerance) or `VIOLATED`.
+fn status(worst_margin: f64) -> &'static str {
+    if worst_margin > FEASIBILITY_TOLERANCE {
+        "VIOLATED"
+    } else if worst_margin > 0.0 {
+        "active (within tolerance)"
+    } else if worst_margin >= -1e-6 {
+        "active"
+    } else {
+        "ok"
+    }
 }
 
 #[cfg(test)]

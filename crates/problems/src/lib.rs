@@ -36,6 +36,7 @@ pub mod gait;
 pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
+pub mod replay;
 pub mod report;
 pub mod simulation;
 

@@ -1,0 +1,990 @@
+//! Replaying a measured run through the model (paper Section V-B): parse a logged run (time,
+//! ray angles, optionally measured thrust and current), low-pass it with a zero-phase
+//! Butterworth filter, differentiate the angles, run the inverse dynamics with the surge joint
+//! clamped on the measured motion, and fit the drag coefficient C_n to the measured thrust.
+//!
+//! - Log format: a CSV with a header line naming the columns, in any order: `t_s`, one angle
+//!   column per ray `q1_rad..qN_rad` (or `q1_deg..qN_deg`), optionally `Fz_N` (measured thrust)
+//!   and `current_A`. Other columns are ignored; blank lines and lines starting with `#` are
+//!   skipped. Line numbers in errors count every line of the file, the header is line 1.
+//! - Filter: a digital Butterworth low-pass of order K designed by the bilinear transform with
+//!   pre-warped cutoff, as cascaded second-order sections (one first-order section for odd K),
+//!   applied forward and backward ([`Butterworth::filtfilt`]): zero phase, gain |H(f)|², i.e.
+//!   1/2 at the cutoff. The signal is padded at both ends by its odd reflection
+//!   ([`Butterworth::pad_len`] samples), and each pass starts from the steady state of its first
+//!   sample, so there are no edge transients.
+//! - Derivatives: central differences of the filtered angles (second-order one-sided at the
+//!   ends), on the mean sampling interval.
+//! - Fit: the drag force is linear in C_n (eq. 11), so with `p(t)` the predicted thrust at
+//!   C_n = 1 and `m(t)` the filtered measured thrust, the least-squares `C_n = Σ m p / Σ p²`.
+//!   The hydrodynamic torques scale by C_n too; membrane and rigid torques do not depend on it.
+
+use finopt_model::{Fin, FinOutput, FinParams, FinState};
+use std::f64::consts::PI;
+
+/// Why a log could not be replayed. Messages name the line and column.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// The log has no header line.
+    #[error("the log is empty (expected a header line `t_s,q1_rad,...`)")]
+    Empty,
+    /// A required column is missing, duplicated or inconsistent.
+    #[error("line 1 (header): {reason}")]
+    Header {
+        /// What is wrong with the header.
+        reason: String,
+    },
+    /// A field is missing, not a number or not finite.
+    #[error("line {line}, column `{column}`: {reason}")]
+    Field {
+        /// 1-based line of the file.
+        line: usize,
+        /// The column's name.
+        column: String,
+        /// What is wrong with the value.
+        reason: String,
+    },
+    /// A row has the wrong number of fields.
+    #[error("line {line}: {found} fields, the header has {expected}")]
+    FieldCount {
+        /// 1-based line of the file.
+        line: usize,
+        /// Fields on the line.
+        found: usize,
+        /// Columns in the header.
+        expected: usize,
+    },
+    /// Time does not increase strictly.
+    #[error(
+        "line {line}, column `t_s`: time is not increasing ({time_s} s after {previous_s} s on line {previous_line})"
+    )]
+    NonMonotonicTime {
+        /// 1-based line of the offending sample.
+        line: usize,
+        /// Its time, s.
+        time_s: f64,
+        /// 1-based line of the sample before it.
+        previous_line: usize,
+        /// The time before, s.
+        previous_s: f64,
+    },
+    /// The sampling interval varies by more than the tolerance.
+    #[error(
+        "line {line}, column `t_s`: non-uniform sampling: interval {interval_s} s from line {previous_line}, the mean \
+         interval is {mean_interval_s} s (tolerance ±{tolerance_percent}%); resample the log uniformly"
+    )]
+    NonUniformSampling {
+        /// 1-based line of the sample ending the interval.
+        line: usize,
+        /// 1-based line of the sample starting it.
+        previous_line: usize,
+        /// The interval, s.
+        interval_s: f64,
+        /// The mean interval, s.
+        mean_interval_s: f64,
+        /// The tolerance, percent of the mean interval.
+        tolerance_percent: f64,
+    },
+    /// Too few samples for the filter's padding and the derivatives.
+    #[error("too few samples: {found}, the order-{order} filter at {cutoff_hz} Hz needs at least {needed}")]
+    TooFewSamples {
+        /// Samples in the log.
+        found: usize,
+        /// Samples needed.
+        needed: usize,
+        /// Filter order.
+        order: usize,
+        /// Cutoff, Hz.
+        cutoff_hz: f64,
+    },
+    /// The filter's settings are invalid (cutoff ≥ Nyquist, order 0, ...).
+    #[error("{key}: {reason}")]
+    Settings {
+        /// The setting, e.g. `cutoff_hz`.
+        key: String,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// The log's ray count differs from the fin's.
+    #[error("line 1 (header): the log has {log} rays (q1..q{log}), the fin has {fin}")]
+    RayCount {
+        /// Rays in the log.
+        log: usize,
+        /// Rays of the fin.
+        fin: usize,
+    },
+    /// The model rejected the fin.
+    #[error("fin: {0}")]
+    Model(String),
+    /// The thrust cannot be fitted (the predicted thrust is zero throughout).
+    #[error("cannot fit the drag coefficient: the predicted thrust is zero at every sample (no ray motion?)")]
+    Degenerate,
+}
+
+/// Unit of the angle columns of a log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AngleUnit {
+    /// `q{i}_rad`.
+    Rad,
+    /// `q{i}_deg`.
+    Deg,
+}
+
+/// A measured (or synthetic) run, as read from a log; angles in radians.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeasuredRun {
+    /// Sample times, s, strictly increasing and uniform within the tolerance.
+    pub time_s: Vec<f64>,
+    /// Ray angles, rad: `angles_rad[i][j]` is ray i at sample j.
+    pub angles_rad: Vec<Vec<f64>>,
+    /// Measured thrust Fz per sample, N, if logged.
+    pub thrust_n: Option<Vec<f64>>,
+    /// Measured current per sample, A, if logged (carried along, not used by the model).
+    pub current_a: Option<Vec<f64>>,
+    /// 1-based file line of each sample (for error messages).
+    pub lines: Vec<usize>,
+}
+
+impl MeasuredRun {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+
+    /// Number of rays.
+    pub fn ray_count(&self) -> usize {
+        self.angles_rad.len()
+    }
+
+    /// Mean sampling interval, s (0 with fewer than 2 samples).
+    pub fn mean_interval_s(&self) -> f64 {
+        let n = self.len();
+        if n < 2 { 0.0 } else { (self.time_s[n - 1] - self.time_s[0]) / (n - 1) as f64 }
+    }
+
+    /// The run as a log CSV (`t_s,q1_<unit>..,Fz_N,current_A`), numbers in shortest exact form.
+    pub fn to_csv(&self, unit: AngleUnit) -> String {
+        let suffix = match unit {
+            AngleUnit::Rad => "rad",
+            AngleUnit::Deg => "deg",
+        };
+        let mut header = vec!["t_s".to_string()];
+        header.extend((1..=self.ray_count()).map(|i| format!("q{i}_{suffix}")));
+        if self.thrust_n.is_some() {
+            header.push("Fz_N".to_string());
+        }
+        if self.current_a.is_some() {
+            header.push("current_A".to_string());
+        }
+        let mut text = header.join(",");
+        text.push('\n');
+        for j in 0..self.len() {
+            let mut row = vec![self.time_s[j]];
+            for ray in &self.angles_rad {
+                row.push(match unit {
+                    AngleUnit::Rad => ray[j],
+                    AngleUnit::Deg => ray[j].to_degrees(),
+                });
+            }
+            if let Some(thrust) = &self.thrust_n {
+                row.push(thrust[j]);
+            }
+            if let Some(current) = &self.current_a {
+                row.push(current[j]);
+            }
+            text.push_str(&row.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
+            text.push('\n');
+        }
+        text
+    }
+}
+
+/// Relative tolerance on each sampling interval against the mean, by default.
+pub const DEFAULT_SAMPLING_TOLERANCE: f64 = 0.1;
+
+/// Parses a log (see the module docs), checking time and sampling.
+///
+/// `sampling_tolerance` is the largest relative deviation of one interval from the mean
+/// interval (e.g. [`DEFAULT_SAMPLING_TOLERANCE`]).
+pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, ReplayError> {
+    let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l.trim())).filter(|(_, l)| !l.is_empty());
+    let (_, header) = lines.find(|(_, l)| !l.starts_with('#')).ok_or(ReplayError::Empty)?;
+    let names: Vec<String> = header.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
+    for (k, name) in names.iter().enumerate() {
+        if !name.is_empty() && names[..k].contains(name) {
+            return Err(ReplayError::Header { reason: format!("column `{name}` appears twice") });
+        }
+    }
+    let find = |name: &str| names.iter().position(|n| n == name);
+    let time_col = find("t_s")
+        .ok_or_else(|| ReplayError::Header { reason: format!("missing column `t_s` (found: {})", names.join(", ")) })?;
+    // Angle columns: q1..qN, all in one unit.
+    let mut angle_cols = Vec::new();
+    let mut unit = None;
+    for i in 1.. {
+        let (rad, deg) = (find(&format!("q{i}_rad")), find(&format!("q{i}_deg")));
+        let (col, this_unit) = match (rad, deg) {
+            (Some(_), Some(_)) => {
+                return Err(ReplayError::Header { reason: format!("both `q{i}_rad` and `q{i}_deg` are given") });
+            }
+            (Some(c), None) => (c, AngleUnit::Rad),
+            (None, Some(c)) => (c, AngleUnit::Deg),
+            (None, None) => break,
+        };
+        if unit.is_some_and(|u| u != this_unit) {
+            return Err(ReplayError::Header {
+                reason: format!("angle columns mix units (`q{i}_...` differs from `q1_...`): use all _rad or all _deg"),
+            });
+        }
+        unit = Some(this_unit);
+        angle_cols.push(col);
+    }
+    let unit = unit.ok_or_else(|| ReplayError::Header {
+        reason: format!("missing angle columns `q1_rad`..`qN_rad` or `q1_deg`..`qN_deg` (found: {})", names.join(", ")),
+    })?;
+    let n_rays = angle_cols.len();
+    if let Some(extra) = names.iter().find(|n| {
+        let Some(rest) = n.strip_prefix('q') else { return false };
+        let digits = rest.split('_').next().unwrap_or("");
+        (rest.ends_with("_rad") || rest.ends_with("_deg"))
+            && digits.parse::<usize>().is_ok_and(|i| i > n_rays + 1 || i == 0)
+    }) {
+        return Err(ReplayError::Header {
+            reason: format!("column `{extra}` without the rays before it (found q1..q{n_rays} only)"),
+        });
+    }
+    let thrust_col = find("Fz_N");
+    let current_col = find("current_A");
+
+    let mut run = MeasuredRun {
+        angles_rad: vec![Vec::new(); n_rays],
+        thrust_n: thrust_col.map(|_| Vec::new()),
+        current_a: current_col.map(|_| Vec::new()),
+        ..MeasuredRun::default()
+    };
+    for (line, text) in lines {
+        if text.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        if fields.len() != names.len() {
+            return Err(ReplayError::FieldCount { line, found: fields.len(), expected: names.len() });
+        }
+        let value = |col: usize| -> Result<f64, ReplayError> {
+            let field = fields[col].trim_matches('"');
+            let err = |reason: String| ReplayError::Field { line, column: names[col].clone(), reason };
+            if field.is_empty() {
+                return Err(err("empty field".to_string()));
+            }
+            let v: f64 = field.parse().map_err(|_| err(format!("`{field}` is not a number")))?;
+            if v.is_nan() {
+                return Err(err("NaN".to_string()));
+            }
+            if !v.is_finite() {
+                return Err(err(format!("`{field}` is not finite")));
+            }
+            Ok(v)
+        };
+        let t = value(time_col)?;
+        if let (Some(&previous_s), Some(&previous_line)) = (run.time_s.last(), run.lines.last()) {
+            if t <= previous_s {
+                return Err(ReplayError::NonMonotonicTime { line, time_s: t, previous_line, previous_s });
+            }
+        }
+        run.time_s.push(t);
+        run.lines.push(line);
+        for (ray, &col) in angle_cols.iter().enumerate() {
+            let v = value(col)?;
+            run.angles_rad[ray].push(match unit {
+                AngleUnit::Rad => v,
+                AngleUnit::Deg => v.to_radians(),
+            });
+        }
+        if let (Some(col), Some(thrust)) = (thrust_col, run.thrust_n.as_mut()) {
+            thrust.push(value(col)?);
+        }
+        if let (Some(col), Some(current)) = (current_col, run.current_a.as_mut()) {
+            current.push(value(col)?);
+        }
+    }
+    check_sampling(&run, sampling_tolerance)?;
+    Ok(run)
+}
+
+/// Checks that every sampling interval is within `tolerance` (relative) of the mean interval.
+pub fn check_sampling(run: &MeasuredRun, tolerance: f64) -> Result<(), ReplayError> {
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(ReplayError::Settings {
+            key: "sampling_tolerance".to_string(),
+            reason: format!("must be a finite number > 0 (got {tolerance})"),
+        });
+    }
+    let mean = run.mean_interval_s();
+    for j in 1..run.len() {
+        let dt = run.time_s[j] - run.time_s[j - 1];
+        if dt <= 0.0 {
+            return Err(ReplayError::NonMonotonicTime {
+                line: run.lines.get(j).copied().unwrap_or(j + 2),
+                time_s: run.time_s[j],
+                previous_line: run.lines.get(j - 1).copied().unwrap_or(j + 1),
+                previous_s: run.time_s[j - 1],
+            });
+        }
+        if (dt - mean).abs() > tolerance * mean {
+            return Err(ReplayError::NonUniformSampling {
+                line: run.lines.get(j).copied().unwrap_or(j + 2),
+                previous_line: run.lines.get(j - 1).copied().unwrap_or(j + 1),
+                interval_s: dt,
+                mean_interval_s: mean,
+                tolerance_percent: tolerance * 100.0,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// One second-order section `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` (b2 = a2 = 0 for
+/// a first-order section).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// Numerator `[b0, b1, b2]`.
+    pub b: [f64; 3],
+    /// Denominator `[a1, a2]` (a0 = 1).
+    pub a: [f64; 2],
+}
+
+impl Section {
+    /// Filters `x` in place (direct form II transposed), starting from the steady state of a
+    /// constant input equal to `x[0]` (every section has unit DC gain).
+    fn apply(&self, x: &mut [f64]) {
+        let Some(&x0) = x.first() else { return };
+        let [b0, b1, b2] = self.b;
+        let [a1, a2] = self.a;
+        let mut z2 = (b2 - a2) * x0;
+        let mut z1 = (b1 - a1) * x0 + z2;
+        for v in x.iter_mut() {
+            let input = *v;
+            let y = b0 * input + z1;
+            z1 = b1 * input - a1 * y + z2;
+            z2 = b2 * input - a2 * y;
+            *v = y;
+        }
+    }
+
+    /// Complex response at `z = e^{jω}`, as (re, im).
+    fn response(&self, omega: f64) -> (f64, f64) {
+        let (c1, s1) = (omega.cos(), -omega.sin());
+        let (c2, s2) = ((2.0 * omega).cos(), -(2.0 * omega).sin());
+        let num = (self.b[0] + self.b[1] * c1 + self.b[2] * c2, self.b[1] * s1 + self.b[2] * s2);
+        let den = (1.0 + self.a[0] * c1 + self.a[1] * c2, self.a[0] * s1 + self.a[1] * s2);
+        let d = den.0 * den.0 + den.1 * den.1;
+        ((num.0 * den.0 + num.1 * den.1) / d, (num.1 * den.0 - num.0 * den.1) / d)
+    }
+}
+
+/// A digital Butterworth low-pass as cascaded sections.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Butterworth {
+    order: usize,
+    cutoff_hz: f64,
+    sample_rate_hz: f64,
+    sections: Vec<Section>,
+}
+
+impl Butterworth {
+    /// Designs an order-`order` low-pass with cutoff `cutoff_hz` (−3 dB of one pass) at
+    /// `sample_rate_hz`: bilinear transform of the analog prototype with the cutoff pre-warped.
+    pub fn low_pass(order: usize, cutoff_hz: f64, sample_rate_hz: f64) -> Result<Self, ReplayError> {
+        let settings = |key: &str, reason: String| ReplayError::Settings { key: key.to_string(), reason };
+        if !(1..=20).contains(&order) {
+            return Err(settings("order", format!("must be between 1 and 20 (got {order})")));
+        }
+        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+            return Err(settings("sample_rate_hz", format!("must be a finite number > 0 (got {sample_rate_hz})")));
+        }
+        let nyquist = sample_rate_hz / 2.0;
+        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) {
+            return Err(settings("cutoff_hz", format!("must be a finite number > 0 (got {cutoff_hz})")));
+        }
+        if cutoff_hz >= nyquist {
+            return Err(settings(
+                "cutoff_hz",
+                format!(
+                    "{cutoff_hz} Hz must be below the Nyquist frequency {nyquist} Hz (half the log's sample rate \
+                     {sample_rate_hz} Hz)"
+                ),
+            ));
+        }
+        // Pre-warped analog cutoff, normalized: K = Ωc / (2 fs) = tan(π fc / fs).
+        let k = (PI * cutoff_hz / sample_rate_hz).tan();
+        let k2 = k * k;
+        let mut sections = Vec::with_capacity(order.div_ceil(2));
+        for pair in 0..order / 2 {
+            // Analog section Ωc² / (s² + 2ζ Ωc s + Ωc²), 2ζ = 2 sin(π (2p + 1) / (2K)).
+            let two_zeta = 2.0 * (PI * (2 * pair + 1) as f64 / (2 * order) as f64).sin();
+            let norm = 1.0 / (1.0 + two_zeta * k + k2);
+            let b0 = k2 * norm;
+            sections.push(Section {
+                b: [b0, 2.0 * b0, b0],
+                a: [2.0 * (k2 - 1.0) * norm, (1.0 - two_zeta * k + k2) * norm],
+            });
+        }
+        if order % 2 == 1 {
+            // Analog Ωc / (s + Ωc).
+            let b0 = k / (1.0 + k);
+            sections.push(Section { b: [b0, b0, 0.0], a: [(k - 1.0) / (k + 1.0), 0.0] });
+        }
+        Ok(Self { order, cutoff_hz, sample_rate_hz, sections })
+    }
+
+    /// The filter's order.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// The cutoff, Hz.
+    pub fn cutoff_hz(&self) -> f64 {
+        self.cutoff_hz
+    }
+
+    /// The sections.
+    pub fn sections(&self) -> &[Section] {
+        &self.sections
+    }
+
+    /// Gain |H(e^{j2πf/fs})| of one (forward) pass at `frequency_hz`.
+    pub fn gain(&self, frequency_hz: f64) -> f64 {
+        let omega = 2.0 * PI * frequency_hz / self.sample_rate_hz;
+        self.sections
+            .iter()
+            .map(|s| {
+                let (re, im) = s.response(omega);
+                re.hypot(im)
+            })
+            .product()
+    }
+
+    /// Samples of odd reflection added at each end by [`Butterworth::filtfilt`]:
+    /// `max(3 (order + 1), ⌈fs / fc⌉)` (at least one cutoff period, so the padding covers the
+    /// filter's settling time).
+    pub fn pad_len(&self) -> usize {
+        (3 * (self.order + 1)).max((self.sample_rate_hz / self.cutoff_hz).ceil() as usize)
+    }
+
+    /// Samples [`Butterworth::filtfilt`] needs: the padding plus one.
+    pub fn min_samples(&self) -> usize {
+        self.pad_len() + 1
+    }
+
+    /// One forward pass over `x`, from the steady state of `x[0]`.
+    pub fn filter(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = x.to_vec();
+        for section in &self.sections {
+            section.apply(&mut y);
+        }
+        y
+    }
+
+    /// Zero-phase filtering: forward then backward over `x` padded at each end by its odd
+    /// reflection (`2 x[0] − x[k]`, `2 x[n−1] − x[n−1−k]`, k = 1..=pad).
+    pub fn filtfilt(&self, x: &[f64]) -> Result<Vec<f64>, ReplayError> {
+        let n = x.len();
+        let pad = self.pad_len();
+        if n < pad + 1 {
+            return Err(ReplayError::TooFewSamples {
+                found: n,
+                needed: pad + 1,
+                order: self.order,
+                cutoff_hz: self.cutoff_hz,
+            });
+        }
+        let mut ext = Vec::with_capacity(n + 2 * pad);
+        ext.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+        ext.extend_from_slice(x);
+        ext.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
+        let mut y = self.filter(&ext);
+        y.reverse();
+        let mut y = self.filter(&y);
+        y.reverse();
+        Ok(y[pad..pad + n].to_vec())
+    }
+}
+
+/// Settings of a replay.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReplaySettings {
+    /// Low-pass cutoff, Hz (< the log's Nyquist frequency).
+    pub cutoff_hz: f64,
+    /// Butterworth order (≥ 1).
+    pub order: usize,
+}
+
+impl Default for ReplaySettings {
+    fn default() -> Self {
+        Self { cutoff_hz: 10.0, order: 4 }
+    }
+}
+
+/// The least-squares drag coefficient and how well it fits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DragFit {
+    /// Fitted C_n = Σ m p / Σ p².
+    pub drag_coefficient: f64,
+    /// Coefficient of determination `1 − SS_res / SS_tot` of the measured thrust.
+    pub r_squared: f64,
+    /// Root-mean-square residual, N.
+    pub rmse_n: f64,
+    /// Mean filtered measured thrust, N.
+    pub mean_thrust_measured_n: f64,
+    /// Mean predicted thrust at the fitted C_n, N.
+    pub mean_thrust_predicted_n: f64,
+}
+
+/// Least-squares fit of `measured ≈ C p`; `None` if `p` is zero throughout.
+pub fn fit_drag(measured: &[f64], unit_prediction: &[f64]) -> Option<DragFit> {
+    let n = measured.len().min(unit_prediction.len());
+    if n == 0 {
+        return None;
+    }
+    let (mp, pp) = (0..n).fold((0.0, 0.0), |(mp, pp), j| {
+        (mp + measured[j] * unit_prediction[j], pp + unit_prediction[j] * unit_prediction[j])
+    });
+    if pp <= 0.0 || !pp.is_finite() {
+        return None;
+    }
+    let c = mp / pp;
+    let mean_m = measured[..n].iter().sum::<f64>() / n as f64;
+    let mean_p = unit_prediction[..n].iter().sum::<f64>() / n as f64 * c;
+    let ss_res: f64 = (0..n).map(|j| (measured[j] - c * unit_prediction[j]).powi(2)).sum();
+    let ss_tot: f64 = measured[..n].iter().map(|m| (m - mean_m).powi(2)).sum();
+    let r_squared = if ss_tot > 0.0 { 1.0 - ss_res / ss_tot } else { f64::NAN };
+    Some(DragFit {
+        drag_coefficient: c,
+        r_squared,
+        rmse_n: (ss_res / n as f64).sqrt(),
+        mean_thrust_measured_n: mean_m,
+        mean_thrust_predicted_n: mean_p,
+    })
+}
+
+/// A replayed run: the filtered motion, the model's predictions and the fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    /// Sample times, s.
+    pub time_s: Vec<f64>,
+    /// Filtered angles, rad, `[ray][sample]`.
+    pub angles_rad: Vec<Vec<f64>>,
+    /// Rates of the filtered angles, rad/s.
+    pub rates_rad_s: Vec<Vec<f64>>,
+    /// Accelerations of the filtered angles, rad/s².
+    pub accelerations_rad_s2: Vec<Vec<f64>>,
+    /// Filtered measured thrust, N, if logged.
+    pub thrust_measured_n: Option<Vec<f64>>,
+    /// Predicted thrust Fz at C_n = 1, N.
+    pub thrust_per_unit_drag_n: Vec<f64>,
+    /// The C_n of the predictions: the fitted one if thrust was logged, else the problem's.
+    pub drag_coefficient: f64,
+    /// Predicted thrust Fz at [`Replay::drag_coefficient`], N.
+    pub thrust_predicted_n: Vec<f64>,
+    /// Predicted actuator torques τ_i at [`Replay::drag_coefficient`], N m, `[ray][sample]`.
+    pub torque_nm: Vec<Vec<f64>>,
+    /// The fit, if thrust was logged.
+    pub fit: Option<DragFit>,
+    /// The filter used.
+    pub filter: Butterworth,
+}
+
+/// Derivative of uniformly sampled `x` (interval `dt`): central differences, second-order
+/// one-sided at the ends. Needs at least 3 samples.
+pub fn derivative(x: &[f64], dt: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut d = vec![0.0; n];
+    if n < 3 {
+        return d;
+    }
+    d[0] = (-3.0 * x[0] + 4.0 * x[1] - x[2]) / (2.0 * dt);
+    for j in 1..n - 1 {
+        d[j] = (x[j + 1] - x[j - 1]) / (2.0 * dt);
+    }
+    d[n - 1] = (3.0 * x[n - 1] - 4.0 * x[n - 2] + x[n - 3]) / (2.0 * dt);
+    d
+}
+
+/// Second derivative of uniformly sampled `x`: central differences, second-order one-sided at
+/// the ends. Needs at least 4 samples.
+pub fn second_derivative(x: &[f64], dt: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut d = vec![0.0; n];
+    if n < 4 {
+        return d;
+    }
+    let h2 = dt * dt;
+    d[0] = (2.0 * x[0] - 5.0 * x[1] + 4.0 * x[2] - x[3]) / h2;
+    for j in 1..n - 1 {
+        d[j] = (x[j + 1] - 2.0 * x[j] + x[j - 1]) / h2;
+    }
+    d[n - 1] = (2.0 * x[n - 1] - 5.0 * x[n - 2] + 4.0 * x[n - 3] - x[n - 4]) / h2;
+    d
+}
+
+/// Replays `run` through the fin of `fin`: filter, differentiate, inverse dynamics (surge joint
+/// clamped, the true Coulomb sign), and the C_n fit if thrust was logged.
+pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> Result<Replay, ReplayError> {
+    let n_rays = fin.rays.len();
+    if run.ray_count() != n_rays {
+        return Err(ReplayError::RayCount { log: run.ray_count(), fin: n_rays });
+    }
+    if run.len() < 2 {
+        return Err(ReplayError::TooFewSamples {
+            found: run.len(),
+            needed: 4.max(3 * (settings.order + 1) + 1),
+            order: settings.order,
+            cutoff_hz: settings.cutoff_hz,
+        });
+    }
+    let dt = run.mean_interval_s();
+    let filter = Butterworth::low_pass(settings.order, settings.cutoff_hz, 1.0 / dt)?;
+    if run.len() < filter.min_samples() {
+        return Err(ReplayError::TooFewSamples {
+            found: run.len(),
+            needed: filter.min_samples(),
+            order: settings.order,
+            cutoff_hz: settings.cutoff_hz,
+        });
+    }
+    let angles: Vec<Vec<f64>> = run.angles_rad.iter().map(|q| filter.filtfilt(q)).collect::<Result<_, _>>()?;
+    let rates: Vec<Vec<f64>> = angles.iter().map(|q| derivative(q, dt)).collect();
+    let accelerations: Vec<Vec<f64>> = angles.iter().map(|q| second_derivative(q, dt)).collect();
+    let thrust_measured = run.thrust_n.as_ref().map(|m| filter.filtfilt(m)).transpose()?;
+
+    // The model at C_n = 1: thrust and hydrodynamic torques per unit C_n.
+    let mut unit_params = fin.clone();
+    unit_params.fluid.drag_coefficient = 1.0;
+    unit_params.coulomb_smoothing_rad_s = 0.0;
+    let model = Fin::new(unit_params).map_err(|e| ReplayError::Model(e.to_string()))?;
+    let n = run.len();
+    let mut out = FinOutput::new(n_rays);
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n_rays], vec![0.0; n_rays], vec![0.0; n_rays]);
+    let mut unit_thrust = Vec::with_capacity(n);
+    let mut hydro = vec![Vec::with_capacity(n); n_rays];
+    let mut other = vec![Vec::with_capacity(n); n_rays];
+    for j in 0..n {
+        for i in 0..n_rays {
+            q[i] = angles[i][j];
+            qd[i] = rates[i][j];
+            qdd[i] = accelerations[i][j];
+        }
+        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+        model.inverse_dynamics(&state, &mut out);
+        unit_thrust.push(out.force_n[2]);
+        for i in 0..n_rays {
+            hydro[i].push(out.hydro_torque_nm[i]);
+            other[i].push(out.membrane_torque_nm[i] + out.rigid_torque_nm[i]);
+        }
+    }
+    let fit = match &thrust_measured {
+        Some(m) => Some(fit_drag(m, &unit_thrust).ok_or(ReplayError::Degenerate)?),
+        None => None,
+    };
+    let c = fit.map_or(fin.fluid.drag_coefficient, |f| f.drag_coefficient);
+    let thrust_predicted = unit_thrust.iter().map(|p| c * p).collect();
+    let torque = (0..n_rays).map(|i| (0..n).map(|j| other[i][j] + c * hydro[i][j]).collect()).collect();
+    Ok(Replay {
+        time_s: run.time_s.clone(),
+        angles_rad: angles,
+        rates_rad_s: rates,
+        accelerations_rad_s2: accelerations,
+        thrust_measured_n: thrust_measured,
+        thrust_per_unit_drag_n: unit_thrust,
+        drag_coefficient: c,
+        thrust_predicted_n: thrust_predicted,
+        torque_nm: torque,
+        fit,
+        filter,
+    })
+}
+
+/// A synthetic run made by the model: a traveling sine `q_i = A r(t) sin(2πft − (i−1)φ0)` whose
+/// amplitude ramps up smoothly like a CPG's start-up (`r` the C² quintic smoothstep from 0 to 1
+/// over `ramp_s`), sampled at `rate_hz`, with seeded Gaussian noise on the angles and the thrust.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SyntheticRun {
+    /// Steady amplitude A, rad.
+    pub amplitude_rad: f64,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+    /// Phase shift between neighbouring rays φ0, rad.
+    pub phase_rad: f64,
+    /// Length of the amplitude ramp, s.
+    pub ramp_s: f64,
+    /// Length of the whole run, s.
+    pub duration_s: f64,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// True drag coefficient C_n of the thrust.
+    pub drag_coefficient: f64,
+    /// Standard deviation of the angle noise, rad.
+    pub angle_noise_rad: f64,
+    /// Standard deviation of the thrust noise, as a fraction of the peak |Fz|.
+    pub thrust_noise_fraction: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+impl Default for SyntheticRun {
+    fn default() -> Self {
+        Self {
+            amplitude_rad: 30f64.to_radians(),
+            frequency_hz: 1.0,
+            phase_rad: 60f64.to_radians(),
+            ramp_s: 2.5,
+            duration_s: 8.0,
+            rate_hz: 1000.0,
+            drag_coefficient: 2.8,
+            angle_noise_rad: 0.2f64.to_radians(),
+            thrust_noise_fraction: 0.05,
+            seed: 7,
+        }
+    }
+}
+
+/// Seeded standard normal numbers (SplitMix64 and Box–Muller): no dependency, reproducible.
+struct Gaussian {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Gaussian {
+    fn new(seed: u64) -> Self {
+        Self { state: seed, spare: None }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn next(&mut self) -> f64 {
+        if let Some(v) = self.spare.take() {
+            return v;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (2.0 * PI * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+/// Generates a [`SyntheticRun`] with the fin of `fin` (its C_n replaced by the run's).
+pub fn synthetic_run(fin: &FinParams, s: &SyntheticRun) -> Result<MeasuredRun, ReplayError> {
+    let mut params = fin.clone();
+    params.fluid.drag_coefficient = s.drag_coefficient;
+    params.coulomb_smoothing_rad_s = 0.0;
+    let model = Fin::new(params).map_err(|e| ReplayError::Model(e.to_string()))?;
+    let n_rays = model.ray_count();
+    let samples = (s.duration_s * s.rate_hz).floor() as usize + 1;
+    let omega = 2.0 * PI * s.frequency_hz;
+    let mut noise = Gaussian::new(s.seed);
+    let mut run = MeasuredRun {
+        angles_rad: vec![Vec::with_capacity(samples); n_rays],
+        thrust_n: Some(Vec::with_capacity(samples)),
+        ..MeasuredRun::default()
+    };
+    let mut out = FinOutput::new(n_rays);
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n_rays], vec![0.0; n_rays], vec![0.0; n_rays]);
+    let mut thrust = Vec::with_capacity(samples);
+    for j in 0..samples {
+        let t = j as f64 / s.rate_hz;
+        // Quintic smoothstep r(x) = 10x³ − 15x⁴ + 6x⁵ and its time derivatives.
+        let (r, r1, r2) = if s.ramp_s > 0.0 && t < s.ramp_s {
+            let x = t / s.ramp_s;
+            let r = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
+            let r1 = 30.0 * x * x * (1.0 - x) * (1.0 - x) / s.ramp_s;
+            let r2 = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / (s.ramp_s * s.ramp_s);
+            (r, r1, r2)
+        } else {
+            (1.0, 0.0, 0.0)
+        };
+        for i in 0..n_rays {
+            let (sin, cos) = (omega * t - i as f64 * s.phase_rad).sin_cos();
+            let a = s.amplitude_rad;
+            q[i] = a * r * sin;
+            qd[i] = a * (r1 * sin + r * omega * cos);
+            qdd[i] = a * (r2 * sin + 2.0 * r1 * omega * cos - r * omega * omega * sin);
+        }
+        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+        model.inverse_dynamics(&state, &mut out);
+        thrust.push(out.force_n[2]);
+        run.time_s.push(t);
+        run.lines.push(j + 2);
+        for i in 0..n_rays {
+            run.angles_rad[i].push(q[i] + s.angle_noise_rad * noise.next());
+        }
+    }
+    let peak = thrust.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    let sigma = s.thrust_noise_fraction * peak;
+    run.thrust_n = Some(thrust.iter().map(|f| f + sigma * noise.next()).collect());
+    Ok(run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine(n: usize, fs: f64, f: f64) -> Vec<f64> {
+        (0..n).map(|j| (2.0 * PI * f * j as f64 / fs).sin()).collect()
+    }
+
+    fn amplitude(x: &[f64]) -> f64 {
+        let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        rms * 2f64.sqrt()
+    }
+
+    #[test]
+    fn butterworth_frequency_response() {
+        for order in 1..=8 {
+            let filter = Butterworth::low_pass(order, 10.0, 1000.0).unwrap();
+            assert_eq!(filter.sections().len(), order.div_ceil(2));
+            assert!((filter.gain(0.0) - 1.0).abs() < 1e-12, "order {order}: DC gain {}", filter.gain(0.0));
+            let at_cutoff = filter.gain(10.0);
+            assert!((at_cutoff - 0.5f64.sqrt()).abs() < 1e-9, "order {order}: cutoff gain {at_cutoff}");
+            // Beyond the cutoff the analog roll-off is 20·K dB/decade; the bilinear transform
+            // only steepens it.
+            let decade = filter.gain(100.0);
+            assert!(decade < 1.01 * 10f64.powi(-(order as i32)), "order {order}: gain at 10 fc {decade}");
+        }
+        // filtfilt applies |H|²: measured on a steady sinusoid at the cutoff, away from the ends.
+        let filter = Butterworth::low_pass(4, 10.0, 1000.0).unwrap();
+        for (f, expected) in [(10.0, 0.5), (1.0, 1.0), (40.0, filter.gain(40.0).powi(2))] {
+            let x = sine(20_000, 1000.0, f);
+            let y = filter.filtfilt(&x).unwrap();
+            let a = amplitude(&y[5000..15000]);
+            assert!((a - expected).abs() < 2e-3, "{f} Hz: filtfilt gain {a}, expected {expected}");
+        }
+        assert!(filter.gain(40.0).powi(2) < 1e-4);
+    }
+
+    #[test]
+    fn filtfilt_has_zero_phase_and_no_edge_transients() {
+        let filter = Butterworth::low_pass(4, 10.0, 1000.0).unwrap();
+        // A slow sinusoid with an offset is returned unshifted: in the interior it is unchanged to
+        // 1e-5 (a shift of one sample would deviate by 8e-3); near the ends the odd reflection
+        // (which keeps value and slope but flips the curvature) costs a few thousandths.
+        let x: Vec<f64> = (0..3000).map(|j| 0.3 + (2.0 * PI * 1.3 * j as f64 / 1000.0 + 0.4).sin()).collect();
+        let y = filter.filtfilt(&x).unwrap();
+        let deviation = |range: std::ops::Range<usize>| range.map(|j| (x[j] - y[j]).abs()).fold(0.0, f64::max);
+        let interior = deviation(300..2700);
+        assert!(interior < 1e-5, "interior deviation {interior}");
+        let edges = deviation(0..3000);
+        assert!(edges < 1e-2, "edge deviation {edges}");
+        // The single forward pass lags: it is visibly shifted.
+        let forward = filter.filter(&x);
+        let lag = x.iter().zip(&forward).skip(500).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(lag > 0.05, "forward pass deviation {lag}");
+        // Constants pass exactly.
+        let c = filter.filtfilt(&[2.5; 200]).unwrap();
+        assert!(c.iter().all(|v| (v - 2.5).abs() < 1e-12));
+    }
+
+    #[test]
+    fn filter_settings_errors() {
+        let e = Butterworth::low_pass(4, 500.0, 1000.0).unwrap_err();
+        assert!(e.to_string().contains("Nyquist"), "{e}");
+        assert!(Butterworth::low_pass(0, 10.0, 1000.0).is_err());
+        let filter = Butterworth::low_pass(4, 10.0, 1000.0).unwrap();
+        let e = filter.filtfilt(&[0.0; 50]).unwrap_err();
+        assert_eq!(e.to_string(), "too few samples: 50, the order-4 filter at 10 Hz needs at least 101");
+    }
+
+    #[test]
+    fn logs_parse_in_any_column_order_and_units() {
+        let text = "current_A,q2_deg,t_s,Fz_N,q1_deg\n0.5,10,0,0.1,-5\n\n# comment\n0.6,20,0.001,0.2,-10\n";
+        let run = parse_log(text, 0.1).unwrap();
+        assert_eq!(run.ray_count(), 2);
+        assert_eq!(run.time_s, vec![0.0, 0.001]);
+        assert!((run.angles_rad[0][1] - (-10f64).to_radians()).abs() < 1e-15);
+        assert!((run.angles_rad[1][0] - 10f64.to_radians()).abs() < 1e-15);
+        assert_eq!(run.thrust_n, Some(vec![0.1, 0.2]));
+        assert_eq!(run.current_a, Some(vec![0.5, 0.6]));
+        assert_eq!(run.lines, vec![2, 5]);
+    }
+
+    #[test]
+    fn bad_logs_name_the_line_and_column() {
+        let err = |text: &str| parse_log(text, 0.1).unwrap_err().to_string();
+        assert!(err("q1_rad,q2_rad\n0,0\n").contains("missing column `t_s`"));
+        assert!(err("t_s,Fz_N\n0,0\n").contains("missing angle columns"));
+        assert!(err("t_s,q1_rad,q1_deg\n0,0,0\n").contains("both `q1_rad` and `q1_deg`"));
+        assert!(err("t_s,q1_rad,q3_rad\n0,0,0\n").contains("`q3_rad` without"));
+        assert_eq!(
+            err("t_s,q1_rad,q2_rad\n0,0,0\n0.001,0,0\n0.001,0,0\n"),
+            "line 4, column `t_s`: time is not increasing (0.001 s after 0.001 s on line 3)"
+        );
+        assert_eq!(err("t_s,q1_rad,q2_rad\n0,0,0\n0.001,NaN,0\n"), "line 3, column `q1_rad`: NaN");
+        assert_eq!(err("t_s,q1_rad,q2_rad\n0,0,x\n"), "line 2, column `q2_rad`: `x` is not a number");
+        assert_eq!(err("t_s,q1_rad,q2_rad\n0,0\n"), "line 2: 2 fields, the header has 3");
+        let e = err("t_s,q1_rad,q2_rad\n0,0,0\n0.001,0,0\n0.002,0,0\n0.0035,0,0\n0.004,0,0\n0.005,0,0\n");
+        assert!(e.starts_with("line 5, column `t_s`: non-uniform sampling"), "{e}");
+        assert!(matches!(parse_log("", 0.1), Err(ReplayError::Empty)));
+    }
+
+    #[test]
+    fn replay_recovers_the_drag_coefficient_of_a_synthetic_run() {
+        let fin = FinParams::paper(2);
+        let truth = SyntheticRun { duration_s: 7.5, ..SyntheticRun::default() };
+        let run = synthetic_run(&fin, &truth).unwrap();
+        assert_eq!(run.len(), 7501);
+        // Round trip through the log format in degrees.
+        let run = parse_log(&run.to_csv(AngleUnit::Deg), DEFAULT_SAMPLING_TOLERANCE).unwrap();
+        let result = replay(&fin, &run, ReplaySettings::default()).unwrap();
+        let fit = result.fit.unwrap();
+        let error = (fit.drag_coefficient - truth.drag_coefficient).abs() / truth.drag_coefficient;
+        assert!(error < 0.02, "C_n = {} (truth {}), error {error}", fit.drag_coefficient, truth.drag_coefficient);
+        assert!(fit.r_squared > 0.9, "R² = {}", fit.r_squared);
+        assert!(fit.mean_thrust_predicted_n > 0.0);
+        let rel = (fit.mean_thrust_predicted_n - fit.mean_thrust_measured_n).abs() / fit.mean_thrust_measured_n;
+        assert!(rel < 0.05, "mean thrust {} vs {}", fit.mean_thrust_predicted_n, fit.mean_thrust_measured_n);
+        assert_eq!(result.drag_coefficient, fit.drag_coefficient);
+        assert_eq!(result.torque_nm.len(), 2);
+        assert_eq!(result.torque_nm[0].len(), run.len());
+        // Predictions scale linearly with C_n: the torques equal the model's at the fitted C_n.
+        let mut params = fin.clone();
+        params.fluid.drag_coefficient = fit.drag_coefficient;
+        let model = Fin::new(params).unwrap();
+        let j = 4321;
+        let q = [result.angles_rad[0][j], result.angles_rad[1][j]];
+        let qd = [result.rates_rad_s[0][j], result.rates_rad_s[1][j]];
+        let qdd = [result.accelerations_rad_s2[0][j], result.accelerations_rad_s2[1][j]];
+        let mut out = FinOutput::new(2);
+        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+        model.inverse_dynamics(&state, &mut out);
+        assert!((out.force_n[2] - result.thrust_predicted_n[j]).abs() < 1e-9 * (1.0 + out.force_n[2].abs()));
+        for i in 0..2 {
+            assert!((out.torque_nm[i] - result.torque_nm[i][j]).abs() < 1e-9 * (1.0 + out.torque_nm[i].abs()));
+        }
+    }
+
+    #[test]
+    fn replay_without_thrust_uses_the_fins_drag_coefficient() {
+        let fin = FinParams::paper(2);
+        let mut run = synthetic_run(&fin, &SyntheticRun { duration_s: 1.0, ..SyntheticRun::default() }).unwrap();
+        run.thrust_n = None;
+        let result = replay(&fin, &run, ReplaySettings::default()).unwrap();
+        assert!(result.fit.is_none());
+        assert_eq!(result.drag_coefficient, fin.fluid.drag_coefficient);
+        let e = replay(&FinParams::paper(3), &run, ReplaySettings::default()).unwrap_err();
+        assert!(e.to_string().contains("the log has 2 rays"), "{e}");
+        let e = replay(&fin, &run, ReplaySettings { cutoff_hz: 600.0, order: 4 }).unwrap_err();
+        assert!(e.to_string().starts_with("cutoff_hz: 600 Hz must be below the Nyquist frequency 500 Hz"), "{e}");
+    }
+}
