@@ -234,8 +234,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(mut file) = md_file {
         let mut text = format!(
             "# finopt bench\n\n{} problems from `{}`, {} repeats, at most {} evaluations per run; \
-             objectives verified at 4× samples with the true Coulomb sign; solved = verified feasible and \
-             within {} (relative) of the best verified objective.\n\n",
+             objectives verified at 4× samples with the true Coulomb sign; solved = feasible at the \
+             problem's samples and within {} (relative) of the best such objective.\n\n",
             problems.len(),
             args.problems.display(),
             args.repeats,
