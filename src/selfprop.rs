@@ -46,7 +46,8 @@ pub struct SelfpropArgs {
     #[arg(long, value_name = "S", default_value_t = 20.0, allow_negative_numbers = true)]
     pub duration_s: f64,
 
-    /// Body drag coefficient C_d (≥ 0) of ½ ρ C_d A q̇0|q̇0|; needs --body-area-m2.
+    /// Body drag coefficient C_d (≥ 0) of ½ ρ C_d A q̇0|q̇0|; needs --body-area-m2 [default: the
+    /// problem's `[body]` section, else no body drag].
     #[arg(long, value_name = "CD", allow_negative_numbers = true, requires = "body_area_m2")]
     pub body_drag_coefficient: Option<f64>,
 
@@ -163,6 +164,10 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
         _ => None,
     };
     let problem = load_problem(&args.problem)?;
+    // The flags override the problem file's [body] section.
+    let body_drag = body_drag.or_else(|| {
+        problem.body.map(|b| BodyDrag { drag_coefficient: b.drag_coefficient, frontal_area_m2: b.frontal_area_m2 })
+    });
     let gait = resolve_gait(&problem, args)?;
     let period = 1.0 / gait.frequency_hz;
     let mut settings = SelfPropulsionSettings::new(args.duration_s, period);

@@ -170,6 +170,16 @@ pub struct CarriageSection {
     pub coulomb_friction_n: f64,
 }
 
+/// The `[body]` section: the hull's drag in self-propulsion, `½ ρ C_d A q̇0|q̇0|`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BodySection {
+    /// Drag coefficient C_d of the body, dimensionless (≥ 0).
+    pub drag_coefficient: f64,
+    /// Frontal area A of the body, m² (≥ 0).
+    pub frontal_area_m2: f64,
+}
+
 /// The `[gait]` section: a default traveling wave `q_i = A sin(2πft − (i−1)φ0)`.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -204,6 +214,8 @@ pub struct ProblemFile {
     pub fluid: FluidSection,
     /// The surge joint (optional).
     pub carriage: Option<CarriageSection>,
+    /// The body's drag in self-propulsion (optional).
+    pub body: Option<BodySection>,
     /// The default gait used by `simulate` (optional).
     pub gait: Option<GaitSection>,
     /// The gait optimization: family, bounds, start, objective (optional).
@@ -224,6 +236,8 @@ pub struct Problem {
     pub fin: FinParams,
     /// The default traveling wave, if the file has one.
     pub gait: Option<TravelingWave>,
+    /// The body's drag in self-propulsion, if the file gives one.
+    pub body: Option<BodySection>,
     /// The limits (all optional).
     pub limits: Limits,
     /// The optimization problem of the `[optimize]` section, if any.
@@ -418,12 +432,36 @@ impl ProblemFile {
             None => None,
             Some(section) => Some(optimize_file::build_optimization(origin, &name, &fin, section, &limits_section)?),
         };
-        Ok(Problem { name, description: self.description.unwrap_or_default(), fin, gait, limits, optimization })
+        if let Some(body) = &self.body {
+            check_non_negative(&invalid, "body.drag_coefficient", body.drag_coefficient)?;
+            check_non_negative(&invalid, "body.frontal_area_m2", body.frontal_area_m2)?;
+        }
+        Ok(Problem {
+            name,
+            description: self.description.unwrap_or_default(),
+            fin,
+            gait,
+            body: self.body,
+            limits,
+            optimization,
+        })
     }
 }
 
 fn check_finite(invalid: &impl Fn(&str, String) -> ProblemError, key: &str, value: f64) -> Result<(), ProblemError> {
     if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {value})"))) }
+}
+
+fn check_non_negative(
+    invalid: &impl Fn(&str, String) -> ProblemError,
+    key: &str,
+    value: f64,
+) -> Result<(), ProblemError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("must be a finite number ≥ 0 (got {value})")))
+    }
 }
 
 fn ray_params(section: &RaySection) -> RayParams {
@@ -505,6 +543,16 @@ mod tests {
         let text = PAPER.replace("[ray]", "[[rays]]");
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
         assert!(err.contains("rays") && err.contains("needs 2"), "{err}");
+    }
+
+    #[test]
+    fn body_section_is_read_and_checked() {
+        let text = format!("{PAPER}\n[body]\ndrag_coefficient = 1.0\nfrontal_area_m2 = 0.01\n");
+        let problem = Problem::from_toml_str(&text, "<test>", "paper").unwrap();
+        assert_eq!(problem.body, Some(BodySection { drag_coefficient: 1.0, frontal_area_m2: 0.01 }));
+        let text = text.replace("frontal_area_m2 = 0.01", "frontal_area_m2 = -0.01");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("body.frontal_area_m2"), "{err}");
     }
 
     #[test]
