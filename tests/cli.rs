@@ -2,43 +2,10 @@
 //! files, run in temporary directories, and their error handling.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-/// Runs the real binary with `args`.
-fn finopt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_finopt")).args(args).output().expect("run finopt")
-}
-
-/// Runs the binary and asserts success.
-fn finopt_ok(args: &[&str]) -> String {
-    let out = finopt(args);
-    assert!(
-        out.status.success(),
-        "finopt {args:?} failed ({:?}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("stdout is UTF-8")
-}
-
-/// Runs the binary, asserts exit code 2 and returns stderr.
-fn finopt_err(args: &[&str]) -> String {
-    let out = finopt(args);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(2), "finopt {args:?} should exit 2; stderr:\n{stderr}");
-    assert!(stderr.starts_with("error:"), "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    stderr
-}
-
-/// A shipped problem file.
-fn problem(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")).display().to_string()
-}
-
-fn path(dir: &Path, name: &str) -> String {
-    dir.join(name).display().to_string()
-}
+mod common;
+#[allow(unused_imports)]
+use common::{finopt, finopt_err, finopt_ok, path, problem};
 
 /// Files in `dir` (including hidden temporaries).
 fn listing(dir: &Path) -> Vec<PathBuf> {

@@ -2,39 +2,10 @@
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn finopt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_finopt")).args(args).output().expect("run finopt")
-}
-
-fn finopt_ok(args: &[&str]) -> String {
-    let out = finopt(args);
-    assert!(
-        out.status.success(),
-        "finopt {args:?} failed ({:?}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("stdout is UTF-8")
-}
-
-fn finopt_err(args: &[&str]) -> String {
-    let out = finopt(args);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(2), "finopt {args:?} should exit 2; stderr:\n{stderr}");
-    assert!(stderr.starts_with("error:"), "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    stderr
-}
-
-fn problem(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")).display().to_string()
-}
-
-fn path(dir: &Path, name: &str) -> String {
-    dir.join(name).display().to_string()
-}
+mod common;
+#[allow(unused_imports)]
+use common::{finopt, finopt_err, finopt_ok, path, problem};
 
 fn sine_gait(dir: &Path, amplitude_deg: f64) -> String {
     let gait = path(dir, &format!("gait_{amplitude_deg}.json"));

@@ -1,11 +1,10 @@
 //! `finopt selfprop`: self-propulsion of the rig_d7 prototype fin with the surge joint free.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn finopt(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_finopt")).args(args).output().expect("run finopt")
-}
+mod common;
+#[allow(unused_imports)]
+use common::finopt;
 
 fn rig_d7() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rig_d7.toml").display().to_string()
