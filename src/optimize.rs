@@ -45,9 +45,10 @@ pub struct OptimizeArgs {
     pub max_evals: Option<usize>,
 
     /// Number of starts K: K > 1 runs the solver from the problem's start and K − 1 seeded
-    /// starts in parallel and keeps the best.
-    #[arg(long, value_name = "K", default_value_t = 1)]
-    pub starts: usize,
+    /// starts in parallel and keeps the best [default: 8 for sqp and lbfgs-al on problems of up to
+    /// 12 variables (cheap, and they are local methods), else 1].
+    #[arg(long, value_name = "K")]
+    pub starts: Option<usize>,
 
     /// Start from this gait (JSON; a result file works too) instead of the problem's start; it
     /// must be of the problem's family and sizes and inside the bounds.
@@ -254,7 +255,7 @@ fn verified_where(v: &Verification) -> String {
 pub fn run(args: &OptimizeArgs) -> Result<()> {
     let command_started = Instant::now();
     let solver = solver_by_name(&args.solver)?;
-    if args.starts == 0 {
+    if args.starts == Some(0) {
         bail!("--starts: must be ≥ 1");
     }
     if args.max_evals == Some(0) {
@@ -269,6 +270,8 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         );
     };
     let x0 = start_point(problem, args.start.as_deref())?;
+    let local_solver = matches!(solver.name(), "sqp" | "lbfgs-al");
+    let starts = args.starts.unwrap_or(if local_solver && problem.variable_count() <= 12 { 8 } else { 1 });
     let out_file = StagedFile::create("--out", &args.out)?;
     let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
     {
@@ -290,9 +293,9 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
 
     let mut multi: Option<MultiStartReport> = None;
     let mut continuous: Option<ContinuousReport> = None;
-    let from = if args.starts > 1 {
-        bar.set_message(format!("{} on {}: {} starts in parallel", solver.name(), problem.name, args.starts));
-        let ms = MultiStartSettings { starts: args.starts, ..MultiStartSettings::default() };
+    let from = if starts > 1 {
+        bar.set_message(format!("{} on {}: {} starts in parallel", solver.name(), problem.name, starts));
+        let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
         let result = multistart(solver.as_ref(), problem, &x0, &settings, &ms).map_err(solver_error)?;
         let best = result.best().x.clone();
         multi = Some(result);
