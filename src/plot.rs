@@ -7,6 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 pub mod results;
+pub mod runs;
 
 /// Font of every text.
 const FONT: &str = "sans-serif";

@@ -7,7 +7,6 @@ use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use anyhow::{Context, Result, anyhow};
 use finopt_problems::replay::{DEFAULT_SAMPLING_TOLERANCE, Replay, ReplaySettings, parse_log, replay};
-use plotters::prelude::*;
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -95,7 +94,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     if args.plot.is_some() {
         let mut file = iter.next().expect("--plot is staged last");
         let title = format!("{} replayed through {}: {}", log_name(&args.log), problem.name, thrust_title(&result));
-        file.write_all(thrust_svg(&result, &title)?.as_bytes())?;
+        file.write_all(crate::plot::runs::replay_svg(&result, &title)?.as_bytes())?;
         staged.push(file);
     }
     commit(staged)?;
@@ -187,69 +186,4 @@ fn fit_document(result: &Replay, problem: &str, log: &str) -> serde_json::Value 
         "samples": n,
         "duration_s": result.time_s[n - 1] - result.time_s[0],
     })
-}
-
-fn plot_error(error: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("cannot draw the plot: {error}")
-}
-
-/// Measured (filtered) and predicted thrust against time.
-fn thrust_svg(result: &Replay, title: &str) -> Result<String> {
-    let t = &result.time_s;
-    let predicted = &result.thrust_predicted_n;
-    let all = predicted.iter().chain(result.thrust_measured_n.iter().flatten());
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
-    let margin = 0.05 * (hi - lo).max(1e-9);
-    let (x0, x1) = (t[0], t[t.len() - 1].max(t[0] + 1e-9));
-    // At most ~4000 points per curve keeps the SVG small.
-    let stride = (t.len() / 4000).max(1);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1200, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, (lo - margin)..(hi + margin))
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("thrust Fz (N)")
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(plot_error)?;
-        let blue = RGBColor(31, 119, 180);
-        let orange = RGBColor(255, 127, 14);
-        if let Some(measured) = &result.thrust_measured_n {
-            chart
-                .draw_series(LineSeries::new(
-                    (0..t.len()).step_by(stride).map(|j| (t[j], measured[j])),
-                    blue.stroke_width(2),
-                ))
-                .map_err(plot_error)?
-                .label("measured (filtered)")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
-        }
-        chart
-            .draw_series(LineSeries::new(
-                (0..t.len()).step_by(stride).map(|j| (t[j], predicted[j])),
-                orange.stroke_width(2),
-            ))
-            .map_err(plot_error)?
-            .label(format!("predicted (C_n = {:.4})", result.drag_coefficient))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], orange.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(plot_error)?;
-        root.present().map_err(plot_error)?;
-    }
-    Ok(svg)
 }

@@ -6,11 +6,10 @@ use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_ga
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use anyhow::{Context, Result, bail};
-use finopt_model::selfprop::{BodyDrag, SelfPropulsion, SelfPropulsionRun, SelfPropulsionSettings};
+use finopt_model::selfprop::{BodyDrag, SelfPropulsion, SelfPropulsionSettings};
 use finopt_problems::Problem;
 use finopt_problems::gait::Gait;
 use finopt_problems::simulation::default_gait;
-use plotters::prelude::*;
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -232,7 +231,7 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     }
     if let Some(file) = plot_file.as_mut() {
         let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
-        let svg = plot_svg(&result, &title)?;
+        let svg = crate::plot::runs::selfprop_svg(&result, &title)?;
         file.write_all(svg.as_bytes())?;
     }
     let mut files = vec![csv_file];
@@ -257,114 +256,4 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
         args.duration_s
     )?;
     Ok(())
-}
-
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.filter(|v| v.is_finite()) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if lo > hi {
-        return (-1.0, 1.0);
-    }
-    let span = hi - lo;
-    if span <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
-        let pad = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
-        return (lo - pad, hi + pad);
-    }
-    (lo - 0.05 * span, hi + 0.05 * span)
-}
-
-fn plot_error(error: impl std::fmt::Display) -> anyhow::Error {
-    anyhow::anyhow!("--plot: {error}")
-}
-
-/// Two panels against time: (a) surge speed with the steady speed (dashed) and the 95 % time,
-/// (b) surge position.
-fn plot_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
-    const FONT: &str = "sans-serif";
-    let blue = RGBColor(31, 119, 180);
-    let orange = RGBColor(255, 127, 14);
-    let red = RGBColor(214, 39, 40);
-    let t_end = run.samples.last().map_or(1.0, |s| s.time_s).max(1e-9);
-    let steady = run.steady;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1200, 900)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
-        let root = root.titled(title, (FONT, 22)).map_err(plot_error)?;
-        let panels = root.split_evenly((2, 1));
-        // (a) speed.
-        let (lo, hi) = range(run.samples.iter().map(|s| s.velocity_m_s).chain([steady.speed_m_s]));
-        let mut chart = ChartBuilder::on(&panels[0])
-            .caption("(a) Surge speed q̇0", (FONT, 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, lo..hi)
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("speed (m/s)")
-            .axis_desc_style((FONT, 15))
-            .label_style((FONT, 12))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(plot_error)?;
-        chart
-            .draw_series(LineSeries::new(run.samples.iter().map(|s| (s.time_s, s.velocity_m_s)), blue.stroke_width(2)))
-            .map_err(plot_error)?
-            .label("q̇0")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(0.0, steady.speed_m_s), (t_end, steady.speed_m_s)],
-                8,
-                5,
-                red.stroke_width(2),
-            ))
-            .map_err(plot_error)?
-            .label(format!("steady {:.4} m/s", steady.speed_m_s))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red.stroke_width(2)));
-        if let Some(t95) = steady.time_to_95_s {
-            chart
-                .draw_series(std::iter::once(Circle::new((t95, 0.95 * steady.speed_m_s), 5, red.filled())))
-                .map_err(plot_error)?
-                .label(format!("95 % at {t95:.2} s"))
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, red.filled()));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()
-            .map_err(plot_error)?;
-        // (b) position.
-        let (lo, hi) = range(run.samples.iter().map(|s| s.position_m));
-        let mut chart = ChartBuilder::on(&panels[1])
-            .caption("(b) Surge position q0", (FONT, 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, lo..hi)
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("position (m)")
-            .axis_desc_style((FONT, 15))
-            .label_style((FONT, 12))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(plot_error)?;
-        chart
-            .draw_series(LineSeries::new(run.samples.iter().map(|s| (s.time_s, s.position_m)), orange.stroke_width(2)))
-            .map_err(plot_error)?;
-        root.present().map_err(plot_error)?;
-    }
-    Ok(svg)
 }
