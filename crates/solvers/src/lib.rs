@@ -301,6 +301,26 @@ impl<'a> Evaluator<'a> {
     }
 }
 
+/// The width `upper − lower` of every variable's bounds, or a reason naming the first variable
+/// whose bounds are not finite (solvers that spread points over the box need finite bounds).
+pub fn finite_bound_ranges(problem: &dyn NlpProblem) -> Result<Vec<f64>, String> {
+    let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
+    (0..problem.variable_count())
+        .map(|k| {
+            if lower[k].is_finite() && upper[k].is_finite() && lower[k] <= upper[k] {
+                Ok(upper[k] - lower[k])
+            } else {
+                Err(format!(
+                    "{} has [{}, {}]",
+                    problem.variable_names().get(k).map_or("a variable", |s| s.as_str()),
+                    lower[k],
+                    upper[k]
+                ))
+            }
+        })
+        .collect()
+}
+
 /// Projects `x` onto the problem's bounds.
 pub fn clamp_to_bounds(problem: &dyn NlpProblem, x: &mut [f64]) {
     for ((value, lower), upper) in x.iter_mut().zip(problem.lower_bounds()).zip(problem.upper_bounds()) {

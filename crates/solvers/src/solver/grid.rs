@@ -141,15 +141,8 @@ impl Solver for GridSearch {
             )));
         }
         let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
-        if let Some(k) = (0..n).find(|&k| !(lower[k].is_finite() && upper[k].is_finite() && lower[k] <= upper[k])) {
-            return Err(unsupported(format!(
-                "grid search needs finite bounds; {} has [{}, {}]",
-                problem.variable_names().get(k).map_or("a variable", |s| s.as_str()),
-                lower[k],
-                upper[k]
-            )));
-        }
-        let range: Vec<f64> = (0..n).map(|k| upper[k] - lower[k]).collect();
+        let range = crate::finite_bound_ranges(problem)
+            .map_err(|reason| unsupported(format!("grid search needs finite bounds; {reason}")))?;
         let per_level = m.pow(n as u32);
         let feasible = |score: (f64, f64)| score.1 <= settings.feasibility_tolerance;
 

@@ -210,15 +210,9 @@ impl Solver for ParticleSwarm {
                 reason: format!("needs {n} values (got {})", start.len()),
             });
         }
-        if let Some(k) = (0..n).find(|&k| !(lower[k].is_finite() && upper[k].is_finite() && lower[k] <= upper[k])) {
-            return Err(unsupported(format!(
-                "the swarm is spread over the bounds, which must be finite; {} has [{}, {}]",
-                problem.variable_names().get(k).map_or("a variable", |s| s.as_str()),
-                lower[k],
-                upper[k]
-            )));
-        }
-        let range: Vec<f64> = (0..n).map(|k| upper[k] - lower[k]).collect();
+        let range = crate::finite_bound_ranges(problem).map_err(|reason| {
+            unsupported(format!("the swarm is spread over the bounds, which must be finite; {reason}"))
+        })?;
         let size = s.size_for(n);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let mut evaluator = Evaluator::new(problem, settings);
