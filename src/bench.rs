@@ -4,9 +4,9 @@
 use crate::load::load_problem;
 use crate::optimize::{progress_bar, solver_by_name, solver_error};
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::plot::results::profile_svg;
 use crate::text::{num, sig, table};
 use anyhow::{Context, Result, bail};
+use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::OptimizationProblem;
 use finopt_solvers::bench::{BenchResult, BenchSettings, BenchSummary, run_bench};

@@ -5,10 +5,10 @@ use crate::load::load_problem;
 use crate::text::{constraint_table, location, num, sig, table};
 use anyhow::Result;
 use finopt_model::{FinParams, MembraneParams, RayParams, SurfaceElement};
+use finopt_problems::constraints::{constraint_counts, worst_by_kind};
 use finopt_problems::gait::GaitFamily;
+use finopt_problems::gait::degrees_of;
 use finopt_problems::optimization::{EvaluationRequest, Limits, OptimizationProblem};
-use finopt_problems::report::{constraint_counts, worst_by_kind};
-use finopt_problems::simulation::degrees_of;
 use std::io::Write;
 use std::path::PathBuf;
 

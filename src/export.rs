@@ -6,10 +6,8 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use anyhow::{Context, Result, anyhow};
 use finopt_model::{Fin, FinParams};
-use finopt_problems::export::{
-    ExportSettings, ServoSettings, Units, build_table, check_limits, columns, document, to_csv,
-};
 use finopt_problems::gait::Gait;
+use finopt_rig::export::{ExportSettings, ServoSettings, Units, build_table, check_limits, columns, document, to_csv};
 use std::path::PathBuf;
 
 /// Output format.

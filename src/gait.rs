@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use finopt_model::TravelingWave;
+use finopt_problems::gait::degrees_of;
 use finopt_problems::gait::{Gait, GaitFamily, GaitLayout};
-use finopt_problems::simulation::degrees_of;
 use std::path::Path;
 
 /// A traveling sine `q_i = A sin(2πft − (i−1)φ0)` as the user sees it: degrees and hertz.

@@ -15,7 +15,6 @@ mod gait;
 mod load;
 mod optimize;
 mod output;
-mod plot;
 mod range;
 mod replay;
 mod selfprop;

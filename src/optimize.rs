@@ -4,11 +4,11 @@
 use crate::gait::{check_ray_count, describe, read_gait_file};
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::plot::results::{OptimumTrace, optimum_svg};
 use crate::text::{num, sig, table};
 use anyhow::{Context, Result, anyhow, bail};
+use finopt_plot::results::{OptimumTrace, optimum_svg};
+use finopt_problems::constraints::{KindReport, limit_unit, worst_by_kind};
 use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem};
-use finopt_problems::report::{KindReport, limit_unit, worst_by_kind};
 use finopt_solvers::continuous::{ContinuousReport, ContinuousSettings, solve_continuous};
 use finopt_solvers::multistart::{MultiStartReport, MultiStartSettings, multistart};
 use finopt_solvers::solver::{SOLVER_NAMES, by_name};

@@ -6,7 +6,7 @@
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use anyhow::{Context, Result, anyhow};
-use finopt_problems::replay::{DEFAULT_SAMPLING_TOLERANCE, Replay, ReplaySettings, parse_log, replay};
+use finopt_rig::replay::{DEFAULT_SAMPLING_TOLERANCE, Replay, ReplaySettings, parse_log, replay};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -70,10 +70,11 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let run = parse_log(&text, args.sampling_tolerance).map_err(|e| anyhow!("{log}: {e}"))?;
     let settings = ReplaySettings { cutoff_hz: args.cutoff_hz, order: args.order };
     let result = replay(&problem.fin, &run, settings).map_err(|e| match e {
-        finopt_problems::replay::ReplayError::Settings { key, reason } => {
+        finopt_rig::replay::ReplayError::Settings { key, reason }
+        | finopt_rig::replay::ReplayError::Filter(finopt_numerics::FilterError::Settings { key, reason }) => {
             anyhow!("--{}: {reason}", key.replace('_', "-"))
         }
-        finopt_problems::replay::ReplayError::RayCount { log: rays, fin } => anyhow!(
+        finopt_rig::replay::ReplayError::RayCount { log: rays, fin } => anyhow!(
             "{log}: line 1 (header): the log has {rays} rays (q1..q{rays}), the fin of problem {} (--problem) has {fin}",
             problem.name
         ),
@@ -94,7 +95,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     if args.plot.is_some() {
         let mut file = iter.next().expect("--plot is staged last");
         let title = format!("{} replayed through {}: {}", log_name(&args.log), problem.name, thrust_title(&result));
-        file.write_all(crate::plot::runs::replay_svg(&result, &title)?.as_bytes())?;
+        file.write_all(finopt_plot::runs::replay_svg(&result, &title)?.as_bytes())?;
         staged.push(file);
     }
     commit(staged)?;

@@ -6,10 +6,10 @@ use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_ga
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
 use anyhow::{Context, Result, bail};
-use finopt_model::selfprop::{BodyDrag, SelfPropulsion, SelfPropulsionSettings};
+use finopt_model::surge::{BodyDrag, SelfPropulsion};
 use finopt_problems::Problem;
 use finopt_problems::gait::Gait;
-use finopt_problems::simulation::default_gait;
+use finopt_rig::selfprop::SelfPropulsionSettings;
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -103,7 +103,7 @@ fn resolve_gait(problem: &Problem, args: &SelfpropArgs) -> Result<Gait> {
     }
     let flags = (args.amplitude_deg, args.frequency_hz, args.phase_deg);
     if flags == (None, None, None) {
-        return match default_gait(problem) {
+        return match problem.default_gait() {
             Some((gait, _)) => Ok(gait),
             None => bail!(
                 "{}: the problem has neither an [optimize] nor a [gait] section: give --gait GAIT.json or \
@@ -191,9 +191,12 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     let setup = SelfPropulsion::new(fin, body_drag).context("--body-drag-coefficient")?;
     let mut scratch = gait.scratch();
     let mut accelerations = vec![0.0; gait.ray_count()];
-    let result = setup
-        .simulate(|t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations), &settings)
-        .context("self-propulsion")?;
+    let result = finopt_rig::selfprop::simulate(
+        &setup,
+        |t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations),
+        &settings,
+    )
+    .context("self-propulsion")?;
 
     {
         let header: Vec<String> =
@@ -231,7 +234,7 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     }
     if let Some(file) = plot_file.as_mut() {
         let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
-        let svg = crate::plot::runs::selfprop_svg(&result, &title)?;
+        let svg = finopt_plot::runs::selfprop_svg(&result, &title)?;
         file.write_all(svg.as_bytes())?;
     }
     let mut files = vec![csv_file];

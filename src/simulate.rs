@@ -4,13 +4,11 @@
 use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_gait_file, sine_parameters};
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
-use crate::plot::{self, SimulationTrace};
 use anyhow::{Context, Result, bail};
-use finopt_problems::Problem;
+use finopt_plot::SimulationTrace;
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::simulation::{
-    GaitSource, GaitStats, Sampling, StatsAccumulator, Workspace, default_gait, simulate_clamped,
-};
+use finopt_problems::{GaitSource, Problem};
+use finopt_rig::simulation::{GaitStats, Sampling, StatsAccumulator, Workspace, simulate_clamped};
 use serde::Serialize;
 use std::io::Write;
 use std::path::PathBuf;
@@ -129,7 +127,7 @@ fn resolve_gait(problem: &Problem, args: &SimulateArgs) -> Result<(Gait, GaitOri
     }
     let flags = (args.amplitude_deg, args.frequency_hz, args.phase_deg);
     if flags == (None, None, None) {
-        return match default_gait(problem) {
+        return match problem.default_gait() {
             Some((gait, source)) => Ok((gait, GaitOrigin::Problem(source))),
             None => bail!(
                 "{}: the problem has neither an [optimize] nor a [gait] section: give --gait GAIT.json or \
@@ -342,7 +340,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     if let (Some(mut file), Some(trace)) = (plot_file, trace) {
         let title = format!("{}: {} ({} rays, clamped)", problem.name, describe(&gait), n);
-        let svg = plot::simulation_svg(&trace, &title).context("--plot: cannot draw the plot")?;
+        let svg = finopt_plot::simulation_svg(&trace, &title).context("--plot: cannot draw the plot")?;
         file.write_all(svg.as_bytes())?;
         files.push(file);
     }

@@ -3,12 +3,12 @@
 use crate::gait::SineGait;
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
-use crate::plot::{self, SweepCurve, short};
 use crate::range::{MAX_POINTS, parse_values, require_positive};
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_model::Fin;
+use finopt_plot::{SweepCurve, short};
 use finopt_problems::Problem;
-use finopt_problems::simulation::{Sampling, Workspace, gait_stats, max_of};
+use finopt_rig::simulation::{Sampling, Workspace, gait_stats, max_of};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::io::{IsTerminal, Write};
@@ -313,7 +313,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             fixed,
             sampling.samples_per_period
         );
-        let svg = plot::sweep_svg(&curves, &title).context("--plot: cannot draw the plot")?;
+        let svg = finopt_plot::sweep_svg(&curves, &title).context("--plot: cannot draw the plot")?;
         file.write_all(svg.as_bytes())?;
         files.push(file);
     }

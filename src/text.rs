@@ -1,8 +1,8 @@
 //! Console formatting shared by `check` and `evaluate`: numbers, aligned tables and the
 //! per-kind constraint report.
 
-use finopt_problems::optimization::ConstraintKind;
-use finopt_problems::report::{KindReport, limit_unit};
+use finopt_problems::constraints::ConstraintKind;
+use finopt_problems::constraints::{KindReport, limit_unit};
 
 /// A number with 6 significant digits, trailing zeros dropped (`0.5`, `-21.2132`, `3.2e-6`).
 pub fn num(v: f64) -> String {

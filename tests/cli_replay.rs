@@ -1,7 +1,7 @@
 //! End-to-end tests of `finopt replay`, run in temporary directories.
 
 use finopt_problems::Problem;
-use finopt_problems::replay::{AngleUnit, SyntheticRun, synthetic_run};
+use finopt_rig::replay::{AngleUnit, SyntheticRun, synthetic_run};
 use serde_json::Value;
 use std::path::Path;
 

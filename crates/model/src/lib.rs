@@ -1,7 +1,7 @@
 //! finopt-model: the dynamic model of a robotic undulatory fin. Pure math, no I/O.
 //!
 //! The model follows "Dynamic Modeling and Experimental Analysis of a Two-Ray Undulatory Fin
-//! Robot" (equation numbers are the paper's; `shared/model-spec.md` states them cleanly).
+//! Robot" (equation numbers are the paper's; docs/model.md in the repository states them cleanly).
 //! All quantities are SI, angles in radians.
 //!
 //! - [`kinematics`]: the traveling wave `q_i = A sin(2πft − (i−1)φ0)` (eqs. 1-3).
@@ -13,6 +13,8 @@
 //!   [−Fz, τΦ1, τΦ2]` (eqs. 14-16), with the exact surface element `ds = δ dh dw̄` (default) or the
 //!   paper's `ds = w_max dh dw̄`. Membrane torque `τΓ1 = −τΓ2 = sin q12 · Eζ · (Λ(h_max) − Λ(h_min))`
 //!   (eqs. 5-7).
+//! - [`surge`]: the surge joint free (spec §4): `M0 q̈0 + b0 q̇0 + kc0 sgn(q̇0) + ½ρC_dA q̇0|q̇0| =
+//!   Fz(q, q̇, q̇0)`, its right-hand side and the Coulomb stick law.
 //! - [`fin`]: N rays chained by N − 1 units (spec §5) and the inverse dynamics `τ = L + Γ + Φ`
 //!   (eq. 17) with `L = M q̈ + B q̇ + K_c sgn(q̇) + G(q)`, `M_i = m_i(l_i/2)² + I_zi`,
 //!   `G_i = (l_i/2) m_i g sin q_i` (eq. 18).
@@ -23,8 +25,7 @@
 pub mod fin;
 pub mod kinematics;
 pub mod params;
-pub mod quadrature;
-pub mod selfprop;
+pub mod surge;
 pub mod unit;
 
 pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState};

@@ -19,7 +19,7 @@
 
 use crate::ModelError;
 use crate::params::{FluidParams, MembraneParams, SurfaceElement};
-use crate::quadrature::GaussLegendre;
+use finopt_numerics::GaussLegendre;
 use num_dual::{DualNum, DualNumCopy, DualSVec64};
 
 /// Columns of every derivative row of a two-ray unit: `[q1, q2, q̇0, q̇1, q̇2]`.

@@ -527,6 +527,32 @@ impl Gait {
     }
 }
 
+/// `rad` in degrees, rounded to 1e-9° when that changes it by no more than floating-point
+/// noise: `30f64.to_radians()` comes back as 30, not 29.999999999999996.
+pub fn degrees_of(rad: f64) -> f64 {
+    let x = rad.to_degrees();
+    let rounded = (x * 1e9).round() / 1e9;
+    if (rounded - x).abs() <= 1e-12 * x.abs().max(1.0) { rounded } else { x }
+}
+
+impl Gait {
+    /// A traveling wave (radians, as the model holds it) as a traveling-sine gait on
+    /// `ray_count` rays, its degrees as a problem file writes them.
+    pub fn from_traveling_wave(ray_count: usize, wave: &finopt_model::TravelingWave) -> Self {
+        Gait {
+            layout: GaitLayout {
+                family: GaitFamily::TravelingSine,
+                ray_count,
+                harmonics: 1,
+                offset: false,
+                frequency_is_parameter: false,
+            },
+            parameters: vec![degrees_of(wave.amplitude_rad), degrees_of(wave.phase_shift_rad)],
+            frequency_hz: wave.frequency_hz,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -652,6 +678,14 @@ mod tests {
             assert!((a.value[i] - b.value[i]).abs() < 1e-14);
             assert!((a.slope[i] - b.slope[i]).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn degrees_snap_to_what_was_written() {
+        assert_eq!(degrees_of(30f64.to_radians()), 30.0);
+        assert_eq!(degrees_of(0.1234567891234f64.to_radians()), 0.1234567891234f64.to_radians().to_degrees());
+        let gait = Gait::from_traveling_wave(3, &TravelingWave::from_degrees(30.0, 2.0, 60.0));
+        assert_eq!((gait.parameters.clone(), gait.frequency_hz), (vec![30.0, 60.0], 2.0));
     }
 
     #[test]

@@ -31,14 +31,11 @@
 //! phase_deg = 60.0
 //! ```
 
-pub mod export;
+pub mod constraints;
 pub mod gait;
 pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
-pub mod replay;
-pub mod report;
-pub mod simulation;
 
 use finopt_model::{
     CarriageParams, Fin, FinParams, FluidParams, MembraneParams, ModelError, QuadratureSettings, RayParams,
@@ -327,6 +324,36 @@ impl Problem {
     }
 }
 
+/// Where a problem's default gait comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GaitSource {
+    /// The start point of the `[optimize]` section.
+    OptimizeStart,
+    /// The `[gait]` section.
+    GaitSection,
+}
+
+impl GaitSource {
+    /// The section's name as written in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::OptimizeStart => "optimize.start",
+            Self::GaitSection => "gait",
+        }
+    }
+}
+
+impl Problem {
+    /// The gait the problem implies when none is given: the `[optimize]` start point if the
+    /// problem has that section, else its `[gait]`; None if it has neither.
+    pub fn default_gait(&self) -> Option<(Gait, GaitSource)> {
+        if let Some(optimization) = &self.optimization {
+            return Some((optimization.gait(&optimization.start), GaitSource::OptimizeStart));
+        }
+        self.gait.as_ref().map(|wave| (Gait::from_traveling_wave(self.ray_count(), wave), GaitSource::GaitSection))
+    }
+}
+
 fn model_error(prefix: &str, error: ModelError, origin: &str) -> ProblemError {
     let ModelError::InvalidParameter { key, reason } = error;
     let key = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
@@ -553,6 +580,22 @@ mod tests {
         let text = text.replace("frontal_area_m2 = 0.01", "frontal_area_m2 = -0.01");
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
         assert!(err.contains("body.frontal_area_m2"), "{err}");
+    }
+
+    #[test]
+    fn default_gaits_prefer_the_optimization_start() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/");
+        let load = |name: &str| Problem::from_path(format!("{dir}{name}.toml")).unwrap();
+        // two_ray_efficiency has a [gait] (30°, 60°) and an [optimize] start (40°, 45°).
+        let (gait, source) = load("two_ray_efficiency").default_gait().unwrap();
+        assert_eq!(source, GaitSource::OptimizeStart);
+        assert_eq!(gait.parameters, vec![40.0, 45.0]);
+        let (gait, source) = load("two_ray_paper").default_gait().unwrap();
+        assert_eq!(source, GaitSource::GaitSection);
+        assert_eq!((gait.parameters.clone(), gait.frequency_hz), (vec![30.0, 60.0], 2.0));
+        let mut problem = load("two_ray_paper");
+        problem.gait = None;
+        assert!(problem.default_gait().is_none());
     }
 
     #[test]

@@ -20,6 +20,7 @@
 //! solvers may evaluate with the smooth `k_c tanh(q̇/ε)` ([`Friction::Smoothed`]); reports
 //! always use the true sign ([`Friction::True`]).
 
+use crate::constraints::{ConstraintInfo, ConstraintKind};
 use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
 use crate::nlp::{FineCheck, NlpProblem, NlpValues};
 use faer::Mat;
@@ -69,50 +70,6 @@ pub struct Limits {
     pub mean_thrust_min_n: Option<f64>,
     /// Cap on the mean positive mechanical power P̄⁺, W.
     pub mean_power_max_w: Option<f64>,
-}
-
-/// Kind of a constraint row.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ConstraintKind {
-    /// `±τ_i/τ_max − 1 ≤ 0` at a sample.
-    Torque,
-    /// `±q̇_i/q̇_max − 1 ≤ 0` at a sample.
-    Speed,
-    /// `±q_i/q_max − 1 ≤ 0` at a sample.
-    Angle,
-    /// `±(q_i − q_{i+1})/Δq_max − 1 ≤ 0` at a sample.
-    Separation,
-    /// `1 − F̄z/F_min ≤ 0` over the period.
-    MeanThrustFloor,
-    /// `P̄⁺/P_max − 1 ≤ 0` over the period.
-    MeanPowerCap,
-}
-
-impl ConstraintKind {
-    /// Short name used in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Torque => "torque",
-            Self::Speed => "speed",
-            Self::Angle => "angle",
-            Self::Separation => "separation",
-            Self::MeanThrustFloor => "mean_thrust_floor",
-            Self::MeanPowerCap => "mean_power_cap",
-        }
-    }
-}
-
-/// What one constraint row measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ConstraintInfo {
-    /// The kind of limit.
-    pub kind: ConstraintKind,
-    /// The sample index (None for period constraints).
-    pub sample: Option<usize>,
-    /// The ray (or for separations, the first ray of the pair), 0-based (None for period ones).
-    pub ray: Option<usize>,
-    /// +1 for the upper side (`value ≤ limit`), −1 for the lower side (`−value ≤ limit`).
-    pub side: i8,
 }
 
 /// Coulomb friction model used in an evaluation.

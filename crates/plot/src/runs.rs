@@ -2,9 +2,9 @@
 //! predicted thrust), drawn with the shared panel renderer.
 
 use super::{Curve, FONT, Marker, Panel, Stroke, TAB10, draw_panel, plot_error};
-use anyhow::Result;
-use finopt_model::selfprop::SelfPropulsionRun;
-use finopt_problems::replay::Replay;
+use crate::Result;
+use finopt_rig::replay::Replay;
+use finopt_rig::selfprop::SelfPropulsionRun;
 use plotters::prelude::*;
 
 /// Curves longer than this are thinned evenly (the SVG stays small; the plot looks the same).

@@ -1,12 +1,56 @@
-//! Reports on an evaluated point: how many constraint rows of each kind a problem has, and for
-//! every kind its worst margin and where it occurs.
+//! The constraint list: every kind of limit, its name, unit and file key, the rows it makes, and
+//! for an evaluated point every kind's worst margin and where it occurs.
 //!
 //! A constraint row's value is `c ≤ 0` scaled by its limit (see [`crate::optimization`]), so
 //! the worst margin of a kind is its largest `c`: −0.2 means 20 % headroom at the tightest
 //! sample, 0 means the limit is reached, +0.05 means it is exceeded by 5 %.
 
-use crate::optimization::{ConstraintKind, Evaluation, OptimizationProblem};
-use crate::simulation::degrees_of;
+use crate::gait::degrees_of;
+use crate::optimization::{Evaluation, OptimizationProblem};
+
+/// Kind of a constraint row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ConstraintKind {
+    /// `±τ_i/τ_max − 1 ≤ 0` at a sample.
+    Torque,
+    /// `±q̇_i/q̇_max − 1 ≤ 0` at a sample.
+    Speed,
+    /// `±q_i/q_max − 1 ≤ 0` at a sample.
+    Angle,
+    /// `±(q_i − q_{i+1})/Δq_max − 1 ≤ 0` at a sample.
+    Separation,
+    /// `1 − F̄z/F_min ≤ 0` over the period.
+    MeanThrustFloor,
+    /// `P̄⁺/P_max − 1 ≤ 0` over the period.
+    MeanPowerCap,
+}
+
+impl ConstraintKind {
+    /// Short name used in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Torque => "torque",
+            Self::Speed => "speed",
+            Self::Angle => "angle",
+            Self::Separation => "separation",
+            Self::MeanThrustFloor => "mean_thrust_floor",
+            Self::MeanPowerCap => "mean_power_cap",
+        }
+    }
+}
+
+/// What one constraint row measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConstraintInfo {
+    /// The kind of limit.
+    pub kind: ConstraintKind,
+    /// The sample index (None for period constraints).
+    pub sample: Option<usize>,
+    /// The ray (or for separations, the first ray of the pair), 0-based (None for period ones).
+    pub ray: Option<usize>,
+    /// +1 for the upper side (`value ≤ limit`), −1 for the lower side (`−value ≤ limit`).
+    pub side: i8,
+}
 
 /// Every constraint kind, in the order rows appear in an evaluation.
 pub const CONSTRAINT_KINDS: [ConstraintKind; 6] = [

@@ -3,12 +3,12 @@
 //!
 //! Any gait family ([`Gait`]) can be simulated. Sample j of N periods of M samples is taken at
 //! the time `t_j = j/(M f)` and the phase `θ_j = 2π (j mod M)/M` — the same phases as
-//! [`OptimizationProblem::evaluate`](crate::optimization::OptimizationProblem::evaluate), so a
+//! [`OptimizationProblem::evaluate`](finopt_problems::optimization::OptimizationProblem::evaluate), so a
 //! one-period simulation at M samples and an evaluation at M samples see the same states.
 //!
 //! ```
 //! use finopt_problems::gait::Gait;
-//! use finopt_problems::simulation::{Sampling, Workspace, gait_stats};
+//! use finopt_rig::simulation::{Sampling, Workspace, gait_stats};
 //! use finopt_model::{Fin, FinParams};
 //!
 //! let fin = Fin::new(FinParams::paper(2)).unwrap();
@@ -18,9 +18,8 @@
 //! assert!(stats.mean_thrust_n() > 0.0);
 //! ```
 
-use crate::Problem;
-use crate::gait::{Gait, GaitFamily, GaitLayout, ShapeSample, sample_phase_rad};
-use finopt_model::{Fin, FinOutput, FinState, TravelingWave};
+use finopt_model::{Fin, FinOutput, FinState};
+use finopt_problems::gait::{Gait, ShapeSample, sample_phase_rad};
 
 /// How a gait is sampled: `t_j = j/(M f)`, `j = 0..N·M−1` (N periods of M samples).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -271,69 +270,18 @@ pub fn max_of(values: &[f64]) -> f64 {
     values.iter().fold(0.0, |peak, &v| max_abs(peak, v))
 }
 
-/// `rad` in degrees, rounded to 1e-9° when that changes it by no more than floating-point
-/// noise: `30f64.to_radians()` comes back as 30, not 29.999999999999996.
-pub fn degrees_of(rad: f64) -> f64 {
-    let x = rad.to_degrees();
-    let rounded = (x * 1e9).round() / 1e9;
-    if (rounded - x).abs() <= 1e-12 * x.abs().max(1.0) { rounded } else { x }
-}
-
-/// The traveling sine of a problem file's `[gait]` section (given in radians by the problem)
-/// as a [`Gait`] on `ray_count` rays, its degrees as written in the file.
-pub fn traveling_sine_of(ray_count: usize, wave: &TravelingWave) -> Gait {
-    Gait {
-        layout: GaitLayout {
-            family: GaitFamily::TravelingSine,
-            ray_count,
-            harmonics: 1,
-            offset: false,
-            frequency_is_parameter: false,
-        },
-        parameters: vec![degrees_of(wave.amplitude_rad), degrees_of(wave.phase_shift_rad)],
-        frequency_hz: wave.frequency_hz,
-    }
-}
-
-/// Where a problem's default gait comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum GaitSource {
-    /// The start point of the `[optimize]` section.
-    OptimizeStart,
-    /// The `[gait]` section.
-    GaitSection,
-}
-
-impl GaitSource {
-    /// The section's name as written in the file.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::OptimizeStart => "optimize.start",
-            Self::GaitSection => "gait",
-        }
-    }
-}
-
-/// The gait a problem implies when none is given: the `[optimize]` start point if the problem
-/// has that section, else its `[gait]`; None if it has neither.
-pub fn default_gait(problem: &Problem) -> Option<(Gait, GaitSource)> {
-    if let Some(optimization) = &problem.optimization {
-        return Some((optimization.gait(&optimization.start), GaitSource::OptimizeStart));
-    }
-    problem.gait.as_ref().map(|wave| (traveling_sine_of(problem.ray_count(), wave), GaitSource::GaitSection))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::optimization::EvaluationRequest;
-    use finopt_model::FinParams;
+    use finopt_model::{FinParams, TravelingWave};
+    use finopt_problems::Problem;
+    use finopt_problems::optimization::EvaluationRequest;
 
     #[test]
     fn stats_match_a_direct_computation() {
         let fin = Fin::new(FinParams::paper(3)).unwrap();
         let wave = TravelingWave::from_degrees(30.0, 2.0, 60.0);
-        let gait = traveling_sine_of(3, &wave);
+        let gait = Gait::from_traveling_wave(3, &wave);
         assert_eq!(gait.parameters, vec![30.0, 60.0]);
         let sampling = Sampling { periods: 2, samples_per_period: 16 };
         let mut workspace = Workspace::new(3);
@@ -396,27 +344,9 @@ mod tests {
     }
 
     #[test]
-    fn default_gaits_prefer_the_optimization_start() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/");
-        let load = |name: &str| Problem::from_path(format!("{dir}{name}.toml")).unwrap();
-        // two_ray_efficiency has a [gait] (30°, 60°) and an [optimize] start (40°, 45°).
-        let (gait, source) = default_gait(&load("two_ray_efficiency")).unwrap();
-        assert_eq!(source, GaitSource::OptimizeStart);
-        assert_eq!(gait.parameters, vec![40.0, 45.0]);
-        let (gait, source) = default_gait(&load("two_ray_paper")).unwrap();
-        assert_eq!(source, GaitSource::GaitSection);
-        assert_eq!((gait.parameters.clone(), gait.frequency_hz), (vec![30.0, 60.0], 2.0));
-        let mut problem = load("two_ray_paper");
-        problem.gait = None;
-        assert!(default_gait(&problem).is_none());
-    }
-
-    #[test]
-    fn nan_peaks_are_not_hidden_and_degrees_snap() {
+    fn nan_peaks_are_not_hidden() {
         assert!(max_abs(1.0, f64::NAN).is_nan());
         assert!(max_abs(f64::NAN, 2.0).is_nan());
         assert_eq!(max_of(&[1.0, -3.0, 2.0]), 3.0);
-        assert_eq!(degrees_of(30f64.to_radians()), 30.0);
-        assert_eq!(degrees_of(0.1234567891234f64.to_radians()), 0.1234567891234f64.to_radians().to_degrees());
     }
 }

@@ -17,9 +17,10 @@
 //!
 //! Torques and thrust are the fin's inverse dynamics with the surge joint clamped.
 
-use crate::gait::{Gait, GaitDocument};
-use crate::optimization::Limits;
 use finopt_model::{Fin, FinOutput, FinState};
+use finopt_numerics::smoothstep;
+use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_problems::optimization::Limits;
 use serde::Serialize;
 
 /// Most rows one export may hold.
@@ -143,19 +144,6 @@ impl ExportSettings {
         }
         Ok(())
     }
-}
-
-/// The quintic smoothstep `S(s) = 10s³ − 15s⁴ + 6s⁵` and its first two derivatives, with s
-/// clamped to [0, 1].
-pub fn smoothstep(s: f64) -> [f64; 3] {
-    if s <= 0.0 {
-        return [0.0; 3];
-    }
-    if s >= 1.0 {
-        return [1.0, 0.0, 0.0];
-    }
-    let s2 = s * s;
-    [s2 * s * (10.0 + s * (-15.0 + 6.0 * s)), 30.0 * s2 * (1.0 - s) * (1.0 - s), 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)]
 }
 
 /// The envelope `[e, e', e'']` at time `t` for ramps of `ramp_s` and total duration

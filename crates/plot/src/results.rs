@@ -2,7 +2,7 @@
 //! (the Dolan–Moré performance profile).
 
 use super::{Curve, FONT, LegendKey, Marker, Panel, Stroke, TAB10, draw_panel, plot_error};
-use anyhow::Result;
+use crate::Result;
 use finopt_problems::optimization::SampleRecord;
 use finopt_solvers::HistoryEntry;
 use finopt_solvers::bench::PerformanceProfile;

@@ -1,8 +1,9 @@
-//! SVG plots (plotters): the time series of `simulate` (paper fig. 3) and the phase sweeps of
-//! `sweep` (paper figs. 4-6).
+//! finopt-plot: every figure finopt draws, as SVG text (plotters), one entry per figure:
+//! [`simulation_svg`] (the time series of a simulation, paper fig. 3), [`sweep_svg`] (phase
+//! sweeps, paper figs. 4-6), [`results::optimum_svg`], [`results::profile_svg`],
+//! [`runs::selfprop_svg`] and [`runs::replay_svg`].
 
-use anyhow::{Result, anyhow};
-use finopt_problems::simulation::Sample;
+use finopt_rig::simulation::Sample;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -128,8 +129,16 @@ struct Panel<'a> {
     keys: Vec<LegendKey>,
 }
 
-fn plot_error(error: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("{error}")
+/// A figure could not be drawn (the drawing backend's reason).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("cannot draw the plot: {0}")]
+pub struct PlotError(pub String);
+
+/// The result of drawing a figure.
+pub type Result<T> = std::result::Result<T, PlotError>;
+
+fn plot_error(error: impl std::fmt::Display) -> PlotError {
+    PlotError(error.to_string())
 }
 
 /// `[min, max]` of the finite values, padded by 5 %, never empty.

@@ -1,0 +1,23 @@
+//! finopt-numerics: the numerical kernels finopt's crates share. No domain types: plain slices,
+//! closures and numbers.
+//!
+//! - [`quadrature`]: Gauss–Legendre rules on [−1, 1], `∫f ≈ Σ w_k f(x_k)`, exact to degree 2n − 1.
+//! - [`ode`]: the Dormand–Prince 5(4) integrator with error control.
+//! - [`filter`]: Butterworth low-pass (bilinear transform, pre-warped) and zero-phase filtfilt.
+//! - [`differentiate`]: finite-difference derivatives of uniformly sampled signals.
+//! - [`fit`]: least squares for one scale factor, `y ≈ c·x`, with R² and RMSE.
+//! - [`smoothstep`](mod@smoothstep): the C² quintic ramp `10s³ − 15s⁴ + 6s⁵`.
+
+pub mod differentiate;
+pub mod filter;
+pub mod fit;
+pub mod ode;
+pub mod quadrature;
+pub mod smoothstep;
+
+pub use differentiate::{derivative, second_derivative};
+pub use filter::{Butterworth, FilterError, Section};
+pub use fit::{ScaleFit, fit_scale};
+pub use ode::{OdeError, OdeSettings, OdeStats, integrate_dopri5};
+pub use quadrature::GaussLegendre;
+pub use smoothstep::smoothstep;
