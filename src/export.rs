@@ -1,6 +1,6 @@
 //! `finopt export`: a gait as a servo joint table (CSV or JSON) with ramps in and out,
 //! predicted torques and thrust, checked against the problem's limits before anything is
-//! written. The work is done by [`finopt_problems::export`].
+//! written. The work is done by [`finopt_rig::export`].
 
 use crate::load::load_problem;
 use crate::output::{StagedFile, commit};

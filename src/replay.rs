@@ -1,7 +1,7 @@
 //! `finopt replay`: a measured run replayed through the model (paper Section V-B): the log is
 //! low-pass filtered (zero-phase Butterworth), differentiated and fed to the inverse dynamics;
 //! with a measured thrust column the drag coefficient C_n is fitted by least squares. The work
-//! is done by [`finopt_problems::replay`].
+//! is done by [`finopt_rig::replay`].
 
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_distinct, commit};
