@@ -58,12 +58,18 @@ pub enum ProblemError {
         reason: std::io::Error,
     },
     /// The file is not valid TOML or does not match the schema (unknown or missing key, wrong type).
-    #[error("{origin}: {message}")]
+    #[error("{origin}: {}", parse_location(.key.as_deref(), *.line, *.column, .reason))]
     Parse {
         /// Where the text came from (a path or `<string>`).
         origin: String,
-        /// The TOML parser's message, which names the key and its line.
-        message: String,
+        /// The dotted key the error is about (`rays[1].mass_kg`), when the schema names one.
+        key: Option<String>,
+        /// 1-based line of the error in the text.
+        line: usize,
+        /// 1-based column of the error in the text.
+        column: usize,
+        /// The parser's reason, on one line.
+        reason: String,
     },
     /// A value is non-physical or inconsistent.
     #[error("{origin}: {key}: {reason}")]
@@ -254,8 +260,7 @@ impl Problem {
     /// Parses and validates problem text; `origin` names it in errors, `default_name` is used
     /// when the file has no `name`.
     pub fn from_toml_str(text: &str, origin: &str, default_name: &str) -> Result<Self, ProblemError> {
-        let file: ProblemFile = toml::from_str(text)
-            .map_err(|e| ProblemError::Parse { origin: origin.to_string(), message: e.to_string() })?;
+        let file: ProblemFile = parse_toml(text, origin)?;
         file.into_problem(origin, default_name)
     }
 
@@ -352,6 +357,38 @@ impl Problem {
         }
         self.gait.as_ref().map(|wave| (Gait::from_traveling_wave(self.ray_count(), wave), GaitSource::GaitSection))
     }
+}
+
+/// `key: reason (line L)`, or `line L, column C: reason` when no key is known.
+fn parse_location(key: Option<&str>, line: usize, column: usize, reason: &str) -> String {
+    match key {
+        Some(key) => format!("{key}: {reason} (line {line})"),
+        None => format!("line {line}, column {column}: {reason}"),
+    }
+}
+
+/// 1-based (line, column) of byte `offset` in `text`.
+fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Parses TOML text into `T`; a schema error names the dotted key (from the deserializer's path),
+/// a syntax error its line and column.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T, ProblemError> {
+    let parse_error = |error: &toml::de::Error, key: Option<String>| {
+        let (line, column) = error.span().map_or((1, 1), |span| line_and_column(text, span.start));
+        let reason = error.message().split_whitespace().collect::<Vec<_>>().join(" ");
+        ProblemError::Parse { origin: origin.to_string(), key, line, column, reason }
+    };
+    let deserializer = toml::de::Deserializer::parse(text).map_err(|e| parse_error(&e, None))?;
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        let key = (path != ".").then_some(path);
+        parse_error(e.inner(), key)
+    })
 }
 
 fn model_error(prefix: &str, error: ModelError, origin: &str) -> ProblemError {
