@@ -7,6 +7,7 @@ pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 
 /// How the membrane surface element `ds` is measured (spec §2).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "kebab-case"))]
 pub enum SurfaceElement {
     /// The true area of the skew quadrilateral, `ds = |r_h × r_w̄| dh dw̄ = δ dh dw̄`.
     #[default]
@@ -17,12 +18,14 @@ pub enum SurfaceElement {
 
 /// The fluid and its quasi-steady drag law `f_n = −½ ρ C_n e_n v_n |v_n|` (eq. 11).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]
 pub struct FluidParams {
     /// Fluid density ρ, kg/m³ (sea water in the paper: 1022).
     pub density_kg_m3: f64,
     /// Normal drag coefficient C_n of a membrane element (paper: 2.8), dimensionless.
     pub drag_coefficient: f64,
-    /// Which surface element the force integral uses.
+    /// Which surface element the force integral uses (`"exact"`, the default, or `"paper"`).
+    #[cfg_attr(feature = "serde", serde(default))]
     pub surface_element: SurfaceElement,
 }
 
@@ -41,6 +44,7 @@ impl FluidParams {
 
 /// Geometry and elasticity of one membrane between two rays (eqs. 5-9).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]
 pub struct MembraneParams {
     /// Distance D between the two ray joints along the body, m.
     pub spacing_m: f64,
@@ -101,6 +105,7 @@ impl MembraneParams {
 
 /// Mass, inertia and friction of one rigid ray (eq. 18).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]
 pub struct RayParams {
     /// Ray mass m_i, kg.
     pub mass_kg: f64,

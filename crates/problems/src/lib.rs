@@ -39,7 +39,7 @@ pub mod optimize_file;
 
 use finopt_model::{
     CarriageParams, Fin, FinParams, FluidParams, MembraneParams, ModelError, QuadratureSettings, RayParams,
-    STANDARD_GRAVITY_M_S2, SurfaceElement, TravelingWave,
+    STANDARD_GRAVITY_M_S2, TravelingWave,
 };
 use gait::Gait;
 use optimization::{Limits, Objective, OptimizationProblem};
@@ -101,64 +101,6 @@ fn default_gravity() -> f64 {
     STANDARD_GRAVITY_M_S2
 }
 
-/// One ray's rigid-body parameters (`[ray]` or an entry of `[[rays]]`).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct RaySection {
-    /// Ray mass m_i, kg.
-    pub mass_kg: f64,
-    /// Ray length l_i, m.
-    pub length_m: f64,
-    /// Moment of inertia about the ray's centre of mass I_zi, kg m².
-    pub inertia_kg_m2: f64,
-    /// Viscous joint friction b_i, N m s/rad.
-    pub viscous_friction_nm_s_rad: f64,
-    /// Coulomb joint friction k_ci, N m.
-    pub coulomb_friction_nm: f64,
-}
-
-/// One membrane's geometry and material (`[membrane]` or an entry of `[[membranes]]`).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct MembraneSection {
-    /// Distance D between the two rays' joints, m.
-    pub spacing_m: f64,
-    /// Radial start of the membrane along the rays, m.
-    pub h_min_m: f64,
-    /// Radial end of the membrane along the rays, m.
-    pub h_max_m: f64,
-    /// Young's modulus × thickness Eζ, N/m.
-    pub stiffness_n_m: f64,
-    /// Poisson ratio ν.
-    pub poisson_ratio: f64,
-    /// Tension ratio α = D/ℓ ≥ 1.
-    pub tension_ratio: f64,
-}
-
-/// How the drag integral measures the membrane's area.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "kebab-case")]
-pub enum SurfaceElementName {
-    /// The true area `ds = |r_h × r_w̄| dh dw̄`.
-    #[default]
-    Exact,
-    /// The paper's `ds = dh dw` (drops the Jacobian of w = w̄ w_max).
-    Paper,
-}
-
-/// The `[fluid]` section.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct FluidSection {
-    /// Fluid density ρ, kg/m³.
-    pub density_kg_m3: f64,
-    /// Normal drag coefficient C_n.
-    pub drag_coefficient: f64,
-    /// `"exact"` (default) or `"paper"`.
-    #[serde(default)]
-    pub surface_element: SurfaceElementName,
-}
-
 /// The `[carriage]` section: the surge joint q0.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -206,15 +148,15 @@ pub struct ProblemFile {
     /// Ray count, gravity, friction smoothing.
     pub fin: FinSection,
     /// Parameters shared by every ray (give this or `rays`).
-    pub ray: Option<RaySection>,
+    pub ray: Option<RayParams>,
     /// Parameters of each ray, N entries (give this or `ray`).
-    pub rays: Option<Vec<RaySection>>,
+    pub rays: Option<Vec<RayParams>>,
     /// Parameters shared by every membrane (give this or `membranes`).
-    pub membrane: Option<MembraneSection>,
+    pub membrane: Option<MembraneParams>,
     /// Parameters of each membrane, N − 1 entries (give this or `membrane`).
-    pub membranes: Option<Vec<MembraneSection>>,
+    pub membranes: Option<Vec<MembraneParams>>,
     /// The fluid.
-    pub fluid: FluidSection,
+    pub fluid: FluidParams,
     /// The surge joint (optional).
     pub carriage: Option<CarriageSection>,
     /// The body's drag in self-propulsion (optional).
@@ -413,7 +355,6 @@ impl ProblemFile {
             (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
             (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
             (Some(ray), None) => {
-                let ray = ray_params(&ray);
                 ray.validate("ray").map_err(|e| model_error("", e, origin))?;
                 vec![ray; n]
             }
@@ -424,7 +365,7 @@ impl ProblemFile {
                         format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len()),
                     ));
                 }
-                list.iter().map(ray_params).collect()
+                list
             }
         };
         let membranes: Vec<MembraneParams> = match (self.membrane, self.membranes) {
@@ -435,7 +376,6 @@ impl ProblemFile {
                 return Err(invalid("membrane", "missing: give [membrane] (all units) or [[membranes]]".into()));
             }
             (Some(m), None) => {
-                let m = membrane_params(&m);
                 m.validate("membrane").map_err(|e| model_error("", e, origin))?;
                 vec![m; n - 1]
             }
@@ -446,17 +386,10 @@ impl ProblemFile {
                         format!("fin.ray_count = {n} needs {} [[membranes]] (got {})", n - 1, list.len()),
                     ));
                 }
-                list.iter().map(membrane_params).collect()
+                list
             }
         };
-        let fluid = FluidParams {
-            density_kg_m3: self.fluid.density_kg_m3,
-            drag_coefficient: self.fluid.drag_coefficient,
-            surface_element: match self.fluid.surface_element {
-                SurfaceElementName::Exact => SurfaceElement::Exact,
-                SurfaceElementName::Paper => SurfaceElement::Paper,
-            },
-        };
+        let fluid = self.fluid;
         let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
         let carriage = match self.carriage {
             Some(c) => CarriageParams {
@@ -525,27 +458,6 @@ fn check_non_negative(
         Ok(())
     } else {
         Err(invalid(key, format!("must be a finite number ≥ 0 (got {value})")))
-    }
-}
-
-fn ray_params(section: &RaySection) -> RayParams {
-    RayParams {
-        mass_kg: section.mass_kg,
-        length_m: section.length_m,
-        inertia_kg_m2: section.inertia_kg_m2,
-        viscous_friction_nm_s_rad: section.viscous_friction_nm_s_rad,
-        coulomb_friction_nm: section.coulomb_friction_nm,
-    }
-}
-
-fn membrane_params(section: &MembraneSection) -> MembraneParams {
-    MembraneParams {
-        spacing_m: section.spacing_m,
-        h_min_m: section.h_min_m,
-        h_max_m: section.h_max_m,
-        stiffness_n_m: section.stiffness_n_m,
-        poisson_ratio: section.poisson_ratio,
-        tension_ratio: section.tension_ratio,
     }
 }
 
