@@ -24,7 +24,7 @@
 //! mean_power_max_w = 5.0
 //! ```
 
-use crate::ProblemError;
+use crate::error::ProblemError;
 use crate::gait::{GaitFamily, GaitLayout};
 use crate::optimization::{Limits, Objective, OptimizationProblem};
 use finopt_model::{Fin, FinParams};

@@ -1,0 +1,306 @@
+//! The problem file as written (TOML), and its validation into a [`Problem`].
+
+use crate::error::{ProblemError, check_finite, check_non_negative, model_error, parse_toml};
+use crate::optimize_file;
+use crate::problem::{BodySection, Problem};
+use finopt_model::{
+    CarriageParams, Fin, FinParams, FluidParams, MembraneParams, QuadratureSettings, RayParams, STANDARD_GRAVITY_M_S2,
+    TravelingWave,
+};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The `[fin]` section.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FinSection {
+    /// Number of rays N ≥ 2.
+    pub ray_count: usize,
+    /// Gravity along the rays' rest direction, m/s² (default 9.81).
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: f64,
+    /// Smooth Coulomb friction width ε in `k_c tanh(q̇/ε)`, rad/s (default 0: the true sign).
+    #[serde(default)]
+    pub coulomb_smoothing_rad_s: f64,
+}
+
+fn default_gravity() -> f64 {
+    STANDARD_GRAVITY_M_S2
+}
+
+/// The `[carriage]` section: the surge joint q0.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CarriageSection {
+    /// Total moving mass along surge M0, kg (default: the sum of the ray masses).
+    pub mass_kg: Option<f64>,
+    /// Viscous friction b0, N s/m (default 0).
+    #[serde(default)]
+    pub viscous_friction_n_s_m: f64,
+    /// Coulomb friction kc0, N (default 0).
+    #[serde(default)]
+    pub coulomb_friction_n: f64,
+}
+
+/// The `[gait]` section: a default traveling wave `q_i = A sin(2πft − (i−1)φ0)`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GaitSection {
+    /// Ray amplitude A, degrees.
+    pub amplitude_deg: f64,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+    /// Phase shift between neighbouring rays φ0, degrees.
+    pub phase_deg: f64,
+}
+
+/// The whole problem file, as written.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemFile {
+    /// Short name of the problem (default: the file stem).
+    pub name: Option<String>,
+    /// Free-text description: where the numbers come from.
+    pub description: Option<String>,
+    /// Ray count, gravity, friction smoothing.
+    pub fin: FinSection,
+    /// Parameters shared by every ray (give this or `rays`).
+    pub ray: Option<RayParams>,
+    /// Parameters of each ray, N entries (give this or `ray`).
+    pub rays: Option<Vec<RayParams>>,
+    /// Parameters shared by every membrane (give this or `membranes`).
+    pub membrane: Option<MembraneParams>,
+    /// Parameters of each membrane, N − 1 entries (give this or `membrane`).
+    pub membranes: Option<Vec<MembraneParams>>,
+    /// The fluid.
+    pub fluid: FluidParams,
+    /// The surge joint (optional).
+    pub carriage: Option<CarriageSection>,
+    /// The body's drag in self-propulsion (optional).
+    pub body: Option<BodySection>,
+    /// The default gait used by `simulate` (optional).
+    pub gait: Option<GaitSection>,
+    /// The gait optimization: family, bounds, start, objective (optional).
+    pub optimize: Option<optimize_file::OptimizeSection>,
+    /// Actuator and membrane limits (optional).
+    pub limits: Option<optimize_file::LimitsSection>,
+}
+
+impl Problem {
+    /// Reads, parses and validates a problem file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
+        let path = path.as_ref();
+        let text =
+            std::fs::read_to_string(path).map_err(|reason| ProblemError::Io { path: path.to_path_buf(), reason })?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem");
+        Self::from_toml_str(&text, &path.display().to_string(), stem)
+    }
+
+    /// Parses and validates problem text; `origin` names it in errors, `default_name` is used
+    /// when the file has no `name`.
+    pub fn from_toml_str(text: &str, origin: &str, default_name: &str) -> Result<Self, ProblemError> {
+        let file: ProblemFile = parse_toml(text, origin)?;
+        file.into_problem(origin, default_name)
+    }
+}
+
+impl ProblemFile {
+    /// Validates the file and turns it into a [`Problem`].
+    pub fn into_problem(self, origin: &str, default_name: &str) -> Result<Problem, ProblemError> {
+        let invalid = |key: &str, reason: String| ProblemError::Invalid {
+            origin: origin.to_string(),
+            key: key.to_string(),
+            reason,
+        };
+        let n = self.fin.ray_count;
+        if n < 2 {
+            return Err(invalid("fin.ray_count", format!("a fin needs at least 2 rays (got {n})")));
+        }
+        let rays: Vec<RayParams> = match (self.ray, self.rays) {
+            (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
+            (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
+            (Some(ray), None) => {
+                ray.validate("ray").map_err(|e| model_error("", e, origin))?;
+                vec![ray; n]
+            }
+            (None, Some(list)) => {
+                if list.len() != n {
+                    return Err(invalid(
+                        "rays",
+                        format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len()),
+                    ));
+                }
+                list
+            }
+        };
+        let membranes: Vec<MembraneParams> = match (self.membrane, self.membranes) {
+            (Some(_), Some(_)) => {
+                return Err(invalid("membranes", "give either [membrane] or [[membranes]], not both".into()));
+            }
+            (None, None) => {
+                return Err(invalid("membrane", "missing: give [membrane] (all units) or [[membranes]]".into()));
+            }
+            (Some(m), None) => {
+                m.validate("membrane").map_err(|e| model_error("", e, origin))?;
+                vec![m; n - 1]
+            }
+            (None, Some(list)) => {
+                if list.len() != n - 1 {
+                    return Err(invalid(
+                        "membranes",
+                        format!("fin.ray_count = {n} needs {} [[membranes]] (got {})", n - 1, list.len()),
+                    ));
+                }
+                list
+            }
+        };
+        let fluid = self.fluid;
+        let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
+        let carriage = match self.carriage {
+            Some(c) => CarriageParams {
+                mass_kg: c.mass_kg.unwrap_or(ray_mass),
+                viscous_friction_n_s_m: c.viscous_friction_n_s_m,
+                coulomb_friction_n: c.coulomb_friction_n,
+            },
+            None => CarriageParams { mass_kg: ray_mass, viscous_friction_n_s_m: 0.0, coulomb_friction_n: 0.0 },
+        };
+        let gait = match self.gait {
+            None => None,
+            Some(g) => {
+                check_finite(&invalid, "gait.amplitude_deg", g.amplitude_deg)?;
+                check_finite(&invalid, "gait.phase_deg", g.phase_deg)?;
+                check_finite(&invalid, "gait.frequency_hz", g.frequency_hz)?;
+                if g.frequency_hz <= 0.0 {
+                    return Err(invalid("gait.frequency_hz", format!("must be > 0 (got {})", g.frequency_hz)));
+                }
+                Some(TravelingWave::from_degrees(g.amplitude_deg, g.frequency_hz, g.phase_deg))
+            }
+        };
+        let fin = FinParams {
+            rays,
+            membranes,
+            fluid,
+            carriage,
+            gravity_m_s2: self.fin.gravity_m_s2,
+            coulomb_smoothing_rad_s: self.fin.coulomb_smoothing_rad_s,
+            quadrature: QuadratureSettings::default(),
+        };
+        // Full validation (every ray and membrane, the fluid, the carriage) by the model itself.
+        Fin::new(fin.clone()).map_err(|e| model_error("", e, origin))?;
+        let name = self.name.unwrap_or_else(|| default_name.to_string());
+        let limits_section = self.limits.unwrap_or_default();
+        let limits = optimize_file::parse_limits(origin, n, &limits_section)?;
+        let optimization = match &self.optimize {
+            None => None,
+            Some(section) => Some(optimize_file::build_optimization(origin, &name, &fin, section, &limits_section)?),
+        };
+        if let Some(body) = &self.body {
+            check_non_negative(&invalid, "body.drag_coefficient", body.drag_coefficient)?;
+            check_non_negative(&invalid, "body.frontal_area_m2", body.frontal_area_m2)?;
+        }
+        Ok(Problem {
+            name,
+            description: self.description.unwrap_or_default(),
+            fin,
+            gait,
+            body: self.body,
+            limits,
+            optimization,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::{GaitSource, Problem};
+
+    const PAPER: &str = r#"
+        [fin]
+        ray_count = 2
+        [ray]
+        mass_kg = 0.01
+        length_m = 0.12
+        inertia_kg_m2 = 72e-6
+        viscous_friction_nm_s_rad = 0.02
+        coulomb_friction_nm = 0.001
+        [membrane]
+        spacing_m = 0.08
+        h_min_m = 0.0
+        h_max_m = 0.12
+        stiffness_n_m = 360.0
+        poisson_ratio = 0.5
+        tension_ratio = 1.0
+        [fluid]
+        density_kg_m3 = 1022.0
+        drag_coefficient = 2.8
+    "#;
+
+    #[test]
+    fn parses_the_paper_fin() {
+        let problem = Problem::from_toml_str(PAPER, "<test>", "paper").unwrap();
+        assert_eq!(problem.fin, FinParams::paper(2));
+        assert_eq!(problem.name, "paper");
+        assert!(problem.gait.is_none());
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = 0.08\nspacing = 1");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("spacing"), "{err}");
+    }
+
+    #[test]
+    fn non_physical_values_name_the_key() {
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = -0.08");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.spacing_m") && err.contains("> 0"), "{err}");
+        let text = PAPER.replace("tension_ratio = 1.0", "tension_ratio = 0.5");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.tension_ratio"), "{err}");
+        let text = PAPER.replace("h_max_m = 0.12", "h_max_m = nan");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("membrane.h_max_m"), "{err}");
+    }
+
+    #[test]
+    fn per_ray_lists_must_match_the_ray_count() {
+        let text = PAPER.replace("[ray]", "[[rays]]");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("rays") && err.contains("needs 2"), "{err}");
+    }
+
+    #[test]
+    fn body_section_is_read_and_checked() {
+        let text = format!("{PAPER}\n[body]\ndrag_coefficient = 1.0\nfrontal_area_m2 = 0.01\n");
+        let problem = Problem::from_toml_str(&text, "<test>", "paper").unwrap();
+        assert_eq!(problem.body, Some(BodySection { drag_coefficient: 1.0, frontal_area_m2: 0.01 }));
+        let text = text.replace("frontal_area_m2 = 0.01", "frontal_area_m2 = -0.01");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("body.frontal_area_m2"), "{err}");
+    }
+
+    #[test]
+    fn default_gaits_prefer_the_optimization_start() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/");
+        let load = |name: &str| Problem::from_path(format!("{dir}{name}.toml")).unwrap();
+        // two_ray_efficiency has a [gait] (30°, 60°) and an [optimize] start (40°, 45°).
+        let (gait, source) = load("two_ray_efficiency").default_gait().unwrap();
+        assert_eq!(source, GaitSource::OptimizeStart);
+        assert_eq!(gait.parameters, vec![40.0, 45.0]);
+        let (gait, source) = load("two_ray_paper").default_gait().unwrap();
+        assert_eq!(source, GaitSource::GaitSection);
+        assert_eq!((gait.parameters.clone(), gait.frequency_hz), (vec![30.0, 60.0], 2.0));
+        let mut problem = load("two_ray_paper");
+        problem.gait = None;
+        assert!(problem.default_gait().is_none());
+    }
+
+    #[test]
+    fn gait_frequency_must_be_positive() {
+        let text = format!("{PAPER}\n[gait]\namplitude_deg = 30\nfrequency_hz = 0\nphase_deg = 60\n");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("gait.frequency_hz"), "{err}");
+    }
+}
