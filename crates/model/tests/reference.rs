@@ -48,7 +48,7 @@ fn membrane(spacing: f64, h_min: f64, h_max: f64, tension_ratio: f64, poisson_ra
 /// Units and gaits of the accuracy test, within the paper's range (A ≤ 45°, so |q1 − q2| ≤ 90°):
 /// D = 0.04, 0.08, 0.14; h_min = 0 and > 0; α from 1 to 2; ν from 0 to 0.5. Larger separations
 /// need more points per piece (the default chooses them by separation): see
-/// `large_separations_are_accurate_with_more_points` and the study.
+/// `large_separations_are_accurate_with_more_points`.
 fn configs() -> Vec<Config> {
     vec![
         Config { name: "paper", membrane: MembraneParams::paper(), gait: TravelingWave::from_degrees(30.0, 1.0, 60.0) },
@@ -110,7 +110,7 @@ fn state(qd0: f64, angles: [f64; 2], rates: [f64; 2]) -> UnitState {
     UnitState { surge_velocity_m_s: qd0, angles_rad: angles, rates_rad_s: rates }
 }
 
-/// Generic random states within the gait's ranges, plus the special states of the issue.
+/// Generic random states within the gait's ranges, plus the special states: q̇0 ≠ 0, q1 = q2, |q1 − q2| down to 1e-12.
 fn sample_states(config: &Config, rng: &mut ChaCha8Rng) -> Vec<(String, UnitState)> {
     let gait = &config.gait;
     let amplitude = gait.amplitude_rad;
@@ -982,114 +982,5 @@ fn large_separations_are_accurate_with_more_points() {
             config.name, OUTPUT_NAMES[output]
         );
         assert!(error <= ACCURACY, "{element:?}: {} at {label}: {error:e}", OUTPUT_NAMES[output]);
-    }
-}
-
-fn study_settings(element: SurfaceElement) -> Vec<QuadratureSettings> {
-    let along_ray: &[usize] = if element == SurfaceElement::Exact { &[16] } else { &[12, 16, 20, 24] };
-    let mut out = Vec::new();
-    for &points_along_ray in along_ray {
-        for points_per_piece in [5, 6, 7, 8, 9, 10, 12, 16] {
-            out.push(QuadratureSettings {
-                points_per_piece: Some(points_per_piece),
-                points_along_ray: Some(points_along_ray),
-            });
-        }
-    }
-    out
-}
-
-/// Worst error of each quadrature setting over the suites of the accuracy test (the paper's
-/// parameter range), and over traveling waves of growing separation amplitude Θ.
-#[test]
-#[ignore = "accuracy study: cargo test -p finopt-model --test reference -- --ignored --nocapture"]
-fn quadrature_settings_study() {
-    let suites = build_suites();
-    println!("A. worst error relative to the output's scale over the {} suites of the accuracy test", suites.len());
-    for element in [SurfaceElement::Exact, SurfaceElement::Paper] {
-        for settings in study_settings(element) {
-            let mut worst = (0.0, String::new());
-            for suite in suites.iter().filter(|s| s.fluid.surface_element == element) {
-                let unit = TwoRayUnit::with_quadrature(suite.config.membrane, suite.fluid, settings).unwrap();
-                let (error, output, label) = worst_error(suite, &unit);
-                if error > worst.0 {
-                    worst = (error, format!("{} / {} / {label}", suite.config.name, OUTPUT_NAMES[output]));
-                }
-            }
-            println!(
-                "  {element:?} points_per_piece {:>2} points_along_ray {:>2}: {:.2e}  ({})",
-                settings.points_per_piece.unwrap_or(0),
-                settings.points_along_ray.unwrap_or(0),
-                worst.0,
-                worst.1
-            );
-        }
-    }
-
-    println!("B. worst error over one period (16 samples) of waves with phi0 = 90 deg, A = Theta/sqrt 2, f = 1 Hz");
-    let thetas = [45.0, 60.0, 75.0, 90.0, 105.0, 120.0];
-    for element in [SurfaceElement::Exact, SurfaceElement::Paper] {
-        let fluid = fluid(element);
-        // cases[d][theta] = (scale, [(state, reference)])
-        let mut cases = Vec::new();
-        for &(spacing, h_min, h_max) in &[(0.04, 0.0, 0.12), (0.08, 0.0, 0.12), (0.14, 0.0, 0.12), (0.08, 0.034, 0.174)]
-        {
-            let m = membrane(spacing, h_min, h_max, 1.0, 0.5);
-            let mut row = Vec::new();
-            for &theta in &thetas {
-                let gait = TravelingWave::from_degrees(theta / 2f64.sqrt(), 1.0, 90.0);
-                let fine = QuadratureSettings { points_per_piece: Some(40), points_along_ray: Some(64) };
-                let mut scale = gait_scale(&TwoRayUnit::with_quadrature(m, fluid, fine).unwrap(), &gait);
-                let samples: Vec<(UnitState, [f64; OUTPUTS])> = (0..16)
-                    .map(|k| {
-                        let s = gait_state(&gait, 0, (k as f64 + 0.21) / 16.0);
-                        (s, reference_outputs(&m, &fluid, &s))
-                    })
-                    .collect();
-                for (_, reference) in &samples {
-                    max_abs(&mut scale, reference);
-                }
-                row.push((m, scale, samples));
-            }
-            cases.push(row);
-        }
-        let header: Vec<String> = thetas.iter().map(|t| format!("{t:>9}")).collect();
-        println!("  {element:?}: columns = Theta in degrees");
-        println!("  {:<44}{}", "", header.join(""));
-        let along_ray: &[usize] = if element == SurfaceElement::Exact { &[16] } else { &[16, 24] };
-        for &points_along_ray in along_ray {
-            for points_per_piece in [6, 8, 10, 12, 16] {
-                let settings = QuadratureSettings {
-                    points_per_piece: Some(points_per_piece),
-                    points_along_ray: Some(points_along_ray),
-                };
-                let mut worst_line = vec![0.0_f64; thetas.len()];
-                for row in &cases {
-                    let mut line = format!(
-                        "  D={:.2} h=[{:.3},{:.3}] ppp {:>2} ray {:>2}    ",
-                        row[0].0.spacing_m, row[0].0.h_min_m, row[0].0.h_max_m, points_per_piece, points_along_ray
-                    );
-                    for (t, (m, scale, samples)) in row.iter().enumerate() {
-                        let unit = TwoRayUnit::with_quadrature(*m, fluid, settings).unwrap();
-                        let mut worst: f64 = 0.0;
-                        for (s, reference) in samples {
-                            let fast = flatten(&unit.forces(s));
-                            for c in 0..OUTPUTS {
-                                worst = worst.max((fast[c] - reference[c]).abs() / scale[c]);
-                            }
-                        }
-                        worst_line[t] = worst_line[t].max(worst);
-                        line += &format!("{worst:>9.1e}");
-                    }
-                    println!("{line}");
-                }
-                let worst: Vec<String> = worst_line.iter().map(|w| format!("{w:>9.1e}")).collect();
-                println!(
-                    "  {:<44}{}",
-                    format!("worst       ppp {points_per_piece:>2} ray {points_along_ray:>2}"),
-                    worst.join("")
-                );
-            }
-        }
     }
 }
