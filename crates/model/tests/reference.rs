@@ -110,7 +110,9 @@ fn state(qd0: f64, angles: [f64; 2], rates: [f64; 2]) -> UnitState {
     UnitState { surge_velocity_m_s: qd0, angles_rad: angles, rates_rad_s: rates }
 }
 
-/// Generic random states within the gait's ranges, plus the special states: q̇0 ≠ 0, q1 = q2, |q1 − q2| down to 1e-12.
+/// Generic random states within the gait's ranges, plus special states: q1 = q2, |q1 − q2| down
+/// to 1e-12, q̇1 = −q̇2, a ray at rest, roots of P at w̄ = 0 and 1, a double root inside, and
+/// rays at rest while surging.
 fn sample_states(config: &Config, rng: &mut ChaCha8Rng) -> Vec<(String, UnitState)> {
     let gait = &config.gait;
     let amplitude = gait.amplitude_rad;
