@@ -2,16 +2,15 @@
 //! a table per problem × solver and a Dolan–Moré performance profile.
 
 use crate::load::load_problem;
-use crate::optimize::{progress_bar, solver_by_name, solver_error};
+use crate::optimize::{progress_bar, solver_error};
 use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{num, sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::OptimizationProblem;
-use finopt_solvers::bench::{BenchResult, BenchSettings, BenchSummary, run_bench};
-use finopt_solvers::solver::SOLVER_NAMES;
-use finopt_solvers::{RunSettings, Solver};
+use finopt_solvers::bench::{BenchResult, BenchSettings, run_bench};
+use finopt_solvers::{RunSettings, Solver, SolverKind};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -51,12 +50,6 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// Whether every run of the pair was unsupported.
-fn unsupported(result: &BenchResult, s: &BenchSummary) -> bool {
-    let mut runs = result.runs.iter().filter(|r| r.problem == s.problem && r.solver == s.solver).peekable();
-    runs.peek().is_some() && runs.all(|r| r.status == "unsupported")
-}
-
 /// A median count: whole when it is (an odd number of runs), else with one decimal.
 fn count_cell(v: f64) -> String {
     if !v.is_finite() {
@@ -86,7 +79,7 @@ fn rows(result: &BenchResult, units: &[(String, &'static str)]) -> Vec<Vec<Strin
     ];
     for s in &result.summaries {
         let unit = units.iter().find(|(n, _)| *n == s.problem).map_or("", |(_, u)| *u);
-        if unsupported(result, s) {
+        if result.is_unsupported(s) {
             rows.push(vec![
                 s.problem.clone(),
                 s.solver.clone(),
@@ -129,28 +122,28 @@ fn markdown(rows: &[Vec<String>]) -> String {
 /// Runs `finopt bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let names: Vec<String> = match &args.solvers {
-        None => SOLVER_NAMES.iter().map(|s| s.to_string()).collect(),
+        None => SolverKind::ALL.iter().map(|s| s.to_string()).collect(),
         Some(list) => list.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
     };
     if names.is_empty() {
         bail!("--solvers: no solver named");
     }
-    let mut solvers: Vec<Box<dyn Solver>> = Vec::new();
+    let mut kinds: Vec<SolverKind> = Vec::new();
     for name in &names {
-        if solvers.iter().any(|s| s.name() == name) {
+        let kind: SolverKind = name.parse().map_err(|e| anyhow::anyhow!("--solvers: {e}"))?;
+        if kinds.contains(&kind) {
             bail!("--solvers: {name} is named twice");
         }
-        solvers.push(
-            solver_by_name(name)
-                .map_err(|e| anyhow::anyhow!("{}", e.to_string().replacen("--solver", "--solvers", 1)))?,
-        );
+        kinds.push(kind);
     }
-    if args.repeats == 0 {
-        bail!("--repeats: must be ≥ 1");
-    }
-    if args.max_evals == Some(0) {
-        bail!("--max-evals: must be ≥ 1");
-    }
+    let solvers: Vec<Box<dyn Solver>> = kinds.iter().map(|k| k.solver()).collect();
+    let defaults = RunSettings::default();
+    let run = RunSettings {
+        seed: args.seed,
+        max_evaluations: args.max_evals.unwrap_or(defaults.max_evaluations),
+        ..defaults
+    };
+    let settings = BenchSettings::new(args.repeats, run).map_err(solver_error)?;
     if !args.problems.is_dir() {
         bail!("--problems: {} is not a directory", args.problems.display());
     }
@@ -183,16 +176,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         check_distinct(&all)?;
     }
 
-    let defaults = RunSettings::default();
-    let settings = BenchSettings {
-        repeats: args.repeats,
-        run: RunSettings {
-            seed: args.seed,
-            max_evaluations: args.max_evals.unwrap_or(defaults.max_evaluations),
-            ..defaults
-        },
-        ..BenchSettings::default()
-    };
     let problem_refs: Vec<&dyn NlpProblem> = problems.iter().map(|p| p as &dyn NlpProblem).collect();
     let solver_refs: Vec<&dyn Solver> = solvers.iter().map(|s| s.as_ref()).collect();
     let total = problem_refs.len() * solver_refs.len() * args.repeats;
@@ -206,12 +189,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
 
     let units: Vec<(String, &'static str)> = problems.iter().map(|p| (p.name.clone(), p.objective.unit())).collect();
     let table_rows = rows(&result, &units);
-    let unsupported_pairs: Vec<String> = result
-        .summaries
-        .iter()
-        .filter(|s| unsupported(&result, s))
-        .map(|s| format!("{} on {}", s.solver, s.problem))
-        .collect();
+    let unsupported_pairs = result.unsupported_pairs();
 
     let mut record = serde_json::to_value(&result)?;
     // NaN cannot be JSON: serde_json writes null for it, which is what readers get.

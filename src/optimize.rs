@@ -1,26 +1,21 @@
 //! `finopt optimize`: solve a problem's `[optimize]` section, verify the optimum on the fine grid
-//! and write it as a result file (readable back as a gait by `evaluate` and `simulate`).
+//! and write it as a result file (readable back as a gait by `evaluate` and `simulate`). The
+//! policy (start counts, multi-start, continuous feasibility, the record) is
+//! [`finopt_solvers::optimize`]; this is the command line around it.
 
 use crate::gait::{check_ray_count, describe, read_gait_file};
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::text::{num, sig, table};
+use crate::text::{constraint_table, num, sig, table};
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_plot::results::{OptimumTrace, optimum_svg};
-use finopt_problems::constraints::{KindReport, limit_unit, worst_by_kind};
-use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem};
-use finopt_solvers::continuous::{ContinuousReport, ContinuousSettings, solve_continuous};
-use finopt_solvers::multistart::{MultiStartReport, MultiStartSettings, multistart};
-use finopt_solvers::solver::{SOLVER_NAMES, by_name};
-use finopt_solvers::{HistoryEntry, Observer, RunSettings, SolverError, SolverReport, Verification, solve_and_verify};
+use finopt_problems::optimization::OptimizationProblem;
+use finopt_solvers::optimize::{OptimizeResult, OptimizeSettings, optimize};
+use finopt_solvers::{HistoryEntry, Observer, SolverError, SolverKind, first_out_of_bounds};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::{Map, Value, json};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-/// Relative distance to the best objective that still counts a start as a success.
-const SUCCESS_TOLERANCE: f64 = 1e-4;
 
 /// Arguments of `finopt optimize`.
 #[derive(Debug, clap::Args)]
@@ -32,8 +27,8 @@ pub struct OptimizeArgs {
     /// Solver: sqp (gradient-based SQP, the best for torque-limited problems), lbfgs-al
     /// (augmented Lagrangian with L-BFGS-B), nelder-mead, pso (particle swarm) or grid (≤ 4
     /// variables).
-    #[arg(long, value_name = "NAME", default_value = "sqp")]
-    pub solver: String,
+    #[arg(long, value_name = "NAME", value_enum, default_value_t = SolverKind::Sqp, hide_possible_values = true)]
+    pub solver: SolverKind,
 
     /// Seed of every random choice (multi-start points, swarms); the same seed gives the same
     /// result.
@@ -77,22 +72,17 @@ pub fn progress_bar(length: Option<u64>) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
-    let bar = match length {
-        Some(n) => ProgressBar::new(n).with_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        ),
-        None => ProgressBar::new_spinner().with_style(
-            ProgressStyle::with_template("{spinner} {elapsed_precise} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        ),
+    let (bar, template) = match length {
+        Some(n) => (ProgressBar::new(n), "{elapsed_precise} [{bar:30}] {pos}/{len} {msg}"),
+        None => (ProgressBar::new_spinner(), "{spinner} {elapsed_precise} {msg}"),
     };
+    let style = ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style.progress_chars("=> "));
     bar.enable_steady_tick(Duration::from_millis(120));
     bar
 }
 
-/// Shows each iteration's objective and violation on the progress bar.
+/// Shows each iteration's best objective and violation so far on the progress bar.
 struct ProgressObserver {
     bar: ProgressBar,
     unit: &'static str,
@@ -100,167 +90,116 @@ struct ProgressObserver {
 }
 
 impl Observer for ProgressObserver {
-    fn on_iteration(&mut self, entry: &HistoryEntry) {
-        let better = match self.best {
-            None => true,
-            Some((objective, violation)) => {
-                (entry.violation < violation) || (entry.violation <= violation && entry.objective > objective)
-            }
+    fn on_iteration(&mut self, e: &HistoryEntry) {
+        let (objective, violation) = match self.best {
+            Some((o, v)) if !(e.violation < v || (e.violation <= v && e.objective > o)) => (o, v),
+            _ => (e.objective, e.violation),
         };
-        if better {
-            self.best = Some((entry.objective, entry.violation));
-        }
-        let (objective, violation) = self.best.unwrap_or((entry.objective, entry.violation));
+        self.best = Some((objective, violation));
+        let (objective, violation, unit) = (sig(objective, 7), num(violation), self.unit);
         self.bar.set_message(format!(
-            "iteration {}, best objective {} {}, violation {}, {} evaluations",
-            entry.iteration,
-            sig(objective, 7),
-            self.unit,
-            num(violation),
-            entry.evaluations
+            "iteration {}, best objective {objective} {unit}, violation {violation}, {} evaluations",
+            e.iteration, e.evaluations
         ));
     }
 }
 
+/// The options behind the settings that solver errors name.
+const FLAGS: [(&str, &str); 4] =
+    [("max_evaluations", "--max-evals"), ("starts", "--starts"), ("start", "--start"), ("repeats", "--repeats")];
+
 /// A solver error as the user sees it, naming the option.
 pub fn solver_error(error: SolverError) -> anyhow::Error {
     match &error {
-        SolverError::InvalidSetting { setting, reason } => {
-            let flag = match setting.as_str() {
-                "max_evaluations" => "--max-evals",
-                "starts" => "--starts",
-                "start" => "--start",
-                _ => return anyhow!("{error}"),
-            };
-            anyhow!("{flag}: {reason}")
-        }
+        SolverError::InvalidSetting { setting, reason } => match FLAGS.iter().find(|(name, _)| name == setting) {
+            Some((_, flag)) => anyhow!("{flag}: {reason}"),
+            None => anyhow!("{error}"),
+        },
         SolverError::Unsupported { .. } => anyhow!("--solver: {error}"),
     }
 }
 
-/// The solver called `name`, or an error naming `--solver` and listing the names.
-pub fn solver_by_name(name: &str) -> Result<Box<dyn finopt_solvers::Solver>> {
-    by_name(name)
-        .ok_or_else(|| anyhow!("--solver: unknown solver {name:?} (expected one of {})", SOLVER_NAMES.join(", ")))
-}
-
-/// The start point: the problem's, or the variables of a gait file.
-fn start_point(problem: &OptimizationProblem, path: Option<&Path>) -> Result<Vec<f64>> {
-    let Some(path) = path else { return Ok(problem.start.clone()) };
+/// The variables of the gait file `path` as a start of `problem` (inside its bounds).
+fn start_point(problem: &OptimizationProblem, path: &Path) -> Result<Vec<f64>> {
     let gait = read_gait_file(path).map_err(|e| anyhow!("{}", format!("{e:#}").replacen("--gait", "--start", 1)))?;
     check_ray_count(path, &gait, &problem.name, problem.ray_count())
         .map_err(|e| anyhow!("{}", e.to_string().replacen("--gait", "--start", 1)))?;
     let x = problem
         .variables_of(&gait)
         .map_err(|reason| anyhow!("--start {}: not a start of problem {}: {reason}", path.display(), problem.name))?;
-    for (k, value) in x.iter().enumerate() {
-        let (lower, upper) = (problem.lower[k], problem.upper[k]);
-        if !(value.is_finite() && lower <= *value && *value <= upper) {
-            bail!(
-                "--start {}: {} = {} is outside its bounds [{}, {}]",
-                path.display(),
-                problem.variable_names[k],
-                num(*value),
-                num(lower),
-                num(upper)
-            );
-        }
+    if let Some(k) = first_out_of_bounds(problem, &x) {
+        let (name, lower, upper) = (&problem.variable_names[k], problem.lower[k], problem.upper[k]);
+        let (value, lower, upper) = (num(x[k]), num(lower), num(upper));
+        bail!("--start {}: {name} = {value} is outside its bounds [{lower}, {upper}]", path.display());
     }
     Ok(x)
 }
 
-fn variables(problem: &OptimizationProblem, x: &[f64]) -> Value {
-    let map: Map<String, Value> = problem.variable_names.iter().zip(x).map(|(n, v)| (n.clone(), json!(v))).collect();
-    Value::Object(map)
-}
-
-/// A number as JSON (null for NaN and infinities, which JSON cannot hold).
-fn number(v: f64) -> Value {
-    if v.is_finite() { json!(v) } else { Value::Null }
-}
-
-fn margin_record(r: &KindReport) -> Value {
-    json!({
-        "kind": r.kind.name(),
-        "rows": r.rows,
-        "worst_margin": number(r.worst_margin),
-        "time_s": r.time_s,
-        "ray": r.ray.map(|i| i + 1),
-        "side": r.side,
-        "value": number(r.value),
-        "limit": number(r.limit),
-        "limit_unit": limit_unit(r.kind),
-        "satisfied": r.satisfied(),
-    })
-}
-
-fn verification_json(v: Option<&Verification>) -> Value {
-    match v {
-        None => Value::Null,
-        Some(v) => json!({
-            "samples_per_period": v.samples_per_period,
-            "objective": number(v.objective),
-            "violation": number(v.violation),
-            "feasible": v.feasible,
-            "worst_constraint": v.worst_constraint,
-            "worst_ray": v.worst_ray,
-            "worst_time_s": v.worst_time_s,
-        }),
+/// The summary table: problem, solver, status, objective, verification, multi-start, ....
+fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResult) -> Vec<String> {
+    let (unit, m, stats) = (r.objective_unit, r.samples_per_period, &r.statistics);
+    let yes_no = |yes: bool| if yes { "yes" } else { "NO" };
+    let objective = sig(r.objective, 7);
+    let mut rows: Vec<(&str, String)> = vec![
+        ("problem", format!("{} ({})", r.problem, args.problem.display())),
+        ("solver", r.solver.to_string()),
+        ("status", r.status.name().into()),
+        ("objective", format!("{objective} {unit} ({}, maximized, {m} samples per period)", r.objective_name)),
+        ("mean thrust", format!("{} N", sig(r.mean_thrust_n, 7))),
+        ("mean power", format!("{} W", sig(r.mean_power_w, 7))),
+        ("violation", num(r.violation)),
+    ];
+    if let Some(v) = &r.verification {
+        let samples = v.samples_per_period.map_or(String::new(), |s| format!(", {s} samples per period"));
+        let (objective, violation, feasible) = (sig(v.objective, 7), num(v.violation), yes_no(v.feasible));
+        let line = format!("objective {objective} {unit}, violation {violation}, feasible {feasible}{samples}");
+        rows.push(("verified", format!("{line}, true Coulomb sign")));
+        // `torque, ray 2, t = 0.0312 s`
+        let mut place: Vec<String> = v.worst_constraint.iter().cloned().collect();
+        place.extend(v.worst_ray.map(|ray| format!("ray {ray}")));
+        place.extend(v.worst_time_s.map(|t| format!("t = {} s", num(t))));
+        if !place.is_empty() {
+            rows.push(("worst constraint", place.join(", ")));
+        }
     }
-}
-
-fn history_json(history: &[HistoryEntry]) -> Value {
-    Value::Array(
-        history
-            .iter()
-            .map(|h| {
-                json!({
-                    "iteration": h.iteration,
-                    "objective": number(h.objective),
-                    "violation": number(h.violation),
-                    "step": number(h.step),
-                    "evaluations": h.evaluations,
-                })
-            })
-            .collect(),
-    )
-}
-
-/// A short summary of one solve (for the multi-start and continuous sections).
-fn report_summary(problem: &OptimizationProblem, report: &SolverReport) -> Value {
-    json!({
-        "status": report.status.name(),
-        "objective": number(report.objective),
-        "violation": number(report.violation),
-        "variables": variables(problem, &report.x),
-        "verification": verification_json(report.verification.as_ref()),
-        "evaluations": report.counts.values + report.counts.gradients,
-        "wall_time_s": report.wall_time_s,
-    })
-}
-
-/// `torque, ray 2, t = 0.0312 s` from a verification.
-fn verified_where(v: &Verification) -> String {
-    let mut parts: Vec<String> = v.worst_constraint.iter().cloned().collect();
-    if let Some(ray) = v.worst_ray {
-        parts.push(format!("ray {ray}"));
+    let (values, gradients, iterations) = (stats.value_evaluations, stats.gradient_evaluations, stats.iterations);
+    rows.push(("evaluations", format!("{values} values, {gradients} gradients, {iterations} iterations")));
+    rows.push(("wall time", format!("{} s", sig(stats.wall_time_s, 4))));
+    if let Some(ms) = &r.multistart {
+        let (starts, seed, within) = (ms.starts, stats.seed, num(ms.success_tolerance));
+        let reached = format!("{} reached the best objective within {within} (relative)", ms.success_count);
+        let best = format!("best is start {}", ms.best_index);
+        rows.push(("multi-start", format!("starts: {starts} (seed {seed}), {reached}, {best}")));
     }
-    if let Some(t) = v.worst_time_s {
-        parts.push(format!("t = {} s", num(t)));
+    if let Some(c) = &r.continuous {
+        let (sampled, fine) = (&c.sampled_optimum, &c.fine_optimum);
+        let violation = num(sampled.verification.as_ref().map_or(f64::NAN, |v| v.violation));
+        let objective = sig(sampled.objective, 7);
+        rows.push(("sampled optimum", format!("{objective} {unit}, fine-grid violation {violation}")));
+        let (objective, rounds, feasible) = (sig(fine.objective, 7), c.rounds.len(), yes_no(c.fine_feasible));
+        let rounds = format!("after {rounds} rounds, fine-grid feasible {feasible}");
+        rows.push(("fine-grid optimum", format!("{objective} {unit} {rounds}")));
     }
-    parts.join(", ")
+    rows.push(("gait", describe(&problem.gait(r.x()))));
+    let mut lines = table(&rows.into_iter().map(|(k, v)| vec![k.into(), v]).collect::<Vec<_>>(), &[false, false], "");
+    lines.push("optimal variables:".into());
+    let (names, bounds) =
+        (&problem.variable_names, |k: usize| format!("[{}, {}]", num(problem.lower[k]), num(problem.upper[k])));
+    let variables: Vec<Vec<String>> =
+        (0..names.len()).map(|k| vec![names[k].clone(), sig(r.x()[k], 7), bounds(k)]).collect();
+    lines.extend(table(&variables, &[false, true, false], "  "));
+    if !r.margins.is_empty() {
+        lines.push(format!("constraints at the optimum ({m} samples per period, worst row of each kind):"));
+        lines.extend(constraint_table(&r.margins, "  "));
+    }
+    lines
 }
 
 /// Runs `finopt optimize`.
 pub fn run(args: &OptimizeArgs) -> Result<()> {
     let command_started = Instant::now();
-    let solver = solver_by_name(&args.solver)?;
-    if args.starts == Some(0) {
-        bail!("--starts: must be ≥ 1");
-    }
-    if args.max_evals == Some(0) {
-        bail!("--max-evals: must be ≥ 1");
-    }
+    let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
+    let settings = builder.max_evaluations(args.max_evals).continuous(args.continuous).build().map_err(solver_error)?;
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {
         bail!(
@@ -269,255 +208,37 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
             loaded.name
         );
     };
-    let x0 = start_point(problem, args.start.as_deref())?;
-    let local_solver = matches!(solver.name(), "sqp" | "lbfgs-al");
-    let starts = args.starts.unwrap_or(if local_solver && problem.variable_count() <= 12 { 8 } else { 1 });
-    let out_file = StagedFile::create("--out", &args.out)?;
+    let settings = match args.start.as_deref() {
+        Some(path) => settings.with_start(start_point(problem, path)?).map_err(solver_error)?,
+        None => settings,
+    };
+    let mut out_file = StagedFile::create("--out", &args.out)?;
     let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
-    {
-        let mut all = vec![&out_file];
-        all.extend(plot_file.as_ref());
-        check_distinct(&all)?;
-    }
+    check_distinct(&[&out_file].into_iter().chain(plot_file.as_ref()).collect::<Vec<_>>())?;
 
-    let defaults = RunSettings::default();
-    let settings = RunSettings {
-        seed: args.seed,
-        max_evaluations: args.max_evals.unwrap_or(defaults.max_evaluations),
-        ..defaults
-    };
-    let unit = problem.objective.unit();
     let bar = progress_bar(None);
-    bar.set_message(format!("{} on {}", solver.name(), problem.name));
-    let mut observer = ProgressObserver { bar: bar.clone(), unit, best: None };
-
-    let mut multi: Option<MultiStartReport> = None;
-    let mut continuous: Option<ContinuousReport> = None;
-    let from = if starts > 1 {
-        bar.set_message(format!("{} on {}: {} starts in parallel", solver.name(), problem.name, starts));
-        let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
-        let result = multistart(solver.as_ref(), problem, &x0, &settings, &ms).map_err(solver_error)?;
-        let best = result.best().x.clone();
-        multi = Some(result);
-        best
-    } else {
-        x0.clone()
-    };
-    let report = if args.continuous {
-        let result =
-            solve_continuous(solver.as_ref(), problem, &from, &settings, &ContinuousSettings::default(), &mut observer)
-                .map_err(solver_error)?;
-        let fine = result.fine.clone();
-        continuous = Some(result);
-        fine
-    } else if let Some(multi) = &multi {
-        multi.best().clone()
-    } else {
-        solve_and_verify(solver.as_ref(), problem, &from, &settings, &mut observer).map_err(solver_error)?
-    };
+    let parallel = Some(settings.starts_for(problem)).filter(|&k| k > 1).map(|k| format!(": {k} starts in parallel"));
+    bar.set_message(format!("{} on {}{}", args.solver, problem.name, parallel.unwrap_or_default()));
+    let mut observer = ProgressObserver { bar: bar.clone(), unit: problem.objective.unit(), best: None };
+    let mut result = optimize(problem, &settings, &mut observer).map_err(solver_error)?;
     bar.finish_and_clear();
+    result.problem_file = args.problem.display().to_string();
+    result.statistics.total_wall_time_s = command_started.elapsed().as_secs_f64();
 
-    let x = &report.x;
-    let m = problem.samples_per_period;
-    let evaluation = problem.evaluate(x, &EvaluationRequest { parallel: true, ..EvaluationRequest::values() });
-    let margins = worst_by_kind(problem, x, &evaluation, m);
-    let gait = problem.gait(x);
-
-    let mut record = json!({
-        "gait": gait.to_document(),
-        "problem": problem.name,
-        "problem_file": args.problem.display().to_string(),
-        "solver": solver.name(),
-        "status": report.status.name(),
-        "objective_name": problem.objective.name(),
-        "objective": number(report.objective),
-        "objective_unit": unit,
-        "violation": number(report.violation),
-        "mean_thrust_N": number(evaluation.mean_thrust_n),
-        "mean_power_W": number(evaluation.mean_power_w),
-        "mean_positive_power_W": number(evaluation.mean_positive_power_w),
-        "peak_torque_Nm": evaluation.peak_torque_nm,
-        "variables": variables(problem, x),
-        "samples_per_period": m,
-        "coulomb_friction": "true-sign",
-        "constraint_margins": margins.iter().map(margin_record).collect::<Vec<_>>(),
-        "verification": verification_json(report.verification.as_ref()),
-        "statistics": {
-            "value_evaluations": report.counts.values,
-            "gradient_evaluations": report.counts.gradients,
-            "evaluations": report.counts.values + report.counts.gradients,
-            "iterations": report.history.len(),
-            "wall_time_s": report.wall_time_s,
-            "total_wall_time_s": command_started.elapsed().as_secs_f64(),
-            "seed": args.seed,
-            "max_evaluations": settings.max_evaluations,
-        },
-        "history": history_json(&report.history),
-    });
-    let mut success_line = None;
-    if let Some(multi) = &multi {
-        let best = multi.best();
-        let target = best.objective - SUCCESS_TOLERANCE * best.objective.abs().max(1e-12);
-        let rate = multi.success_rate(target, settings.feasibility_tolerance);
-        let successes = (rate * multi.outcomes.len() as f64).round() as usize;
-        success_line = Some(format!(
-            "starts: {} (seed {}), {successes} reached the best objective within {} (relative), best is start {}",
-            multi.outcomes.len(),
-            args.seed,
-            num(SUCCESS_TOLERANCE),
-            multi.best_index
-        ));
-        let runs: Vec<Value> = multi
-            .outcomes
-            .iter()
-            .map(|o| {
-                json!({
-                    "start_index": o.start_index,
-                    "start": variables(problem, &o.start),
-                    "status": o.report.status.name(),
-                    "objective": number(o.report.objective),
-                    "violation": number(o.report.violation),
-                    "verified_feasible": o.report.verification.as_ref().map(|v| v.feasible),
-                    "evaluations": o.report.counts.values + o.report.counts.gradients,
-                    "wall_time_s": o.report.wall_time_s,
-                })
-            })
-            .collect();
-        record["multistart"] = json!({
-            "starts": multi.outcomes.len(),
-            "best_index": multi.best_index,
-            "success_count": successes,
-            "success_tolerance": SUCCESS_TOLERANCE,
-            "wall_time_s": multi.wall_time_s,
-            "runs": runs,
-        });
-    }
-    if let Some(c) = &continuous {
-        record["continuous"] = json!({
-            "fine_feasible": c.fine_feasible,
-            "rounds": c.rounds.iter().map(|r| json!({
-                "limit_factor": r.limit_factor,
-                "objective": number(r.objective),
-                "fine_violation": number(r.fine_violation),
-            })).collect::<Vec<_>>(),
-            "sampled_optimum": report_summary(problem, &c.sampled),
-            "fine_optimum": report_summary(problem, &c.fine),
-        });
-    }
-
-    let mut out_file = out_file;
-    let mut json_bytes = serde_json::to_vec_pretty(&record)?;
+    let mut json_bytes = serde_json::to_vec_pretty(&result)?;
     json_bytes.push(b'\n');
     out_file.write_all(&json_bytes)?;
     let mut files = vec![out_file];
     if let Some(mut file) = plot_file {
-        let fine_m = finopt_solvers::VERIFICATION_FACTOR * m;
-        let request = EvaluationRequest {
-            samples: true,
-            samples_per_period: Some(fine_m),
-            parallel: true,
-            ..EvaluationRequest::values()
-        };
-        let fine = problem.evaluate(x, &request);
-        let trace = OptimumTrace {
-            samples: fine.samples.unwrap_or_default(),
-            torque_limits_nm: problem.limits.torque_nm.clone(),
-            speed_limit_rad_s: problem.limits.speed_rad_s,
-            history: report.history.clone(),
-            objective_label: format!("{} ({unit})", problem.objective.name()),
-        };
-        let title = format!(
-            "{}: {} optimum, {} = {} {unit}",
-            problem.name,
-            solver.name(),
-            problem.objective.name(),
-            sig(report.objective, 7)
-        );
-        let svg = optimum_svg(&trace, &title).context("--plot")?;
-        file.write_all(svg.as_bytes())?;
+        let (objective, unit) = (sig(result.objective, 7), result.objective_unit);
+        let title =
+            format!("{}: {} optimum, {} = {objective} {unit}", result.problem, result.solver, result.objective_name);
+        file.write_all(optimum_svg(&OptimumTrace::of_result(problem, &result), &title).context("--plot")?.as_bytes())?;
         files.push(file);
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
-
-    // The summary.
-    let counts = report.counts;
-    let mut rows: Vec<Vec<String>> = vec![
-        vec!["problem".into(), format!("{} ({})", problem.name, args.problem.display())],
-        vec!["solver".into(), solver.name().into()],
-        vec!["status".into(), report.status.name().into()],
-        vec![
-            "objective".into(),
-            format!(
-                "{} {unit} ({}, maximized, {m} samples per period)",
-                sig(report.objective, 7),
-                problem.objective.name()
-            ),
-        ],
-        vec!["mean thrust".into(), format!("{} N", sig(evaluation.mean_thrust_n, 7))],
-        vec!["mean power".into(), format!("{} W", sig(evaluation.mean_power_w, 7))],
-        vec!["violation".into(), num(report.violation)],
-    ];
-    if let Some(v) = &report.verification {
-        let samples = v.samples_per_period.map_or(String::new(), |s| format!(", {s} samples per period"));
-        rows.push(vec![
-            "verified".into(),
-            format!(
-                "objective {} {unit}, violation {}, feasible {}{samples}, true Coulomb sign",
-                sig(v.objective, 7),
-                num(v.violation),
-                if v.feasible { "yes" } else { "NO" }
-            ),
-        ]);
-        let place = verified_where(v);
-        if !place.is_empty() {
-            rows.push(vec!["worst constraint".into(), place]);
-        }
-    }
-    rows.push(vec![
-        "evaluations".into(),
-        format!("{} values, {} gradients, {} iterations", counts.values, counts.gradients, report.history.len()),
-    ]);
-    rows.push(vec!["wall time".into(), format!("{} s", sig(report.wall_time_s, 4))]);
-    if let Some(line) = success_line {
-        rows.push(vec!["multi-start".into(), line]);
-    }
-    if let Some(c) = &continuous {
-        rows.push(vec![
-            "sampled optimum".into(),
-            format!(
-                "{} {unit}, fine-grid violation {}",
-                sig(c.sampled.objective, 7),
-                num(c.sampled.verification.as_ref().map_or(f64::NAN, |v| v.violation))
-            ),
-        ]);
-        rows.push(vec![
-            "fine-grid optimum".into(),
-            format!(
-                "{} {unit} after {} rounds, fine-grid feasible {}",
-                sig(c.fine.objective, 7),
-                c.rounds.len(),
-                if c.fine_feasible { "yes" } else { "NO" }
-            ),
-        ]);
-    }
-    rows.push(vec!["gait".into(), describe(&gait)]);
-    let mut lines = table(&rows, &[false, false], "");
-    lines.push("optimal variables:".into());
-    let var_rows: Vec<Vec<String>> = problem
-        .variable_names
-        .iter()
-        .zip(x)
-        .enumerate()
-        .map(|(k, (name, v))| {
-            vec![name.clone(), sig(*v, 7), format!("[{}, {}]", num(problem.lower[k]), num(problem.upper[k]))]
-        })
-        .collect();
-    lines.extend(table(&var_rows, &[false, true, false], "  "));
-    if !margins.is_empty() {
-        lines.push(format!("constraints at the optimum ({m} samples per period, worst row of each kind):"));
-        lines.extend(crate::text::constraint_table(&margins, "  "));
-    }
+    let mut lines = summary(args, problem, &result);
     lines.push(format!("wrote {}", written.join(", ")));
     let mut stdout = std::io::stdout().lock();
     for line in lines {

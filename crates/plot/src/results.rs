@@ -3,9 +3,10 @@
 
 use super::{Curve, FONT, LegendKey, Marker, Panel, Stroke, TAB10, draw_panel, plot_error};
 use crate::Result;
-use finopt_problems::optimization::SampleRecord;
-use finopt_solvers::HistoryEntry;
+use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem, SampleRecord};
 use finopt_solvers::bench::PerformanceProfile;
+use finopt_solvers::optimize::OptimizeResult;
+use finopt_solvers::{HistoryEntry, VERIFICATION_FACTOR};
 use plotters::prelude::*;
 
 /// What the optimum's figure shows.
@@ -21,6 +22,23 @@ pub struct OptimumTrace {
     pub history: Vec<HistoryEntry>,
     /// `mean-thrust (N)`.
     pub objective_label: String,
+}
+
+impl OptimumTrace {
+    /// The trace of an `optimize` result on `problem`: one period sampled on the fine grid
+    /// ([`VERIFICATION_FACTOR`] × the problem's samples), the limits and the history.
+    pub fn of_result(problem: &OptimizationProblem, result: &OptimizeResult) -> Self {
+        let samples_per_period = Some(VERIFICATION_FACTOR * result.samples_per_period);
+        let request =
+            EvaluationRequest { samples: true, samples_per_period, parallel: true, ..EvaluationRequest::values() };
+        Self {
+            samples: problem.evaluate(result.x(), &request).samples.unwrap_or_default(),
+            torque_limits_nm: problem.limits.torque_nm.clone(),
+            speed_limit_rad_s: problem.limits.speed_rad_s,
+            history: result.history.clone(),
+            objective_label: format!("{} ({})", result.objective_name, result.objective_unit),
+        }
+    }
 }
 
 fn columns(samples: &[SampleRecord], pick: impl Fn(&SampleRecord) -> Vec<f64>, count: usize) -> Vec<Vec<f64>> {

@@ -12,9 +12,12 @@
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
 //! use every core inside its own run).
 
-use crate::{NoObserver, RunSettings, Solver, SolverError, solve_and_verify};
+use crate::{NoObserver, RunSettings, Solver, SolverError, check, solve_and_verify};
 use finopt_problems::nlp::NlpProblem;
 use serde::Serialize;
+
+/// The status of a run whose solver cannot take the problem.
+pub const UNSUPPORTED: &str = "unsupported";
 
 /// Settings of a benchmark.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,17 +37,18 @@ impl Default for BenchSettings {
 }
 
 impl BenchSettings {
+    /// `repeats` runs of every solver on every problem with the `run` settings (the default
+    /// solved tolerance); the error names a setting out of range.
+    pub fn new(repeats: usize, run: RunSettings) -> Result<Self, SolverError> {
+        let settings = Self { repeats, run, ..Self::default() };
+        settings.validate()?;
+        Ok(settings)
+    }
+
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        if self.repeats == 0 {
-            return Err(SolverError::InvalidSetting { setting: "repeats".into(), reason: "must be ≥ 1".into() });
-        }
-        if !(self.solved_tolerance.is_finite() && self.solved_tolerance >= 0.0) {
-            return Err(SolverError::InvalidSetting {
-                setting: "solved_tolerance".into(),
-                reason: format!("must be a finite number ≥ 0 (got {})", self.solved_tolerance),
-            });
-        }
+        check::at_least_one("repeats", self.repeats)?;
+        check::non_negative("solved_tolerance", self.solved_tolerance)?;
         self.run.validate()
     }
 }
@@ -126,6 +130,24 @@ pub struct BenchResult {
     pub profile: PerformanceProfile,
 }
 
+impl BenchResult {
+    /// Whether every run of the summary's problem and solver was unsupported (and there was one).
+    pub fn is_unsupported(&self, summary: &BenchSummary) -> bool {
+        let mut runs =
+            self.runs.iter().filter(|r| r.problem == summary.problem && r.solver == summary.solver).peekable();
+        runs.peek().is_some() && runs.all(|r| r.status == UNSUPPORTED)
+    }
+
+    /// `solver on problem` for every unsupported pair, in summary order.
+    pub fn unsupported_pairs(&self) -> Vec<String> {
+        self.summaries
+            .iter()
+            .filter(|s| self.is_unsupported(s))
+            .map(|s| format!("{} on {}", s.solver, s.problem))
+            .collect()
+    }
+}
+
 fn median(values: &mut [f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;
@@ -165,7 +187,7 @@ pub fn run_bench(
                             verified_feasible: v.feasible,
                             verified_objective: v.objective,
                             verified_violation: v.violation,
-                            evaluations: report.counts.values + report.counts.gradients,
+                            evaluations: report.counts.total(),
                             wall_time_s: report.wall_time_s,
                             solved: false,
                         }
@@ -175,7 +197,7 @@ pub fn run_bench(
                         solver: solver.name().to_string(),
                         repeat,
                         seed,
-                        status: "unsupported".into(),
+                        status: UNSUPPORTED.into(),
                         objective: f64::NAN,
                         violation: f64::NAN,
                         verified_feasible: false,

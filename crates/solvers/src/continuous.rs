@@ -8,7 +8,7 @@
 //! pulls the sampled optimum back by about that much.
 
 use crate::report::SolverReport;
-use crate::{Observer, RunSettings, Solver, SolverError, solve_and_verify, verify};
+use crate::{Observer, RunSettings, Solver, SolverError, finite_or_null, solve_and_verify, verify};
 use finopt_problems::optimization::OptimizationProblem;
 use serde::Serialize;
 
@@ -33,8 +33,10 @@ pub struct ContinuousRound {
     /// Factor applied to the per-sample limits (1 = the problem's own).
     pub limit_factor: f64,
     /// Objective at the problem's samples (true sign, own limits).
+    #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
     /// Violation of the fine check against the problem's own limits.
+    #[serde(serialize_with = "finite_or_null")]
     pub fine_violation: f64,
 }
 

@@ -1,25 +1,38 @@
-//! finopt-solvers: gait optimizers (argmin- and clarabel-based), rayon sweeps and the
-//! benchmark harness.
+//! finopt-solvers: gait optimizers, the drivers that run them, and the benchmark harness.
 //!
 //! Every solver implements [`Solver`]: it takes an [`NlpProblem`] (maximize an objective `f(x)`
 //! subject to `c(x) ≤ 0` and bounds `l ≤ x ≤ u`; a fin's [`OptimizationProblem`] is one), a start
-//! point and [`RunSettings`], and returns a [`SolverReport`]. Solvers see the problem only through
-//! an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point by the
-//! exact (true Coulomb sign) values. Every returned point is then verified by [`verify()`]: for fins,
-//! re-evaluated at 4 × the samples per period with the true Coulomb sign.
+//! point and [`RunSettings`], and returns a [`SolverReport`]. The solvers are SQP with clarabel QPs
+//! ([`solver::sqp`]), L-BFGS in an augmented Lagrangian ([`solver::lbfgs_al`], argmin), Nelder–Mead
+//! with an exact penalty ([`solver::nelder_mead`], argmin), particle swarm ([`solver::pso`]) and
+//! exhaustive grid search ([`solver::grid`]); [`SolverKind`] names them. [`Solver::solve`] checks the
+//! settings and the start once for all of them ([`SolveStart`]); solvers see the problem only
+//! through an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point
+//! by the exact (true Coulomb sign) values. Every returned point is then verified by [`verify()`]:
+//! for fins, re-evaluated at 4 × the samples per period with the true Coulomb sign.
+//!
+//! Around the solvers: [`multistart`](mod@multistart) runs one from several seeded starts in
+//! parallel (rayon), [`continuous`](mod@continuous) tightens the limits until the optimum holds on
+//! the fine grid too, [`optimize`] is the `finopt optimize` driver (its start-count policy,
+//! multi-start then continuous feasibility, and the result document with the optimum's thrust,
+//! power, torques and constraint margins), and [`bench`](mod@bench) benchmarks solvers on problems
+//! with a Dolan–Moré performance profile.
 //!
 //! [`OptimizationProblem`]: finopt_problems::optimization::OptimizationProblem
 
 pub mod analytic;
 pub mod bench;
+pub(crate) mod check;
 pub mod continuous;
 pub mod multistart;
+pub mod optimize;
 pub mod report;
 pub mod solver;
 pub mod verify;
 
 pub use finopt_problems as problems;
-pub use report::{EvaluationCounts, HistoryEntry, SolverReport, SolverStatus, Verification};
+pub use report::{EvaluationCounts, HistoryEntry, SolverReport, SolverStatus, Verification, finite_or_null};
+pub use solver::{SolverKind, UnknownSolver};
 pub use verify::{VERIFICATION_FACTOR, verify};
 
 use finopt_problems::nlp::{NlpProblem, NlpValues};
@@ -49,7 +62,8 @@ pub enum SolverError {
     },
 }
 
-/// Settings every solver shares.
+/// Settings every solver shares. [`RunSettings::builder`] checks them when they are built;
+/// [`Default`] is valid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSettings {
     /// Seed of every random choice. Default 0. The same seed gives the same result, with one
@@ -74,22 +88,61 @@ impl Default for RunSettings {
 }
 
 impl RunSettings {
-    /// Checks the settings; the error names the setting.
+    /// A builder starting from the defaults: `RunSettings::builder().seed(3).build()?`.
+    pub fn builder() -> RunSettingsBuilder {
+        RunSettingsBuilder { settings: Self::default() }
+    }
+
+    /// Checks the settings; the error names the setting. [`RunSettings::builder`] calls it, and so
+    /// does [`Solver::solve`] (the fields are public, so settings can be written by hand).
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid = |setting: &str, reason: String| SolverError::InvalidSetting { setting: setting.into(), reason };
-        if self.max_evaluations == 0 {
-            return Err(invalid("max_evaluations", "must be ≥ 1".into()));
-        }
-        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
-            return Err(invalid("tolerance", format!("must be a finite number > 0 (got {})", self.tolerance)));
-        }
-        if !(self.feasibility_tolerance.is_finite() && self.feasibility_tolerance >= 0.0) {
-            return Err(invalid(
-                "feasibility_tolerance",
-                format!("must be a finite number ≥ 0 (got {})", self.feasibility_tolerance),
-            ));
-        }
-        Ok(())
+        check::at_least_one("max_evaluations", self.max_evaluations)?;
+        check::positive("tolerance", self.tolerance)?;
+        check::non_negative("feasibility_tolerance", self.feasibility_tolerance)
+    }
+}
+
+/// Builds checked [`RunSettings`]; every setting not given keeps its default.
+#[derive(Clone, Debug, Default)]
+pub struct RunSettingsBuilder {
+    settings: RunSettings,
+}
+
+impl RunSettingsBuilder {
+    /// Sets [`RunSettings::seed`].
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.settings.seed = seed;
+        self
+    }
+
+    /// Sets [`RunSettings::max_evaluations`].
+    pub fn max_evaluations(mut self, max_evaluations: usize) -> Self {
+        self.settings.max_evaluations = max_evaluations;
+        self
+    }
+
+    /// Sets [`RunSettings::max_time`].
+    pub fn max_time(mut self, max_time: impl Into<Option<Duration>>) -> Self {
+        self.settings.max_time = max_time.into();
+        self
+    }
+
+    /// Sets [`RunSettings::tolerance`].
+    pub fn tolerance(mut self, tolerance: f64) -> Self {
+        self.settings.tolerance = tolerance;
+        self
+    }
+
+    /// Sets [`RunSettings::feasibility_tolerance`].
+    pub fn feasibility_tolerance(mut self, feasibility_tolerance: f64) -> Self {
+        self.settings.feasibility_tolerance = feasibility_tolerance;
+        self
+    }
+
+    /// The settings, or an error naming the first one out of range.
+    pub fn build(self) -> Result<RunSettings, SolverError> {
+        self.settings.validate()?;
+        Ok(self.settings)
     }
 }
 
@@ -107,9 +160,19 @@ impl Observer for NoObserver {
 }
 
 /// A gait optimizer.
+///
+/// Implementors provide [`Solver::check_settings`] and [`Solver::run`]; [`Solver::solve`] does
+/// what every solver needs first, once: it checks the solver's settings and the run settings,
+/// checks the start's length, projects it onto the bounds and starts the [`Evaluator`].
 pub trait Solver: Sync {
     /// The solver's name as the CLI spells it (`sqp`, `grid`, ...).
     fn name(&self) -> &'static str;
+
+    /// Checks the solver's own settings; the error names the setting.
+    fn check_settings(&self) -> Result<(), SolverError>;
+
+    /// Runs the solver from a checked start (see [`Solver::solve`]).
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError>;
 
     /// Maximizes the problem's objective from `start` within the settings' budget. The report's
     /// point is the best one found (feasible first, then least violation); it is not yet
@@ -120,11 +183,81 @@ pub trait Solver: Sync {
         start: &[f64],
         settings: &RunSettings,
         observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError>;
+    ) -> Result<SolverReport, SolverError> {
+        self.check_settings()?;
+        let start = SolveStart::new(self.name(), problem, start, settings)?;
+        self.run(start, observer)
+    }
 }
 
-/// Validates the settings and the start, runs a solver and verifies its point (for fins at 4 ×
-/// the samples per period with the true sign).
+/// What every solve starts from: the problem, the checked settings, the start projected onto the
+/// bounds and a fresh [`Evaluator`]. Made by [`Solver::solve`] only.
+pub struct SolveStart<'a> {
+    /// The solver's name.
+    pub solver: &'static str,
+    /// The problem.
+    pub problem: &'a dyn NlpProblem,
+    /// The run settings (checked).
+    pub settings: &'a RunSettings,
+    /// The start, of the problem's length and projected onto its bounds.
+    pub x0: Vec<f64>,
+    /// The evaluator, its clock and counters just started.
+    pub evaluator: Evaluator<'a>,
+}
+
+impl<'a> SolveStart<'a> {
+    /// Checks the run settings and the start's length, projects the start onto the bounds.
+    fn new(
+        solver: &'static str,
+        problem: &'a dyn NlpProblem,
+        start: &[f64],
+        settings: &'a RunSettings,
+    ) -> Result<Self, SolverError> {
+        settings.validate()?;
+        check_start_length(problem, start)?;
+        let mut x0 = start.to_vec();
+        clamp_to_bounds(problem, &mut x0);
+        Ok(Self { solver, problem, settings, x0, evaluator: Evaluator::new(problem, settings) })
+    }
+
+    /// The error saying that this solver cannot take this problem, and why.
+    pub fn unsupported(&self, reason: impl Into<String>) -> SolverError {
+        SolverError::Unsupported {
+            solver: self.solver.into(),
+            problem: self.problem.name().into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The width of every variable's bounds, or the error that this solver needs finite bounds
+    /// (`need` says why, e.g. `grid search needs finite bounds`).
+    pub fn finite_ranges(&self, need: &str) -> Result<Vec<f64>, SolverError> {
+        finite_bound_ranges(self.problem).map_err(|reason| self.unsupported(format!("{need}; {reason}")))
+    }
+
+    /// Refuses a problem without variables (for solvers that spread points over the box).
+    pub fn require_variables(&self) -> Result<(), SolverError> {
+        if self.problem.variable_count() == 0 { Err(self.unsupported("the problem has no variables")) } else { Ok(()) }
+    }
+}
+
+/// Refuses a start of another length than the problem's variables.
+fn check_start_length(problem: &dyn NlpProblem, start: &[f64]) -> Result<(), SolverError> {
+    if start.len() == problem.variable_count() {
+        Ok(())
+    } else {
+        Err(check::invalid("start", format!("needs {} values (got {})", problem.variable_count(), start.len())))
+    }
+}
+
+/// The index of the first value of `x` that is not finite or lies outside its bounds, if any.
+pub fn first_out_of_bounds(problem: &dyn NlpProblem, x: &[f64]) -> Option<usize> {
+    let bounds = problem.lower_bounds().iter().zip(problem.upper_bounds());
+    x.iter().zip(bounds).position(|(value, (lower, upper))| !(value.is_finite() && lower <= value && value <= upper))
+}
+
+/// Checks that the start lies inside the bounds (not only that [`Solver::solve`] can project it
+/// there), runs a solver and verifies its point (for fins at 4 × the samples per period with the true sign).
 pub fn solve_and_verify(
     solver: &dyn Solver,
     problem: &dyn NlpProblem,
@@ -132,24 +265,15 @@ pub fn solve_and_verify(
     settings: &RunSettings,
     observer: &mut dyn Observer,
 ) -> Result<SolverReport, SolverError> {
-    settings.validate()?;
-    if start.len() != problem.variable_count() {
-        return Err(SolverError::InvalidSetting {
-            setting: "start".into(),
-            reason: format!("needs {} values (got {})", problem.variable_count(), start.len()),
-        });
-    }
-    for (k, ((value, lower), upper)) in start.iter().zip(problem.lower_bounds()).zip(problem.upper_bounds()).enumerate()
-    {
-        if !(value.is_finite() && lower <= value && value <= upper) {
-            return Err(SolverError::InvalidSetting {
-                setting: "start".into(),
-                reason: format!(
-                    "{} = {value} is outside its bounds [{lower}, {upper}]",
-                    problem.variable_names().get(k).map_or("variable", |s| s.as_str())
-                ),
-            });
-        }
+    if let Some(k) = first_out_of_bounds(problem, start) {
+        let (value, lower, upper) = (start[k], problem.lower_bounds()[k], problem.upper_bounds()[k]);
+        return Err(check::invalid(
+            "start",
+            format!(
+                "{} = {value} is outside its bounds [{lower}, {upper}]",
+                problem.variable_names().get(k).map_or("variable", |s| s.as_str())
+            ),
+        ));
     }
     let mut report = solver.solve(problem, start, settings, observer)?;
     report.verification = Some(verify(problem, &report.x, settings.feasibility_tolerance));
@@ -325,5 +449,24 @@ pub fn finite_bound_ranges(problem: &dyn NlpProblem) -> Result<Vec<f64>, String>
 pub fn clamp_to_bounds(problem: &dyn NlpProblem, x: &mut [f64]) {
     for ((value, lower), upper) in x.iter_mut().zip(problem.lower_bounds()).zip(problem.upper_bounds()) {
         *value = value.clamp(*lower, *upper);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_settings_are_checked_when_built() {
+        assert_eq!(RunSettings::builder().build(), Ok(RunSettings::default()));
+        let built = RunSettings::builder().seed(3).max_evaluations(50).max_time(Duration::from_secs(1)).build();
+        assert_eq!(built.map(|s| (s.seed, s.max_evaluations, s.max_time)), Ok((3, 50, Some(Duration::from_secs(1)))));
+        for (builder, name) in [
+            (RunSettings::builder().max_evaluations(0), "max_evaluations"),
+            (RunSettings::builder().tolerance(0.0), "tolerance"),
+            (RunSettings::builder().feasibility_tolerance(f64::NAN), "feasibility_tolerance"),
+        ] {
+            assert!(matches!(builder.build(), Err(SolverError::InvalidSetting { setting, .. }) if setting == name));
+        }
     }
 }

@@ -8,7 +8,7 @@
 //! starts perturb the given start by a uniform amount of ±`spread` × the bound range.
 
 use crate::report::SolverReport;
-use crate::{NoObserver, RunSettings, Solver, SolverError, solve_and_verify};
+use crate::{NoObserver, RunSettings, Solver, SolverError, check, solve_and_verify};
 use finopt_problems::nlp::NlpProblem;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -37,16 +37,8 @@ impl Default for MultiStartSettings {
 impl MultiStartSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        if self.starts == 0 {
-            return Err(SolverError::InvalidSetting { setting: "starts".into(), reason: "must be ≥ 1".into() });
-        }
-        if !(self.spread.is_finite() && self.spread >= 0.0) {
-            return Err(SolverError::InvalidSetting {
-                setting: "spread".into(),
-                reason: format!("must be a finite number ≥ 0 (got {})", self.spread),
-            });
-        }
-        Ok(())
+        check::at_least_one("starts", self.starts)?;
+        check::non_negative("spread", self.spread)
     }
 }
 
@@ -140,7 +132,6 @@ pub fn multistart(
     settings: &MultiStartSettings,
 ) -> Result<MultiStartReport, SolverError> {
     settings.validate()?;
-    run.validate()?;
     let started = std::time::Instant::now();
     let results: Vec<Result<StartOutcome, SolverError>> = (0..settings.starts)
         .into_par_iter()

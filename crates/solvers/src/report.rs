@@ -1,6 +1,12 @@
 //! What a solve returns: status, best point, counts, history and verification.
 
-use serde::Serialize;
+use serde::{Serialize, Serializer};
+
+/// Serializes a number, or `null` where it is NaN or infinite (JSON has no such numbers); for
+/// `#[serde(serialize_with = "finite_or_null")]`.
+pub fn finite_or_null<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+    if value.is_finite() { serializer.serialize_f64(*value) } else { serializer.serialize_none() }
+}
 
 /// How a solve ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -44,16 +50,26 @@ pub struct EvaluationCounts {
     pub gradients: usize,
 }
 
+impl EvaluationCounts {
+    /// Every evaluation, values and gradients.
+    pub fn total(self) -> usize {
+        self.values + self.gradients
+    }
+}
+
 /// One iteration of a solve, for convergence plots.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct HistoryEntry {
     /// Iteration number, from 0.
     pub iteration: usize,
     /// Objective of the iterate (or the best point, for population solvers).
+    #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
     /// Largest constraint violation of that point, `max(0, max c)`.
+    #[serde(serialize_with = "finite_or_null")]
     pub violation: f64,
     /// Length of the step taken (∞-norm in variable units; 0 when not applicable).
+    #[serde(serialize_with = "finite_or_null")]
     pub step: f64,
     /// Evaluations so far (values + gradients).
     pub evaluations: usize,
@@ -65,8 +81,10 @@ pub struct Verification {
     /// Samples per period of the check (4 × the problem's), for sampled problems.
     pub samples_per_period: Option<usize>,
     /// The objective there.
+    #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
     /// The largest constraint violation there (0 when feasible).
+    #[serde(serialize_with = "finite_or_null")]
     pub violation: f64,
     /// Whether the point is feasible there (violation within the feasibility tolerance).
     pub feasible: bool,
@@ -90,8 +108,10 @@ pub struct SolverReport {
     /// The best point.
     pub x: Vec<f64>,
     /// Its objective at the problem's samples per period, true Coulomb sign.
+    #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
     /// Its largest constraint violation there.
+    #[serde(serialize_with = "finite_or_null")]
     pub violation: f64,
     /// Evaluations made.
     pub counts: EvaluationCounts,

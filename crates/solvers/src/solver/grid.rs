@@ -29,7 +29,9 @@
 //! of threads. The evaluation budget is never exceeded: the last batch is cut to what is left.
 //! The start point is not used.
 
-use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+use crate::check;
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+#[cfg(doc)]
 use finopt_problems::nlp::NlpProblem;
 use rayon::prelude::*;
 
@@ -65,25 +67,19 @@ impl Default for GridSettings {
 impl GridSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid = |setting: &str, reason: String| SolverError::InvalidSetting { setting: setting.into(), reason };
         if let Some(m) = self.points_per_dimension {
             if m < 3 {
-                return Err(invalid("points_per_dimension", format!("must be ≥ 3 (got {m})")));
+                return Err(check::invalid("points_per_dimension", format!("must be ≥ 3 (got {m})")));
             }
             if m.checked_pow(MAX_VARIABLES as u32).is_none_or(|total| total > 100_000_000) {
-                return Err(invalid(
+                return Err(check::invalid(
                     "points_per_dimension",
                     format!("{m}^{MAX_VARIABLES} points per level is more than 10^8"),
                 ));
             }
         }
-        if self.zoom_cells == 0 {
-            return Err(invalid("zoom_cells", "must be ≥ 1".into()));
-        }
-        if self.max_levels == 0 {
-            return Err(invalid("max_levels", "must be ≥ 1".into()));
-        }
-        Ok(())
+        check::at_least_one("zoom_cells", self.zoom_cells)?;
+        check::at_least_one("max_levels", self.max_levels)
     }
 
     /// Points per variable for `n` variables (the setting, or its default for `n`).
@@ -115,38 +111,27 @@ impl Solver for GridSearch {
         "grid"
     }
 
-    fn solve(
-        &self,
-        problem: &dyn NlpProblem,
-        _start: &[f64],
-        settings: &RunSettings,
-        observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError> {
-        self.settings.validate()?;
-        settings.validate()?;
+    fn check_settings(&self) -> Result<(), SolverError> {
+        self.settings.validate()
+    }
+
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
+        start.require_variables()?;
+        let (problem, settings) = (start.problem, start.settings);
         let n = problem.variable_count();
-        let unsupported = |reason: String| SolverError::Unsupported {
-            solver: self.name().into(),
-            problem: problem.name().into(),
-            reason,
-        };
-        if n == 0 {
-            return Err(unsupported("the problem has no variables".into()));
-        }
         let m = self.settings.points_for(n);
         if n > MAX_VARIABLES {
-            return Err(unsupported(format!(
+            return Err(start.unsupported(format!(
                 "grid search needs m^n evaluations per level ({m}^{n} here) and handles at most \
                  {MAX_VARIABLES} variables (got {n}); use nelder-mead, pso or a gradient solver"
             )));
         }
         let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
-        let range = crate::finite_bound_ranges(problem)
-            .map_err(|reason| unsupported(format!("grid search needs finite bounds; {reason}")))?;
+        let range = start.finite_ranges("grid search needs finite bounds")?;
         let per_level = m.pow(n as u32);
         let feasible = |score: (f64, f64)| score.1 <= settings.feasibility_tolerance;
 
-        let mut evaluator = Evaluator::new(problem, settings);
+        let mut evaluator = start.evaluator;
         let mut history = Vec::new();
         // The window of the current level.
         let (mut low, mut high) = (lower.to_vec(), upper.to_vec());

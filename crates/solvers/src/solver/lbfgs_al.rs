@@ -93,11 +93,14 @@
 //! the budget is spent, or when the penalty is at its cap and the violation has stopped falling for
 //! three outer iterations (an infeasible problem, reported Infeasible by the Evaluator).
 
-use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+#[cfg(doc)]
+use crate::RunSettings;
+use crate::check::{self, End::*, within};
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
-use finopt_problems::nlp::{NlpProblem, NlpValues};
+use finopt_problems::nlp::NlpValues;
 use std::cell::RefCell;
 use std::collections::VecDeque;
 
@@ -177,52 +180,23 @@ impl Default for LbfgsAlSettings {
 impl LbfgsAlSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid = |setting: &str, reason: String| SolverError::InvalidSetting { setting: setting.into(), reason };
-        let positive = |setting: &str, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(setting, format!("must be a finite number > 0 (got {value})")))
-            }
-        };
-        if self.memory == 0 {
-            return Err(invalid("memory", "must be ≥ 1".into()));
-        }
-        if self.max_outer_iterations == 0 {
-            return Err(invalid("max_outer_iterations", "must be ≥ 1".into()));
-        }
-        if self.max_inner_iterations == 0 {
-            return Err(invalid("max_inner_iterations", "must be ≥ 1".into()));
-        }
-        positive("initial_penalty", self.initial_penalty)?;
-        if !(self.penalty_growth.is_finite() && self.penalty_growth > 1.0) {
-            return Err(invalid(
-                "penalty_growth",
-                format!("must be a finite number > 1 (got {})", self.penalty_growth),
-            ));
-        }
-        if !(self.violation_decrease > 0.0 && self.violation_decrease < 1.0) {
-            return Err(invalid("violation_decrease", format!("must be in (0, 1) (got {})", self.violation_decrease)));
-        }
-        positive("max_penalty", self.max_penalty)?;
+        check::at_least_one("memory", self.memory)?;
+        check::at_least_one("max_outer_iterations", self.max_outer_iterations)?;
+        check::at_least_one("max_inner_iterations", self.max_inner_iterations)?;
+        check::positive("initial_penalty", self.initial_penalty)?;
+        check::finite_above("penalty_growth", self.penalty_growth, 1.0)?;
+        within("violation_decrease", self.violation_decrease, Open(0.0), Open(1.0))?;
+        check::positive("max_penalty", self.max_penalty)?;
         if self.max_penalty < self.initial_penalty {
-            return Err(invalid(
+            return Err(check::invalid(
                 "max_penalty",
                 format!("must be ≥ initial_penalty = {} (got {})", self.initial_penalty, self.max_penalty),
             ));
         }
-        positive("max_multiplier", self.max_multiplier)?;
-        positive("initial_inner_tolerance", self.initial_inner_tolerance)?;
-        if !(self.inner_tolerance_decrease > 0.0 && self.inner_tolerance_decrease <= 1.0) {
-            return Err(invalid(
-                "inner_tolerance_decrease",
-                format!("must be in (0, 1] (got {})", self.inner_tolerance_decrease),
-            ));
-        }
-        if !(self.constraint_margin >= 0.0 && self.constraint_margin < 1.0) {
-            return Err(invalid("constraint_margin", format!("must be in [0, 1) (got {})", self.constraint_margin)));
-        }
-        Ok(())
+        check::positive("max_multiplier", self.max_multiplier)?;
+        check::positive("initial_inner_tolerance", self.initial_inner_tolerance)?;
+        within("inner_tolerance_decrease", self.inner_tolerance_decrease, Open(0.0), Closed(1.0))?;
+        within("constraint_margin", self.constraint_margin, Closed(0.0), Open(1.0))
     }
 }
 
@@ -573,21 +547,15 @@ impl Solver for LbfgsAugmentedLagrangian {
         "lbfgs-al"
     }
 
-    fn solve(
-        &self,
-        problem: &dyn NlpProblem,
-        start: &[f64],
-        settings: &RunSettings,
-        observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError> {
-        self.settings.validate()?;
-        settings.validate()?;
+    fn check_settings(&self) -> Result<(), SolverError> {
+        self.settings.validate()
+    }
+
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
+        let SolveStart { problem, settings, x0: clamped, mut evaluator, .. } = start;
         let s = &self.settings;
-        let mut evaluator = Evaluator::new(problem, settings);
         let mut history = Vec::new();
         let transform = Transform::new(problem.lower_bounds(), problem.upper_bounds());
-        let mut clamped = start.to_vec();
-        crate::clamp_to_bounds(problem, &mut clamped);
         let mut z = transform.to_z(&clamped);
         // x(z(start)): the start up to rounding, or moved off a bound it sat on.
         let mut x = transform.to_x(&z);

@@ -1,4 +1,4 @@
-//! The solvers, one file each, and a registry by name.
+//! The solvers, one file each, and [`SolverKind`], which names them.
 
 pub mod grid;
 pub mod lbfgs_al;
@@ -7,18 +7,94 @@ pub mod pso;
 pub mod sqp;
 
 use crate::Solver;
+use serde::Serialize;
+use std::fmt;
+use std::str::FromStr;
 
-/// Names of every solver, as the CLI spells them.
-pub const SOLVER_NAMES: [&str; 5] = ["sqp", "lbfgs-al", "nelder-mead", "pso", "grid"];
+/// One of the solvers, by the name the CLI and the result files spell (`sqp`, `lbfgs-al`,
+/// `nelder-mead`, `pso`, `grid`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum SolverKind {
+    /// Gradient-based SQP with clarabel QPs, the best for torque-limited problems.
+    Sqp,
+    /// L-BFGS-B inside an augmented Lagrangian.
+    LbfgsAl,
+    /// Nelder–Mead with an exact penalty and restarts.
+    NelderMead,
+    /// Particle swarm with Deb's feasibility rules.
+    Pso,
+    /// Exhaustive grid search with zoom refinement (≤ 4 variables).
+    Grid,
+}
 
-/// The solver called `name` with its default settings, or None.
-pub fn by_name(name: &str) -> Option<Box<dyn Solver>> {
-    match name {
-        "sqp" => Some(Box::new(sqp::Sqp::default())),
-        "lbfgs-al" => Some(Box::new(lbfgs_al::LbfgsAugmentedLagrangian::default())),
-        "nelder-mead" => Some(Box::new(nelder_mead::NelderMead::default())),
-        "pso" => Some(Box::new(pso::ParticleSwarm::default())),
-        "grid" => Some(Box::new(grid::GridSearch::default())),
-        _ => None,
+impl SolverKind {
+    /// Every solver, in the order the CLI lists them.
+    pub const ALL: [SolverKind; 5] = [Self::Sqp, Self::LbfgsAl, Self::NelderMead, Self::Pso, Self::Grid];
+
+    /// The name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sqp => "sqp",
+            Self::LbfgsAl => "lbfgs-al",
+            Self::NelderMead => "nelder-mead",
+            Self::Pso => "pso",
+            Self::Grid => "grid",
+        }
+    }
+
+    /// The solver with its default settings.
+    pub fn solver(self) -> Box<dyn Solver> {
+        match self {
+            Self::Sqp => Box::new(sqp::Sqp::default()),
+            Self::LbfgsAl => Box::new(lbfgs_al::LbfgsAugmentedLagrangian::default()),
+            Self::NelderMead => Box::new(nelder_mead::NelderMead::default()),
+            Self::Pso => Box::new(pso::ParticleSwarm::default()),
+            Self::Grid => Box::new(grid::GridSearch::default()),
+        }
+    }
+
+    /// Whether the solver is a local method (sqp, lbfgs-al): cheap to restart from several points.
+    pub fn is_local(self) -> bool {
+        matches!(self, Self::Sqp | Self::LbfgsAl)
+    }
+}
+
+impl fmt::Display for SolverKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A solver name that is none of [`SolverKind::ALL`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown solver {name:?} (expected one of {})", SolverKind::ALL.map(SolverKind::name).join(", "))]
+pub struct UnknownSolver {
+    /// The name given.
+    pub name: String,
+}
+
+impl FromStr for SolverKind {
+    type Err = UnknownSolver;
+
+    fn from_str(name: &str) -> Result<Self, UnknownSolver> {
+        Self::ALL.into_iter().find(|kind| kind.name() == name).ok_or_else(|| UnknownSolver { name: name.into() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for kind in SolverKind::ALL {
+            assert_eq!(kind.name().parse::<SolverKind>(), Ok(kind));
+            assert_eq!(kind.solver().name(), kind.name());
+            assert_eq!(serde_json::to_value(kind).unwrap(), kind.name());
+        }
+        let error = "magic".parse::<SolverKind>().unwrap_err().to_string();
+        assert_eq!(error, r#"unknown solver "magic" (expected one of sqp, lbfgs-al, nelder-mead, pso, grid)"#);
     }
 }

@@ -30,7 +30,8 @@
 //! budget is never exceeded: once it is spent, further costs are `+∞` without evaluating and the
 //! solve stops after the current iteration.
 
-use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+use crate::check::{self, End::*, within};
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use argmin::core::{CostFunction, IterState, Problem, Solver as _, State};
 use finopt_problems::nlp::NlpProblem;
 use std::cell::RefCell;
@@ -79,34 +80,14 @@ impl Default for NelderMeadSettings {
 impl NelderMeadSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid =
-            |setting: &str, reason: String| Err(SolverError::InvalidSetting { setting: setting.into(), reason });
-        let s = self;
-        if !(s.initial_step > 0.0 && s.initial_step <= 1.0) {
-            return invalid("initial_step", format!("must be in (0, 1] (got {})", s.initial_step));
-        }
-        if s.restart_scales == 0 {
-            return invalid("restart_scales", "must be ≥ 1".into());
-        }
-        if !(s.penalty_weight.is_finite() && s.penalty_weight > 0.0) {
-            return invalid("penalty_weight", format!("must be a finite number > 0 (got {})", s.penalty_weight));
-        }
-        if s.max_run_iterations == 0 {
-            return invalid("max_run_iterations", "must be ≥ 1".into());
-        }
-        if !(s.reflection.is_finite() && s.reflection > 0.0) {
-            return invalid("reflection", format!("must be a finite number > 0 (got {})", s.reflection));
-        }
-        if !(s.expansion.is_finite() && s.expansion > 1.0) {
-            return invalid("expansion", format!("must be a finite number > 1 (got {})", s.expansion));
-        }
-        if !(s.contraction > 0.0 && s.contraction <= 0.5) {
-            return invalid("contraction", format!("must be in (0, 0.5] (got {})", s.contraction));
-        }
-        if !(s.shrink > 0.0 && s.shrink <= 1.0) {
-            return invalid("shrink", format!("must be in (0, 1] (got {})", s.shrink));
-        }
-        Ok(())
+        within("initial_step", self.initial_step, Open(0.0), Closed(1.0))?;
+        check::at_least_one("restart_scales", self.restart_scales)?;
+        check::positive("penalty_weight", self.penalty_weight)?;
+        check::at_least_one("max_run_iterations", self.max_run_iterations)?;
+        check::positive("reflection", self.reflection)?;
+        check::finite_above("expansion", self.expansion, 1.0)?;
+        within("contraction", self.contraction, Open(0.0), Closed(0.5))?;
+        within("shrink", self.shrink, Open(0.0), Closed(1.0))
     }
 }
 
@@ -260,32 +241,14 @@ impl Solver for NelderMead {
         "nelder-mead"
     }
 
-    fn solve(
-        &self,
-        problem: &dyn NlpProblem,
-        start: &[f64],
-        settings: &RunSettings,
-        observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError> {
-        self.settings.validate()?;
-        settings.validate()?;
-        let n = problem.variable_count();
-        if n == 0 {
-            return Err(SolverError::Unsupported {
-                solver: self.name().into(),
-                problem: problem.name().into(),
-                reason: "the problem has no variables".into(),
-            });
-        }
-        if start.len() != n {
-            return Err(SolverError::InvalidSetting {
-                setting: "start".into(),
-                reason: format!("needs {n} values (got {})", start.len()),
-            });
-        }
-        let mut x0 = start.to_vec();
-        crate::clamp_to_bounds(problem, &mut x0);
-        let cell = RefCell::new(Evaluator::new(problem, settings));
+    fn check_settings(&self) -> Result<(), SolverError> {
+        self.settings.validate()
+    }
+
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
+        start.require_variables()?;
+        let SolveStart { problem, settings, x0, evaluator, .. } = start;
+        let cell = RefCell::new(evaluator);
         let start_objective = cell.borrow_mut().values(&x0).objective;
         let scale = if start_objective.is_finite() { start_objective.abs().max(1.0) } else { 1.0 };
         let weight = self.settings.penalty_weight * scale;

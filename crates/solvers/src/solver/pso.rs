@@ -29,7 +29,7 @@
 //!
 //! Particle 0 starts at the start point, the others uniformly in the bounds, with velocities
 //! `(U(l, u) − x)/2` (SPSO 2007). Every random number is drawn in order from one ChaCha8 stream
-//! seeded with [`RunSettings::seed`]; the swarm is evaluated in parallel with rayon and the
+//! seeded with [`RunSettings::seed`](crate::RunSettings::seed); the swarm is evaluated in parallel with rayon and the
 //! results are taken in particle order, so the result does not depend on the number of threads.
 //! The solve has converged when the swarm (positions and personal bests) spans at most
 //! `tolerance × (u_d − l_d)` in every variable. A swarm closing in on an optimum on a curved
@@ -37,8 +37,9 @@
 //! little (it is still improving; a larger `tolerance` ends it sooner). The evaluation budget is
 //! never exceeded: the last iteration evaluates only the particles the budget has left.
 
-use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
-use finopt_problems::nlp::{NlpProblem, NlpValues};
+use crate::check::{self, End::*, within};
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+use finopt_problems::nlp::NlpValues;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -108,31 +109,15 @@ impl Default for ParticleSwarmSettings {
 impl ParticleSwarmSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid =
-            |setting: &str, reason: String| Err(SolverError::InvalidSetting { setting: setting.into(), reason });
-        let s = self;
-        if let Some(size) = s.swarm_size.filter(|&size| size < 3) {
-            return invalid("swarm_size", format!("must be ≥ 3 (got {size})"));
+        if let Some(size) = self.swarm_size.filter(|&size| size < 3) {
+            return Err(check::invalid("swarm_size", format!("must be ≥ 3 (got {size})")));
         }
-        if !(s.inertia >= 0.0 && s.inertia < 1.0) {
-            return invalid("inertia", format!("must be in [0, 1) (got {})", s.inertia));
-        }
-        if !(s.cognitive.is_finite() && s.cognitive >= 0.0) {
-            return invalid("cognitive", format!("must be a finite number ≥ 0 (got {})", s.cognitive));
-        }
-        if !(s.social.is_finite() && s.social >= 0.0) {
-            return invalid("social", format!("must be a finite number ≥ 0 (got {})", s.social));
-        }
-        if !(s.max_velocity.is_finite() && s.max_velocity > 0.0) {
-            return invalid("max_velocity", format!("must be a finite number > 0 (got {})", s.max_velocity));
-        }
-        if s.max_iterations == 0 {
-            return invalid("max_iterations", "must be ≥ 1".into());
-        }
-        if !(s.search_radius > 0.0 && s.search_radius <= 1.0) {
-            return invalid("search_radius", format!("must be in (0, 1] (got {})", s.search_radius));
-        }
-        Ok(())
+        within("inertia", self.inertia, Closed(0.0), Open(1.0))?;
+        check::non_negative("cognitive", self.cognitive)?;
+        check::non_negative("social", self.social)?;
+        check::positive("max_velocity", self.max_velocity)?;
+        check::at_least_one("max_iterations", self.max_iterations)?;
+        within("search_radius", self.search_radius, Open(0.0), Closed(1.0))
     }
 
     /// The swarm size for `n` variables (the setting, or its default `20 + ⌊2√n⌋`).
@@ -184,44 +169,23 @@ impl Solver for ParticleSwarm {
         "pso"
     }
 
-    fn solve(
-        &self,
-        problem: &dyn NlpProblem,
-        start: &[f64],
-        settings: &RunSettings,
-        observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError> {
-        self.settings.validate()?;
-        settings.validate()?;
+    fn check_settings(&self) -> Result<(), SolverError> {
+        self.settings.validate()
+    }
+
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
+        start.require_variables()?;
+        let range = start.finite_ranges("the swarm is spread over the bounds, which must be finite")?;
+        let SolveStart { problem, settings, x0, mut evaluator, .. } = start;
         let s = &self.settings;
         let n = problem.variable_count();
         let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
-        let unsupported = |reason: String| SolverError::Unsupported {
-            solver: self.name().into(),
-            problem: problem.name().into(),
-            reason,
-        };
-        if n == 0 {
-            return Err(unsupported("the problem has no variables".into()));
-        }
-        if start.len() != n {
-            return Err(SolverError::InvalidSetting {
-                setting: "start".into(),
-                reason: format!("needs {n} values (got {})", start.len()),
-            });
-        }
-        let range = crate::finite_bound_ranges(problem).map_err(|reason| {
-            unsupported(format!("the swarm is spread over the bounds, which must be finite; {reason}"))
-        })?;
         let size = s.size_for(n);
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        let mut evaluator = Evaluator::new(problem, settings);
         let better = |evaluator: &Evaluator<'_>, a: (f64, f64), b: (f64, f64)| evaluator.is_better(a, b);
 
         // Initial swarm: the start, then uniform points; velocities (U(l, u) − x)/2.
         let mut position: Vec<Vec<f64>> = Vec::with_capacity(size);
-        let mut x0 = start.to_vec();
-        crate::clamp_to_bounds(problem, &mut x0);
         position.push(x0);
         for _ in 1..size {
             position.push((0..n).map(|d| lower[d] + range[d] * rng.random::<f64>()).collect());

@@ -43,10 +43,14 @@
 //! `s ∈ K`, so `Px + q + Aᵀz = 0`). It also stops when Δ falls below `min_trust_radius` or the model
 //! promises no decrease at machine precision; as infeasible when the violation is stationary (see
 //! above) or has not dropped by 1 % in `stall_iterations` iterations. Non-finite model values at a
-//! trial point (or a failed QP) shrink Δ to a quarter; `max_failures` in a row end the run with
-//! [`SolverStatus::NumericalError`]. The reported point is the [`Evaluator`]'s best by exact values.
+//! trial point (or a failed QP) shrink Δ by [`SqpSettings::shrink_factor`]; `max_failures` in a
+//! row end the run with [`SolverStatus::NumericalError`]. The reported point is the
+//! [`Evaluator`]'s best by exact values.
 
-use crate::{Evaluator, HistoryEntry, Observer, RunSettings, Solver, SolverError, SolverReport, SolverStatus};
+#[cfg(doc)]
+use crate::RunSettings;
+use crate::check::{self, End::*, within};
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 use faer::Mat;
@@ -82,8 +86,13 @@ pub struct SqpSettings {
     /// A step is accepted when the ratio ρ of actual to predicted merit reduction is at least this.
     /// Default 1e-4.
     pub acceptance_ratio: f64,
-    /// Below this ρ the trust radius shrinks to a quarter of the step. Default 0.25.
+    /// Below this ρ the trust radius shrinks to [`SqpSettings::shrink_factor`] × the step.
+    /// Default 0.25.
     pub shrink_ratio: f64,
+    /// Factor of every trust-region shrink: after a step with ρ below `shrink_ratio`, a rejected
+    /// step or non-finite values at the trial point, Δ becomes this × the step's length; after a
+    /// failed QP, this × Δ. In (0, 1). Default 0.25.
+    pub shrink_factor: f64,
     /// Above this ρ, with the step at the trust region's boundary, the radius doubles. Default 0.75.
     pub expand_ratio: f64,
     /// Try a second-order correction before rejecting a step. Default true.
@@ -112,6 +121,7 @@ impl Default for SqpSettings {
             bfgs_damping: 0.2,
             acceptance_ratio: 1e-4,
             shrink_ratio: 0.25,
+            shrink_factor: 0.25,
             expand_ratio: 0.75,
             second_order_correction: true,
             max_failures: 10,
@@ -124,19 +134,10 @@ impl Default for SqpSettings {
 impl SqpSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
-        let invalid =
-            |setting: &str, reason: String| Err(SolverError::InvalidSetting { setting: setting.into(), reason });
-        let positive = |value: f64| value.is_finite() && value > 0.0;
-        if self.max_iterations == 0 {
-            return invalid("max_iterations", "must be ≥ 1".into());
-        }
-        if !positive(self.initial_trust_radius) {
-            return invalid(
-                "initial_trust_radius",
-                format!("must be a finite number > 0 (got {})", self.initial_trust_radius),
-            );
-        }
-        if !(positive(self.max_trust_radius) && self.max_trust_radius >= self.initial_trust_radius) {
+        let invalid = |setting: &str, reason: String| Err(check::invalid(setting, reason));
+        check::at_least_one("max_iterations", self.max_iterations)?;
+        check::positive("initial_trust_radius", self.initial_trust_radius)?;
+        if !(self.max_trust_radius.is_finite() && self.max_trust_radius >= self.initial_trust_radius) {
             return invalid(
                 "max_trust_radius",
                 format!("must be finite and ≥ initial_trust_radius (got {})", self.max_trust_radius),
@@ -151,24 +152,18 @@ impl SqpSettings {
                 format!("must be ≥ 0 and < initial_trust_radius (got {})", self.min_trust_radius),
             );
         }
-        if !positive(self.initial_penalty) {
-            return invalid("initial_penalty", format!("must be a finite number > 0 (got {})", self.initial_penalty));
-        }
-        if !(positive(self.max_penalty) && self.max_penalty >= self.initial_penalty) {
+        check::positive("initial_penalty", self.initial_penalty)?;
+        if !(self.max_penalty.is_finite() && self.max_penalty >= self.initial_penalty) {
             return invalid("max_penalty", format!("must be finite and ≥ initial_penalty (got {})", self.max_penalty));
         }
-        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 0.0) {
-            return invalid("penalty_margin", format!("must be a finite number ≥ 0 (got {})", self.penalty_margin));
-        }
+        check::non_negative("penalty_margin", self.penalty_margin)?;
         if self.active_set_threshold.is_nan() || self.active_set_threshold <= 0.0 {
             return invalid(
                 "active_set_threshold",
                 format!("must be > 0 (∞ keeps every row; got {})", self.active_set_threshold),
             );
         }
-        if !(self.bfgs_damping > 0.0 && self.bfgs_damping < 1.0) {
-            return invalid("bfgs_damping", format!("must be in (0, 1) (got {})", self.bfgs_damping));
-        }
+        within("bfgs_damping", self.bfgs_damping, Open(0.0), Open(1.0))?;
         if !(self.acceptance_ratio > 0.0 && self.acceptance_ratio < self.shrink_ratio) {
             return invalid(
                 "acceptance_ratio",
@@ -184,13 +179,9 @@ impl SqpSettings {
                 ),
             );
         }
-        if self.stall_iterations == 0 {
-            return invalid("stall_iterations", "must be ≥ 1".into());
-        }
-        if !(positive(self.qp_tolerance) && self.qp_tolerance < 1e-2) {
-            return invalid("qp_tolerance", format!("must be in (0, 0.01) (got {})", self.qp_tolerance));
-        }
-        Ok(())
+        within("shrink_factor", self.shrink_factor, Open(0.0), Open(1.0))?;
+        check::at_least_one("stall_iterations", self.stall_iterations)?;
+        within("qp_tolerance", self.qp_tolerance, Open(0.0), Open(0.01))
     }
 }
 
@@ -669,28 +660,16 @@ impl Solver for Sqp {
         "sqp"
     }
 
-    fn solve(
-        &self,
-        problem: &dyn NlpProblem,
-        start: &[f64],
-        settings: &RunSettings,
-        observer: &mut dyn Observer,
-    ) -> Result<SolverReport, SolverError> {
-        settings.validate()?;
-        self.settings.validate()?;
+    fn check_settings(&self) -> Result<(), SolverError> {
+        self.settings.validate()
+    }
+
+    fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
+        let SolveStart { problem, settings, x0, mut evaluator, .. } = start;
         let config = &self.settings;
         let n = problem.variable_count();
-        if start.len() != n {
-            return Err(SolverError::InvalidSetting {
-                setting: "start".into(),
-                reason: format!("needs {n} values (got {})", start.len()),
-            });
-        }
         let scaling = Scaling::new(problem);
-        let mut evaluator = Evaluator::new(problem, settings);
         let mut history = Vec::new();
-        let mut x0 = start.to_vec();
-        crate::clamp_to_bounds(problem, &mut x0);
 
         let exact = evaluator.values(&x0);
         let smooth = evaluator.derivatives(&x0);
@@ -759,7 +738,7 @@ impl Solver for Sqp {
                     status = SolverStatus::NumericalError;
                     break;
                 }
-                radius *= 0.25;
+                radius *= config.shrink_factor;
                 let row = entry(iteration, &current, 0.0, &evaluator);
                 observer.on_iteration(&row);
                 history.push(row);
@@ -901,7 +880,7 @@ impl Solver for Sqp {
                         status = SolverStatus::NumericalError;
                         break;
                     }
-                    radius = 0.25 * step_norm;
+                    radius = config.shrink_factor * step_norm;
                 }
                 Trial::Evaluated { x, values, ratio } => {
                     if ratio >= config.acceptance_ratio {
@@ -915,10 +894,10 @@ impl Solver for Sqp {
                                 status = SolverStatus::NumericalError;
                                 break;
                             }
-                            radius = 0.25 * step_norm;
+                            radius = config.shrink_factor * step_norm;
                         }
                     } else {
-                        radius = 0.25 * step_norm;
+                        radius = config.shrink_factor * step_norm;
                     }
                 }
             }
@@ -934,7 +913,7 @@ impl Solver for Sqp {
                 first_update = false;
                 let taken = norm_inf(&taken_step);
                 if ratio < config.shrink_ratio {
-                    radius = 0.25 * taken;
+                    radius = config.shrink_factor * taken;
                 } else if ratio > config.expand_ratio && taken >= 0.99 * radius {
                     radius = (2.0 * radius).min(config.max_trust_radius);
                 }

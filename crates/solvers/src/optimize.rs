@@ -1,0 +1,654 @@
+//! The `finopt optimize` driver: solve a fin problem with one solver, from several starts when
+//! that is cheap, optionally until the optimum also holds on the fine grid, and describe the
+//! optimum as a result document.
+//!
+//! The policy, in one place:
+//! - **Starts.** [`OptimizeSettings::starts_for`]: the given count, else
+//!   [`DEFAULT_LOCAL_STARTS`] for the local solvers (sqp, lbfgs-al) on problems of up to
+//!   [`MULTISTART_MAX_VARIABLES`] variables, else 1. More than one start runs [`multistart`] from
+//!   the start (the problem's, or [`OptimizeSettings::start`]) and seeded others.
+//! - **Continuous feasibility.** With [`OptimizeSettings::continuous`], the best point is then
+//!   handed to [`solve_continuous`]; the result's optimum is its fine-grid one.
+//! - **Success rate.** A start succeeds when it is feasible at the problem's samples and within
+//!   [`SUCCESS_TOLERANCE`] (relative) of the best objective.
+//! - **The record.** The optimum is evaluated once more at the problem's samples (mean thrust,
+//!   power, peak torques) and the worst row of every constraint kind is reported
+//!   ([`worst_by_kind`]).
+//!
+//! [`OptimizeResult`] serializes (serde_json) to the result file `finopt optimize` writes, which
+//! `evaluate` and `simulate` read back as a gait.
+
+use crate::continuous::{ContinuousReport, ContinuousRound, ContinuousSettings, solve_continuous};
+use crate::multistart::{MultiStartReport, MultiStartSettings, multistart};
+use crate::{
+    HistoryEntry, Observer, RunSettings, SolverError, SolverKind, SolverReport, SolverStatus, Verification, check,
+    finite_or_null, solve_and_verify,
+};
+use finopt_problems::constraints::{KindReport, limit_unit, worst_by_kind};
+use finopt_problems::gait::GaitDocument;
+use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem};
+use serde::Serialize;
+use serde::ser::{SerializeMap, Serializer};
+use std::time::Instant;
+
+/// Relative distance to the best objective that still counts a start as a success.
+pub const SUCCESS_TOLERANCE: f64 = 1e-4;
+
+/// Starts of a local solver (sqp, lbfgs-al) on a small problem when the settings give no count.
+pub const DEFAULT_LOCAL_STARTS: usize = 8;
+
+/// Local solvers get [`DEFAULT_LOCAL_STARTS`] starts on problems of up to this many variables.
+pub const MULTISTART_MAX_VARIABLES: usize = 12;
+
+/// How the Coulomb friction of the reported values is modelled (the true sign, not smoothed).
+pub const COULOMB_FRICTION: &str = "true-sign";
+
+/// Checked settings of [`optimize`]; made by [`OptimizeSettings::builder`], so they are valid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptimizeSettings {
+    solver: SolverKind,
+    starts: Option<usize>,
+    start: Option<Vec<f64>>,
+    continuous: bool,
+    run: RunSettings,
+}
+
+impl OptimizeSettings {
+    /// A builder: sqp, the default start count, seed 0, the default budget, no continuous
+    /// feasibility.
+    pub fn builder() -> OptimizeSettingsBuilder {
+        OptimizeSettingsBuilder::default()
+    }
+
+    /// The solver.
+    pub fn solver(&self) -> SolverKind {
+        self.solver
+    }
+
+    /// The number of starts asked for (None: [`OptimizeSettings::starts_for`] decides).
+    pub fn starts(&self) -> Option<usize> {
+        self.starts
+    }
+
+    /// The start point asked for (None: the problem's).
+    pub fn start(&self) -> Option<&[f64]> {
+        self.start.as_deref()
+    }
+
+    /// Whether continuous feasibility follows the solve.
+    pub fn continuous(&self) -> bool {
+        self.continuous
+    }
+
+    /// The settings of every solve (seed, budget, tolerances).
+    pub fn run(&self) -> &RunSettings {
+        &self.run
+    }
+
+    /// The same settings starting from `start` (checked: every value finite).
+    pub fn with_start(mut self, start: Vec<f64>) -> Result<Self, SolverError> {
+        check_finite_start(&start)?;
+        self.start = Some(start);
+        Ok(self)
+    }
+
+    /// Starts for `problem`: the count asked for, else [`DEFAULT_LOCAL_STARTS`] when the solver
+    /// is a local one and the problem has at most [`MULTISTART_MAX_VARIABLES`] variables, else 1.
+    pub fn starts_for(&self, problem: &OptimizationProblem) -> usize {
+        let small = problem.variable_count() <= MULTISTART_MAX_VARIABLES;
+        self.starts.unwrap_or(if self.solver.is_local() && small { DEFAULT_LOCAL_STARTS } else { 1 })
+    }
+}
+
+/// Refuses a start with a value that is not a finite number.
+fn check_finite_start(start: &[f64]) -> Result<(), SolverError> {
+    match start.iter().position(|v| !v.is_finite()) {
+        Some(k) => Err(check::invalid("start", format!("value {} is {} (must be finite)", k + 1, start[k]))),
+        None => Ok(()),
+    }
+}
+
+/// Builds [`OptimizeSettings`]; [`OptimizeSettingsBuilder::build`] refuses settings out of range
+/// and names the setting (`starts`, `max_evaluations`, `start`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OptimizeSettingsBuilder {
+    solver: Option<SolverKind>,
+    starts: Option<usize>,
+    seed: u64,
+    max_evaluations: Option<usize>,
+    start: Option<Vec<f64>>,
+    continuous: bool,
+}
+
+impl OptimizeSettingsBuilder {
+    /// The solver (default sqp).
+    pub fn solver(mut self, solver: SolverKind) -> Self {
+        self.solver = Some(solver);
+        self
+    }
+
+    /// The number of starts, ≥ 1 (None: [`OptimizeSettings::starts_for`] decides).
+    pub fn starts(mut self, starts: impl Into<Option<usize>>) -> Self {
+        self.starts = starts.into();
+        self
+    }
+
+    /// The seed of every random choice (default 0).
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// The budget of point evaluations per solve, ≥ 1 (None: [`RunSettings`]' default).
+    pub fn max_evaluations(mut self, max_evaluations: impl Into<Option<usize>>) -> Self {
+        self.max_evaluations = max_evaluations.into();
+        self
+    }
+
+    /// The start point (None: the problem's).
+    pub fn start(mut self, start: impl Into<Option<Vec<f64>>>) -> Self {
+        self.start = start.into();
+        self
+    }
+
+    /// Whether continuous feasibility follows the solve (default false).
+    pub fn continuous(mut self, continuous: bool) -> Self {
+        self.continuous = continuous;
+        self
+    }
+
+    /// The settings, or an error naming the first one out of range.
+    pub fn build(self) -> Result<OptimizeSettings, SolverError> {
+        if let Some(starts) = self.starts {
+            check::at_least_one("starts", starts)?;
+        }
+        let mut run = RunSettings::builder().seed(self.seed);
+        if let Some(max_evaluations) = self.max_evaluations {
+            run = run.max_evaluations(max_evaluations);
+        }
+        let run = run.build()?;
+        if let Some(start) = &self.start {
+            check_finite_start(start)?;
+        }
+        Ok(OptimizeSettings {
+            solver: self.solver.unwrap_or(SolverKind::Sqp),
+            starts: self.starts,
+            start: self.start,
+            continuous: self.continuous,
+            run,
+        })
+    }
+}
+
+/// Values named by the problem's variables; serializes as a JSON object in variable order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Variables {
+    /// The names.
+    pub names: Vec<String>,
+    /// The values, one per name.
+    pub values: Vec<f64>,
+}
+
+impl Variables {
+    /// `x` named by the problem's variables.
+    pub fn of(problem: &OptimizationProblem, x: &[f64]) -> Self {
+        Self { names: problem.variable_names.clone(), values: x.to_vec() }
+    }
+}
+
+impl Serialize for Variables {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.names.len()))?;
+        for (name, value) in self.names.iter().zip(&self.values) {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
+}
+
+/// The worst row of one constraint kind at the optimum, as the result file records it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MarginRecord {
+    /// The kind (`torque`, `speed`, ...).
+    pub kind: &'static str,
+    /// Rows of this kind.
+    pub rows: usize,
+    /// The largest scaled value `c` (≤ 0 satisfied).
+    #[serde(serialize_with = "finite_or_null")]
+    pub worst_margin: f64,
+    /// Time of that row within the period, s (None for a period constraint).
+    pub time_s: Option<f64>,
+    /// Its ray, 1-based (None for a period constraint).
+    pub ray: Option<usize>,
+    /// +1 or −1: the side of the limit reached (None for a period constraint).
+    pub side: Option<i8>,
+    /// The limited quantity there, in `limit_unit`.
+    #[serde(serialize_with = "finite_or_null")]
+    pub value: f64,
+    /// The limit there, in `limit_unit`.
+    #[serde(serialize_with = "finite_or_null")]
+    pub limit: f64,
+    /// The unit of `value` and `limit`.
+    pub limit_unit: &'static str,
+    /// Whether every row of the kind holds.
+    pub satisfied: bool,
+}
+
+impl From<&KindReport> for MarginRecord {
+    fn from(r: &KindReport) -> Self {
+        Self {
+            kind: r.kind.name(),
+            rows: r.rows,
+            worst_margin: r.worst_margin,
+            time_s: r.time_s,
+            ray: r.ray.map(|i| i + 1),
+            side: r.side,
+            value: r.value,
+            limit: r.limit,
+            limit_unit: limit_unit(r.kind),
+            satisfied: r.satisfied(),
+        }
+    }
+}
+
+/// Counts and times of the optimum's solve.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Statistics {
+    /// Evaluations without derivatives.
+    pub value_evaluations: usize,
+    /// Evaluations with derivatives.
+    pub gradient_evaluations: usize,
+    /// Both.
+    pub evaluations: usize,
+    /// Iterations (history entries).
+    pub iterations: usize,
+    /// Wall time of the solve, s.
+    pub wall_time_s: f64,
+    /// Wall time of everything ([`optimize`] sets its own; a caller may set a longer one).
+    pub total_wall_time_s: f64,
+    /// The seed.
+    pub seed: u64,
+    /// The budget of every solve.
+    pub max_evaluations: usize,
+}
+
+/// One start of the multi-start run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StartRecord {
+    /// Index of the start (0 = the given start).
+    pub start_index: usize,
+    /// The start point.
+    pub start: Variables,
+    /// How its solve ended.
+    pub status: SolverStatus,
+    /// Its objective.
+    #[serde(serialize_with = "finite_or_null")]
+    pub objective: f64,
+    /// Its violation.
+    #[serde(serialize_with = "finite_or_null")]
+    pub violation: f64,
+    /// Whether its point passed the fine check.
+    pub verified_feasible: Option<bool>,
+    /// Its evaluations.
+    pub evaluations: usize,
+    /// Its wall time, s.
+    pub wall_time_s: f64,
+}
+
+/// The multi-start run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MultiStartRecord {
+    /// Number of starts.
+    pub starts: usize,
+    /// Index of the best.
+    pub best_index: usize,
+    /// Starts within [`SUCCESS_TOLERANCE`] of the best objective, feasible at the problem's samples.
+    pub success_count: usize,
+    /// [`SUCCESS_TOLERANCE`].
+    pub success_tolerance: f64,
+    /// Wall time of the whole run, s.
+    pub wall_time_s: f64,
+    /// Every start.
+    pub runs: Vec<StartRecord>,
+}
+
+impl MultiStartRecord {
+    /// The record of a multi-start run on `problem`.
+    pub fn new(problem: &OptimizationProblem, multi: &MultiStartReport, run: &RunSettings) -> Self {
+        let best = multi.best();
+        let target = best.objective - SUCCESS_TOLERANCE * best.objective.abs().max(1e-12);
+        let rate = multi.success_rate(target, run.feasibility_tolerance);
+        let runs = multi
+            .outcomes
+            .iter()
+            .map(|o| StartRecord {
+                start_index: o.start_index,
+                start: Variables::of(problem, &o.start),
+                status: o.report.status,
+                objective: o.report.objective,
+                violation: o.report.violation,
+                verified_feasible: o.report.verification.as_ref().map(|v| v.feasible),
+                evaluations: o.report.counts.total(),
+                wall_time_s: o.report.wall_time_s,
+            })
+            .collect();
+        Self {
+            starts: multi.outcomes.len(),
+            best_index: multi.best_index,
+            success_count: (rate * multi.outcomes.len() as f64).round() as usize,
+            success_tolerance: SUCCESS_TOLERANCE,
+            wall_time_s: multi.wall_time_s,
+            runs,
+        }
+    }
+}
+
+/// A short summary of one solve (the continuous section's sampled and fine optima).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReportSummary {
+    /// How it ended.
+    pub status: SolverStatus,
+    /// Its objective.
+    #[serde(serialize_with = "finite_or_null")]
+    pub objective: f64,
+    /// Its violation.
+    #[serde(serialize_with = "finite_or_null")]
+    pub violation: f64,
+    /// Its point.
+    pub variables: Variables,
+    /// Its fine check.
+    pub verification: Option<Verification>,
+    /// Its evaluations.
+    pub evaluations: usize,
+    /// Its wall time, s.
+    pub wall_time_s: f64,
+}
+
+impl ReportSummary {
+    /// The summary of `report`, a solve of `problem`.
+    pub fn new(problem: &OptimizationProblem, report: &SolverReport) -> Self {
+        Self {
+            status: report.status,
+            objective: report.objective,
+            violation: report.violation,
+            variables: Variables::of(problem, &report.x),
+            verification: report.verification.clone(),
+            evaluations: report.counts.total(),
+            wall_time_s: report.wall_time_s,
+        }
+    }
+}
+
+/// The continuous-feasibility loop.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContinuousRecord {
+    /// Whether the final point passes the fine check.
+    pub fine_feasible: bool,
+    /// Every round.
+    pub rounds: Vec<ContinuousRound>,
+    /// The first solve's optimum (on the sampled grid).
+    pub sampled_optimum: ReportSummary,
+    /// The final optimum (feasible on the fine grid when `fine_feasible`).
+    pub fine_optimum: ReportSummary,
+}
+
+impl ContinuousRecord {
+    /// The record of a continuous-feasibility run on `problem`.
+    pub fn new(problem: &OptimizationProblem, c: &ContinuousReport) -> Self {
+        Self {
+            fine_feasible: c.fine_feasible,
+            rounds: c.rounds.clone(),
+            sampled_optimum: ReportSummary::new(problem, &c.sampled),
+            fine_optimum: ReportSummary::new(problem, &c.fine),
+        }
+    }
+}
+
+/// The result of [`optimize`]: the result file's document (serde_json writes it), and beside it
+/// the optimum's point and constraint reports.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OptimizeResult {
+    /// The optimal gait.
+    pub gait: GaitDocument,
+    /// The problem's name.
+    pub problem: String,
+    /// The problem file ([`optimize`] leaves it empty; the caller knows the path).
+    pub problem_file: String,
+    /// The solver.
+    pub solver: SolverKind,
+    /// How the optimum's solve ended.
+    pub status: SolverStatus,
+    /// What is maximized (`mean-thrust`, ...).
+    pub objective_name: &'static str,
+    /// The optimum's objective at the problem's samples, true Coulomb sign.
+    #[serde(serialize_with = "finite_or_null")]
+    pub objective: f64,
+    /// The objective's unit.
+    pub objective_unit: &'static str,
+    /// The optimum's largest violation there.
+    #[serde(serialize_with = "finite_or_null")]
+    pub violation: f64,
+    /// Mean thrust F̄z, N.
+    #[serde(rename = "mean_thrust_N", serialize_with = "finite_or_null")]
+    pub mean_thrust_n: f64,
+    /// Mean mechanical power, W.
+    #[serde(rename = "mean_power_W", serialize_with = "finite_or_null")]
+    pub mean_power_w: f64,
+    /// Mean positive mechanical power, W.
+    #[serde(rename = "mean_positive_power_W", serialize_with = "finite_or_null")]
+    pub mean_positive_power_w: f64,
+    /// Peak |τ| per ray, N m.
+    #[serde(rename = "peak_torque_Nm")]
+    pub peak_torque_nm: Vec<f64>,
+    /// The optimum's variables.
+    pub variables: Variables,
+    /// Samples per period M of the problem.
+    pub samples_per_period: usize,
+    /// [`COULOMB_FRICTION`].
+    pub coulomb_friction: &'static str,
+    /// The worst row of every constraint kind at the optimum.
+    pub constraint_margins: Vec<MarginRecord>,
+    /// The optimum's fine check.
+    pub verification: Option<Verification>,
+    /// Counts and times.
+    pub statistics: Statistics,
+    /// The optimum's solve history.
+    pub history: Vec<HistoryEntry>,
+    /// The multi-start run, if there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub multistart: Option<MultiStartRecord>,
+    /// The continuous-feasibility run, if there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub continuous: Option<ContinuousRecord>,
+    /// The constraint reports behind `constraint_margins` (not serialized).
+    #[serde(skip)]
+    pub margins: Vec<KindReport>,
+}
+
+impl OptimizeResult {
+    /// The optimum's point.
+    pub fn x(&self) -> &[f64] {
+        &self.variables.values
+    }
+}
+
+/// Solves `problem` as the settings say (multi-start, then continuous feasibility if asked) and
+/// describes the optimum. `observer` sees the single-start and continuous solves (multi-start
+/// runs in parallel, unobserved).
+pub fn optimize(
+    problem: &OptimizationProblem,
+    settings: &OptimizeSettings,
+    observer: &mut dyn Observer,
+) -> Result<OptimizeResult, SolverError> {
+    let started = Instant::now();
+    let solver = settings.solver.solver();
+    let run = &settings.run;
+    let x0 = settings.start.clone().unwrap_or_else(|| problem.start.clone());
+    let starts = settings.starts_for(problem);
+
+    let multi = if starts > 1 {
+        let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
+        Some(multistart(solver.as_ref(), problem, &x0, run, &ms)?)
+    } else {
+        None
+    };
+    let from = multi.as_ref().map_or(x0, |m| m.best().x.clone());
+    let mut continuous = None;
+    let report = if settings.continuous {
+        let c = solve_continuous(solver.as_ref(), problem, &from, run, &ContinuousSettings::default(), observer)?;
+        let fine = c.fine.clone();
+        continuous = Some(c);
+        fine
+    } else if let Some(multi) = &multi {
+        multi.best().clone()
+    } else {
+        solve_and_verify(solver.as_ref(), problem, &from, run, observer)?
+    };
+
+    let x = &report.x;
+    let m = problem.samples_per_period;
+    let evaluation = problem.evaluate(x, &EvaluationRequest { parallel: true, ..EvaluationRequest::values() });
+    let margins = worst_by_kind(problem, x, &evaluation, m);
+    Ok(OptimizeResult {
+        gait: problem.gait(x).to_document(),
+        problem: problem.name.clone(),
+        problem_file: String::new(),
+        solver: settings.solver,
+        status: report.status,
+        objective_name: problem.objective.name(),
+        objective: report.objective,
+        objective_unit: problem.objective.unit(),
+        violation: report.violation,
+        mean_thrust_n: evaluation.mean_thrust_n,
+        mean_power_w: evaluation.mean_power_w,
+        mean_positive_power_w: evaluation.mean_positive_power_w,
+        peak_torque_nm: evaluation.peak_torque_nm,
+        variables: Variables::of(problem, x),
+        samples_per_period: m,
+        coulomb_friction: COULOMB_FRICTION,
+        constraint_margins: margins.iter().map(MarginRecord::from).collect(),
+        verification: report.verification.clone(),
+        statistics: Statistics {
+            value_evaluations: report.counts.values,
+            gradient_evaluations: report.counts.gradients,
+            evaluations: report.counts.total(),
+            iterations: report.history.len(),
+            wall_time_s: report.wall_time_s,
+            total_wall_time_s: started.elapsed().as_secs_f64(),
+            seed: run.seed,
+            max_evaluations: run.max_evaluations,
+        },
+        history: report.history,
+        multistart: multi.as_ref().map(|multi| MultiStartRecord::new(problem, multi, run)),
+        continuous: continuous.as_ref().map(|c| ContinuousRecord::new(problem, c)),
+        margins,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::NoObserver;
+
+    /// The keys of the result file, in order, without the optional sections.
+    const KEYS: [&str; 20] = [
+        "gait",
+        "problem",
+        "problem_file",
+        "solver",
+        "status",
+        "objective_name",
+        "objective",
+        "objective_unit",
+        "violation",
+        "mean_thrust_N",
+        "mean_power_W",
+        "mean_positive_power_W",
+        "peak_torque_Nm",
+        "variables",
+        "samples_per_period",
+        "coulomb_friction",
+        "constraint_margins",
+        "verification",
+        "statistics",
+        "history",
+    ];
+
+    fn two_ray() -> OptimizationProblem {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
+        finopt_problems::Problem::from_path(path).unwrap().optimization.unwrap()
+    }
+
+    fn keys(value: &serde_json::Value) -> Vec<&str> {
+        value.as_object().expect("an object").keys().map(String::as_str).collect()
+    }
+
+    #[test]
+    fn the_document_has_the_result_file_keys_in_order() {
+        let problem = two_ray();
+        let settings = OptimizeSettings::builder().build().unwrap();
+        assert_eq!(settings.starts_for(&problem), DEFAULT_LOCAL_STARTS, "sqp on 2 variables");
+        let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+        let json = serde_json::to_value(&result).unwrap();
+        assert_eq!(keys(&json), [&KEYS[..], &["multistart"]].concat());
+        assert_eq!(json["solver"], "sqp");
+        assert_eq!(json["status"], "converged");
+        assert_eq!(json["coulomb_friction"], "true-sign");
+        assert_eq!(keys(&json["variables"]), ["amplitude_deg", "phase_deg"]);
+        assert_eq!(json["constraint_margins"][0]["kind"], "torque");
+        assert_eq!(json["multistart"]["starts"], DEFAULT_LOCAL_STARTS);
+        let statistics = ["value_evaluations", "gradient_evaluations", "evaluations", "iterations"];
+        let statistics = [&statistics[..], &["wall_time_s", "total_wall_time_s", "seed", "max_evaluations"]].concat();
+        assert_eq!(keys(&json["statistics"]), statistics);
+        assert_eq!(
+            keys(&json["verification"]),
+            [
+                "samples_per_period",
+                "objective",
+                "violation",
+                "feasible",
+                "worst_constraint",
+                "worst_ray",
+                "worst_time_s"
+            ]
+        );
+        assert_eq!(keys(&json["history"][0]), ["iteration", "objective", "violation", "step", "evaluations"]);
+
+        let settings = OptimizeSettings::builder().starts(1).continuous(true).build().unwrap();
+        let json = serde_json::to_value(optimize(&problem, &settings, &mut NoObserver).unwrap()).unwrap();
+        assert_eq!(keys(&json), [&KEYS[..], &["continuous"]].concat());
+        assert_eq!(keys(&json["continuous"]), ["fine_feasible", "rounds", "sampled_optimum", "fine_optimum"]);
+    }
+
+    #[test]
+    fn invalid_settings_are_refused_by_name() {
+        let named = |builder: OptimizeSettingsBuilder| match builder.build() {
+            Err(SolverError::InvalidSetting { setting, .. }) => setting,
+            other => panic!("expected an invalid setting, got {other:?}"),
+        };
+        assert_eq!(named(OptimizeSettings::builder().starts(0)), "starts");
+        assert_eq!(named(OptimizeSettings::builder().max_evaluations(0)), "max_evaluations");
+        assert_eq!(named(OptimizeSettings::builder().start(vec![1.0, f64::NAN])), "start");
+        // starts is checked first, as the CLI reports it.
+        assert_eq!(named(OptimizeSettings::builder().starts(0).max_evaluations(0)), "starts");
+        let settings = OptimizeSettings::builder().build().unwrap();
+        assert!(matches!(settings.with_start(vec![f64::INFINITY]), Err(SolverError::InvalidSetting { .. })));
+        let settings =
+            OptimizeSettings::builder().solver(SolverKind::Pso).starts(3).max_evaluations(5).build().unwrap();
+        assert_eq!(
+            (settings.solver(), settings.starts(), settings.run().max_evaluations),
+            (SolverKind::Pso, Some(3), 5)
+        );
+        assert_eq!(settings.starts_for(&two_ray()), 3);
+        let nelder_mead = OptimizeSettings::builder().solver(SolverKind::NelderMead).build().unwrap();
+        assert_eq!(nelder_mead.starts_for(&two_ray()), 1, "a global method gets one start");
+    }
+
+    #[test]
+    fn non_finite_numbers_serialize_as_null() {
+        let entry =
+            HistoryEntry { iteration: 0, objective: f64::NAN, violation: f64::INFINITY, step: 0.5, evaluations: 1 };
+        let json = serde_json::to_string(&entry).unwrap();
+        assert_eq!(json, r#"{"iteration":0,"objective":null,"violation":null,"step":0.5,"evaluations":1}"#);
+    }
+}
