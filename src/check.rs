@@ -1,13 +1,13 @@
 //! `finopt check`: validates a problem file and prints what it describes.
 
-use crate::gait::{SineGait, describe};
+use crate::gait::describe;
 use crate::load::load_problem;
 use crate::text::{constraint_table, location, num, sig, table};
 use anyhow::Result;
 use finopt_model::{FinParams, MembraneParams, RayParams, SurfaceElement};
 use finopt_problems::constraints::{constraint_counts, worst_by_kind};
-use finopt_problems::gait::GaitFamily;
 use finopt_problems::gait::degrees_of;
+use finopt_problems::gait::{Gait, GaitFamily};
 use finopt_problems::optimization::{EvaluationRequest, Limits, OptimizationProblem};
 use std::io::Write;
 use std::path::PathBuf;
@@ -34,7 +34,7 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     }
     fin_lines(&problem.fin, &mut lines);
     if let Some(wave) = &problem.gait {
-        let gait = SineGait::from_wave(wave).to_gait(problem.ray_count());
+        let gait = Gait::from_traveling_wave(problem.ray_count(), wave);
         lines.push(format!("gait ([gait], traveling sine): {}", describe(&gait)));
     }
     limit_lines(&problem.limits, &mut lines);

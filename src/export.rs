@@ -4,10 +4,13 @@
 
 use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
+use crate::range::flag;
 use anyhow::{Context, Result, anyhow};
 use finopt_model::{Fin, FinParams};
 use finopt_problems::gait::Gait;
-use finopt_rig::export::{ExportSettings, ServoSettings, Units, build_table, check_limits, columns, document, to_csv};
+use finopt_rig::export::{
+    ExportError, ExportSettings, MAX_ROWS, ServoSettings, Units, build_table, check_limits, columns, document, to_csv,
+};
 use std::path::PathBuf;
 
 /// Output format.
@@ -84,6 +87,21 @@ pub struct ExportArgs {
     pub out: PathBuf,
 }
 
+/// An export error with its flags.
+fn export_error(error: ExportError) -> anyhow::Error {
+    match error {
+        ExportError::Invalid { key, reason } => anyhow!("{}: {reason}", flag(&key)),
+        ExportError::TooManyRows { rows } => {
+            anyhow!("--rate-hz: {rows} rows exceed the maximum of {MAX_ROWS}: lower --rate-hz, --periods or --ramp-s")
+        }
+        ExportError::Mismatch(reason) => anyhow!("--problem: {reason}"),
+        e @ ExportError::ServoRange { .. } => {
+            anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
+        }
+        e @ ExportError::Limit(_) => anyhow!(e),
+    }
+}
+
 /// Runs `finopt export`.
 pub fn run(args: &ExportArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
@@ -99,7 +117,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         );
     }
     let settings = ExportSettings { rate_hz: args.rate_hz, periods: args.periods, ramp_s: args.ramp_s };
-    settings.validate()?;
+    settings.validate().map_err(export_error)?;
     let units = match args.units {
         UnitsName::Rad => Units::Rad,
         UnitsName::Deg => Units::Deg,
@@ -110,7 +128,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
                 centre: args.servo_centre,
                 direction: args.servo_direction.clone().unwrap_or_else(|| vec![1; problem.ray_count()]),
             };
-            servo.validate(problem.ray_count())?;
+            servo.validate(problem.ray_count()).map_err(export_error)?;
             Units::Servo(servo)
         }
     };
@@ -118,14 +136,13 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let mut file = StagedFile::create("--out", &args.out)?;
     let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..problem.fin.clone() })
         .map_err(|e| anyhow!("{}: {e}", problem.name))?;
-    let table = build_table(&fin, &gait, settings)?;
-    check_limits(&table, &problem.limits)?;
-    let columns = columns(&table, &units)?;
+    let table = build_table(&fin, &gait, settings).map_err(export_error)?;
+    check_limits(&table, &problem.limits).map_err(export_error)?;
+    let columns = columns(&table, &units).map_err(export_error)?;
     let bytes = match args.format {
         Format::Csv => to_csv(&columns).into_bytes(),
         Format::Json => {
-            let doc = document(&problem.name, &gait, &table, &units, &columns);
-            let mut text = serde_json::to_string_pretty(&doc)?;
+            let mut text = serde_json::to_string_pretty(&document(&problem.name, &gait, &table, &units, &columns))?;
             text.push('\n');
             text.into_bytes()
         }

@@ -1,9 +1,10 @@
 //! The `finopt` command-line tool: check problem files, evaluate, simulate and sweep gaits of
 //! robotic undulatory fins.
 //!
-//! The CLI is thin: argument parsing ([`clap`]), problem loading, gaits, simulation and
-//! evaluation ([`finopt_problems`]), the model ([`finopt_model`]) and, here, only output
-//! formatting (text, CSV, JSON, SVG plots) and atomic writes.
+//! The CLI is thin: argument parsing ([`clap`]) and printing. Problem files, gaits and
+//! evaluation are [`finopt_problems`], the model [`finopt_model`], simulations, sweeps, gait
+//! choice, self-propulsion, replays and exports [`finopt_rig`], figures [`finopt_plot`]; here
+//! only flags, output formatting (text, CSV, JSON) and atomic writes.
 //! Every error is reported as `error: <message>` on stderr with exit code 2, and no output file
 //! appears unless the whole command succeeded.
 

@@ -46,6 +46,11 @@ impl StagedFile {
         Ok(Self { flag, path: path.to_path_buf(), temp })
     }
 
+    /// Reserves a temporary file for `path` if it is given.
+    pub fn optional(flag: &'static str, path: Option<&Path>) -> Result<Option<Self>> {
+        path.map(|p| Self::create(flag, p)).transpose()
+    }
+
     /// The final path.
     pub fn path(&self) -> &Path {
         &self.path
@@ -62,6 +67,26 @@ impl StagedFile {
         let path = self.path.display().to_string();
         let mut writer = self.writer();
         writer.write_all(bytes).and_then(|()| writer.flush()).with_context(|| format!("{flag}: cannot write {path}"))
+    }
+
+    /// Writes `value` as pretty JSON and a final newline.
+    pub fn write_json(&mut self, value: &impl serde::Serialize) -> Result<()> {
+        let mut text = serde_json::to_string_pretty(value)?;
+        text.push('\n');
+        self.write_all(text.as_bytes())
+    }
+
+    /// Writes a CSV of `header` and `rows` (numbers in their shortest exact form).
+    pub fn write_csv<R: AsRef<[f64]>>(&mut self, header: &[String], rows: impl IntoIterator<Item = R>) -> Result<()> {
+        let context = self.error_context();
+        let write = || -> Result<()> {
+            let mut sink = CsvSink::new(self.writer(), header)?;
+            for row in rows {
+                sink.row(row.as_ref())?;
+            }
+            sink.finish()
+        };
+        write().context(context)
     }
 
     fn error_context(&self) -> String {
@@ -83,6 +108,12 @@ fn resolved(path: &Path) -> PathBuf {
 
 /// Checks that no two outputs of one command name the same file.
 pub fn check_distinct(files: &[&StagedFile]) -> Result<()> {
+    check_outputs(&files.iter().map(|f| Some(*f)).collect::<Vec<_>>())
+}
+
+/// Checks that no two of the given outputs (`None`: not asked for) name the same file.
+pub fn check_outputs(files: &[Option<&StagedFile>]) -> Result<()> {
+    let files: Vec<&StagedFile> = files.iter().flatten().copied().collect();
     for (i, a) in files.iter().enumerate() {
         for b in &files[..i] {
             if resolved(&a.path) == resolved(&b.path) {
@@ -93,16 +124,18 @@ pub fn check_distinct(files: &[&StagedFile]) -> Result<()> {
     Ok(())
 }
 
-/// Flushes every staged file to disk, then renames each onto its final path.
-pub fn commit(files: Vec<StagedFile>) -> Result<()> {
+/// Flushes every staged file to disk, then renames each onto its final path; returns the
+/// paths, comma-separated (for a `wrote …` line).
+pub fn commit(files: Vec<StagedFile>) -> Result<String> {
     for file in &files {
         file.temp.as_file().sync_all().with_context(|| file.error_context())?;
     }
+    let written: Vec<String> = files.iter().map(|f| f.path.display().to_string()).collect();
     for file in files {
         let context = file.error_context();
         file.temp.persist(&file.path).map_err(|e| e.error).context(context)?;
     }
-    Ok(())
+    Ok(written.join(", "))
 }
 
 /// A CSV writer of `f64` records into a staged file; numbers in their shortest exact form.

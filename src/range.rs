@@ -1,4 +1,5 @@
-//! Value lists on the command line: `a,b,c` (a list) or `start:stop:step` (an inclusive range).
+//! Values on the command line: lists `a,b,c`, inclusive ranges `start:stop:step`, the checks
+//! of single values, and the flag of a library setting key.
 
 use anyhow::{Result, bail};
 
@@ -66,7 +67,25 @@ fn parse_range(flag: &str, text: &str) -> Result<Vec<f64>> {
     Ok(values)
 }
 
-/// Checks that every value is `> 0`, naming the flag.
+/// The parser of a count flag: an integer ≥ 1.
+pub fn count() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(1..)
+}
+
+/// The flag of a library setting key: `rate_hz` → `--rate-hz`.
+pub fn flag(key: &str) -> String {
+    format!("--{}", key.replace('_', "-"))
+}
+
+/// Checks that `value` is finite and `> 0`, naming the flag.
+pub fn positive(flag: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0) {
+        bail!("{flag}: must be a finite number > 0 (got {value})");
+    }
+    Ok(())
+}
+
+/// Checks that every value of a list (finite, as parsed) is `> 0`, naming the flag.
 pub fn require_positive(flag: &str, values: &[f64]) -> Result<()> {
     for &value in values {
         if !(value.is_finite() && value > 0.0) {
@@ -116,5 +135,7 @@ mod tests {
         assert!(err("1,,2").contains("is not a number"));
         assert!(err("").contains("empty"));
         assert!(require_positive("--f", &[1.0, 0.0]).unwrap_err().to_string().contains("--f: must be > 0"));
+        assert_eq!(positive("--f", f64::NAN).unwrap_err().to_string(), "--f: must be a finite number > 0 (got NaN)");
+        assert_eq!(flag("servo_range_deg"), "--servo-range-deg");
     }
 }

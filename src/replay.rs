@@ -4,10 +4,13 @@
 //! is done by [`finopt_rig::replay`].
 
 use crate::load::load_problem;
-use crate::output::{CsvSink, StagedFile, check_distinct, commit};
+use crate::output::{StagedFile, check_outputs, commit};
+use crate::range::{flag, positive};
 use anyhow::{Context, Result, anyhow};
-use finopt_rig::replay::{DEFAULT_SAMPLING_TOLERANCE, Replay, ReplaySettings, parse_log, replay};
-use serde_json::json;
+use finopt_numerics::FilterError;
+use finopt_rig::replay::{
+    DEFAULT_SAMPLING_TOLERANCE, Replay, ReplayError, ReplaySettings, ReplaySummary, parse_log, replay,
+};
 use std::path::PathBuf;
 
 /// Arguments of `finopt replay`.
@@ -52,62 +55,51 @@ pub struct ReplayArgs {
 /// Runs `finopt replay`.
 pub fn run(args: &ReplayArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
-    if !(args.sampling_tolerance.is_finite() && args.sampling_tolerance > 0.0) {
-        anyhow::bail!("--sampling-tolerance: must be a finite number > 0 (got {})", args.sampling_tolerance);
-    }
+    positive("--sampling-tolerance", args.sampling_tolerance)?;
     let log = args.log.display().to_string();
     let text = std::fs::read_to_string(&args.log).with_context(|| format!("cannot read {log}"))?;
     // Fail fast on unwritable outputs, before the computation.
-    let mut files = vec![StagedFile::create("--out", &args.out)?];
-    if let Some(path) = &args.json {
-        files.push(StagedFile::create("--json", path)?);
-    }
-    if let Some(path) = &args.plot {
-        files.push(StagedFile::create("--plot", path)?);
-    }
-    check_distinct(&files.iter().collect::<Vec<_>>())?;
+    let mut out = StagedFile::create("--out", &args.out)?;
+    let json_file = StagedFile::optional("--json", args.json.as_deref())?;
+    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    check_outputs(&[Some(&out), json_file.as_ref(), plot_file.as_ref()])?;
 
     let run = parse_log(&text, args.sampling_tolerance).map_err(|e| anyhow!("{log}: {e}"))?;
     let settings = ReplaySettings { cutoff_hz: args.cutoff_hz, order: args.order };
     let result = replay(&problem.fin, &run, settings).map_err(|e| match e {
-        finopt_rig::replay::ReplayError::Settings { key, reason }
-        | finopt_rig::replay::ReplayError::Filter(finopt_numerics::FilterError::Settings { key, reason }) => {
-            anyhow!("--{}: {reason}", key.replace('_', "-"))
+        ReplayError::Settings { key, reason } | ReplayError::Filter(FilterError::Settings { key, reason }) => {
+            anyhow!("{}: {reason}", flag(&key))
         }
-        finopt_rig::replay::ReplayError::RayCount { log: rays, fin } => anyhow!(
+        ReplayError::RayCount { log: rays, fin } => anyhow!(
             "{log}: line 1 (header): the log has {rays} rays (q1..q{rays}), the fin of problem {} (--problem) has {fin}",
             problem.name
         ),
         e => anyhow!("{log}: {e}"),
     })?;
 
-    let mut iter = files.into_iter();
-    let mut out = iter.next().expect("--out is staged first");
-    write_csv(&mut out, &result)?;
-    let mut staged = vec![out];
-    if args.json.is_some() {
-        let mut file = iter.next().expect("--json is staged second");
-        let mut text = serde_json::to_string_pretty(&fit_document(&result, &problem.name, &log))?;
-        text.push('\n');
-        file.write_all(text.as_bytes())?;
-        staged.push(file);
+    out.write_csv(&result.csv_header(), (0..result.time_s.len()).map(|j| result.csv_row(j)))?;
+    let mut files = vec![out];
+    if let Some(mut file) = json_file {
+        file.write_json(&ReplaySummary::new(&result, &problem.name, &log))?;
+        files.push(file);
     }
-    if args.plot.is_some() {
-        let mut file = iter.next().expect("--plot is staged last");
+    if let Some(mut file) = plot_file {
         let title = format!("{} replayed through {}: {}", log_name(&args.log), problem.name, thrust_title(&result));
         file.write_all(finopt_plot::runs::replay_svg(&result, &title)?.as_bytes())?;
-        staged.push(file);
+        files.push(file);
     }
-    commit(staged)?;
+    commit(files)?;
 
     let n = result.time_s.len();
+    let head = format!(
+        "replayed {n} samples ({:.3} s, order-{} Butterworth at {} Hz, zero phase) of {log}",
+        result.duration_s(),
+        settings.order,
+        settings.cutoff_hz
+    );
     match &result.fit {
         Some(fit) => println!(
-            "replayed {n} samples ({:.3} s, order-{} Butterworth at {} Hz, zero phase) of {log}: C_n = {:.4}, \
-             R² = {:.4}, RMSE = {:.6} N, mean thrust measured {:.6} N, predicted {:.6} N; wrote {}",
-            result.time_s[n - 1] - result.time_s[0],
-            settings.order,
-            settings.cutoff_hz,
+            "{head}: C_n = {:.4}, R² = {:.4}, RMSE = {:.6} N, mean thrust measured {:.6} N, predicted {:.6} N; wrote {}",
             fit.drag_coefficient,
             fit.r_squared,
             fit.rmse_n,
@@ -116,13 +108,9 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             args.out.display()
         ),
         None => println!(
-            "replayed {n} samples ({:.3} s, order-{} Butterworth at {} Hz, zero phase) of {log}: no Fz_N column, \
-             predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {}",
-            result.time_s[n - 1] - result.time_s[0],
-            settings.order,
-            settings.cutoff_hz,
+            "{head}: no Fz_N column, predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {}",
             result.drag_coefficient,
-            result.thrust_predicted_n.iter().sum::<f64>() / n as f64,
+            result.mean_thrust_predicted_n(),
             args.out.display()
         ),
     }
@@ -138,53 +126,4 @@ fn thrust_title(result: &Replay) -> String {
         Some(fit) => format!("fitted C_n = {:.4}, R² = {:.4}", fit.drag_coefficient, fit.r_squared),
         None => format!("C_n = {}", result.drag_coefficient),
     }
-}
-
-/// `t_s,q1_rad..qN_rad,qd1_rad_s..qdN_rad_s,[Fz_measured_N,]Fz_predicted_N,tau1_Nm..tauN_Nm`.
-fn write_csv(file: &mut StagedFile, result: &Replay) -> Result<()> {
-    let n_rays = result.angles_rad.len();
-    let mut header = vec!["t_s".to_string()];
-    header.extend((1..=n_rays).map(|i| format!("q{i}_rad")));
-    header.extend((1..=n_rays).map(|i| format!("qd{i}_rad_s")));
-    if result.thrust_measured_n.is_some() {
-        header.push("Fz_measured_N".to_string());
-    }
-    header.push("Fz_predicted_N".to_string());
-    header.extend((1..=n_rays).map(|i| format!("tau{i}_Nm")));
-    let context = format!("--out: cannot write {}", file.path().display());
-    let mut sink = CsvSink::new(file.writer(), &header).context(context.clone())?;
-    let mut row = Vec::with_capacity(header.len());
-    for j in 0..result.time_s.len() {
-        row.clear();
-        row.push(result.time_s[j]);
-        row.extend(result.angles_rad.iter().map(|q| q[j]));
-        row.extend(result.rates_rad_s.iter().map(|q| q[j]));
-        if let Some(m) = &result.thrust_measured_n {
-            row.push(m[j]);
-        }
-        row.push(result.thrust_predicted_n[j] + 0.0);
-        row.extend(result.torque_nm.iter().map(|t| t[j]));
-        sink.row(&row).context(context.clone())?;
-    }
-    sink.finish().context(context)
-}
-
-fn fit_document(result: &Replay, problem: &str, log: &str) -> serde_json::Value {
-    let n = result.time_s.len();
-    let mean_predicted = result.thrust_predicted_n.iter().sum::<f64>() / n as f64;
-    let fit = result.fit;
-    json!({
-        "log": log,
-        "problem": problem,
-        "fitted": fit.is_some(),
-        "drag_coefficient": result.drag_coefficient,
-        "r_squared": fit.map(|f| f.r_squared).filter(|v| v.is_finite()),
-        "rmse_N": fit.map(|f| f.rmse_n),
-        "mean_thrust_measured_N": fit.map(|f| f.mean_thrust_measured_n),
-        "mean_thrust_predicted_N": fit.map_or(mean_predicted, |f| f.mean_thrust_predicted_n),
-        "cutoff_hz": result.filter.cutoff_hz(),
-        "order": result.filter.order(),
-        "samples": n,
-        "duration_s": result.time_s[n - 1] - result.time_s[0],
-    })
 }

@@ -1,16 +1,15 @@
 //! `finopt selfprop`: self-propulsion with the surge joint free (spec §4, paper Section V). The
-//! rays follow a gait, the carriage's q0 is integrated (Dormand–Prince 5(4)); writes the surge
-//! time series, a summary with the steady speed and a plot.
+//! rays follow a gait, the carriage's q0 is integrated (Dormand–Prince 5(4)) by
+//! [`finopt_rig::selfprop`]; writes the surge time series, a summary with the steady speed and
+//! a plot.
 
-use crate::gait::{SineGait, check_ray_count, check_sine_flags, describe, read_gait_file};
+use crate::gait::{GaitArgs, choose, describe};
 use crate::load::load_problem;
-use crate::output::{CsvSink, StagedFile, check_distinct, commit};
+use crate::output::{StagedFile, check_outputs, commit};
+use crate::range::positive;
 use anyhow::{Context, Result, bail};
 use finopt_model::surge::{BodyDrag, SelfPropulsion};
-use finopt_problems::Problem;
-use finopt_problems::gait::Gait;
-use finopt_rig::selfprop::SelfPropulsionSettings;
-use serde::Serialize;
+use finopt_rig::selfprop::{SelfPropulsionSettings, SelfPropulsionSummary, simulate_gait};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -24,22 +23,9 @@ pub struct SelfpropArgs {
     #[arg(value_name = "PROBLEM.toml")]
     pub problem: PathBuf,
 
-    /// Gait file (JSON, any family). [default: the traveling-wave flags if any is given, else the
-    /// problem's optimize.start point, else its gait section]
-    #[arg(long, value_name = "GAIT.json", conflicts_with_all = ["amplitude_deg", "frequency_hz", "phase_deg"])]
-    pub gait: Option<PathBuf>,
-
-    /// Traveling sine: ray amplitude A, degrees [default: the problem's gait.amplitude_deg].
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
-    pub amplitude_deg: Option<f64>,
-
-    /// Traveling sine: frequency f, Hz [default: the problem's gait.frequency_hz].
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
-    pub frequency_hz: Option<f64>,
-
-    /// Traveling sine: phase shift φ0, degrees [default: the problem's gait.phase_deg].
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
-    pub phase_deg: Option<f64>,
+    /// The gait: a file or the traveling-wave flags.
+    #[command(flatten)]
+    pub gait: GaitArgs,
 
     /// Simulated time, s (> 0), starting at rest.
     #[arg(long, value_name = "S", default_value_t = 20.0, allow_negative_numbers = true)]
@@ -71,85 +57,11 @@ pub struct SelfpropArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// The JSON summary.
-#[derive(Debug, Serialize)]
-struct Summary {
-    problem: String,
-    gait: String,
-    duration_s: f64,
-    period_s: f64,
-    steady_speed_m_s: f64,
-    time_to_95_s: Option<f64>,
-    #[serde(rename = "mean_thrust_N")]
-    mean_thrust_n: f64,
-    #[serde(rename = "mean_resistance_N")]
-    mean_resistance_n: f64,
-    distance_m: f64,
-    steady_converged: bool,
-    steady_window_start_s: f64,
-    steady_periods: usize,
-    body_drag_coefficient: Option<f64>,
-    body_area_m2: Option<f64>,
-    accepted_steps: usize,
-    rejected_steps: usize,
-}
-
-fn resolve_gait(problem: &Problem, args: &SelfpropArgs) -> Result<Gait> {
-    let n = problem.ray_count();
-    if let Some(path) = &args.gait {
-        let gait = read_gait_file(path)?;
-        check_ray_count(path, &gait, &problem.name, n)?;
-        return Ok(gait);
-    }
-    let flags = (args.amplitude_deg, args.frequency_hz, args.phase_deg);
-    if flags == (None, None, None) {
-        return match problem.default_gait() {
-            Some((gait, _)) => Ok(gait),
-            None => bail!(
-                "{}: the problem has neither an [optimize] nor a [gait] section: give --gait GAIT.json or \
-                 --amplitude-deg, --frequency-hz and --phase-deg",
-                args.problem.display()
-            ),
-        };
-    }
-    let mut gait = match &problem.gait {
-        Some(wave) => SineGait::from_wave(wave),
-        None => match flags {
-            (Some(amplitude_deg), Some(frequency_hz), Some(phase_deg)) => {
-                SineGait { amplitude_deg, frequency_hz, phase_deg }
-            }
-            _ => bail!(
-                "{}: the problem has no [gait] section, so --amplitude-deg, --frequency-hz and --phase-deg are all \
-                 required",
-                args.problem.display()
-            ),
-        },
-    };
-    if let Some(v) = args.amplitude_deg {
-        gait.amplitude_deg = v;
-    }
-    if let Some(v) = args.frequency_hz {
-        gait.frequency_hz = v;
-    }
-    if let Some(v) = args.phase_deg {
-        gait.phase_deg = v;
-    }
-    check_sine_flags(&gait)?;
-    Ok(gait.to_gait(n))
-}
-
-fn check_positive(flag: &str, value: f64) -> Result<()> {
-    if !(value.is_finite() && value > 0.0) {
-        bail!("{flag}: must be a finite number > 0 (got {value})");
-    }
-    Ok(())
-}
-
 /// Runs `finopt selfprop`.
 pub fn run(args: &SelfpropArgs) -> Result<()> {
-    check_positive("--duration-s", args.duration_s)?;
+    positive("--duration-s", args.duration_s)?;
     if let Some(dt) = args.output_interval_s {
-        check_positive("--output-interval-s", dt)?;
+        positive("--output-interval-s", dt)?;
     }
     let body_drag = match (args.body_drag_coefficient, args.body_area_m2) {
         (Some(cd), Some(area)) => {
@@ -167,9 +79,8 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     let body_drag = body_drag.or_else(|| {
         problem.body.map(|b| BodyDrag { drag_coefficient: b.drag_coefficient, frontal_area_m2: b.frontal_area_m2 })
     });
-    let gait = resolve_gait(&problem, args)?;
-    let period = 1.0 / gait.frequency_hz;
-    let mut settings = SelfPropulsionSettings::new(args.duration_s, period);
+    let (gait, _) = choose(&args.problem, &problem, &args.gait)?;
+    let mut settings = SelfPropulsionSettings::new(args.duration_s, 1.0 / gait.frequency_hz);
     if let Some(dt) = args.output_interval_s {
         settings.output_interval_s = dt;
     }
@@ -178,70 +89,31 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     }
 
     let mut csv_file = StagedFile::create("--out", &args.out)?;
-    let mut json_file = args.json.as_deref().map(|p| StagedFile::create("--json", p)).transpose()?;
-    let mut plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
-    {
-        let mut all = vec![&csv_file];
-        all.extend(json_file.as_ref());
-        all.extend(plot_file.as_ref());
-        check_distinct(&all)?;
-    }
+    let json_file = StagedFile::optional("--json", args.json.as_deref())?;
+    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    check_outputs(&[Some(&csv_file), json_file.as_ref(), plot_file.as_ref()])?;
 
     let fin = problem.build_fin().with_context(|| args.problem.display().to_string())?;
     let setup = SelfPropulsion::new(fin, body_drag).context("--body-drag-coefficient")?;
-    let mut scratch = gait.scratch();
-    let mut accelerations = vec![0.0; gait.ray_count()];
-    let result = finopt_rig::selfprop::simulate(
-        &setup,
-        |t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations),
-        &settings,
-    )
-    .context("self-propulsion")?;
+    let result = simulate_gait(&setup, &gait, &settings).context("self-propulsion")?;
 
-    {
-        let header: Vec<String> =
-            ["t_s", "q0_m", "qd0_m_s", "Fz_N", "resistance_N"].iter().map(|s| s.to_string()).collect();
-        let mut sink = CsvSink::new(csv_file.writer(), &header)?;
-        for s in &result.samples {
-            sink.row(&[s.time_s, s.position_m, s.velocity_m_s, s.thrust_n, s.resistance_n])?;
-        }
-        sink.finish().with_context(|| format!("--out: cannot write {}", args.out.display()))?;
-    }
-    let steady = result.steady;
-    let gait_text = describe(&gait);
-    if let Some(file) = json_file.as_mut() {
-        let summary = Summary {
-            problem: problem.name.clone(),
-            gait: gait_text.clone(),
-            duration_s: args.duration_s,
-            period_s: period,
-            steady_speed_m_s: steady.speed_m_s,
-            time_to_95_s: steady.time_to_95_s,
-            mean_thrust_n: steady.thrust_n,
-            mean_resistance_n: steady.resistance_n,
-            distance_m: result.distance_m(),
-            steady_converged: steady.converged,
-            steady_window_start_s: steady.window_start_s,
-            steady_periods: steady.periods,
-            body_drag_coefficient: body_drag.map(|d| d.drag_coefficient),
-            body_area_m2: body_drag.map(|d| d.frontal_area_m2),
-            accepted_steps: result.stats.accepted_steps,
-            rejected_steps: result.stats.rejected_steps,
-        };
-        let mut text = serde_json::to_string_pretty(&summary)?;
-        text.push('\n');
-        file.write_all(text.as_bytes())?;
-    }
-    if let Some(file) = plot_file.as_mut() {
-        let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
-        let svg = finopt_plot::runs::selfprop_svg(&result, &title)?;
-        file.write_all(svg.as_bytes())?;
-    }
+    let header: Vec<String> = ["t_s", "q0_m", "qd0_m_s", "Fz_N", "resistance_N"].map(String::from).to_vec();
+    let rows = result.samples.iter().map(|s| [s.time_s, s.position_m, s.velocity_m_s, s.thrust_n, s.resistance_n]);
+    csv_file.write_csv(&header, rows)?;
     let mut files = vec![csv_file];
-    files.extend(json_file);
-    files.extend(plot_file);
+    if let Some(mut file) = json_file {
+        file.write_json(&SelfPropulsionSummary::new(&problem.name, &gait, &settings, body_drag, &result))?;
+        files.push(file);
+    }
+    let gait_text = describe(&gait);
+    if let Some(mut file) = plot_file {
+        let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
+        file.write_all(finopt_plot::runs::selfprop_svg(&result, &title)?.as_bytes())?;
+        files.push(file);
+    }
     commit(files)?;
 
+    let steady = result.steady;
     let mut out = std::io::stdout().lock();
     writeln!(out, "{}: {}", problem.name, gait_text)?;
     writeln!(

@@ -1,33 +1,13 @@
 //! End-to-end tests of the `finopt` binary: `simulate` and `sweep` on the shipped problem
 //! files, run in temporary directories, and their error handling.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
 #[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
-
-/// Files in `dir` (including hidden temporaries).
-fn listing(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    files
-}
-
-/// A CSV file as its header and rows of numbers.
-fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut reader = csv::Reader::from_path(path).expect("open csv");
-    let header = reader.headers().unwrap().iter().map(String::from).collect();
-    let rows = reader
-        .records()
-        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("bad number {v:?}"))).collect())
-        .collect();
-    (header, rows)
-}
-
-fn read_json(path: &str) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).expect("valid JSON")
-}
+use common::{
+    assert_untouched, close, column, finopt, finopt_err, finopt_ok, listing, path, problem, read_csv, read_json,
+};
 
 fn assert_svg(path: &str) {
     let text = std::fs::read_to_string(path).expect("read svg");
@@ -36,14 +16,6 @@ fn assert_svg(path: &str) {
     assert!(text.trim_end().ends_with("</svg>"), "{path} is truncated");
     assert_eq!(text.matches("<svg").count(), 1);
     assert!(text.contains("<polyline") && text.contains("<text"), "{path} has no curves or text");
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn close(a: f64, b: f64, tolerance: f64) -> bool {
-    (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-300)
 }
 
 /// The shipped two-ray problem without its `[gait]` section.
@@ -356,10 +328,6 @@ fn sweep_defaults_keep_differing_membranes_and_show_the_first_spacing() {
 }
 
 /// Asserts that a failed command left `dir` exactly as it was.
-fn assert_untouched(dir: &Path, before: &[PathBuf]) {
-    assert_eq!(listing(dir), before, "a failed command must leave no file behind");
-}
-
 #[test]
 fn bad_problem_files_exit_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();

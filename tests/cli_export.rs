@@ -17,6 +17,14 @@ fn sine_gait(dir: &Path, amplitude_deg: f64) -> String {
     gait
 }
 
+/// The arguments `export GAIT --problem PROBLEM EXTRA… --out OUT`.
+fn export_args<'a>(gait: &'a str, problem: &'a str, extra: &[&'a str], out: &'a str) -> Vec<&'a str> {
+    let mut args = vec!["export", gait, "--problem", problem];
+    args.extend(extra);
+    args.extend(["--out", out]);
+    args
+}
+
 fn parse_rows(csv: &str) -> Vec<Vec<f64>> {
     csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect()
 }
@@ -27,20 +35,8 @@ fn exports_a_low_amplitude_sine_as_csv() {
     let gait = sine_gait(dir.path(), 10.0);
     let out = path(dir.path(), "table.csv");
     let p = problem("two_ray_torque_limited");
-    let stdout = finopt_ok(&[
-        "export",
-        &gait,
-        "--problem",
-        &p,
-        "--rate-hz",
-        "50",
-        "--periods",
-        "2",
-        "--ramp-s",
-        "0.5",
-        "--out",
-        &out,
-    ]);
+    let steady_flags = ["--rate-hz", "50", "--periods", "2", "--ramp-s"];
+    let stdout = finopt_ok(&export_args(&gait, &p, &[&steady_flags[..], &["0.5"]].concat(), &out));
     assert!(stdout.contains("exported 101 rows"), "{stdout}");
     let csv = std::fs::read_to_string(&out).unwrap();
     assert_eq!(csv.lines().next().unwrap(), "t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s,tau1_Nm,tau2_Nm,Fz_N");
@@ -60,20 +56,7 @@ fn exports_a_low_amplitude_sine_as_csv() {
 
     // No ramps: exactly periods · rate / f rows from t = 0.
     let out0 = path(dir.path(), "steady.csv");
-    finopt_ok(&[
-        "export",
-        &gait,
-        "--problem",
-        &p,
-        "--rate-hz",
-        "50",
-        "--periods",
-        "2",
-        "--ramp-s",
-        "0",
-        "--out",
-        &out0,
-    ]);
+    finopt_ok(&export_args(&gait, &p, &[&steady_flags[..], &["0"]].concat(), &out0));
     let steady = parse_rows(&std::fs::read_to_string(&out0).unwrap());
     assert_eq!(steady.len(), 50);
     assert_eq!(steady[0][0], 0.0);
@@ -81,7 +64,7 @@ fn exports_a_low_amplitude_sine_as_csv() {
 
     // JSON with metadata.
     let json = path(dir.path(), "table.json");
-    finopt_ok(&["export", &gait, "--problem", &p, "--format", "json", "--units", "deg", "--out", &json]);
+    finopt_ok(&export_args(&gait, &p, &["--format", "json", "--units", "deg"], &json));
     let doc: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(doc["problem"], "two_ray_torque_limited");
     assert_eq!(doc["gait"]["family"], "traveling-sine");
@@ -103,22 +86,8 @@ fn servo_units_write_integer_counts() {
     let gait = sine_gait(dir.path(), 10.0);
     let out = path(dir.path(), "servo.csv");
     let p = problem("two_ray_torque_limited");
-    finopt_ok(&[
-        "export",
-        &gait,
-        "--problem",
-        &p,
-        "--units",
-        "servo",
-        "--servo-direction",
-        "1,-1",
-        "--periods",
-        "1",
-        "--ramp-s",
-        "0.5",
-        "--out",
-        &out,
-    ]);
+    let servo = ["--units", "servo", "--servo-direction", "1,-1", "--periods", "1", "--ramp-s", "0.5"];
+    finopt_ok(&export_args(&gait, &p, &servo, &out));
     let csv = std::fs::read_to_string(&out).unwrap();
     assert_eq!(csv.lines().next().unwrap(), "t_s,q1_counts,q2_counts,qd1_deg_s,qd2_deg_s,tau1_Nm,tau2_Nm,Fz_N");
     for line in csv.lines().skip(1) {
@@ -131,12 +100,11 @@ fn servo_units_write_integer_counts() {
     }
     assert!(csv.lines().nth(1).unwrap().starts_with("0,512,512,"));
 
-    let err =
-        finopt_err(&["export", &gait, "--problem", &p, "--units", "servo", "--servo-direction", "1,2", "--out", &out]);
+    let err = finopt_err(&export_args(&gait, &p, &["--units", "servo", "--servo-direction", "1,2"], &out));
     assert!(err.contains("--servo-direction"), "{err}");
-    let err =
-        finopt_err(&["export", &gait, "--problem", &p, "--units", "servo", "--servo-centre", "1010", "--out", &out]);
+    let err = finopt_err(&export_args(&gait, &p, &["--units", "servo", "--servo-centre", "1010"], &out));
     assert!(err.contains("servo") && err.contains("ray 1"), "{err}");
+    assert!(err.contains("; check --servo-centre, --servo-counts and --servo-range-deg"), "{err}");
 }
 
 #[test]
@@ -144,9 +112,10 @@ fn a_gait_over_the_torque_limit_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let gait = sine_gait(dir.path(), 60.0);
     let out = path(dir.path(), "table.csv");
-    let err = finopt_err(&["export", &gait, "--problem", &problem("two_ray_torque_limited"), "--out", &out]);
+    let err = finopt_err(&export_args(&gait, &problem("two_ray_torque_limited"), &[], &out));
     assert!(err.contains("torque limit") && err.contains("ray ") && err.contains("t = "), "{err}");
     assert!(err.contains("0.5000 N m"), "{err}");
+    assert!(err.contains("exceeds the torque limit (limits.torque_nm) at t = ") && err.contains("|τ| = "), "{err}");
     assert!(!Path::new(&out).exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the gait file: {err}");
 }
@@ -165,10 +134,10 @@ fn bad_flags_are_named() {
         ("--format", "xml"),
         ("--units", "furlongs"),
     ] {
-        let err = finopt_err(&["export", &gait, "--problem", &p, flag, value, "--out", &out]);
+        let err = finopt_err(&export_args(&gait, &p, &[flag, value], &out));
         assert!(err.contains(flag), "{flag} {value}: {err}");
     }
-    let err = finopt_err(&["export", &gait, "--problem", &problem("eight_ray"), "--out", &out]);
+    let err = finopt_err(&export_args(&gait, &problem("eight_ray"), &[], &out));
     assert!(err.contains("2 rays"), "{err}");
     assert!(!Path::new(&out).exists());
 }

@@ -6,47 +6,12 @@ use std::path::{Path, PathBuf};
 
 mod common;
 #[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
+use common::{
+    close, column, finopt, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json, write_json,
+};
 
 fn problems_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
-}
-
-/// Files in `dir` (including hidden temporaries).
-fn listing(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    files
-}
-
-fn read_json(path: &str) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).expect("valid JSON")
-}
-
-/// A CSV file as its header and rows of numbers.
-fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut reader = csv::Reader::from_path(path).expect("open csv");
-    let header = reader.headers().unwrap().iter().map(String::from).collect();
-    let rows = reader.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn close(a: f64, b: f64, tolerance: f64) -> bool {
-    (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-300)
-}
-
-fn number(value: &Value) -> f64 {
-    value.as_f64().unwrap_or_else(|| panic!("not a number: {value}"))
-}
-
-fn write_json(dir: &Path, name: &str, value: &Value) -> String {
-    let file = path(dir, name);
-    std::fs::write(&file, serde_json::to_string_pretty(value).unwrap()).unwrap();
-    file
 }
 
 /// A traveling-sine gait document.

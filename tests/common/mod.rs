@@ -2,7 +2,7 @@
 
 #![allow(dead_code)] // each test file uses a different subset
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Runs the real binary with `args`.
@@ -41,4 +41,54 @@ pub fn problem(name: &str) -> String {
 /// `dir/name` as a string.
 pub fn path(dir: &Path, name: &str) -> String {
     dir.join(name).display().to_string()
+}
+
+/// Files in `dir` (including hidden temporaries).
+pub fn listing(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    files
+}
+
+/// A CSV file as its header and rows of numbers.
+pub fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut reader = csv::Reader::from_path(path).expect("open csv");
+    let header = reader.headers().unwrap().iter().map(String::from).collect();
+    let rows = reader
+        .records()
+        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("bad number {v:?}"))).collect())
+        .collect();
+    (header, rows)
+}
+
+/// A JSON file's value.
+pub fn read_json(path: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).expect("valid JSON")
+}
+
+/// Writes `value` as JSON to `dir/name`; returns the path.
+pub fn write_json(dir: &Path, name: &str, value: &serde_json::Value) -> String {
+    let file = path(dir, name);
+    std::fs::write(&file, serde_json::to_string_pretty(value).unwrap()).unwrap();
+    file
+}
+
+/// A JSON number.
+pub fn number(value: &serde_json::Value) -> f64 {
+    value.as_f64().unwrap_or_else(|| panic!("not a number: {value}"))
+}
+
+/// The index of CSV column `name`.
+pub fn column(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// Whether `a` and `b` agree within the relative `tolerance`.
+pub fn close(a: f64, b: f64, tolerance: f64) -> bool {
+    (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-300)
+}
+
+/// Asserts that a failed command left `dir` as it was.
+pub fn assert_untouched(dir: &Path, before: &[PathBuf]) {
+    assert_eq!(listing(dir), before, "a failed command must leave no file behind");
 }

@@ -25,6 +25,13 @@ pub struct FinState<'a> {
     pub accelerations_rad_s2: &'a [f64],
 }
 
+impl<'a> FinState<'a> {
+    /// The state with the surge joint clamped (q̇0 = 0) and the rays at `q`, `q̇`, `q̈`.
+    pub fn clamped(angles_rad: &'a [f64], rates_rad_s: &'a [f64], accelerations_rad_s2: &'a [f64]) -> Self {
+        Self { surge_velocity_m_s: 0.0, angles_rad, rates_rad_s, accelerations_rad_s2 }
+    }
+}
+
 /// Inverse-dynamics result for one instant: the force on the body and each ray's torque parts.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FinOutput {

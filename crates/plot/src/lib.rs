@@ -3,7 +3,8 @@
 //! sweeps, paper figs. 4-6), [`results::optimum_svg`], [`results::profile_svg`],
 //! [`runs::selfprop_svg`] and [`runs::replay_svg`].
 
-use finopt_rig::simulation::Sample;
+use finopt_rig::motion::Sample;
+use finopt_rig::sweep::{Sweep, SweepGrid, SweepRow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -438,12 +439,18 @@ pub fn simulation_svg(trace: &SimulationTrace, title: &str) -> Result<String> {
         ),
         make("(f) Total actuator torques τ", "torque (N m)", per_ray(t, &trace.torque_nm, "τ")),
     ];
+    render(&panels, (3, 2), (1400, 1500), (title, 24))
+}
+
+/// Draws `panels` on a `rows × columns` grid of an SVG of `size` pixels under a title of the
+/// given font size.
+fn render(panels: &[Panel<'_>], grid: (usize, usize), size: (u32, u32), title: (&str, u32)) -> Result<String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1400, 1500)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
-        let root = root.titled(title, (FONT, 24)).map_err(plot_error)?;
-        for (area, panel) in root.split_evenly((3, 2)).iter().zip(&panels) {
+        let root = root.titled(title.0, (FONT, title.1)).map_err(plot_error)?;
+        for (area, panel) in root.split_evenly(grid).iter().zip(panels) {
             draw_panel(area, panel)?;
         }
         root.present().map_err(plot_error)?;
@@ -604,6 +611,58 @@ pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> Result<String> {
     Ok(svg)
 }
 
+/// Legend label of curve `(a, f, s)` of a sweep: the varying parameters (all three when none
+/// varies).
+fn curve_label(grid: &SweepGrid, a: usize, f: usize, s: usize) -> String {
+    let parts = [
+        (grid.amplitudes_deg.len(), format!("A = {}°", short(grid.amplitudes_deg[a]))),
+        (grid.frequencies_hz.len(), format!("f = {} Hz", short(grid.frequencies_hz[f]))),
+        (grid.spacings_m.len(), format!("D = {} m", short(grid.spacings_m[s]))),
+    ];
+    let varying: Vec<&str> = parts.iter().filter(|(n, _)| *n > 1).map(|(_, text)| text.as_str()).collect();
+    if varying.is_empty() { parts.map(|(_, text)| text).join(", ") } else { varying.join(", ") }
+}
+
+/// The parameters every curve of a sweep shares, for the title.
+fn fixed_label(grid: &SweepGrid) -> String {
+    let axes =
+        [(&grid.amplitudes_deg, "A = ", "°"), (&grid.frequencies_hz, "f = ", " Hz"), (&grid.spacings_m, "D = ", " m")];
+    let fixed = axes.iter().filter(|(values, _, _)| values.len() == 1);
+    fixed.map(|(values, name, unit)| format!("{name}{}{unit}", short(values[0]))).collect::<Vec<_>>().join(", ")
+}
+
+/// The figure of a sweep of problem `problem`: one curve per amplitude × frequency × spacing
+/// against phase ([`sweep_svg`]), titled with the parameters the curves share.
+pub fn sweep_figure(sweep: &Sweep, problem: &str) -> Result<String> {
+    let grid = &sweep.grid;
+    let np = grid.phases_deg.len();
+    let curves: Vec<SweepCurve> = sweep
+        .rows
+        .chunks(np)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let (a, f, s, _) = grid.indices(k * np);
+            let column = |value: fn(&SweepRow) -> f64| chunk.iter().map(value).collect::<Vec<f64>>();
+            SweepCurve {
+                label: curve_label(grid, a, f, s),
+                phase_deg: column(|r| r.phase_deg),
+                mean_thrust_n: column(|r| r.mean_thrust_n),
+                peak_hydro_nm: column(|r| r.peak_hydro_torque_nm),
+                peak_membrane_nm: column(|r| r.peak_membrane_torque_nm),
+                peak_force_n: [
+                    column(|r| r.peak_force_n[0]),
+                    column(|r| r.peak_force_n[1]),
+                    column(|r| r.peak_force_n[2]),
+                ],
+            }
+        })
+        .collect();
+    let fixed = fixed_label(grid);
+    let separator = if fixed.is_empty() { "" } else { ", " };
+    let m = sweep.sampling.samples_per_period;
+    sweep_svg(&curves, &format!("{problem}: phase sweep{separator}{fixed} ({m} samples/period)"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -621,6 +680,26 @@ mod tests {
         assert_eq!(padded_range([2.0, 2.0].iter()), (1.8, 2.2));
         assert_eq!(padded_range([f64::NAN].iter()), (-1.0, 1.0));
         assert_eq!(hsl_to_rgb(0.0, 1.0, 0.5), RGBColor(255, 0, 0));
+    }
+
+    #[test]
+    fn sweep_labels_name_what_varies() {
+        let grid = SweepGrid {
+            amplitudes_deg: vec![10.0, 20.0],
+            frequencies_hz: vec![1.0, 2.0, 3.0],
+            spacings_m: vec![0.05],
+            phases_deg: vec![0.0, 90.0, 180.0],
+        };
+        assert_eq!(curve_label(&grid, 1, 2, 0), "A = 20°, f = 3 Hz");
+        assert_eq!(fixed_label(&grid), "D = 0.05 m");
+        let single = SweepGrid {
+            amplitudes_deg: vec![30.0],
+            frequencies_hz: vec![2.0],
+            spacings_m: vec![0.08],
+            phases_deg: vec![0.0],
+        };
+        assert_eq!(curve_label(&single, 0, 0, 0), "A = 30°, f = 2 Hz, D = 0.08 m");
+        assert_eq!(fixed_label(&single), "A = 30°, f = 2 Hz, D = 0.08 m");
     }
 
     #[test]

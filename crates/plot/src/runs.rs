@@ -1,11 +1,10 @@
 //! Plots of `selfprop` (surge speed and position over time) and `replay` (measured against
 //! predicted thrust), drawn with the shared panel renderer.
 
-use super::{Curve, FONT, Marker, Panel, Stroke, TAB10, draw_panel, plot_error};
+use super::{Curve, Marker, Panel, Stroke, TAB10, render};
 use crate::Result;
 use finopt_rig::replay::Replay;
 use finopt_rig::selfprop::SelfPropulsionRun;
-use plotters::prelude::*;
 
 /// Curves longer than this are thinned evenly (the SVG stays small; the plot looks the same).
 const MAX_POINTS: usize = 4000;
@@ -13,20 +12,6 @@ const MAX_POINTS: usize = 4000;
 fn thinned(values: &[f64]) -> Vec<f64> {
     let stride = (values.len() / MAX_POINTS).max(1);
     values.iter().step_by(stride).copied().collect()
-}
-
-fn render(panels: &[Panel<'_>], rows: usize, size: (u32, u32), title: &str) -> Result<String> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
-        let root = root.titled(title, (FONT, 22)).map_err(plot_error)?;
-        for (area, panel) in root.split_evenly((rows, 1)).iter().zip(panels) {
-            draw_panel(area, panel)?;
-        }
-        root.present().map_err(plot_error)?;
-    }
-    Ok(svg)
 }
 
 /// Two panels against time: (a) surge speed with the steady speed (dashed) and the 95 % time,
@@ -68,7 +53,7 @@ pub fn selfprop_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
         markers: Vec::new(),
         keys: Vec::new(),
     };
-    render(&[speed_panel, position_panel], 2, (1200, 900), title)
+    render(&[speed_panel, position_panel], (2, 1), (1200, 900), (title, 22))
 }
 
 /// Measured (filtered) and predicted thrust against time.
@@ -101,5 +86,5 @@ pub fn replay_svg(result: &Replay, title: &str) -> Result<String> {
         markers: Vec::new(),
         keys: Vec::new(),
     };
-    render(&[panel], 1, (1200, 600), title)
+    render(&[panel], (1, 1), (1200, 600), (title, 22))
 }

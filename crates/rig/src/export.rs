@@ -17,8 +17,9 @@
 //!
 //! Torques and thrust are the fin's inverse dynamics with the surge joint clamped.
 
-use finopt_model::{Fin, FinOutput, FinState};
-use finopt_numerics::smoothstep;
+use crate::motion::{Player, RampedGait, play_clamped};
+use finopt_model::Fin;
+use finopt_problems::constraints::{ConstraintKind, limit_key, limit_unit};
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::optimization::Limits;
 use serde::Serialize;
@@ -26,96 +27,89 @@ use serde::Serialize;
 /// Most rows one export may hold.
 pub const MAX_ROWS: f64 = 10_000_000.0;
 
-/// Why an export failed.
+/// Why an export failed. Keys are the settings' names (`rate_hz`, `servo_centre`, …).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ExportError {
-    /// A setting is out of range; `flag` names the command-line option.
-    #[error("{flag}: {reason}")]
+    /// A setting is out of range.
+    #[error("{key}: {reason}")]
     Invalid {
-        /// The option, e.g. `--rate-hz`.
-        flag: String,
+        /// The setting, e.g. `rate_hz`.
+        key: String,
         /// Why.
         reason: String,
     },
+    /// The settings ask for more than [`MAX_ROWS`] rows.
+    #[error("rate_hz: {rows} rows exceed the maximum of {MAX_ROWS}: lower rate_hz, periods or ramp_s")]
+    TooManyRows {
+        /// Rows asked for.
+        rows: f64,
+    },
+    /// The gait or the limits do not fit the problem's fin.
+    #[error("{0}")]
+    Mismatch(String),
     /// A sample exceeds one of the problem's limits.
     #[error("{0}")]
     Limit(LimitViolation),
+    /// A servo position count falls outside `[0, counts − 1]`.
+    #[error(
+        "ray {ray} leaves the servo's position range at t = {time_s:.4} s: {value} counts outside [0, {limit}] counts \
+         (by {excess} counts)",
+        excess = (.value - .limit).abs()
+    )]
+    ServoRange {
+        /// Ray, 1-based.
+        ray: usize,
+        /// Time of the sample, s.
+        time_s: f64,
+        /// The count.
+        value: f64,
+        /// The largest count.
+        limit: f64,
+    },
 }
 
-fn invalid(flag: &str, reason: impl Into<String>) -> ExportError {
-    ExportError::Invalid { flag: flag.to_string(), reason: reason.into() }
-}
-
-/// Which limit a sample exceeds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum LimitKind {
-    /// `limits.angle_deg`.
-    Angle,
-    /// `limits.separation_deg` (between ray i and i + 1).
-    Separation,
-    /// `limits.speed_rad_s`.
-    Speed,
-    /// `limits.torque_nm`.
-    Torque,
-    /// Servo position counts outside `[0, counts − 1]`.
-    ServoRange,
+fn invalid(key: &str, reason: impl Into<String>) -> ExportError {
+    ExportError::Invalid { key: key.to_string(), reason: reason.into() }
 }
 
 /// The first sample (in time) that exceeds a limit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitViolation {
-    /// The limit.
-    pub kind: LimitKind,
+    /// The limit: torque, speed, angle or separation.
+    pub kind: ConstraintKind,
     /// Ray, 1-based (for the separation: the first ray of the pair).
     pub ray: usize,
     /// Time of the sample, s.
     pub time_s: f64,
-    /// The sample's value, in `unit` (absolute value for symmetric limits).
+    /// The sample's absolute value, in [`LimitViolation::unit`].
     pub value: f64,
-    /// The limit, in `unit`.
+    /// The limit, in [`LimitViolation::unit`].
     pub limit: f64,
-    /// Unit of `value` and `limit`.
-    pub unit: &'static str,
+}
+
+impl LimitViolation {
+    /// Unit of `value` and `limit`: the constraint kind's.
+    pub fn unit(&self) -> &'static str {
+        limit_unit(self.kind)
+    }
 }
 
 impl std::fmt::Display for LimitViolation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let t = self.time_s;
-        let (v, l, u) = (self.value, self.limit, self.unit);
-        let excess = (v - l).abs();
-        match self.kind {
-            LimitKind::Angle => write!(
-                f,
-                "ray {} exceeds the angle limit (limits.angle_deg) at t = {t:.4} s: |q| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
-                self.ray
-            ),
-            LimitKind::Separation => write!(
-                f,
-                "rays {} and {} exceed the separation limit (limits.separation_deg) at t = {t:.4} s: \
-                 |q{} − q{}| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
-                self.ray,
-                self.ray + 1,
-                self.ray,
-                self.ray + 1
-            ),
-            LimitKind::Speed => write!(
-                f,
-                "ray {} exceeds the speed limit (limits.speed_rad_s) at t = {t:.4} s: |q̇| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
-                self.ray
-            ),
-            LimitKind::Torque => write!(
-                f,
-                "ray {} exceeds the torque limit (limits.torque_nm) at t = {t:.4} s: |τ| = {v:.4} {u} > {l:.4} {u} (by {excess:.4} {u})",
-                self.ray
-            ),
-            LimitKind::ServoRange => write!(
-                f,
-                "ray {} leaves the servo's position range at t = {t:.4} s: {v} {u} outside [0, {l}] {u} (by {excess} {u}); \
-                 check --servo-centre, --servo-counts and --servo-range-deg",
-                self.ray
-            ),
-        }
+        let (r, t, v, l, u) = (self.ray, self.time_s, self.value, self.limit, self.unit());
+        let (who, symbol) = match self.kind {
+            ConstraintKind::Separation => (format!("rays {r} and {} exceed", r + 1), format!("|q{r} − q{}|", r + 1)),
+            ConstraintKind::Speed => (format!("ray {r} exceeds"), "|q̇|".to_string()),
+            ConstraintKind::Torque => (format!("ray {r} exceeds"), "|τ|".to_string()),
+            _ => (format!("ray {r} exceeds"), "|q|".to_string()),
+        };
+        write!(
+            f,
+            "{who} the {} limit ({}) at t = {t:.4} s: {symbol} = {v:.4} {u} > {l:.4} {u} (by {:.4} {u})",
+            self.kind.name(),
+            limit_key(self.kind),
+            (v - l).abs()
+        )
     }
 }
 
@@ -131,35 +125,18 @@ pub struct ExportSettings {
 }
 
 impl ExportSettings {
-    /// Checks the settings; errors name the flag.
+    /// Checks the settings; errors name the setting.
     pub fn validate(&self) -> Result<(), ExportError> {
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(invalid("--rate-hz", format!("must be a finite number > 0 (got {})", self.rate_hz)));
+            return Err(invalid("rate_hz", format!("must be a finite number > 0 (got {})", self.rate_hz)));
         }
         if self.periods == 0 {
-            return Err(invalid("--periods", "must be ≥ 1 (got 0)"));
+            return Err(invalid("periods", "must be ≥ 1 (got 0)"));
         }
         if !(self.ramp_s.is_finite() && self.ramp_s >= 0.0) {
-            return Err(invalid("--ramp-s", format!("must be a finite number ≥ 0 (got {})", self.ramp_s)));
+            return Err(invalid("ramp_s", format!("must be a finite number ≥ 0 (got {})", self.ramp_s)));
         }
         Ok(())
-    }
-}
-
-/// The envelope `[e, e', e'']` at time `t` for ramps of `ramp_s` and total duration
-/// `duration_s` (0 after the end); 1 everywhere when `ramp_s = 0`.
-pub fn envelope(t: f64, ramp_s: f64, duration_s: f64) -> [f64; 3] {
-    if ramp_s <= 0.0 {
-        return [1.0, 0.0, 0.0];
-    }
-    if t < ramp_s {
-        let [e, d, dd] = smoothstep(t / ramp_s);
-        [e, d / ramp_s, dd / (ramp_s * ramp_s)]
-    } else if t > duration_s - ramp_s {
-        let [e, d, dd] = smoothstep((duration_s - t) / ramp_s);
-        [e, -d / ramp_s, dd / (ramp_s * ramp_s)]
-    } else {
-        [1.0, 0.0, 0.0]
     }
 }
 
@@ -228,7 +205,7 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
     settings.validate()?;
     let n = gait.ray_count();
     if n != fin.ray_count() {
-        return Err(invalid("--problem", format!("the gait has {n} rays, the problem's fin {}", fin.ray_count())));
+        return Err(ExportError::Mismatch(format!("the gait has {n} rays, the problem's fin {}", fin.ray_count())));
     }
     let ramp = settings.ramp_s;
     let steady = f64::from(settings.periods) / gait.frequency_hz;
@@ -237,48 +214,40 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
     let steps = (exact - 1e-9 * exact.max(1.0)).ceil().max(0.0);
     let rows = if ramp > 0.0 { steps + 1.0 } else { steps.max(1.0) };
     if rows > MAX_ROWS {
-        return Err(invalid(
-            "--rate-hz",
-            format!("{rows} rows exceed the maximum of {MAX_ROWS}: lower --rate-hz, --periods or --ramp-s"),
-        ));
+        return Err(ExportError::TooManyRows { rows });
     }
     let rows = rows as usize;
+    let column = || vec![Vec::with_capacity(rows); n];
     let mut table = JointTable {
         settings,
         duration_s: duration,
         steady_s: [ramp, ramp + steady],
         time_s: Vec::with_capacity(rows),
-        angles_rad: vec![Vec::with_capacity(rows); n],
-        rates_rad_s: vec![Vec::with_capacity(rows); n],
-        accelerations_rad_s2: vec![Vec::with_capacity(rows); n],
-        torques_nm: vec![Vec::with_capacity(rows); n],
+        angles_rad: column(),
+        rates_rad_s: column(),
+        accelerations_rad_s2: column(),
+        torques_nm: column(),
         thrust_n: Vec::with_capacity(rows),
     };
-    let mut scratch = gait.scratch();
-    let (mut g, mut gd, mut gdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut out = FinOutput::new(n);
-    for k in 0..rows {
-        let t = k as f64 / settings.rate_hz;
-        gait.motion_at(t, &mut scratch, &mut g, &mut gd, &mut gdd);
-        let [e, ed, edd] = envelope(t, ramp, duration);
-        for i in 0..n {
-            q[i] = e * g[i];
-            qd[i] = ed * g[i] + e * gd[i];
-            qdd[i] = edd * g[i] + 2.0 * ed * gd[i] + e * gdd[i];
-        }
-        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-        fin.inverse_dynamics(&state, &mut out);
-        table.time_s.push(t);
-        for i in 0..n {
-            // `+ 0.0` turns the −0 of a zero envelope times a negative gait into 0.
-            table.angles_rad[i].push(q[i] + 0.0);
-            table.rates_rad_s[i].push(qd[i] + 0.0);
-            table.accelerations_rad_s2[i].push(qdd[i] + 0.0);
-            table.torques_nm[i].push(out.torque_nm[i] + 0.0);
-        }
-        table.thrust_n.push(out.force_n[2] + 0.0);
-    }
+    let mut ramped = RampedGait::new(gait, ramp, duration);
+    let times = (0..rows).map(|k| k as f64 / settings.rate_hz);
+    play_clamped(
+        fin,
+        &mut Player::new(n),
+        times,
+        |_, t, q, qd, qdd| ramped.motion_at(t, q, qd, qdd),
+        |sample| {
+            table.time_s.push(sample.time_s);
+            for i in 0..n {
+                // `+ 0.0` turns the −0 of a zero envelope times a negative gait into 0.
+                table.angles_rad[i].push(sample.angles_rad[i] + 0.0);
+                table.rates_rad_s[i].push(sample.rates_rad_s[i] + 0.0);
+                table.accelerations_rad_s2[i].push(sample.accelerations_rad_s2[i] + 0.0);
+                table.torques_nm[i].push(sample.output.torque_nm[i] + 0.0);
+            }
+            table.thrust_n.push(sample.output.force_n[2] + 0.0);
+        },
+    );
     Ok(table)
 }
 
@@ -289,20 +258,20 @@ pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportErr
     if let Some(torque) = &limits.torque_nm
         && torque.len() != n
     {
-        return Err(invalid("--problem", format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
+        return Err(ExportError::Mismatch(format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
     }
     let over = |value: f64, limit: f64| value.abs() > limit * (1.0 + 1e-9);
     let deg = 180.0 / std::f64::consts::PI;
     for k in 0..table.len() {
         let t = table.time_s[k];
-        let violation = |kind, ray: usize, value: f64, limit: f64, unit| {
-            Err(ExportError::Limit(LimitViolation { kind, ray: ray + 1, time_s: t, value, limit, unit }))
+        let violation = |kind, ray: usize, value: f64, limit: f64| {
+            Err(ExportError::Limit(LimitViolation { kind, ray: ray + 1, time_s: t, value, limit }))
         };
         if let Some(limit) = limits.angle_rad {
             for i in 0..n {
                 let q = table.angles_rad[i][k];
                 if over(q, limit) {
-                    return violation(LimitKind::Angle, i, q.abs() * deg, limit * deg, "deg");
+                    return violation(ConstraintKind::Angle, i, q.abs() * deg, limit * deg);
                 }
             }
         }
@@ -310,7 +279,7 @@ pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportErr
             for i in 0..n - 1 {
                 let d = table.angles_rad[i][k] - table.angles_rad[i + 1][k];
                 if over(d, limit) {
-                    return violation(LimitKind::Separation, i, d.abs() * deg, limit * deg, "deg");
+                    return violation(ConstraintKind::Separation, i, d.abs() * deg, limit * deg);
                 }
             }
         }
@@ -318,7 +287,7 @@ pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportErr
             for i in 0..n {
                 let v = table.rates_rad_s[i][k];
                 if over(v, limit) {
-                    return violation(LimitKind::Speed, i, v.abs(), limit, "rad/s");
+                    return violation(ConstraintKind::Speed, i, v.abs(), limit);
                 }
             }
         }
@@ -326,7 +295,7 @@ pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportErr
             for i in 0..n {
                 let tau = table.torques_nm[i][k];
                 if over(tau, torque[i]) {
-                    return violation(LimitKind::Torque, i, tau.abs(), torque[i], "N m");
+                    return violation(ConstraintKind::Torque, i, tau.abs(), torque[i]);
                 }
             }
         }
@@ -353,26 +322,26 @@ impl ServoSettings {
         Self { counts: 1024, range_deg: 320.0, centre: 512.0, direction: vec![1; ray_count] }
     }
 
-    /// Checks the settings for a fin of `ray_count` rays; errors name the flag.
+    /// Checks the settings for a fin of `ray_count` rays; errors name the setting.
     pub fn validate(&self, ray_count: usize) -> Result<(), ExportError> {
         if self.counts < 2 {
-            return Err(invalid("--servo-counts", format!("must be ≥ 2 (got {})", self.counts)));
+            return Err(invalid("servo_counts", format!("must be ≥ 2 (got {})", self.counts)));
         }
         if !(self.range_deg.is_finite() && self.range_deg > 0.0) {
-            return Err(invalid("--servo-range-deg", format!("must be a finite number > 0 (got {})", self.range_deg)));
+            return Err(invalid("servo_range_deg", format!("must be a finite number > 0 (got {})", self.range_deg)));
         }
         let max = f64::from(self.counts - 1);
         if !(self.centre.is_finite() && (0.0..=max).contains(&self.centre)) {
-            return Err(invalid("--servo-centre", format!("must be in [0, {max}] (got {})", self.centre)));
+            return Err(invalid("servo_centre", format!("must be in [0, {max}] (got {})", self.centre)));
         }
         if self.direction.len() != ray_count {
             return Err(invalid(
-                "--servo-direction",
+                "servo_direction",
                 format!("needs one entry (+1 or −1) per ray: {ray_count} (got {})", self.direction.len()),
             ));
         }
         if let Some((i, d)) = self.direction.iter().enumerate().find(|(_, d)| d.abs() != 1) {
-            return Err(invalid("--servo-direction", format!("ray {}: must be 1 or -1 (got {d})", i + 1)));
+            return Err(invalid("servo_direction", format!("ray {}: must be 1 or -1 (got {d})", i + 1)));
         }
         Ok(())
     }
@@ -389,14 +358,7 @@ impl ServoSettings {
         let c = self.raw_counts(ray, angle_rad);
         let max = f64::from(self.counts - 1);
         if !(0.0..=max).contains(&c) {
-            return Err(ExportError::Limit(LimitViolation {
-                kind: LimitKind::ServoRange,
-                ray: ray + 1,
-                time_s,
-                value: c,
-                limit: max,
-                unit: "counts",
-            }));
+            return Err(ExportError::ServoRange { ray: ray + 1, time_s, value: c, limit: max });
         }
         Ok(c as i64)
     }
@@ -593,7 +555,7 @@ pub fn document(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use finopt_model::FinParams;
+    use finopt_model::{FinOutput, FinParams, FinState};
 
     fn fin(n: usize) -> Fin {
         Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..FinParams::paper(n) }).unwrap()
@@ -601,32 +563,6 @@ mod tests {
 
     fn settings(rate_hz: f64, periods: u32, ramp_s: f64) -> ExportSettings {
         ExportSettings { rate_hz, periods, ramp_s }
-    }
-
-    #[test]
-    fn envelope_is_c2_at_the_joins() {
-        let (ramp, duration) = (0.8, 3.0);
-        let h = 1e-9;
-        for join in [0.0, ramp, duration - ramp, duration] {
-            let left = envelope(join - h, ramp, duration);
-            let right = envelope(join + h, ramp, duration);
-            for d in 0..3 {
-                assert!((left[d] - right[d]).abs() < 1e-6, "derivative {d} jumps at {join}: {left:?} {right:?}");
-            }
-        }
-        // The analytic derivatives are those of the value (central differences inside the ramps).
-        let h = 1e-5;
-        for t in [0.1, 0.4, 0.79, 2.3, 2.6, 2.95] {
-            let [_, d, dd] = envelope(t, ramp, duration);
-            let [ep, dp, _] = envelope(t + h, ramp, duration);
-            let [em, dm, _] = envelope(t - h, ramp, duration);
-            assert!(((ep - em) / (2.0 * h) - d).abs() < 1e-6, "e' at {t}");
-            assert!(((dp - dm) / (2.0 * h) - dd).abs() < 1e-4, "e'' at {t}");
-        }
-        assert_eq!(envelope(1.5, ramp, duration), [1.0, 0.0, 0.0]);
-        assert_eq!(envelope(0.0, ramp, duration), [0.0; 3]);
-        assert_eq!(envelope(duration, ramp, duration), [0.0; 3]);
-        assert_eq!(envelope(duration + 0.1, ramp, duration), [0.0; 3]);
     }
 
     #[test]
@@ -674,9 +610,7 @@ mod tests {
             let t = k as f64 / 100.0;
             assert_eq!(table.time_s[k], t);
             gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
-            let state =
-                FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-            fin.inverse_dynamics(&state, &mut out);
+            fin.inverse_dynamics(&FinState::clamped(&q, &qd, &qdd), &mut out);
             for i in 0..2 {
                 assert_eq!(table.angles_rad[i][k], q[i]);
                 assert_eq!(table.rates_rad_s[i][k], qd[i]);
@@ -688,19 +622,20 @@ mod tests {
     }
 
     #[test]
-    fn bad_settings_name_the_flag() {
+    fn bad_settings_name_the_setting() {
         let fin = fin(2);
         let gait = Gait::traveling_sine(2, 30.0, 60.0, 2.0).unwrap();
-        let flag = |s| match build_table(&fin, &gait, s).unwrap_err() {
-            ExportError::Invalid { flag, .. } => flag,
+        let key = |s| match build_table(&fin, &gait, s).unwrap_err() {
+            ExportError::Invalid { key, .. } => key,
+            ExportError::TooManyRows { .. } => "rate_hz".to_string(),
             other => panic!("{other}"),
         };
-        assert_eq!(flag(settings(0.0, 1, 1.0)), "--rate-hz");
-        assert_eq!(flag(settings(f64::NAN, 1, 1.0)), "--rate-hz");
-        assert_eq!(flag(settings(100.0, 0, 1.0)), "--periods");
-        assert_eq!(flag(settings(100.0, 1, -1.0)), "--ramp-s");
-        assert_eq!(flag(settings(100.0, 1, f64::NAN)), "--ramp-s");
-        assert_eq!(flag(settings(1e12, 1, 1.0)), "--rate-hz");
+        assert_eq!(key(settings(0.0, 1, 1.0)), "rate_hz");
+        assert_eq!(key(settings(f64::NAN, 1, 1.0)), "rate_hz");
+        assert_eq!(key(settings(100.0, 0, 1.0)), "periods");
+        assert_eq!(key(settings(100.0, 1, -1.0)), "ramp_s");
+        assert_eq!(key(settings(100.0, 1, f64::NAN)), "ramp_s");
+        assert!(matches!(build_table(&fin, &gait, settings(1e12, 1, 1.0)), Err(ExportError::TooManyRows { .. })));
         let three = Gait::traveling_sine(3, 30.0, 60.0, 2.0).unwrap();
         let err = build_table(&fin, &three, settings(100.0, 1, 1.0)).unwrap_err();
         assert!(err.to_string().contains("3 rays"), "{err}");
@@ -718,14 +653,14 @@ mod tests {
         assert_eq!(servo.counts_at(0, 1.0_f64.to_radians(), 0.0).unwrap(), 515, "round(515.2)");
         // 160° → 512 + 512 = 1024: out of range.
         let err = servo.counts_at(0, 160.0_f64.to_radians(), 1.25).unwrap_err();
-        let ExportError::Limit(v) = &err else { panic!("{err}") };
-        assert_eq!((v.kind, v.ray, v.time_s, v.value, v.limit), (LimitKind::ServoRange, 1, 1.25, 1024.0, 1023.0));
+        let ExportError::ServoRange { ray, time_s, value, limit } = err else { panic!("{err}") };
+        assert_eq!((ray, time_s, value, limit), (1, 1.25, 1024.0, 1023.0));
         assert!(err.to_string().contains("ray 1") && err.to_string().contains("1.25"), "{err}");
         assert!(servo.counts_at(1, 160.0_f64.to_radians(), 0.0).is_ok(), "direction −1: 0 is in range");
         assert!(servo.counts_at(1, -160.0_f64.to_radians(), 0.0).is_err());
         servo.direction = vec![1, 2];
-        assert!(matches!(servo.validate(2), Err(ExportError::Invalid { flag, .. }) if flag == "--servo-direction"));
-        assert!(matches!(servo.validate(3), Err(ExportError::Invalid { flag, .. }) if flag == "--servo-direction"));
+        assert!(matches!(servo.validate(2), Err(ExportError::Invalid { key, .. }) if key == "servo_direction"));
+        assert!(matches!(servo.validate(3), Err(ExportError::Invalid { key, .. }) if key == "servo_direction"));
     }
 
     #[test]
@@ -762,8 +697,8 @@ mod tests {
         let limits = Limits { angle_rad: Some(30.0_f64.to_radians()), ..Limits::default() };
         let err = check_limits(&table, &limits).unwrap_err();
         let ExportError::Limit(v) = &err else { panic!("{err}") };
-        assert_eq!(v.kind, LimitKind::Angle);
-        assert!(v.value > 30.0 && (v.limit - 30.0).abs() < 1e-9 && v.unit == "deg", "{v:?}");
+        assert_eq!(v.kind, ConstraintKind::Angle);
+        assert!(v.value > 30.0 && (v.limit - 30.0).abs() < 1e-9 && v.unit() == "deg", "{v:?}");
         assert!(v.time_s > 0.0 && v.time_s < table.duration_s);
         let k = table.time_s.iter().position(|&t| t == v.time_s).unwrap();
         assert!((table.angles_rad[v.ray - 1][k].abs().to_degrees() - v.value).abs() < 1e-9);
@@ -778,7 +713,7 @@ mod tests {
         let limits = Limits { torque_nm: Some(vec![peak[0] * 0.9, 10.0]), ..Limits::default() };
         let err = check_limits(&table, &limits).unwrap_err();
         let ExportError::Limit(v) = &err else { panic!("{err}") };
-        assert_eq!((v.kind, v.ray, v.unit), (LimitKind::Torque, 1, "N m"));
+        assert_eq!((v.kind, v.ray, v.unit()), (ConstraintKind::Torque, 1, "N m"));
         assert!(err.to_string().contains("N m"), "{err}");
         let limits = Limits { torque_nm: Some(vec![peak[0], peak[1]]), ..Limits::default() };
         assert!(check_limits(&table, &limits).is_ok());

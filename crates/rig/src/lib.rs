@@ -1,14 +1,29 @@
 //! finopt-rig: playing a fin motion through the model and reporting on it.
 //!
-//! - [`simulation`]: the clamped inverse dynamics `τ = L + Γ + Φ` (eq. 17, surge joint fixed)
-//!   sampled over whole periods at `t_j = j/(M f)`, and its means and peaks.
+//! - [`motion`]: one sample loop for every command, a motion closure `t ↦ (q, q̇, q̈)` played
+//!   into the clamped inverse dynamics `τ = L + Γ + Φ` (eq. 17, surge joint fixed, q̇0 = 0), and
+//!   the ramped gait `q = e g` with `q̇ = e'g + e ġ`, `q̈ = e''g + 2e'ġ + e g̈` (quintic smoothstep
+//!   envelope `S(s) = 10s³ − 15s⁴ + 6s⁵`).
+//! - [`gait_choice`]: which gait a run plays: a gait file, else the traveling sine
+//!   `q_i = A sin(2πft − (i−1)φ0)` of the settings over the problem's `[gait]`, else the
+//!   problem's default gait.
+//! - [`simulation`]: the clamped inverse dynamics sampled over whole periods at
+//!   `t_j = j/(M f)`, its means (rectangle rule) and peaks, and the `simulate` summary.
+//! - [`sweep`]: the statistics of every traveling sine of a grid amplitude × frequency ×
+//!   spacing × phase (paper figs. 4-6), in parallel.
 //! - [`selfprop`]: the surge joint free (Section V), `M0 q̈0 = Fz − R`, integrated from rest.
 //! - [`replay`]: a measured run filtered, differentiated and replayed through the model, with the
-//!   least-squares drag coefficient (thrust is linear in C_n).
+//!   least-squares drag coefficient `C_n = Σ m p / Σ p²` (thrust is linear in C_n, eq. 11).
+//! - [`evaluation`]: the `evaluate` report of one gait: objective, means, peaks and each
+//!   constraint kind's worst row `c ≤ 0` (scaled by its limit), and the `[optimize]` bounds.
 //! - [`export`]: a servo joint table with C² ramps, exact rates, predicted torques and thrust,
 //!   every row checked against the problem's limits.
 
+pub mod evaluation;
 pub mod export;
+pub mod gait_choice;
+pub mod motion;
 pub mod replay;
 pub mod selfprop;
 pub mod simulation;
+pub mod sweep;

@@ -19,11 +19,13 @@
 //!   C_n = 1 and `m(t)` the filtered measured thrust, the least-squares `C_n = Σ m p / Σ p²`.
 //!   The hydrodynamic torques scale by C_n too; membrane and rigid torques do not depend on it.
 
-use finopt_model::{Fin, FinOutput, FinParams, FinState};
-use finopt_numerics::{Butterworth, FilterError, derivative, fit_scale, second_derivative, smoothstep};
+use crate::gait_choice::TravelingSine;
+use crate::motion::{Player, RampedGait, play_clamped};
+use finopt_model::{Fin, FinParams};
+use finopt_numerics::{Butterworth, FilterError, derivative, fit_scale, second_derivative};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
-use std::f64::consts::PI;
+use serde::Serialize;
 
 /// Why a log could not be replayed. Messages name the line and column.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -411,6 +413,99 @@ pub struct Replay {
     pub filter: Butterworth,
 }
 
+impl Replay {
+    /// Mean predicted thrust, N.
+    pub fn mean_thrust_predicted_n(&self) -> f64 {
+        self.thrust_predicted_n.iter().sum::<f64>() / self.time_s.len() as f64
+    }
+
+    /// Duration from the first to the last sample, s.
+    pub fn duration_s(&self) -> f64 {
+        self.time_s[self.time_s.len() - 1] - self.time_s[0]
+    }
+
+    /// The predictions' CSV header:
+    /// `t_s,q1_rad..qN_rad,qd1_rad_s..qdN_rad_s,[Fz_measured_N,]Fz_predicted_N,tau1_Nm..tauN_Nm`.
+    pub fn csv_header(&self) -> Vec<String> {
+        let n_rays = self.angles_rad.len();
+        let mut header = vec!["t_s".to_string()];
+        header.extend((1..=n_rays).map(|i| format!("q{i}_rad")));
+        header.extend((1..=n_rays).map(|i| format!("qd{i}_rad_s")));
+        if self.thrust_measured_n.is_some() {
+            header.push("Fz_measured_N".to_string());
+        }
+        header.push("Fz_predicted_N".to_string());
+        header.extend((1..=n_rays).map(|i| format!("tau{i}_Nm")));
+        header
+    }
+
+    /// The CSV values of sample `j`, in the order of [`Replay::csv_header`].
+    pub fn csv_row(&self, j: usize) -> Vec<f64> {
+        let mut row = vec![self.time_s[j]];
+        row.extend(self.angles_rad.iter().map(|q| q[j]));
+        row.extend(self.rates_rad_s.iter().map(|q| q[j]));
+        if let Some(m) = &self.thrust_measured_n {
+            row.push(m[j]);
+        }
+        row.push(self.thrust_predicted_n[j] + 0.0);
+        row.extend(self.torque_nm.iter().map(|t| t[j]));
+        row
+    }
+}
+
+/// The JSON summary of a replay (`replay --json`): the fit and the filter.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReplaySummary {
+    /// The log's path as given.
+    pub log: String,
+    /// The problem's name.
+    pub problem: String,
+    /// Whether C_n was fitted (the log has measured thrust).
+    pub fitted: bool,
+    /// The C_n of the predictions.
+    pub drag_coefficient: f64,
+    /// R² of the fit (null without a fit or when undefined).
+    pub r_squared: Option<f64>,
+    /// RMSE of the fit, N.
+    #[serde(rename = "rmse_N")]
+    pub rmse_n: Option<f64>,
+    /// Mean filtered measured thrust, N.
+    #[serde(rename = "mean_thrust_measured_N")]
+    pub mean_thrust_measured_n: Option<f64>,
+    /// Mean predicted thrust, N.
+    #[serde(rename = "mean_thrust_predicted_N")]
+    pub mean_thrust_predicted_n: f64,
+    /// Filter cutoff, Hz.
+    pub cutoff_hz: f64,
+    /// Filter order.
+    pub order: usize,
+    /// Number of samples.
+    pub samples: usize,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+impl ReplaySummary {
+    /// The summary of `result`, the replay of `log` on problem `problem`.
+    pub fn new(result: &Replay, problem: &str, log: &str) -> Self {
+        let fit = result.fit;
+        Self {
+            log: log.to_string(),
+            problem: problem.to_string(),
+            fitted: fit.is_some(),
+            drag_coefficient: result.drag_coefficient,
+            r_squared: fit.map(|f| f.r_squared).filter(|v| v.is_finite()),
+            rmse_n: fit.map(|f| f.rmse_n),
+            mean_thrust_measured_n: fit.map(|f| f.mean_thrust_measured_n),
+            mean_thrust_predicted_n: fit.map_or(result.mean_thrust_predicted_n(), |f| f.mean_thrust_predicted_n),
+            cutoff_hz: result.filter.cutoff_hz(),
+            order: result.filter.order(),
+            samples: result.time_s.len(),
+            duration_s: result.duration_s(),
+        }
+    }
+}
+
 /// Replays `run` through the fin of `fin`: filter, differentiate, inverse dynamics (surge joint
 /// clamped, the true Coulomb sign), and the C_n fit if thrust was logged.
 pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> Result<Replay, ReplayError> {
@@ -449,25 +544,22 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
     unit_params.coulomb_smoothing_rad_s = 0.0;
     let model = Fin::new(unit_params).map_err(|e| ReplayError::Model(e.to_string()))?;
     let n = run.len();
-    let mut out = FinOutput::new(n_rays);
-    let (mut q, mut qd, mut qdd) = (vec![0.0; n_rays], vec![0.0; n_rays], vec![0.0; n_rays]);
     let mut unit_thrust = Vec::with_capacity(n);
     let mut hydro = vec![Vec::with_capacity(n); n_rays];
     let mut other = vec![Vec::with_capacity(n); n_rays];
-    for j in 0..n {
+    let measured = |j: usize, _t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
         for i in 0..n_rays {
-            q[i] = angles[i][j];
-            qd[i] = rates[i][j];
-            qdd[i] = accelerations[i][j];
+            (q[i], qd[i], qdd[i]) = (angles[i][j], rates[i][j], accelerations[i][j]);
         }
-        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-        model.inverse_dynamics(&state, &mut out);
+    };
+    play_clamped(&model, &mut Player::new(n_rays), run.time_s.iter().copied(), measured, |sample| {
+        let out = sample.output;
         unit_thrust.push(out.force_n[2]);
         for i in 0..n_rays {
             hydro[i].push(out.hydro_torque_nm[i]);
             other[i].push(out.membrane_torque_nm[i] + out.rigid_torque_nm[i]);
         }
-    }
+    });
     let fit = match &thrust_measured {
         Some(m) => Some(fit_drag(m, &unit_thrust).ok_or(ReplayError::Degenerate)?),
         None => None,
@@ -542,7 +634,14 @@ pub fn synthetic_run(fin: &FinParams, s: &SyntheticRun) -> Result<MeasuredRun, R
     let model = Fin::new(params).map_err(|e| ReplayError::Model(e.to_string()))?;
     let n_rays = model.ray_count();
     let samples = (s.duration_s * s.rate_hz).floor() as usize + 1;
-    let omega = 2.0 * PI * s.frequency_hz;
+    let gait = TravelingSine {
+        amplitude_deg: s.amplitude_rad.to_degrees(),
+        frequency_hz: s.frequency_hz,
+        phase_deg: s.phase_rad.to_degrees(),
+    }
+    .gait(n_rays)
+    .map_err(|e| ReplayError::Settings { key: "synthetic_run".to_string(), reason: e.to_string() })?;
+    let mut ramped = RampedGait::new(&gait, s.ramp_s, f64::INFINITY);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(s.seed);
     let mut noise = || -> f64 { StandardNormal.sample(&mut rng) };
     let mut run = MeasuredRun {
@@ -550,34 +649,22 @@ pub fn synthetic_run(fin: &FinParams, s: &SyntheticRun) -> Result<MeasuredRun, R
         thrust_n: Some(Vec::with_capacity(samples)),
         ..MeasuredRun::default()
     };
-    let mut out = FinOutput::new(n_rays);
-    let (mut q, mut qd, mut qdd) = (vec![0.0; n_rays], vec![0.0; n_rays], vec![0.0; n_rays]);
     let mut thrust = Vec::with_capacity(samples);
-    for j in 0..samples {
-        let t = j as f64 / s.rate_hz;
-        // The quintic smoothstep r(t/ramp) and its time derivatives.
-        let (r, r1, r2) = if s.ramp_s > 0.0 {
-            let [r, d, dd] = smoothstep(t / s.ramp_s);
-            (r, d / s.ramp_s, dd / (s.ramp_s * s.ramp_s))
-        } else {
-            (1.0, 0.0, 0.0)
-        };
-        for i in 0..n_rays {
-            let (sin, cos) = (omega * t - i as f64 * s.phase_rad).sin_cos();
-            let a = s.amplitude_rad;
-            q[i] = a * r * sin;
-            qd[i] = a * (r1 * sin + r * omega * cos);
-            qdd[i] = a * (r2 * sin + 2.0 * r1 * omega * cos - r * omega * omega * sin);
-        }
-        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-        model.inverse_dynamics(&state, &mut out);
-        thrust.push(out.force_n[2]);
-        run.time_s.push(t);
-        run.lines.push(j + 2);
-        for i in 0..n_rays {
-            run.angles_rad[i].push(q[i] + s.angle_noise_rad * noise());
-        }
-    }
+    let times = (0..samples).map(|j| j as f64 / s.rate_hz);
+    play_clamped(
+        &model,
+        &mut Player::new(n_rays),
+        times,
+        |_, t, q, qd, qdd| ramped.motion_at(t, q, qd, qdd),
+        |sample| {
+            thrust.push(sample.output.force_n[2]);
+            run.time_s.push(sample.time_s);
+            run.lines.push(sample.index + 2);
+            for i in 0..n_rays {
+                run.angles_rad[i].push(sample.angles_rad[i] + s.angle_noise_rad * noise());
+            }
+        },
+    );
     let peak = thrust.iter().fold(0.0f64, |m, f| m.max(f.abs()));
     let sigma = s.thrust_noise_fraction * peak;
     run.thrust_n = Some(thrust.iter().map(|f| f + sigma * noise()).collect());
@@ -587,6 +674,7 @@ pub fn synthetic_run(fin: &FinParams, s: &SyntheticRun) -> Result<MeasuredRun, R
 #[cfg(test)]
 mod tests {
     use super::*;
+    use finopt_model::{FinOutput, FinState};
 
     #[test]
     fn logs_parse_in_any_column_order_and_units() {
@@ -648,8 +736,7 @@ mod tests {
         let qd = [result.rates_rad_s[0][j], result.rates_rad_s[1][j]];
         let qdd = [result.accelerations_rad_s2[0][j], result.accelerations_rad_s2[1][j]];
         let mut out = FinOutput::new(2);
-        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-        model.inverse_dynamics(&state, &mut out);
+        model.inverse_dynamics(&FinState::clamped(&q, &qd, &qdd), &mut out);
         assert!((out.force_n[2] - result.thrust_predicted_n[j]).abs() < 1e-9 * (1.0 + out.force_n[2].abs()));
         for i in 0..2 {
             assert!((out.torque_nm[i] - result.torque_nm[i][j]).abs() < 1e-9 * (1.0 + out.torque_nm[i].abs()));

@@ -8,9 +8,12 @@
 //! every period boundary; the integrals of Fz and R are carried as extra states, so period means
 //! of speed, thrust and resistance are exact to the integrator's tolerance.
 
+use crate::gait_choice::describe;
 use finopt_model::ModelError;
-use finopt_model::surge::SelfPropulsion;
+use finopt_model::surge::{BodyDrag, SelfPropulsion};
 use finopt_numerics::{OdeSettings, OdeStats, integrate_dopri5};
+use finopt_problems::gait::Gait;
+use serde::Serialize;
 
 /// Settings of a self-propulsion run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -248,6 +251,87 @@ pub fn simulate(
     }
     let steady = steady_state(&periods, period, end, settings.initial_velocity_m_s, settings.steady_tolerance);
     Ok(SelfPropulsionRun { samples, periods, steady, stats })
+}
+
+/// [`simulate`] with the rays following `gait`.
+pub fn simulate_gait(
+    surge: &SelfPropulsion,
+    gait: &Gait,
+    settings: &SelfPropulsionSettings,
+) -> Result<SelfPropulsionRun, ModelError> {
+    let mut scratch = gait.scratch();
+    let mut accelerations = vec![0.0; gait.ray_count()];
+    simulate(surge, |t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations), settings)
+}
+
+/// The JSON summary of a run (`selfprop --json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SelfPropulsionSummary {
+    /// The problem's name.
+    pub problem: String,
+    /// The gait, described in one line.
+    pub gait: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Period T of the gait, s.
+    pub period_s: f64,
+    /// Steady surge speed, m/s.
+    pub steady_speed_m_s: f64,
+    /// Time to 95 % of the steady speed, s (null if never).
+    pub time_to_95_s: Option<f64>,
+    /// Mean thrust over the steady periods, N.
+    #[serde(rename = "mean_thrust_N")]
+    pub mean_thrust_n: f64,
+    /// Mean resistance over the steady periods, N.
+    #[serde(rename = "mean_resistance_N")]
+    pub mean_resistance_n: f64,
+    /// Distance travelled, m.
+    pub distance_m: f64,
+    /// Whether the period-mean speed settled.
+    pub steady_converged: bool,
+    /// Start of the steady window, s.
+    pub steady_window_start_s: f64,
+    /// Whole periods in the steady window.
+    pub steady_periods: usize,
+    /// Body drag coefficient C_d, if any.
+    pub body_drag_coefficient: Option<f64>,
+    /// Body frontal area, m², if any.
+    pub body_area_m2: Option<f64>,
+    /// Accepted integrator steps.
+    pub accepted_steps: usize,
+    /// Rejected integrator steps.
+    pub rejected_steps: usize,
+}
+
+impl SelfPropulsionSummary {
+    /// The summary of `run`, `gait` played on problem `problem` with `body_drag`.
+    pub fn new(
+        problem: &str,
+        gait: &Gait,
+        settings: &SelfPropulsionSettings,
+        body_drag: Option<BodyDrag>,
+        run: &SelfPropulsionRun,
+    ) -> Self {
+        let steady = run.steady;
+        Self {
+            problem: problem.to_string(),
+            gait: describe(gait),
+            duration_s: settings.duration_s,
+            period_s: settings.period_s,
+            steady_speed_m_s: steady.speed_m_s,
+            time_to_95_s: steady.time_to_95_s,
+            mean_thrust_n: steady.thrust_n,
+            mean_resistance_n: steady.resistance_n,
+            distance_m: run.distance_m(),
+            steady_converged: steady.converged,
+            steady_window_start_s: steady.window_start_s,
+            steady_periods: steady.periods,
+            body_drag_coefficient: body_drag.map(|d| d.drag_coefficient),
+            body_area_m2: body_drag.map(|d| d.frontal_area_m2),
+            accepted_steps: run.stats.accepted_steps,
+            rejected_steps: run.stats.rejected_steps,
+        }
+    }
 }
 
 /// Steady state from the period means (see [`SteadyState`]).

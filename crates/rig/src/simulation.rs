@@ -18,8 +18,12 @@
 //! assert!(stats.mean_thrust_n() > 0.0);
 //! ```
 
-use finopt_model::{Fin, FinOutput, FinState};
-use finopt_problems::gait::{Gait, ShapeSample, sample_phase_rad};
+use crate::gait_choice::{GaitOrigin, sine_parameters};
+use crate::motion::{Player, Sample, play_clamped};
+use finopt_model::Fin;
+use finopt_problems::Problem;
+use finopt_problems::gait::{Gait, GaitDocument, ShapeSample, sample_phase_rad};
+use serde::Serialize;
 
 /// How a gait is sampled: `t_j = j/(M f)`, `j = 0..N·M−1` (N periods of M samples).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,7 +51,7 @@ impl Sampling {
     }
 }
 
-/// Reusable buffers for simulating one fin: the gait's shape, the state slices and the model's
+/// Reusable buffers for simulating one fin: the gait's shape and the [`Player`]'s state and
 /// output.
 ///
 /// One workspace serves any number of samples and gaits (of any family) on fins of its ray
@@ -55,46 +59,20 @@ impl Sampling {
 #[derive(Clone, Debug)]
 pub struct Workspace {
     shape: ShapeSample,
-    angles_rad: Vec<f64>,
-    rates_rad_s: Vec<f64>,
-    accelerations_rad_s2: Vec<f64>,
-    output: FinOutput,
+    player: Player,
 }
 
 impl Workspace {
     /// Buffers for a fin of `ray_count` rays.
     pub fn new(ray_count: usize) -> Self {
-        Self {
-            // Values only: the parameter derivatives are never asked for here.
-            shape: ShapeSample::new(ray_count, 0),
-            angles_rad: vec![0.0; ray_count],
-            rates_rad_s: vec![0.0; ray_count],
-            accelerations_rad_s2: vec![0.0; ray_count],
-            output: FinOutput::new(ray_count),
-        }
+        // Values only: the parameter derivatives are never asked for here.
+        Self { shape: ShapeSample::new(ray_count, 0), player: Player::new(ray_count) }
     }
 
     /// The ray count the buffers were made for.
     pub fn ray_count(&self) -> usize {
-        self.angles_rad.len()
+        self.player.ray_count()
     }
-}
-
-/// One evaluated sample, borrowed from the [`Workspace`].
-#[derive(Clone, Copy, Debug)]
-pub struct Sample<'a> {
-    /// Sample index j.
-    pub index: usize,
-    /// Time t_j, s.
-    pub time_s: f64,
-    /// Ray angles q_i, rad.
-    pub angles_rad: &'a [f64],
-    /// Ray rates q̇_i, rad/s.
-    pub rates_rad_s: &'a [f64],
-    /// Ray accelerations q̈_i, rad/s².
-    pub accelerations_rad_s2: &'a [f64],
-    /// Forces and torque parts.
-    pub output: &'a FinOutput,
 }
 
 /// Runs the inverse dynamics with the surge joint clamped (q̇0 = 0) at every sample of
@@ -107,24 +85,48 @@ pub fn simulate_clamped(
     gait: &Gait,
     sampling: Sampling,
     workspace: &mut Workspace,
-    mut visit: impl FnMut(Sample<'_>),
+    visit: impl FnMut(Sample<'_>),
 ) {
     let n = fin.ray_count();
     assert_eq!(gait.ray_count(), n, "the gait has {} rays, the fin {n}", gait.ray_count());
     assert_eq!(workspace.ray_count(), n, "workspace made for another ray count");
     let omega = std::f64::consts::TAU * gait.frequency_hz;
-    let Workspace { shape, angles_rad, rates_rad_s, accelerations_rad_s2, output } = workspace;
-    for j in 0..sampling.sample_count() {
-        let t = sampling.time_s(j, gait.frequency_hz);
+    let Workspace { shape, player } = workspace;
+    let times = (0..sampling.sample_count()).map(|j| sampling.time_s(j, gait.frequency_hz));
+    let motion = |j: usize, _t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
         gait.layout.shape(&gait.parameters, sampling.phase_rad(j), false, shape);
         for i in 0..n {
-            angles_rad[i] = shape.value[i];
-            rates_rad_s[i] = omega * shape.slope[i];
-            accelerations_rad_s2[i] = omega * omega * shape.curvature[i];
+            q[i] = shape.value[i];
+            qd[i] = omega * shape.slope[i];
+            qdd[i] = omega * omega * shape.curvature[i];
         }
-        let state = FinState { surge_velocity_m_s: 0.0, angles_rad, rates_rad_s, accelerations_rad_s2 };
-        fin.inverse_dynamics(&state, output);
-        visit(Sample { index: j, time_s: t, angles_rad, rates_rad_s, accelerations_rad_s2, output });
+    };
+    play_clamped(fin, player, times, motion, visit);
+}
+
+/// The CSV header of a simulation of `n` rays: `t_s`, `q_i`, `q̇_i`, `Fx, Fy, Fz`, then the
+/// total, hydrodynamic, membrane and rigid torque of every ray.
+pub fn csv_header(n: usize) -> Vec<String> {
+    let mut header = vec!["t_s".to_string()];
+    header.extend((1..=n).map(|i| format!("q{i}_rad")));
+    header.extend((1..=n).map(|i| format!("qd{i}_rad_s")));
+    header.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
+    for part in ["", "_hydro", "_membrane", "_rigid"] {
+        header.extend((1..=n).map(|i| format!("tau{i}{part}_Nm")));
+    }
+    header
+}
+
+/// Replaces `row` by the CSV values of `sample`, in the order of [`csv_header`].
+pub fn csv_row(sample: &Sample<'_>, row: &mut Vec<f64>) {
+    let out = sample.output;
+    row.clear();
+    row.push(sample.time_s);
+    row.extend_from_slice(sample.angles_rad);
+    row.extend_from_slice(sample.rates_rad_s);
+    row.extend_from_slice(&out.force_n);
+    for part in [&out.torque_nm, &out.hydro_torque_nm, &out.membrane_torque_nm, &out.rigid_torque_nm] {
+        row.extend_from_slice(part);
     }
 }
 
@@ -270,10 +272,132 @@ pub fn max_of(values: &[f64]) -> f64 {
     values.iter().fold(0.0, |peak, &v| max_abs(peak, v))
 }
 
+/// The JSON summary of a simulation (`simulate --summary`).
+#[derive(Debug, Serialize)]
+pub struct SimulationSummary<'a> {
+    /// The problem's name.
+    pub problem: &'a str,
+    /// Rays of the fin.
+    pub ray_count: usize,
+    /// `file`, `flags`, `optimize.start` or `gait`.
+    pub gait_source: &'static str,
+    /// The gait family.
+    pub family: &'static str,
+    /// Traveling sine only: A, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude_deg: Option<f64>,
+    /// Frequency f, Hz.
+    pub frequency_hz: f64,
+    /// Traveling sine only: φ0, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase_deg: Option<f64>,
+    /// Periods N.
+    pub periods: usize,
+    /// Samples per period M.
+    pub samples_per_period: usize,
+    /// Samples N·M.
+    pub sample_count: usize,
+    /// Traveling sine only: Θ = A sqrt(2(1 − cos φ0)), the amplitude of every separation angle
+    /// q_i − q_{i+1}, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub separation_amplitude_deg: Option<f64>,
+    /// Mean thrust, N.
+    #[serde(rename = "mean_thrust_N")]
+    pub mean_thrust_n: f64,
+    /// Mean Fx, N.
+    #[serde(rename = "mean_Fx_N")]
+    pub mean_fx_n: f64,
+    /// Mean Fy, N.
+    #[serde(rename = "mean_Fy_N")]
+    pub mean_fy_n: f64,
+    /// Mean Fz, N.
+    #[serde(rename = "mean_Fz_N")]
+    pub mean_fz_n: f64,
+    /// Peak |Fx|, N.
+    #[serde(rename = "peak_Fx_N")]
+    pub peak_fx_n: f64,
+    /// Peak |Fy|, N.
+    #[serde(rename = "peak_Fy_N")]
+    pub peak_fy_n: f64,
+    /// Peak |Fz|, N.
+    #[serde(rename = "peak_Fz_N")]
+    pub peak_fz_n: f64,
+    /// Peak |τ_i| per ray, N m.
+    #[serde(rename = "peak_torque_Nm")]
+    pub peak_torque_nm: &'a [f64],
+    /// Peak |τΦ,i| per ray, N m.
+    #[serde(rename = "peak_hydro_torque_Nm")]
+    pub peak_hydro_torque_nm: &'a [f64],
+    /// Peak |τΓ,i| per ray, N m.
+    #[serde(rename = "peak_membrane_torque_Nm")]
+    pub peak_membrane_torque_nm: &'a [f64],
+    /// Peak |τL,i| per ray, N m.
+    #[serde(rename = "peak_rigid_torque_Nm")]
+    pub peak_rigid_torque_nm: &'a [f64],
+    /// Peak |q_i| per ray, degrees.
+    pub peak_angle_deg: Vec<f64>,
+    /// Peak |q̇_i| per ray, rad/s.
+    pub peak_rate_rad_s: &'a [f64],
+    /// Peak |q_i − q_{i+1}| per unit, degrees.
+    pub peak_separation_deg: Vec<f64>,
+    /// Mean power, W.
+    #[serde(rename = "mean_power_W")]
+    pub mean_power_w: f64,
+    /// Mean positive power, W.
+    #[serde(rename = "mean_positive_power_W")]
+    pub mean_positive_power_w: f64,
+    /// The gait as a gait document.
+    pub gait: GaitDocument,
+}
+
+impl<'a> SimulationSummary<'a> {
+    /// The summary of `stats`, the simulation of `gait` (from `origin`) on `problem`'s fin.
+    pub fn new(
+        problem: &'a Problem,
+        gait: &Gait,
+        origin: &GaitOrigin,
+        sampling: Sampling,
+        stats: &'a GaitStats,
+    ) -> Self {
+        let sine = sine_parameters(gait);
+        let degrees = |values: &[f64]| values.iter().map(|v| v.to_degrees()).collect::<Vec<f64>>();
+        Self {
+            problem: &problem.name,
+            ray_count: problem.ray_count(),
+            gait_source: origin.key(),
+            family: gait.layout.family.name(),
+            amplitude_deg: sine.map(|(a, _)| a),
+            frequency_hz: gait.frequency_hz,
+            phase_deg: sine.map(|(_, p)| p),
+            periods: sampling.periods,
+            samples_per_period: sampling.samples_per_period,
+            sample_count: stats.sample_count,
+            separation_amplitude_deg: sine.map(|(a, p)| 2.0 * a.abs() * (0.5 * p.to_radians()).sin().abs()),
+            mean_thrust_n: stats.mean_thrust_n(),
+            mean_fx_n: stats.mean_force_n[0],
+            mean_fy_n: stats.mean_force_n[1],
+            mean_fz_n: stats.mean_force_n[2],
+            peak_fx_n: stats.peak_force_n[0],
+            peak_fy_n: stats.peak_force_n[1],
+            peak_fz_n: stats.peak_force_n[2],
+            peak_torque_nm: &stats.peak_torque_nm,
+            peak_hydro_torque_nm: &stats.peak_hydro_torque_nm,
+            peak_membrane_torque_nm: &stats.peak_membrane_torque_nm,
+            peak_rigid_torque_nm: &stats.peak_rigid_torque_nm,
+            peak_angle_deg: degrees(&stats.peak_angle_rad),
+            peak_rate_rad_s: &stats.peak_rate_rad_s,
+            peak_separation_deg: degrees(&stats.peak_separation_rad),
+            mean_power_w: stats.mean_power_w,
+            mean_positive_power_w: stats.mean_positive_power_w,
+            gait: gait.to_document(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use finopt_model::{FinParams, TravelingWave};
+    use finopt_model::{FinOutput, FinParams, FinState, TravelingWave};
     use finopt_problems::Problem;
     use finopt_problems::optimization::EvaluationRequest;
 
@@ -297,9 +421,7 @@ mod tests {
             let q: Vec<f64> = motion.iter().map(|m| m.angle_rad).collect();
             let qd: Vec<f64> = motion.iter().map(|m| m.rate_rad_s).collect();
             let qdd: Vec<f64> = motion.iter().map(|m| m.acceleration_rad_s2).collect();
-            let state =
-                FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
-            fin.inverse_dynamics(&state, &mut out);
+            fin.inverse_dynamics(&FinState::clamped(&q, &qd, &qdd), &mut out);
             fz_sum += out.force_n[2];
             peak_fx = peak_fx.max(out.force_n[0].abs());
             peak_t2 = peak_t2.max(out.torque_nm[1].abs());
@@ -341,6 +463,15 @@ mod tests {
         for (a, b) in stats.peak_torque_nm.iter().zip(&evaluation.peak_torque_nm) {
             approx::assert_relative_eq!(a, b, max_relative = 1e-12);
         }
+    }
+
+    #[test]
+    fn csv_header_for_two_rays() {
+        assert_eq!(
+            csv_header(2).join(","),
+            "t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s,Fx_N,Fy_N,Fz_N,tau1_Nm,tau2_Nm,tau1_hydro_Nm,tau2_hydro_Nm,\
+             tau1_membrane_Nm,tau2_membrane_Nm,tau1_rigid_Nm,tau2_rigid_Nm"
+        );
     }
 
     #[test]

@@ -1,0 +1,169 @@
+//! The report of one gait evaluated against a problem (`evaluate`): the objective, the means
+//! and peaks, each constraint kind's worst row (`c ≤ 0`, each scaled by its limit), and where
+//! the gait lies against the problem's `[optimize]` bounds.
+
+use finopt_problems::constraints::{KindReport, limit_unit};
+use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_problems::optimization::{Evaluation, Objective, OptimizationProblem};
+use serde::Serialize;
+
+/// One constraint kind in the JSON report.
+#[derive(Debug, Serialize)]
+pub struct ConstraintRecord {
+    /// `torque`, `speed`, `angle`, `separation`, `mean_thrust_floor`, `mean_power_cap`.
+    pub kind: &'static str,
+    /// Number of rows of this kind.
+    pub rows: usize,
+    /// The kind's largest scaled value c (≤ 0 satisfied).
+    pub worst_margin: f64,
+    /// Time of the worst row, s (null for a period constraint).
+    pub time_s: Option<f64>,
+    /// Its ray, 1-based (a separation: the first ray of the pair; null for a period one).
+    pub ray: Option<usize>,
+    /// +1 where the quantity reaches +limit, −1 where it reaches −limit (null for a period one).
+    pub side: Option<i8>,
+    /// The limited quantity at the worst row, in `limit_unit`.
+    pub value: f64,
+    /// The limit of that row.
+    pub limit: f64,
+    /// `N m`, `rad/s`, `deg`, `N` or `W`.
+    pub limit_unit: &'static str,
+    /// Whether every row of the kind holds.
+    pub satisfied: bool,
+}
+
+impl ConstraintRecord {
+    /// The record of one kind's report.
+    pub fn new(r: &KindReport) -> Self {
+        Self {
+            kind: r.kind.name(),
+            rows: r.rows,
+            worst_margin: r.worst_margin,
+            time_s: r.time_s,
+            ray: r.ray.map(|i| i + 1),
+            side: r.side,
+            value: r.value,
+            limit: r.limit,
+            limit_unit: limit_unit(r.kind),
+            satisfied: r.satisfied(),
+        }
+    }
+}
+
+/// The JSON report of `evaluate`.
+#[derive(Debug, Serialize)]
+pub struct EvaluationRecord<'a> {
+    /// The problem's name.
+    pub problem: &'a str,
+    /// `mean-thrust` or `thrust-per-power` (maximized).
+    pub objective_name: &'static str,
+    /// The objective's value.
+    pub objective: f64,
+    /// The objective's unit.
+    pub objective_unit: &'static str,
+    /// Mean thrust, N.
+    #[serde(rename = "mean_thrust_N")]
+    pub mean_thrust_n: f64,
+    /// Mean power, W.
+    #[serde(rename = "mean_power_W")]
+    pub mean_power_w: f64,
+    /// Mean positive power, W.
+    #[serde(rename = "mean_positive_power_W")]
+    pub mean_positive_power_w: f64,
+    /// Peak |τ_i| per ray, N m.
+    #[serde(rename = "peak_torque_Nm")]
+    pub peak_torque_nm: &'a [f64],
+    /// Every constraint row c ≤ 0.
+    pub feasible: bool,
+    /// max(0, max c).
+    pub max_violation: f64,
+    /// Each kind's worst row.
+    pub constraints: Vec<ConstraintRecord>,
+    /// Whether the gait lies within the `[optimize]` bounds (null when the problem has no
+    /// `[optimize]` section or the gait is not of its family, sizes and fixed frequency).
+    pub within_bounds: Option<bool>,
+    /// Samples per period M.
+    pub samples_per_period: usize,
+    /// Always `true-sign`: reports never use the smoothed Coulomb friction.
+    pub coulomb_friction: &'static str,
+    /// The gait as a gait document.
+    pub gait: GaitDocument,
+}
+
+impl<'a> EvaluationRecord<'a> {
+    /// The report of `evaluation` (objective `objective`, at `samples_per_period`) of `gait` on
+    /// problem `problem`, with the kinds' `reports`.
+    pub fn new(
+        problem: &'a str,
+        gait: &Gait,
+        objective: Objective,
+        evaluation: &'a Evaluation,
+        reports: &[KindReport],
+        within_bounds: Option<bool>,
+        samples_per_period: usize,
+    ) -> Self {
+        Self {
+            problem,
+            objective_name: objective.name(),
+            objective: evaluation.objective,
+            objective_unit: objective.unit(),
+            mean_thrust_n: evaluation.mean_thrust_n,
+            mean_power_w: evaluation.mean_power_w,
+            mean_positive_power_w: evaluation.mean_positive_power_w,
+            peak_torque_nm: &evaluation.peak_torque_nm,
+            feasible: evaluation.constraints.iter().all(|c| *c <= 0.0),
+            max_violation: evaluation.violation(),
+            constraints: reports.iter().map(ConstraintRecord::new).collect(),
+            within_bounds,
+            samples_per_period,
+            coulomb_friction: "true-sign",
+            gait: gait.to_document(),
+        }
+    }
+}
+
+/// A variable of the `[optimize]` problem outside its bounds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutOfBounds {
+    /// The variable's name.
+    pub name: String,
+    /// Its value.
+    pub value: f64,
+    /// Its bounds `[lower, upper]`.
+    pub bounds: [f64; 2],
+}
+
+/// The variables of `gait` outside the bounds of `optimization` (none: within the bounds), or
+/// why the gait is not a point of that problem.
+pub fn out_of_bounds(optimization: &OptimizationProblem, gait: &Gait) -> Result<Vec<OutOfBounds>, String> {
+    let o = optimization;
+    let variables = o.variables_of(gait)?;
+    let outside = variables.iter().enumerate().filter(|&(k, value)| !(o.lower[k]..=o.upper[k]).contains(value));
+    let record = |(k, &value): (usize, &f64)| OutOfBounds {
+        name: o.variable_names[k].clone(),
+        value,
+        bounds: [o.lower[k], o.upper[k]],
+    };
+    Ok(outside.map(record).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use finopt_problems::Problem;
+
+    #[test]
+    fn bounds_name_the_variables_outside() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
+        let problem = Problem::from_path(path).unwrap();
+        let optimization = problem.optimization.as_ref().unwrap();
+        let start = optimization.gait(&optimization.start);
+        assert_eq!(out_of_bounds(optimization, &start), Ok(Vec::new()));
+        let mut far = start.clone();
+        far.parameters[0] = 1e6;
+        let outside = out_of_bounds(optimization, &far).unwrap();
+        assert_eq!((outside.len(), outside[0].value), (1, 1e6));
+        let three = Gait::traveling_sine(3, 10.0, 20.0, 1.0).unwrap();
+        assert!(out_of_bounds(optimization, &three).is_err());
+    }
+}
