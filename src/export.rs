@@ -152,7 +152,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     println!(
         "exported {} rows ({:.3} s at {} Hz, {} steady periods, {} s ramps) to {}: mean steady thrust {:.6} N, \
          peak torque {} N m",
-        table.len(),
+        table.time_s.len(),
         table.duration_s,
         settings.rate_hz,
         settings.periods,

@@ -76,6 +76,12 @@ impl StagedFile {
         self.write_all(text.as_bytes())
     }
 
+    /// Writes a drawn figure, or fails with the flag when it could not be drawn.
+    pub fn write_svg(&mut self, svg: finopt_plot::Result<String>) -> Result<()> {
+        let svg = svg.with_context(|| format!("{}: cannot draw the plot", self.flag))?;
+        self.write_all(svg.as_bytes())
+    }
+
     /// Writes a CSV of `header` and `rows` (numbers in their shortest exact form).
     pub fn write_csv<R: AsRef<[f64]>>(&mut self, header: &[String], rows: impl IntoIterator<Item = R>) -> Result<()> {
         let context = self.error_context();

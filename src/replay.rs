@@ -85,7 +85,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     }
     if let Some(mut file) = plot_file {
         let title = format!("{} replayed through {}: {}", log_name(&args.log), problem.name, thrust_title(&result));
-        file.write_all(finopt_plot::runs::replay_svg(&result, &title)?.as_bytes())?;
+        file.write_svg(finopt_plot::runs::replay_svg(&result, &title))?;
         files.push(file);
     }
     commit(files)?;

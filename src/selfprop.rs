@@ -108,7 +108,7 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     let gait_text = describe(&gait);
     if let Some(mut file) = plot_file {
         let title = format!("Self-propulsion: {} — {}", problem.name, gait_text);
-        file.write_all(finopt_plot::runs::selfprop_svg(&result, &title)?.as_bytes())?;
+        file.write_svg(finopt_plot::runs::selfprop_svg(&result, &title))?;
         files.push(file);
     }
     commit(files)?;

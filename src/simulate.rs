@@ -102,8 +102,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     if let (Some(mut file), Some(trace)) = (plot_file, trace) {
         let title = format!("{}: {} ({} rays, clamped)", problem.name, describe(&gait), n);
-        let svg = finopt_plot::simulation_svg(&trace, &title).context("--plot: cannot draw the plot")?;
-        file.write_all(svg.as_bytes())?;
+        file.write_svg(finopt_plot::simulation_svg(&trace, &title))?;
         files.push(file);
     }
     let written = commit(files)?;

@@ -4,7 +4,7 @@
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_outputs, commit};
 use crate::range::{count, flag, parse_values, require_positive};
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use finopt_plot::short;
 use finopt_rig::sweep::{SweepError, SweepPlan, SweepRow, SweepSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -134,8 +134,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     csv_file.write_csv(&header, sweep.rows.iter().map(SweepRow::values))?;
     let mut files = vec![csv_file];
     if let Some(mut file) = plot_file {
-        let svg = finopt_plot::sweep_figure(&sweep, &problem.name).context("--plot: cannot draw the plot")?;
-        file.write_all(svg.as_bytes())?;
+        file.write_svg(finopt_plot::sweep_figure(&sweep, &problem.name))?;
         files.push(file);
     }
     let written = commit(files)?;

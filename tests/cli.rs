@@ -6,7 +6,8 @@ use std::path::Path;
 mod common;
 #[allow(unused_imports)]
 use common::{
-    assert_untouched, close, column, finopt, finopt_err, finopt_ok, listing, path, problem, read_csv, read_json,
+    assert_keys, assert_untouched, close, column, finopt, finopt_err, finopt_ok, listing, path, problem, read_csv,
+    read_json, simulate_summary,
 };
 
 fn assert_svg(path: &str) {
@@ -59,22 +60,9 @@ fn simulate_two_rays_writes_csv_summary_and_plot() {
     }
 
     let summary = read_json(&json);
-    for key in [
-        "problem",
-        "amplitude_deg",
-        "frequency_hz",
-        "phase_deg",
-        "periods",
-        "samples_per_period",
-        "mean_thrust_N",
-        "mean_Fx_N",
-        "mean_Fy_N",
-        "peak_Fz_N",
-        "peak_torque_Nm",
-        "mean_power_W",
-    ] {
-        assert!(summary.get(key).is_some(), "summary lacks {key}: {summary}");
-    }
+    let keys = "problem amplitude_deg frequency_hz phase_deg periods samples_per_period mean_thrust_N mean_Fx_N \
+                mean_Fy_N peak_Fz_N peak_torque_Nm mean_power_W";
+    assert_keys(&summary, keys);
     assert_eq!(summary["problem"], "two_ray_paper");
     assert_eq!(summary["amplitude_deg"], 30.0);
     assert_eq!(summary["frequency_hz"], 2.0);
@@ -148,23 +136,8 @@ fn simulate_eight_rays_header_and_sampling() {
 fn simulate_flags_override_the_problem_gait() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, json) = (path(dir.path(), "r.csv"), path(dir.path(), "r.json"));
-    finopt_ok(&[
-        "simulate",
-        &problem("rig_d7"),
-        "--frequency-hz",
-        "1.25",
-        "--phase-deg",
-        "-90",
-        "--periods",
-        "3",
-        "--samples-per-period",
-        "7",
-        "--out",
-        &csv,
-        "--summary",
-        &json,
-    ]);
-    let summary = read_json(&json);
+    let flags = ["--frequency-hz", "1.25", "--phase-deg", "-90", "--periods", "3", "--samples-per-period", "7"];
+    let summary = simulate_summary(&problem("rig_d7"), &flags, &csv, &json);
     assert_eq!(summary["problem"], "rig_d7");
     assert_eq!(summary["amplitude_deg"], 30.0, "kept from the problem");
     assert_eq!(summary["frequency_hz"], 1.25);

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 mod common;
 #[allow(unused_imports)]
 use common::{
-    close, column, finopt, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json, write_json,
+    assert_keys, close, column, finopt, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json,
+    simulate_summary, write_json,
 };
 
 fn problems_dir() -> PathBuf {
@@ -150,21 +151,9 @@ fn evaluate_json_holds_every_key_with_units() {
     let stdout = finopt_ok(&["evaluate", &problem("eight_ray_fourier"), "--gait", &gait, "--json", &out]);
     assert!(stdout.contains("Fourier K = 3") && stdout.contains("feasible: "), "{stdout}");
     let result = read_json(&out);
-    for key in [
-        "problem",
-        "objective",
-        "objective_unit",
-        "mean_thrust_N",
-        "mean_power_W",
-        "mean_positive_power_W",
-        "peak_torque_Nm",
-        "feasible",
-        "constraints",
-        "samples_per_period",
-        "gait",
-    ] {
-        assert!(result.get(key).is_some(), "no {key}: {result:#}");
-    }
+    let keys = "problem objective objective_unit mean_thrust_N mean_power_W mean_positive_power_W peak_torque_Nm \
+                feasible constraints samples_per_period gait";
+    assert_keys(&result, keys);
     assert_eq!(result["objective_unit"], "N");
     assert_eq!(result["peak_torque_Nm"].as_array().unwrap().len(), 8);
     assert!(number(&result["mean_positive_power_W"]) >= number(&result["mean_power_W"]));
@@ -336,25 +325,14 @@ fn simulate_of_an_optimization_problem_without_flags_uses_its_start_point() {
     );
     assert_eq!(s["gait"], sine_gait(2, 40.0, 45.0, 2.0));
     // The flags still take the traveling wave from the problem's [gait] for the unset ones.
-    finopt_ok(&["simulate", &problem("two_ray_efficiency"), "--phase-deg", "90", "--out", &csv, "--summary", &json]);
-    let s = read_json(&json);
+    let s = simulate_summary(&problem("two_ray_efficiency"), &["--phase-deg", "90"], &csv, &json);
     assert_eq!(
         (s["gait_source"].clone(), s["amplitude_deg"].clone(), s["phase_deg"].clone()),
         (json!("flags"), json!(30.0), json!(90.0))
     );
 
     // eight_ray_fourier has no [gait]: its start is the Fourier form of A = 30°, φ0 = 45°.
-    finopt_ok(&[
-        "simulate",
-        &problem("eight_ray_fourier"),
-        "--samples-per-period",
-        "16",
-        "--out",
-        &csv,
-        "--summary",
-        &json,
-    ]);
-    let s = read_json(&json);
+    let s = simulate_summary(&problem("eight_ray_fourier"), &["--samples-per-period", "16"], &csv, &json);
     assert_eq!(s["family"], "fourier");
     assert_eq!(s["gait_source"], "optimize.start");
     let (header, rows) = read_csv(&csv);

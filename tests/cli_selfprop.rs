@@ -4,10 +4,10 @@ use std::path::Path;
 
 mod common;
 #[allow(unused_imports)]
-use common::finopt;
+use common::{assert_keys, finopt, problem};
 
 fn rig_d7() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/rig_d7.toml").display().to_string()
+    problem("rig_d7")
 }
 
 fn gait_flags() -> [&'static str; 8] {
@@ -41,6 +41,7 @@ fn rig_d7_self_propels_forward() {
     assert_eq!(header, "t_s,q0_m,qd0_m_s,Fz_N,resistance_N");
     assert_eq!(rows.first().unwrap()[..3], [0.0, 0.0, 0.0]);
     assert_eq!(rows.last().unwrap()[0], 20.0);
+    assert_keys(&summary, "steady_speed_m_s time_to_95_s mean_thrust_N distance_m");
     for key in ["steady_speed_m_s", "time_to_95_s", "mean_thrust_N", "distance_m"] {
         assert!(summary[key].is_f64(), "{key}: {summary}");
     }

@@ -92,3 +92,20 @@ pub fn close(a: f64, b: f64, tolerance: f64) -> bool {
 pub fn assert_untouched(dir: &Path, before: &[PathBuf]) {
     assert_eq!(listing(dir), before, "a failed command must leave no file behind");
 }
+
+/// Asserts that the JSON object `value` has every key of the space-separated `keys`.
+pub fn assert_keys(value: &serde_json::Value, keys: &str) {
+    for key in keys.split_whitespace() {
+        assert!(value.get(key).is_some(), "no {key}: {value:#}");
+    }
+}
+
+/// Runs `finopt simulate PROBLEM EXTRA… --out CSV --summary JSON`, asserting success; returns
+/// the summary.
+pub fn simulate_summary(problem: &str, extra: &[&str], csv: &str, json: &str) -> serde_json::Value {
+    let mut args = vec!["simulate", problem];
+    args.extend(extra);
+    args.extend(["--out", csv, "--summary", json]);
+    finopt_ok(&args);
+    read_json(json)
+}

@@ -164,16 +164,6 @@ pub struct JointTable {
 }
 
 impl JointTable {
-    /// Number of rows.
-    pub fn len(&self) -> usize {
-        self.time_s.len()
-    }
-
-    /// Whether the table has no rows (never, for a valid export).
-    pub fn is_empty(&self) -> bool {
-        self.time_s.is_empty()
-    }
-
     /// Number of rays.
     pub fn ray_count(&self) -> usize {
         self.angles_rad.len()
@@ -262,7 +252,7 @@ pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportErr
     }
     let over = |value: f64, limit: f64| value.abs() > limit * (1.0 + 1e-9);
     let deg = 180.0 / std::f64::consts::PI;
-    for k in 0..table.len() {
+    for k in 0..table.time_s.len() {
         let t = table.time_s[k];
         let violation = |kind, ray: usize, value: f64, limit: f64| {
             Err(ExportError::Limit(LimitViolation { kind, ray: ray + 1, time_s: t, value, limit }))
@@ -463,14 +453,8 @@ pub fn to_csv(columns: &[(String, Column)]) -> String {
         Column::Real(v) => v.len(),
         Column::Counts(v) => v.len(),
     });
-    let mut text = columns.iter().map(|(name, _)| name.as_str()).collect::<Vec<_>>().join(",");
-    text.push('\n');
-    for k in 0..rows {
-        let cells: Vec<String> = columns.iter().map(|(_, c)| c.cell(k)).collect();
-        text.push_str(&cells.join(","));
-        text.push('\n');
-    }
-    text
+    let header: Vec<String> = columns.iter().map(|(name, _)| name.clone()).collect();
+    crate::csv_text(&header, (0..rows).map(|k| columns.iter().map(move |(_, c)| c.cell(k))))
 }
 
 /// The JSON export: metadata and the columns as arrays.
@@ -545,7 +529,7 @@ pub fn document(
             }),
             _ => None,
         },
-        rows: table.len(),
+        rows: table.time_s.len(),
         mean_thrust_n: table.mean_steady_thrust_n(),
         peak_torque_nm: table.peak_torque_nm(),
         columns: map,
@@ -572,8 +556,8 @@ mod tests {
         let rate = 2000.0;
         let table = build_table(&fin, &gait, settings(rate, 2, 0.5)).unwrap();
         let duration = 1.0 + 2.0 / 1.7;
-        assert_eq!(table.len(), (duration * rate).ceil() as usize + 1);
-        let last = table.len() - 1;
+        assert_eq!(table.time_s.len(), (duration * rate).ceil() as usize + 1);
+        let last = table.time_s.len() - 1;
         assert!(table.time_s[last] >= duration - 1e-12);
         for i in 0..3 {
             for column in [&table.angles_rad[i], &table.rates_rad_s[i], &table.accelerations_rad_s2[i]] {
@@ -601,7 +585,7 @@ mod tests {
         let fin = fin(2);
         let gait = Gait::traveling_sine(2, 30.0, 60.0, 2.0).unwrap();
         let table = build_table(&fin, &gait, settings(100.0, 3, 0.0)).unwrap();
-        assert_eq!(table.len(), 150, "periods · rate / f rows");
+        assert_eq!(table.time_s.len(), 150, "periods · rate / f rows");
         assert_eq!(table.time_s[0], 0.0);
         let mut scratch = gait.scratch();
         let (mut q, mut qd, mut qdd) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);

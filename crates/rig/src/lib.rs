@@ -27,3 +27,15 @@ pub mod replay;
 pub mod selfprop;
 pub mod simulation;
 pub mod sweep;
+
+/// CSV text of a header and rows of cells, all of the header's length (the `csv` crate's
+/// writer: comma-separated, `\n` after each record, a field quoted only where it needs it).
+pub(crate) fn csv_text<R: IntoIterator<Item = String>>(header: &[String], rows: impl IntoIterator<Item = R>) -> String {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    // Records of one length written to memory: the writer has no way to fail.
+    writer.write_record(header).expect("CSV header in memory");
+    for row in rows {
+        writer.write_record(row.into_iter().collect::<Vec<_>>()).expect("CSV record of the header's length in memory");
+    }
+    String::from_utf8(writer.into_inner().expect("CSV in memory")).expect("CSV of UTF-8 cells")
+}

@@ -177,26 +177,15 @@ impl MeasuredRun {
         if self.current_a.is_some() {
             header.push("current_A".to_string());
         }
-        let mut text = header.join(",");
-        text.push('\n');
-        for j in 0..self.len() {
-            let mut row = vec![self.time_s[j]];
-            for ray in &self.angles_rad {
-                row.push(match unit {
-                    AngleUnit::Rad => ray[j],
-                    AngleUnit::Deg => ray[j].to_degrees(),
-                });
-            }
-            if let Some(thrust) = &self.thrust_n {
-                row.push(thrust[j]);
-            }
-            if let Some(current) = &self.current_a {
-                row.push(current[j]);
-            }
-            text.push_str(&row.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
-            text.push('\n');
-        }
-        text
+        let rows = (0..self.len()).map(|j| {
+            let angles = self
+                .angles_rad
+                .iter()
+                .map(move |ray| if unit == AngleUnit::Deg { ray[j].to_degrees() } else { ray[j] });
+            let extra = [&self.thrust_n, &self.current_a].into_iter().flatten().map(move |column| column[j]);
+            std::iter::once(self.time_s[j]).chain(angles).chain(extra).map(|v| v.to_string())
+        });
+        crate::csv_text(&header, rows)
     }
 }
 
@@ -687,6 +676,24 @@ mod tests {
         assert_eq!(run.thrust_n, Some(vec![0.1, 0.2]));
         assert_eq!(run.current_a, Some(vec![0.5, 0.6]));
         assert_eq!(run.lines, vec![2, 5]);
+    }
+
+    #[test]
+    fn runs_write_back_as_logs() {
+        let run = MeasuredRun {
+            time_s: vec![0.0, 0.5],
+            angles_rad: vec![vec![0.1, -0.25], vec![1.0 / 3.0, 0.0]],
+            thrust_n: Some(vec![1.5, -2e-7]),
+            current_a: None,
+            lines: vec![2, 3],
+        };
+        assert_eq!(
+            run.to_csv(AngleUnit::Rad),
+            "t_s,q1_rad,q2_rad,Fz_N\n0,0.1,0.3333333333333333,1.5\n0.5,-0.25,0,-0.0000002\n"
+        );
+        let back = parse_log(&run.to_csv(AngleUnit::Deg), 0.1).unwrap();
+        assert_eq!((back.time_s, back.thrust_n), (run.time_s.clone(), run.thrust_n.clone()));
+        assert!((back.angles_rad[1][0] - 1.0 / 3.0).abs() < 1e-15);
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! Simulating a gait on a fin: the clamped inverse dynamics sampled over whole periods, reduced
-//! to summary statistics, and the gait a problem file implies.
+//! Simulating a gait on a fin: the clamped inverse dynamics sampled over whole periods (played
+//! by [`play_clamped`]), reduced to summary statistics, its CSV rows and the `simulate` summary.
 //!
 //! Any gait family ([`Gait`]) can be simulated. Sample j of N periods of M samples is taken at
 //! the time `t_j = j/(M f)` and the phase `θ_j = 2π (j mod M)/M` — the same phases as
