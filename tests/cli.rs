@@ -4,10 +4,9 @@
 use std::path::Path;
 
 mod common;
-#[allow(unused_imports)]
 use common::{
-    assert_keys, assert_untouched, close, column, finopt, finopt_err, finopt_ok, listing, path, problem, read_csv,
-    read_json, simulate_summary,
+    assert_keys, assert_untouched, close, column, finopt_err, finopt_ok, listing, path, problem, read_csv, read_json,
+    simulate_summary, simulation_header,
 };
 
 fn assert_svg(path: &str) {
@@ -115,13 +114,7 @@ fn simulate_eight_rays_header_and_sampling() {
         "--plot",
         &svg,
     ]);
-    let mut expected = vec!["t_s".to_string()];
-    expected.extend((1..=8).map(|i| format!("q{i}_rad")));
-    expected.extend((1..=8).map(|i| format!("qd{i}_rad_s")));
-    expected.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
-    for part in ["", "_hydro", "_membrane", "_rigid"] {
-        expected.extend((1..=8).map(|i| format!("tau{i}{part}_Nm")));
-    }
+    let expected = simulation_header(8);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().next().unwrap(), expected.join(","));
     assert_eq!(expected.len(), 52);

@@ -4,8 +4,7 @@ use serde_json::Value;
 use std::path::Path;
 
 mod common;
-#[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
+use common::{finopt_err, finopt_ok, path, problem};
 
 fn sine_gait(dir: &Path, amplitude_deg: f64) -> String {
     let gait = path(dir, &format!("gait_{amplitude_deg}.json"));

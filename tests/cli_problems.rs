@@ -5,10 +5,9 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
 mod common;
-#[allow(unused_imports)]
 use common::{
-    assert_keys, close, column, finopt, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json,
-    simulate_summary, write_json,
+    assert_keys, close, column, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json,
+    simulate_summary, simulation_header, write_json,
 };
 
 fn problems_dir() -> PathBuf {
@@ -267,13 +266,7 @@ fn simulate_a_fourier_gait_matches_evaluate() {
         finopt_ok(&["evaluate", &file, "--gait", &gait, "--samples-per-period", m, "--json", &eval]);
 
         let (header, rows) = read_csv(&csv);
-        let mut expected = vec!["t_s".to_string()];
-        expected.extend((1..=8).map(|i| format!("q{i}_rad")));
-        expected.extend((1..=8).map(|i| format!("qd{i}_rad_s")));
-        expected.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
-        for part in ["", "_hydro", "_membrane", "_rigid"] {
-            expected.extend((1..=8).map(|i| format!("tau{i}{part}_Nm")));
-        }
+        let expected = simulation_header(8);
         assert_eq!(header, expected);
         assert_eq!(rows.len().to_string(), m);
 

@@ -6,8 +6,7 @@ use serde_json::Value;
 use std::path::Path;
 
 mod common;
-#[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
+use common::{finopt_err, finopt_ok, path, problem};
 
 const TRUE_DRAG: f64 = 2.8;
 

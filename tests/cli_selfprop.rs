@@ -3,7 +3,6 @@
 use std::path::Path;
 
 mod common;
-#[allow(unused_imports)]
 use common::{assert_keys, finopt, problem};
 
 fn rig_d7() -> String {

@@ -109,3 +109,15 @@ pub fn simulate_summary(problem: &str, extra: &[&str], csv: &str, json: &str) ->
     finopt_ok(&args);
     read_json(json)
 }
+
+/// The expected header of `simulate`'s CSV for `n` rays.
+pub fn simulation_header(n: usize) -> Vec<String> {
+    let mut expected = vec!["t_s".to_string()];
+    expected.extend((1..=n).map(|i| format!("q{i}_rad")));
+    expected.extend((1..=n).map(|i| format!("qd{i}_rad_s")));
+    expected.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
+    for part in ["", "_hydro", "_membrane", "_rigid"] {
+        expected.extend((1..=n).map(|i| format!("tau{i}{part}_Nm")));
+    }
+    expected
+}

@@ -674,6 +674,34 @@ mod tests {
     }
 
     #[test]
+    fn limit_messages_name_the_key_symbol_and_unit() {
+        let text = |kind, limit| LimitViolation { kind, ray: 2, time_s: 0.125, value: 1.5, limit }.to_string();
+        assert_eq!(
+            text(ConstraintKind::Angle, 1.0),
+            "ray 2 exceeds the angle limit (limits.angle_deg) at t = 0.1250 s: |q| = 1.5000 deg > 1.0000 deg (by 0.5000 deg)"
+        );
+        assert_eq!(
+            text(ConstraintKind::Separation, 1.0),
+            "rays 2 and 3 exceed the separation limit (limits.separation_deg) at t = 0.1250 s: |q2 − q3| = 1.5000 deg > \
+             1.0000 deg (by 0.5000 deg)"
+        );
+        assert_eq!(
+            text(ConstraintKind::Speed, 1.25),
+            "ray 2 exceeds the speed limit (limits.speed_rad_s) at t = 0.1250 s: |q̇| = 1.5000 rad/s > 1.2500 rad/s (by \
+             0.2500 rad/s)"
+        );
+        assert_eq!(
+            text(ConstraintKind::Torque, 0.5),
+            "ray 2 exceeds the torque limit (limits.torque_nm) at t = 0.1250 s: |τ| = 1.5000 N m > 0.5000 N m (by 1.0000 N m)"
+        );
+        let servo = ExportError::ServoRange { ray: 1, time_s: 1.25, value: 1024.0, limit: 1023.0 };
+        assert_eq!(
+            servo.to_string(),
+            "ray 1 leaves the servo's position range at t = 1.2500 s: 1024 counts outside [0, 1023] counts (by 1 counts)"
+        );
+    }
+
+    #[test]
     fn a_limit_violation_names_ray_time_and_excess() {
         let fin = fin(2);
         let gait = Gait::traveling_sine(2, 40.0, 60.0, 2.0).unwrap();
