@@ -130,6 +130,13 @@ struct Panel<'a> {
     keys: Vec<LegendKey>,
 }
 
+impl<'a> Panel<'a> {
+    /// A panel with a caption and axis labels and nothing in it yet.
+    fn new(caption: impl Into<String>, x_label: &'a str, y_label: &'a str) -> Self {
+        Self { caption: caption.into(), x_label, y_label, curves: Vec::new(), markers: Vec::new(), keys: Vec::new() }
+    }
+}
+
 /// A figure could not be drawn (the drawing backend's reason).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("cannot draw the plot: {0}")]
@@ -419,14 +426,7 @@ pub fn simulation_svg(trace: &SimulationTrace, title: &str) -> Result<String> {
         })
         .collect();
     let time = "t (s)";
-    let make = |caption: &str, y_label: &'static str, curves| Panel {
-        caption: caption.to_string(),
-        x_label: time,
-        y_label,
-        curves,
-        markers: Vec::new(),
-        keys: Vec::new(),
-    };
+    let make = |caption: &str, y_label: &'static str, curves| Panel { curves, ..Panel::new(caption, time, y_label) };
     let panels = [
         make("(a) Ray angles q_i and separation angle q1 − q2", "angle (deg)", angles),
         make("(b) Hydrodynamic force on the fin", "force (N)", forces),
@@ -530,40 +530,24 @@ pub fn sweep_svg(curves: &[SweepCurve], title: &str) -> Result<String> {
     let count = drawn.len();
     let phase = "phase shift φ0 (deg)";
 
-    let mut thrust = Panel {
-        caption: format!("(a) Mean thrust vs phase, optimum φ0* marked{subset_note}"),
-        x_label: phase,
-        y_label: "mean thrust Fz (N)",
-        curves: Vec::new(),
-        markers: Vec::new(),
-        keys: Vec::new(),
-    };
+    let key = |label: &str, stroke| LegendKey { label: label.to_string(), color: BLACK, stroke };
+    let mut thrust =
+        Panel::new(format!("(a) Mean thrust vs phase, optimum φ0* marked{subset_note}"), phase, "mean thrust Fz (N)");
     let mut torques = Panel {
-        caption: format!("(b) Peak torques over the period and the rays{subset_note}"),
-        x_label: phase,
-        y_label: "peak torque (N m)",
-        curves: Vec::new(),
-        markers: Vec::new(),
-        keys: vec![
-            LegendKey { label: "hydrodynamic |τΦ|".into(), color: BLACK, stroke: Some(Stroke::Solid) },
-            LegendKey { label: "membrane |τΓ|".into(), color: BLACK, stroke: Some(Stroke::Dashed) },
-        ],
+        keys: vec![key("hydrodynamic |τΦ|", Some(Stroke::Solid)), key("membrane |τΓ|", Some(Stroke::Dashed))],
+        ..Panel::new(format!("(b) Peak torques over the period and the rays{subset_note}"), phase, "peak torque (N m)")
     };
     let mut forces = Panel {
-        caption: format!("(c) Peak forces over the period{subset_note}"),
-        x_label: phase,
-        y_label: "peak force (N)",
-        curves: Vec::new(),
-        markers: Vec::new(),
         keys: vec![
-            LegendKey { label: "|Fz| surge".into(), color: BLACK, stroke: Some(Stroke::Solid) },
-            LegendKey { label: "|Fx| heave".into(), color: BLACK, stroke: Some(Stroke::Dashed) },
-            LegendKey { label: "|Fy| sway".into(), color: BLACK, stroke: Some(Stroke::Dotted) },
+            key("|Fz| surge", Some(Stroke::Solid)),
+            key("|Fx| heave", Some(Stroke::Dashed)),
+            key("|Fy| sway", Some(Stroke::Dotted)),
         ],
+        ..Panel::new(format!("(c) Peak forces over the period{subset_note}"), phase, "peak force (N)")
     };
     if count > 1 {
         for panel in [&mut torques, &mut forces] {
-            panel.keys.push(LegendKey { label: "colors: as in (a)".into(), color: BLACK, stroke: None });
+            panel.keys.push(key("colors: as in (a)", None));
         }
     }
     // With many curves, the legend names an evenly spread subset (the hue ramp fills the rest).
@@ -638,7 +622,7 @@ pub fn sweep_figure(sweep: &Sweep, problem: &str) -> Result<String> {
     let np = grid.phases_deg.len();
     let curves: Vec<SweepCurve> = sweep
         .rows
-        .chunks(np)
+        .chunks(np.max(1))
         .enumerate()
         .map(|(k, chunk)| {
             let (a, f, s, _) = grid.indices(k * np);

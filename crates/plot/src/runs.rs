@@ -24,9 +24,6 @@ pub fn selfprop_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
     let t_span = [0.0, t.last().copied().unwrap_or(1.0).max(1e-9)];
     let steady_line = [steady, steady];
     let speed_panel = Panel {
-        caption: "(a) Surge speed q̇0".into(),
-        x_label: "t (s)",
-        y_label: "speed (m/s)",
         curves: vec![
             Curve { label: Some("q̇0".into()), x: &t, y: &speed, color: TAB10[0], stroke: Stroke::Solid },
             Curve {
@@ -43,15 +40,11 @@ pub fn selfprop_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
             .map(|t95| Marker { x: t95, y: 0.95 * steady, color: TAB10[3], text: Some(format!("95 % at {t95:.2} s")) })
             .into_iter()
             .collect(),
-        keys: Vec::new(),
+        ..Panel::new("(a) Surge speed q̇0", "t (s)", "speed (m/s)")
     };
     let position_panel = Panel {
-        caption: "(b) Surge position q0".into(),
-        x_label: "t (s)",
-        y_label: "position (m)",
         curves: vec![Curve { label: None, x: &t, y: &position, color: TAB10[1], stroke: Stroke::Solid }],
-        markers: Vec::new(),
-        keys: Vec::new(),
+        ..Panel::new("(b) Surge position q0", "t (s)", "position (m)")
     };
     render(&[speed_panel, position_panel], (2, 1), (1200, 900), (title, 22))
 }
@@ -78,13 +71,6 @@ pub fn replay_svg(result: &Replay, title: &str) -> Result<String> {
         color: TAB10[1],
         stroke: Stroke::Solid,
     });
-    let panel = Panel {
-        caption: "Surge thrust".into(),
-        x_label: "t (s)",
-        y_label: "thrust Fz (N)",
-        curves,
-        markers: Vec::new(),
-        keys: Vec::new(),
-    };
+    let panel = Panel { curves, ..Panel::new("Surge thrust", "t (s)", "thrust Fz (N)") };
     render(&[panel], (1, 1), (1200, 600), (title, 22))
 }

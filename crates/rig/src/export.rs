@@ -127,9 +127,7 @@ pub struct ExportSettings {
 impl ExportSettings {
     /// Checks the settings; errors name the setting.
     pub fn validate(&self) -> Result<(), ExportError> {
-        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(invalid("rate_hz", format!("must be a finite number > 0 (got {})", self.rate_hz)));
-        }
+        crate::check_positive(self.rate_hz).map_err(|reason| invalid("rate_hz", reason))?;
         if self.periods == 0 {
             return Err(invalid("periods", "must be ≥ 1 (got 0)"));
         }
@@ -317,9 +315,7 @@ impl ServoSettings {
         if self.counts < 2 {
             return Err(invalid("servo_counts", format!("must be ≥ 2 (got {})", self.counts)));
         }
-        if !(self.range_deg.is_finite() && self.range_deg > 0.0) {
-            return Err(invalid("servo_range_deg", format!("must be a finite number > 0 (got {})", self.range_deg)));
-        }
+        crate::check_positive(self.range_deg).map_err(|reason| invalid("servo_range_deg", reason))?;
         let max = f64::from(self.counts - 1);
         if !(self.centre.is_finite() && (0.0..=max).contains(&self.centre)) {
             return Err(invalid("servo_centre", format!("must be in [0, {max}] (got {})", self.centre)));

@@ -39,3 +39,8 @@ pub(crate) fn csv_text<R: IntoIterator<Item = String>>(header: &[String], rows: 
     }
     String::from_utf8(writer.into_inner().expect("CSV in memory")).expect("CSV of UTF-8 cells")
 }
+
+/// `Ok` for a finite number > 0, else the reason `must be a finite number > 0 (got v)`.
+pub(crate) fn check_positive(value: f64) -> Result<(), String> {
+    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(format!("must be a finite number > 0 (got {value})")) }
+}

@@ -52,14 +52,7 @@ impl SelfPropulsionSettings {
 
     fn validate(&self) -> Result<(), ModelError> {
         let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ModelError::InvalidParameter {
-                    key: key.to_string(),
-                    reason: format!("must be a finite number > 0 (got {v})"),
-                })
-            }
+            crate::check_positive(v).map_err(|reason| ModelError::InvalidParameter { key: key.to_string(), reason })
         };
         positive("duration_s", self.duration_s)?;
         positive("period_s", self.period_s)?;

@@ -190,12 +190,15 @@ pub struct Sweep {
     pub rows: Vec<SweepRow>,
 }
 
+/// Checks that every value of an axis is finite (and > 0 if `positive`).
 fn check_axis(key: &'static str, values: &[f64], positive: bool) -> Result<(), SweepError> {
     for &v in values {
-        if !v.is_finite() || (positive && v <= 0.0) {
-            let what = if positive { "a finite number > 0" } else { "a finite number" };
-            return Err(SweepError::Invalid { key, reason: format!("must be {what} (got {v})") });
-        }
+        let check = match positive {
+            true => crate::check_positive(v),
+            false if v.is_finite() => Ok(()),
+            false => Err(format!("must be a finite number (got {v})")),
+        };
+        check.map_err(|reason| SweepError::Invalid { key, reason })?;
     }
     Ok(())
 }
