@@ -1,33 +1,13 @@
 //! End-to-end tests of the `finopt` binary: `simulate` and `sweep` on the shipped problem
 //! files, run in temporary directories, and their error handling.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
-#[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
-
-/// Files in `dir` (including hidden temporaries).
-fn listing(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    files
-}
-
-/// A CSV file as its header and rows of numbers.
-fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut reader = csv::Reader::from_path(path).expect("open csv");
-    let header = reader.headers().unwrap().iter().map(String::from).collect();
-    let rows = reader
-        .records()
-        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("bad number {v:?}"))).collect())
-        .collect();
-    (header, rows)
-}
-
-fn read_json(path: &str) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).expect("valid JSON")
-}
+use common::{
+    assert_keys, assert_untouched, close, column, finopt_err, finopt_ok, listing, path, problem, read_csv, read_json,
+    simulate_summary, simulation_header,
+};
 
 fn assert_svg(path: &str) {
     let text = std::fs::read_to_string(path).expect("read svg");
@@ -36,14 +16,6 @@ fn assert_svg(path: &str) {
     assert!(text.trim_end().ends_with("</svg>"), "{path} is truncated");
     assert_eq!(text.matches("<svg").count(), 1);
     assert!(text.contains("<polyline") && text.contains("<text"), "{path} has no curves or text");
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn close(a: f64, b: f64, tolerance: f64) -> bool {
-    (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-300)
 }
 
 /// The shipped two-ray problem without its `[gait]` section.
@@ -87,22 +59,9 @@ fn simulate_two_rays_writes_csv_summary_and_plot() {
     }
 
     let summary = read_json(&json);
-    for key in [
-        "problem",
-        "amplitude_deg",
-        "frequency_hz",
-        "phase_deg",
-        "periods",
-        "samples_per_period",
-        "mean_thrust_N",
-        "mean_Fx_N",
-        "mean_Fy_N",
-        "peak_Fz_N",
-        "peak_torque_Nm",
-        "mean_power_W",
-    ] {
-        assert!(summary.get(key).is_some(), "summary lacks {key}: {summary}");
-    }
+    let keys = "problem amplitude_deg frequency_hz phase_deg periods samples_per_period mean_thrust_N mean_Fx_N \
+                mean_Fy_N peak_Fz_N peak_torque_Nm mean_power_W";
+    assert_keys(&summary, keys);
     assert_eq!(summary["problem"], "two_ray_paper");
     assert_eq!(summary["amplitude_deg"], 30.0);
     assert_eq!(summary["frequency_hz"], 2.0);
@@ -155,13 +114,7 @@ fn simulate_eight_rays_header_and_sampling() {
         "--plot",
         &svg,
     ]);
-    let mut expected = vec!["t_s".to_string()];
-    expected.extend((1..=8).map(|i| format!("q{i}_rad")));
-    expected.extend((1..=8).map(|i| format!("qd{i}_rad_s")));
-    expected.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
-    for part in ["", "_hydro", "_membrane", "_rigid"] {
-        expected.extend((1..=8).map(|i| format!("tau{i}{part}_Nm")));
-    }
+    let expected = simulation_header(8);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().next().unwrap(), expected.join(","));
     assert_eq!(expected.len(), 52);
@@ -176,23 +129,8 @@ fn simulate_eight_rays_header_and_sampling() {
 fn simulate_flags_override_the_problem_gait() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, json) = (path(dir.path(), "r.csv"), path(dir.path(), "r.json"));
-    finopt_ok(&[
-        "simulate",
-        &problem("rig_d7"),
-        "--frequency-hz",
-        "1.25",
-        "--phase-deg",
-        "-90",
-        "--periods",
-        "3",
-        "--samples-per-period",
-        "7",
-        "--out",
-        &csv,
-        "--summary",
-        &json,
-    ]);
-    let summary = read_json(&json);
+    let flags = ["--frequency-hz", "1.25", "--phase-deg", "-90", "--periods", "3", "--samples-per-period", "7"];
+    let summary = simulate_summary(&problem("rig_d7"), &flags, &csv, &json);
     assert_eq!(summary["problem"], "rig_d7");
     assert_eq!(summary["amplitude_deg"], 30.0, "kept from the problem");
     assert_eq!(summary["frequency_hz"], 1.25);
@@ -356,10 +294,6 @@ fn sweep_defaults_keep_differing_membranes_and_show_the_first_spacing() {
 }
 
 /// Asserts that a failed command left `dir` exactly as it was.
-fn assert_untouched(dir: &Path, before: &[PathBuf]) {
-    assert_eq!(listing(dir), before, "a failed command must leave no file behind");
-}
-
 #[test]
 fn bad_problem_files_exit_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();

@@ -5,48 +5,13 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
 mod common;
-#[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
+use common::{
+    assert_keys, close, column, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json,
+    simulate_summary, simulation_header, write_json,
+};
 
 fn problems_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
-}
-
-/// Files in `dir` (including hidden temporaries).
-fn listing(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    files
-}
-
-fn read_json(path: &str) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).expect("valid JSON")
-}
-
-/// A CSV file as its header and rows of numbers.
-fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut reader = csv::Reader::from_path(path).expect("open csv");
-    let header = reader.headers().unwrap().iter().map(String::from).collect();
-    let rows = reader.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn close(a: f64, b: f64, tolerance: f64) -> bool {
-    (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(1e-300)
-}
-
-fn number(value: &Value) -> f64 {
-    value.as_f64().unwrap_or_else(|| panic!("not a number: {value}"))
-}
-
-fn write_json(dir: &Path, name: &str, value: &Value) -> String {
-    let file = path(dir, name);
-    std::fs::write(&file, serde_json::to_string_pretty(value).unwrap()).unwrap();
-    file
 }
 
 /// A traveling-sine gait document.
@@ -185,21 +150,9 @@ fn evaluate_json_holds_every_key_with_units() {
     let stdout = finopt_ok(&["evaluate", &problem("eight_ray_fourier"), "--gait", &gait, "--json", &out]);
     assert!(stdout.contains("Fourier K = 3") && stdout.contains("feasible: "), "{stdout}");
     let result = read_json(&out);
-    for key in [
-        "problem",
-        "objective",
-        "objective_unit",
-        "mean_thrust_N",
-        "mean_power_W",
-        "mean_positive_power_W",
-        "peak_torque_Nm",
-        "feasible",
-        "constraints",
-        "samples_per_period",
-        "gait",
-    ] {
-        assert!(result.get(key).is_some(), "no {key}: {result:#}");
-    }
+    let keys = "problem objective objective_unit mean_thrust_N mean_power_W mean_positive_power_W peak_torque_Nm \
+                feasible constraints samples_per_period gait";
+    assert_keys(&result, keys);
     assert_eq!(result["objective_unit"], "N");
     assert_eq!(result["peak_torque_Nm"].as_array().unwrap().len(), 8);
     assert!(number(&result["mean_positive_power_W"]) >= number(&result["mean_power_W"]));
@@ -313,13 +266,7 @@ fn simulate_a_fourier_gait_matches_evaluate() {
         finopt_ok(&["evaluate", &file, "--gait", &gait, "--samples-per-period", m, "--json", &eval]);
 
         let (header, rows) = read_csv(&csv);
-        let mut expected = vec!["t_s".to_string()];
-        expected.extend((1..=8).map(|i| format!("q{i}_rad")));
-        expected.extend((1..=8).map(|i| format!("qd{i}_rad_s")));
-        expected.extend(["Fx_N", "Fy_N", "Fz_N"].map(String::from));
-        for part in ["", "_hydro", "_membrane", "_rigid"] {
-            expected.extend((1..=8).map(|i| format!("tau{i}{part}_Nm")));
-        }
+        let expected = simulation_header(8);
         assert_eq!(header, expected);
         assert_eq!(rows.len().to_string(), m);
 
@@ -371,25 +318,14 @@ fn simulate_of_an_optimization_problem_without_flags_uses_its_start_point() {
     );
     assert_eq!(s["gait"], sine_gait(2, 40.0, 45.0, 2.0));
     // The flags still take the traveling wave from the problem's [gait] for the unset ones.
-    finopt_ok(&["simulate", &problem("two_ray_efficiency"), "--phase-deg", "90", "--out", &csv, "--summary", &json]);
-    let s = read_json(&json);
+    let s = simulate_summary(&problem("two_ray_efficiency"), &["--phase-deg", "90"], &csv, &json);
     assert_eq!(
         (s["gait_source"].clone(), s["amplitude_deg"].clone(), s["phase_deg"].clone()),
         (json!("flags"), json!(30.0), json!(90.0))
     );
 
     // eight_ray_fourier has no [gait]: its start is the Fourier form of A = 30°, φ0 = 45°.
-    finopt_ok(&[
-        "simulate",
-        &problem("eight_ray_fourier"),
-        "--samples-per-period",
-        "16",
-        "--out",
-        &csv,
-        "--summary",
-        &json,
-    ]);
-    let s = read_json(&json);
+    let s = simulate_summary(&problem("eight_ray_fourier"), &["--samples-per-period", "16"], &csv, &json);
     assert_eq!(s["family"], "fourier");
     assert_eq!(s["gait_source"], "optimize.start");
     let (header, rows) = read_csv(&csv);
