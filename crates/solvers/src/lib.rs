@@ -146,10 +146,32 @@ impl RunSettingsBuilder {
     }
 }
 
-/// Receives progress during a solve (the CLI draws a progress bar from it).
+/// Receives progress during a solve (the CLI draws a progress bar from it) and may stop it.
 pub trait Observer {
     /// Called after each iteration with the latest history entry.
     fn on_iteration(&mut self, entry: &HistoryEntry);
+
+    /// Whether the solve should stop now (checked after each iteration; the solver then ends
+    /// with [`SolverStatus::Stopped`] and its best point so far). Default: never.
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// Forwards iterations to the caller's observer and records a stop request where the
+/// [`Evaluator`]'s budget check sees it.
+struct StopWatch<'o> {
+    inner: &'o mut dyn Observer,
+    stop: std::rc::Rc<std::cell::Cell<bool>>,
+}
+
+impl Observer for StopWatch<'_> {
+    fn on_iteration(&mut self, entry: &HistoryEntry) {
+        self.inner.on_iteration(entry);
+        if self.inner.stop_requested() {
+            self.stop.set(true);
+        }
+    }
 }
 
 /// An observer that ignores everything.
@@ -186,7 +208,8 @@ pub trait Solver: Sync {
     ) -> Result<SolverReport, SolverError> {
         self.check_settings()?;
         let start = SolveStart::new(self.name(), problem, start, settings)?;
-        self.run(start, observer)
+        let mut watch = StopWatch { inner: observer, stop: start.evaluator.stop.clone() };
+        self.run(start, &mut watch)
     }
 }
 
@@ -290,6 +313,8 @@ pub struct Evaluator<'a> {
     started: Instant,
     counts: EvaluationCounts,
     best: Option<BestPoint>,
+    /// Set when the observer asked the solve to stop.
+    stop: std::rc::Rc<std::cell::Cell<bool>>,
 }
 
 /// The best point an [`Evaluator`] has seen.
@@ -306,7 +331,14 @@ pub struct BestPoint {
 impl<'a> Evaluator<'a> {
     /// Starts the clock and the counters.
     pub fn new(problem: &'a dyn NlpProblem, settings: &'a RunSettings) -> Self {
-        Self { problem, settings, started: Instant::now(), counts: EvaluationCounts::default(), best: None }
+        Self {
+            problem,
+            settings,
+            started: Instant::now(),
+            counts: EvaluationCounts::default(),
+            best: None,
+            stop: Default::default(),
+        }
     }
 
     /// The problem.
@@ -381,8 +413,12 @@ impl<'a> Evaluator<'a> {
         self.started.elapsed()
     }
 
-    /// Whether the evaluation or time budget is spent (the status to report, if so).
+    /// Whether the evaluation or time budget is spent, or the observer asked to stop (the status
+    /// to report, if so).
     pub fn budget_spent(&self) -> Option<SolverStatus> {
+        if self.stop.get() {
+            return Some(SolverStatus::Stopped);
+        }
         if self.counts.values + self.counts.gradients >= self.settings.max_evaluations {
             return Some(SolverStatus::MaxEvaluations);
         }
@@ -399,13 +435,15 @@ impl<'a> Evaluator<'a> {
 
     /// Builds the report from the best point, the status and the history. A run that ends on
     /// an infeasible best point is reported as [`SolverStatus::Infeasible`] whatever `status` says
-    /// (except a numerical error).
+    /// (except a numerical error or a stop the observer asked for).
     pub fn report(&self, solver: &str, status: SolverStatus, history: Vec<HistoryEntry>) -> SolverReport {
         let (x, objective, violation) = match &self.best {
             Some(best) => (best.x.clone(), best.objective, best.violation),
             None => (self.problem.start_point().to_vec(), f64::NAN, f64::INFINITY),
         };
-        let status = if violation > self.settings.feasibility_tolerance && status != SolverStatus::NumericalError {
+        let status = if violation > self.settings.feasibility_tolerance
+            && !matches!(status, SolverStatus::NumericalError | SolverStatus::Stopped)
+        {
             SolverStatus::Infeasible
         } else {
             status

@@ -25,6 +25,8 @@ pub enum SolverStatus {
     Infeasible,
     /// The solver hit a numerical failure (NaN, a failed subproblem) it could not recover from.
     NumericalError,
+    /// The observer asked the solve to stop ([`crate::Observer::stop_requested`]).
+    Stopped,
 }
 
 impl SolverStatus {
@@ -37,6 +39,7 @@ impl SolverStatus {
             Self::MaxTime => "max-time",
             Self::Infeasible => "infeasible",
             Self::NumericalError => "numerical-error",
+            Self::Stopped => "stopped",
         }
     }
 }

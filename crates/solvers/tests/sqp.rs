@@ -283,3 +283,27 @@ fn eight_ray_fourier_reaches_the_target_thrust() {
     let again = Sqp::default().solve(&problem, &problem.start, &settings, &mut NoObserver).expect("solve");
     assert_eq!(again.x, report.x);
 }
+
+/// An observer that asks to stop after its first iteration.
+struct StopAfterFirst(usize);
+
+impl finopt_solvers::Observer for StopAfterFirst {
+    fn on_iteration(&mut self, _entry: &finopt_solvers::HistoryEntry) {
+        self.0 += 1;
+    }
+    fn stop_requested(&self) -> bool {
+        self.0 >= 1
+    }
+}
+
+#[test]
+fn an_observer_can_stop_the_solve() {
+    let problem = two_ray();
+    let mut observer = StopAfterFirst(0);
+    let settings = finopt_solvers::RunSettings::default();
+    let report =
+        finopt_solvers::SolverKind::Sqp.solver().solve(&problem, &problem.start, &settings, &mut observer).unwrap();
+    assert_eq!(report.status, finopt_solvers::SolverStatus::Stopped);
+    assert_eq!(observer.0, 1, "no iteration after the stop");
+    assert_eq!(report.history.len(), 1);
+}
