@@ -5,17 +5,14 @@ use crate::gait::{GaitArgs, choose};
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_outputs, commit};
 use crate::range::count;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use finopt_plot::SimulationTrace;
 use finopt_rig::gait_choice::describe;
 use finopt_rig::simulation::{
-    Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, simulate_clamped,
+    MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, simulate_clamped,
 };
 use std::io::Write;
 use std::path::PathBuf;
-
-/// Most samples (`--periods` × `--samples-per-period`) one simulation may write.
-const MAX_SAMPLES: u64 = 10_000_000;
 
 /// Most samples drawn in the plot; longer simulations are thinned evenly for it.
 const MAX_PLOT_SAMPLES: usize = 20_000;
@@ -60,10 +57,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
     let (gait, origin) = choose(&args.problem, &problem, &args.gait)?;
     let total = u64::from(args.periods) * u64::from(args.samples_per_period);
-    if total > MAX_SAMPLES {
-        bail!("--periods × --samples-per-period: at most {MAX_SAMPLES} samples (got {total})");
-    }
-    let sampling = Sampling { periods: args.periods as usize, samples_per_period: args.samples_per_period as usize };
+    let sampling = Sampling::checked(args.periods as usize, args.samples_per_period as usize).map_err(|_| {
+        anyhow::anyhow!("--periods × --samples-per-period: at most {MAX_SAMPLES} samples (got {total})")
+    })?;
     let fin = problem.build_fin()?;
     let n = fin.ray_count();
 

@@ -8,9 +8,16 @@
 //! naming the key; no panic reaches Python.
 
 use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
+use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped};
+use finopt_rig::sweep::{SweepPlan, SweepRow, SweepSettings};
+use finopt_solvers::optimize::{OptimizeSettings, optimize as optimize_problem};
+use finopt_solvers::{HistoryEntry, Observer, SolverKind};
+use numpy::IntoPyArray;
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 create_exception!(
     _finopt,
@@ -76,9 +83,97 @@ impl Problem {
         }
     }
 
+    /// Inverse dynamics of one gait with the surge joint clamped, over `periods` periods of
+    /// `samples_per_period` samples (`t_j = j/(M f)`).
+    ///
+    /// The gait is, in this order: `gait` (a gait dict, or a result dict with a `gait`), the
+    /// traveling sine of `amplitude_deg`, `frequency_hz`, `phase_deg` (the problem's `[gait]`
+    /// filling the ones not given), the problem's `[optimize]` start, its `[gait]`. Returns a
+    /// dict of NumPy arrays keyed exactly by the CSV columns of `finopt simulate` (`t_s`,
+    /// `q1_rad`, …, `qd1_rad_s`, …, `Fx_N`, `Fy_N`, `Fz_N`, `tau1_Nm`, …, `tau1_hydro_Nm`, …,
+    /// `tau1_membrane_Nm`, …, `tau1_rigid_Nm`, …).
+    #[pyo3(signature = (gait = None, *, amplitude_deg = None, frequency_hz = None, phase_deg = None, samples_per_period = 100, periods = 1))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        gait: Option<&Bound<'py, PyAny>>,
+        amplitude_deg: Option<f64>,
+        frequency_hz: Option<f64>,
+        phase_deg: Option<f64>,
+        samples_per_period: usize,
+        periods: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let file = gait.map(|g| gait_of(g).map(|gait| (std::path::PathBuf::from("<gait>"), gait))).transpose()?;
+        let request = GaitRequest { file, amplitude_deg, frequency_hz, phase_deg };
+        let (gait, _) = resolve_gait(&self.inner, request).map_err(gait_error)?;
+        let sampling = Sampling::checked(periods, samples_per_period).map_err(problem_error)?;
+        let fin = self.inner.build_fin().map_err(problem_error)?;
+        let n = fin.ray_count();
+        let header = csv_header(n);
+        let columns = py.detach(|| {
+            let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sampling.sample_count()); header.len()];
+            let mut row = Vec::with_capacity(header.len());
+            simulate_clamped(&fin, &gait, sampling, &mut Workspace::new(n), |sample| {
+                csv_row(&sample, &mut row);
+                for (column, value) in columns.iter_mut().zip(&row) {
+                    column.push(*value);
+                }
+            });
+            columns
+        });
+        columns_dict(py, header.iter().map(String::as_str), columns)
+    }
+
+    /// Mean thrust and peak forces and torques of every traveling sine of the grid amplitude ×
+    /// frequency × spacing × phase (degrees, Hz, m), each over one period at
+    /// `samples_per_period` samples, in parallel. An axis left None takes the problem's value.
+    /// Returns a dict of NumPy arrays keyed by the CSV columns of `finopt sweep`, one entry per
+    /// gait (amplitude, then frequency, then spacing, then phase varying fastest).
+    #[pyo3(signature = (phase_deg, amplitude_deg = None, frequency_hz = None, spacing_m = None, samples_per_period = 64))]
+    fn sweep<'py>(
+        &self,
+        py: Python<'py>,
+        phase_deg: Vec<f64>,
+        amplitude_deg: Option<Vec<f64>>,
+        frequency_hz: Option<Vec<f64>>,
+        spacing_m: Option<Vec<f64>>,
+        samples_per_period: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let settings = SweepSettings {
+            amplitudes_deg: amplitude_deg,
+            frequencies_hz: frequency_hz,
+            spacings_m: spacing_m,
+            phases_deg: phase_deg,
+            samples_per_period,
+        };
+        let plan = SweepPlan::new(&self.inner, &settings).map_err(problem_error)?;
+        let sweep = py.detach(|| plan.run(&|| {}));
+        let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sweep.rows.len()); SweepRow::CSV_HEADER.len()];
+        for row in &sweep.rows {
+            for (column, value) in columns.iter_mut().zip(row.values()) {
+                column.push(value);
+            }
+        }
+        columns_dict(py, SweepRow::CSV_HEADER, columns)
+    }
+
     fn __repr__(&self) -> String {
         format!("Problem(name={:?}, ray_count={})", self.inner.name, self.inner.ray_count())
     }
+}
+
+/// A dict of NumPy arrays, one per named column (each array takes its column without a copy).
+fn columns_dict<'py, 'k>(
+    py: Python<'py>,
+    names: impl IntoIterator<Item = &'k str>,
+    columns: Vec<Vec<f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (name, column) in names.into_iter().zip(columns) {
+        dict.set_item(name, column.into_pyarray(py))?;
+    }
+    Ok(dict)
 }
 
 /// Any serializable value as Python objects (dicts, lists, floats).
@@ -118,6 +213,109 @@ fn gait<'py>(py: Python<'py>, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, 
     to_python(py, &gait_of(value)?.to_document())
 }
 
+/// Calls the Python progress callback with each iteration's record (with the GIL held); a
+/// callback that returns False stops the solve.
+struct ProgressCallback {
+    callback: Option<Py<PyAny>>,
+    stop: bool,
+    error: Option<PyErr>,
+}
+
+impl Observer for ProgressCallback {
+    fn on_iteration(&mut self, entry: &HistoryEntry) {
+        let Some(callback) = &self.callback else { return };
+        Python::attach(|py| {
+            if let Err(error) = py.check_signals() {
+                self.stop = true;
+                self.error = Some(error);
+                return;
+            }
+            let result = to_python(py, entry).and_then(|record| callback.call1(py, (record,)));
+            match result {
+                Ok(value) => {
+                    if value.bind(py).is(&*pyo3::types::PyBool::new(py, false)) {
+                        self.stop = true;
+                    }
+                }
+                Err(error) => {
+                    self.stop = true;
+                    self.error = Some(error);
+                }
+            }
+        });
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop
+    }
+}
+
+/// Maximizes the problem's objective over its `[optimize]` variables within its limits and
+/// verifies the optimum; returns the document `finopt optimize` writes to RESULT.json, its
+/// `history` as a dict of NumPy arrays (`iteration`, `objective`, `violation`, `step`,
+/// `evaluations`).
+///
+/// `solver`: `sqp` (default), `lbfgs-al`, `nelder-mead`, `pso` or `grid`. `starts`: number of
+/// starts (default: 8 for sqp and lbfgs-al on problems of up to 12 variables, else 1). `seed`:
+/// every random choice. `start`: a gait dict (or result dict) of the problem's family to start
+/// from. `progress`: called with each iteration's record (a dict); returning False stops the
+/// solve (status `stopped`).
+#[pyfunction]
+#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, max_evaluations = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
+fn optimize<'py>(
+    py: Python<'py>,
+    problem: &Problem,
+    solver: &str,
+    starts: Option<usize>,
+    seed: u64,
+    start: Option<&Bound<'py, PyAny>>,
+    max_evaluations: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let Some(optimization) = problem.inner.optimization.as_ref() else {
+        return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
+    };
+    let kind: SolverKind = solver.parse().map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+    let start = match start {
+        None => None,
+        Some(value) => {
+            let gait = gait_of(value)?;
+            Some(optimization.variables_of(&gait).map_err(|reason| gait_error(format!("start: {reason}")))?)
+        }
+    };
+    let settings = OptimizeSettings::builder()
+        .solver(kind)
+        .starts(starts)
+        .seed(seed)
+        .max_evaluations(max_evaluations)
+        .start(start)
+        .build()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let mut observer = ProgressCallback { callback: progress, stop: false, error: None };
+    let result = py.detach(|| optimize_problem(optimization, &settings, &mut observer));
+    // A callback that raised (or Ctrl-C while solving) re-raises here.
+    if let Some(error) = observer.error.take() {
+        return Err(error);
+    }
+    let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let document = to_python(py, &result)?;
+    let history = &result.history;
+    let series: [(&str, Vec<f64>); 5] = [
+        ("iteration", history.iter().map(|h| h.iteration as f64).collect()),
+        ("objective", history.iter().map(|h| h.objective).collect()),
+        ("violation", history.iter().map(|h| h.violation).collect()),
+        ("step", history.iter().map(|h| h.step).collect()),
+        ("evaluations", history.iter().map(|h| h.evaluations as f64).collect()),
+    ];
+    let arrays = PyDict::new(py);
+    for (name, values) in series {
+        arrays.set_item(name, values.into_pyarray(py))?;
+    }
+    document.set_item("history", arrays)?;
+    Ok(document)
+}
+
 /// The Rust extension behind the `finopt` package.
 #[pymodule]
 fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -128,5 +326,6 @@ fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(gait, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
     Ok(())
 }

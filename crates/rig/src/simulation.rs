@@ -34,7 +34,27 @@ pub struct Sampling {
     pub samples_per_period: usize,
 }
 
+/// Most samples one simulation may take (periods × samples per period).
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 impl Sampling {
+    /// `periods` periods of `samples_per_period` samples, each ≥ 1, at most [`MAX_SAMPLES`] in
+    /// all; the error names the setting.
+    pub fn checked(periods: usize, samples_per_period: usize) -> Result<Self, String> {
+        if periods < 1 {
+            return Err(format!("periods: must be ≥ 1 (got {periods})"));
+        }
+        if samples_per_period < 1 {
+            return Err(format!("samples_per_period: must be ≥ 1 (got {samples_per_period})"));
+        }
+        match periods.checked_mul(samples_per_period) {
+            Some(total) if total <= MAX_SAMPLES => Ok(Self { periods, samples_per_period }),
+            _ => Err(format!(
+                "periods × samples_per_period: at most {MAX_SAMPLES} samples (got {periods} × {samples_per_period})"
+            )),
+        }
+    }
+
     /// Total number of samples N·M.
     pub fn sample_count(&self) -> usize {
         self.periods * self.samples_per_period

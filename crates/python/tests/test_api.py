@@ -1,0 +1,144 @@
+"""The Python front against the CLI: same numbers from the same library calls."""
+
+import csv
+import json
+import pathlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import finopt
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+
+
+def finopt_cli(*args):
+    """Runs the CLI (built by cargo) and returns its stdout."""
+    command = ["cargo", "run", "--quiet", "--release", "--bin", "finopt", "--", *map(str, args)]
+    return subprocess.run(command, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], np.array(rows[1:], dtype=float)
+    return {name: body[:, k] for k, name in enumerate(header)}
+
+
+@pytest.mark.parametrize("name", ["two_ray_paper", "eight_ray"])
+def test_simulate_agrees_with_the_cli_csv(name, problems_dir, tmp_path):
+    path = problems_dir / f"{name}.toml"
+    out = tmp_path / "run.csv"
+    finopt_cli("simulate", path, "--samples-per-period", 50, "--periods", 2, "--out", out)
+    expected = read_csv(out)
+    got = finopt.load(path).simulate(samples_per_period=50, periods=2)
+    assert list(got) == list(expected), "the keys are the CSV columns, in order"
+    for key, column in expected.items():
+        assert isinstance(got[key], np.ndarray)
+        scale = max(np.max(np.abs(column)), 1e-300)
+        assert np.max(np.abs(got[key] - column)) <= 1e-12 * scale, key
+
+
+def test_a_results_gait_replays(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    result = finopt.optimize(problem, starts=1)
+    run = problem.simulate(result["gait"], samples_per_period=problem_samples(result))
+    assert np.mean(run["Fz_N"]) == pytest.approx(result["mean_thrust_N"], rel=1e-12)
+    assert isinstance(result["history"]["objective"], np.ndarray)
+
+
+def problem_samples(result):
+    return result["samples_per_period"]
+
+
+def test_optimize_matches_the_cli_to_the_last_digit(problems_dir, tmp_path):
+    path = problems_dir / "two_ray_torque_limited.toml"
+    out = tmp_path / "result.json"
+    finopt_cli("optimize", path, "--seed", 3, "--out", out)
+    expected = json.loads(out.read_text())
+    got = finopt.optimize(finopt.load(path), seed=3)
+    assert got["objective"] == expected["objective"]
+    assert got["variables"] == expected["variables"]
+    assert got["status"] == expected["status"]
+    assert got["gait"] == expected["gait"]
+
+
+def test_the_progress_callback_can_stop_a_solve(problems_dir):
+    problem = finopt.load(problems_dir / "eight_ray_fourier.toml")
+    seen = []
+
+    def progress(record):
+        seen.append(record["iteration"])
+        return len(seen) < 2
+
+    result = finopt.optimize(problem, starts=1, progress=progress)
+    assert result["status"] == "stopped"
+    assert seen == [0, 1], "no iteration after the callback said stop"
+
+
+def test_a_raising_callback_raises(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+
+    def progress(record):
+        raise RuntimeError("from the callback")
+
+    with pytest.raises(RuntimeError, match="from the callback"):
+        finopt.optimize(problem, starts=1, progress=progress)
+
+
+def test_sweep_columns(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_paper.toml")
+    sweep = problem.sweep(np.arange(0, 181, 30.0), amplitude_deg=[15, 30])
+    assert sweep["phase_deg"].shape == (14,)
+    assert list(sweep)[:5] == ["amplitude_deg", "frequency_hz", "phase_deg", "spacing_m", "mean_thrust_N"]
+    # A standing wave (φ0 = 180°) has no mean thrust; travelling ones push forward.
+    standing = sweep["phase_deg"] == 180.0
+    assert np.all(np.abs(sweep["mean_thrust_N"][standing]) < 1e-9)
+    assert np.all(sweep["mean_thrust_N"][(sweep["phase_deg"] > 0) & ~standing] > 0)
+
+
+def test_long_calls_release_the_gil(problems_dir):
+    """While one thread sweeps, another Python thread keeps running (deterministic: no timing
+    threshold). With the GIL held during the sweep, the counter could not move at all."""
+    problem = finopt.load(problems_dir / "eight_ray.toml")
+    phases = np.linspace(1, 179, 2000)
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.0005)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    time.sleep(0.01)
+    start = time.perf_counter()
+    problem.sweep(phases, amplitude_deg=[20, 30, 40], samples_per_period=64)
+    end = time.perf_counter()
+    done.set()
+    counter.join()
+    during = [t for t in ticks if start < t < end]
+    assert end - start > 0.05, "the sweep must be long enough to tell"
+    assert len(during) >= 10, f"only {len(during)} ticks in {end - start:.3f} s: the GIL was held"
+
+
+def test_two_threads_simulate_at_once(problems_dir):
+    """Two threads simulating at once both finish with the same numbers as one alone."""
+    problem = finopt.load(problems_dir / "eight_ray.toml")
+    alone = problem.simulate(samples_per_period=2000, periods=5)
+    results = [None, None]
+
+    def work(k):
+        results[k] = problem.simulate(samples_per_period=2000, periods=5)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for result in results:
+        assert np.array_equal(result["Fz_N"], alone["Fz_N"])
