@@ -105,6 +105,24 @@ impl FinJacobian {
     }
 }
 
+/// One ray's total torque and its exact first derivatives ([`Fin::ray_torque_with_gradient`]).
+///
+/// Index 0, 1, 2 of the arrays is ray `i − 1`, `i`, `i + 1` (entries for rays that do not exist
+/// are 0).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RayTorqueGradient {
+    /// τ_i, N m.
+    pub torque_nm: f64,
+    /// `∂τ_i/∂q_j`, j = i − 1, i, i + 1, N m/rad.
+    pub wrt_angle: [f64; 3],
+    /// `∂τ_i/∂q̇_j`, j = i − 1, i, i + 1, N m s/rad.
+    pub wrt_rate: [f64; 3],
+    /// `∂τ_i/∂q̈_i`, kg m².
+    pub wrt_acceleration: f64,
+    /// `∂τ_i/∂q̇0`, N s.
+    pub wrt_surge_velocity: f64,
+}
+
 /// A fin of N ≥ 2 rays joined by N − 1 membranes, in one fluid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fin {
@@ -263,6 +281,76 @@ impl Fin {
         [inertia * acceleration + b * rate + friction + gravity * sin, gravity * cos, b + friction_slope, inertia]
     }
 
+    /// The unit state of unit `k` (between rays k and k + 1).
+    fn unit_state(state: &FinState, k: usize) -> UnitState {
+        UnitState {
+            surge_velocity_m_s: state.surge_velocity_m_s,
+            angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
+            rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
+        }
+    }
+
+    /// The total torque τ_i of ray `ray` alone, the same number as `inverse_dynamics`'s
+    /// `torque_nm[ray]`: only units `ray − 1` and `ray` and the ray's rigid part are evaluated, so
+    /// only the state's entries of rays `ray − 1 ..= ray + 1` are read.
+    ///
+    /// Panics if the state's slices do not have one entry per ray or `ray` is out of range.
+    pub fn ray_torque(&self, ray: usize, state: &FinState) -> f64 {
+        self.check_state(state);
+        let n = self.ray_count();
+        assert!(ray < n, "ray {ray} out of range ({n} rays)");
+        let (mut hydro, mut membrane) = (0.0, 0.0);
+        if ray > 0 {
+            let forces = self.units[ray - 1].forces(&Self::unit_state(state, ray - 1));
+            hydro += forces.generalized_force[2];
+            membrane += forces.membrane_torque_nm[1];
+        }
+        if ray + 1 < n {
+            let forces = self.units[ray].forces(&Self::unit_state(state, ray));
+            hydro += forces.generalized_force[1];
+            membrane += forces.membrane_torque_nm[0];
+        }
+        let rigid = self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
+        rigid[0] + membrane + hydro
+    }
+
+    /// [`Fin::ray_torque`] and its exact first derivatives with respect to the angles and rates
+    /// of rays `ray − 1 ..= ray + 1`, the ray's acceleration and the surge velocity.
+    ///
+    /// Panics as [`Fin::ray_torque`].
+    pub fn ray_torque_with_gradient(&self, ray: usize, state: &FinState) -> RayTorqueGradient {
+        self.check_state(state);
+        let n = self.ray_count();
+        assert!(ray < n, "ray {ray} out of range ({n} rays)");
+        let mut out = RayTorqueGradient::default();
+        let (mut hydro, mut membrane) = (0.0, 0.0);
+        // Unit k's local ray `local` (0: ray k, 1: ray k + 1) is `ray`; its neighbour in the unit
+        // is ray − 1 (index 0 of the gradient) or ray + 1 (index 2).
+        for (k, local) in [(ray.wrapping_sub(1), 1), (ray, 0)] {
+            if k >= n - 1 {
+                continue;
+            }
+            let (forces, d) = self.units[k].forces_with_jacobian(&Self::unit_state(state, k));
+            hydro += forces.generalized_force[1 + local];
+            membrane += forces.membrane_torque_nm[local];
+            let h = &d.generalized_force[1 + local];
+            let m = &d.membrane_torque_nm[local];
+            // The unit's rays k and k + 1 are gradient slots (0, 1) left of the ray, (1, 2) right.
+            let (first, second) = if local == 1 { (0, 1) } else { (1, 2) };
+            out.wrt_angle[first] += h[column::ANGLE_1] + m[column::ANGLE_1];
+            out.wrt_angle[second] += h[column::ANGLE_2] + m[column::ANGLE_2];
+            out.wrt_rate[first] += h[column::RATE_1];
+            out.wrt_rate[second] += h[column::RATE_2];
+            out.wrt_surge_velocity += h[column::SURGE_VELOCITY];
+        }
+        let rigid = self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
+        out.torque_nm = rigid[0] + membrane + hydro;
+        out.wrt_angle[1] += rigid[1];
+        out.wrt_rate[1] += rigid[2];
+        out.wrt_acceleration = rigid[3];
+        out
+    }
+
     /// Inverse dynamics with the surge joint clamped: forces and torque parts at one instant.
     ///
     /// Panics if the state's slices do not have one entry per ray.
@@ -344,6 +432,58 @@ impl Fin {
             jacobian.torque_wrt_angle[i * n + i] += rigid[1];
             jacobian.torque_wrt_rate[i * n + i] += rigid[2];
             jacobian.torque_wrt_acceleration[i] = rigid[3];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64, scale: f64) -> bool {
+        (a - b).abs() <= 1e-14 * scale.max(1.0)
+    }
+
+    #[test]
+    fn one_ray_torque_matches_the_full_inverse_dynamics() {
+        for smoothing in [0.0, 0.05] {
+            let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: smoothing, ..FinParams::paper(5) }).unwrap();
+            let n = 5;
+            for sample in 0..7 {
+                let s = sample as f64;
+                let angles: Vec<f64> = (0..n).map(|i| 0.6 * (0.9 * s - 0.8 * i as f64).sin()).collect();
+                let rates: Vec<f64> = (0..n).map(|i| 5.0 * (0.9 * s - 0.8 * i as f64 + 0.3).cos()).collect();
+                let accelerations: Vec<f64> = (0..n).map(|i| -40.0 * (0.7 * s + i as f64).sin()).collect();
+                let state = FinState {
+                    surge_velocity_m_s: 0.02 * s,
+                    angles_rad: &angles,
+                    rates_rad_s: &rates,
+                    accelerations_rad_s2: &accelerations,
+                };
+                let mut out = FinOutput::new(n);
+                let mut jac = FinJacobian::new(n);
+                fin.inverse_dynamics_with_jacobian(&state, &mut out, &mut jac);
+                let mut plain = FinOutput::new(n);
+                fin.inverse_dynamics(&state, &mut plain);
+                for i in 0..n {
+                    let tau = fin.ray_torque(i, &state);
+                    assert!(close(tau, plain.torque_nm[i], tau.abs()), "ray {i}: {tau} vs {}", plain.torque_nm[i]);
+                    let g = fin.ray_torque_with_gradient(i, &state);
+                    assert!(close(g.torque_nm, out.torque_nm[i], g.torque_nm.abs()));
+                    for (slot, j) in (i as isize - 1..=i as isize + 1).enumerate() {
+                        if j < 0 || j as usize >= n {
+                            assert_eq!((g.wrt_angle[slot], g.wrt_rate[slot]), (0.0, 0.0));
+                            continue;
+                        }
+                        let (a, r) = (jac.torque_wrt_angle[i * n + j as usize], jac.torque_wrt_rate[i * n + j as usize]);
+                        assert!(close(g.wrt_angle[slot], a, a.abs()), "ray {i} wrt q{j}");
+                        assert!(close(g.wrt_rate[slot], r, r.abs()), "ray {i} wrt qd{j}");
+                    }
+                    assert!(close(g.wrt_acceleration, jac.torque_wrt_acceleration[i], 1.0));
+                    let sv = jac.torque_wrt_surge_velocity[i];
+                    assert!(close(g.wrt_surge_velocity, sv, sv.abs()));
+                }
+            }
         }
     }
 }

@@ -28,7 +28,7 @@ pub mod params;
 pub mod surge;
 pub mod unit;
 
-pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState};
+pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState, RayTorqueGradient};
 pub use kinematics::{RayMotion, TravelingWave};
 pub use params::{CarriageParams, FluidParams, MembraneParams, RayParams, STANDARD_GRAVITY_M_S2, SurfaceElement};
 pub use unit::{QuadratureSettings, TwoRayUnit, UnitForces, UnitJacobian, UnitState};

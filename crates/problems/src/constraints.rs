@@ -6,18 +6,34 @@
 //! sample, 0 means the limit is reached, +0.05 means it is exceeded by 5 %.
 
 use crate::gait::degrees_of;
-use crate::optimization::{Evaluation, OptimizationProblem};
+
+/// Actuator and membrane limits; every one is optional.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Limits {
+    /// Peak |τ_i| per ray, N m (one entry per ray).
+    pub torque_nm: Option<Vec<f64>>,
+    /// Peak |q̇_i|, rad/s.
+    pub speed_rad_s: Option<f64>,
+    /// Peak |q_i|, rad.
+    pub angle_rad: Option<f64>,
+    /// Peak |q_i − q_{i+1}|, rad.
+    pub separation_rad: Option<f64>,
+    /// Floor on the mean thrust F̄z, N.
+    pub mean_thrust_min_n: Option<f64>,
+    /// Cap on the mean positive mechanical power P̄⁺, W.
+    pub mean_power_max_w: Option<f64>,
+}
 
 /// Kind of a constraint row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ConstraintKind {
-    /// `±τ_i/τ_max − 1 ≤ 0` at a sample.
+    /// `±τ_i/τ_max − 1 ≤ 0` at a sample (or over a sample interval).
     Torque,
-    /// `±q̇_i/q̇_max − 1 ≤ 0` at a sample.
+    /// `±q̇_i/q̇_max − 1 ≤ 0` at a sample (or over a sample interval).
     Speed,
-    /// `±q_i/q_max − 1 ≤ 0` at a sample.
+    /// `±q_i/q_max − 1 ≤ 0` at a sample (or over a sample interval).
     Angle,
-    /// `±(q_i − q_{i+1})/Δq_max − 1 ≤ 0` at a sample.
+    /// `±(q_i − q_{i+1})/Δq_max − 1 ≤ 0` at a sample (or over a sample interval).
     Separation,
     /// `1 − F̄z/F_min ≤ 0` over the period.
     MeanThrustFloor,
@@ -37,6 +53,43 @@ impl ConstraintKind {
             Self::MeanPowerCap => "mean_power_cap",
         }
     }
+
+    /// The unit in which the kind's limit and value are reported.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::Torque => "N m",
+            Self::Speed => "rad/s",
+            Self::Angle | Self::Separation => "deg",
+            Self::MeanThrustFloor => "N",
+            Self::MeanPowerCap => "W",
+        }
+    }
+
+    /// The problem-file key of the kind's limit.
+    pub fn file_key(self) -> &'static str {
+        match self {
+            Self::Torque => "limits.torque_nm",
+            Self::Speed => "limits.speed_rad_s",
+            Self::Angle => "limits.angle_deg",
+            Self::Separation => "limits.separation_deg",
+            Self::MeanThrustFloor => "limits.mean_thrust_min_n",
+            Self::MeanPowerCap => "limits.mean_power_max_w",
+        }
+    }
+
+    /// Whether the kind limits a quantity at every instant (rows per sample) rather than a
+    /// mean over the period (one row).
+    pub fn is_instant(self) -> bool {
+        matches!(self, Self::Torque | Self::Speed | Self::Angle | Self::Separation)
+    }
+
+    /// A limit in the model's units (rad for angles) in [`ConstraintKind::unit`].
+    fn report_scale(self, value: f64) -> f64 {
+        match self {
+            Self::Angle | Self::Separation => degrees_of(value),
+            _ => value,
+        }
+    }
 }
 
 /// What one constraint row measures.
@@ -52,36 +105,236 @@ pub struct ConstraintInfo {
     pub side: i8,
 }
 
-/// Every constraint kind, in the order rows appear in an evaluation.
-pub const CONSTRAINT_KINDS: [ConstraintKind; 6] = [
-    ConstraintKind::Torque,
-    ConstraintKind::Speed,
-    ConstraintKind::Angle,
-    ConstraintKind::Separation,
-    ConstraintKind::MeanThrustFloor,
-    ConstraintKind::MeanPowerCap,
-];
-
-/// The unit in which a kind's limit and value are reported.
+/// The unit in which a kind's limit and value are reported ([`ConstraintKind::unit`]).
 pub fn limit_unit(kind: ConstraintKind) -> &'static str {
-    match kind {
-        ConstraintKind::Torque => "N m",
-        ConstraintKind::Speed => "rad/s",
-        ConstraintKind::Angle | ConstraintKind::Separation => "deg",
-        ConstraintKind::MeanThrustFloor => "N",
-        ConstraintKind::MeanPowerCap => "W",
+    kind.unit()
+}
+
+/// One per-sample block of rows: a kind and the limit of each of its series (rays, or ray
+/// pairs for separations). Each series makes two rows per sample, side +1 then side −1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleBlock {
+    /// The kind (one of the instant kinds).
+    pub kind: ConstraintKind,
+    /// The limit of each series, in the model's units (N m, rad/s, rad).
+    pub limits: Vec<f64>,
+}
+
+impl SampleBlock {
+    /// Number of series (rays, or ray pairs).
+    pub fn series(&self) -> usize {
+        self.limits.len()
+    }
+
+    /// Rows of the block per sample: two sides per series.
+    pub fn rows(&self) -> usize {
+        2 * self.series()
     }
 }
 
-/// The problem-file key of a kind's limit.
-pub fn limit_key(kind: ConstraintKind) -> &'static str {
-    match kind {
-        ConstraintKind::Torque => "limits.torque_nm",
-        ConstraintKind::Speed => "limits.speed_rad_s",
-        ConstraintKind::Angle => "limits.angle_deg",
-        ConstraintKind::Separation => "limits.separation_deg",
-        ConstraintKind::MeanThrustFloor => "limits.mean_thrust_min_n",
-        ConstraintKind::MeanPowerCap => "limits.mean_power_max_w",
+/// One constraint over the whole period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeriodRow {
+    /// The kind (mean thrust floor or mean power cap).
+    pub kind: ConstraintKind,
+    /// Its limit, N or W.
+    pub limit: f64,
+}
+
+/// The one ordered list of a problem's constraints: per sample the blocks in order (torque,
+/// speed, angle, separation; each series two rows, side +1 then −1), then the period rows
+/// (mean thrust floor, mean power cap). Every row count, row description and the evaluation's
+/// row writing iterate it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintLayout {
+    /// The per-sample blocks, in row order (kinds without a limit are left out).
+    pub blocks: Vec<SampleBlock>,
+    /// The period rows, in row order, after every sample's rows.
+    pub period: Vec<PeriodRow>,
+}
+
+impl ConstraintLayout {
+    /// The layout of `limits` on a fin of `ray_count` rays.
+    pub fn new(limits: &Limits, ray_count: usize) -> Self {
+        let n = ray_count;
+        let mut blocks = Vec::new();
+        let mut block = |kind, limits: Option<Vec<f64>>| {
+            if let Some(limits) = limits {
+                blocks.push(SampleBlock { kind, limits });
+            }
+        };
+        block(ConstraintKind::Torque, limits.torque_nm.clone());
+        block(ConstraintKind::Speed, limits.speed_rad_s.map(|v| vec![v; n]));
+        block(ConstraintKind::Angle, limits.angle_rad.map(|v| vec![v; n]));
+        block(ConstraintKind::Separation, limits.separation_rad.map(|v| vec![v; n.saturating_sub(1)]));
+        let mut period = Vec::new();
+        if let Some(limit) = limits.mean_thrust_min_n {
+            period.push(PeriodRow { kind: ConstraintKind::MeanThrustFloor, limit });
+        }
+        if let Some(limit) = limits.mean_power_max_w {
+            period.push(PeriodRow { kind: ConstraintKind::MeanPowerCap, limit });
+        }
+        Self { blocks, period }
+    }
+
+    /// Rows per sample.
+    pub fn rows_per_sample(&self) -> usize {
+        self.blocks.iter().map(SampleBlock::rows).sum()
+    }
+
+    /// Number of rows at `samples_per_period` samples.
+    pub fn row_count(&self, samples_per_period: usize) -> usize {
+        samples_per_period * self.rows_per_sample() + self.period.len()
+    }
+
+    /// The first row of each block within a sample's rows.
+    pub fn block_offsets(&self) -> Vec<usize> {
+        let mut offset = 0;
+        self.blocks
+            .iter()
+            .map(|b| {
+                let first = offset;
+                offset += b.rows();
+                first
+            })
+            .collect()
+    }
+
+    /// What each row measures, at `samples_per_period` samples.
+    pub fn info(&self, samples_per_period: usize) -> Vec<ConstraintInfo> {
+        let mut out = Vec::with_capacity(self.row_count(samples_per_period));
+        for sample in 0..samples_per_period {
+            for block in &self.blocks {
+                for ray in 0..block.series() {
+                    for side in [1, -1] {
+                        out.push(ConstraintInfo { kind: block.kind, sample: Some(sample), ray: Some(ray), side });
+                    }
+                }
+            }
+        }
+        for row in &self.period {
+            out.push(ConstraintInfo { kind: row.kind, sample: None, ray: None, side: 1 });
+        }
+        out
+    }
+
+    /// What row `row` measures at `samples_per_period` samples (without listing every row).
+    ///
+    /// Panics if the row is out of range.
+    pub fn info_of_row(&self, row: usize, samples_per_period: usize) -> ConstraintInfo {
+        let per_sample = self.rows_per_sample();
+        let sampled = samples_per_period * per_sample;
+        if row >= sampled {
+            let kind = self.period[row - sampled].kind;
+            return ConstraintInfo { kind, sample: None, ray: None, side: 1 };
+        }
+        let (sample, mut within) = (row / per_sample, row % per_sample);
+        for block in &self.blocks {
+            if within < block.rows() {
+                let side = if within % 2 == 0 { 1 } else { -1 };
+                return ConstraintInfo { kind: block.kind, sample: Some(sample), ray: Some(within / 2), side };
+            }
+            within -= block.rows();
+        }
+        unreachable!("row {row} within a sample's rows")
+    }
+
+    /// The rows of every kind (kinds without a limit are left out), in row order.
+    pub fn counts(&self, samples_per_period: usize) -> Vec<ConstraintCount> {
+        let m = samples_per_period;
+        let per_sample = self.blocks.iter().map(|b| ConstraintCount {
+            kind: b.kind,
+            rows_per_sample: b.rows(),
+            samples: m,
+            rows: b.rows() * m,
+        });
+        let period = self.period.iter().map(|p| ConstraintCount { kind: p.kind, rows_per_sample: 0, samples: 1, rows: 1 });
+        per_sample.chain(period).collect()
+    }
+
+    /// The limit of a row, in the model's units, or None if the layout has no such row.
+    pub fn limit_of(&self, info: &ConstraintInfo) -> Option<f64> {
+        if info.kind.is_instant() {
+            let block = self.blocks.iter().find(|b| b.kind == info.kind)?;
+            block.limits.get(info.ray?).copied()
+        } else {
+            self.period.iter().find(|p| p.kind == info.kind).map(|p| p.limit)
+        }
+    }
+
+    /// The worst row of every kind among `constraints` (an evaluation's rows at
+    /// `samples_per_period` samples of a gait of frequency `frequency_hz`), in the order of
+    /// [`ConstraintLayout::counts`]. `row_times_s`, if given, is the time of each row's worst
+    /// instant (continuous rows); else a row's time is its sample's.
+    ///
+    /// Panics if `constraints` has another number of rows than the layout at that M.
+    pub fn worst_by_kind(
+        &self,
+        constraints: &[f64],
+        row_times_s: Option<&[f64]>,
+        frequency_hz: f64,
+        samples_per_period: usize,
+    ) -> Vec<KindReport> {
+        let info = self.info(samples_per_period);
+        assert_eq!(info.len(), constraints.len(), "evaluation at another M");
+        let mut out: Vec<KindReport> = Vec::new();
+        for (row, (info, &c)) in info.iter().zip(constraints).enumerate() {
+            let limit = info.kind.report_scale(self.limit_of(info).unwrap_or(f64::NAN));
+            let periodic = info.sample.is_some();
+            // c = side·v/limit − 1 at a sample, so v = side·(c + 1)·limit; 1 − F̄z/F_min for the floor.
+            let value = match info.kind {
+                ConstraintKind::MeanThrustFloor => (1.0 - c) * limit,
+                _ if periodic => f64::from(info.side) * (c + 1.0) * limit,
+                _ => (c + 1.0) * limit,
+            };
+            let time_s = match (info.sample, row_times_s) {
+                (None, _) => None,
+                (Some(_), Some(times)) => Some(times[row]),
+                (Some(j), None) => Some(j as f64 / (samples_per_period as f64 * frequency_hz)),
+            };
+            let report = KindReport {
+                kind: info.kind,
+                rows: 1,
+                worst_margin: c,
+                row,
+                sample: info.sample,
+                time_s,
+                ray: info.ray,
+                side: periodic.then_some(info.side),
+                limit,
+                value,
+            };
+            match out.iter_mut().find(|r| r.kind == info.kind) {
+                None => out.push(report),
+                Some(existing) => {
+                    let rows = existing.rows + 1;
+                    // The first row wins ties, and a NaN row is never hidden.
+                    if c > existing.worst_margin || (c.is_nan() && !existing.worst_margin.is_nan()) {
+                        *existing = report;
+                    }
+                    existing.rows = rows;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A problem whose constraints follow a [`ConstraintLayout`] (for the free functions below).
+pub trait Constrained {
+    /// The problem's constraint layout.
+    fn constraint_layout(&self) -> ConstraintLayout;
+    /// The gait frequency at `x`, Hz.
+    fn frequency_hz(&self, x: &[f64]) -> f64;
+}
+
+/// An evaluated point's constraint rows (for [`worst_by_kind`]).
+pub trait ConstraintRows {
+    /// The rows' values, in layout order.
+    fn constraint_values(&self) -> &[f64];
+    /// The time of each row's worst instant, s, where known (continuous rows).
+    fn row_times_s(&self) -> Option<&[f64]> {
+        None
     }
 }
 
@@ -99,30 +352,8 @@ pub struct ConstraintCount {
 }
 
 /// The rows of every kind the problem has (kinds without a limit are left out), in row order.
-pub fn constraint_counts(problem: &OptimizationProblem, samples_per_period: usize) -> Vec<ConstraintCount> {
-    let n = problem.ray_count();
-    let l = &problem.limits;
-    let mut out = Vec::new();
-    for (kind, present, per) in [
-        (ConstraintKind::Torque, l.torque_nm.is_some(), 2 * n),
-        (ConstraintKind::Speed, l.speed_rad_s.is_some(), 2 * n),
-        (ConstraintKind::Angle, l.angle_rad.is_some(), 2 * n),
-        (ConstraintKind::Separation, l.separation_rad.is_some(), 2 * (n - 1)),
-    ] {
-        if present {
-            let m = samples_per_period;
-            out.push(ConstraintCount { kind, rows_per_sample: per, samples: m, rows: per * m });
-        }
-    }
-    for (kind, present) in [
-        (ConstraintKind::MeanThrustFloor, l.mean_thrust_min_n.is_some()),
-        (ConstraintKind::MeanPowerCap, l.mean_power_max_w.is_some()),
-    ] {
-        if present {
-            out.push(ConstraintCount { kind, rows_per_sample: 0, samples: 1, rows: 1 });
-        }
-    }
-    out
+pub fn constraint_counts(problem: &impl Constrained, samples_per_period: usize) -> Vec<ConstraintCount> {
+    problem.constraint_layout().counts(samples_per_period)
 }
 
 /// The worst row of one constraint kind at an evaluated point.
@@ -164,77 +395,24 @@ impl KindReport {
 ///
 /// Panics if `evaluation` has another number of constraints than `problem` at that M.
 pub fn worst_by_kind(
-    problem: &OptimizationProblem,
+    problem: &impl Constrained,
     x: &[f64],
-    evaluation: &Evaluation,
+    evaluation: &impl ConstraintRows,
     samples_per_period: usize,
 ) -> Vec<KindReport> {
-    let info = problem.constraint_info(samples_per_period);
-    assert_eq!(info.len(), evaluation.constraints.len(), "evaluation at another M");
-    let frequency = problem.frequency_hz(x);
-    let l = &problem.limits;
-    let mut out: Vec<KindReport> = Vec::new();
-    for (row, (info, &c)) in info.iter().zip(&evaluation.constraints).enumerate() {
-        let (limit, sign_value) = match info.kind {
-            ConstraintKind::Torque => {
-                let limit = l.torque_nm.as_ref().map_or(f64::NAN, |t| t[info.ray.unwrap_or(0)]);
-                (limit, (c + 1.0) * limit)
-            }
-            ConstraintKind::Speed => {
-                let limit = l.speed_rad_s.unwrap_or(f64::NAN);
-                (limit, (c + 1.0) * limit)
-            }
-            ConstraintKind::Angle => {
-                let limit = l.angle_rad.map_or(f64::NAN, degrees_of);
-                (limit, (c + 1.0) * limit)
-            }
-            ConstraintKind::Separation => {
-                let limit = l.separation_rad.map_or(f64::NAN, degrees_of);
-                (limit, (c + 1.0) * limit)
-            }
-            ConstraintKind::MeanThrustFloor => {
-                let limit = l.mean_thrust_min_n.unwrap_or(f64::NAN);
-                (limit, (1.0 - c) * limit)
-            }
-            ConstraintKind::MeanPowerCap => {
-                let limit = l.mean_power_max_w.unwrap_or(f64::NAN);
-                (limit, (c + 1.0) * limit)
-            }
-        };
-        let periodic = info.sample.is_some();
-        let report = KindReport {
-            kind: info.kind,
-            rows: 1,
-            worst_margin: c,
-            row,
-            sample: info.sample,
-            time_s: info.sample.map(|j| j as f64 / (samples_per_period as f64 * frequency)),
-            ray: info.ray,
-            side: periodic.then_some(info.side),
-            limit,
-            // c = side·v/limit − 1 at a sample, so v = side·(c + 1)·limit.
-            value: if periodic { f64::from(info.side) * sign_value } else { sign_value },
-        };
-        match out.iter_mut().find(|r| r.kind == info.kind) {
-            None => out.push(report),
-            Some(existing) => {
-                let rows = existing.rows + 1;
-                // The first row wins ties, and a NaN row is never hidden.
-                if c > existing.worst_margin || (c.is_nan() && !existing.worst_margin.is_nan()) {
-                    *existing = report;
-                }
-                existing.rows = rows;
-            }
-        }
-    }
-    out
+    problem.constraint_layout().worst_by_kind(
+        evaluation.constraint_values(),
+        evaluation.row_times_s(),
+        problem.frequency_hz(x),
+        samples_per_period,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::Problem;
-    use crate::optimization::EvaluationRequest;
+    use crate::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 
     fn load(name: &str) -> OptimizationProblem {
         let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
@@ -259,6 +437,7 @@ mod tests {
     #[test]
     fn worst_rows_locate_the_limits() {
         let problem = load("two_ray_efficiency");
+        let problem = problem.with_limit_mode(LimitMode::Sampled);
         let x = [44.0, 40.0];
         let m = 32;
         let request = EvaluationRequest { samples_per_period: Some(m), samples: true, ..EvaluationRequest::values() };

@@ -241,6 +241,64 @@ impl GaitLayout {
         }
     }
 
+    /// For the sine families, ray `ray`'s amplitude and lag in `g_i = A sin(θ − lag)`, rad
+    /// (None for the Fourier families).
+    pub fn sine_of(&self, parameters: &[f64], ray: usize) -> Option<(f64, f64)> {
+        let n = self.ray_count;
+        match self.family {
+            GaitFamily::TravelingSine => Some((parameters[0] * DEG, ray as f64 * parameters[1] * DEG)),
+            GaitFamily::PerRaySine => {
+                let lag = if ray == 0 { 0.0 } else { parameters[n + ray - 1] * DEG };
+                Some((parameters[ray] * DEG, lag))
+            }
+            GaitFamily::Fourier | GaitFamily::WaveShape => None,
+        }
+    }
+
+    /// `[g_i, g_i', g_i'']` of one ray at `phase_rad`: the same numbers as
+    /// [`GaitLayout::shape`] gives for that ray, at the cost of that ray alone.
+    pub fn ray_shape(&self, parameters: &[f64], ray: usize, phase_rad: f64) -> [f64; 3] {
+        match self.family {
+            GaitFamily::TravelingSine | GaitFamily::PerRaySine => {
+                let (amplitude, lag) = self.sine_of(parameters, ray).unwrap_or((0.0, 0.0));
+                let (sin, cos) = (phase_rad - lag).sin_cos();
+                [amplitude * sin, amplitude * cos, -amplitude * sin]
+            }
+            GaitFamily::Fourier => {
+                let per = 2 * self.harmonics + usize::from(self.offset);
+                self.series_value(parameters, ray * per, phase_rad)
+            }
+            GaitFamily::WaveShape => {
+                let per = 2 * self.harmonics + usize::from(self.offset);
+                let lag = ray as f64 * (parameters[per] * DEG);
+                self.series_value(parameters, 0, phase_rad - lag)
+            }
+        }
+    }
+
+    /// `[W, W', W'']` of the series starting at `first`, summed as [`GaitLayout::shape`] does.
+    fn series_value(&self, parameters: &[f64], first: usize, phase: f64) -> [f64; 3] {
+        let mut value = 0.0;
+        let mut slope = 0.0;
+        let mut curvature = 0.0;
+        let mut index = first;
+        if self.offset {
+            value += parameters[index] * DEG;
+            index += 1;
+        }
+        for k in 1..=self.harmonics {
+            let kf = k as f64;
+            let (sin, cos) = (kf * phase).sin_cos();
+            let a = parameters[index] * DEG;
+            let b = parameters[index + 1] * DEG;
+            value += a * cos + b * sin;
+            slope += kf * (b * cos - a * sin);
+            curvature -= kf * kf * (a * cos + b * sin);
+            index += 2;
+        }
+        [value, slope, curvature]
+    }
+
     /// One Fourier series (coefficients from `first`) at `phase`, written to ray `ray`.
     #[allow(clippy::too_many_arguments)]
     fn series(
@@ -661,6 +719,25 @@ mod tests {
                         "{:?} curvature p{k}",
                         l.family
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_ray_shapes_are_the_full_shapes() {
+        for l in [
+            layout(GaitFamily::TravelingSine, 3, 1, false, true),
+            layout(GaitFamily::PerRaySine, 3, 1, false, false),
+            layout(GaitFamily::Fourier, 3, 2, true, true),
+            layout(GaitFamily::WaveShape, 4, 3, true, false),
+        ] {
+            let p = parameters_for(&l, 5);
+            let mut s = ShapeSample::new(l.ray_count, l.parameter_count());
+            for phase in [0.0, 0.7, 3.9, 6.2] {
+                l.shape(&p, phase, false, &mut s);
+                for i in 0..l.ray_count {
+                    assert_eq!(l.ray_shape(&p, i, phase), [s.value[i], s.slope[i], s.curvature[i]], "{:?}", l.family);
                 }
             }
         }

@@ -19,27 +19,55 @@ pub struct NlpValues {
 }
 
 impl NlpValues {
-    /// Largest violation `max(0, max_r c_r)` (0 without constraints).
+    /// Largest violation `max(0, max_r c_r)` (0 without constraints; infinite if a row is
+    /// NaN, so a NaN point is never feasible).
     pub fn violation(&self) -> f64 {
+        if self.constraints.iter().any(|c| c.is_nan()) {
+            return f64::INFINITY;
+        }
         self.constraints.iter().fold(0.0f64, |worst, c| worst.max(*c))
     }
 }
 
-/// A point checked on a finer grid or with the exact (non-smoothed) model.
-#[derive(Clone, Debug, PartialEq)]
+/// A point checked with the exact (non-smoothed) model and, for fins, at every instant.
+///
+/// For fins: the limits at every instant by the located peaks at the problem's M (the
+/// `worst_*` fields), and independently on a dense grid of samples (the `dense_*` fields);
+/// `violation` is the worse of the two.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct FineCheck {
-    /// Samples per period of the check, for sampled problems.
+    /// Samples per period of the check (the peak finder's M), for sampled problems.
     pub samples_per_period: Option<usize>,
-    /// The objective there.
+    /// The objective there (for fins: the M-sample mean).
     pub objective: f64,
-    /// The largest violation there.
+    /// The largest violation there (the worse of the located peaks and the dense grid).
     pub violation: f64,
     /// The worst constraint's kind (`torque`, ...), if any.
     pub worst_constraint: Option<String>,
     /// The worst constraint's ray (1-based), if it concerns a ray.
     pub worst_ray: Option<usize>,
-    /// The worst constraint's time within the period, s, if sampled.
+    /// The worst constraint's time within the period (its located peak), s, if sampled.
     pub worst_time_s: Option<f64>,
+    /// The worst constraint's scaled value c (≤ 0 holds), if any.
+    pub worst_margin: Option<f64>,
+    /// The limited quantity at the worst located peak, in the kind's unit (signed).
+    pub worst_value: Option<f64>,
+    /// The violation of the located peaks alone.
+    pub continuous_violation: Option<f64>,
+    /// Samples per period of the dense grid.
+    pub dense_samples_per_period: Option<usize>,
+    /// The largest violation of the per-instant limits on the dense grid.
+    pub dense_violation: Option<f64>,
+    /// The dense grid's worst constraint kind.
+    pub dense_worst_constraint: Option<String>,
+    /// The dense grid's worst ray (1-based).
+    pub dense_worst_ray: Option<usize>,
+    /// The dense grid's worst sample time, s.
+    pub dense_worst_time_s: Option<f64>,
+    /// Samples per period at which `fine_objective` is taken.
+    pub fine_samples_per_period: Option<usize>,
+    /// The objective at `fine_samples_per_period` samples.
+    pub fine_objective: Option<f64>,
 }
 
 /// A constrained maximization problem as solvers see it.
@@ -71,6 +99,7 @@ pub trait NlpProblem: Sync {
             worst_constraint: None,
             worst_ray: None,
             worst_time_s: None,
+            ..FineCheck::default()
         }
     }
     /// Number of variables.

@@ -19,12 +19,33 @@
 //! Coulomb friction `k_c sgn(q̇)` makes torque constraints jump where a ray reverses. Gradient
 //! solvers may evaluate with the smooth `k_c tanh(q̇/ε)` ([`Friction::Smoothed`]); reports
 //! always use the true sign ([`Friction::True`]).
+//!
+//! # Limits at every instant
+//!
+//! A servo plays the motion continuously, so a limit must hold at every instant, not only at
+//! the samples. In [`LimitMode::Continuous`] (the default of problems built from files) the rows
+//! keep the sampled rows' count and order, but row (sample j, kind, series i, side s) is the
+//! maximum over the interval `[t_j, t_{j+1}]` (periodic: `t_M = t_0 + T`) of
+//! `s·g_i(t)/limit − 1`, g_i the limited quantity (τ_i, q̇_i, q_i or q_i − q_{i+1}). Where the
+//! maximum is at an endpoint it is the larger of sample rows j and j + 1; interior maxima are
+//! located from the sample-discrete local maxima (`r_j > r_{j−1}`, `r_j ≥ r_{j+1}`, periodic) by
+//! Brent's method on `[t_{j−1}, t_{j+1}]` ([`finopt_numerics::peaks`]), evaluating only what the
+//! quantity needs ([`Fin::ray_torque`]: two units; speed, angle and separation: the gait), and
+//! assigned to the interval that contains them. For the sine families the peaks of q_i, q̇_i and
+//! q_i − q_{i+1} (a sine too) are closed form. With the true Coulomb sign τ_i jumps by 2k_ci where
+//! q̇_i crosses 0, so in an interval where q̇_i changes sign the one-sided limit
+//! `s·τ_i|_{k_c = 0} + k_ci` at the crossing is a candidate too. A row's gradient is the
+//! gradient at its argmax phase θ* (Danskin), at fixed phase like the samples' (at an interior
+//! maximum the phase derivative vanishes, so fixed phase and fixed time agree). A NaN anywhere
+//! in a quantity makes its rows NaN. [`LimitMode::Sampled`] keeps the rows at the samples.
 
-use crate::constraints::{ConstraintInfo, ConstraintKind};
+pub use crate::constraints::Limits;
+use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
 use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
 use crate::nlp::{FineCheck, NlpProblem, NlpValues};
 use faer::Mat;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
+use crate::continuous::SampleBuffers;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 
@@ -55,21 +76,24 @@ impl Objective {
     }
 }
 
-/// Actuator and membrane limits; every one is optional.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Limits {
-    /// Peak |τ_i| per ray, N m (one entry per ray).
-    pub torque_nm: Option<Vec<f64>>,
-    /// Peak |q̇_i|, rad/s.
-    pub speed_rad_s: Option<f64>,
-    /// Peak |q_i|, rad.
-    pub angle_rad: Option<f64>,
-    /// Peak |q_i − q_{i+1}|, rad.
-    pub separation_rad: Option<f64>,
-    /// Floor on the mean thrust F̄z, N.
-    pub mean_thrust_min_n: Option<f64>,
-    /// Cap on the mean positive mechanical power P̄⁺, W.
-    pub mean_power_max_w: Option<f64>,
+/// Where the per-instant limits (torque, speed, angle, separation) are enforced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LimitMode {
+    /// At the M samples only (each row the sample's value).
+    Sampled,
+    /// At every instant: each row the maximum over its sample interval (see the module docs).
+    #[default]
+    Continuous,
+}
+
+impl LimitMode {
+    /// The mode's name (`sampled`, `continuous`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sampled => "sampled",
+            Self::Continuous => "continuous",
+        }
+    }
 }
 
 /// Coulomb friction model used in an evaluation.
@@ -108,6 +132,8 @@ pub struct OptimizationProblem {
     pub objective: Objective,
     /// The limits.
     pub limits: Limits,
+    /// Where the per-instant limits are enforced (files: continuous).
+    pub limit_mode: LimitMode,
 }
 
 /// Per-sample quantities of an evaluation (for reports and plots).
@@ -136,7 +162,7 @@ pub struct Evaluation {
     pub mean_power_w: f64,
     /// Mean positive mechanical power P̄⁺, W.
     pub mean_positive_power_w: f64,
-    /// Peak |τ_i| per ray, N m.
+    /// Peak |τ_i| per ray over the samples, N m.
     pub peak_torque_nm: Vec<f64>,
     /// Constraint values `c ≤ 0`, in the order of [`OptimizationProblem::constraint_info`].
     pub constraints: Vec<f64>,
@@ -146,6 +172,8 @@ pub struct Evaluation {
     pub jacobian: Option<Mat<f64>>,
     /// Per-sample records, if requested.
     pub samples: Option<Vec<SampleRecord>>,
+    /// With continuous limits, the time of each row's worst instant, s (NaN for period rows).
+    pub peak_times_s: Option<Vec<f64>>,
 }
 
 impl Evaluation {
@@ -154,9 +182,21 @@ impl Evaluation {
         self.constraints.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    /// Largest violation `max(0, max c)`.
+    /// Largest violation `max(0, max c)`; infinite if a row is NaN (never feasible).
     pub fn violation(&self) -> f64 {
+        if self.constraints.iter().any(|c| c.is_nan()) {
+            return f64::INFINITY;
+        }
         self.worst_constraint().map_or(0.0, |(_, v)| v.max(0.0))
+    }
+}
+
+impl ConstraintRows for Evaluation {
+    fn constraint_values(&self) -> &[f64] {
+        &self.constraints
+    }
+    fn row_times_s(&self) -> Option<&[f64]> {
+        self.peak_times_s.as_deref()
     }
 }
 
@@ -173,12 +213,21 @@ pub struct EvaluationRequest {
     pub samples_per_period: Option<usize>,
     /// Evaluate samples in parallel (rayon).
     pub parallel: bool,
+    /// Where per-instant limits are enforced (None: the problem's mode).
+    pub limit_mode: Option<LimitMode>,
 }
 
 impl EvaluationRequest {
     /// Values only, true friction, the problem's M, serial.
     pub fn values() -> Self {
-        Self { derivatives: false, samples: false, friction: Friction::True, samples_per_period: None, parallel: false }
+        Self {
+            derivatives: false,
+            samples: false,
+            friction: Friction::True,
+            samples_per_period: None,
+            parallel: false,
+            limit_mode: None,
+        }
     }
 
     /// Values and derivatives with smoothed friction (what gradient solvers use).
@@ -232,6 +281,8 @@ struct SampleSlots<'a> {
     rows: &'a mut [f64],
     /// The rows' gradients, row-major rows × P.
     row_gradients: &'a mut [f64],
+    /// The limited quantities, one per series of each block (unscaled: N m, rad/s, rad).
+    quantities: &'a mut [f64],
 }
 
 impl OptimizationProblem {
@@ -245,56 +296,25 @@ impl OptimizationProblem {
         self.fin.ray_count()
     }
 
-    /// Per-sample constraint rows, in order: torque (±, per ray), speed, angle, separation.
-    fn rows_per_sample(&self) -> usize {
-        let n = self.ray_count();
-        let l = &self.limits;
-        2 * (n * usize::from(l.torque_nm.is_some())
-            + n * usize::from(l.speed_rad_s.is_some())
-            + n * usize::from(l.angle_rad.is_some())
-            + (n - 1) * usize::from(l.separation_rad.is_some()))
+    /// The constraint list of the problem's limits ([`ConstraintLayout`]).
+    pub fn constraint_layout(&self) -> ConstraintLayout {
+        ConstraintLayout::new(&self.limits, self.ray_count())
+    }
+
+    /// A copy that enforces the per-instant limits in `mode`.
+    pub fn with_limit_mode(mut self, mode: LimitMode) -> Self {
+        self.limit_mode = mode;
+        self
     }
 
     /// Number of constraint rows at `samples_per_period` samples.
     pub fn constraint_count(&self, samples_per_period: usize) -> usize {
-        samples_per_period * self.rows_per_sample()
-            + usize::from(self.limits.mean_thrust_min_n.is_some())
-            + usize::from(self.limits.mean_power_max_w.is_some())
+        self.constraint_layout().row_count(samples_per_period)
     }
 
     /// What each constraint row measures, at `samples_per_period` samples.
     pub fn constraint_info(&self, samples_per_period: usize) -> Vec<ConstraintInfo> {
-        let n = self.ray_count();
-        let l = &self.limits;
-        let mut out = Vec::with_capacity(self.constraint_count(samples_per_period));
-        for sample in 0..samples_per_period {
-            let mut push = |kind, count: usize| {
-                for ray in 0..count {
-                    for side in [1, -1] {
-                        out.push(ConstraintInfo { kind, sample: Some(sample), ray: Some(ray), side });
-                    }
-                }
-            };
-            if l.torque_nm.is_some() {
-                push(ConstraintKind::Torque, n);
-            }
-            if l.speed_rad_s.is_some() {
-                push(ConstraintKind::Speed, n);
-            }
-            if l.angle_rad.is_some() {
-                push(ConstraintKind::Angle, n);
-            }
-            if l.separation_rad.is_some() {
-                push(ConstraintKind::Separation, n - 1);
-            }
-        }
-        if l.mean_thrust_min_n.is_some() {
-            out.push(ConstraintInfo { kind: ConstraintKind::MeanThrustFloor, sample: None, ray: None, side: 1 });
-        }
-        if l.mean_power_max_w.is_some() {
-            out.push(ConstraintInfo { kind: ConstraintKind::MeanPowerCap, sample: None, ray: None, side: 1 });
-        }
-        out
+        self.constraint_layout().info(samples_per_period)
     }
 
     /// Frequency at `x`, Hz.
@@ -353,26 +373,32 @@ impl OptimizationProblem {
         };
         let n = self.ray_count();
         let nv = self.variable_count();
-        let rows_per_sample = self.rows_per_sample();
+        let layout = self.constraint_layout();
+        let rows_per_sample = layout.rows_per_sample();
+        let series_per_sample: usize = layout.blocks.iter().map(|b| b.series()).sum();
         // Each sample writes into its own slots of these buffers (allocated once per evaluation;
         // a zero-width stride would make empty chunks, so strides are at least 1).
         let scalar_stride = 3 + n + 2 * nv;
         let row_stride = rows_per_sample.max(1);
         let gradient_stride = if request.derivatives { (rows_per_sample * nv).max(1) } else { 1 };
+        let quantity_stride = series_per_sample.max(1);
         let mut scalars = vec![0.0; m * scalar_stride];
         let mut rows = vec![0.0; m * row_stride];
         let mut row_gradients = vec![0.0; m * gradient_stride];
+        let mut quantities = vec![0.0; m * quantity_stride];
         let records: Option<Vec<SampleRecord>> = if request.parallel {
             let slots = scalars
                 .par_chunks_mut(scalar_stride)
                 .zip(rows.par_chunks_mut(row_stride))
                 .zip(row_gradients.par_chunks_mut(gradient_stride))
+                .zip(quantities.par_chunks_mut(quantity_stride))
                 .enumerate();
             let records: Vec<Option<SampleRecord>> = slots
                 .map_init(
                     || SampleWorkspace::new(n, nv),
-                    |ws, (j, ((scalars, rows), row_gradients))| {
-                        self.sample(fin, x, j, m, request, ws, SampleSlots { scalars, rows, row_gradients })
+                    |ws, (j, (((scalars, rows), row_gradients), quantities))| {
+                        let slots = SampleSlots { scalars, rows, row_gradients, quantities };
+                        self.sample(fin, &layout, x, j, m, request, ws, slots)
                     },
                 )
                 .collect();
@@ -384,9 +410,11 @@ impl OptimizationProblem {
                 .chunks_mut(scalar_stride)
                 .zip(rows.chunks_mut(row_stride))
                 .zip(row_gradients.chunks_mut(gradient_stride))
+                .zip(quantities.chunks_mut(quantity_stride))
                 .enumerate();
-            for (j, ((scalars, rows), row_gradients)) in slots {
-                let record = self.sample(fin, x, j, m, request, &mut ws, SampleSlots { scalars, rows, row_gradients });
+            for (j, (((scalars, rows), row_gradients), quantities)) in slots {
+                let slots = SampleSlots { scalars, rows, row_gradients, quantities };
+                let record = self.sample(fin, &layout, x, j, m, request, &mut ws, slots);
                 records.extend(record);
             }
             request.samples.then_some(records)
@@ -408,16 +436,39 @@ impl OptimizationProblem {
             Objective::ThrustPerPower => mean_thrust / mean_positive_power,
         };
 
-        let total_rows = self.constraint_count(m);
+        let total_rows = layout.row_count(m);
         let mut constraints = Vec::with_capacity(total_rows);
         for sample_rows in rows.chunks(row_stride) {
             constraints.extend_from_slice(&sample_rows[..rows_per_sample]);
         }
-        if let Some(floor) = self.limits.mean_thrust_min_n {
-            constraints.push(1.0 - mean_thrust / floor);
+        for row in &layout.period {
+            constraints.push(match row.kind {
+                ConstraintKind::MeanThrustFloor => 1.0 - mean_thrust / row.limit,
+                _ => mean_positive_power / row.limit - 1.0,
+            });
         }
-        if let Some(cap) = self.limits.mean_power_max_w {
-            constraints.push(mean_positive_power / cap - 1.0);
+
+        let continuous = request.limit_mode.unwrap_or(self.limit_mode) == LimitMode::Continuous;
+        let continuous_rows = continuous.then(|| {
+            let buffers = SampleBuffers {
+                m,
+                rows: &rows,
+                row_stride,
+                row_gradients: &row_gradients,
+                gradient_stride,
+                quantities: &quantities,
+                quantity_stride,
+            };
+            self.continuous_rows(fin, &layout, x, request, &buffers)
+        });
+        let mut peak_times = continuous.then(|| vec![f64::NAN; total_rows]);
+        if let (Some(series), Some(times)) = (&continuous_rows, &mut peak_times) {
+            for s in series {
+                for (k, &row) in s.rows.iter().enumerate() {
+                    constraints[row] = s.values[k];
+                    times[row] = s.times_s[k];
+                }
+            }
         }
 
         let (objective_gradient, jacobian) = if request.derivatives {
@@ -447,16 +498,22 @@ impl OptimizationProblem {
                     }
                 }
             }
-            let mut row = m * rows_per_sample;
-            if let Some(floor) = self.limits.mean_thrust_min_n {
-                for p in 0..nv {
-                    jacobian[(row, p)] = -d_thrust[p] / floor;
+            if let Some(series) = &continuous_rows {
+                for s in series {
+                    for (k, &row) in s.rows.iter().enumerate() {
+                        for p in 0..nv {
+                            jacobian[(row, p)] = s.gradients[k * nv + p];
+                        }
+                    }
                 }
-                row += 1;
             }
-            if let Some(cap) = self.limits.mean_power_max_w {
+            for (k, row) in layout.period.iter().enumerate() {
+                let r = m * rows_per_sample + k;
                 for p in 0..nv {
-                    jacobian[(row, p)] = d_power[p] / cap;
+                    jacobian[(r, p)] = match row.kind {
+                        ConstraintKind::MeanThrustFloor => -d_thrust[p] / row.limit,
+                        _ => d_power[p] / row.limit,
+                    };
                 }
             }
             (Some(gradient), Some(jacobian))
@@ -473,6 +530,7 @@ impl OptimizationProblem {
             objective_gradient,
             jacobian,
             samples: records,
+            peak_times_s: peak_times,
         }
     }
 
@@ -481,6 +539,7 @@ impl OptimizationProblem {
     fn sample(
         &self,
         fin: &Fin,
+        layout: &ConstraintLayout,
         x: &[f64],
         j: usize,
         m: usize,
@@ -579,42 +638,36 @@ impl OptimizationProblem {
             d_thrust_slot.copy_from_slice(&ws.d_thrust);
         }
 
+        // The rows, block by block of the layout: per series side +1 then −1.
+        let (rows, row_gradients, quantities) = (slots.rows, slots.row_gradients, slots.quantities);
         let mut row = 0;
-        let rows = slots.rows;
-        let row_gradients = slots.row_gradients;
-        let mut push_pair = |value: f64, limit: f64, gradient: &mut dyn FnMut(usize) -> f64| {
-            rows[row] = value / limit - 1.0;
-            rows[row + 1] = -value / limit - 1.0;
-            if derivatives {
-                for p in 0..nv {
-                    let g = gradient(p) / limit;
-                    row_gradients[row * nv + p] = g;
-                    row_gradients[(row + 1) * nv + p] = -g;
+        let mut series = 0;
+        for block in &layout.blocks {
+            for (i, &limit) in block.limits.iter().enumerate() {
+                let value = match block.kind {
+                    ConstraintKind::Torque => out.torque_nm[i],
+                    ConstraintKind::Speed => ws.rates[i],
+                    ConstraintKind::Angle => ws.angles[i],
+                    _ => ws.angles[i] - ws.angles[i + 1],
+                };
+                quantities[series] = value;
+                series += 1;
+                rows[row] = value / limit - 1.0;
+                rows[row + 1] = -value / limit - 1.0;
+                if derivatives {
+                    for p in 0..nv {
+                        let d = match block.kind {
+                            ConstraintKind::Torque => ws.d_torque[i * nv + p],
+                            ConstraintKind::Speed => ws.d_rates[i * nv + p],
+                            ConstraintKind::Angle => ws.d_angles[i * nv + p],
+                            _ => ws.d_angles[i * nv + p] - ws.d_angles[(i + 1) * nv + p],
+                        };
+                        let g = d / limit;
+                        row_gradients[row * nv + p] = g;
+                        row_gradients[(row + 1) * nv + p] = -g;
+                    }
                 }
-            }
-            row += 2;
-        };
-        let l = &self.limits;
-        if let Some(torque) = &l.torque_nm {
-            for i in 0..n {
-                push_pair(out.torque_nm[i], torque[i], &mut |p| ws.d_torque[i * nv + p]);
-            }
-        }
-        if let Some(speed) = l.speed_rad_s {
-            for i in 0..n {
-                push_pair(ws.rates[i], speed, &mut |p| ws.d_rates[i * nv + p]);
-            }
-        }
-        if let Some(angle) = l.angle_rad {
-            for i in 0..n {
-                push_pair(ws.angles[i], angle, &mut |p| ws.d_angles[i * nv + p]);
-            }
-        }
-        if let Some(separation) = l.separation_rad {
-            for i in 0..n - 1 {
-                push_pair(ws.angles[i] - ws.angles[i + 1], separation, &mut |p| {
-                    ws.d_angles[i * nv + p] - ws.d_angles[(i + 1) * nv + p]
-                });
+                row += 2;
             }
         }
         request.samples.then(|| SampleRecord {
@@ -627,8 +680,11 @@ impl OptimizationProblem {
     }
 }
 
-/// Samples per period of the fine check of a returned point: this many times the problem's.
+/// Samples per period at which the fine check restates the objective: this many times the
+/// problem's.
 pub const FINE_CHECK_FACTOR: usize = 4;
+/// Samples per period of the fine check's dense grid: this many times the problem's.
+pub const DENSE_CHECK_FACTOR: usize = 64;
 
 impl OptimizationProblem {
     /// A copy whose per-sample limits (torque, speed, angle, separation) are multiplied by
@@ -683,19 +739,77 @@ impl NlpProblem for OptimizationProblem {
         Self::nlp_values(self.evaluate(x, &EvaluationRequest::derivatives()))
     }
     fn fine_check(&self, x: &[f64]) -> FineCheck {
-        let samples = FINE_CHECK_FACTOR * self.samples_per_period;
-        let request = EvaluationRequest { samples_per_period: Some(samples), ..EvaluationRequest::values() };
-        let evaluation = self.evaluate(x, &request);
-        let info = self.constraint_info(samples);
-        let worst = evaluation.worst_constraint().map(|(row, _)| info[row]);
+        let m = self.samples_per_period;
+        let layout = self.constraint_layout();
         let period = 1.0 / self.frequency_hz(x);
+        // The located peaks at the problem's M (true sign, every instant).
+        let request = EvaluationRequest { limit_mode: Some(LimitMode::Continuous), ..EvaluationRequest::values() };
+        let continuous = self.evaluate(x, &request);
+        let info = layout.info(m);
+        let worst = continuous.worst_constraint();
+        let worst_info = worst.map(|(row, _)| info[row]);
+        let reports = layout.worst_by_kind(&continuous.constraints, continuous.peak_times_s.as_deref(), 1.0 / period, m);
+        let worst_value = worst_info.and_then(|w| reports.iter().find(|r| r.kind == w.kind)).map(|r| r.value);
+        // Independently, a dense grid of sampled rows (per-instant limits only).
+        let dense_m = DENSE_CHECK_FACTOR * m;
+        let request = EvaluationRequest {
+            samples_per_period: Some(dense_m),
+            limit_mode: Some(LimitMode::Sampled),
+            parallel: true,
+            ..EvaluationRequest::values()
+        };
+        let dense = self.evaluate(x, &request);
+        let instant_rows = dense_m * layout.rows_per_sample();
+        let dense_rows = &dense.constraints[..instant_rows];
+        let dense_worst = dense_rows.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1));
+        let dense_violation = if dense_rows.iter().any(|c| c.is_nan()) {
+            f64::INFINITY
+        } else {
+            dense_worst.map_or(0.0, |(_, c)| c.max(0.0))
+        };
+        let dense_info = dense_worst.map(|(row, _)| layout.info_of_row(row, dense_m));
+        // The objective at 4 × M, to state how much it moves.
+        let request = EvaluationRequest {
+            samples_per_period: Some(FINE_CHECK_FACTOR * m),
+            limit_mode: Some(LimitMode::Sampled),
+            ..EvaluationRequest::values()
+        };
+        let fine_objective = self.evaluate(x, &request).objective;
+        let continuous_violation = continuous.violation();
+        let violation = if continuous_violation.is_nan() || dense_violation.is_nan() {
+            f64::INFINITY
+        } else {
+            continuous_violation.max(dense_violation)
+        };
+        let times = continuous.peak_times_s.as_deref();
         FineCheck {
-            samples_per_period: Some(samples),
-            objective: evaluation.objective,
-            violation: evaluation.violation(),
-            worst_constraint: worst.map(|w| w.kind.name().to_string()),
-            worst_ray: worst.and_then(|w| w.ray.map(|r| r + 1)),
-            worst_time_s: worst.and_then(|w| w.sample.map(|j| j as f64 * period / samples as f64)),
+            samples_per_period: Some(m),
+            objective: continuous.objective,
+            violation,
+            worst_constraint: worst_info.map(|w| w.kind.name().to_string()),
+            worst_ray: worst_info.and_then(|w| w.ray.map(|r| r + 1)),
+            worst_time_s: worst.and_then(|(row, _)| {
+                info[row].sample.map(|j| times.map_or(j as f64 * period / m as f64, |t| t[row]))
+            }),
+            worst_margin: worst.map(|(_, c)| c),
+            worst_value,
+            continuous_violation: Some(continuous_violation),
+            dense_samples_per_period: Some(dense_m),
+            dense_violation: Some(dense_violation),
+            dense_worst_constraint: dense_info.map(|w| w.kind.name().to_string()),
+            dense_worst_ray: dense_info.and_then(|w| w.ray.map(|r| r + 1)),
+            dense_worst_time_s: dense_info.and_then(|w| w.sample.map(|j| j as f64 * period / dense_m as f64)),
+            fine_samples_per_period: Some(FINE_CHECK_FACTOR * m),
+            fine_objective: Some(fine_objective),
         }
+    }
+}
+
+impl Constrained for OptimizationProblem {
+    fn constraint_layout(&self) -> ConstraintLayout {
+        OptimizationProblem::constraint_layout(self)
+    }
+    fn frequency_hz(&self, x: &[f64]) -> f64 {
+        OptimizationProblem::frequency_hz(self, x)
     }
 }

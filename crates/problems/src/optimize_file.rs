@@ -26,7 +26,7 @@
 
 use crate::error::ProblemError;
 use crate::gait::{GaitFamily, GaitLayout};
-use crate::optimization::{Limits, Objective, OptimizationProblem};
+use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
 use finopt_model::{Fin, FinParams};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -338,6 +338,7 @@ pub fn build_optimization(
             ObjectiveName::ThrustPerPower => Objective::ThrustPerPower,
         },
         limits,
+        limit_mode: LimitMode::Continuous,
     })
 }
 

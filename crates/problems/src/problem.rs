@@ -2,7 +2,7 @@
 
 use crate::error::{ProblemError, model_error};
 use crate::gait::Gait;
-use crate::optimization::{Limits, Objective, OptimizationProblem};
+use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
 use crate::optimize_file;
 use finopt_model::{Fin, FinParams, TravelingWave};
 use serde::Deserialize;
@@ -84,6 +84,7 @@ impl Problem {
             samples_per_period,
             objective,
             limits: self.limits.clone(),
+            limit_mode: LimitMode::Continuous,
         })
     }
 

@@ -1,0 +1,237 @@
+//! One-dimensional peak location: Brent's safeguarded maximizer (golden section plus successive
+//! parabolic interpolation) and a bisection root finder, over plain closures.
+//!
+//! [`maximize_on`] finds a local maximum of `f` on `[a, b]`; [`maximize_bracketed`] starts from
+//! three known points `a < x < b` with `f(x) ≥ f(a), f(b)` (for instance three neighbouring
+//! samples of a periodic signal), so its first step is the parabola through them and no
+//! evaluation is spent on the known values. Both stop when the bracket is below the tolerance
+//! in `t` or when a step changes the best value by no more than [`VALUE_TOLERANCE`] relative. A
+//! NaN value stops the search and is returned (a peak of a NaN signal is NaN, never a number).
+
+/// Relative change of the best value below which a maximizer stops.
+pub const VALUE_TOLERANCE: f64 = 1e-15;
+/// Most evaluations of one search.
+pub const MAX_EVALUATIONS: usize = 200;
+
+/// `(3 − √5)/2`, the golden-section fraction.
+const GOLDEN: f64 = 0.381_966_011_250_105_1;
+
+/// A located maximum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// Where it is.
+    pub t: f64,
+    /// The value there (NaN if the function gave NaN).
+    pub value: f64,
+    /// Evaluations of the function spent on the search.
+    pub evaluations: usize,
+}
+
+/// A local maximum of `f` on `[a, b]` (Brent's method) to `tolerance` relative in t; returns
+/// `(t, f(t))`.
+pub fn maximize_on(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tolerance: f64) -> (f64, f64) {
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    let x = a + GOLDEN * (b - a);
+    let fx = f(x);
+    let peak = brent(&mut f, a, b, (x, fx), None, tolerance);
+    (peak.t, peak.value)
+}
+
+/// A local maximum of `f` on `[a.0, b.0]` starting from the known points `a = (t, f(t))`,
+/// `mid`, `b` with `a.0 < mid.0 < b.0` and `f(mid) ≥ f(a), f(b)`, to `tolerance` relative in t.
+/// The result is never worse than `mid`.
+pub fn maximize_bracketed(
+    mut f: impl FnMut(f64) -> f64,
+    a: (f64, f64),
+    mid: (f64, f64),
+    b: (f64, f64),
+    tolerance: f64,
+) -> Peak {
+    if mid.1.is_nan() || a.1.is_nan() || b.1.is_nan() {
+        return Peak { t: mid.0, value: f64::NAN, evaluations: 0 };
+    }
+    brent(&mut f, a.0, b.0, mid, Some((a, b)), tolerance)
+}
+
+/// Brent's localmin on `−f`, from the best point `x` (and optionally the bracket's values).
+fn brent(
+    f: &mut dyn FnMut(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    (x0, fx0): (f64, f64),
+    ends: Option<((f64, f64), (f64, f64))>,
+    tolerance: f64,
+) -> Peak {
+    // Minimize g = −f: x best, w second best, v previous w.
+    let (mut x, mut gx) = (x0, -fx0);
+    let (mut w, mut gw, mut v, mut gv) = match ends {
+        Some((lo, hi)) if -lo.1 <= -hi.1 => (lo.0, -lo.1, hi.0, -hi.1),
+        Some((lo, hi)) => (hi.0, -hi.1, lo.0, -lo.1),
+        None => (x, gx, x, gx),
+    };
+    if gx.is_nan() {
+        return Peak { t: x, value: f64::NAN, evaluations: 0 };
+    }
+    let scale = (b - a).abs();
+    let absolute = tolerance * scale + f64::MIN_POSITIVE;
+    // d: the last step; e: the step before (a first parabolic step is always allowed).
+    let mut d: f64 = 0.0;
+    let mut e: f64 = if ends.is_some() { b - a } else { 0.0 };
+    let mut evaluations = 0;
+    while evaluations < MAX_EVALUATIONS {
+        let xm = 0.5 * (a + b);
+        let tol1 = tolerance * x.abs() + absolute;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (gx - gv);
+            let mut q = (x - v) * (gx - gw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            } else {
+                q = -q;
+            }
+            let previous = e;
+            if p.abs() < (0.5 * q * previous).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = GOLDEN * e;
+        }
+        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let gu = -f(u);
+        evaluations += 1;
+        if gu.is_nan() {
+            return Peak { t: u, value: f64::NAN, evaluations };
+        }
+        let change = (gu - gx).abs();
+        let converged = change <= VALUE_TOLERANCE * gx.abs().max(gu.abs());
+        if gu <= gx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, gv) = (w, gw);
+            (w, gw) = (x, gx);
+            (x, gx) = (u, gu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if gu <= gw || w == x {
+                (v, gv) = (w, gw);
+                (w, gw) = (u, gu);
+            } else if gu <= gv || v == x || v == w {
+                (v, gv) = (u, gu);
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    Peak { t: x, value: -gx, evaluations }
+}
+
+/// A root of `f` in `[a, b]` where `f(a)` and `f(b)` (given as `fa`, `fb`) have opposite signs
+/// or one is zero, by bisection to `tolerance` relative (plus `tolerance × |b − a|`) in t.
+/// Returns `a` or `b` when `f` is zero there; NaN values end the search at the midpoint.
+pub fn bisect_root(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, fa: f64, fb: f64, tolerance: f64) -> f64 {
+    if fa == 0.0 {
+        return a;
+    }
+    if fb == 0.0 {
+        return b;
+    }
+    let (mut lo, mut hi, mut flo) = (a, b, fa);
+    let absolute = tolerance * (b - a).abs();
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if (hi - lo).abs() <= tolerance * mid.abs() + absolute || mid == lo || mid == hi {
+            return mid;
+        }
+        let fm = f(mid);
+        if fm == 0.0 || fm.is_nan() {
+            return mid;
+        }
+        if (fm > 0.0) == (flo > 0.0) {
+            lo = mid;
+            flo = fm;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_the_maximum_of_known_functions() {
+        // sin peaks at π/2; −(t − 0.3)² at 0.3; t e^{−t} at 1; cos(3t) + 0.1 t near 0.0334.
+        let (t, v) = maximize_on(f64::sin, 0.0, 3.0, 1e-12);
+        assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{t} {v}");
+        let (t, v) = maximize_on(|t| -(t - 0.3) * (t - 0.3), -1.0, 2.0, 1e-12);
+        assert!((t - 0.3).abs() < 1e-8 && v.abs() < 1e-15, "{t} {v}");
+        let (t, v) = maximize_on(|t| t * (-t).exp(), 0.0, 5.0, 1e-12);
+        assert!((t - 1.0).abs() < 1e-7 && (v - (-1.0f64).exp()).abs() < 1e-15, "{t} {v}");
+        // A quartic peak is flat: the value converges long before t.
+        let (t, v) = maximize_on(|t| 1.0 - (t - 0.7).powi(4), 0.0, 1.0, 1e-12);
+        assert!((t - 0.7).abs() < 1e-3 && (v - 1.0).abs() < 1e-12, "{t} {v}");
+        // Brute force on a non-trivial function: f(t) = cos 3t + 0.1 t, maximum where
+        // −3 sin 3t + 0.1 = 0, t = asin(0.1/3)/3.
+        let exact = (0.1f64 / 3.0).asin() / 3.0;
+        let (t, _) = maximize_on(|t| (3.0 * t).cos() + 0.1 * t, -0.5, 0.6, 1e-13);
+        assert!((t - exact).abs() < 1e-7, "{t} vs {exact}");
+    }
+
+    #[test]
+    fn bracketed_search_is_cheap_and_never_worse_than_the_middle() {
+        let f = |t: f64| (t - 0.1234).cos();
+        let h = 0.1;
+        let peak = maximize_bracketed(f, (0.1 - h, f(0.1 - h)), (0.1, f(0.1)), (0.1 + h, f(0.1 + h)), 1e-12);
+        assert!((peak.t - 0.1234).abs() < 1e-7, "{peak:?}");
+        assert!((peak.value - 1.0).abs() < 1e-15);
+        assert!(peak.evaluations <= 8, "{peak:?}");
+        // The maximum on an endpoint side: the result stays at or above the middle.
+        let g = |t: f64| t;
+        let peak = maximize_bracketed(g, (0.0, 0.0), (0.5, 0.5), (1.0, 1.0), 1e-12);
+        assert!(peak.value >= 0.5 && peak.t <= 1.0);
+    }
+
+    #[test]
+    fn nan_values_are_returned_not_hidden() {
+        let peak = maximize_bracketed(|_| f64::NAN, (0.0, 0.0), (0.5, 1.0), (1.0, 0.0), 1e-12);
+        assert!(peak.value.is_nan());
+        let peak = maximize_bracketed(|t| t, (0.0, 0.0), (0.5, f64::NAN), (1.0, 0.0), 1e-12);
+        assert!(peak.value.is_nan());
+        let (_, v) = maximize_on(|t| if t > 0.4 { f64::NAN } else { t }, 0.0, 1.0, 1e-12);
+        assert!(v.is_nan());
+    }
+
+    #[test]
+    fn bisection_finds_roots() {
+        let r = bisect_root(f64::cos, 1.0, 2.0, 1f64.cos(), 2f64.cos(), 1e-15);
+        assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-14, "{r}");
+        assert_eq!(bisect_root(|t| t, 0.0, 1.0, 0.0, 1.0, 1e-15), 0.0);
+        let r = bisect_root(|t| t * t * t - 0.001, 0.0, 1.0, -0.001, 0.999, 1e-15);
+        assert!((r - 0.1).abs() < 1e-14, "{r}");
+    }
+}

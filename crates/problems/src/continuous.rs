@@ -1,0 +1,394 @@
+//! Continuous limit rows: each per-instant row becomes the maximum of its quantity over its
+//! sample interval (the definition is in [`crate::optimization`]'s module docs).
+//!
+//! The samples' rows, gradients and unscaled quantities are computed first (as for sampled
+//! rows); this module then locates interior peaks of each series with Brent's method, closed
+//! forms for the sine families, and the one-sided limits at Coulomb jumps, evaluating only what
+//! a quantity needs.
+
+use crate::constraints::{ConstraintKind, ConstraintLayout};
+use crate::gait::{GaitFamily, ShapeSample, sample_phase_rad};
+use crate::optimization::{EvaluationRequest, Friction, OptimizationProblem};
+use finopt_model::{Fin, FinState};
+use finopt_numerics::peaks::{bisect_root, maximize_bracketed};
+use rayon::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+/// Relative tolerance in phase of a located peak.
+pub const PEAK_TOLERANCE: f64 = 1e-12;
+/// Relative tolerance in phase of a located rate reversal.
+const ROOT_TOLERANCE: f64 = 1e-15;
+
+/// The sampled part of an evaluation that continuous rows start from.
+pub(crate) struct SampleBuffers<'a> {
+    /// Samples per period M.
+    pub m: usize,
+    /// Sample rows, `row_stride` per sample.
+    pub rows: &'a [f64],
+    /// Stride of `rows`.
+    pub row_stride: usize,
+    /// Sample row gradients, `gradient_stride` per sample (rows × P).
+    pub row_gradients: &'a [f64],
+    /// Stride of `row_gradients`.
+    pub gradient_stride: usize,
+    /// Unscaled quantities, one per series, `quantity_stride` per sample.
+    pub quantities: &'a [f64],
+    /// Stride of `quantities`.
+    pub quantity_stride: usize,
+}
+
+/// The continuous rows of one series (both sides): global row indices, values, worst-instant
+/// times and gradients (rows × P, empty without derivatives).
+pub(crate) struct SeriesRows {
+    pub rows: Vec<usize>,
+    pub values: Vec<f64>,
+    pub times_s: Vec<f64>,
+    pub gradients: Vec<f64>,
+}
+
+/// A limited quantity of one series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Quantity {
+    Torque(usize),
+    Speed(usize),
+    Angle(usize),
+    Separation(usize),
+}
+
+/// Where a row's maximum is.
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    /// At sample k.
+    Sample(usize),
+    /// At an interior phase (or a rate reversal).
+    Phase(f64),
+}
+
+/// Local evaluation of one quantity at any phase, with reusable buffers.
+struct Local<'a> {
+    problem: &'a OptimizationProblem,
+    fin: &'a Fin,
+    x: &'a [f64],
+    omega: f64,
+    angles: Vec<f64>,
+    rates: Vec<f64>,
+    accelerations: Vec<f64>,
+    shape: ShapeSample,
+    gradient: Vec<f64>,
+}
+
+impl<'a> Local<'a> {
+    fn new(problem: &'a OptimizationProblem, fin: &'a Fin, x: &'a [f64]) -> Self {
+        let n = problem.ray_count();
+        let nv = problem.variable_count();
+        Self {
+            problem,
+            fin,
+            x,
+            omega: TAU * problem.frequency_hz(x),
+            angles: vec![0.0; n],
+            rates: vec![0.0; n],
+            accelerations: vec![0.0; n],
+            shape: ShapeSample::new(n, nv),
+            gradient: vec![0.0; nv],
+        }
+    }
+
+    fn ray(&self, ray: usize, phase: f64) -> [f64; 3] {
+        self.problem.layout.ray_shape(self.x, ray, phase)
+    }
+
+    fn neighbours(&self, ray: usize) -> std::ops::Range<usize> {
+        ray.saturating_sub(1)..(ray + 2).min(self.problem.ray_count())
+    }
+
+    /// Sets the motion of rays `ray − 1 ..= ray + 1` at `phase`.
+    fn fill(&mut self, ray: usize, phase: f64) {
+        for r in self.neighbours(ray) {
+            let [g, slope, curvature] = self.ray(r, phase);
+            self.angles[r] = g;
+            self.rates[r] = self.omega * slope;
+            self.accelerations[r] = self.omega * self.omega * curvature;
+        }
+    }
+
+    fn state(&self) -> FinState<'_> {
+        FinState {
+            surge_velocity_m_s: 0.0,
+            angles_rad: &self.angles,
+            rates_rad_s: &self.rates,
+            accelerations_rad_s2: &self.accelerations,
+        }
+    }
+
+    /// The quantity at `phase` (the same numbers as the samples' at sample phases).
+    fn value(&mut self, quantity: Quantity, phase: f64) -> f64 {
+        match quantity {
+            Quantity::Torque(i) => {
+                self.fill(i, phase);
+                self.fin.ray_torque(i, &self.state())
+            }
+            Quantity::Speed(i) => self.omega * self.ray(i, phase)[1],
+            Quantity::Angle(i) => self.ray(i, phase)[0],
+            Quantity::Separation(i) => self.ray(i, phase)[0] - self.ray(i + 1, phase)[0],
+        }
+    }
+
+    /// τ_i at `phase` with ray i's rate set to 0 (no Coulomb or viscous part): the middle of the
+    /// Coulomb jump where q̇_i reverses.
+    fn torque_at_reversal(&mut self, ray: usize, phase: f64) -> f64 {
+        self.fill(ray, phase);
+        self.rates[ray] = 0.0;
+        self.fin.ray_torque(ray, &self.state())
+    }
+
+    /// The quantity's gradient with respect to the variables at fixed `phase`, into
+    /// `self.gradient` (the frequency column as the samples': q̇ = 2πf g', q̈ = (2πf)² g'').
+    fn gradient_at(&mut self, quantity: Quantity, phase: f64) {
+        let nv = self.problem.variable_count();
+        let omega = self.omega;
+        self.problem.layout.shape(self.x, phase, true, &mut self.shape);
+        let frequency_column = self.problem.layout.frequency_is_parameter.then(|| nv - 1);
+        let shape = &self.shape;
+        let d_angle = |r: usize, p: usize| shape.d_value[r * nv + p];
+        let d_rate = |r: usize, p: usize| {
+            if Some(p) == frequency_column { TAU * shape.slope[r] } else { omega * shape.d_slope[r * nv + p] }
+        };
+        let d_acceleration = |r: usize, p: usize| {
+            if Some(p) == frequency_column {
+                2.0 * TAU * omega * shape.curvature[r]
+            } else {
+                omega * omega * shape.d_curvature[r * nv + p]
+            }
+        };
+        match quantity {
+            Quantity::Torque(i) => {
+                for r in self.neighbours(i) {
+                    self.angles[r] = shape.value[r];
+                    self.rates[r] = omega * shape.slope[r];
+                    self.accelerations[r] = omega * omega * shape.curvature[r];
+                }
+                let state = FinState {
+                    surge_velocity_m_s: 0.0,
+                    angles_rad: &self.angles,
+                    rates_rad_s: &self.rates,
+                    accelerations_rad_s2: &self.accelerations,
+                };
+                let g = self.fin.ray_torque_with_gradient(i, &state);
+                for p in 0..nv {
+                    let mut d = g.wrt_acceleration * d_acceleration(i, p);
+                    for r in i.saturating_sub(1)..(i + 2).min(self.problem.ray_count()) {
+                        let slot = r + 1 - i;
+                        d += g.wrt_angle[slot] * d_angle(r, p) + g.wrt_rate[slot] * d_rate(r, p);
+                    }
+                    self.gradient[p] = d;
+                }
+            }
+            Quantity::Speed(i) => (0..nv).for_each(|p| self.gradient[p] = d_rate(i, p)),
+            Quantity::Angle(i) => (0..nv).for_each(|p| self.gradient[p] = d_angle(i, p)),
+            Quantity::Separation(i) => (0..nv).for_each(|p| self.gradient[p] = d_angle(i, p) - d_angle(i + 1, p)),
+        }
+    }
+}
+
+impl OptimizationProblem {
+    /// The continuous rows of every series of every block.
+    pub(crate) fn continuous_rows(
+        &self,
+        fin: &Fin,
+        layout: &ConstraintLayout,
+        x: &[f64],
+        request: &EvaluationRequest,
+        buffers: &SampleBuffers,
+    ) -> Vec<SeriesRows> {
+        // One task per series: (kind, series, limit, first row of side +1 in a sample, quantity slot).
+        let mut tasks = Vec::new();
+        let mut row = 0;
+        let mut slot = 0;
+        for block in &layout.blocks {
+            for (i, &limit) in block.limits.iter().enumerate() {
+                tasks.push((block.kind, i, limit, row, slot));
+                row += 2;
+                slot += 1;
+            }
+        }
+        let rows_per_sample = row;
+        let run = |local: &mut Local, &(kind, i, limit, row, slot): &(ConstraintKind, usize, f64, usize, usize)| {
+            self.series_rows(local, request, buffers, rows_per_sample, kind, i, limit, row, slot)
+        };
+        if request.parallel {
+            tasks.par_iter().map_init(|| Local::new(self, fin, x), run).collect()
+        } else {
+            let mut local = Local::new(self, fin, x);
+            tasks.iter().map(|task| run(&mut local, task)).collect()
+        }
+    }
+
+    /// For the sine families, the phase of the maximum of `side·g` of a series in closed form
+    /// (`Some(None)`: the quantity is identically 0); None for other families and torques.
+    fn closed_form_peak(&self, x: &[f64], quantity: Quantity, side: f64) -> Option<Option<f64>> {
+        let layout = &self.layout;
+        if !matches!(layout.family, GaitFamily::TravelingSine | GaitFamily::PerRaySine) {
+            return None;
+        }
+        let sine = |ray| layout.sine_of(x, ray).unwrap_or((f64::NAN, f64::NAN));
+        let phase = match quantity {
+            Quantity::Torque(_) => return None,
+            // side·A sin(θ − lag) peaks at θ = lag ± π/2.
+            Quantity::Angle(i) => {
+                let (a, lag) = sine(i);
+                let sa = side * a;
+                (sa != 0.0).then(|| lag + FRAC_PI_2.copysign(sa))
+            }
+            // side·ωA cos(θ − lag) peaks at θ = lag (side·A > 0) or lag + π.
+            Quantity::Speed(i) => {
+                let (a, lag) = sine(i);
+                let sa = side * a;
+                (sa != 0.0).then(|| if sa > 0.0 { lag } else { lag + PI })
+            }
+            // A1 sin(θ − l1) − A2 sin(θ − l2) = c sin θ + d cos θ = R sin(θ + ψ), ψ = atan2(d, c).
+            Quantity::Separation(i) => {
+                let ((a1, l1), (a2, l2)) = (sine(i), sine(i + 1));
+                let c = a1 * l1.cos() - a2 * l2.cos();
+                let d = -a1 * l1.sin() + a2 * l2.sin();
+                (c != 0.0 || d != 0.0).then(|| FRAC_PI_2 * side - d.atan2(c))
+            }
+        };
+        Some(phase.map(|p| p.rem_euclid(TAU)))
+    }
+
+    /// Both sides' continuous rows of one series.
+    #[allow(clippy::too_many_arguments)]
+    fn series_rows(
+        &self,
+        local: &mut Local,
+        request: &EvaluationRequest,
+        buffers: &SampleBuffers,
+        rows_per_sample: usize,
+        kind: ConstraintKind,
+        i: usize,
+        limit: f64,
+        first_row: usize,
+        slot: usize,
+    ) -> SeriesRows {
+        let m = buffers.m;
+        let nv = self.variable_count();
+        let h = TAU / m as f64;
+        let x = local.x;
+        let quantity = match kind {
+            ConstraintKind::Torque => Quantity::Torque(i),
+            ConstraintKind::Speed => Quantity::Speed(i),
+            ConstraintKind::Angle => Quantity::Angle(i),
+            _ => Quantity::Separation(i),
+        };
+        let raw: Vec<f64> = (0..m).map(|j| buffers.quantities[j * buffers.quantity_stride + slot]).collect();
+        let any_nan = raw.iter().any(|v| v.is_nan());
+        let coulomb = self.fin.rays()[i].coulomb_friction_nm;
+        // Rate reversals of ray i, by interval (torque rows with the true sign only).
+        let reversals: Vec<Option<f64>> = if kind == ConstraintKind::Torque
+            && request.friction == Friction::True
+            && coulomb > 0.0
+            && !any_nan
+        {
+            let slope = |phase: f64| self.layout.ray_shape(x, i, phase)[1];
+            let slopes: Vec<f64> = (0..=m).map(|j| slope(sample_phase_rad(j, m))).collect();
+            (0..m)
+                .map(|j| {
+                    let (sa, sb) = (slopes[j], slopes[j + 1]);
+                    let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
+                    let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
+                    reverses.then(|| bisect_root(slope, ta, tb, sa, sb, ROOT_TOLERANCE))
+                })
+                .collect()
+        } else {
+            vec![None; m]
+        };
+        let derivatives = request.derivatives;
+        let mut out = SeriesRows {
+            rows: Vec::with_capacity(2 * m),
+            values: Vec::with_capacity(2 * m),
+            times_s: Vec::with_capacity(2 * m),
+            gradients: Vec::with_capacity(if derivatives { 2 * m * nv } else { 0 }),
+        };
+        for (side_index, side) in [(0, 1.0), (1, -1.0)] {
+            let row_in_sample = first_row + side_index;
+            let r = |j: usize| buffers.rows[j * buffers.row_stride + row_in_sample];
+            // A row value from `side·g`, as the samples write it.
+            let row_of = |signed: f64| signed / limit - 1.0;
+            let mut best: Vec<(f64, Source)> = (0..m)
+                .map(|j| {
+                    let next = (j + 1) % m;
+                    let (a, b) = (r(j), r(next));
+                    if any_nan {
+                        (f64::NAN, Source::Sample(j))
+                    } else if b > a {
+                        (b, Source::Sample(next))
+                    } else {
+                        (a, Source::Sample(j))
+                    }
+                })
+                .collect();
+            if !any_nan {
+                let offer = |best: &mut Vec<(f64, Source)>, interval: usize, value: f64, phase: f64| {
+                    if value > best[interval].0 || value.is_nan() {
+                        best[interval] = (value, Source::Phase(phase));
+                    }
+                };
+                let interval_of = |phase: f64| ((phase / h).floor() as i64).rem_euclid(m as i64) as usize;
+                match self.closed_form_peak(x, quantity, side) {
+                    Some(Some(phase)) => {
+                        let value = row_of(side * local.value(quantity, phase));
+                        offer(&mut best, interval_of(phase), value, phase);
+                    }
+                    Some(None) => {}
+                    None => {
+                        for j in 0..m {
+                            let (prev, next) = ((j + m - 1) % m, (j + 1) % m);
+                            if !(r(j) > r(prev) && r(j) >= r(next)) {
+                                continue;
+                            }
+                            let theta = sample_phase_rad(j, m);
+                            let peak = maximize_bracketed(
+                                |phase| side * local.value(quantity, phase),
+                                (theta - h, side * raw[prev]),
+                                (theta, side * raw[j]),
+                                (theta + h, side * raw[next]),
+                                PEAK_TOLERANCE,
+                            );
+                            offer(&mut best, interval_of(peak.t), row_of(peak.value), peak.t.rem_euclid(TAU));
+                        }
+                    }
+                }
+                for (j, reversal) in reversals.iter().enumerate() {
+                    if let Some(phase) = *reversal {
+                        // The one-sided limits at the jump are τ_i|_{k_c=0} ± k_ci.
+                        let value = row_of(side * local.torque_at_reversal(i, phase) + coulomb);
+                        offer(&mut best, j, value, phase);
+                    }
+                }
+            }
+            for (j, &(value, source)) in best.iter().enumerate() {
+                out.rows.push(j * rows_per_sample + row_in_sample);
+                out.values.push(value);
+                let phase = match source {
+                    Source::Sample(k) => sample_phase_rad(k, m),
+                    Source::Phase(phase) => phase,
+                };
+                out.times_s.push(phase / local.omega);
+                if derivatives {
+                    match source {
+                        Source::Sample(k) => {
+                            let first = k * buffers.gradient_stride + row_in_sample * nv;
+                            out.gradients.extend_from_slice(&buffers.row_gradients[first..first + nv]);
+                        }
+                        Source::Phase(phase) => {
+                            local.gradient_at(quantity, phase);
+                            out.gradients.extend(local.gradient.iter().map(|d| d / limit * side));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
