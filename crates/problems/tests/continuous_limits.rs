@@ -186,3 +186,264 @@ fn continuous_rows_match_a_brute_force_scan_and_bound_the_samples() {
         }
     }
 }
+
+/// A copy of `problem` with the frequency as its last variable, within [0.5, 3] Hz.
+fn with_frequency_variable(problem: &OptimizationProblem) -> OptimizationProblem {
+    let mut p = problem.clone();
+    p.layout.frequency_is_parameter = true;
+    p.variable_names.push("frequency_hz".into());
+    p.lower.push(0.5);
+    p.upper.push(3.0);
+    p.start.push(p.fixed_frequency_hz);
+    p
+}
+
+/// The continuous Jacobian (smoothed friction) against central differences of the continuous
+/// values; returns how many rows have their maximum between samples.
+fn check_continuous_gradients(problem: &OptimizationProblem, x: &[f64], m: usize) -> usize {
+    let request = EvaluationRequest { samples_per_period: Some(m), ..EvaluationRequest::derivatives() };
+    let exact = problem.evaluate(x, &request);
+    let jacobian = exact.jacobian.as_ref().unwrap();
+    let values = EvaluationRequest { derivatives: false, ..request };
+    let scale = jacobian.norm_max().max(1e-12);
+    for p in 0..x.len() {
+        let h = 1e-5 * (1.0 + x[p].abs());
+        let (mut up, mut down) = (x.to_vec(), x.to_vec());
+        up[p] += h;
+        down[p] -= h;
+        let (a, b) = (problem.evaluate(&up, &values), problem.evaluate(&down, &values));
+        for r in 0..a.constraints.len() {
+            let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
+            let g = jacobian[(r, p)];
+            assert!(
+                (fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(),
+                "{}: row {r} d/d{}: {g} vs fd {fd}",
+                problem.name,
+                problem.variable_names[p]
+            );
+        }
+    }
+    // Rows whose worst instant is not a sample time.
+    let period = 1.0 / problem.frequency_hz(x);
+    let times = exact.peak_times_s.as_ref().unwrap();
+    times
+        .iter()
+        .filter(|t| t.is_finite())
+        .filter(|t| {
+            let k = *t / period * m as f64;
+            (k - k.round()).abs() > 1e-6
+        })
+        .count()
+}
+
+#[test]
+fn continuous_gradients_match_central_differences() {
+    let two = load("two_ray_torque_limited");
+    let interior = check_continuous_gradients(&two, &[44.0, 35.0], 16);
+    assert!(interior > 0, "some torque peaks lie between samples");
+    let two_f = with_frequency_variable(&two);
+    assert!(check_continuous_gradients(&two_f, &[44.0, 35.0, 1.7], 16) > 0);
+    let mut eight = with_frequency_variable(&load("eight_ray_fourier"));
+    eight.limits.speed_rad_s = Some(7.0);
+    let x: Vec<f64> = eight
+        .start
+        .iter()
+        .enumerate()
+        .map(|(k, s)| if k + 1 == eight.start.len() { 2.2 } else { s + 0.3 * ((k * 7 % 11) as f64 - 5.0) })
+        .collect();
+    assert!(check_continuous_gradients(&eight, &x, 16) > 0);
+    // The sine families' closed forms (angle, speed, separation) and a frequency variable.
+    let mut sine = with_frequency_variable(&load("eight_ray_fourier"));
+    let gait = random_gait(GaitFamily::PerRaySine, 8, &mut Lcg(3));
+    sine = {
+        let mut p = problem("eight_ray_fourier").evaluation_for(&gait).unwrap();
+        p.limits.speed_rad_s = Some(7.0);
+        let _ = &mut sine;
+        with_frequency_variable(&p)
+    };
+    let mut x = gait.parameters.clone();
+    x.push(1.9);
+    assert!(check_continuous_gradients(&sine, &x, 16) > 0);
+}
+
+/// Sampled rows are today's: at phase θ_j = 2πj/M the limited quantity g over its limit,
+/// `±g/limit − 1`, in the order torque, speed, angle, separation (per series +, −), then the
+/// mean-thrust floor and power cap.
+#[test]
+fn sampled_mode_reproduces_the_sample_rows() {
+    for name in ["eight_ray_fourier", "two_ray_efficiency", "sixteen_ray_wave_shape"] {
+        let mut problem = load(name).with_limit_mode(LimitMode::Sampled);
+        problem.limits.speed_rad_s = Some(9.0);
+        problem.limits.mean_power_max_w = Some(3.0);
+        let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.7 * (k % 3) as f64).collect();
+        let m = problem.samples_per_period;
+        let n = problem.ray_count();
+        let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
+        assert!(evaluation.peak_times_s.is_none());
+        let omega = std::f64::consts::TAU * problem.frequency_hz(&x);
+        let mut shape = finopt_problems::gait::ShapeSample::new(n, x.len());
+        let mut expected = Vec::new();
+        let (mut thrust, mut positive_power) = (0.0, 0.0);
+        let l = problem.limits.clone();
+        for j in 0..m {
+            problem.layout.shape(&x, finopt_problems::gait::sample_phase_rad(j, m), false, &mut shape);
+            let q = shape.value.clone();
+            let qd: Vec<f64> = shape.slope.iter().map(|s| omega * s).collect();
+            let qdd: Vec<f64> = shape.curvature.iter().map(|c| omega * omega * c).collect();
+            let mut out = FinOutput::new(n);
+            let state =
+                FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+            problem.fin.inverse_dynamics(&state, &mut out);
+            thrust += out.force_n[2];
+            positive_power += (0..n).map(|i| (out.torque_nm[i] * qd[i]).max(0.0)).sum::<f64>();
+            let mut pair = |v: f64, lim: f64| {
+                expected.push(v / lim - 1.0);
+                expected.push(-v / lim - 1.0);
+            };
+            if let Some(t) = &l.torque_nm {
+                (0..n).for_each(|i| pair(out.torque_nm[i], t[i]));
+            }
+            (0..n).for_each(|i| pair(qd[i], l.speed_rad_s.unwrap()));
+            if let Some(a) = l.angle_rad {
+                (0..n).for_each(|i| pair(q[i], a));
+            }
+            if let Some(s) = l.separation_rad {
+                (0..n - 1).for_each(|i| pair(q[i] - q[i + 1], s));
+            }
+        }
+        let inv_m = 1.0 / m as f64;
+        if let Some(floor) = l.mean_thrust_min_n {
+            expected.push(1.0 - thrust * inv_m / floor);
+        }
+        expected.push((positive_power * inv_m) / 3.0 - 1.0);
+        assert_eq!(evaluation.constraints.len(), expected.len(), "{name}");
+        for (r, (a, b)) in evaluation.constraints.iter().zip(&expected).enumerate() {
+            if r + 1 == expected.len() {
+                assert!((a - b).abs() < 1e-12, "{name} power row {a} vs {b}");
+            } else {
+                assert_eq!(a.to_bits(), b.to_bits(), "{name} row {r}: {a} vs {b}");
+            }
+        }
+    }
+}
+
+/// A NaN parameter makes the continuous rows NaN and the point infeasible everywhere it is
+/// judged.
+#[test]
+fn nan_gaits_are_never_feasible() {
+    for name in ["two_ray_torque_limited", "eight_ray_fourier"] {
+        let problem = load(name);
+        let mut x = problem.start.clone();
+        x[1] = f64::NAN;
+        let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
+        assert!(evaluation.constraints.iter().any(|c| c.is_nan()));
+        assert!(!evaluation.violation().is_finite());
+        assert!(!NlpProblem::values(&problem, &x).violation().is_finite());
+        let derivatives = problem.evaluate(&x, &EvaluationRequest::derivatives());
+        assert!(!derivatives.violation().is_finite());
+        let check = problem.fine_check(&x);
+        assert!(!(check.violation <= 1e-6), "{name}: fine check violation {}", check.violation);
+    }
+}
+
+/// The independent optimum of two_ray_torque_limited with the limit at every instant:
+/// A = 44.8801°, φ0 = 33.1345°, mean thrust 0.986959 N (64-sample mean), peak |τ| = 0.5 N m
+/// (bisection on A, golden section on φ0, Brent search over t, outside finopt).
+#[test]
+fn two_ray_torque_limited_has_the_continuous_optimum() {
+    let problem = load("two_ray_torque_limited");
+    let x = [44.8801, 33.1345];
+    let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
+    assert!(((evaluation.mean_thrust_n - 0.986959) / 0.986959).abs() < 1e-5, "{}", evaluation.mean_thrust_n);
+    let (_, worst) = evaluation.worst_constraint().unwrap();
+    assert!(worst.abs() < 1e-4, "peak torque margin {worst}");
+    let check = problem.fine_check(&x);
+    assert_eq!(check.worst_constraint.as_deref(), Some("torque"));
+    assert!((check.worst_value.unwrap().abs() - 0.5).abs() < 5e-5, "{check:?}");
+    assert!(check.dense_violation.unwrap() <= check.continuous_violation.unwrap() + 1e-9, "{check:?}");
+    assert_eq!(check.dense_samples_per_period, Some(64 * 64));
+    assert!((check.fine_objective.unwrap() - check.objective).abs() < 1e-3);
+    // The sampled optimum of before violates between samples by about 0.18 %.
+    let sampled_optimum = problem.evaluate(&[44.8629, 33.4613], &EvaluationRequest::values());
+    let (_, worst) = sampled_optimum.worst_constraint().unwrap();
+    assert!((worst - 0.0018).abs() < 3e-4, "sampled optimum margin {worst}");
+}
+
+/// A tiny amplitude makes Coulomb friction dominate: ray 1 barely moves (0.001°) while ray 2
+/// (0.5°, 197° behind) drives its membrane torque, which still rises where ray 1 reverses. So
+/// the supremum of ray 1's |τ| is the one-sided limit at the reversal, `|τ without Coulomb| +
+/// k_c`, which no instant attains.
+#[test]
+fn coulomb_jump_peaks_at_the_rate_reversal() {
+    let file = problem("two_ray_torque_limited");
+    let f = 0.5;
+    let layout = GaitLayout {
+        family: GaitFamily::PerRaySine,
+        ray_count: 2,
+        harmonics: 1,
+        offset: false,
+        frequency_is_parameter: false,
+    };
+    let gait = Gait::new(layout, vec![0.001, 0.5, 197.0], f).unwrap();
+    let problem = file.evaluation_for(&gait).unwrap();
+    let evaluation = problem.evaluate(&gait.parameters, &EvaluationRequest::values());
+    let info = problem.constraint_info(problem.samples_per_period);
+    let kc = problem.fin.rays()[0].coulomb_friction_nm;
+    let (n, ray, period, limit) = (2, 0, 1.0 / f, 0.5);
+    let (row, worst) = info
+        .iter()
+        .zip(&evaluation.constraints)
+        .enumerate()
+        .filter(|(_, (i, _))| i.ray == Some(ray))
+        .map(|(r, (_, c))| (r, *c))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    // By hand: the reversals of q̇_1 (bisection on the gait), and τ_1 there with q̇_1 = 0.
+    let motion = |t: f64| {
+        let mut scratch = gait.scratch();
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
+        (q, qd, qdd)
+    };
+    let torque = |(q, qd, qdd): (Vec<f64>, Vec<f64>, Vec<f64>)| {
+        let mut out = FinOutput::new(n);
+        let state = FinState { surge_velocity_m_s: 0.0, angles_rad: &q, rates_rad_s: &qd, accelerations_rad_s2: &qdd };
+        problem.fin.inverse_dynamics(&state, &mut out);
+        out.torque_nm[ray]
+    };
+    let rate = |t: f64| motion(t).1[ray];
+    let (mut hand, mut reversals) = (f64::NEG_INFINITY, Vec::new());
+    let steps = 1000;
+    for k in 0..steps {
+        let (mut a, mut b) = (k as f64 * period / steps as f64, (k + 1) as f64 * period / steps as f64);
+        if rate(a) * rate(b) > 0.0 {
+            continue;
+        }
+        for _ in 0..100 {
+            let mid = 0.5 * (a + b);
+            if rate(mid) * rate(a) > 0.0 { a = mid } else { b = mid }
+        }
+        let (q, mut qd, qdd) = motion(0.5 * (a + b));
+        qd[ray] = 0.0;
+        hand = hand.max((torque((q, qd, qdd)).abs() + kc) / limit - 1.0);
+        reversals.push(0.5 * (a + b));
+    }
+    assert!((worst - hand).abs() < 1e-12 * (1.0 + hand), "continuous {worst} vs one-sided limit {hand}");
+    let peak_time = evaluation.peak_times_s.as_ref().unwrap()[row];
+    assert!(
+        reversals.iter().any(|t| (peak_time - t).abs() < 1e-9 * period),
+        "peak at {peak_time} s, reversals at {reversals:?} s"
+    );
+    // No instant attains it, but instants next to the reversal come close.
+    let dense = (0..20_000)
+        .map(|j| {
+            let t = (j as f64 + 0.5) * period / 20_000.0;
+            torque(motion(t)).abs() / limit - 1.0
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(dense < hand && dense > hand - 1e-6 * (1.0 + hand), "dense {dense} vs {hand}");
+    // The smoothed evaluation (derivatives) has no jump: its peak is below the true one.
+    let smoothed = problem
+        .evaluate(&gait.parameters, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });
+    assert!(smoothed.constraints[row] < worst);
+}

@@ -1,7 +1,7 @@
 //! Objectives, constraints and their gradients on the shipped optimization problems.
 
 use finopt_problems::Problem;
-use finopt_problems::optimization::{EvaluationRequest, Friction, OptimizationProblem};
+use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
 use std::path::PathBuf;
 
 fn load(name: &str) -> OptimizationProblem {
@@ -9,11 +9,11 @@ fn load(name: &str) -> OptimizationProblem {
     Problem::from_path(&path).unwrap().optimization.expect("an [optimize] section")
 }
 
-/// The independently computed optimum of two_ray_torque_limited: A = 44.8629°,
-/// φ0 = 33.4613°, mean thrust 0.989870 N with the torque limit active.
+/// The independently computed optimum of two_ray_torque_limited with the limit at the
+/// 64 samples: A = 44.8629°, φ0 = 33.4613°, mean thrust 0.989870 N with the torque limit active.
 #[test]
 fn two_ray_torque_limited_matches_the_known_optimum() {
-    let problem = load("two_ray_torque_limited.toml");
+    let problem = load("two_ray_torque_limited.toml").with_limit_mode(LimitMode::Sampled);
     let eval = problem.evaluate(&[44.8629, 33.4613], &EvaluationRequest::values());
     assert!((eval.mean_thrust_n - 0.989870).abs() < 2e-6, "mean thrust {}", eval.mean_thrust_n);
     let (_, worst) = eval.worst_constraint().unwrap();
