@@ -8,8 +8,10 @@
 //! in `t` or when a step changes the best value by no more than [`VALUE_TOLERANCE`] relative. A
 //! NaN value stops the search and is returned (a peak of a NaN signal is NaN, never a number).
 
-/// Relative change of the best value below which a maximizer stops.
-pub const VALUE_TOLERANCE: f64 = 1e-15;
+/// Relative change of the best value below which a maximizer stops: above the rounding noise
+/// of a model evaluation (about 1e-14 relative), which a tighter test would chase for dozens of
+/// evaluations; at a smooth peak it leaves the value within about this much of the maximum.
+pub const VALUE_TOLERANCE: f64 = 1e-13;
 /// Most evaluations of one search.
 pub const MAX_EVALUATIONS: usize = 200;
 
@@ -74,9 +76,10 @@ fn brent(
     }
     let scale = (b - a).abs();
     let absolute = tolerance * scale + f64::MIN_POSITIVE;
-    // d: the last step; e: the step before (a first parabolic step is always allowed).
-    let mut d: f64 = 0.0;
-    let mut e: f64 = if ends.is_some() { b - a } else { 0.0 };
+    // d: the last step; e: the step before. With a known bracket the parabola through its three
+    // points is a good first step, and a second parabolic step must not be refused for want of
+    // a previous step: both start at the bracket's width.
+    let (mut d, mut e): (f64, f64) = if ends.is_some() { (b - a, b - a) } else { (0.0, 0.0) };
     let mut evaluations = 0;
     while evaluations < MAX_EVALUATIONS {
         let xm = 0.5 * (a + b);
@@ -187,19 +190,20 @@ mod tests {
     fn finds_the_maximum_of_known_functions() {
         // sin peaks at π/2; −(t − 0.3)² at 0.3; t e^{−t} at 1; cos(3t) + 0.1 t near 0.0334.
         let (t, v) = maximize_on(f64::sin, 0.0, 3.0, 1e-12);
-        assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-7 && (v - 1.0).abs() < 1e-15, "{t} {v}");
+        assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-6 && (v - 1.0).abs() < 1e-13, "{t} {v}");
         let (t, v) = maximize_on(|t| -(t - 0.3) * (t - 0.3), -1.0, 2.0, 1e-12);
-        assert!((t - 0.3).abs() < 1e-8 && v.abs() < 1e-15, "{t} {v}");
+        assert!((t - 0.3).abs() < 1e-6 && v.abs() < 1e-13, "{t} {v}");
         let (t, v) = maximize_on(|t| t * (-t).exp(), 0.0, 5.0, 1e-12);
-        assert!((t - 1.0).abs() < 1e-7 && (v - (-1.0f64).exp()).abs() < 1e-15, "{t} {v}");
+        assert!((t - 1.0).abs() < 1e-6 && (v - (-1.0f64).exp()).abs() < 1e-13, "{t} {v}");
         // A quartic peak is flat: the value converges long before t.
         let (t, v) = maximize_on(|t| 1.0 - (t - 0.7).powi(4), 0.0, 1.0, 1e-12);
         assert!((t - 0.7).abs() < 1e-3 && (v - 1.0).abs() < 1e-12, "{t} {v}");
         // Brute force on a non-trivial function: f(t) = cos 3t + 0.1 t, maximum where
         // −3 sin 3t + 0.1 = 0, t = asin(0.1/3)/3.
         let exact = (0.1f64 / 3.0).asin() / 3.0;
-        let (t, _) = maximize_on(|t| (3.0 * t).cos() + 0.1 * t, -0.5, 0.6, 1e-13);
-        assert!((t - exact).abs() < 1e-7, "{t} vs {exact}");
+        let f = |t: f64| (3.0 * t).cos() + 0.1 * t;
+        let (t, v) = maximize_on(f, -0.5, 0.6, 1e-13);
+        assert!((t - exact).abs() < 1e-6 && (v - f(exact)).abs() < 1e-13, "{t} vs {exact}");
     }
 
     #[test]
@@ -207,13 +211,26 @@ mod tests {
         let f = |t: f64| (t - 0.1234).cos();
         let h = 0.1;
         let peak = maximize_bracketed(f, (0.1 - h, f(0.1 - h)), (0.1, f(0.1)), (0.1 + h, f(0.1 + h)), 1e-12);
-        assert!((peak.t - 0.1234).abs() < 1e-7, "{peak:?}");
-        assert!((peak.value - 1.0).abs() < 1e-15);
+        assert!((peak.t - 0.1234).abs() < 1e-6, "{peak:?}");
+        assert!((peak.value - 1.0).abs() < 1e-13);
         assert!(peak.evaluations <= 8, "{peak:?}");
         // The maximum on an endpoint side: the result stays at or above the middle.
         let g = |t: f64| t;
         let peak = maximize_bracketed(g, (0.0, 0.0), (0.5, 0.5), (1.0, 1.0), 1e-12);
         assert!(peak.value >= 0.5 && peak.t <= 1.0);
+    }
+
+    #[test]
+    fn rounding_noise_does_not_keep_the_search_going() {
+        // A smooth peak with noise of 1e-15 relative (a deterministic hash of t).
+        let noisy = |t: f64| {
+            let hash = (t.to_bits().wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40) as f64 / (1u64 << 24) as f64;
+            0.3 * (t - 0.046).cos() + 3e-16 * hash
+        };
+        let h = 0.098;
+        let peak = maximize_bracketed(noisy, (-h, noisy(-h)), (0.0, noisy(0.0)), (h, noisy(h)), 1e-12);
+        assert!((peak.value - 0.3).abs() < 1e-13, "{peak:?}");
+        assert!(peak.evaluations <= 10, "{peak:?}");
     }
 
     #[test]

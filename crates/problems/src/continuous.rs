@@ -284,8 +284,9 @@ impl OptimizationProblem {
         let raw: Vec<f64> = (0..m).map(|j| buffers.quantities[j * buffers.quantity_stride + slot]).collect();
         let any_nan = raw.iter().any(|v| v.is_nan());
         let coulomb = self.fin.rays()[i].coulomb_friction_nm;
-        // Rate reversals of ray i, by interval (torque rows with the true sign only).
-        let reversals: Vec<Option<f64>> = if kind == ConstraintKind::Torque
+        // Rate reversals of ray i by interval, with τ_i there at q̇_i = 0 (torque rows with the
+        // true sign only).
+        let reversals: Vec<Option<(f64, f64)>> = if kind == ConstraintKind::Torque
             && request.friction == Friction::True
             && coulomb > 0.0
             && !any_nan
@@ -297,7 +298,10 @@ impl OptimizationProblem {
                     let (sa, sb) = (slopes[j], slopes[j + 1]);
                     let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
                     let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
-                    reverses.then(|| bisect_root(slope, ta, tb, sa, sb, ROOT_TOLERANCE))
+                    reverses.then(|| {
+                        let phase = bisect_root(slope, ta, tb, sa, sb, ROOT_TOLERANCE);
+                        (phase, local.torque_at_reversal(i, phase))
+                    })
                 })
                 .collect()
         } else {
@@ -360,10 +364,9 @@ impl OptimizationProblem {
                     }
                 }
                 for (j, reversal) in reversals.iter().enumerate() {
-                    if let Some(phase) = *reversal {
+                    if let Some((phase, torque)) = *reversal {
                         // The one-sided limits at the jump are τ_i|_{k_c=0} ± k_ci.
-                        let value = row_of(side * local.torque_at_reversal(i, phase) + coulomb);
-                        offer(&mut best, j, value, phase);
+                        offer(&mut best, j, row_of(side * torque + coulomb), phase);
                     }
                 }
             }

@@ -8,7 +8,7 @@
 
 use approx::assert_relative_eq;
 use finopt_problems::nlp::NlpProblem;
-use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::analytic::{self, AnalyticProblem};
 use finopt_solvers::solver::grid::{GridSearch, GridSettings};
 use finopt_solvers::solver::nelder_mead::{NelderMead, NelderMeadSettings};
@@ -120,7 +120,8 @@ fn grid_solves_four_variables_within_the_default_budget() {
 
 #[test]
 fn grid_matches_the_known_two_ray_optimum() {
-    let problem = fin("two_ray_torque_limited");
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = fin("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
     let report = solve(&GridSearch::default(), &problem, &RunSettings::default());
     assert_eq!(report.status, SolverStatus::Converged, "{report:?}");
     assert_two_ray(&report, 1e-6, 1e-4);
@@ -207,7 +208,8 @@ fn nelder_mead_finds_analytic_optima_from_other_starts() {
 
 #[test]
 fn nelder_mead_reaches_the_known_two_ray_optimum() {
-    let problem = fin("two_ray_torque_limited");
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = fin("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
     let report = solve(&NelderMead::default(), &problem, &RunSettings::default());
     assert_eq!(report.status, SolverStatus::Converged, "{report:?}");
     assert_two_ray(&report, 1e-5, 1e-2);
@@ -249,7 +251,8 @@ fn pso_finds_analytic_optima() {
 
 #[test]
 fn pso_reaches_the_known_two_ray_optimum() {
-    let problem = fin("two_ray_torque_limited");
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = fin("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
     for seed in [0, 1] {
         let settings = RunSettings { seed, max_evaluations: 20_000, ..RunSettings::default() };
         let report = solve(&ParticleSwarm::default(), &problem, &settings);

@@ -1,6 +1,7 @@
 //! Multi-start and continuous feasibility on the shipped problems.
 
 use finopt_problems::Problem;
+use finopt_problems::optimization::LimitMode;
 use finopt_solvers::continuous::{ContinuousSettings, solve_continuous};
 use finopt_solvers::multistart::{MultiStartSettings, multistart, start_point};
 use finopt_solvers::solver::sqp::Sqp;
@@ -30,7 +31,8 @@ fn starts_are_seeded_and_bounded() {
 /// Multi-start keeps the best sampled-feasible run, the same with one thread or many.
 #[test]
 fn multistart_is_deterministic_and_keeps_the_best() {
-    let problem = load("two_ray_torque_limited");
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = load("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
     let run = RunSettings::default();
     let settings = MultiStartSettings { starts: 4, ..Default::default() };
     let many = multistart(&Sqp::default(), &problem, &problem.start, &run, &settings).unwrap();
@@ -55,7 +57,8 @@ fn multistart_is_deterministic_and_keeps_the_best() {
 /// thrust is below the sampled optimum but close to it.
 #[test]
 fn continuous_feasibility_passes_the_fine_check() {
-    let problem = load("two_ray_torque_limited");
+    // The tightening loop starts from the sampled optimum (limits at the 64 samples).
+    let problem = load("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
     let report = solve_continuous(
         &Sqp::default(),
         &problem,

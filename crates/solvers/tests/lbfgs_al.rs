@@ -3,7 +3,7 @@
 
 use finopt_problems::Problem;
 use finopt_problems::nlp::NlpProblem;
-use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::analytic::{self, AnalyticProblem};
 use finopt_solvers::continuous::{ContinuousSettings, solve_continuous};
 use finopt_solvers::solver::lbfgs_al::{LbfgsAlSettings, LbfgsAugmentedLagrangian};
@@ -170,7 +170,8 @@ fn invalid_settings_name_the_setting() {
 /// The known optimum of two_ray_torque_limited: A = 44.8629°, φ0 = 33.4613°, 0.989870 N.
 #[test]
 fn two_ray_torque_limited_reaches_the_known_thrust() {
-    let problem = load("two_ray_torque_limited.toml");
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = load("two_ray_torque_limited.toml").with_limit_mode(LimitMode::Sampled);
     let report = solve(&problem, &RunSettings::default());
     assert_eq!(report.status, SolverStatus::Converged);
     assert!(report.violation <= 1e-7, "violation {}", report.violation);

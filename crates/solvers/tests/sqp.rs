@@ -3,7 +3,7 @@
 
 use faer::Mat;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
-use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::analytic::{self, AnalyticProblem};
 use finopt_solvers::solver::sqp::{Sqp, SqpSettings};
 use finopt_solvers::{
@@ -79,7 +79,8 @@ fn infeasible_problem_is_reported_infeasible() {
 /// φ0 = 33.4613°, 0.989870 N with the torque limit active.
 #[test]
 fn two_ray_torque_limited_reaches_the_known_optimum() {
-    let problem = two_ray();
+    // The known optimum is the sampled one (limits at the 64 samples).
+    let problem = two_ray().with_limit_mode(LimitMode::Sampled);
     let report = solve(&problem);
     assert_eq!(report.status, SolverStatus::Converged, "{report:?}");
     // The angles are known to 4 decimals (half a unit: 5e-5°), the thrust to 6.
@@ -91,10 +92,11 @@ fn two_ray_torque_limited_reaches_the_known_optimum() {
     // The torque limit is active: the worst row is within the feasibility tolerance of 0.
     let worst = problem.values(&report.x).constraints.iter().fold(f64::NEG_INFINITY, |m, c| m.max(*c));
     assert!(worst > -1e-6, "worst constraint {worst}");
-    // Between the 64 samples the torque peaks slightly higher: the 4× check sees a small excess
-    // over the limit (about 0.2 % of it), no more.
+    // Between the 64 samples the torque peaks slightly higher: the check at every instant (peaks
+    // located at the problem's 64 samples, and a dense grid) sees a small excess over the limit
+    // (about 0.2 % of it), no more.
     let verification = report.verification.expect("verified");
-    assert_eq!(verification.samples_per_period, Some(256));
+    assert_eq!(verification.samples_per_period, Some(64));
     assert!(verification.violation < 5e-3, "{verification:?}");
     assert!((verification.objective - 0.989870).abs() < 1e-4);
 }
@@ -254,7 +256,7 @@ fn invalid_settings_are_named() {
 #[test]
 fn all_rows_in_the_qp_give_the_same_optimum() {
     // active_set_threshold = ∞ keeps every row: the answer must not depend on dropping rows.
-    let problem = two_ray();
+    let problem = two_ray().with_limit_mode(LimitMode::Sampled);
     let solver = Sqp::new(SqpSettings { active_set_threshold: f64::INFINITY, ..SqpSettings::default() });
     let report = solver.solve(&problem, &problem.start, &RunSettings::default(), &mut NoObserver).expect("solve");
     assert_eq!(report.status, SolverStatus::Converged);
@@ -269,7 +271,12 @@ fn all_rows_in_the_qp_give_the_same_optimum() {
 #[test]
 fn eight_ray_fourier_reaches_the_target_thrust() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/eight_ray_fourier.toml");
-    let problem = finopt_problems::Problem::from_path(path).expect("problem file").optimization.expect("[optimize]");
+    // The target is within the limits at the 64 samples.
+    let problem = finopt_problems::Problem::from_path(path)
+        .expect("problem file")
+        .optimization
+        .expect("[optimize]")
+        .with_limit_mode(LimitMode::Sampled);
     let settings = RunSettings::default();
     let report =
         solve_and_verify(&Sqp::default(), &problem, &problem.start, &settings, &mut NoObserver).expect("solve");
