@@ -7,7 +7,7 @@
 //! - [`differentiate`]: finite-difference derivatives of uniformly sampled signals.
 //! - [`fit`]: least squares for one scale factor, `y ≈ c·x`, with R² and RMSE.
 //! - [`smoothstep`](mod@smoothstep): the C² quintic ramp `10s³ − 15s⁴ + 6s⁵`.
-//! - [`peaks`]: Brent's safeguarded 1-D maximizer and a bisection root finder.
+//! - [`peaks`]: Brent's safeguarded 1-D maximizer and a bracketing root finder.
 
 pub mod differentiate;
 pub mod filter;
@@ -21,6 +21,6 @@ pub use differentiate::{derivative, second_derivative};
 pub use filter::{Butterworth, FilterError, Section};
 pub use fit::{ScaleFit, fit_scale};
 pub use ode::{OdeError, OdeSettings, OdeStats, integrate_dopri5};
-pub use peaks::{Peak, bisect_root, maximize_bracketed, maximize_on};
+pub use peaks::{Peak, find_root, maximize_bracketed, maximize_on};
 pub use quadrature::GaussLegendre;
 pub use smoothstep::smoothstep;

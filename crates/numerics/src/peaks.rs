@@ -1,5 +1,5 @@
 //! One-dimensional peak location: Brent's safeguarded maximizer (golden section plus successive
-//! parabolic interpolation) and a bisection root finder, over plain closures.
+//! parabolic interpolation) and Brent's bracketing root finder, over plain closures.
 //!
 //! [`maximize_on`] finds a local maximum of `f` on `[a, b]`; [`maximize_bracketed`] starts from
 //! three known points `a < x < b` with `f(x) ≥ f(a), f(b)` (for instance three neighbouring
@@ -152,34 +152,69 @@ fn brent(
 }
 
 /// A root of `f` in `[a, b]` where `f(a)` and `f(b)` (given as `fa`, `fb`) have opposite signs
-/// or one is zero, by bisection to `tolerance` relative (plus `tolerance × |b − a|`) in t.
-/// Returns `a` or `b` when `f` is zero there; NaN values end the search at the midpoint.
-pub fn bisect_root(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, fa: f64, fb: f64, tolerance: f64) -> f64 {
+/// or one is zero: Brent's method (bisection, secant and inverse quadratic interpolation) to
+/// `tolerance` relative (plus `tolerance × |b − a|`) in t. Returns `a` or `b` when `f` is zero
+/// there; a NaN value ends the search at that point.
+pub fn find_root(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, fa: f64, fb: f64, tolerance: f64) -> f64 {
     if fa == 0.0 {
         return a;
     }
     if fb == 0.0 {
         return b;
     }
-    let (mut lo, mut hi, mut flo) = (a, b, fa);
     let absolute = tolerance * (b - a).abs();
+    let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
+    let (mut c, mut fc) = (b, fb);
+    let (mut d, mut e) = (b - a, b - a);
     for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if (hi - lo).abs() <= tolerance * mid.abs() + absolute || mid == lo || mid == hi {
-            return mid;
+        if (fb > 0.0) == (fc > 0.0) {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
         }
-        let fm = f(mid);
-        if fm == 0.0 || fm.is_nan() {
-            return mid;
+        if fc.abs() < fb.abs() {
+            (a, fa) = (b, fb);
+            (b, fb) = (c, fc);
+            (c, fc) = (a, fa);
         }
-        if (fm > 0.0) == (flo > 0.0) {
-            lo = mid;
-            flo = fm;
+        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * (tolerance * b.abs() + absolute);
+        let xm = 0.5 * (c - b);
+        if xm.abs() <= tol1 || fb == 0.0 {
+            return b;
+        }
+        if e.abs() >= tol1 && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * xm * s, 1.0 - s)
+            } else {
+                let (q, r) = (fa / fc, fb / fc);
+                (s * (2.0 * xm * q * (q - r) - (b - a) * (r - 1.0)), (q - 1.0) * (r - 1.0) * (s - 1.0))
+            };
+            if p > 0.0 {
+                q = -q;
+            }
+            p = p.abs();
+            let min1 = 3.0 * xm * q - (tol1 * q).abs();
+            let min2 = (e * q).abs();
+            if 2.0 * p < min1.min(min2) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
         } else {
-            hi = mid;
+            d = xm;
+            e = d;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
+        fb = f(b);
+        if fb.is_nan() {
+            return b;
         }
     }
-    0.5 * (lo + hi)
+    b
 }
 
 #[cfg(test)]
@@ -244,11 +279,28 @@ mod tests {
     }
 
     #[test]
-    fn bisection_finds_roots() {
-        let r = bisect_root(f64::cos, 1.0, 2.0, 1f64.cos(), 2f64.cos(), 1e-15);
+    fn roots_are_found_in_few_evaluations() {
+        let mut count = 0;
+        let r = find_root(
+            |t| {
+                count += 1;
+                t.cos()
+            },
+            1.0,
+            2.0,
+            1f64.cos(),
+            2f64.cos(),
+            1e-15,
+        );
         assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-14, "{r}");
-        assert_eq!(bisect_root(|t| t, 0.0, 1.0, 0.0, 1.0, 1e-15), 0.0);
-        let r = bisect_root(|t| t * t * t - 0.001, 0.0, 1.0, -0.001, 0.999, 1e-15);
+        assert!(count <= 12, "{count} evaluations");
+        assert_eq!(find_root(|t| t, 0.0, 1.0, 0.0, 1.0, 1e-15), 0.0);
+        let r = find_root(|t| t * t * t - 0.001, 0.0, 1.0, -0.001, 0.999, 1e-15);
         assert!((r - 0.1).abs() < 1e-14, "{r}");
+        // A decreasing function, and a step (bisection's worst case for a secant).
+        let r = find_root(|t| 0.3 - t, 0.0, 1.0, 0.3, -0.7, 1e-15);
+        assert!((r - 0.3).abs() < 1e-14, "{r}");
+        let r = find_root(|t| if t < 0.7 { -1.0 } else { 1.0 }, 0.0, 1.0, -1.0, 1.0, 1e-15);
+        assert!((r - 0.7).abs() < 1e-14, "{r}");
     }
 }

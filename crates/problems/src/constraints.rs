@@ -369,7 +369,8 @@ pub struct KindReport {
     pub row: usize,
     /// Its sample index j (None for a period constraint).
     pub sample: Option<usize>,
-    /// Its time `t_j = j/(M f)`, s (None for a period constraint).
+    /// Its time, s: with continuous rows the row's worst instant, else `t_j = j/(M f)` (None
+    /// for a period constraint).
     pub time_s: Option<f64>,
     /// Its ray, 0-based (for a separation the first ray of the pair; None for a period one).
     pub ray: Option<usize>,
@@ -435,6 +436,50 @@ mod tests {
     }
 
     #[test]
+    fn one_layout_orders_every_row() {
+        let limits = Limits {
+            torque_nm: Some(vec![0.5, 0.4, 0.3]),
+            speed_rad_s: Some(7.0),
+            angle_rad: None,
+            separation_rad: Some(1.0),
+            mean_thrust_min_n: Some(0.2),
+            mean_power_max_w: Some(3.0),
+        };
+        let layout = ConstraintLayout::new(&limits, 3);
+        let kinds: Vec<_> = layout.blocks.iter().map(|b| (b.kind, b.series())).collect();
+        assert_eq!(kinds, [(ConstraintKind::Torque, 3), (ConstraintKind::Speed, 3), (ConstraintKind::Separation, 2)]);
+        assert_eq!(layout.rows_per_sample(), 2 * (3 + 3 + 2));
+        assert_eq!(layout.block_offsets(), [0, 6, 12]);
+        let m = 5;
+        let info = layout.info(m);
+        assert_eq!(info.len(), layout.row_count(m));
+        assert_eq!(info.len(), 5 * 16 + 2);
+        for (row, i) in info.iter().enumerate() {
+            assert_eq!(layout.info_of_row(row, m), *i);
+        }
+        // Sample 1, separation of rays 2-3, side −1: 16 + 12 + 2·1 + 1.
+        assert_eq!(info[31], ConstraintInfo { kind: ConstraintKind::Separation, sample: Some(1), ray: Some(1), side: -1 });
+        assert_eq!(layout.limit_of(&info[31]), Some(1.0));
+        assert_eq!(layout.limit_of(&info[2]), Some(0.4));
+        assert_eq!(info[80].kind, ConstraintKind::MeanThrustFloor);
+        assert_eq!(layout.limit_of(&info[81]), Some(3.0));
+        let counts = layout.counts(m);
+        assert_eq!(counts.iter().map(|c| c.rows).sum::<usize>(), info.len());
+        assert_eq!(counts[2], ConstraintCount { kind: ConstraintKind::Separation, rows_per_sample: 4, samples: 5, rows: 20 });
+    }
+
+    #[test]
+    fn kinds_name_their_unit_and_file_key() {
+        assert_eq!(ConstraintKind::Torque.file_key(), "limits.torque_nm");
+        assert_eq!(ConstraintKind::Separation.file_key(), "limits.separation_deg");
+        assert_eq!(ConstraintKind::MeanPowerCap.file_key(), "limits.mean_power_max_w");
+        assert_eq!(limit_unit(ConstraintKind::Angle), "deg");
+        assert_eq!(ConstraintKind::Speed.unit(), "rad/s");
+        assert_eq!(ConstraintKind::MeanThrustFloor.name(), "mean_thrust_floor");
+        assert!(ConstraintKind::Angle.is_instant() && !ConstraintKind::MeanPowerCap.is_instant());
+    }
+
+    #[test]
     fn worst_rows_locate_the_limits() {
         let problem = load("two_ray_efficiency");
         let problem = problem.with_limit_mode(LimitMode::Sampled);
@@ -458,5 +503,22 @@ mod tests {
         assert_eq!((floor.rows, floor.sample, floor.side), (1, None, None));
         approx::assert_relative_eq!(floor.value, evaluation.mean_thrust_n, max_relative = 1e-12);
         assert_eq!(floor.satisfied(), evaluation.mean_thrust_n >= 0.3);
+    }
+
+    #[test]
+    fn continuous_worst_rows_report_the_peak_instant() {
+        let problem = load("two_ray_torque_limited");
+        let x = [44.8629, 33.4613];
+        let m = problem.samples_per_period;
+        let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
+        let torque = worst_by_kind(&problem, &x, &evaluation, m)[0];
+        let times = evaluation.peak_times_s.as_ref().unwrap();
+        assert_eq!(torque.time_s, Some(times[torque.row]));
+        // The peak lies within its row's interval [t_j, t_{j+1}] and exceeds the limit by ~0.18 %.
+        let t_j = torque.sample.unwrap() as f64 / (m as f64 * 2.0);
+        let t = torque.time_s.unwrap();
+        assert!(t >= t_j - 1e-12 && t <= t_j + 1.0 / (m as f64 * 2.0) + 1e-12, "{t} vs {t_j}");
+        assert!((torque.value.abs() / 0.5 - 1.0 - torque.worst_margin).abs() < 1e-12);
+        assert!(torque.worst_margin > 0.001 && torque.worst_margin < 0.003, "{torque:?}");
     }
 }

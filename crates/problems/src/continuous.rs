@@ -10,7 +10,7 @@ use crate::constraints::{ConstraintKind, ConstraintLayout};
 use crate::gait::{GaitFamily, ShapeSample, sample_phase_rad};
 use crate::optimization::{EvaluationRequest, Friction, OptimizationProblem};
 use finopt_model::{Fin, FinState};
-use finopt_numerics::peaks::{bisect_root, maximize_bracketed};
+use finopt_numerics::peaks::{find_root, maximize_bracketed};
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
@@ -35,6 +35,8 @@ pub(crate) struct SampleBuffers<'a> {
     pub quantities: &'a [f64],
     /// Stride of `quantities`.
     pub quantity_stride: usize,
+    /// Every ray's rate at every sample, N per sample, rad/s.
+    pub rates: &'a [f64],
 }
 
 /// The continuous rows of one series (both sides): global row indices, values, worst-instant
@@ -291,15 +293,16 @@ impl OptimizationProblem {
             && coulomb > 0.0
             && !any_nan
         {
-            let slope = |phase: f64| self.layout.ray_shape(x, i, phase)[1];
-            let slopes: Vec<f64> = (0..=m).map(|j| slope(sample_phase_rad(j, m))).collect();
+            let n = self.ray_count();
+            let omega = local.omega;
+            let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
             (0..m)
                 .map(|j| {
-                    let (sa, sb) = (slopes[j], slopes[j + 1]);
+                    let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
                     let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
                     let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
                     reverses.then(|| {
-                        let phase = bisect_root(slope, ta, tb, sa, sb, ROOT_TOLERANCE);
+                        let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
                         (phase, local.torque_at_reversal(i, phase))
                     })
                 })

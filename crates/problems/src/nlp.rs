@@ -89,7 +89,8 @@ pub trait NlpProblem: Sync {
     /// Values, gradient and Jacobian with the differentiable model (for fins: smoothed
     /// Coulomb friction). Solvers that use derivatives must judge points by [`NlpProblem::values`].
     fn derivatives(&self, x: &[f64]) -> NlpValues;
-    /// The check a returned point must pass (for fins: 4 × the samples, true sign).
+    /// The check a returned point must pass (for fins: the true sign and the limits at every
+    /// instant, by the located peaks and on a dense grid).
     fn fine_check(&self, x: &[f64]) -> FineCheck {
         let values = self.values(x);
         FineCheck {

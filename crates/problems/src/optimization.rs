@@ -283,6 +283,8 @@ struct SampleSlots<'a> {
     row_gradients: &'a mut [f64],
     /// The limited quantities, one per series of each block (unscaled: N m, rad/s, rad).
     quantities: &'a mut [f64],
+    /// Every ray's rate, rad/s.
+    rates: &'a mut [f64],
 }
 
 impl OptimizationProblem {
@@ -386,18 +388,20 @@ impl OptimizationProblem {
         let mut rows = vec![0.0; m * row_stride];
         let mut row_gradients = vec![0.0; m * gradient_stride];
         let mut quantities = vec![0.0; m * quantity_stride];
+        let mut rates = vec![0.0; m * n];
         let records: Option<Vec<SampleRecord>> = if request.parallel {
             let slots = scalars
                 .par_chunks_mut(scalar_stride)
                 .zip(rows.par_chunks_mut(row_stride))
                 .zip(row_gradients.par_chunks_mut(gradient_stride))
                 .zip(quantities.par_chunks_mut(quantity_stride))
+                .zip(rates.par_chunks_mut(n))
                 .enumerate();
             let records: Vec<Option<SampleRecord>> = slots
                 .map_init(
                     || SampleWorkspace::new(n, nv),
-                    |ws, (j, (((scalars, rows), row_gradients), quantities))| {
-                        let slots = SampleSlots { scalars, rows, row_gradients, quantities };
+                    |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
+                        let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
                         self.sample(fin, &layout, x, j, m, request, ws, slots)
                     },
                 )
@@ -411,9 +415,10 @@ impl OptimizationProblem {
                 .zip(rows.chunks_mut(row_stride))
                 .zip(row_gradients.chunks_mut(gradient_stride))
                 .zip(quantities.chunks_mut(quantity_stride))
+                .zip(rates.chunks_mut(n))
                 .enumerate();
-            for (j, (((scalars, rows), row_gradients), quantities)) in slots {
-                let slots = SampleSlots { scalars, rows, row_gradients, quantities };
+            for (j, ((((scalars, rows), row_gradients), quantities), rates)) in slots {
+                let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
                 let record = self.sample(fin, &layout, x, j, m, request, &mut ws, slots);
                 records.extend(record);
             }
@@ -458,6 +463,7 @@ impl OptimizationProblem {
                 gradient_stride,
                 quantities: &quantities,
                 quantity_stride,
+                rates: &rates,
             };
             self.continuous_rows(fin, &layout, x, request, &buffers)
         });
@@ -638,6 +644,7 @@ impl OptimizationProblem {
             d_thrust_slot.copy_from_slice(&ws.d_thrust);
         }
 
+        slots.rates.copy_from_slice(&ws.rates);
         // The rows, block by block of the layout: per series side +1 then −1.
         let (rows, row_gradients, quantities) = (slots.rows, slots.row_gradients, slots.quantities);
         let mut row = 0;
