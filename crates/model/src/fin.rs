@@ -310,7 +310,8 @@ impl Fin {
             hydro += forces.generalized_force[1];
             membrane += forces.membrane_torque_nm[0];
         }
-        let rigid = self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
+        let rigid =
+            self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
         rigid[0] + membrane + hydro
     }
 
@@ -343,7 +344,8 @@ impl Fin {
             out.wrt_rate[second] += h[column::RATE_2];
             out.wrt_surge_velocity += h[column::SURGE_VELOCITY];
         }
-        let rigid = self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
+        let rigid =
+            self.rigid_torque(ray, state.angles_rad[ray], state.rates_rad_s[ray], state.accelerations_rad_s2[ray]);
         out.torque_nm = rigid[0] + membrane + hydro;
         out.wrt_angle[1] += rigid[1];
         out.wrt_rate[1] += rigid[2];
@@ -475,7 +477,8 @@ mod tests {
                             assert_eq!((g.wrt_angle[slot], g.wrt_rate[slot]), (0.0, 0.0));
                             continue;
                         }
-                        let (a, r) = (jac.torque_wrt_angle[i * n + j as usize], jac.torque_wrt_rate[i * n + j as usize]);
+                        let (a, r) =
+                            (jac.torque_wrt_angle[i * n + j as usize], jac.torque_wrt_rate[i * n + j as usize]);
                         assert!(close(g.wrt_angle[slot], a, a.abs()), "ray {i} wrt q{j}");
                         assert!(close(g.wrt_rate[slot], r, r.abs()), "ray {i} wrt qd{j}");
                     }

@@ -14,7 +14,8 @@ fn limits(c: &mut Criterion) {
         let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let problem = Problem::from_path(path).unwrap().optimization.unwrap();
         // A point off the start, where limits are near active.
-        let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.3 * ((k * 7 % 11) as f64 - 5.0)).collect();
+        let x: Vec<f64> =
+            problem.start.iter().enumerate().map(|(k, s)| s + 0.3 * ((k * 7 % 11) as f64 - 5.0)).collect();
         for mode in [LimitMode::Sampled, LimitMode::Continuous] {
             let values = EvaluationRequest { limit_mode: Some(mode), ..EvaluationRequest::values() };
             c.bench_function(&format!("{name}_values_{}", mode.name()), |b| {

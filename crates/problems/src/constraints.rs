@@ -248,7 +248,8 @@ impl ConstraintLayout {
             samples: m,
             rows: b.rows() * m,
         });
-        let period = self.period.iter().map(|p| ConstraintCount { kind: p.kind, rows_per_sample: 0, samples: 1, rows: 1 });
+        let period =
+            self.period.iter().map(|p| ConstraintCount { kind: p.kind, rows_per_sample: 0, samples: 1, rows: 1 });
         per_sample.chain(period).collect()
     }
 
@@ -458,14 +459,20 @@ mod tests {
             assert_eq!(layout.info_of_row(row, m), *i);
         }
         // Sample 1, separation of rays 2-3, side −1: 16 + 12 + 2·1 + 1.
-        assert_eq!(info[31], ConstraintInfo { kind: ConstraintKind::Separation, sample: Some(1), ray: Some(1), side: -1 });
+        assert_eq!(
+            info[31],
+            ConstraintInfo { kind: ConstraintKind::Separation, sample: Some(1), ray: Some(1), side: -1 }
+        );
         assert_eq!(layout.limit_of(&info[31]), Some(1.0));
         assert_eq!(layout.limit_of(&info[2]), Some(0.4));
         assert_eq!(info[80].kind, ConstraintKind::MeanThrustFloor);
         assert_eq!(layout.limit_of(&info[81]), Some(3.0));
         let counts = layout.counts(m);
         assert_eq!(counts.iter().map(|c| c.rows).sum::<usize>(), info.len());
-        assert_eq!(counts[2], ConstraintCount { kind: ConstraintKind::Separation, rows_per_sample: 4, samples: 5, rows: 20 });
+        assert_eq!(
+            counts[2],
+            ConstraintCount { kind: ConstraintKind::Separation, rows_per_sample: 4, samples: 5, rows: 20 }
+        );
     }
 
     #[test]

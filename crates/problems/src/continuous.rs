@@ -246,7 +246,7 @@ impl OptimizationProblem {
             Quantity::Speed(i) => {
                 let (a, lag) = sine(i);
                 let sa = side * a;
-                (sa != 0.0).then(|| if sa > 0.0 { lag } else { lag + PI })
+                (sa != 0.0).then_some(if sa > 0.0 { lag } else { lag + PI })
             }
             // A1 sin(θ − l1) − A2 sin(θ − l2) = c sin θ + d cos θ = R sin(θ + ψ), ψ = atan2(d, c).
             Quantity::Separation(i) => {
@@ -288,28 +288,26 @@ impl OptimizationProblem {
         let coulomb = self.fin.rays()[i].coulomb_friction_nm;
         // Rate reversals of ray i by interval, with τ_i there at q̇_i = 0 (torque rows with the
         // true sign only).
-        let reversals: Vec<Option<(f64, f64)>> = if kind == ConstraintKind::Torque
-            && request.friction == Friction::True
-            && coulomb > 0.0
-            && !any_nan
-        {
-            let n = self.ray_count();
-            let omega = local.omega;
-            let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
-            (0..m)
-                .map(|j| {
-                    let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
-                    let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
-                    let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
-                    reverses.then(|| {
-                        let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
-                        (phase, local.torque_at_reversal(i, phase))
+        let reversals: Vec<Option<(f64, f64)>> =
+            if kind == ConstraintKind::Torque && request.friction == Friction::True && coulomb > 0.0 && !any_nan {
+                let n = self.ray_count();
+                let omega = local.omega;
+                let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
+                (0..m)
+                    .map(|j| {
+                        let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
+                        let reverses =
+                            !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
+                        let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
+                        reverses.then(|| {
+                            let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
+                            (phase, local.torque_at_reversal(i, phase))
+                        })
                     })
-                })
-                .collect()
-        } else {
-            vec![None; m]
-        };
+                    .collect()
+            } else {
+                vec![None; m]
+            };
         let derivatives = request.derivatives;
         let mut out = SeriesRows {
             rows: Vec::with_capacity(2 * m),

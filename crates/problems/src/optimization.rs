@@ -41,11 +41,11 @@
 
 pub use crate::constraints::Limits;
 use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
+use crate::continuous::SampleBuffers;
 use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
 use crate::nlp::{FineCheck, NlpProblem, NlpValues};
 use faer::Mat;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
-use crate::continuous::SampleBuffers;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 
@@ -755,7 +755,8 @@ impl NlpProblem for OptimizationProblem {
         let info = layout.info(m);
         let worst = continuous.worst_constraint();
         let worst_info = worst.map(|(row, _)| info[row]);
-        let reports = layout.worst_by_kind(&continuous.constraints, continuous.peak_times_s.as_deref(), 1.0 / period, m);
+        let reports =
+            layout.worst_by_kind(&continuous.constraints, continuous.peak_times_s.as_deref(), 1.0 / period, m);
         let worst_value = worst_info.and_then(|w| reports.iter().find(|r| r.kind == w.kind)).map(|r| r.value);
         // Independently, a dense grid of sampled rows (per-instant limits only).
         let dense_m = DENSE_CHECK_FACTOR * m;
@@ -795,9 +796,8 @@ impl NlpProblem for OptimizationProblem {
             violation,
             worst_constraint: worst_info.map(|w| w.kind.name().to_string()),
             worst_ray: worst_info.and_then(|w| w.ray.map(|r| r + 1)),
-            worst_time_s: worst.and_then(|(row, _)| {
-                info[row].sample.map(|j| times.map_or(j as f64 * period / m as f64, |t| t[row]))
-            }),
+            worst_time_s: worst
+                .and_then(|(row, _)| info[row].sample.map(|j| times.map_or(j as f64 * period / m as f64, |t| t[row]))),
             worst_margin: worst.map(|(_, c)| c),
             worst_value,
             continuous_violation: Some(continuous_violation),

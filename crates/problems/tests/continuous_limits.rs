@@ -170,7 +170,10 @@ fn continuous_rows_match_a_brute_force_scan_and_bound_the_samples() {
             let x = problem.variables_of(&gait).unwrap();
             let m = problem.samples_per_period;
             let continuous = problem.evaluate(&x, &EvaluationRequest::values());
-            let sampled = problem.evaluate(&x, &EvaluationRequest { limit_mode: Some(LimitMode::Sampled), ..EvaluationRequest::values() });
+            let sampled = problem.evaluate(
+                &x,
+                &EvaluationRequest { limit_mode: Some(LimitMode::Sampled), ..EvaluationRequest::values() },
+            );
             assert_eq!(continuous.constraints.len(), sampled.constraints.len());
             for (row, (c, s)) in continuous.constraints.iter().zip(&sampled.constraints).enumerate() {
                 assert!(c >= s, "{name} {family:?} row {row}: continuous {c} < sampled {s}");
@@ -342,7 +345,8 @@ fn nan_gaits_are_never_feasible() {
         let derivatives = problem.evaluate(&x, &EvaluationRequest::derivatives());
         assert!(!derivatives.violation().is_finite());
         let check = problem.fine_check(&x);
-        assert!(!(check.violation <= 1e-6), "{name}: fine check violation {}", check.violation);
+        let feasible = check.violation <= 1e-6;
+        assert!(!feasible, "{name}: fine check violation {}", check.violation);
     }
 }
 
