@@ -50,11 +50,13 @@ fn optimize_finds_the_known_torque_limited_optimum() {
     let a = r["variables"]["amplitude_deg"].as_f64().unwrap();
     let phase = r["variables"]["phase_deg"].as_f64().unwrap();
     let thrust = r["mean_thrust_N"].as_f64().unwrap();
-    assert!((a - 44.8629).abs() < 1e-3, "A = {a}");
-    assert!((phase - 33.4613).abs() < 1e-3, "φ0 = {phase}");
-    assert!(relative(thrust, 0.989870) < 1e-5, "mean thrust {thrust}");
+    // The optimum with the torque limit at every instant (the default; independent reference:
+    // A = 44.8801°, φ0 = 33.1345°, 0.986959 N), checked by the located peaks at the 64 samples.
+    assert!((a - 44.8801).abs() < 1e-3, "A = {a}");
+    assert!((phase - 33.1345).abs() < 1e-3, "φ0 = {phase}");
+    assert!(relative(thrust, 0.986959) < 1e-5, "mean thrust {thrust}");
     assert_eq!(r["constraint_margins"][0]["kind"], "torque");
-    assert_eq!(r["verification"]["samples_per_period"], 256);
+    assert_eq!(r["verification"]["samples_per_period"], 64);
     assert!(!r["history"].as_array().unwrap().is_empty());
     assert!(r["statistics"]["wall_time_s"].as_f64().is_some());
     let plot = std::fs::read_to_string(&svg).unwrap();
@@ -140,7 +142,8 @@ fn optimize_starts_from_a_gait_file() {
     let out = path(dir.path(), "r.json");
     finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);
     let thrust = read_json(&out)["mean_thrust_N"].as_f64().unwrap();
-    assert!(relative(thrust, 0.989870) < 1e-5, "{thrust}");
+    // The optimum with the torque limit at every instant (the default).
+    assert!(relative(thrust, 0.986959) < 1e-5, "{thrust}");
 
     // Outside the bounds (A ≤ 60°).
     std::fs::write(

@@ -168,7 +168,9 @@ fn evaluate_reproduces_the_known_two_ray_optimum() {
     let torque = &constraints[0];
     assert_eq!(torque["kind"], "torque");
     let margin = number(&torque["worst_margin"]);
-    assert!(margin.abs() < 1e-4, "the torque limit is active at the optimum: worst margin {margin}");
+    // Limits hold at every instant by default: the torque of the sampled optimum, exactly 0.5 N m
+    // at the 64 samples, exceeds it between them by 0.18 %.
+    assert!((margin - 0.00178).abs() < 1e-4, "the torque exceeds the limit between samples: worst margin {margin}");
     assert_eq!(torque["limit"], 0.5);
     assert!(close(number(&torque["value"]).abs(), 0.5 * (1.0 + margin), 1e-12));
     let peak = result["peak_torque_Nm"].as_array().unwrap().iter().map(number).fold(0.0, f64::max);
