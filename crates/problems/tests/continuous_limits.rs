@@ -256,14 +256,10 @@ fn continuous_gradients_match_central_differences() {
         .collect();
     assert!(check_continuous_gradients(&eight, &x, 16) > 0);
     // The sine families' closed forms (angle, speed, separation) and a frequency variable.
-    let mut sine = with_frequency_variable(&load("eight_ray_fourier"));
     let gait = random_gait(GaitFamily::PerRaySine, 8, &mut Lcg(3));
-    sine = {
-        let mut p = problem("eight_ray_fourier").evaluation_for(&gait).unwrap();
-        p.limits.speed_rad_s = Some(7.0);
-        let _ = &mut sine;
-        with_frequency_variable(&p)
-    };
+    let mut per_ray = problem("eight_ray_fourier").evaluation_for(&gait).unwrap();
+    per_ray.limits.speed_rad_s = Some(7.0);
+    let sine = with_frequency_variable(&per_ray);
     let mut x = gait.parameters.clone();
     x.push(1.9);
     assert!(check_continuous_gradients(&sine, &x, 16) > 0);
