@@ -19,7 +19,7 @@
 
 use crate::motion::{Player, RampedGait, play_clamped};
 use finopt_model::Fin;
-use finopt_problems::constraints::{ConstraintKind, limit_key, limit_unit};
+use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::optimization::Limits;
 use serde::Serialize;
@@ -90,7 +90,7 @@ pub struct LimitViolation {
 impl LimitViolation {
     /// Unit of `value` and `limit`: the constraint kind's.
     pub fn unit(&self) -> &'static str {
-        limit_unit(self.kind)
+        self.kind.unit()
     }
 }
 
@@ -107,7 +107,7 @@ impl std::fmt::Display for LimitViolation {
             f,
             "{who} the {} limit ({}) at t = {t:.4} s: {symbol} = {v:.4} {u} > {l:.4} {u} (by {:.4} {u})",
             self.kind.name(),
-            limit_key(self.kind),
+            self.kind.file_key(),
             (v - l).abs()
         )
     }
