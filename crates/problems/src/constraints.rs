@@ -7,6 +7,16 @@
 
 use crate::gait::degrees_of;
 
+/// The largest scaled constraint value `c` still called feasible, everywhere finopt judges a
+/// point (optimize, evaluate, check, export): 1e-7 of a limit. A row that is NaN is never
+/// feasible.
+pub const FEASIBILITY_TOLERANCE: f64 = 1e-7;
+
+/// Whether a scaled constraint value holds within [`FEASIBILITY_TOLERANCE`] (false for NaN).
+pub fn within_tolerance(c: f64) -> bool {
+    c <= FEASIBILITY_TOLERANCE
+}
+
 /// Actuator and membrane limits; every one is optional.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Limits {

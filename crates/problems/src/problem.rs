@@ -43,6 +43,13 @@ impl Problem {
         Fin::new(self.fin.clone()).map_err(|e| model_error("", e, "problem"))
     }
 
+    /// The fin with the true Coulomb sign `k_c sgn(q̇)` whatever the file's smoothing: the model
+    /// every reported number, export and verification uses.
+    pub fn true_sign_fin(&self) -> Result<Fin, ProblemError> {
+        Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..self.fin.clone() })
+            .map_err(|e| model_error("", e, &self.name))
+    }
+
     /// The objective and constraints of this problem evaluated for any gait (of any family):
     /// the `[optimize]` section's objective, M and smoothing when there is one, else mean thrust
     /// at 64 samples; the problem's limits. The gait's parameters are the variables, unbounded,
@@ -62,8 +69,7 @@ impl Problem {
         let (objective, samples_per_period, fin, smoothed_fin) = match &self.optimization {
             Some(o) => (o.objective, o.samples_per_period, o.fin.clone(), o.smoothed_fin.clone()),
             None => {
-                let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..self.fin.clone() })
-                    .map_err(|e| model_error("", e, &self.name))?;
+                let fin = self.true_sign_fin()?;
                 let smoothed = fin
                     .with_coulomb_smoothing(optimize_file::DEFAULT_COULOMB_SMOOTHING_RAD_S)
                     .map_err(|e| model_error("", e, &self.name))?;

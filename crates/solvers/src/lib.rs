@@ -76,14 +76,21 @@ pub struct RunSettings {
     /// Convergence tolerance (KKT residual for gradient solvers, simplex or swarm spread for
     /// derivative-free ones), relative. Default 1e-8.
     pub tolerance: f64,
-    /// Largest constraint value still called feasible. Default 1e-7 (constraints are scaled by
-    /// their limits, so this is 1e-7 of a limit).
+    /// Largest constraint value still called feasible. Default
+    /// [`FEASIBILITY_TOLERANCE`](finopt_problems::constraints::FEASIBILITY_TOLERANCE), 1e-7
+    /// (constraints are scaled by their limits, so this is 1e-7 of a limit).
     pub feasibility_tolerance: f64,
 }
 
 impl Default for RunSettings {
     fn default() -> Self {
-        Self { seed: 0, max_evaluations: 100_000, max_time: None, tolerance: 1e-8, feasibility_tolerance: 1e-7 }
+        Self {
+            seed: 0,
+            max_evaluations: 100_000,
+            max_time: None,
+            tolerance: 1e-8,
+            feasibility_tolerance: finopt_problems::constraints::FEASIBILITY_TOLERANCE,
+        }
     }
 }
 
