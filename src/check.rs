@@ -160,13 +160,15 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
     let shape = match l.family {
         GaitFamily::TravelingSine => "amplitude and phase shift".to_string(),
         GaitFamily::PerRaySine => "an amplitude per ray, a phase per ray after the first".to_string(),
-        GaitFamily::Fourier => format!("K = {} harmonics per ray", l.harmonics),
-        GaitFamily::WaveShape => format!("one shared shape of K = {} harmonics and a phase shift", l.harmonics),
+        GaitFamily::Fourier(series) => format!("K = {} harmonics per ray", series.harmonics),
+        GaitFamily::WaveShape(series) => {
+            format!("one shared shape of K = {} harmonics and a phase shift", series.harmonics)
+        }
     };
-    let offset = match l.family {
-        GaitFamily::Fourier | GaitFamily::WaveShape if l.offset => ", with offset",
-        GaitFamily::Fourier | GaitFamily::WaveShape => ", no offset",
-        _ => "",
+    let offset = match l.family.series() {
+        Some(series) if series.offset => ", with offset",
+        Some(_) => ", no offset",
+        None => "",
     };
     lines.push(format!("optimization ([optimize]): family {} ({shape}{offset})", l.family.name()));
     let frequency = if l.frequency_is_parameter {

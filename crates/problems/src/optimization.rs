@@ -343,12 +343,12 @@ impl OptimizationProblem {
                 "the gait is {} with {} rays, K = {}, offset = {}; the problem needs {} with {} rays, K = {}, offset = {}",
                 gait.layout.family.name(),
                 gait.layout.ray_count,
-                gait.layout.harmonics,
-                gait.layout.offset,
+                gait.layout.harmonics(),
+                gait.layout.offset(),
                 expected.family.name(),
                 expected.ray_count,
-                expected.harmonics,
-                expected.offset
+                expected.harmonics(),
+                expected.offset()
             ));
         }
         let mut x = gait.parameters.clone();

@@ -25,7 +25,7 @@
 //! ```
 
 use crate::error::ProblemError;
-use crate::gait::{GaitFamily, GaitLayout};
+use crate::gait::{FamilyName, GaitFamily, GaitLayout, fourier, wave_shape};
 use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
 use finopt_model::{Fin, FinParams};
 use serde::Deserialize;
@@ -90,7 +90,7 @@ pub struct StartSection {
 #[serde(deny_unknown_fields)]
 pub struct OptimizeSection {
     /// Gait family.
-    pub family: GaitFamily,
+    pub family: FamilyName,
     /// Harmonics K (fourier, wave-shape).
     pub harmonics: Option<usize>,
     /// Constant offset term (fourier, wave-shape).
@@ -192,19 +192,8 @@ pub fn build_optimization(
     let invalid =
         |key: &str, reason: String| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason };
     let n = fin_params.rays.len();
-    let harmonics = match (section.family, section.harmonics) {
-        (GaitFamily::Fourier | GaitFamily::WaveShape, None) => {
-            return Err(invalid("optimize.harmonics", format!("required by the {} family", section.family.name())));
-        }
-        (GaitFamily::TravelingSine | GaitFamily::PerRaySine, Some(_)) => {
-            return Err(invalid(
-                "optimize.harmonics",
-                format!("the {} family has no harmonics", section.family.name()),
-            ));
-        }
-        (_, Some(k)) => k,
-        (_, None) => 1,
-    };
+    let family = GaitFamily::new(section.family, section.harmonics, section.offset)
+        .map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
     let (fixed_frequency_hz, frequency_bounds) = match section.frequency_hz {
         FrequencySpec::Fixed(f) => {
             if !(f.is_finite() && f > 0.0) {
@@ -232,13 +221,7 @@ pub fn build_optimization(
             (start, Some((lower, upper, start)))
         }
     };
-    let layout = GaitLayout {
-        family: section.family,
-        ray_count: n,
-        harmonics,
-        offset: section.offset,
-        frequency_is_parameter: frequency_bounds.is_some(),
-    };
+    let layout = GaitLayout { family, ray_count: n, frequency_is_parameter: frequency_bounds.is_some() };
     layout.validate().map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
     let samples_per_period = section.samples_per_period.unwrap_or(DEFAULT_SAMPLES_PER_PERIOD);
     if samples_per_period < 4 {
@@ -360,20 +343,19 @@ pub fn sine_in_family(layout: &GaitLayout, seed: SineSeed) -> Vec<f64> {
                 }
             }
         }
-        GaitFamily::Fourier => {
+        GaitFamily::Fourier(series) => {
             // A sin(θ − iφ0) = −A sin(iφ0) cos θ + A cos(iφ0) sin θ.
-            let per = 2 * layout.harmonics + usize::from(layout.offset);
             for i in 0..n {
-                let first = i * per + usize::from(layout.offset);
+                let first = fourier::first_coefficient(&series, i) + usize::from(series.offset);
                 let lag = (i as f64 * phi).to_radians();
                 out[first] = -a * lag.sin();
                 out[first + 1] = a * lag.cos();
             }
         }
-        GaitFamily::WaveShape => {
-            let first = usize::from(layout.offset);
+        GaitFamily::WaveShape(series) => {
+            let first = usize::from(series.offset);
             out[first + 1] = a; // b1
-            out[2 * layout.harmonics + usize::from(layout.offset)] = phi;
+            out[wave_shape::phase_index(&series)] = phi;
         }
     }
     out

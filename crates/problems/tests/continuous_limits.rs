@@ -6,7 +6,7 @@
 use finopt_model::{FinOutput, FinState};
 use finopt_problems::Problem;
 use finopt_problems::constraints::ConstraintKind;
-use finopt_problems::gait::{Gait, GaitFamily, GaitLayout};
+use finopt_problems::gait::{Gait, GaitFamily, GaitLayout, Series};
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
 
@@ -31,8 +31,7 @@ impl Lcg {
 
 /// A random gait of `family` on `n` rays at 2 Hz, with amplitudes that approach the limits.
 fn random_gait(family: GaitFamily, n: usize, rng: &mut Lcg) -> Gait {
-    let harmonics = if matches!(family, GaitFamily::Fourier | GaitFamily::WaveShape) { 3 } else { 1 };
-    let layout = GaitLayout { family, ray_count: n, harmonics, offset: false, frequency_is_parameter: false };
+    let layout = GaitLayout::new(family, n);
     let parameters: Vec<f64> = layout
         .parameter_names()
         .iter()
@@ -163,7 +162,13 @@ fn continuous_rows_match_a_brute_force_scan_and_bound_the_samples() {
     for name in ["two_ray_torque_limited", "eight_ray_fourier", "sixteen_ray_wave_shape"] {
         let file = problem(name);
         let n = file.ray_count();
-        for family in [GaitFamily::TravelingSine, GaitFamily::PerRaySine, GaitFamily::Fourier, GaitFamily::WaveShape] {
+        let series = Series { harmonics: 3, offset: false };
+        for family in [
+            GaitFamily::TravelingSine,
+            GaitFamily::PerRaySine,
+            GaitFamily::Fourier(series),
+            GaitFamily::WaveShape(series),
+        ] {
             let gait = random_gait(family, n, &mut rng);
             let problem = file.evaluation_for(&gait).unwrap();
             assert_eq!(problem.limit_mode, LimitMode::Continuous);
@@ -377,13 +382,7 @@ fn two_ray_torque_limited_has_the_continuous_optimum() {
 fn coulomb_jump_peaks_at_the_rate_reversal() {
     let file = problem("two_ray_torque_limited");
     let f = 0.5;
-    let layout = GaitLayout {
-        family: GaitFamily::PerRaySine,
-        ray_count: 2,
-        harmonics: 1,
-        offset: false,
-        frequency_is_parameter: false,
-    };
+    let layout = GaitLayout::new(GaitFamily::PerRaySine, 2);
     let gait = Gait::new(layout, vec![0.001, 0.5, 197.0], f).unwrap();
     let problem = file.evaluation_for(&gait).unwrap();
     let evaluation = problem.evaluate(&gait.parameters, &EvaluationRequest::values());

@@ -2,7 +2,7 @@
 //! sine `q_i = A sin(2πft − (i−1)φ0)` of the given settings with the problem's `[gait]`
 //! filling the unset ones, else the problem's default gait ([`Problem::default_gait`]).
 
-use finopt_problems::gait::{Gait, GaitError, GaitFamily};
+use finopt_problems::gait::{FamilyName, Gait, GaitError, GaitFamily};
 use finopt_problems::{GaitSource, Problem};
 use std::path::PathBuf;
 
@@ -164,8 +164,8 @@ pub fn resolve_gait(problem: &Problem, request: GaitRequest) -> Result<(Gait, Ga
 }
 
 /// The family names accepted in gait files.
-const FAMILIES: [GaitFamily; 4] =
-    [GaitFamily::TravelingSine, GaitFamily::PerRaySine, GaitFamily::Fourier, GaitFamily::WaveShape];
+const FAMILIES: [FamilyName; 4] =
+    [FamilyName::TravelingSine, FamilyName::PerRaySine, FamilyName::Fourier, FamilyName::WaveShape];
 
 /// Reads a gait document (JSON, any family; an optimizer's result file through its `gait`
 /// field). Errors name the key, an unknown family too: `family: unknown gait family "square"`.
@@ -201,17 +201,17 @@ pub fn sine_parameters(gait: &Gait) -> Option<(f64, f64)> {
 pub fn describe(gait: &Gait) -> String {
     let l = &gait.layout;
     let f = gait.frequency_hz;
-    let offset = if l.offset { " with offset" } else { "" };
+    let offset = if l.offset() { " with offset" } else { "" };
     match l.family {
         GaitFamily::TravelingSine => {
             let (a, p) = sine_parameters(gait).unwrap_or((f64::NAN, f64::NAN));
             format!("A = {a}°, f = {f} Hz, φ0 = {p}°")
         }
         GaitFamily::PerRaySine => format!("per-ray sine, f = {f} Hz"),
-        GaitFamily::Fourier => format!("Fourier K = {} per ray{offset}, f = {f} Hz", l.harmonics),
-        GaitFamily::WaveShape => {
+        GaitFamily::Fourier(series) => format!("Fourier K = {} per ray{offset}, f = {f} Hz", series.harmonics),
+        GaitFamily::WaveShape(series) => {
             let phase = gait.parameters.last().copied().unwrap_or(f64::NAN);
-            format!("wave shape K = {}{offset}, φ0 = {phase}°, f = {f} Hz", l.harmonics)
+            format!("wave shape K = {}{offset}, φ0 = {phase}°, f = {f} Hz", series.harmonics)
         }
     }
 }

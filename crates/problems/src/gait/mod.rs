@@ -17,25 +17,34 @@
 //! All angle parameters are in degrees (so variables of one problem share a scale); the
 //! frequency is in Hz and may be a parameter of any family (the last one).
 
+pub mod fourier;
+pub mod per_ray_sine;
+pub mod series;
+pub mod sine;
+pub mod traveling_sine;
+pub mod wave_shape;
+
+pub use series::Series;
+
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
-/// Which family a gait belongs to.
+/// A family's name as files write it (`family = "fourier"`); [`GaitFamily`] carries its sizes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum GaitFamily {
-    /// One amplitude and one inter-ray phase shift (eq. 1).
+pub enum FamilyName {
+    /// `traveling-sine`.
     TravelingSine,
-    /// An amplitude and a phase per ray.
+    /// `per-ray-sine`.
     PerRaySine,
-    /// A truncated Fourier series per ray (non-sinusoidal).
+    /// `fourier`.
     Fourier,
-    /// A traveling wave of one shared non-sinusoidal shape.
+    /// `wave-shape`.
     WaveShape,
 }
 
-impl GaitFamily {
-    /// The family's name as written in files (`traveling-sine`, ...).
+impl FamilyName {
+    /// The name as written in files (`traveling-sine`, ...).
     pub fn name(self) -> &'static str {
         match self {
             Self::TravelingSine => "traveling-sine",
@@ -46,31 +55,106 @@ impl GaitFamily {
     }
 }
 
+/// Which family a gait belongs to, with the sizes only it has (so a sine with harmonics cannot
+/// be built).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GaitFamily {
+    /// One amplitude and one inter-ray phase shift (eq. 1).
+    TravelingSine,
+    /// An amplitude and a phase per ray.
+    PerRaySine,
+    /// A truncated Fourier series per ray (non-sinusoidal).
+    Fourier(Series),
+    /// A traveling wave of one shared non-sinusoidal shape.
+    WaveShape(Series),
+}
+
+impl GaitFamily {
+    /// The family of `name` with the file's `harmonics` (required by, and only allowed for,
+    /// the series families; K ≥ 1) and `offset` (series families only); the error names the
+    /// key without prefix (`harmonics`, `offset`).
+    pub fn new(name: FamilyName, harmonics: Option<usize>, offset: bool) -> Result<Self, GaitError> {
+        let series = |harmonics: Option<usize>| match harmonics {
+            None => Err(gait_error("harmonics", format!("required by the {} family", name.name()))),
+            Some(0) => Err(gait_error("harmonics", "must be ≥ 1 (got 0)")),
+            Some(k) => Ok(Series { harmonics: k, offset }),
+        };
+        let sine = |family: Self| {
+            if harmonics.is_some() {
+                Err(gait_error("harmonics", format!("the {} family has no harmonics", name.name())))
+            } else if offset {
+                Err(gait_error("offset", "only the fourier and wave-shape families have an offset term"))
+            } else {
+                Ok(family)
+            }
+        };
+        match name {
+            FamilyName::TravelingSine => sine(Self::TravelingSine),
+            FamilyName::PerRaySine => sine(Self::PerRaySine),
+            FamilyName::Fourier => Ok(Self::Fourier(series(harmonics)?)),
+            FamilyName::WaveShape => Ok(Self::WaveShape(series(harmonics)?)),
+        }
+    }
+
+    /// The family's file name.
+    pub fn kind(self) -> FamilyName {
+        match self {
+            Self::TravelingSine => FamilyName::TravelingSine,
+            Self::PerRaySine => FamilyName::PerRaySine,
+            Self::Fourier(_) => FamilyName::Fourier,
+            Self::WaveShape(_) => FamilyName::WaveShape,
+        }
+    }
+
+    /// The family's name as written in files (`traveling-sine`, ...).
+    pub fn name(self) -> &'static str {
+        self.kind().name()
+    }
+
+    /// The series of the Fourier families (None for the sines).
+    pub fn series(self) -> Option<Series> {
+        match self {
+            Self::Fourier(series) | Self::WaveShape(series) => Some(series),
+            Self::TravelingSine | Self::PerRaySine => None,
+        }
+    }
+}
+
 /// The shape of a gait family for a given fin: how many parameters and what they mean.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaitLayout {
-    /// The family.
+    /// The family and its sizes.
     pub family: GaitFamily,
     /// Number of rays N.
     pub ray_count: usize,
-    /// Harmonics K (fourier, wave-shape; 1 for the sine families).
-    pub harmonics: usize,
-    /// Whether the Fourier families carry a constant offset term.
-    pub offset: bool,
     /// Whether the frequency is a parameter (the last one).
     pub frequency_is_parameter: bool,
 }
 
 impl GaitLayout {
+    /// A layout of `family` on `ray_count` rays, the frequency fixed.
+    pub fn new(family: GaitFamily, ray_count: usize) -> Self {
+        Self { family, ray_count, frequency_is_parameter: false }
+    }
+
+    /// Harmonics K of the series families (1 for the sine families).
+    pub fn harmonics(&self) -> usize {
+        self.family.series().map_or(1, |s| s.harmonics)
+    }
+
+    /// Whether the series families carry their constant term.
+    pub fn offset(&self) -> bool {
+        self.family.series().is_some_and(|s| s.offset)
+    }
+
     /// Number of shape parameters (without the frequency).
     pub fn shape_parameter_count(&self) -> usize {
         let n = self.ray_count;
-        let per_series = 2 * self.harmonics + usize::from(self.offset);
-        match self.family {
-            GaitFamily::TravelingSine => 2,
-            GaitFamily::PerRaySine => 2 * n - 1,
-            GaitFamily::Fourier => n * per_series,
-            GaitFamily::WaveShape => per_series + 1,
+        match &self.family {
+            GaitFamily::TravelingSine => traveling_sine::PARAMETER_COUNT,
+            GaitFamily::PerRaySine => per_ray_sine::parameter_count(n),
+            GaitFamily::Fourier(series) => fourier::parameter_count(series, n),
+            GaitFamily::WaveShape(series) => wave_shape::parameter_count(series),
         }
     }
 
@@ -83,37 +167,11 @@ impl GaitLayout {
     pub fn parameter_names(&self) -> Vec<String> {
         let n = self.ray_count;
         let mut names = Vec::with_capacity(self.parameter_count());
-        let series = |prefix: &str, names: &mut Vec<String>| {
-            if self.offset {
-                names.push(format!("{prefix}offset_deg"));
-            }
-            for k in 1..=self.harmonics {
-                names.push(format!("{prefix}a{k}_deg"));
-                names.push(format!("{prefix}b{k}_deg"));
-            }
-        };
-        match self.family {
-            GaitFamily::TravelingSine => {
-                names.push("amplitude_deg".into());
-                names.push("phase_deg".into());
-            }
-            GaitFamily::PerRaySine => {
-                for i in 1..=n {
-                    names.push(format!("ray{i}.amplitude_deg"));
-                }
-                for i in 2..=n {
-                    names.push(format!("ray{i}.phase_deg"));
-                }
-            }
-            GaitFamily::Fourier => {
-                for i in 1..=n {
-                    series(&format!("ray{i}."), &mut names);
-                }
-            }
-            GaitFamily::WaveShape => {
-                series("shape.", &mut names);
-                names.push("phase_deg".into());
-            }
+        match &self.family {
+            GaitFamily::TravelingSine => traveling_sine::push_names(&mut names),
+            GaitFamily::PerRaySine => per_ray_sine::push_names(n, &mut names),
+            GaitFamily::Fourier(series) => fourier::push_names(series, n, &mut names),
+            GaitFamily::WaveShape(series) => wave_shape::push_names(series, &mut names),
         }
         if self.frequency_is_parameter {
             names.push("frequency_hz".into());
@@ -178,55 +236,23 @@ impl GaitLayout {
             out.d_slope.fill(0.0);
             out.d_curvature.fill(0.0);
         }
-        match self.family {
+        match &self.family {
             GaitFamily::TravelingSine | GaitFamily::PerRaySine => {
                 for i in 0..n {
-                    let (amplitude_index, phase_index) = match self.family {
-                        GaitFamily::TravelingSine => (0, Some(1)),
-                        _ => (i, if i == 0 { None } else { Some(n + i - 1) }),
-                    };
-                    let amplitude = parameters[amplitude_index] * DEG;
-                    let lag = match (self.family, phase_index) {
-                        (GaitFamily::TravelingSine, Some(p)) => i as f64 * parameters[p] * DEG,
-                        (_, Some(p)) => parameters[p] * DEG,
-                        (_, None) => 0.0,
-                    };
-                    let (sin, cos) = (phase_rad - lag).sin_cos();
-                    out.value[i] = amplitude * sin;
-                    out.slope[i] = amplitude * cos;
-                    out.curvature[i] = -amplitude * sin;
-                    if derivatives {
-                        let row = i * np;
-                        out.d_value[row + amplitude_index] = DEG * sin;
-                        out.d_slope[row + amplitude_index] = DEG * cos;
-                        out.d_curvature[row + amplitude_index] = -DEG * sin;
-                        if let Some(p) = phase_index {
-                            // ∂/∂lag of A sin(θ − lag) = −A cos(θ − lag); lag = i φ0 or φ_i.
-                            let dlag = match self.family {
-                                GaitFamily::TravelingSine => i as f64 * DEG,
-                                _ => DEG,
-                            };
-                            out.d_value[row + p] = -amplitude * cos * dlag;
-                            out.d_slope[row + p] = amplitude * sin * dlag;
-                            out.d_curvature[row + p] = amplitude * cos * dlag;
-                        }
-                    }
+                    self.sine_ray(i).write(parameters, phase_rad, i, derivatives, np, out);
                 }
             }
-            GaitFamily::Fourier => {
-                let per = 2 * self.harmonics + usize::from(self.offset);
+            GaitFamily::Fourier(series) => {
                 for i in 0..n {
-                    let first = i * per;
-                    self.series(parameters, first, phase_rad, i, derivatives, np, out);
+                    let first = fourier::first_coefficient(series, i);
+                    series.write(parameters, first, phase_rad, i, derivatives, np, out);
                 }
             }
-            GaitFamily::WaveShape => {
-                let per = 2 * self.harmonics + usize::from(self.offset);
-                let phase_index = per;
-                let phi = parameters[phase_index] * DEG;
+            GaitFamily::WaveShape(series) => {
+                let phase_index = wave_shape::phase_index(series);
                 for i in 0..n {
-                    let lag = i as f64 * phi;
-                    self.series(parameters, 0, phase_rad - lag, i, derivatives, np, out);
+                    let lag = wave_shape::lag(series, parameters, i);
+                    series.write(parameters, 0, phase_rad - lag, i, derivatives, np, out);
                     if derivatives {
                         // d/dφ0 of W(θ − iφ0) = −i W'(·) (deg → rad).
                         let row = i * np;
@@ -234,131 +260,43 @@ impl GaitLayout {
                         out.d_value[row + phase_index] = -out.slope[i] * dlag;
                         out.d_slope[row + phase_index] = -out.curvature[i] * dlag;
                         out.d_curvature[row + phase_index] =
-                            -self.third_derivative(parameters, 0, phase_rad - lag) * dlag;
+                            -series.third_derivative(parameters, 0, phase_rad - lag) * dlag;
                     }
                 }
             }
         }
     }
 
+    /// The sine of ray `ray` for the sine families (panics for the series families).
+    fn sine_ray(&self, ray: usize) -> sine::SineRay {
+        match self.family {
+            GaitFamily::TravelingSine => traveling_sine::ray(ray),
+            GaitFamily::PerRaySine => per_ray_sine::ray(self.ray_count, ray),
+            GaitFamily::Fourier(_) | GaitFamily::WaveShape(_) => unreachable!("a series family has no sine"),
+        }
+    }
+
     /// For the sine families, ray `ray`'s amplitude and lag in `g_i = A sin(θ − lag)`, rad
     /// (None for the Fourier families).
     pub fn sine_of(&self, parameters: &[f64], ray: usize) -> Option<(f64, f64)> {
-        let n = self.ray_count;
         match self.family {
-            GaitFamily::TravelingSine => Some((parameters[0] * DEG, ray as f64 * parameters[1] * DEG)),
-            GaitFamily::PerRaySine => {
-                let lag = if ray == 0 { 0.0 } else { parameters[n + ray - 1] * DEG };
-                Some((parameters[ray] * DEG, lag))
+            GaitFamily::TravelingSine | GaitFamily::PerRaySine => {
+                Some(self.sine_ray(ray).amplitude_and_lag(parameters))
             }
-            GaitFamily::Fourier | GaitFamily::WaveShape => None,
+            GaitFamily::Fourier(_) | GaitFamily::WaveShape(_) => None,
         }
     }
 
     /// `[g_i, g_i', g_i'']` of one ray at `phase_rad`: the same numbers as
     /// [`GaitLayout::shape`] gives for that ray, at the cost of that ray alone.
     pub fn ray_shape(&self, parameters: &[f64], ray: usize, phase_rad: f64) -> [f64; 3] {
-        match self.family {
-            GaitFamily::TravelingSine | GaitFamily::PerRaySine => {
-                let (amplitude, lag) = self.sine_of(parameters, ray).unwrap_or((0.0, 0.0));
-                let (sin, cos) = (phase_rad - lag).sin_cos();
-                [amplitude * sin, amplitude * cos, -amplitude * sin]
-            }
-            GaitFamily::Fourier => {
-                let per = 2 * self.harmonics + usize::from(self.offset);
-                self.series_value(parameters, ray * per, phase_rad)
-            }
-            GaitFamily::WaveShape => {
-                let per = 2 * self.harmonics + usize::from(self.offset);
-                let lag = ray as f64 * (parameters[per] * DEG);
-                self.series_value(parameters, 0, phase_rad - lag)
+        match &self.family {
+            GaitFamily::TravelingSine | GaitFamily::PerRaySine => self.sine_ray(ray).value(parameters, phase_rad),
+            GaitFamily::Fourier(series) => series.value(parameters, fourier::first_coefficient(series, ray), phase_rad),
+            GaitFamily::WaveShape(series) => {
+                series.value(parameters, 0, phase_rad - wave_shape::lag(series, parameters, ray))
             }
         }
-    }
-
-    /// `[W, W', W'']` of the series starting at `first`, summed as [`GaitLayout::shape`] does.
-    fn series_value(&self, parameters: &[f64], first: usize, phase: f64) -> [f64; 3] {
-        let mut value = 0.0;
-        let mut slope = 0.0;
-        let mut curvature = 0.0;
-        let mut index = first;
-        if self.offset {
-            value += parameters[index] * DEG;
-            index += 1;
-        }
-        for k in 1..=self.harmonics {
-            let kf = k as f64;
-            let (sin, cos) = (kf * phase).sin_cos();
-            let a = parameters[index] * DEG;
-            let b = parameters[index + 1] * DEG;
-            value += a * cos + b * sin;
-            slope += kf * (b * cos - a * sin);
-            curvature -= kf * kf * (a * cos + b * sin);
-            index += 2;
-        }
-        [value, slope, curvature]
-    }
-
-    /// One Fourier series (coefficients from `first`) at `phase`, written to ray `ray`.
-    #[allow(clippy::too_many_arguments)]
-    fn series(
-        &self,
-        parameters: &[f64],
-        first: usize,
-        phase: f64,
-        ray: usize,
-        derivatives: bool,
-        np: usize,
-        out: &mut ShapeSample,
-    ) {
-        let mut value = 0.0;
-        let mut slope = 0.0;
-        let mut curvature = 0.0;
-        let mut index = first;
-        let row = ray * np;
-        if self.offset {
-            value += parameters[index] * DEG;
-            if derivatives {
-                out.d_value[row + index] = DEG;
-            }
-            index += 1;
-        }
-        for k in 1..=self.harmonics {
-            let kf = k as f64;
-            let (sin, cos) = (kf * phase).sin_cos();
-            let a = parameters[index] * DEG;
-            let b = parameters[index + 1] * DEG;
-            value += a * cos + b * sin;
-            slope += kf * (b * cos - a * sin);
-            curvature -= kf * kf * (a * cos + b * sin);
-            if derivatives {
-                out.d_value[row + index] = DEG * cos;
-                out.d_value[row + index + 1] = DEG * sin;
-                out.d_slope[row + index] = -DEG * kf * sin;
-                out.d_slope[row + index + 1] = DEG * kf * cos;
-                out.d_curvature[row + index] = -DEG * kf * kf * cos;
-                out.d_curvature[row + index + 1] = -DEG * kf * kf * sin;
-            }
-            index += 2;
-        }
-        out.value[ray] = value;
-        out.slope[ray] = slope;
-        out.curvature[ray] = curvature;
-    }
-
-    /// W'''(phase) of the series starting at `first`.
-    fn third_derivative(&self, parameters: &[f64], first: usize, phase: f64) -> f64 {
-        let mut index = first + usize::from(self.offset);
-        let mut out = 0.0;
-        for k in 1..=self.harmonics {
-            let kf = k as f64;
-            let (sin, cos) = (kf * phase).sin_cos();
-            let a = parameters[index] * DEG;
-            let b = parameters[index + 1] * DEG;
-            out += kf * kf * kf * (a * sin - b * cos);
-            index += 2;
-        }
-        out
     }
 }
 
@@ -391,7 +329,7 @@ pub struct Gait {
 #[serde(deny_unknown_fields)]
 pub struct GaitDocument {
     /// `traveling-sine`, `per-ray-sine`, `fourier` or `wave-shape`.
-    pub family: GaitFamily,
+    pub family: FamilyName,
     /// Number of rays N.
     pub ray_count: usize,
     /// Frequency f, Hz.
@@ -426,12 +364,9 @@ impl GaitLayout {
         if self.ray_count < 2 {
             return Err(gait_error("ray_count", format!("a fin needs at least 2 rays (got {})", self.ray_count)));
         }
-        match self.family {
-            GaitFamily::Fourier | GaitFamily::WaveShape if self.harmonics < 1 => {
-                Err(gait_error("harmonics", format!("must be ≥ 1 (got {})", self.harmonics)))
-            }
-            GaitFamily::TravelingSine | GaitFamily::PerRaySine if self.offset => {
-                Err(gait_error("offset", "only the fourier and wave-shape families have an offset term"))
+        match self.family.series() {
+            Some(series) if series.harmonics < 1 => {
+                Err(gait_error("harmonics", format!("must be ≥ 1 (got {})", series.harmonics)))
             }
             _ => Ok(()),
         }
@@ -472,35 +407,13 @@ impl Gait {
         phase_deg: f64,
         frequency_hz: f64,
     ) -> Result<Self, GaitError> {
-        let layout = GaitLayout {
-            family: GaitFamily::TravelingSine,
-            ray_count,
-            harmonics: 1,
-            offset: false,
-            frequency_is_parameter: false,
-        };
-        Self::new(layout, vec![amplitude_deg, phase_deg], frequency_hz)
+        Self::new(GaitLayout::new(GaitFamily::TravelingSine, ray_count), vec![amplitude_deg, phase_deg], frequency_hz)
     }
 
     /// Reads a gait from its JSON document.
     pub fn from_document(document: &GaitDocument) -> Result<Self, GaitError> {
-        let harmonics = match (document.family, document.harmonics) {
-            (GaitFamily::Fourier | GaitFamily::WaveShape, None) => {
-                return Err(gait_error("harmonics", format!("required by the {} family", document.family.name())));
-            }
-            (GaitFamily::TravelingSine | GaitFamily::PerRaySine, Some(_)) => {
-                return Err(gait_error("harmonics", format!("the {} family has no harmonics", document.family.name())));
-            }
-            (_, Some(k)) => k,
-            (_, None) => 1,
-        };
-        let layout = GaitLayout {
-            family: document.family,
-            ray_count: document.ray_count,
-            harmonics,
-            offset: document.offset,
-            frequency_is_parameter: false,
-        };
+        let family = GaitFamily::new(document.family, document.harmonics, document.offset)?;
+        let layout = GaitLayout::new(family, document.ray_count);
         layout.validate()?;
         let names = layout.parameter_names();
         for key in document.parameters.keys() {
@@ -543,13 +456,13 @@ impl Gait {
         for (name, value) in self.layout.parameter_names().into_iter().zip(&self.parameters) {
             parameters.insert(name, serde_json::Value::from(*value));
         }
-        let has_harmonics = matches!(self.layout.family, GaitFamily::Fourier | GaitFamily::WaveShape);
+        let series = self.layout.family.series();
         GaitDocument {
-            family: self.layout.family,
+            family: self.layout.family.kind(),
             ray_count: self.layout.ray_count,
             frequency_hz: self.frequency_hz,
-            harmonics: has_harmonics.then_some(self.layout.harmonics),
-            offset: self.layout.offset,
+            harmonics: series.map(|s| s.harmonics),
+            offset: series.is_some_and(|s| s.offset),
             parameters,
         }
     }
@@ -598,13 +511,7 @@ impl Gait {
     /// `ray_count` rays, its degrees as a problem file writes them.
     pub fn from_traveling_wave(ray_count: usize, wave: &finopt_model::TravelingWave) -> Self {
         Gait {
-            layout: GaitLayout {
-                family: GaitFamily::TravelingSine,
-                ray_count,
-                harmonics: 1,
-                offset: false,
-                frequency_is_parameter: false,
-            },
+            layout: GaitLayout::new(GaitFamily::TravelingSine, ray_count),
             parameters: vec![degrees_of(wave.amplitude_rad), degrees_of(wave.phase_shift_rad)],
             frequency_hz: wave.frequency_hz,
         }
@@ -616,8 +523,10 @@ mod tests {
     use super::*;
     use finopt_model::TravelingWave;
 
-    fn layout(family: GaitFamily, n: usize, k: usize, offset: bool, frequency: bool) -> GaitLayout {
-        GaitLayout { family, ray_count: n, harmonics: k, offset, frequency_is_parameter: frequency }
+    fn layout(family: FamilyName, n: usize, k: usize, offset: bool, frequency: bool) -> GaitLayout {
+        let series = matches!(family, FamilyName::Fourier | FamilyName::WaveShape);
+        let family = GaitFamily::new(family, series.then_some(k), offset && series).unwrap();
+        GaitLayout { family, ray_count: n, frequency_is_parameter: frequency }
     }
 
     fn parameters_for(layout: &GaitLayout, seed: u64) -> Vec<f64> {
@@ -629,14 +538,14 @@ mod tests {
 
     #[test]
     fn parameter_counts_match_the_issue() {
-        assert_eq!(layout(GaitFamily::Fourier, 8, 3, false, false).parameter_count(), 48);
-        assert_eq!(layout(GaitFamily::TravelingSine, 8, 1, false, true).parameter_count(), 3);
-        assert_eq!(layout(GaitFamily::PerRaySine, 2, 1, false, false).parameter_count(), 3);
-        assert_eq!(layout(GaitFamily::WaveShape, 16, 4, false, false).parameter_count(), 9);
+        assert_eq!(layout(FamilyName::Fourier, 8, 3, false, false).parameter_count(), 48);
+        assert_eq!(layout(FamilyName::TravelingSine, 8, 1, false, true).parameter_count(), 3);
+        assert_eq!(layout(FamilyName::PerRaySine, 2, 1, false, false).parameter_count(), 3);
+        assert_eq!(layout(FamilyName::WaveShape, 16, 4, false, false).parameter_count(), 9);
         for l in [
-            layout(GaitFamily::Fourier, 3, 2, true, true),
-            layout(GaitFamily::WaveShape, 4, 3, true, false),
-            layout(GaitFamily::PerRaySine, 5, 1, false, true),
+            layout(FamilyName::Fourier, 3, 2, true, true),
+            layout(FamilyName::WaveShape, 4, 3, true, false),
+            layout(FamilyName::PerRaySine, 5, 1, false, true),
         ] {
             assert_eq!(l.parameter_names().len(), l.parameter_count());
         }
@@ -663,10 +572,10 @@ mod tests {
     #[test]
     fn slope_and_curvature_are_phase_derivatives_of_the_shape() {
         for l in [
-            layout(GaitFamily::TravelingSine, 3, 1, false, false),
-            layout(GaitFamily::PerRaySine, 3, 1, false, false),
-            layout(GaitFamily::Fourier, 3, 3, true, false),
-            layout(GaitFamily::WaveShape, 4, 3, true, false),
+            layout(FamilyName::TravelingSine, 3, 1, false, false),
+            layout(FamilyName::PerRaySine, 3, 1, false, false),
+            layout(FamilyName::Fourier, 3, 3, true, false),
+            layout(FamilyName::WaveShape, 4, 3, true, false),
         ] {
             let p = parameters_for(&l, 7);
             let at = |phase: f64| {
@@ -690,10 +599,10 @@ mod tests {
     #[test]
     fn parameter_derivatives_match_central_differences() {
         for l in [
-            layout(GaitFamily::TravelingSine, 3, 1, false, true),
-            layout(GaitFamily::PerRaySine, 3, 1, false, false),
-            layout(GaitFamily::Fourier, 3, 2, true, true),
-            layout(GaitFamily::WaveShape, 4, 3, true, false),
+            layout(FamilyName::TravelingSine, 3, 1, false, true),
+            layout(FamilyName::PerRaySine, 3, 1, false, false),
+            layout(FamilyName::Fourier, 3, 2, true, true),
+            layout(FamilyName::WaveShape, 4, 3, true, false),
         ] {
             let np = l.parameter_count();
             let p = parameters_for(&l, 11);
@@ -727,10 +636,10 @@ mod tests {
     #[test]
     fn one_ray_shapes_are_the_full_shapes() {
         for l in [
-            layout(GaitFamily::TravelingSine, 3, 1, false, true),
-            layout(GaitFamily::PerRaySine, 3, 1, false, false),
-            layout(GaitFamily::Fourier, 3, 2, true, true),
-            layout(GaitFamily::WaveShape, 4, 3, true, false),
+            layout(FamilyName::TravelingSine, 3, 1, false, true),
+            layout(FamilyName::PerRaySine, 3, 1, false, false),
+            layout(FamilyName::Fourier, 3, 2, true, true),
+            layout(FamilyName::WaveShape, 4, 3, true, false),
         ] {
             let p = parameters_for(&l, 5);
             let mut s = ShapeSample::new(l.ray_count, l.parameter_count());
@@ -746,8 +655,8 @@ mod tests {
     #[test]
     fn one_harmonic_wave_shape_is_a_traveling_sine() {
         // W = b1 sin θ is A sin θ; the traveling wave W(θ − iφ0).
-        let wave_shape = layout(GaitFamily::WaveShape, 3, 1, false, false);
-        let sine = layout(GaitFamily::TravelingSine, 3, 1, false, false);
+        let wave_shape = layout(FamilyName::WaveShape, 3, 1, false, false);
+        let sine = layout(FamilyName::TravelingSine, 3, 1, false, false);
         let (mut a, mut b) = (ShapeSample::new(3, 3), ShapeSample::new(3, 2));
         wave_shape.shape(&[0.0, 25.0, 40.0], 0.9, false, &mut a);
         sine.shape(&[25.0, 40.0], 0.9, false, &mut b);
@@ -767,7 +676,7 @@ mod tests {
 
     #[test]
     fn documents_round_trip_and_bad_ones_name_the_key() {
-        let l = layout(GaitFamily::Fourier, 3, 2, true, false);
+        let l = layout(FamilyName::Fourier, 3, 2, true, false);
         let gait = Gait::new(l.clone(), parameters_for(&l, 3), 1.7).unwrap();
         let text = serde_json::to_string_pretty(&gait.to_document()).unwrap();
         assert_eq!(Gait::from_json_str(&text).unwrap(), gait);
