@@ -446,7 +446,11 @@ impl Gait {
             Some(inner) if value.get("family").is_none() => inner.clone(),
             _ => value,
         };
-        let document: GaitDocument = serde_json::from_value(value).map_err(|e| gait_error("<gait>", e.to_string()))?;
+        // The deserializer's path names the key of a type error (`ray_count`, `parameters.x`).
+        let document: GaitDocument = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            gait_error(if path == "." { "<gait>".to_string() } else { path }, e.inner().to_string())
+        })?;
         Self::from_document(&document)
     }
 
@@ -691,6 +695,8 @@ mod tests {
         assert_eq!(Gait::from_json_str(&bad).unwrap_err().key, "harmonics");
         let bad = text.replace("\"frequency_hz\": 1.7", "\"frequency_hz\": -1.0");
         assert_eq!(Gait::from_json_str(&bad).unwrap_err().key, "frequency_hz");
+        let typed = r#"{"family": "fourier", "ray_count": "2", "frequency_hz": 1, "parameters": {}}"#;
+        assert_eq!(Gait::from_json_str(typed).unwrap_err().key, "ray_count", "type errors name the key");
         let unknown = r#"{"family": "square", "ray_count": 2, "frequency_hz": 1, "parameters": {}}"#;
         assert!(Gait::from_json_str(unknown).unwrap_err().reason.contains("square"));
     }
