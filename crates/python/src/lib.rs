@@ -46,6 +46,16 @@ fn gait_error(error: impl std::fmt::Display) -> PyErr {
 #[pyclass(frozen, module = "finopt")]
 struct Problem {
     inner: finopt_problems::Problem,
+    /// The fin, built once (its quadrature rules are sized at construction).
+    fin: finopt_model::Fin,
+}
+
+impl Problem {
+    /// Wraps a validated problem, building its fin once.
+    fn new(inner: finopt_problems::Problem) -> PyResult<Self> {
+        let fin = inner.build_fin().map_err(problem_error)?;
+        Ok(Self { inner, fin })
+    }
 }
 
 #[pymethods]
@@ -108,13 +118,13 @@ impl Problem {
         let request = GaitRequest { file, amplitude_deg, frequency_hz, phase_deg };
         let (gait, _) = resolve_gait(&self.inner, request).map_err(gait_error)?;
         let sampling = Sampling::checked(periods, samples_per_period).map_err(problem_error)?;
-        let fin = self.inner.build_fin().map_err(problem_error)?;
+        let fin = &self.fin;
         let n = fin.ray_count();
         let header = csv_header(n);
         let columns = py.detach(|| {
             let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sampling.sample_count()); header.len()];
             let mut row = Vec::with_capacity(header.len());
-            simulate_clamped(&fin, &gait, sampling, &mut Workspace::new(n), |sample| {
+            simulate_clamped(fin, &gait, sampling, &mut Workspace::new(n), |sample| {
                 csv_row(&sample, &mut row);
                 for (column, value) in columns.iter_mut().zip(&row) {
                     column.push(*value);
@@ -158,6 +168,38 @@ impl Problem {
         columns_dict(py, SweepRow::CSV_HEADER, columns)
     }
 
+    /// For the benchmark: mean seconds of the library work of [`Problem::simulate`] (the
+    /// default gait, no Python objects), over `repeats` runs.
+    #[pyo3(signature = (samples_per_period = 64, periods = 1, repeats = 1000))]
+    fn _library_simulate_seconds(
+        &self,
+        py: Python<'_>,
+        samples_per_period: usize,
+        periods: usize,
+        repeats: usize,
+    ) -> PyResult<f64> {
+        let (gait, _) = resolve_gait(&self.inner, GaitRequest::default()).map_err(gait_error)?;
+        let sampling = Sampling::checked(periods, samples_per_period).map_err(problem_error)?;
+        let fin = &self.fin;
+        let n = fin.ray_count();
+        let width = csv_header(n).len();
+        let started = std::time::Instant::now();
+        py.detach(|| {
+            for _ in 0..repeats.max(1) {
+                let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sampling.sample_count()); width];
+                let mut row = Vec::with_capacity(width);
+                simulate_clamped(fin, &gait, sampling, &mut Workspace::new(n), |sample| {
+                    csv_row(&sample, &mut row);
+                    for (column, value) in columns.iter_mut().zip(&row) {
+                        column.push(*value);
+                    }
+                });
+                std::hint::black_box(columns);
+            }
+        });
+        Ok(started.elapsed().as_secs_f64() / repeats.max(1) as f64)
+    }
+
     fn __repr__(&self) -> String {
         format!("Problem(name={:?}, ray_count={})", self.inner.name, self.inner.ray_count())
     }
@@ -195,7 +237,7 @@ fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
 #[pyfunction]
 fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
     let inner = py.detach(|| finopt_problems::Problem::from_path(&path)).map_err(problem_error)?;
-    Ok(Problem { inner })
+    Problem::new(inner)
 }
 
 /// Parses and validates problem text (TOML); `name` is used when the text has no `name` key.
@@ -203,7 +245,7 @@ fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
 #[pyo3(signature = (text, name = "problem"))]
 fn loads(text: &str, name: &str) -> PyResult<Problem> {
     let inner = finopt_problems::Problem::from_toml_str(text, "<string>", name).map_err(problem_error)?;
-    Ok(Problem { inner })
+    Problem::new(inner)
 }
 
 /// Validates a gait dict and returns it in canonical form (every parameter present, numbers as
