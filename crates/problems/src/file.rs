@@ -116,6 +116,8 @@ impl ProblemFile {
         if n < 2 {
             return Err(invalid("fin.ray_count", format!("a fin needs at least 2 rays (got {n})")));
         }
+        crate::memory::check_fits(crate::memory::fin_bytes(n), &format!("a fin of {n} rays"))
+            .map_err(|reason| invalid("fin.ray_count", reason))?;
         let rays: Vec<RayParams> = match (self.ray, self.rays) {
             (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
             (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),

@@ -227,6 +227,29 @@ pub fn build_optimization(
     if samples_per_period < 4 {
         return Err(invalid("optimize.samples_per_period", format!("must be ≥ 4 (got {samples_per_period})")));
     }
+    // What the sizes imply, checked before any of it is built.
+    let variables = layout.parameter_count_estimate();
+    let per_ray = |present: bool| if present { n as f64 } else { 0.0 };
+    let rows_per_sample = 2.0
+        * (per_ray(limits.torque_nm.is_some())
+            + per_ray(limits.speed_rad_s.is_some())
+            + per_ray(limits.angle_deg.is_some())
+            + if limits.separation_deg.is_some() { n as f64 - 1.0 } else { 0.0 });
+    let bytes = crate::memory::evaluation_bytes(samples_per_period as f64, rows_per_sample, variables);
+    let what = format!(
+        "optimizing {variables} variables at {samples_per_period} samples per period ({} constraint rows)",
+        samples_per_period as f64 * rows_per_sample
+    );
+    crate::memory::check_fits(bytes, &what).map_err(|reason| {
+        let key = if samples_per_period > DEFAULT_SAMPLES_PER_PERIOD && variables < 1e4 {
+            "optimize.samples_per_period"
+        } else if layout.family.series().is_some() && layout.harmonics() > 64 {
+            "optimize.harmonics"
+        } else {
+            "fin.ray_count"
+        };
+        invalid(key, reason)
+    })?;
     let smoothing = section.coulomb_smoothing_rad_s.unwrap_or(DEFAULT_COULOMB_SMOOTHING_RAD_S);
     if !(smoothing.is_finite() && smoothing > 0.0) {
         return Err(invalid(

@@ -158,6 +158,20 @@ impl GaitLayout {
         }
     }
 
+    /// [`GaitLayout::parameter_count`] in floating point, which cannot overflow: for checking a
+    /// size taken from a file before anything of that size is built.
+    pub fn parameter_count_estimate(&self) -> f64 {
+        let n = self.ray_count as f64;
+        let series = |s: &Series| 2.0 * s.harmonics as f64 + f64::from(u8::from(s.offset));
+        let shape = match &self.family {
+            GaitFamily::TravelingSine => 2.0,
+            GaitFamily::PerRaySine => 2.0 * n - 1.0,
+            GaitFamily::Fourier(s) => n * series(s),
+            GaitFamily::WaveShape(s) => series(s) + 1.0,
+        };
+        shape + f64::from(u8::from(self.frequency_is_parameter))
+    }
+
     /// Number of parameters, the frequency included when it is one.
     pub fn parameter_count(&self) -> usize {
         self.shape_parameter_count() + usize::from(self.frequency_is_parameter)
@@ -415,6 +429,24 @@ impl Gait {
         let family = GaitFamily::new(document.family, document.harmonics, document.offset)?;
         let layout = GaitLayout::new(family, document.ray_count);
         layout.validate()?;
+        // Every parameter is named in the document, so sizes implying far more parameters than
+        // it names are a typo, refused before anything of that size is made (a few missing
+        // ones get the per-parameter message below).
+        let most = 2.0 * document.parameters.len() as f64 + 1024.0;
+        if layout.parameter_count_estimate() > most {
+            let key =
+                if document.harmonics.is_some() && layout.ray_count < 1 << 20 { "harmonics" } else { "ray_count" };
+            return Err(gait_error(
+                key,
+                format!(
+                    "{} rays{} make {} parameters, but the document names {}",
+                    document.ray_count,
+                    document.harmonics.map_or(String::new(), |k| format!(" with K = {k}")),
+                    layout.parameter_count_estimate(),
+                    document.parameters.len()
+                ),
+            ));
+        }
         let names = layout.parameter_names();
         for key in document.parameters.keys() {
             if !names.contains(key) {
