@@ -525,7 +525,7 @@ mod tests {
     #[test]
     fn continuous_worst_rows_report_the_peak_instant() {
         let problem = load("two_ray_torque_limited");
-        let x = [44.8629, 33.4613];
+        let x = crate::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED.variables();
         let m = problem.samples_per_period;
         let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
         let torque = worst_by_kind(&problem, &x, &evaluation, m)[0];

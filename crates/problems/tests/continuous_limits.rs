@@ -9,6 +9,7 @@ use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::gait::{Gait, GaitFamily, GaitLayout, Series};
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
+use finopt_problems::reference::{TWO_RAY_TORQUE_LIMITED_CONTINUOUS, TWO_RAY_TORQUE_LIMITED_SAMPLED};
 
 fn problem(name: &str) -> Problem {
     let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
@@ -357,9 +358,10 @@ fn nan_gaits_are_never_feasible() {
 #[test]
 fn two_ray_torque_limited_has_the_continuous_optimum() {
     let problem = load("two_ray_torque_limited");
-    let x = [44.8801, 33.1345];
+    let x = TWO_RAY_TORQUE_LIMITED_CONTINUOUS.variables();
     let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
-    assert!(((evaluation.mean_thrust_n - 0.986959) / 0.986959).abs() < 1e-5, "{}", evaluation.mean_thrust_n);
+    let expected = TWO_RAY_TORQUE_LIMITED_CONTINUOUS.mean_thrust_n;
+    assert!(((evaluation.mean_thrust_n - expected) / expected).abs() < 1e-5, "{}", evaluation.mean_thrust_n);
     let (_, worst) = evaluation.worst_constraint().unwrap();
     assert!(worst.abs() < 1e-4, "peak torque margin {worst}");
     let check = problem.fine_check(&x);
@@ -369,7 +371,7 @@ fn two_ray_torque_limited_has_the_continuous_optimum() {
     assert_eq!(check.dense_samples_per_period, Some(64 * 64));
     assert!((check.fine_objective.unwrap() - check.objective).abs() < 1e-3);
     // The sampled optimum of before violates between samples by about 0.18 %.
-    let sampled_optimum = problem.evaluate(&[44.8629, 33.4613], &EvaluationRequest::values());
+    let sampled_optimum = problem.evaluate(&TWO_RAY_TORQUE_LIMITED_SAMPLED.variables(), &EvaluationRequest::values());
     let (_, worst) = sampled_optimum.worst_constraint().unwrap();
     assert!((worst - 0.0018).abs() < 3e-4, "sampled optimum margin {worst}");
 }

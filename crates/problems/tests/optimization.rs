@@ -2,6 +2,7 @@
 
 use finopt_problems::Problem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
+use finopt_problems::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED;
 use std::path::PathBuf;
 
 fn load(name: &str) -> OptimizationProblem {
@@ -9,13 +10,14 @@ fn load(name: &str) -> OptimizationProblem {
     Problem::from_path(&path).unwrap().optimization.expect("an [optimize] section")
 }
 
-/// The independently computed optimum of two_ray_torque_limited with the limit at the
-/// 64 samples: A = 44.8629°, φ0 = 33.4613°, mean thrust 0.989870 N with the torque limit active.
+/// The independently computed optimum of two_ray_torque_limited with the limit at the 64
+/// samples ([`TWO_RAY_TORQUE_LIMITED_SAMPLED`]), the torque limit active.
 #[test]
 fn two_ray_torque_limited_matches_the_known_optimum() {
     let problem = load("two_ray_torque_limited.toml").with_limit_mode(LimitMode::Sampled);
-    let eval = problem.evaluate(&[44.8629, 33.4613], &EvaluationRequest::values());
-    assert!((eval.mean_thrust_n - 0.989870).abs() < 2e-6, "mean thrust {}", eval.mean_thrust_n);
+    let eval = problem.evaluate(&TWO_RAY_TORQUE_LIMITED_SAMPLED.variables(), &EvaluationRequest::values());
+    let expected = TWO_RAY_TORQUE_LIMITED_SAMPLED.mean_thrust_n;
+    assert!((eval.mean_thrust_n - expected).abs() < 2e-6, "mean thrust {}", eval.mean_thrust_n);
     let (_, worst) = eval.worst_constraint().unwrap();
     assert!(worst.abs() < 1e-4, "the torque limit should be active, worst margin {worst}");
     let peak = eval.peak_torque_nm.iter().cloned().fold(0.0, f64::max);
