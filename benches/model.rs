@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the model's hot paths (single thread).
 //!
-//! Targets (issue 2): one two-ray unit, all outputs ≤ 1.5 µs; with first derivatives ≤ 6 µs;
+//! Targets: one two-ray unit, all outputs ≤ 1.5 µs; with first derivatives ≤ 6 µs;
 //! mean thrust of a two-ray gait at 64 samples ≤ 100 µs.
 
 use criterion::{Criterion, criterion_group, criterion_main};

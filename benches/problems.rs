@@ -1,6 +1,6 @@
 //! Criterion benchmarks of problem evaluation (single thread).
 //!
-//! Targets (issue 3): eight_ray_fourier at M = 64, objective + all constraints ≤ 1 ms; with the
+//! Targets: eight_ray_fourier at M = 64, objective + all constraints ≤ 1 ms; with the
 //! full gradient and Jacobian ≤ 4 ms.
 
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -573,7 +573,7 @@ mod tests {
     }
 
     #[test]
-    fn parameter_counts_match_the_issue() {
+    fn parameter_counts_match_the_families() {
         assert_eq!(layout(FamilyName::Fourier, 8, 3, false, false).parameter_count(), 48);
         assert_eq!(layout(FamilyName::TravelingSine, 8, 1, false, true).parameter_count(), 3);
         assert_eq!(layout(FamilyName::PerRaySine, 2, 1, false, false).parameter_count(), 3);
