@@ -4,6 +4,8 @@
 //! two_ray_torque_limited.
 
 use finopt_model::{FinOutput, FinState};
+mod common;
+
 use finopt_problems::Problem;
 use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::gait::{Gait, GaitFamily, GaitLayout, Series};
@@ -212,26 +214,8 @@ fn with_frequency_variable(problem: &OptimizationProblem) -> OptimizationProblem
 fn check_continuous_gradients(problem: &OptimizationProblem, x: &[f64], m: usize) -> usize {
     let request = EvaluationRequest { samples_per_period: Some(m), ..EvaluationRequest::derivatives() };
     let exact = problem.evaluate(x, &request);
-    let jacobian = exact.jacobian.as_ref().unwrap();
     let values = EvaluationRequest { derivatives: false, ..request };
-    let scale = jacobian.norm_max().max(1e-12);
-    for p in 0..x.len() {
-        let h = 1e-5 * (1.0 + x[p].abs());
-        let (mut up, mut down) = (x.to_vec(), x.to_vec());
-        up[p] += h;
-        down[p] -= h;
-        let (a, b) = (problem.evaluate(&up, &values), problem.evaluate(&down, &values));
-        for r in 0..a.constraints.len() {
-            let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
-            let g = jacobian[(r, p)];
-            assert!(
-                (fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(),
-                "{}: row {r} d/d{}: {g} vs fd {fd}",
-                problem.name,
-                problem.variable_names[p]
-            );
-        }
-    }
+    common::check_jacobian(problem, x, &exact, &values, |_, _, _, _| {});
     // Rows whose worst instant is not a sample time.
     let period = 1.0 / problem.frequency_hz(x);
     let times = exact.peak_times_s.as_ref().unwrap();

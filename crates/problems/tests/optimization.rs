@@ -1,5 +1,7 @@
 //! Objectives, constraints and their gradients on the shipped optimization problems.
 
+mod common;
+
 use finopt_problems::Problem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
 use finopt_problems::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED;
@@ -28,15 +30,8 @@ fn check_gradients(problem: &OptimizationProblem, x: &[f64]) {
     let request = EvaluationRequest { samples_per_period: Some(16), ..EvaluationRequest::derivatives() };
     let exact = problem.evaluate(x, &request);
     let gradient = exact.objective_gradient.as_ref().unwrap();
-    let jacobian = exact.jacobian.as_ref().unwrap();
     let values = EvaluationRequest { derivatives: false, ..request };
-    let scale = jacobian.norm_max().max(1e-12);
-    for p in 0..x.len() {
-        let h = 1e-5 * (1.0 + x[p].abs());
-        let (mut up, mut down) = (x.to_vec(), x.to_vec());
-        up[p] += h;
-        down[p] -= h;
-        let (a, b) = (problem.evaluate(&up, &values), problem.evaluate(&down, &values));
+    common::check_jacobian(problem, x, &exact, &values, |p, h, a, b| {
         let fd = (a.objective - b.objective) / (2.0 * h);
         let tol = 1e-6 * (1.0 + gradient[p].abs()) + 1e-7 * gradient.iter().map(|g| g.abs()).fold(0.0, f64::max);
         assert!(
@@ -47,17 +42,7 @@ fn check_gradients(problem: &OptimizationProblem, x: &[f64]) {
             gradient[p],
             fd
         );
-        for r in 0..a.constraints.len() {
-            let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
-            let g = jacobian[(r, p)];
-            assert!(
-                (fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(),
-                "{}: row {r} d/d{}: {g} vs fd {fd}",
-                problem.name,
-                problem.variable_names[p]
-            );
-        }
-    }
+    });
 }
 
 /// Every family's exact objective gradient and constraint Jacobian agree with central
