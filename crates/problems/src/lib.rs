@@ -42,6 +42,7 @@ pub mod optimization;
 pub mod optimize_file;
 pub mod problem;
 pub mod reference;
+pub mod template;
 
 pub use error::{ProblemError, parse_toml};
 pub use file::ProblemFile;
