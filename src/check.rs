@@ -2,10 +2,10 @@
 
 use crate::gait::describe;
 use crate::load::load_problem;
-use crate::text::{constraint_table, location, num, sig, table};
+use crate::text::{constraint_table, limit_mode_text, location, num, sig, table};
 use anyhow::Result;
 use finopt_model::{FinParams, MembraneParams, RayParams, SurfaceElement};
-use finopt_problems::constraints::{constraint_counts, worst_by_kind};
+use finopt_problems::constraints::{all_within_tolerance, constraint_counts, worst_by_kind};
 use finopt_problems::gait::degrees_of;
 use finopt_problems::gait::{Gait, GaitFamily};
 use finopt_problems::optimization::{EvaluationRequest, Limits, OptimizationProblem};
@@ -221,7 +221,10 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
     if counts.is_empty() {
         lines.push("constraints: none (no [limits])".to_string());
     } else {
-        lines.push(format!("constraints: {total} rows (c ≤ 0, each scaled by its limit)"));
+        lines.push(format!(
+            "constraints: {total} rows (c ≤ 0, each scaled by its limit; {})",
+            limit_mode_text(o.limit_mode)
+        ));
         let rows: Vec<Vec<String>> = counts
             .iter()
             .map(|c| {
@@ -254,7 +257,7 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
     match worst {
         None => lines.push("  no constraints: feasible".to_string()),
         Some(w) => {
-            let verdict = if evaluation.constraints.iter().all(|c| *c <= 0.0) { "feasible" } else { "infeasible" };
+            let verdict = if all_within_tolerance(&evaluation.constraints) { "feasible" } else { "infeasible" };
             lines.push(format!(
                 "  worst constraint margin: {} c = {} ({}) → {verdict}",
                 w.kind.name(),

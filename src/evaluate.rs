@@ -4,7 +4,7 @@ use crate::gait::{describe, gait_file};
 use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::range::count;
-use crate::text::{constraint_table, num, num_digits, sig};
+use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
 use anyhow::{Result, bail};
 use finopt_problems::constraints::worst_by_kind;
 use finopt_problems::optimization::EvaluationRequest;
@@ -73,7 +73,8 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
         }
     });
 
-    let record = EvaluationRecord::new(&problem.name, &gait, objective, &evaluation, &reports, within_bounds, m);
+    let mode = evaluation_problem.limit_mode;
+    let record = EvaluationRecord::new(&problem.name, &gait, objective, &evaluation, &reports, within_bounds, m, mode);
     let mut files = Vec::new();
     if let Some(mut file) = json_file {
         file.write_json(&record)?;
@@ -104,8 +105,9 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
         lines.push("constraints: none (the problem has no [limits])".to_string());
     } else {
         lines.push(format!(
-            "constraints ({} rows, c ≤ 0, each scaled by its limit; worst row of each kind):",
-            evaluation.constraints.len()
+            "constraints ({} rows, c ≤ 0, each scaled by its limit; {}; worst row of each kind):",
+            evaluation.constraints.len(),
+            limit_mode_text(mode)
         ));
         lines.extend(constraint_table(&reports, "  "));
     }

@@ -1,8 +1,8 @@
 //! Console formatting shared by `check` and `evaluate`: numbers, aligned tables and the
 //! per-kind constraint report.
 
-use finopt_problems::constraints::ConstraintKind;
-use finopt_problems::constraints::{KindReport, limit_unit};
+use finopt_problems::constraints::{ConstraintKind, KindReport, limit_unit, within_tolerance};
+use finopt_problems::optimization::LimitMode;
 
 /// A number with 6 significant digits, trailing zeros dropped (`0.5`, `-21.2132`, `3.2e-6`).
 pub fn num(v: f64) -> String {
@@ -110,13 +110,18 @@ pub fn constraint_table(reports: &[KindReport], indent: &str) -> Vec<String> {
     table(&rows, &[false, true, true, true, true, false, false], indent)
 }
 
-/// Solvers' default feasibility tolerance on scaled constraints (1e-7 of a limit).
-const FEASIBILITY_TOLERANCE: f64 = 1e-7;
+/// Where the per-instant limits are evaluated, for the reports' headings.
+pub fn limit_mode_text(mode: LimitMode) -> &'static str {
+    match mode {
+        LimitMode::Continuous => "limits at every instant (each row the located peak over its sample interval)",
+        LimitMode::Sampled => "limits at the samples",
+    }
+}
 
 /// `ok`, `active` (within 1e-6 of its limit), `active (within tolerance)` (over it by at most the
-/// solvers' 1e-7 feasibility tolerance) or `VIOLATED`.
+/// 1e-7 feasibility tolerance) or `VIOLATED` (also for NaN).
 fn status(worst_margin: f64) -> &'static str {
-    if worst_margin > FEASIBILITY_TOLERANCE {
+    if !within_tolerance(worst_margin) {
         "VIOLATED"
     } else if worst_margin > 0.0 {
         "active (within tolerance)"

@@ -420,6 +420,162 @@ pub fn worst_by_kind(
     )
 }
 
+/// The JSON record of one kind's worst row ([`KindReport`]), as `evaluate`, `check` and the
+/// optimizer's result file write it. Non-finite numbers are written as `null`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MarginRecord {
+    /// `torque`, `speed`, `angle`, `separation`, `mean_thrust_floor`, `mean_power_cap`.
+    pub kind: &'static str,
+    /// Number of rows of this kind.
+    pub rows: usize,
+    /// The kind's largest scaled value c (≤ 0 satisfied).
+    #[serde(serialize_with = "finite_or_null")]
+    pub worst_margin: f64,
+    /// Time of the worst row, s: with continuous rows the located worst instant (null for a
+    /// period constraint).
+    pub time_s: Option<f64>,
+    /// Its ray, 1-based (a separation: the first ray of the pair; null for a period one).
+    pub ray: Option<usize>,
+    /// +1 where the quantity reaches +limit, −1 where it reaches −limit (null for a period one).
+    pub side: Option<i8>,
+    /// The limited quantity at the worst row, in `limit_unit`.
+    #[serde(serialize_with = "finite_or_null")]
+    pub value: f64,
+    /// The limit of that row.
+    #[serde(serialize_with = "finite_or_null")]
+    pub limit: f64,
+    /// `N m`, `rad/s`, `deg`, `N` or `W`.
+    pub limit_unit: &'static str,
+    /// Whether every row of the kind holds within [`FEASIBILITY_TOLERANCE`] (false for NaN).
+    pub satisfied: bool,
+}
+
+impl From<&KindReport> for MarginRecord {
+    fn from(r: &KindReport) -> Self {
+        Self {
+            kind: r.kind.name(),
+            rows: r.rows,
+            worst_margin: r.worst_margin,
+            time_s: r.time_s,
+            ray: r.ray.map(|i| i + 1),
+            side: r.side,
+            value: r.value,
+            limit: r.limit,
+            limit_unit: limit_unit(r.kind),
+            satisfied: within_tolerance(r.worst_margin),
+        }
+    }
+}
+
+/// A number, or `null` where it is NaN or infinite.
+fn finite_or_null<S: serde::Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+    if value.is_finite() { serializer.serialize_f64(*value) } else { serializer.serialize_none() }
+}
+
+/// Whether every row of `constraints` holds within [`FEASIBILITY_TOLERANCE`] (false if any is
+/// NaN; true without rows).
+pub fn all_within_tolerance(constraints: &[f64]) -> bool {
+    constraints.iter().all(|&c| within_tolerance(c))
+}
+
+/// The located maximum of one |quantity| over a period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocatedPeak {
+    /// The peak of the absolute value, in the model's units (N m, rad/s, rad); NaN if the
+    /// quantity is NaN anywhere it was evaluated.
+    pub value: f64,
+    /// Its time within the period, s.
+    pub time_s: f64,
+}
+
+/// The located peaks over one period, at every instant, of a gait played on a fin with the
+/// surge joint clamped: per ray |τ_i|, |q̇_i|, |q_i|, per unit |q_i − q_{i+1}|.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InstantPeaks {
+    /// Peak |τ_i| per ray, N m (with the true Coulomb sign, the one-sided limits at rate
+    /// reversals count).
+    pub torque_nm: Vec<LocatedPeak>,
+    /// Peak |q̇_i| per ray, rad/s.
+    pub rate_rad_s: Vec<LocatedPeak>,
+    /// Peak |q_i| per ray, rad.
+    pub angle_rad: Vec<LocatedPeak>,
+    /// Peak |q_i − q_{i+1}| per unit (N − 1 entries), rad.
+    pub separation_rad: Vec<LocatedPeak>,
+}
+
+/// The peaks of every per-instant quantity of `gait` on `fin` over a period, located by the same
+/// machinery as the continuous rows ([`crate::optimization`]'s "Limits at every instant": sample
+/// maxima at `samples_per_period` samples, interior peaks by Brent's method, closed forms for
+/// the sine families, Coulomb jumps' one-sided limits when `fin` has the true sign). A fin with
+/// smooth Coulomb friction is evaluated as it is, without jumps.
+///
+/// Panics if the gait has another ray count than the fin.
+pub fn instant_peaks(fin: &finopt_model::Fin, gait: &crate::gait::Gait, samples_per_period: usize) -> InstantPeaks {
+    use crate::optimization::{EvaluationRequest, Friction, LimitMode, Objective, OptimizationProblem};
+    let n = fin.ray_count();
+    assert_eq!(gait.ray_count(), n, "the gait has {} rays, the fin {n}", gait.ray_count());
+    let count = gait.layout.parameter_count();
+    // Unit limits: a row is side·g − 1, so the quantity's peak is the largest row + 1.
+    let limits = Limits {
+        torque_nm: Some(vec![1.0; n]),
+        speed_rad_s: Some(1.0),
+        angle_rad: Some(1.0),
+        separation_rad: Some(1.0),
+        mean_thrust_min_n: None,
+        mean_power_max_w: None,
+    };
+    let problem = OptimizationProblem {
+        name: String::new(),
+        fin: fin.clone(),
+        smoothed_fin: fin.clone(),
+        layout: gait.layout.clone(),
+        fixed_frequency_hz: gait.frequency_hz,
+        variable_names: gait.layout.parameter_names(),
+        lower: vec![f64::NEG_INFINITY; count],
+        upper: vec![f64::INFINITY; count],
+        start: gait.parameters.clone(),
+        samples_per_period,
+        objective: Objective::MeanThrust,
+        limits,
+        limit_mode: LimitMode::Continuous,
+    };
+    let friction = if fin.coulomb_smoothing_rad_s() > 0.0 { Friction::Smoothed } else { Friction::True };
+    let request = EvaluationRequest {
+        friction,
+        samples_per_period: Some(samples_per_period),
+        parallel: true,
+        limit_mode: Some(LimitMode::Continuous),
+        ..EvaluationRequest::values()
+    };
+    let evaluation = problem.evaluate(&gait.parameters, &request);
+    let sample_time = 1.0 / (samples_per_period as f64 * gait.frequency_hz);
+    let empty = LocatedPeak { value: f64::NEG_INFINITY, time_s: 0.0 };
+    let mut peaks = InstantPeaks {
+        torque_nm: vec![empty; n],
+        rate_rad_s: vec![empty; n],
+        angle_rad: vec![empty; n],
+        separation_rad: vec![empty; n.saturating_sub(1)],
+    };
+    let layout = problem.constraint_layout();
+    for (row, info) in layout.info(samples_per_period).iter().enumerate() {
+        let (Some(ray), Some(sample)) = (info.ray, info.sample) else { continue };
+        let series = match info.kind {
+            ConstraintKind::Torque => &mut peaks.torque_nm,
+            ConstraintKind::Speed => &mut peaks.rate_rad_s,
+            ConstraintKind::Angle => &mut peaks.angle_rad,
+            _ => &mut peaks.separation_rad,
+        };
+        let value = evaluation.constraints[row] + 1.0;
+        let time_s = evaluation.peak_times_s.as_ref().map_or(sample as f64 * sample_time, |t| t[row]);
+        let peak = &mut series[ray];
+        // The first row wins ties; a NaN is never hidden.
+        if value > peak.value || (value.is_nan() && !peak.value.is_nan()) {
+            *peak = LocatedPeak { value, time_s };
+        }
+    }
+    peaks
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,53 +2,10 @@
 //! and peaks, each constraint kind's worst row (`c ≤ 0`, each scaled by its limit), and where
 //! the gait lies against the problem's `[optimize]` bounds.
 
-use finopt_problems::constraints::{KindReport, limit_unit};
+use finopt_problems::constraints::{KindReport, MarginRecord, all_within_tolerance};
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::optimization::{Evaluation, Objective, OptimizationProblem};
+use finopt_problems::optimization::{Evaluation, LimitMode, Objective, OptimizationProblem};
 use serde::Serialize;
-
-/// One constraint kind in the JSON report.
-#[derive(Debug, Serialize)]
-pub struct ConstraintRecord {
-    /// `torque`, `speed`, `angle`, `separation`, `mean_thrust_floor`, `mean_power_cap`.
-    pub kind: &'static str,
-    /// Number of rows of this kind.
-    pub rows: usize,
-    /// The kind's largest scaled value c (≤ 0 satisfied).
-    pub worst_margin: f64,
-    /// Time of the worst row, s (null for a period constraint).
-    pub time_s: Option<f64>,
-    /// Its ray, 1-based (a separation: the first ray of the pair; null for a period one).
-    pub ray: Option<usize>,
-    /// +1 where the quantity reaches +limit, −1 where it reaches −limit (null for a period one).
-    pub side: Option<i8>,
-    /// The limited quantity at the worst row, in `limit_unit`.
-    pub value: f64,
-    /// The limit of that row.
-    pub limit: f64,
-    /// `N m`, `rad/s`, `deg`, `N` or `W`.
-    pub limit_unit: &'static str,
-    /// Whether every row of the kind holds.
-    pub satisfied: bool,
-}
-
-impl ConstraintRecord {
-    /// The record of one kind's report.
-    pub fn new(r: &KindReport) -> Self {
-        Self {
-            kind: r.kind.name(),
-            rows: r.rows,
-            worst_margin: r.worst_margin,
-            time_s: r.time_s,
-            ray: r.ray.map(|i| i + 1),
-            side: r.side,
-            value: r.value,
-            limit: r.limit,
-            limit_unit: limit_unit(r.kind),
-            satisfied: r.satisfied(),
-        }
-    }
-}
 
 /// The JSON report of `evaluate`.
 #[derive(Debug, Serialize)]
@@ -73,12 +30,17 @@ pub struct EvaluationRecord<'a> {
     /// Peak |τ_i| per ray, N m.
     #[serde(rename = "peak_torque_Nm")]
     pub peak_torque_nm: &'a [f64],
-    /// Every constraint row c ≤ 0.
+    /// Every constraint row holds within the feasibility tolerance, c ≤ 1e-7
+    /// ([`FEASIBILITY_TOLERANCE`](finopt_problems::constraints::FEASIBILITY_TOLERANCE)); never
+    /// with a NaN row.
     pub feasible: bool,
     /// max(0, max c).
     pub max_violation: f64,
+    /// Where the per-instant limits were evaluated: `continuous` (every instant: each row the
+    /// located maximum over its sample interval, its time the located instant) or `sampled`.
+    pub limit_mode: &'static str,
     /// Each kind's worst row.
-    pub constraints: Vec<ConstraintRecord>,
+    pub constraints: Vec<MarginRecord>,
     /// Whether the gait lies within the `[optimize]` bounds (null when the problem has no
     /// `[optimize]` section or the gait is not of its family, sizes and fixed frequency).
     pub within_bounds: Option<bool>,
@@ -92,7 +54,9 @@ pub struct EvaluationRecord<'a> {
 
 impl<'a> EvaluationRecord<'a> {
     /// The report of `evaluation` (objective `objective`, at `samples_per_period`) of `gait` on
-    /// problem `problem`, with the kinds' `reports`.
+    /// problem `problem`, with the kinds' `reports`, the per-instant limits evaluated in
+    /// `limit_mode`.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         problem: &'a str,
         gait: &Gait,
@@ -101,6 +65,7 @@ impl<'a> EvaluationRecord<'a> {
         reports: &[KindReport],
         within_bounds: Option<bool>,
         samples_per_period: usize,
+        limit_mode: LimitMode,
     ) -> Self {
         Self {
             problem,
@@ -111,9 +76,10 @@ impl<'a> EvaluationRecord<'a> {
             mean_power_w: evaluation.mean_power_w,
             mean_positive_power_w: evaluation.mean_positive_power_w,
             peak_torque_nm: &evaluation.peak_torque_nm,
-            feasible: evaluation.constraints.iter().all(|c| *c <= 0.0),
+            feasible: all_within_tolerance(&evaluation.constraints),
             max_violation: evaluation.violation(),
-            constraints: reports.iter().map(ConstraintRecord::new).collect(),
+            limit_mode: limit_mode.name(),
+            constraints: reports.iter().map(MarginRecord::from).collect(),
             within_bounds,
             samples_per_period,
             coulomb_friction: "true-sign",
