@@ -6,7 +6,6 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::range::flag;
 use anyhow::{Context, Result, anyhow};
-use finopt_model::{Fin, FinParams};
 use finopt_problems::gait::Gait;
 use finopt_rig::export::{
     ExportError, ExportSettings, MAX_ROWS, ServoSettings, Units, build_table, check_limits, columns, document, to_csv,
@@ -134,15 +133,15 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     // Fail fast on an unwritable --out, before the computation.
     let mut file = StagedFile::create("--out", &args.out)?;
-    let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..problem.fin.clone() })
-        .map_err(|e| anyhow!("{}: {e}", problem.name))?;
+    let fin = problem.true_sign_fin()?;
     let table = build_table(&fin, &gait, settings).map_err(export_error)?;
-    check_limits(&table, &problem.limits).map_err(export_error)?;
+    let checked = check_limits(&fin, &gait, &table, &problem.limits, &units).map_err(export_error)?;
     let columns = columns(&table, &units).map_err(export_error)?;
     let bytes = match args.format {
         Format::Csv => to_csv(&columns).into_bytes(),
         Format::Json => {
-            let mut text = serde_json::to_string_pretty(&document(&problem.name, &gait, &table, &units, &columns))?;
+            let mut text =
+                serde_json::to_string_pretty(&document(&problem.name, &gait, &table, &units, &columns, &checked))?;
             text.push('\n');
             text.into_bytes()
         }
@@ -151,7 +150,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     commit(vec![file])?;
     println!(
         "exported {} rows ({:.3} s at {} Hz, {} steady periods, {} s ramps) to {}: mean steady thrust {:.6} N, \
-         peak torque {} N m",
+         peak torque {} N m; {}",
         table.time_s.len(),
         table.duration_s,
         settings.rate_hz,
@@ -159,7 +158,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         settings.ramp_s,
         args.out.display(),
         table.mean_steady_thrust_n(),
-        table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", ")
+        table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", "),
+        checked.text()
     );
     Ok(())
 }

@@ -17,11 +17,10 @@
 //!
 //! Torques and thrust are the fin's inverse dynamics with the surge joint clamped.
 
+pub use crate::limits::{Found, LimitViolation, LimitsChecked, check_limits};
 use crate::motion::{Player, RampedGait, play_clamped};
 use finopt_model::Fin;
-use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::optimization::Limits;
 use serde::Serialize;
 
 /// Most rows one export may hold.
@@ -47,7 +46,8 @@ pub enum ExportError {
     /// The gait or the limits do not fit the problem's fin.
     #[error("{0}")]
     Mismatch(String),
-    /// A sample exceeds one of the problem's limits.
+    /// The motion exceeds one of the problem's limits (at a row, between rows or in a servo
+    /// command).
     #[error("{0}")]
     Limit(LimitViolation),
     /// A servo position count falls outside `[0, counts − 1]`.
@@ -70,47 +70,6 @@ pub enum ExportError {
 
 fn invalid(key: &str, reason: impl Into<String>) -> ExportError {
     ExportError::Invalid { key: key.to_string(), reason: reason.into() }
-}
-
-/// The first sample (in time) that exceeds a limit.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LimitViolation {
-    /// The limit: torque, speed, angle or separation.
-    pub kind: ConstraintKind,
-    /// Ray, 1-based (for the separation: the first ray of the pair).
-    pub ray: usize,
-    /// Time of the sample, s.
-    pub time_s: f64,
-    /// The sample's absolute value, in [`LimitViolation::unit`].
-    pub value: f64,
-    /// The limit, in [`LimitViolation::unit`].
-    pub limit: f64,
-}
-
-impl LimitViolation {
-    /// Unit of `value` and `limit`: the constraint kind's.
-    pub fn unit(&self) -> &'static str {
-        self.kind.unit()
-    }
-}
-
-impl std::fmt::Display for LimitViolation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let (r, t, v, l, u) = (self.ray, self.time_s, self.value, self.limit, self.unit());
-        let (who, symbol) = match self.kind {
-            ConstraintKind::Separation => (format!("rays {r} and {} exceed", r + 1), format!("|q{r} − q{}|", r + 1)),
-            ConstraintKind::Speed => (format!("ray {r} exceeds"), "|q̇|".to_string()),
-            ConstraintKind::Torque => (format!("ray {r} exceeds"), "|τ|".to_string()),
-            _ => (format!("ray {r} exceeds"), "|q|".to_string()),
-        };
-        write!(
-            f,
-            "{who} the {} limit ({}) at t = {t:.4} s: {symbol} = {v:.4} {u} > {l:.4} {u} (by {:.4} {u})",
-            self.kind.name(),
-            self.kind.file_key(),
-            (v - l).abs()
-        )
-    }
 }
 
 /// Sampling of an export: servo rate, steady periods and ramp length.
@@ -237,58 +196,6 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         },
     );
     Ok(table)
-}
-
-/// Checks every row against the limits; the first violation in time (per row: angle,
-/// separation, speed, torque) is the error. A small relative tolerance (1e-9) absorbs rounding.
-pub fn check_limits(table: &JointTable, limits: &Limits) -> Result<(), ExportError> {
-    let n = table.ray_count();
-    if let Some(torque) = &limits.torque_nm
-        && torque.len() != n
-    {
-        return Err(ExportError::Mismatch(format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
-    }
-    let over = |value: f64, limit: f64| value.abs() > limit * (1.0 + 1e-9);
-    let deg = 180.0 / std::f64::consts::PI;
-    for k in 0..table.time_s.len() {
-        let t = table.time_s[k];
-        let violation = |kind, ray: usize, value: f64, limit: f64| {
-            Err(ExportError::Limit(LimitViolation { kind, ray: ray + 1, time_s: t, value, limit }))
-        };
-        if let Some(limit) = limits.angle_rad {
-            for i in 0..n {
-                let q = table.angles_rad[i][k];
-                if over(q, limit) {
-                    return violation(ConstraintKind::Angle, i, q.abs() * deg, limit * deg);
-                }
-            }
-        }
-        if let Some(limit) = limits.separation_rad {
-            for i in 0..n - 1 {
-                let d = table.angles_rad[i][k] - table.angles_rad[i + 1][k];
-                if over(d, limit) {
-                    return violation(ConstraintKind::Separation, i, d.abs() * deg, limit * deg);
-                }
-            }
-        }
-        if let Some(limit) = limits.speed_rad_s {
-            for i in 0..n {
-                let v = table.rates_rad_s[i][k];
-                if over(v, limit) {
-                    return violation(ConstraintKind::Speed, i, v.abs(), limit);
-                }
-            }
-        }
-        if let Some(torque) = &limits.torque_nm {
-            for i in 0..n {
-                let tau = table.torques_nm[i][k];
-                if over(tau, torque[i]) {
-                    return violation(ConstraintKind::Torque, i, tau.abs(), torque[i]);
-                }
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Position encoding of a servo: `counts = round(centre + direction · q_deg · counts/range)`.
@@ -479,6 +386,8 @@ pub struct ExportDocument {
     pub mean_thrust_n: f64,
     /// Predicted peak |τ_i| per ray over every row, N m.
     pub peak_torque_nm: Vec<f64>,
+    /// Which limits were checked, and how.
+    pub limits_checked: LimitsChecked,
     /// Column name → values, in the CSV's order.
     pub columns: serde_json::Map<String, serde_json::Value>,
 }
@@ -496,13 +405,14 @@ pub struct ServoDocument {
     pub direction: Vec<i32>,
 }
 
-/// Builds the JSON export document.
+/// Builds the JSON export document (`checked`: what [`check_limits`] checked).
 pub fn document(
     problem: &str,
     gait: &Gait,
     table: &JointTable,
     units: &Units,
     columns: &[(String, Column)],
+    checked: &LimitsChecked,
 ) -> ExportDocument {
     let mut map = serde_json::Map::new();
     for (name, column) in columns {
@@ -528,6 +438,7 @@ pub fn document(
         rows: table.time_s.len(),
         mean_thrust_n: table.mean_steady_thrust_n(),
         peak_torque_nm: table.peak_torque_nm(),
+        limits_checked: checked.clone(),
         columns: map,
     }
 }
@@ -536,6 +447,8 @@ pub fn document(
 mod tests {
     use super::*;
     use finopt_model::{FinOutput, FinParams, FinState};
+    use finopt_problems::constraints::ConstraintKind;
+    use finopt_problems::optimization::Limits;
 
     fn fin(n: usize) -> Fin {
         Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..FinParams::paper(n) }).unwrap()
@@ -670,25 +583,37 @@ mod tests {
     }
 
     #[test]
-    fn limit_messages_name_the_key_symbol_and_unit() {
-        let text = |kind, limit| LimitViolation { kind, ray: 2, time_s: 0.125, value: 1.5, limit }.to_string();
+    fn limit_messages_name_the_key_symbol_unit_and_excess() {
+        let text =
+            |kind, limit, found| LimitViolation { kind, ray: 2, time_s: 0.125, value: 1.5, limit, found }.to_string();
         assert_eq!(
-            text(ConstraintKind::Angle, 1.0),
-            "ray 2 exceeds the angle limit (limits.angle_deg) at t = 0.1250 s: |q| = 1.5000 deg > 1.0000 deg (by 0.5000 deg)"
+            text(ConstraintKind::Angle, 1.0, Found::Row),
+            "ray 2 exceeds the angle limit (limits.angle_deg) at t = 0.1250 s: |q| = 1.5000 deg > 1.0000 deg (by 0.5000 \
+             deg, 50.0 %)"
         );
         assert_eq!(
-            text(ConstraintKind::Separation, 1.0),
+            text(ConstraintKind::Separation, 1.0, Found::Row),
             "rays 2 and 3 exceed the separation limit (limits.separation_deg) at t = 0.1250 s: |q2 − q3| = 1.5000 deg > \
-             1.0000 deg (by 0.5000 deg)"
+             1.0000 deg (by 0.5000 deg, 50.0 %)"
         );
         assert_eq!(
-            text(ConstraintKind::Speed, 1.25),
+            text(ConstraintKind::Speed, 1.25, Found::Row),
             "ray 2 exceeds the speed limit (limits.speed_rad_s) at t = 0.1250 s: |q̇| = 1.5000 rad/s > 1.2500 rad/s (by \
-             0.2500 rad/s)"
+             0.2500 rad/s, 20.0 %)"
         );
+        // A small excess shows with its digits, not as 0.0000.
+        let small = LimitViolation {
+            kind: ConstraintKind::Torque,
+            ray: 1,
+            time_s: 2.73456,
+            value: 0.500089,
+            limit: 0.5,
+            found: Found::BetweenRows,
+        };
         assert_eq!(
-            text(ConstraintKind::Torque, 0.5),
-            "ray 2 exceeds the torque limit (limits.torque_nm) at t = 0.1250 s: |τ| = 1.5000 N m > 0.5000 N m (by 1.0000 N m)"
+            small.to_string(),
+            "ray 1 exceeds the torque limit (limits.torque_nm) at t = 2.7346 s (between rows): |τ| = 0.500089 N m > \
+             0.500000 N m (by 0.000089 N m, 0.018 %)"
         );
         let servo = ExportError::ServoRange { ray: 1, time_s: 1.25, value: 1024.0, limit: 1023.0 };
         assert_eq!(
@@ -698,32 +623,34 @@ mod tests {
     }
 
     #[test]
-    fn a_limit_violation_names_ray_time_and_excess() {
+    fn a_limit_violation_at_a_row_names_ray_time_and_excess() {
         let fin = fin(2);
         let gait = Gait::traveling_sine(2, 40.0, 60.0, 2.0).unwrap();
         let table = build_table(&fin, &gait, settings(100.0, 2, 0.5)).unwrap();
+        let check = |limits: &Limits| check_limits(&fin, &gait, &table, limits, &Units::Rad);
         let limits = Limits { angle_rad: Some(30.0_f64.to_radians()), ..Limits::default() };
-        let err = check_limits(&table, &limits).unwrap_err();
+        let err = check(&limits).unwrap_err();
         let ExportError::Limit(v) = &err else { panic!("{err}") };
         assert_eq!(v.kind, ConstraintKind::Angle);
         assert!(v.value > 30.0 && (v.limit - 30.0).abs() < 1e-9 && v.unit() == "deg", "{v:?}");
         assert!(v.time_s > 0.0 && v.time_s < table.duration_s);
-        let k = table.time_s.iter().position(|&t| t == v.time_s).unwrap();
-        assert!((table.angles_rad[v.ray - 1][k].abs().to_degrees() - v.value).abs() < 1e-9);
-        // It is the first violating row.
+        // No row before it exceeds, and the motion rises through the limit before the next row.
+        let k = table.time_s.iter().position(|&t| t >= v.time_s).unwrap();
         for j in 0..k {
-            assert!(table.angles_rad.iter().all(|c| c[j].abs() <= 30.0_f64.to_radians() * (1.0 + 1e-9)));
+            assert!(table.angles_rad.iter().all(|c| c[j].abs() <= 30.0_f64.to_radians() * (1.0 + 1e-7)));
         }
         let text = err.to_string();
         assert!(text.contains(&format!("ray {}", v.ray)) && text.contains("angle") && text.contains("by "), "{text}");
 
         let peak = table.peak_torque_nm();
         let limits = Limits { torque_nm: Some(vec![peak[0] * 0.9, 10.0]), ..Limits::default() };
-        let err = check_limits(&table, &limits).unwrap_err();
+        let err = check(&limits).unwrap_err();
         let ExportError::Limit(v) = &err else { panic!("{err}") };
         assert_eq!((v.kind, v.ray, v.unit()), (ConstraintKind::Torque, 1, "N m"));
         assert!(err.to_string().contains("N m"), "{err}");
-        let limits = Limits { torque_nm: Some(vec![peak[0], peak[1]]), ..Limits::default() };
-        assert!(check_limits(&table, &limits).is_ok());
+        let limits = Limits { torque_nm: Some(vec![peak[0] * 1.01, peak[1] * 1.01]), ..Limits::default() };
+        let checked = check(&limits).unwrap();
+        assert_eq!(checked.text(), "limits checked at every instant: torque");
+        assert_eq!(check(&Limits::default()).unwrap().text(), "limits checked: none (the problem has no [limits])");
     }
 }

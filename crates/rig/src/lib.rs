@@ -18,10 +18,13 @@
 //!   constraint kind's worst row `c ≤ 0` (scaled by its limit), and the `[optimize]` bounds.
 //! - [`export`]: a servo joint table with C² ramps, exact rates, predicted torques and thrust,
 //!   every row checked against the problem's limits.
+//! - [`limits`]: an export's whole ramped motion checked against the limits at every instant
+//!   (located peaks between rows, Coulomb jumps, servo commands after rounding).
 
 pub mod evaluation;
 pub mod export;
 pub mod gait_choice;
+pub mod limits;
 pub mod motion;
 pub mod replay;
 pub mod selfprop;

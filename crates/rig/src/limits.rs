@@ -1,0 +1,337 @@
+//! An export's motion checked against the problem's limits at every instant, between the rows
+//! too, ramps included.
+//!
+//! The commanded motion `q(t) = e(t) g(t)` ([`RampedGait`]) is continuous between the rows of a
+//! [`JointTable`]. For each ray and limited quantity `g` (q_i, q̇_i, τ_i, q_i − q_{i+1}) and side
+//! `s = ±1`, every row is checked, and every discrete local maximum of `s·g` over the rows
+//! (`r_k > r_{k−1}`, `r_k ≥ r_{k+1}`) brackets an interior maximum on `[t_{k−1}, t_{k+1}]`,
+//! located by Brent's method ([`finopt_numerics::peaks`]); torques are evaluated from the two
+//! neighbouring units only ([`Fin::ray_torque`]). With the true Coulomb sign τ_i jumps by
+//! `2 k_ci` where q̇_i reverses, so in every row interval where q̇_i changes sign the one-sided
+//! limits `τ_i|_{q̇_i = 0} ± k_ci` at the located reversal count too. A value exceeds its limit
+//! when it is above it by more than
+//! [`FEASIBILITY_TOLERANCE`](finopt_problems::constraints::FEASIBILITY_TOLERANCE) relative (a
+//! NaN always does). With servo units the angle a servo is commanded after rounding to counts
+//! (count → angle) must hold the angle limit too.
+
+use crate::export::{ExportError, JointTable, ServoSettings, Units};
+use crate::motion::RampedGait;
+use finopt_model::{Fin, FinState};
+use finopt_numerics::peaks::{find_root, maximize_bracketed};
+use finopt_problems::constraints::{ConstraintKind, FEASIBILITY_TOLERANCE};
+use finopt_problems::gait::Gait;
+use finopt_problems::optimization::Limits;
+use serde::Serialize;
+
+/// Relative tolerance in time of a located peak.
+const PEAK_TOLERANCE: f64 = 1e-12;
+/// Relative tolerance in time of a located rate reversal.
+const ROOT_TOLERANCE: f64 = 1e-15;
+
+/// Where a violation was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Found {
+    /// At a row of the table.
+    Row,
+    /// Between two rows (a located peak, or a Coulomb jump's one-sided limit).
+    BetweenRows,
+    /// In the angle a servo is commanded at a row, after rounding to this count.
+    ServoCommand(i64),
+}
+
+/// The first instant (in time) at which the motion exceeds a limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimitViolation {
+    /// The limit: torque, speed, angle or separation.
+    pub kind: ConstraintKind,
+    /// Ray, 1-based (for the separation: the first ray of the pair).
+    pub ray: usize,
+    /// Time, s.
+    pub time_s: f64,
+    /// The absolute value there, in [`LimitViolation::unit`].
+    pub value: f64,
+    /// The limit, in [`LimitViolation::unit`].
+    pub limit: f64,
+    /// Where it was found.
+    pub found: Found,
+}
+
+impl LimitViolation {
+    /// Unit of `value` and `limit`: the constraint kind's.
+    pub fn unit(&self) -> &'static str {
+        self.kind.unit()
+    }
+}
+
+/// Decimals that show `x` with 2 significant digits, at least `min`, at most 15.
+fn decimals(x: f64, min: i32) -> usize {
+    let d = if x.is_finite() && x > 0.0 { 1 - x.log10().floor() as i32 } else { min };
+    d.clamp(min, 15) as usize
+}
+
+impl std::fmt::Display for LimitViolation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (r, t, v, l, u) = (self.ray, self.time_s, self.value, self.limit, self.unit());
+        let (who, symbol) = match self.kind {
+            ConstraintKind::Separation => (format!("rays {r} and {} exceed", r + 1), format!("|q{r} − q{}|", r + 1)),
+            ConstraintKind::Speed => (format!("ray {r} exceeds"), "|q̇|".to_string()),
+            ConstraintKind::Torque => (format!("ray {r} exceeds"), "|τ|".to_string()),
+            _ => (format!("ray {r} exceeds"), "|q|".to_string()),
+        };
+        let (who, symbol, place) = match self.found {
+            Found::Row => (who, symbol, ""),
+            Found::BetweenRows => (who, symbol, " (between rows)"),
+            Found::ServoCommand(c) => (format!("ray {r}'s servo command exceeds"), format!("{c} counts: |q|"), ""),
+        };
+        let excess = v - l;
+        let percent = 100.0 * excess / l;
+        let (d, p) = (decimals(excess, 4), decimals(percent, 1));
+        write!(
+            f,
+            "{who} the {} limit ({}) at t = {t:.4} s{place}: {symbol} = {v:.d$} {u} > {l:.d$} {u} (by {excess:.d$} {u}, \
+             {percent:.p$} %)",
+            self.kind.name(),
+            self.kind.file_key(),
+        )
+    }
+}
+
+/// Which limits an export checked, and how.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LimitsChecked {
+    /// `every-instant` (rows and between rows, ramps included).
+    pub how: &'static str,
+    /// The per-instant kinds checked (`torque`, `speed`, `angle`, `separation`), in that order.
+    pub kinds: Vec<&'static str>,
+    /// Whether the servo's commanded angles (counts → angle) were checked against the angle limit.
+    pub servo_command_angle: bool,
+    /// The problem's limits that are means over a period (not a property of the motion's
+    /// instants; not checked by export).
+    pub not_checked: Vec<&'static str>,
+}
+
+impl LimitsChecked {
+    /// `limits checked at every instant: torque, angle`, or `limits checked: none (…)`.
+    pub fn text(&self) -> String {
+        if self.kinds.is_empty() {
+            return if self.not_checked.is_empty() {
+                "limits checked: none (the problem has no [limits])".to_string()
+            } else {
+                format!(
+                    "limits checked: none (the problem's [limits] are means over a period: {})",
+                    self.not_checked.join(", ")
+                )
+            };
+        }
+        let servo =
+            if self.servo_command_angle { ", and the servos' commanded angles after rounding to counts" } else { "" };
+        format!("limits checked at every instant: {}{servo}", self.kinds.join(", "))
+    }
+}
+
+/// The ramped motion at any instant, with reused buffers.
+struct Motion<'a> {
+    fin: &'a Fin,
+    ramped: RampedGait<'a>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+impl Motion<'_> {
+    fn at(&mut self, t: f64) {
+        self.ramped.motion_at(t, &mut self.q, &mut self.qd, &mut self.qdd);
+    }
+
+    /// The quantity of `kind` of series `i` at `t`.
+    fn value(&mut self, kind: ConstraintKind, i: usize, t: f64) -> f64 {
+        self.at(t);
+        match kind {
+            ConstraintKind::Angle => self.q[i],
+            ConstraintKind::Separation => self.q[i] - self.q[i + 1],
+            ConstraintKind::Speed => self.qd[i],
+            _ => self.fin.ray_torque(i, &FinState::clamped(&self.q, &self.qd, &self.qdd)),
+        }
+    }
+
+    /// τ_i at `t` with ray i's rate set to 0: the middle of the Coulomb jump.
+    fn torque_at_rest(&mut self, i: usize, t: f64) -> f64 {
+        self.at(t);
+        self.qd[i] = 0.0;
+        self.fin.ray_torque(i, &FinState::clamped(&self.q, &self.qd, &self.qdd))
+    }
+}
+
+/// Checks the whole ramped motion of `table` (the export of `gait` on `fin`) against `limits` at
+/// every instant (see the module docs) and, for servo `units`, the commanded angles; the first
+/// violation in time is the error (ties: angle, separation, speed, torque).
+pub fn check_limits(
+    fin: &Fin,
+    gait: &Gait,
+    table: &JointTable,
+    limits: &Limits,
+    units: &Units,
+) -> Result<LimitsChecked, ExportError> {
+    let n = table.ray_count();
+    if let Some(torque) = &limits.torque_nm
+        && torque.len() != n
+    {
+        return Err(ExportError::Mismatch(format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
+    }
+    let mut series: Vec<(ConstraintKind, Vec<f64>)> = Vec::new();
+    if let Some(limit) = limits.angle_rad {
+        series.push((ConstraintKind::Angle, vec![limit; n]));
+    }
+    if let Some(limit) = limits.separation_rad {
+        series.push((ConstraintKind::Separation, vec![limit; n.saturating_sub(1)]));
+    }
+    if let Some(limit) = limits.speed_rad_s {
+        series.push((ConstraintKind::Speed, vec![limit; n]));
+    }
+    if let Some(torque) = &limits.torque_nm {
+        series.push((ConstraintKind::Torque, torque.clone()));
+    }
+    let servo = match units {
+        Units::Servo(servo) if limits.angle_rad.is_some() => Some(servo),
+        _ => None,
+    };
+    let mut order = [ConstraintKind::Torque, ConstraintKind::Speed, ConstraintKind::Angle, ConstraintKind::Separation]
+        .into_iter()
+        .filter(|k| series.iter().any(|(s, _)| s == k));
+    let checked = LimitsChecked {
+        how: "every-instant",
+        kinds: order.by_ref().map(ConstraintKind::name).collect(),
+        servo_command_angle: servo.is_some(),
+        not_checked: [
+            (ConstraintKind::MeanThrustFloor, limits.mean_thrust_min_n),
+            (ConstraintKind::MeanPowerCap, limits.mean_power_max_w),
+        ]
+        .into_iter()
+        .filter_map(|(k, l)| l.map(|_| k.name()))
+        .collect(),
+    };
+    let mut motion = Motion {
+        fin,
+        ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s),
+        q: vec![0.0; n],
+        qd: vec![0.0; n],
+        qdd: vec![0.0; n],
+    };
+    let mut first: Option<LimitViolation> = None;
+    for (kind, limits) in &series {
+        for (i, &limit) in limits.iter().enumerate() {
+            check_series(&mut motion, table, *kind, i, limit, &mut first);
+        }
+    }
+    if let (Some(servo), Some(limit)) = (servo, limits.angle_rad) {
+        check_servo(servo, table, limit, &mut first);
+    }
+    match first {
+        Some(violation) => Err(ExportError::Limit(violation)),
+        None => Ok(checked),
+    }
+}
+
+/// Whether `value` (≥ 0 side of a limit) exceeds `limit` beyond the tolerance (NaN: always).
+fn exceeds(value: f64, limit: f64) -> bool {
+    !(value <= limit * (1.0 + FEASIBILITY_TOLERANCE))
+}
+
+/// Keeps the earlier of `first` and `candidate`.
+fn offer(first: &mut Option<LimitViolation>, candidate: LimitViolation) {
+    if first.as_ref().is_none_or(|f| candidate.time_s < f.time_s) {
+        *first = Some(candidate);
+    }
+}
+
+/// One series' rows, interior peaks and (torques) Coulomb jumps.
+fn check_series(
+    motion: &mut Motion,
+    table: &JointTable,
+    kind: ConstraintKind,
+    i: usize,
+    limit: f64,
+    first: &mut Option<LimitViolation>,
+) {
+    let t = &table.time_s;
+    let rows: Vec<f64> = match kind {
+        ConstraintKind::Angle => table.angles_rad[i].clone(),
+        ConstraintKind::Separation => {
+            table.angles_rad[i].iter().zip(&table.angles_rad[i + 1]).map(|(a, b)| a - b).collect()
+        }
+        ConstraintKind::Speed => table.rates_rad_s[i].clone(),
+        _ => table.torques_nm[i].clone(),
+    };
+    let scale = if matches!(kind, ConstraintKind::Angle | ConstraintKind::Separation) {
+        180.0 / std::f64::consts::PI
+    } else {
+        1.0
+    };
+    let report = |first: &mut Option<LimitViolation>, time_s: f64, value: f64, found: Found| {
+        if exceeds(value, limit) {
+            let value = value * scale;
+            offer(first, LimitViolation { kind, ray: i + 1, time_s, value, limit: limit * scale, found });
+        }
+    };
+    let k_last = rows.len().saturating_sub(1);
+    for (k, &v) in rows.iter().enumerate() {
+        report(first, t[k], v.abs(), Found::Row);
+    }
+    for side in [1.0, -1.0] {
+        for k in 1..k_last {
+            let (a, m, b) = (side * rows[k - 1], side * rows[k], side * rows[k + 1]);
+            if !(m > a && m >= b) {
+                continue;
+            }
+            let peak = maximize_bracketed(
+                |s| side * motion.value(kind, i, s),
+                (t[k - 1], a),
+                (t[k], m),
+                (t[k + 1], b),
+                PEAK_TOLERANCE,
+            );
+            report(first, peak.t, peak.value, Found::BetweenRows);
+        }
+    }
+    let coulomb = motion.fin.rays()[i].coulomb_friction_nm;
+    if kind != ConstraintKind::Torque || motion.fin.coulomb_smoothing_rad_s() > 0.0 || coulomb <= 0.0 {
+        return;
+    }
+    let rates = &table.rates_rad_s[i];
+    for k in 0..k_last {
+        let (sa, sb) = (rates[k], rates[k + 1]);
+        let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
+        if !reverses {
+            continue;
+        }
+        let at = find_root(|s| motion.value(ConstraintKind::Speed, i, s), t[k], t[k + 1], sa, sb, ROOT_TOLERANCE);
+        // The one-sided limits τ_i|_{q̇_i = 0} ± k_ci.
+        let tau = motion.torque_at_rest(i, at);
+        report(first, at, tau.abs() + coulomb, Found::BetweenRows);
+    }
+}
+
+/// The servos' commanded angles `(count − centre)·range/counts` at every row against `limit`.
+fn check_servo(servo: &ServoSettings, table: &JointTable, limit: f64, first: &mut Option<LimitViolation>) {
+    let limit_deg = limit.to_degrees();
+    let per_count = servo.range_deg / f64::from(servo.counts);
+    for (i, column) in table.angles_rad.iter().enumerate() {
+        for (k, &q) in column.iter().enumerate() {
+            let count = servo.raw_counts(i, q);
+            let commanded = (count - servo.centre) * per_count;
+            if exceeds(commanded.abs(), limit_deg) {
+                let found = Found::ServoCommand(count as i64);
+                let violation = LimitViolation {
+                    kind: ConstraintKind::Angle,
+                    ray: i + 1,
+                    time_s: table.time_s[k],
+                    value: commanded.abs(),
+                    limit: limit_deg,
+                    found,
+                };
+                offer(first, violation);
+                break;
+            }
+        }
+    }
+}
