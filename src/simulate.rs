@@ -9,7 +9,8 @@ use anyhow::{Context, Result};
 use finopt_plot::SimulationTrace;
 use finopt_rig::gait_choice::describe;
 use finopt_rig::simulation::{
-    MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, simulate_clamped,
+    MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, located_peaks,
+    simulate_clamped,
 };
 use std::io::Write;
 use std::path::PathBuf;
@@ -42,7 +43,8 @@ pub struct SimulateArgs {
     pub out: PathBuf,
 
     /// Also write a JSON summary: mean thrust and forces (N), peak forces (N), peak torque per
-    /// ray (N m), peak angles and rates, mean power and mean positive power (W), the gait (as
+    /// ray (N m), peak angles and rates at the samples, the true peaks located at every instant
+    /// with their times (peak_torque_located_Nm, peak_torque_time_s, …), mean power and mean positive power (W), the gait (as
     /// a gait document) and the sampling.
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
@@ -93,7 +95,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 
     let mut files = vec![csv_file];
     if let Some(mut file) = summary_file {
-        file.write_json(&SimulationSummary::new(&problem, &gait, &origin, sampling, &stats))?;
+        let located = located_peaks(&fin, &gait, sampling);
+        file.write_json(&SimulationSummary::new(&problem, &gait, &origin, sampling, &stats, &located))?;
         files.push(file);
     }
     if let (Some(mut file), Some(trace)) = (plot_file, trace) {

@@ -140,3 +140,97 @@ fn bad_flags_are_named() {
     assert!(err.contains("2 rays"), "{err}");
     assert!(!Path::new(&out).exists());
 }
+
+/// A traveling-sine gait file of two rays at 2 Hz.
+fn sine(dir: &Path, name: &str, amplitude_deg: f64, phase_deg: f64) -> String {
+    let gait = path(dir, name);
+    let text = format!(
+        r#"{{ "family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+             "parameters": {{ "amplitude_deg": {amplitude_deg}, "phase_deg": {phase_deg} }} }}"#
+    );
+    std::fs::write(&gait, text).unwrap();
+    gait
+}
+
+/// `two_ray_torque_limited` with its `[limits]` replaced by `limits`.
+fn with_limits(dir: &Path, name: &str, limits: &str) -> String {
+    let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
+    let text = text.replace("[limits]\ntorque_nm = 0.5", &format!("[limits]\n{limits}"));
+    assert!(text.contains(limits));
+    let file = path(dir, name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn a_torque_peak_between_rows_is_refused_and_the_continuous_optimum_exports() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("two_ray_torque_limited");
+    // The sampled optimum (A = 44.8629°, φ0 = 33.4613°, 64 samples) holds 0.5 N m at its samples
+    // only to 3.6e-7 and at 100 Hz rows not at all (0.50072 N m); just below it (A = 44.862°) at
+    // 128 Hz, whose rows are the 64 samples' phases, every row holds 0.5 N m …
+    let sampled = sine(dir.path(), "sampled.json", 44.862, 33.4613);
+    let rate = ["--rate-hz", "128"];
+    let loose = with_limits(dir.path(), "loose.toml", "torque_nm = 0.6");
+    let out = path(dir.path(), "loose.csv");
+    finopt_ok(&export_args(&sampled, &loose, &rate, &out));
+    let rows = parse_rows(&std::fs::read_to_string(&out).unwrap());
+    let row_peak = rows.iter().map(|r| r[5].abs().max(r[6].abs())).fold(0.0, f64::max);
+    assert!(row_peak <= 0.5 * (1.0 + 1e-7), "{row_peak}");
+    // … but between them the torque exceeds it: refused, nothing written.
+    let out = path(dir.path(), "sampled.csv");
+    let err = finopt_err(&export_args(&sampled, &p, &rate, &out));
+    assert!(err.contains("exceeds the torque limit (limits.torque_nm)") && err.contains("(between rows)"), "{err}");
+    assert!(err.contains(" N m (by 0.000") && err.contains(" %)") && !err.contains("by 0.0000 N m,"), "{err}");
+    assert!(!Path::new(&out).exists());
+    // The continuous optimum (A = 44.8801°, φ0 = 33.1345°; full digits: rounded to four decimals
+    // it exceeds 0.5 N m by 1.7e-6) holds at every instant.
+    let continuous = sine(dir.path(), "continuous.json", 44.88001462760133, 33.13466190777471);
+    let out = path(dir.path(), "continuous.json.out");
+    let stdout = finopt_ok(&export_args(&continuous, &p, &["--format", "json", "--rate-hz", "128"], &out));
+    assert!(stdout.contains("limits checked at every instant: torque"), "{stdout}");
+    let document: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(document["limits_checked"]["kinds"], serde_json::json!(["torque"]));
+    assert_eq!(document["limits_checked"]["how"], "every-instant");
+}
+
+#[test]
+fn servo_counts_are_checked_after_rounding() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = with_limits(dir.path(), "angle.toml", "angle_deg = 44.9");
+    let gait = sine(dir.path(), "gait.json", 44.85, 60.0);
+    let out = path(dir.path(), "table.csv");
+    let stdout = finopt_ok(&export_args(&gait, &p, &[], &out));
+    assert!(stdout.contains("limits checked at every instant: angle"), "{stdout}");
+    // At 200 Hz ray 1's crest is a row: round(512 + 44.85 · 1024/320) = 656 counts commands
+    // (656 − 512) · 320/1024 = 45°.
+    let servo = path(dir.path(), "servo.csv");
+    let err = finopt_err(&export_args(&gait, &p, &["--units", "servo", "--rate-hz", "200"], &servo));
+    assert!(err.contains("servo command exceeds the angle limit") && err.contains("656 counts"), "{err}");
+    assert!(err.contains("45.0000 deg > 44.9000 deg"), "{err}");
+    assert!(!Path::new(&servo).exists());
+    let none = with_limits(dir.path(), "none.toml", "");
+    let stdout = finopt_ok(&export_args(&gait, &none, &["--units", "servo"], &servo));
+    assert!(stdout.contains("limits checked: none (the problem has no [limits])"), "{stdout}");
+}
+
+#[test]
+fn evaluate_calls_a_tiny_positive_margin_feasible() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = with_limits(dir.path(), "angle.toml", "angle_deg = 30.0");
+    for (amplitude, feasible) in [(30.0 * (1.0 + 5e-8), true), (30.0 * (1.0 + 1e-6), false)] {
+        let gait = sine(dir.path(), &format!("gait_{feasible}.json"), amplitude, 60.0);
+        let json = path(dir.path(), &format!("evaluation_{feasible}.json"));
+        let stdout = finopt_ok(&["evaluate", &p, "--gait", &gait, "--json", &json]);
+        assert!(stdout.contains("limits at every instant"), "{stdout}");
+        assert!(stdout.contains(if feasible { "feasible: yes" } else { "feasible: no" }), "{stdout}");
+        let record: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        assert_eq!(record["feasible"], feasible);
+        assert_eq!(record["limit_mode"], "continuous");
+        let angle = &record["constraints"][0];
+        assert_eq!((angle["kind"].as_str(), angle["satisfied"].as_bool()), (Some("angle"), Some(feasible)));
+        let c = angle["worst_margin"].as_f64().unwrap();
+        assert!(c > 0.0 && (c - (amplitude / 30.0 - 1.0)).abs() < 1e-12, "{c}");
+        assert!((angle["value"].as_f64().unwrap().abs() - amplitude).abs() < 1e-9);
+    }
+}

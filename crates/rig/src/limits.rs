@@ -195,12 +195,12 @@ pub fn check_limits(
         Units::Servo(servo) if limits.angle_rad.is_some() => Some(servo),
         _ => None,
     };
-    let mut order = [ConstraintKind::Torque, ConstraintKind::Speed, ConstraintKind::Angle, ConstraintKind::Separation]
+    let order = [ConstraintKind::Torque, ConstraintKind::Speed, ConstraintKind::Angle, ConstraintKind::Separation]
         .into_iter()
         .filter(|k| series.iter().any(|(s, _)| s == k));
     let checked = LimitsChecked {
         how: "every-instant",
-        kinds: order.by_ref().map(ConstraintKind::name).collect(),
+        kinds: order.map(ConstraintKind::name).collect(),
         servo_command_angle: servo.is_some(),
         not_checked: [
             (ConstraintKind::MeanThrustFloor, limits.mean_thrust_min_n),
@@ -234,7 +234,7 @@ pub fn check_limits(
 
 /// Whether `value` (≥ 0 side of a limit) exceeds `limit` beyond the tolerance (NaN: always).
 fn exceeds(value: f64, limit: f64) -> bool {
-    !(value <= limit * (1.0 + FEASIBILITY_TOLERANCE))
+    value.is_nan() || value > limit * (1.0 + FEASIBILITY_TOLERANCE)
 }
 
 /// Keeps the earlier of `first` and `candidate`.

@@ -22,6 +22,7 @@ use crate::gait_choice::{GaitOrigin, sine_parameters};
 use crate::motion::{Player, Sample, play_clamped};
 use finopt_model::Fin;
 use finopt_problems::Problem;
+use finopt_problems::constraints::{InstantPeaks, LocatedPeak, instant_peaks};
 use finopt_problems::gait::{Gait, GaitDocument, ShapeSample, sample_phase_rad};
 use serde::Serialize;
 
@@ -292,6 +293,16 @@ pub fn max_of(values: &[f64]) -> f64 {
     values.iter().fold(0.0, |peak, &v| max_abs(peak, v))
 }
 
+/// Most samples per period from which [`located_peaks`] locates the peaks.
+pub const MAX_LOCATED_SAMPLES_PER_PERIOD: usize = 100_000;
+
+/// The true peaks of `gait` on `fin` over a period, located at every instant (between the
+/// samples too) by the continuous rows' machinery ([`instant_peaks`]) from the samples of
+/// `sampling` (at most [`MAX_LOCATED_SAMPLES_PER_PERIOD`] per period).
+pub fn located_peaks(fin: &Fin, gait: &Gait, sampling: Sampling) -> InstantPeaks {
+    instant_peaks(fin, gait, sampling.samples_per_period.clamp(1, MAX_LOCATED_SAMPLES_PER_PERIOD))
+}
+
 /// The JSON summary of a simulation (`simulate --summary`).
 #[derive(Debug, Serialize)]
 pub struct SimulationSummary<'a> {
@@ -360,6 +371,24 @@ pub struct SimulationSummary<'a> {
     pub peak_rate_rad_s: &'a [f64],
     /// Peak |q_i − q_{i+1}| per unit, degrees.
     pub peak_separation_deg: Vec<f64>,
+    /// The true peak |τ_i| per ray at every instant (located between the samples, Coulomb
+    /// jumps' one-sided limits included), N m.
+    #[serde(rename = "peak_torque_located_Nm")]
+    pub peak_torque_located_nm: Vec<f64>,
+    /// Its time within the period per ray, s.
+    pub peak_torque_time_s: Vec<f64>,
+    /// The true peak |q_i| per ray at every instant, degrees.
+    pub peak_angle_located_deg: Vec<f64>,
+    /// Its time within the period per ray, s.
+    pub peak_angle_time_s: Vec<f64>,
+    /// The true peak |q̇_i| per ray at every instant, rad/s.
+    pub peak_rate_located_rad_s: Vec<f64>,
+    /// Its time within the period per ray, s.
+    pub peak_rate_time_s: Vec<f64>,
+    /// The true peak |q_i − q_{i+1}| per unit at every instant, degrees.
+    pub peak_separation_located_deg: Vec<f64>,
+    /// Its time within the period per unit, s.
+    pub peak_separation_time_s: Vec<f64>,
     /// Mean power, W.
     #[serde(rename = "mean_power_W")]
     pub mean_power_w: f64,
@@ -370,15 +399,27 @@ pub struct SimulationSummary<'a> {
     pub gait: GaitDocument,
 }
 
+/// The values of located peaks, each times `scale`, and their times.
+fn split(peaks: &[LocatedPeak], scale: f64) -> (Vec<f64>, Vec<f64>) {
+    peaks.iter().map(|p| (p.value * scale, p.time_s)).unzip()
+}
+
 impl<'a> SimulationSummary<'a> {
-    /// The summary of `stats`, the simulation of `gait` (from `origin`) on `problem`'s fin.
+    /// The summary of `stats`, the simulation of `gait` (from `origin`) on `problem`'s fin,
+    /// with its `located` peaks ([`located_peaks`]).
     pub fn new(
         problem: &'a Problem,
         gait: &Gait,
         origin: &GaitOrigin,
         sampling: Sampling,
         stats: &'a GaitStats,
+        located: &InstantPeaks,
     ) -> Self {
+        let deg = 180.0 / std::f64::consts::PI;
+        let (peak_torque_located_nm, peak_torque_time_s) = split(&located.torque_nm, 1.0);
+        let (peak_angle_located_deg, peak_angle_time_s) = split(&located.angle_rad, deg);
+        let (peak_rate_located_rad_s, peak_rate_time_s) = split(&located.rate_rad_s, 1.0);
+        let (peak_separation_located_deg, peak_separation_time_s) = split(&located.separation_rad, deg);
         let sine = sine_parameters(gait);
         let degrees = |values: &[f64]| values.iter().map(|v| v.to_degrees()).collect::<Vec<f64>>();
         Self {
@@ -407,6 +448,14 @@ impl<'a> SimulationSummary<'a> {
             peak_angle_deg: degrees(&stats.peak_angle_rad),
             peak_rate_rad_s: &stats.peak_rate_rad_s,
             peak_separation_deg: degrees(&stats.peak_separation_rad),
+            peak_torque_located_nm,
+            peak_torque_time_s,
+            peak_angle_located_deg,
+            peak_angle_time_s,
+            peak_rate_located_rad_s,
+            peak_rate_time_s,
+            peak_separation_located_deg,
+            peak_separation_time_s,
             mean_power_w: stats.mean_power_w,
             mean_positive_power_w: stats.mean_positive_power_w,
             gait: gait.to_document(),
@@ -492,6 +541,78 @@ mod tests {
             "t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s,Fx_N,Fy_N,Fz_N,tau1_Nm,tau2_Nm,tau1_hydro_Nm,tau2_hydro_Nm,\
              tau1_membrane_Nm,tau2_membrane_Nm,tau1_rigid_Nm,tau2_rigid_Nm"
         );
+    }
+
+    /// A brute-force peak of |f| on [0, T): a dense scan, then dense scans ever closer around the
+    /// best point (independent of the located peaks' Brent search).
+    fn dense_peak(mut f: impl FnMut(f64) -> f64, period: f64) -> (f64, f64) {
+        let points = 200_000;
+        let (mut best_t, mut best) = (0.0, f64::NEG_INFINITY);
+        for k in 0..points {
+            let t = period * k as f64 / points as f64;
+            let v = f(t).abs();
+            if v > best {
+                (best_t, best) = (t, v);
+            }
+        }
+        let mut width = period / points as f64;
+        for _ in 0..12 {
+            let centre = best_t;
+            for k in -100..=100 {
+                let t = centre + width * f64::from(k) / 100.0;
+                let v = f(t).abs();
+                if v > best {
+                    (best_t, best) = (t, v);
+                }
+            }
+            width /= 50.0;
+        }
+        (best_t, best)
+    }
+
+    #[test]
+    fn located_peaks_bound_the_samples_and_match_a_dense_scan() {
+        let problem =
+            Problem::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml"))
+                .unwrap();
+        let fin = problem.true_sign_fin().unwrap();
+        let gait = Gait::traveling_sine(2, 44.8629, 33.4613, 2.0).unwrap();
+        let sampling = Sampling { periods: 1, samples_per_period: 50 };
+        let stats = gait_stats(&fin, &gait, sampling, &mut Workspace::new(2));
+        let located = located_peaks(&fin, &gait, sampling);
+        let summary = SimulationSummary::new(&problem, &gait, &GaitOrigin::Flags, sampling, &stats, &located);
+        let period = 1.0 / gait.frequency_hz;
+        let mut scratch = gait.scratch();
+        let (mut q, mut qd, mut qdd) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+        let mut out = FinOutput::new(2);
+        for i in 0..2 {
+            assert!(summary.peak_torque_located_nm[i] >= stats.peak_torque_nm[i], "ray {i}");
+            assert!(summary.peak_angle_located_deg[i] >= summary.peak_angle_deg[i], "ray {i}");
+            assert!(summary.peak_rate_located_rad_s[i] >= stats.peak_rate_rad_s[i], "ray {i}");
+            let (t, peak) = dense_peak(
+                |t| {
+                    gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
+                    fin.inverse_dynamics(&FinState::clamped(&q, &qd, &qdd), &mut out);
+                    out.torque_nm[i]
+                },
+                period,
+            );
+            approx::assert_relative_eq!(summary.peak_torque_located_nm[i], peak, max_relative = 1e-9);
+            assert!((summary.peak_torque_time_s[i] - t).abs() < 1e-4, "ray {i}: {t}");
+            let (_, peak) = dense_peak(
+                |t| {
+                    gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
+                    qd[i]
+                },
+                period,
+            );
+            approx::assert_relative_eq!(summary.peak_rate_located_rad_s[i], peak, max_relative = 1e-9);
+        }
+        // Between the 50 samples the torque of the sampled optimum exceeds its 0.5 N m limit.
+        let sampled = max_of(&stats.peak_torque_nm);
+        let true_peak = max_of(&summary.peak_torque_located_nm);
+        assert!(sampled <= 0.5 && true_peak > 0.5 * (1.0 + 1e-4), "{sampled} {true_peak}");
+        assert!(summary.peak_separation_located_deg[0] >= summary.peak_separation_deg[0]);
     }
 
     #[test]
