@@ -335,3 +335,32 @@ fn check_servo(servo: &ServoSettings, table: &JointTable, limit: f64, first: &mu
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::export::{ExportSettings, build_table};
+    use finopt_model::FinParams;
+
+    #[test]
+    fn a_crest_between_rows_is_found() {
+        let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..FinParams::paper(2) }).unwrap();
+        let gait = Gait::traveling_sine(2, 40.0, 180.0, 2.0).unwrap();
+        // 100 Hz at 2 Hz: the crests θ = π/2 (ray 2: 3π/2) fall half-way between rows, whose largest |q| is
+        // 40° cos(π/50) = 39.92°.
+        let settings = ExportSettings { rate_hz: 100.0, periods: 2, ramp_s: 0.0 };
+        let table = build_table(&fin, &gait, settings).unwrap();
+        let row_peak = table.angles_rad.iter().flatten().fold(0.0_f64, |m, q| m.max(q.abs())).to_degrees();
+        assert!(row_peak < 39.95, "{row_peak}");
+        let limits = Limits { angle_rad: Some(39.95_f64.to_radians()), ..Limits::default() };
+        let err = check_limits(&fin, &gait, &table, &limits, &Units::Rad).unwrap_err();
+        let ExportError::Limit(v) = err else { panic!("{err}") };
+        // Ray 1's first crest: 2π · 2 Hz · t = π/2.
+        assert_eq!((v.kind, v.ray, v.found), (ConstraintKind::Angle, 1, Found::BetweenRows));
+        assert!((v.value - 40.0).abs() < 1e-9 && (v.time_s - 0.125).abs() < 1e-6, "{v:?}");
+        assert!(v.to_string().contains("(by 0.0500 deg, 0.13 %)"), "{v}");
+        let limits = Limits { angle_rad: Some(40.0_f64.to_radians()), ..Limits::default() };
+        let checked = check_limits(&fin, &gait, &table, &limits, &Units::Rad).unwrap();
+        assert_eq!(checked.kinds, ["angle"]);
+    }
+}

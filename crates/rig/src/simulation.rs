@@ -576,8 +576,9 @@ mod tests {
             Problem::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml"))
                 .unwrap();
         let fin = problem.true_sign_fin().unwrap();
-        let gait = Gait::traveling_sine(2, 44.8629, 33.4613, 2.0).unwrap();
-        let sampling = Sampling { periods: 1, samples_per_period: 50 };
+        // Just below the sampled optimum (A = 44.8629°, φ0 = 33.4613°) of the problem's 64 samples.
+        let gait = Gait::traveling_sine(2, 44.862, 33.4613, 2.0).unwrap();
+        let sampling = Sampling { periods: 1, samples_per_period: 64 };
         let stats = gait_stats(&fin, &gait, sampling, &mut Workspace::new(2));
         let located = located_peaks(&fin, &gait, sampling);
         let summary = SimulationSummary::new(&problem, &gait, &GaitOrigin::Flags, sampling, &stats, &located);
@@ -598,7 +599,9 @@ mod tests {
                 period,
             );
             approx::assert_relative_eq!(summary.peak_torque_located_nm[i], peak, max_relative = 1e-9);
-            assert!((summary.peak_torque_time_s[i] - t).abs() < 1e-4, "ray {i}: {t}");
+            // A sine's torque is odd over half a period: its + and − peaks are equal, T/2 apart.
+            let apart = (summary.peak_torque_time_s[i] - t).rem_euclid(period / 2.0);
+            assert!(apart.min(period / 2.0 - apart) < 1e-4, "ray {i}: {t} {}", summary.peak_torque_time_s[i]);
             let (_, peak) = dense_peak(
                 |t| {
                     gait.motion_at(t, &mut scratch, &mut q, &mut qd, &mut qdd);
@@ -608,7 +611,7 @@ mod tests {
             );
             approx::assert_relative_eq!(summary.peak_rate_located_rad_s[i], peak, max_relative = 1e-9);
         }
-        // Between the 50 samples the torque of the sampled optimum exceeds its 0.5 N m limit.
+        // Between the 64 samples the torque of the sampled optimum exceeds its 0.5 N m limit.
         let sampled = max_of(&stats.peak_torque_nm);
         let true_peak = max_of(&summary.peak_torque_located_nm);
         assert!(sampled <= 0.5 && true_peak > 0.5 * (1.0 + 1e-4), "{sampled} {true_peak}");
