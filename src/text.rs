@@ -113,7 +113,7 @@ pub fn constraint_table(reports: &[KindReport], indent: &str) -> Vec<String> {
 /// Where the per-instant limits are evaluated, for the reports' headings.
 pub fn limit_mode_text(mode: LimitMode) -> &'static str {
     match mode {
-        LimitMode::Continuous => "limits at every instant (each row the located peak over its sample interval)",
+        LimitMode::Continuous => "limits at every instant",
         LimitMode::Sampled => "limits at the samples",
     }
 }

@@ -9,8 +9,9 @@
 //! neighbouring units only ([`Fin::ray_torque`]). With the true Coulomb sign τ_i jumps by
 //! `2 k_ci` where q̇_i reverses, so in every row interval where q̇_i changes sign the one-sided
 //! limits `τ_i|_{q̇_i = 0} ± k_ci` at the located reversal count too. A value exceeds its limit
-//! when it is above it by more than [`FEASIBILITY_TOLERANCE`] relative (a NaN always does). With servo units the angle a servo is commanded after rounding to counts
-//! (count → angle) must hold the angle limit too.
+//! when it is above it by more than [`FEASIBILITY_TOLERANCE`] relative (a NaN always does).
+//! With servo units the angle a servo is commanded after rounding to counts (count → angle) must
+//! hold the angle limit too.
 
 use crate::export::{ExportError, JointTable, ServoSettings, Units};
 use crate::motion::RampedGait;
