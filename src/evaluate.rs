@@ -6,9 +6,7 @@ use crate::output::{StagedFile, commit};
 use crate::range::count;
 use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
 use anyhow::{Result, bail};
-use finopt_problems::constraints::worst_by_kind;
-use finopt_problems::optimization::EvaluationRequest;
-use finopt_rig::evaluation::{EvaluationRecord, OutOfBounds, out_of_bounds};
+use finopt_rig::evaluation::{OutOfBounds, evaluate_gait};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -51,18 +49,12 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
     }
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
 
-    let evaluation_problem = problem.evaluation_for(&gait)?;
-    let m = args.samples_per_period.map_or(evaluation_problem.samples_per_period, |m| m as usize);
-    let x = &evaluation_problem.start;
-    let request = EvaluationRequest { samples_per_period: Some(m), parallel: true, ..EvaluationRequest::values() };
-    let evaluation = evaluation_problem.evaluate(x, &request);
-    let reports = worst_by_kind(&evaluation_problem, x, &evaluation, m);
-    let objective = evaluation_problem.objective;
-
+    let result = evaluate_gait(&problem, &gait, args.samples_per_period.map(|m| m as usize))?;
+    let (evaluation, reports, m) = (&result.evaluation, &result.reports, result.samples_per_period);
+    let objective = result.problem.objective;
+    let mode = result.problem.limit_mode;
     // How the gait relates to the problem's own [optimize] variables, if any.
-    let bounds = problem.optimization.as_ref().map(|o| out_of_bounds(o, &gait));
-    let within_bounds = bounds.as_ref().and_then(|b| b.as_ref().ok()).map(Vec::is_empty);
-    let bounds_note = bounds.map(|b| match b {
+    let bounds_note = result.bounds.as_ref().map(|b| match b {
         Err(reason) => format!("not a point of the [optimize] problem: {reason}"),
         Ok(outside) if outside.is_empty() => "within the [optimize] bounds".to_string(),
         Ok(outside) => {
@@ -72,9 +64,7 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
             format!("outside the [optimize] bounds: {}", outside.iter().map(text).collect::<Vec<_>>().join(", "))
         }
     });
-
-    let mode = evaluation_problem.limit_mode;
-    let record = EvaluationRecord::new(&problem.name, &gait, objective, &evaluation, &reports, within_bounds, m, mode);
+    let record = result.record(&problem.name);
     let mut files = Vec::new();
     if let Some(mut file) = json_file {
         file.write_json(&record)?;
@@ -109,7 +99,7 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
             evaluation.constraints.len(),
             limit_mode_text(mode)
         ));
-        lines.extend(constraint_table(&reports, "  "));
+        lines.extend(constraint_table(reports, "  "));
     }
     lines.push(if record.feasible {
         "feasible: yes".to_string()

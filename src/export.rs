@@ -7,9 +7,7 @@ use crate::output::{StagedFile, commit};
 use crate::range::flag;
 use anyhow::{Context, Result, anyhow};
 use finopt_problems::gait::Gait;
-use finopt_rig::export::{
-    ExportError, ExportSettings, MAX_ROWS, ServoSettings, Units, build_table, check_limits, columns, document, to_csv,
-};
+use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ServoSettings, Units, export_gait, to_csv};
 use std::path::PathBuf;
 
 /// Output format.
@@ -116,6 +114,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         );
     }
     let settings = ExportSettings { rate_hz: args.rate_hz, periods: args.periods, ramp_s: args.ramp_s };
+    // Settings first, so a bad flag is reported before an unwritable --out.
     settings.validate().map_err(export_error)?;
     let units = match args.units {
         UnitsName::Rad => Units::Rad,
@@ -133,15 +132,12 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     // Fail fast on an unwritable --out, before the computation.
     let mut file = StagedFile::create("--out", &args.out)?;
-    let fin = problem.true_sign_fin()?;
-    let table = build_table(&fin, &gait, settings).map_err(export_error)?;
-    let checked = check_limits(&fin, &gait, &table, &problem.limits, &units).map_err(export_error)?;
-    let columns = columns(&table, &units).map_err(export_error)?;
+    let export = export_gait(&problem, &gait, settings, &units).map_err(export_error)?;
+    let (table, checked) = (&export.table, &export.checked);
     let bytes = match args.format {
-        Format::Csv => to_csv(&columns).into_bytes(),
+        Format::Csv => to_csv(&export.columns).into_bytes(),
         Format::Json => {
-            let mut text =
-                serde_json::to_string_pretty(&document(&problem.name, &gait, &table, &units, &columns, &checked))?;
+            let mut text = serde_json::to_string_pretty(&export.document(&problem.name, &gait, &units))?;
             text.push('\n');
             text.into_bytes()
         }

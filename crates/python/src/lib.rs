@@ -8,6 +8,8 @@
 //! naming the key; no panic reaches Python.
 
 use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_rig::evaluation::evaluate_gait;
+use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
 use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped};
 use finopt_rig::sweep::{SweepPlan, SweepRow, SweepSettings};
@@ -166,6 +168,32 @@ impl Problem {
             }
         }
         columns_dict(py, SweepRow::CSV_HEADER, columns)
+    }
+
+    /// The objective, means, peaks and every constraint kind's worst row (limits at every
+    /// instant, true Coulomb sign) of `gait` at `samples_per_period` (default: the problem's M):
+    /// the document of `finopt evaluate --json`.
+    #[pyo3(signature = (gait, samples_per_period = None))]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        gait: &Bound<'py, PyAny>,
+        samples_per_period: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let gait = gait_of(gait)?;
+        if gait.ray_count() != self.inner.ray_count() {
+            return Err(gait_error(format!(
+                "ray_count: the gait has {} rays, the fin of problem {} has {}",
+                gait.ray_count(),
+                self.inner.name,
+                self.inner.ray_count()
+            )));
+        }
+        if samples_per_period == Some(0) {
+            return Err(PyValueError::new_err("samples_per_period: must be ≥ 1"));
+        }
+        let result = py.detach(|| evaluate_gait(&self.inner, &gait, samples_per_period)).map_err(problem_error)?;
+        to_python(py, &result.record(&self.inner.name))
     }
 
     /// For the benchmark: mean seconds of the library work of [`Problem::simulate`] (the
@@ -358,6 +386,47 @@ fn optimize<'py>(
     Ok(document)
 }
 
+/// A servo joint table of `result_or_gait` for the rig of `problem`: the amplitude ramps in over
+/// `ramp_s` (a C² quintic), plays `periods` steady periods and ramps out, sampled at `rate_hz`;
+/// every instant of that motion (ramps included, and the servo commands after rounding to
+/// counts with `units="servo"`) is checked against the problem's limits, and a violation
+/// raises `ValueError` naming the ray, the time and the excess. Returns a dict of NumPy arrays
+/// keyed by the CSV columns of `finopt export` (`t_s`, `q1_rad`… or `q1_deg`…/`q1_counts`…,
+/// rates, `tau1_Nm`…, `Fz_N`). `units`: `rad`, `deg` or `servo` (Herkulex DRS-0201: 1024
+/// counts over 320°, centre 512).
+#[pyfunction]
+#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad"))]
+fn export<'py>(
+    py: Python<'py>,
+    result_or_gait: &Bound<'py, PyAny>,
+    problem: &Problem,
+    rate_hz: f64,
+    periods: u32,
+    ramp_s: f64,
+    units: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    let gait = gait_of(result_or_gait)?;
+    let n = problem.inner.ray_count();
+    let units = match units {
+        "rad" => Units::Rad,
+        "deg" => Units::Deg,
+        "servo" => Units::Servo(ServoSettings::drs_0201(n)),
+        other => return Err(PyValueError::new_err(format!("units: {other:?} is not one of rad, deg, servo"))),
+    };
+    let settings = ExportSettings { rate_hz, periods, ramp_s };
+    let export = py
+        .detach(|| export_gait(&problem.inner, &gait, settings, &units))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let dict = PyDict::new(py);
+    for (name, column) in export.columns {
+        match column {
+            Column::Real(values) => dict.set_item(name, values.into_pyarray(py))?,
+            Column::Counts(values) => dict.set_item(name, values.into_pyarray(py))?,
+        }
+    }
+    Ok(dict)
+}
+
 /// The Rust extension behind the `finopt` package.
 #[pymodule]
 fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -369,5 +438,6 @@ fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(gait, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(export, m)?)?;
     Ok(())
 }

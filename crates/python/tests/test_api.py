@@ -142,3 +142,38 @@ def test_two_threads_simulate_at_once(problems_dir):
         t.join()
     for result in results:
         assert np.array_equal(result["Fz_N"], alone["Fz_N"])
+
+
+def test_evaluate_is_the_cli_document(problems_dir, tmp_path):
+    path = problems_dir / "two_ray_torque_limited.toml"
+    gait = {"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+            "parameters": {"amplitude_deg": 44.8629, "phase_deg": 33.4613}}
+    gait_file = tmp_path / "gait.json"
+    gait_file.write_text(json.dumps(gait))
+    out = tmp_path / "eval.json"
+    finopt_cli("evaluate", path, "--gait", gait_file, "--json", out)
+    expected = json.loads(out.read_text())
+    got = finopt.load(path).evaluate(gait)
+    assert got == expected
+    # The sampled optimum exceeds the torque limit between samples: not feasible at every instant.
+    assert got["feasible"] is False and got["limit_mode"] == "continuous"
+
+
+def test_export_checks_every_instant(problems_dir, tmp_path):
+    path = problems_dir / "two_ray_torque_limited.toml"
+    problem = finopt.load(path)
+    result = finopt.optimize(problem)
+    table = finopt.export(result, problem, rate_hz=100, periods=2, ramp_s=1.0)
+    out = tmp_path / "rig.csv"
+    result_file = tmp_path / "result.json"
+    result_file.write_text(json.dumps({"gait": result["gait"]}))
+    finopt_cli("export", result_file, "--problem", path, "--periods", 2, "--ramp-s", 1.0, "--out", out)
+    expected = read_csv(out)
+    assert list(table) == list(expected)
+    for key, column in expected.items():
+        assert np.allclose(table[key], column, rtol=0, atol=1e-5 * max(1.0, np.max(np.abs(column)))), key
+    servo = finopt.export(result, problem, units="servo", periods=1)
+    assert servo["q1_counts"].dtype == np.int64
+    sampled = dict(result["gait"], parameters={"amplitude_deg": 44.8629, "phase_deg": 33.4613})
+    with pytest.raises(ValueError, match="torque"):
+        finopt.export(sampled, problem, rate_hz=128)

@@ -2,10 +2,71 @@
 //! and peaks, each constraint kind's worst row (`c ≤ 0`, each scaled by its limit), and where
 //! the gait lies against the problem's `[optimize]` bounds.
 
-use finopt_problems::constraints::{KindReport, MarginRecord, all_within_tolerance};
+use finopt_problems::constraints::{KindReport, MarginRecord, all_within_tolerance, worst_by_kind};
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::optimization::{Evaluation, LimitMode, Objective, OptimizationProblem};
+use finopt_problems::optimization::{Evaluation, EvaluationRequest, LimitMode, Objective, OptimizationProblem};
+use finopt_problems::{Problem, ProblemError};
 use serde::Serialize;
+
+/// One gait evaluated against a problem: what `evaluate` prints and writes.
+#[derive(Clone, Debug)]
+pub struct GaitEvaluation {
+    /// The gait evaluated.
+    pub gait: Gait,
+    /// The problem's objective and limits for this gait (its variables are the gait's).
+    pub problem: OptimizationProblem,
+    /// Samples per period M of the evaluation.
+    pub samples_per_period: usize,
+    /// The values (true Coulomb sign; limits as the problem holds them, at every instant by
+    /// default).
+    pub evaluation: Evaluation,
+    /// Each constraint kind's worst row.
+    pub reports: Vec<KindReport>,
+    /// Where the gait lies against the `[optimize]` bounds (None without that section; an error
+    /// when the gait is not a point of that problem).
+    pub bounds: Option<Result<Vec<OutOfBounds>, String>>,
+}
+
+impl GaitEvaluation {
+    /// The JSON report.
+    pub fn record<'a>(&'a self, problem: &'a str) -> EvaluationRecord<'a> {
+        let within_bounds = self.bounds.as_ref().and_then(|b| b.as_ref().ok()).map(Vec::is_empty);
+        EvaluationRecord::new(
+            problem,
+            &self.gait,
+            self.problem.objective,
+            &self.evaluation,
+            &self.reports,
+            within_bounds,
+            self.samples_per_period,
+            self.problem.limit_mode,
+        )
+    }
+}
+
+/// Evaluates `gait` against `problem` at `samples_per_period` (default: the problem's M): the
+/// objective, means, peaks, every constraint kind's worst row and the `[optimize]` bounds.
+pub fn evaluate_gait(
+    problem: &Problem,
+    gait: &Gait,
+    samples_per_period: Option<usize>,
+) -> Result<GaitEvaluation, ProblemError> {
+    let evaluation_problem = problem.evaluation_for(gait)?;
+    let m = samples_per_period.unwrap_or(evaluation_problem.samples_per_period);
+    let x = &evaluation_problem.start;
+    let request = EvaluationRequest { samples_per_period: Some(m), parallel: true, ..EvaluationRequest::values() };
+    let evaluation = evaluation_problem.evaluate(x, &request);
+    let reports = worst_by_kind(&evaluation_problem, x, &evaluation, m);
+    let bounds = problem.optimization.as_ref().map(|o| out_of_bounds(o, gait));
+    Ok(GaitEvaluation {
+        gait: gait.clone(),
+        problem: evaluation_problem,
+        samples_per_period: m,
+        evaluation,
+        reports,
+        bounds,
+    })
+}
 
 /// The JSON report of `evaluate`.
 #[derive(Debug, Serialize)]

@@ -97,6 +97,53 @@ impl ExportSettings {
     }
 }
 
+/// A finished export: the joint table, every instant of its motion checked against the
+/// problem's limits, and its columns in the asked units.
+#[derive(Clone, Debug)]
+pub struct Export {
+    /// The table (radians, the predicted torques and thrust).
+    pub table: JointTable,
+    /// What was checked and how.
+    pub checked: LimitsChecked,
+    /// The columns, named with their units.
+    pub columns: Vec<(String, Column)>,
+}
+
+impl Export {
+    /// The JSON document of the export (problem, gait, settings, columns, limits checked).
+    pub fn document(&self, problem: &str, gait: &Gait, units: &Units) -> ExportDocument {
+        document(problem, gait, &self.table, units, &self.columns, &self.checked)
+    }
+}
+
+/// Exports `gait` for the rig of `problem`: checks the settings, builds the table with the true
+/// Coulomb sign, checks every instant against the limits (servo commands too), and lays out
+/// the columns. Refuses a gait of another ray count than the fin's.
+pub fn export_gait(
+    problem: &finopt_problems::Problem,
+    gait: &Gait,
+    settings: ExportSettings,
+    units: &Units,
+) -> Result<Export, ExportError> {
+    if gait.ray_count() != problem.ray_count() {
+        return Err(ExportError::Mismatch(format!(
+            "the gait has {} rays, the fin of problem {} has {}",
+            gait.ray_count(),
+            problem.name,
+            problem.ray_count()
+        )));
+    }
+    settings.validate()?;
+    if let Units::Servo(servo) = units {
+        servo.validate(problem.ray_count())?;
+    }
+    let fin = problem.true_sign_fin().map_err(|e| ExportError::Mismatch(e.to_string()))?;
+    let table = build_table(&fin, gait, settings)?;
+    let checked = check_limits(&fin, gait, &table, &problem.limits, units)?;
+    let columns = columns(&table, units)?;
+    Ok(Export { table, checked, columns })
+}
+
 /// The sampled joint table (one `Vec` per column; `angles_rad[i][k]` is ray i at row k).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointTable {
