@@ -68,8 +68,8 @@ fn rows(result: &BenchResult, units: &[(String, &'static str)]) -> Vec<Vec<Strin
             "problem",
             "solver",
             "best objective (feasible at M)",
-            "best verified objective (4M)",
-            "fine violation",
+            "best verified objective (every instant)",
+            "violation at every instant (peaks / dense 64M)",
             "median evals",
             "median time (s)",
             "solved",
@@ -98,7 +98,11 @@ fn rows(result: &BenchResult, units: &[(String, &'static str)]) -> Vec<Vec<Strin
             s.solver.clone(),
             cell(s.best_objective),
             cell(s.best_verified_objective),
-            if s.best_violation.is_finite() { num(s.best_violation) } else { "–".into() },
+            if s.best_violation.is_finite() {
+                format!("{} / {}", num(s.best_peak_violation), num(s.best_dense_violation))
+            } else {
+                "–".into()
+            },
             count_cell(s.median_evaluations),
             if s.median_time_s.is_finite() { sig(s.median_time_s, 3) } else { "–".into() },
             format!("{}/{}", s.solved_runs, s.runs),
@@ -212,7 +216,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(mut file) = md_file {
         let mut text = format!(
             "# finopt bench\n\n{} problems from `{}`, {} repeats, at most {} evaluations per run; \
-             objectives verified at 4× samples with the true Coulomb sign; solved = feasible at the \
+             objectives verified at every instant with the true Coulomb sign (located peaks at M, and a dense grid of 64 × M samples); solved = feasible at the \
              problem's samples and within {} (relative) of the best such objective.\n\n",
             problems.len(),
             args.problems.display(),

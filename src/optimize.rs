@@ -1,7 +1,8 @@
-//! `finopt optimize`: solve a problem's `[optimize]` section, verify the optimum on the fine grid
-//! and write it as a result file (readable back as a gait by `evaluate` and `simulate`). The
-//! policy (start counts, multi-start, continuous feasibility, the record) is
-//! [`finopt_solvers::optimize`]; this is the command line around it.
+//! `finopt optimize`: solve a problem's `[optimize]` section with its limits at every instant (or
+//! at the samples only), verify the optimum at every instant and write it as a result file
+//! (readable back as a gait by `evaluate` and `simulate`). The policy (start counts, multi-start,
+//! the limit mode, the record) is [`finopt_solvers::optimize`]; this is the command line around
+//! it, with the summary's verdict and the exit code ([`EXIT_NOT_VERIFIED`]).
 
 use crate::gait::{check_ray_count, describe, read_gait_file};
 use crate::load::load_problem;
@@ -9,16 +10,40 @@ use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{constraint_table, num, sig, table};
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_plot::results::{OptimumTrace, optimum_svg};
-use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::optimize::{OptimizeResult, OptimizeSettings, optimize};
-use finopt_solvers::{HistoryEntry, Observer, SolverError, SolverKind, first_out_of_bounds};
+use finopt_solvers::{HistoryEntry, Observer, SolverError, SolverKind, Verification, first_out_of_bounds};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+/// The exit code of a run whose result is infeasible or numerically failed (the result file is
+/// still written); 0 means solved and verified feasible at every instant, 2 bad input.
+pub const EXIT_NOT_VERIFIED: i32 = 3;
+
+/// Where `--limits` enforces the per-instant limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LimitsArg {
+    /// At every instant: each row the maximum of its quantity between two samples.
+    Continuous,
+    /// At the M samples only (the quantity may exceed its limit between them).
+    Sampled,
+}
+
+impl From<LimitsArg> for LimitMode {
+    fn from(arg: LimitsArg) -> Self {
+        match arg {
+            LimitsArg::Continuous => LimitMode::Continuous,
+            LimitsArg::Sampled => LimitMode::Sampled,
+        }
+    }
+}
+
 /// Arguments of `finopt optimize`.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "Exit status: 0 when solved and verified feasible at every instant; 3 when the result is \
+infeasible or numerically failed (the result file and plot are still written); 2 for bad input.")]
 pub struct OptimizeArgs {
     /// Problem file (TOML) with an `[optimize]` section, e.g. problems/two_ray_torque_limited.toml.
     #[arg(value_name = "PROBLEM.toml")]
@@ -50,10 +75,14 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "GAIT.json")]
     pub start: Option<PathBuf>,
 
-    /// Continuous feasibility: after the solve, while the limits fail on the 4× finer grid,
-    /// tighten them by the violation found and re-solve; reports both the sampled and the
-    /// fine-grid optimum (the result's gait is the fine-grid one). Off by default.
-    #[arg(long)]
+    /// Where the torque, speed, angle and separation limits hold: continuous (at every instant:
+    /// each constraint is its quantity's maximum between two samples, located by Brent's method)
+    /// or sampled (at the problem's M samples only).
+    #[arg(long, value_name = "MODE", value_enum, default_value_t = LimitsArg::Continuous)]
+    pub limits: LimitsArg,
+
+    /// Deprecated: the same as `--limits continuous` (the default).
+    #[arg(long, hide = true, conflicts_with = "limits")]
     pub continuous: bool,
 
     /// Result file (JSON): the optimal gait, objective, variables, constraint margins,
@@ -138,7 +167,6 @@ fn start_point(problem: &OptimizationProblem, path: &Path) -> Result<Vec<f64>> {
 /// The summary table: problem, solver, status, objective, verification, multi-start, ....
 fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResult) -> Vec<String> {
     let (unit, m, stats) = (r.objective_unit, r.samples_per_period, &r.statistics);
-    let yes_no = |yes: bool| if yes { "yes" } else { "NO" };
     let objective = sig(r.objective, 7);
     let mut rows: Vec<(&str, String)> = vec![
         ("problem", format!("{} ({})", r.problem, args.problem.display())),
@@ -150,17 +178,7 @@ fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResul
         ("violation", num(r.violation)),
     ];
     if let Some(v) = &r.verification {
-        let samples = v.samples_per_period.map_or(String::new(), |s| format!(", {s} samples per period"));
-        let (objective, violation, feasible) = (sig(v.objective, 7), num(v.violation), yes_no(v.feasible));
-        let line = format!("objective {objective} {unit}, violation {violation}, feasible {feasible}{samples}");
-        rows.push(("verified", format!("{line}, true Coulomb sign")));
-        // `torque, ray 2, t = 0.0312 s`
-        let mut place: Vec<String> = v.worst_constraint.iter().cloned().collect();
-        place.extend(v.worst_ray.map(|ray| format!("ray {ray}")));
-        place.extend(v.worst_time_s.map(|t| format!("t = {} s", num(t))));
-        if !place.is_empty() {
-            rows.push(("worst constraint", place.join(", ")));
-        }
+        rows.extend(verification_rows(v, unit));
     }
     let (values, gradients, iterations) = (stats.value_evaluations, stats.gradient_evaluations, stats.iterations);
     rows.push(("evaluations", format!("{values} values, {gradients} gradients, {iterations} iterations")));
@@ -170,15 +188,6 @@ fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResul
         let reached = format!("{} reached the best objective within {within} (relative)", ms.success_count);
         let best = format!("best is start {}", ms.best_index);
         rows.push(("multi-start", format!("starts: {starts} (seed {seed}), {reached}, {best}")));
-    }
-    if let Some(c) = &r.continuous {
-        let (sampled, fine) = (&c.sampled_optimum, &c.fine_optimum);
-        let violation = num(sampled.verification.as_ref().map_or(f64::NAN, |v| v.violation));
-        let objective = sig(sampled.objective, 7);
-        rows.push(("sampled optimum", format!("{objective} {unit}, fine-grid violation {violation}")));
-        let (objective, rounds, feasible) = (sig(fine.objective, 7), c.rounds.len(), yes_no(c.fine_feasible));
-        let rounds = format!("after {rounds} rounds, fine-grid feasible {feasible}");
-        rows.push(("fine-grid optimum", format!("{objective} {unit} {rounds}")));
     }
     rows.push(("gait", describe(&problem.gait(r.x()))));
     let mut lines = table(&rows.into_iter().map(|(k, v)| vec![k.into(), v]).collect::<Vec<_>>(), &[false, false], "");
@@ -192,14 +201,131 @@ fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResul
         lines.push(format!("constraints at the optimum ({m} samples per period, worst row of each kind):"));
         lines.extend(constraint_table(&r.margins, "  "));
     }
+    lines.push(verdict(r));
     lines
+}
+
+/// `torque, ray 2, t = 0.0312 s`.
+fn place(kind: Option<&str>, ray: Option<usize>, time_s: Option<f64>) -> String {
+    let mut place: Vec<String> = kind.map(String::from).into_iter().collect();
+    place.extend(ray.map(|ray| format!("ray {ray}")));
+    place.extend(time_s.map(|t| format!("t = {} s", sig(t, 4))));
+    place.join(", ")
+}
+
+/// The verification's rows of the summary: the located peaks at M, the dense grid, the
+/// objective's change on the finer grid.
+fn verification_rows(v: &Verification, unit: &str) -> Vec<(&'static str, String)> {
+    let yes_no = |yes: bool| if yes { "yes" } else { "NO" };
+    let mut rows = Vec::new();
+    let peaks = num(v.peak_violation.unwrap_or(v.violation));
+    let where_ = place(v.worst_constraint.as_deref(), v.worst_ray, v.worst_time_s);
+    let samples = v.samples_per_period.map_or(String::new(), |m| format!(" ({m} sample intervals)"));
+    rows.push(("peak check", format!("located peaks{samples}: violation {peaks}, worst {where_}")));
+    if let (Some(value), Some(limit), Some(u)) = (v.worst_value, v.worst_limit, v.worst_unit) {
+        let kind = v.worst_constraint.as_deref().unwrap_or("");
+        rows.push(("worst peak", format!("{kind} {} {u} (limit {} {u})", sig(value.abs(), 7), num(limit))));
+    }
+    if let Some(dense) = v.dense_violation {
+        let where_ = place(v.dense_worst_constraint.as_deref(), v.dense_worst_ray, v.dense_worst_time_s);
+        let samples = v.dense_samples_per_period.map_or(String::new(), |m| format!(" ({m} samples per period)"));
+        rows.push(("dense check", format!("dense grid{samples}: violation {}, worst {where_}", num(dense))));
+    }
+    let feasible = format!("{} (violation {}, true Coulomb sign)", yes_no(v.feasible), num(v.violation));
+    rows.push(("verified", feasible));
+    if let (Some(fine), Some(change), Some(m)) = (v.fine_objective, v.fine_objective_change, v.fine_samples_per_period)
+    {
+        let relative = if v.objective != 0.0 {
+            format!(", {} %", sig(100.0 * change / v.objective.abs(), 3))
+        } else {
+            String::new()
+        };
+        let line =
+            format!("{} {unit} at {m} samples per period (change {} {unit}{relative})", sig(fine, 7), sig(change, 3));
+        rows.push(("fine objective", line));
+    }
+    rows
+}
+
+/// The summary's last line: whether the limits hold at every instant, with the worst peak and
+/// its limit, or by how much and where they do not.
+pub fn verdict(r: &OptimizeResult) -> String {
+    let Some(v) = &r.verification else { return "limits: not verified".into() };
+    let at = |ray: Option<usize>, t: Option<f64>| {
+        let mut parts: Vec<String> = ray.map(|ray| format!("ray {ray}")).into_iter().collect();
+        parts.extend(t.map(|t| format!("t = {} s", sig(t, 3))));
+        parts.join(", ")
+    };
+    let kind = v.worst_constraint.as_deref().unwrap_or("constraint");
+    let worst = match (v.worst_value, v.worst_limit, v.worst_unit) {
+        (Some(value), Some(limit), Some(u)) => Some((value.abs(), limit, u)),
+        _ => None,
+    };
+    let holds = |prefix: &str| match worst {
+        Some((value, limit, u)) => {
+            let place = at(v.worst_ray, v.worst_time_s);
+            let place = if place.is_empty() { String::new() } else { format!(", {place}") };
+            format!("{prefix}: worst {kind} {} {u} (limit {} {u}){place}", num_digits_fixed(value), num(limit))
+        }
+        None => format!("{prefix} (no per-instant limit)"),
+    };
+    let fails = |prefix: &str| match worst {
+        Some((value, limit, u)) if value > limit => {
+            let (excess, percent) = (value - limit, 100.0 * (value - limit) / limit);
+            let place = at(v.worst_ray, v.worst_time_s);
+            let place = if place.is_empty() { String::new() } else { format!(" at {place}") };
+            format!(
+                "{prefix}: {kind} exceeds {} {u} by {} {u} ({} %){place}",
+                num(limit),
+                sig(excess, 2),
+                sig(percent, 2)
+            )
+        }
+        _ => {
+            let (dense, place) =
+                (num(v.dense_violation.unwrap_or(v.violation)), at(v.dense_worst_ray, v.dense_worst_time_s));
+            format!("{prefix}: violation {} (dense grid {dense}, {place})", num(v.violation))
+        }
+    };
+    let dense = || {
+        let m = v.dense_samples_per_period.map_or(String::new(), |m| format!(" at {m} samples per period"));
+        let place = place(v.dense_worst_constraint.as_deref(), v.dense_worst_ray, v.dense_worst_time_s);
+        format!("; dense check{m}: violation {} ({place})", num(v.dense_violation.unwrap_or(f64::NAN)))
+    };
+    if r.limits == LimitMode::Sampled.name() {
+        let m = r.samples_per_period;
+        let head = format!("limits enforced only at the {m} samples");
+        if v.feasible {
+            format!("{}{}", holds(&format!("{head}, and they hold at every instant")), dense())
+        } else {
+            format!("{}{}", fails(&format!("{head}; between them they do NOT hold")), dense())
+        }
+    } else if v.feasible {
+        holds("limits hold at every instant")
+    } else {
+        fails("limits do NOT hold at every instant")
+    }
+}
+
+/// A value with 7 decimals (0.5000000), for a limited quantity next to its limit.
+fn num_digits_fixed(v: f64) -> String {
+    format!("{v:.7}")
 }
 
 /// Runs `finopt optimize`.
 pub fn run(args: &OptimizeArgs) -> Result<()> {
     let command_started = Instant::now();
+    let limits = if args.continuous {
+        eprintln!(
+            "note: --continuous is deprecated; the limits hold at every instant by default (--limits continuous)"
+        );
+        LimitsArg::Continuous
+    } else {
+        args.limits
+    };
     let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
-    let settings = builder.max_evaluations(args.max_evals).continuous(args.continuous).build().map_err(solver_error)?;
+    let builder = builder.max_evaluations(args.max_evals).limit_mode(limits.into());
+    let settings = builder.build().map_err(solver_error)?;
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {
         bail!(
@@ -243,6 +369,13 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
     for line in lines {
         let _ = writeln!(stdout, "{line}");
+    }
+    if !result.succeeded() {
+        let _ = stdout.flush();
+        drop(stdout);
+        let why = if result.verified_feasible() { result.status.name() } else { "not verified feasible" };
+        eprintln!("note: exit status {EXIT_NOT_VERIFIED}: the result is {why} (written anyway)");
+        std::process::exit(EXIT_NOT_VERIFIED);
     }
     Ok(())
 }

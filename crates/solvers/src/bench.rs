@@ -3,10 +3,10 @@
 //!
 //! A run counts as *solved* when its point is feasible at the problem's own sampling (violation
 //! within the feasibility tolerance) and its objective is within `solved_tolerance` (relative) of
-//! the best such objective any solver reached on that problem. The fine-grid verification of
-//! every run is recorded beside it: at an optimum where a sampled limit is active it typically
-//! fails by a fraction of a percent (the quantity peaks between samples), for every solver alike;
-//! `finopt optimize --continuous` is the remedy. For problem p and solver s, the performance measure `t_{p,s}` is
+//! the best such objective any solver reached on that problem (problems from files hold their
+//! limits at every instant, so that is feasible at every instant up to the located peaks). The
+//! verification at every instant of every run is recorded beside it: the located peaks'
+//! violation and, independently, the dense grid's (64 × M). For problem p and solver s, the performance measure `t_{p,s}` is
 //! the median wall time of the solved runs (∞ when none solved it); the ratio is
 //! `r_{p,s} = t_{p,s} / min_s t_{p,s}` and the profile is `ρ_s(τ) = |{p : r_{p,s} ≤ τ}| / |P|`.
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
@@ -74,8 +74,12 @@ pub struct BenchRun {
     pub verified_feasible: bool,
     /// Objective on the fine grid.
     pub verified_objective: f64,
-    /// Violation on the fine grid.
+    /// Violation at every instant: the worse of the located peaks and the dense grid.
     pub verified_violation: f64,
+    /// Violation of the located peaks at the problem's M (the limits at every instant).
+    pub peak_violation: f64,
+    /// Violation of the per-instant limits on the dense grid (64 × M).
+    pub dense_violation: f64,
     /// Evaluations made (values + gradients).
     pub evaluations: usize,
     /// Wall time, s.
@@ -96,8 +100,12 @@ pub struct BenchSummary {
     pub best_objective: f64,
     /// Best verified-feasible (fine-grid) objective over the repeats (NaN when none was).
     pub best_verified_objective: f64,
-    /// Smallest fine-grid violation over the repeats.
+    /// Smallest violation at every instant over the repeats (the worse of peaks and dense grid).
     pub best_violation: f64,
+    /// Smallest violation of the located peaks over the repeats.
+    pub best_peak_violation: f64,
+    /// Smallest violation on the dense grid over the repeats.
+    pub best_dense_violation: f64,
     /// Median evaluations.
     pub median_evaluations: f64,
     /// Median wall time, s.
@@ -187,6 +195,8 @@ pub fn run_bench(
                             verified_feasible: v.feasible,
                             verified_objective: v.objective,
                             verified_violation: v.violation,
+                            peak_violation: v.peak_violation.unwrap_or(v.violation),
+                            dense_violation: v.dense_violation.unwrap_or(v.violation),
                             evaluations: report.counts.total(),
                             wall_time_s: report.wall_time_s,
                             solved: false,
@@ -203,6 +213,8 @@ pub fn run_bench(
                         verified_feasible: false,
                         verified_objective: f64::NAN,
                         verified_violation: f64::NAN,
+                        peak_violation: f64::NAN,
+                        dense_violation: f64::NAN,
                         evaluations: 0,
                         wall_time_s: f64::NAN,
                         solved: false,
@@ -244,6 +256,8 @@ pub fn run_bench(
                 best_objective: sampled.iter().copied().fold(f64::NAN, f64::max),
                 best_verified_objective: verified.iter().copied().fold(f64::NAN, f64::max),
                 best_violation: mine.iter().map(|r| r.verified_violation).fold(f64::NAN, f64::min),
+                best_peak_violation: mine.iter().map(|r| r.peak_violation).fold(f64::NAN, f64::min),
+                best_dense_violation: mine.iter().map(|r| r.dense_violation).fold(f64::NAN, f64::min),
                 median_evaluations: median(&mut mine.iter().map(|r| r.evaluations as f64).collect::<Vec<_>>()),
                 median_time_s: median(
                     &mut mine.iter().map(|r| r.wall_time_s).filter(|t| t.is_finite()).collect::<Vec<_>>(),

@@ -9,12 +9,12 @@
 //! settings and the start once for all of them ([`SolveStart`]); solvers see the problem only
 //! through an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point
 //! by the exact (true Coulomb sign) values. Every returned point is then verified by [`verify()`]:
-//! for fins, re-evaluated at 4 × the samples per period with the true Coulomb sign.
+//! for fins, with the true Coulomb sign, every limit at every instant by the located peaks of each
+//! limited quantity and independently on a dense grid of [`verify::DENSE_FACTOR`] × the samples.
 //!
 //! Around the solvers: [`multistart`](mod@multistart) runs one from several seeded starts in
-//! parallel (rayon), [`continuous`](mod@continuous) tightens the limits until the optimum holds on
-//! the fine grid too, [`optimize`] is the `finopt optimize` driver (its start-count policy,
-//! multi-start then continuous feasibility, and the result document with the optimum's thrust,
+//! parallel (rayon), [`optimize`] is the `finopt optimize` driver (its start-count policy, the
+//! limit mode, multi-start, and the result document with the optimum's thrust,
 //! power, torques and constraint margins), and [`bench`](mod@bench) benchmarks solvers on problems
 //! with a Dolan–Moré performance profile.
 //!
@@ -23,7 +23,6 @@
 pub mod analytic;
 pub mod bench;
 pub(crate) mod check;
-pub mod continuous;
 pub mod multistart;
 pub mod optimize;
 pub mod report;
@@ -33,7 +32,7 @@ pub mod verify;
 pub use finopt_problems as problems;
 pub use report::{EvaluationCounts, HistoryEntry, SolverReport, SolverStatus, Verification, finite_or_null};
 pub use solver::{SolverKind, UnknownSolver};
-pub use verify::{VERIFICATION_FACTOR, verify};
+pub use verify::{DENSE_FACTOR, FINE_OBJECTIVE_FACTOR, verify};
 
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 use std::time::{Duration, Instant};
@@ -287,7 +286,8 @@ pub fn first_out_of_bounds(problem: &dyn NlpProblem, x: &[f64]) -> Option<usize>
 }
 
 /// Checks that the start lies inside the bounds (not only that [`Solver::solve`] can project it
-/// there), runs a solver and verifies its point (for fins at 4 × the samples per period with the true sign).
+/// there), runs a solver and verifies its point ([`verify()`]: for fins, at every instant with the
+/// true sign).
 pub fn solve_and_verify(
     solver: &dyn Solver,
     problem: &dyn NlpProblem,

@@ -1,14 +1,19 @@
 //! The `finopt optimize` driver: solve a fin problem with one solver, from several starts when
-//! that is cheap, optionally until the optimum also holds on the fine grid, and describe the
-//! optimum as a result document.
+//! that is cheap, with its limits either at every instant or at the samples only, verify the
+//! optimum at every instant, and describe it as a result document.
 //!
 //! The policy, in one place:
 //! - **Starts.** [`OptimizeSettings::starts_for`]: the given count, else
 //!   [`DEFAULT_LOCAL_STARTS`] for the local solvers (sqp, lbfgs-al) on problems of up to
 //!   [`MULTISTART_MAX_VARIABLES`] variables, else 1. More than one start runs [`multistart`] from
 //!   the start (the problem's, or [`OptimizeSettings::start`]) and seeded others.
-//! - **Continuous feasibility.** With [`OptimizeSettings::continuous`], the best point is then
-//!   handed to [`solve_continuous`]; the result's optimum is its fine-grid one.
+//! - **Limits.** [`OptimizeSettings::limit_mode`]: [`LimitMode::Continuous`] (the default) makes
+//!   each per-sample row the maximum of its quantity over its sample interval, so the limits hold
+//!   at every instant; [`LimitMode::Sampled`] enforces them at the M samples only. The driver
+//!   solves `problem.clone().with_limit_mode(mode)`.
+//! - **Verification.** Every optimum is checked at every instant ([`crate::verify()`]): by the
+//!   located peaks at M and on a dense grid of [`crate::verify::DENSE_FACTOR`] × M samples;
+//!   [`OptimizeResult::succeeded`] says whether it was solved and verified feasible.
 //! - **Success rate.** A start succeeds when it is feasible at the problem's samples and within
 //!   [`SUCCESS_TOLERANCE`] (relative) of the best objective.
 //! - **The record.** The optimum is evaluated once more at the problem's samples (mean thrust,
@@ -18,15 +23,14 @@
 //! [`OptimizeResult`] serializes (serde_json) to the result file `finopt optimize` writes, which
 //! `evaluate` and `simulate` read back as a gait.
 
-use crate::continuous::{ContinuousReport, ContinuousRound, ContinuousSettings, solve_continuous};
 use crate::multistart::{MultiStartReport, MultiStartSettings, multistart};
 use crate::{
-    HistoryEntry, Observer, RunSettings, SolverError, SolverKind, SolverReport, SolverStatus, Verification, check,
-    finite_or_null, solve_and_verify,
+    HistoryEntry, Observer, RunSettings, SolverError, SolverKind, SolverStatus, Verification, check, finite_or_null,
+    solve_and_verify,
 };
 use finopt_problems::constraints::{KindReport, limit_unit, worst_by_kind};
 use finopt_problems::gait::GaitDocument;
-use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem};
+use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 use std::time::Instant;
@@ -49,13 +53,13 @@ pub struct OptimizeSettings {
     solver: SolverKind,
     starts: Option<usize>,
     start: Option<Vec<f64>>,
-    continuous: bool,
+    limit_mode: LimitMode,
     run: RunSettings,
 }
 
 impl OptimizeSettings {
-    /// A builder: sqp, the default start count, seed 0, the default budget, no continuous
-    /// feasibility.
+    /// A builder: sqp, the default start count, seed 0, the default budget, limits at every
+    /// instant.
     pub fn builder() -> OptimizeSettingsBuilder {
         OptimizeSettingsBuilder::default()
     }
@@ -75,9 +79,9 @@ impl OptimizeSettings {
         self.start.as_deref()
     }
 
-    /// Whether continuous feasibility follows the solve.
-    pub fn continuous(&self) -> bool {
-        self.continuous
+    /// Where the per-instant limits are enforced (default [`LimitMode::Continuous`]).
+    pub fn limit_mode(&self) -> LimitMode {
+        self.limit_mode
     }
 
     /// The settings of every solve (seed, budget, tolerances).
@@ -117,7 +121,7 @@ pub struct OptimizeSettingsBuilder {
     seed: u64,
     max_evaluations: Option<usize>,
     start: Option<Vec<f64>>,
-    continuous: bool,
+    limit_mode: LimitMode,
 }
 
 impl OptimizeSettingsBuilder {
@@ -151,9 +155,10 @@ impl OptimizeSettingsBuilder {
         self
     }
 
-    /// Whether continuous feasibility follows the solve (default false).
-    pub fn continuous(mut self, continuous: bool) -> Self {
-        self.continuous = continuous;
+    /// Where the per-instant limits are enforced (default [`LimitMode::Continuous`]: at every
+    /// instant).
+    pub fn limit_mode(mut self, limit_mode: LimitMode) -> Self {
+        self.limit_mode = limit_mode;
         self
     }
 
@@ -174,7 +179,7 @@ impl OptimizeSettingsBuilder {
             solver: self.solver.unwrap_or(SolverKind::Sqp),
             starts: self.starts,
             start: self.start,
-            continuous: self.continuous,
+            limit_mode: self.limit_mode,
             run,
         })
     }
@@ -343,67 +348,6 @@ impl MultiStartRecord {
     }
 }
 
-/// A short summary of one solve (the continuous section's sampled and fine optima).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ReportSummary {
-    /// How it ended.
-    pub status: SolverStatus,
-    /// Its objective.
-    #[serde(serialize_with = "finite_or_null")]
-    pub objective: f64,
-    /// Its violation.
-    #[serde(serialize_with = "finite_or_null")]
-    pub violation: f64,
-    /// Its point.
-    pub variables: Variables,
-    /// Its fine check.
-    pub verification: Option<Verification>,
-    /// Its evaluations.
-    pub evaluations: usize,
-    /// Its wall time, s.
-    pub wall_time_s: f64,
-}
-
-impl ReportSummary {
-    /// The summary of `report`, a solve of `problem`.
-    pub fn new(problem: &OptimizationProblem, report: &SolverReport) -> Self {
-        Self {
-            status: report.status,
-            objective: report.objective,
-            violation: report.violation,
-            variables: Variables::of(problem, &report.x),
-            verification: report.verification.clone(),
-            evaluations: report.counts.total(),
-            wall_time_s: report.wall_time_s,
-        }
-    }
-}
-
-/// The continuous-feasibility loop.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ContinuousRecord {
-    /// Whether the final point passes the fine check.
-    pub fine_feasible: bool,
-    /// Every round.
-    pub rounds: Vec<ContinuousRound>,
-    /// The first solve's optimum (on the sampled grid).
-    pub sampled_optimum: ReportSummary,
-    /// The final optimum (feasible on the fine grid when `fine_feasible`).
-    pub fine_optimum: ReportSummary,
-}
-
-impl ContinuousRecord {
-    /// The record of a continuous-feasibility run on `problem`.
-    pub fn new(problem: &OptimizationProblem, c: &ContinuousReport) -> Self {
-        Self {
-            fine_feasible: c.fine_feasible,
-            rounds: c.rounds.clone(),
-            sampled_optimum: ReportSummary::new(problem, &c.sampled),
-            fine_optimum: ReportSummary::new(problem, &c.fine),
-        }
-    }
-}
-
 /// The result of [`optimize`]: the result file's document (serde_json writes it), and beside it
 /// the optimum's point and constraint reports.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -416,6 +360,8 @@ pub struct OptimizeResult {
     pub problem_file: String,
     /// The solver.
     pub solver: SolverKind,
+    /// Where the per-instant limits were enforced: `continuous` (at every instant) or `sampled`.
+    pub limits: &'static str,
     /// How the optimum's solve ended.
     pub status: SolverStatus,
     /// What is maximized (`mean-thrust`, ...).
@@ -448,7 +394,7 @@ pub struct OptimizeResult {
     pub coulomb_friction: &'static str,
     /// The worst row of every constraint kind at the optimum.
     pub constraint_margins: Vec<MarginRecord>,
-    /// The optimum's fine check.
+    /// The optimum's check at every instant (located peaks at M and a dense grid).
     pub verification: Option<Verification>,
     /// Counts and times.
     pub statistics: Statistics,
@@ -457,9 +403,6 @@ pub struct OptimizeResult {
     /// The multi-start run, if there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multistart: Option<MultiStartRecord>,
-    /// The continuous-feasibility run, if there was one.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub continuous: Option<ContinuousRecord>,
     /// The constraint reports behind `constraint_margins` (not serialized).
     #[serde(skip)]
     pub margins: Vec<KindReport>,
@@ -470,17 +413,32 @@ impl OptimizeResult {
     pub fn x(&self) -> &[f64] {
         &self.variables.values
     }
+
+    /// Whether the limits hold at every instant: the verification passed (violation within
+    /// [`finopt_problems::constraints::FEASIBILITY_TOLERANCE`], nothing NaN).
+    pub fn verified_feasible(&self) -> bool {
+        self.verification.as_ref().is_some_and(|v| v.feasible)
+    }
+
+    /// Whether the solve succeeded: it ended neither infeasible nor on a numerical error, the
+    /// objective is finite, and the optimum is verified feasible (`finopt optimize` exits 0 only
+    /// then, else 3).
+    pub fn succeeded(&self) -> bool {
+        !matches!(self.status, SolverStatus::Infeasible | SolverStatus::NumericalError)
+            && self.objective.is_finite()
+            && self.verified_feasible()
+    }
 }
 
-/// Solves `problem` as the settings say (multi-start, then continuous feasibility if asked) and
-/// describes the optimum. `observer` sees the single-start and continuous solves (multi-start
-/// runs in parallel, unobserved).
+/// Solves `problem` with the settings' limit mode (multi-start when asked or cheap) and describes
+/// the optimum. `observer` sees a single-start solve (multi-start runs in parallel, unobserved).
 pub fn optimize(
     problem: &OptimizationProblem,
     settings: &OptimizeSettings,
     observer: &mut dyn Observer,
 ) -> Result<OptimizeResult, SolverError> {
     let started = Instant::now();
+    let problem = &problem.clone().with_limit_mode(settings.limit_mode);
     let solver = settings.solver.solver();
     let run = &settings.run;
     let x0 = settings.start.clone().unwrap_or_else(|| problem.start.clone());
@@ -493,13 +451,7 @@ pub fn optimize(
         None
     };
     let from = multi.as_ref().map_or(x0, |m| m.best().x.clone());
-    let mut continuous = None;
-    let report = if settings.continuous {
-        let c = solve_continuous(solver.as_ref(), problem, &from, run, &ContinuousSettings::default(), observer)?;
-        let fine = c.fine.clone();
-        continuous = Some(c);
-        fine
-    } else if let Some(multi) = &multi {
+    let report = if let Some(multi) = &multi {
         multi.best().clone()
     } else {
         solve_and_verify(solver.as_ref(), problem, &from, run, observer)?
@@ -514,6 +466,7 @@ pub fn optimize(
         problem: problem.name.clone(),
         problem_file: String::new(),
         solver: settings.solver,
+        limits: settings.limit_mode.name(),
         status: report.status,
         objective_name: problem.objective.name(),
         objective: report.objective,
@@ -540,7 +493,6 @@ pub fn optimize(
         },
         history: report.history,
         multistart: multi.as_ref().map(|multi| MultiStartRecord::new(problem, multi, run)),
-        continuous: continuous.as_ref().map(|c| ContinuousRecord::new(problem, c)),
         margins,
     })
 }
@@ -551,11 +503,12 @@ mod tests {
     use crate::NoObserver;
 
     /// The keys of the result file, in order, without the optional sections.
-    const KEYS: [&str; 20] = [
+    const KEYS: [&str; 21] = [
         "gait",
         "problem",
         "problem_file",
         "solver",
+        "limits",
         "status",
         "objective_name",
         "objective",
@@ -592,6 +545,7 @@ mod tests {
         let json = serde_json::to_value(&result).unwrap();
         assert_eq!(keys(&json), [&KEYS[..], &["multistart"]].concat());
         assert_eq!(json["solver"], "sqp");
+        assert_eq!(json["limits"], "continuous");
         assert_eq!(json["status"], "converged");
         assert_eq!(json["coulomb_friction"], "true-sign");
         assert_eq!(keys(&json["variables"]), ["amplitude_deg", "phase_deg"]);
@@ -609,15 +563,41 @@ mod tests {
                 "feasible",
                 "worst_constraint",
                 "worst_ray",
-                "worst_time_s"
+                "worst_time_s",
+                "worst_margin",
+                "worst_value",
+                "worst_limit",
+                "worst_unit",
+                "peak_violation",
+                "dense_samples_per_period",
+                "dense_violation",
+                "dense_worst_constraint",
+                "dense_worst_ray",
+                "dense_worst_time_s",
+                "fine_samples_per_period",
+                "fine_objective",
+                "fine_objective_change"
             ]
         );
+        assert!(result.succeeded());
+        assert_eq!(json["verification"]["dense_samples_per_period"], 64 * 64);
+        assert_eq!(json["verification"]["worst_unit"], "N m");
+        assert!((result.objective - 0.986959).abs() < 1e-6, "{}", result.objective);
         assert_eq!(keys(&json["history"][0]), ["iteration", "objective", "violation", "step", "evaluations"]);
 
-        let settings = OptimizeSettings::builder().starts(1).continuous(true).build().unwrap();
-        let json = serde_json::to_value(optimize(&problem, &settings, &mut NoObserver).unwrap()).unwrap();
-        assert_eq!(keys(&json), [&KEYS[..], &["continuous"]].concat());
-        assert_eq!(keys(&json["continuous"]), ["fine_feasible", "rounds", "sampled_optimum", "fine_optimum"]);
+        // Limits at the samples only: the sampled optimum, which exceeds the torque limit
+        // between samples (0.18 %), so it is not verified.
+        let settings = OptimizeSettings::builder().starts(1).limit_mode(LimitMode::Sampled).build().unwrap();
+        assert_eq!(settings.limit_mode(), LimitMode::Sampled);
+        let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+        let json = serde_json::to_value(&result).unwrap();
+        assert_eq!(keys(&json), KEYS);
+        assert_eq!(json["limits"], "sampled");
+        assert!((result.objective - 0.989870).abs() < 1e-6, "{}", result.objective);
+        let v = result.verification.as_ref().unwrap();
+        assert!(!v.feasible && !result.succeeded());
+        assert!((0.0017..0.0019).contains(&v.violation), "{}", v.violation);
+        assert!(v.dense_violation.unwrap() > 0.0017);
     }
 
     #[test]

@@ -78,25 +78,56 @@ pub struct HistoryEntry {
     pub evaluations: usize,
 }
 
-/// The verification of a returned point at a finer sampling with the true Coulomb sign.
+/// The verification of a returned point with the true Coulomb sign, reported twice for fins: the
+/// located peaks of every limited quantity at the problem's M samples (the limits at every
+/// instant), and independently a dense grid of [`crate::verify::DENSE_FACTOR`] × M samples. For
+/// other problems only `samples_per_period` … `worst_time_s` are set.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verification {
-    /// Samples per period of the check (4 × the problem's), for sampled problems.
+    /// Samples per period of the peak check (the problem's M), for sampled problems.
     pub samples_per_period: Option<usize>,
-    /// The objective there.
+    /// The objective at the problem's samples, true Coulomb sign.
     #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
-    /// The largest constraint violation there (0 when feasible).
+    /// The largest violation: the worse of the located peaks and the dense grid (0 when feasible;
+    /// infinite, serialized as null, when a value is NaN).
     #[serde(serialize_with = "finite_or_null")]
     pub violation: f64,
-    /// Whether the point is feasible there (violation within the feasibility tolerance).
+    /// Whether `violation` is within [`finopt_problems::constraints::FEASIBILITY_TOLERANCE`] (false
+    /// on any NaN).
     pub feasible: bool,
-    /// Which constraint is worst there (`torque`, `speed`, ...), if there are constraints.
+    /// The worst constraint of the peak check (`torque`, `speed`, ...), if there are constraints.
     pub worst_constraint: Option<String>,
-    /// Ray of the worst constraint (1-based), if it concerns a ray.
+    /// Its ray (1-based; a separation's first ray), if it concerns a ray.
     pub worst_ray: Option<usize>,
-    /// Time of the worst constraint within the period, s, if it is a sampled one.
+    /// The time of its located peak within the period, s, if it is a per-instant one.
     pub worst_time_s: Option<f64>,
+    /// Its scaled value c (≤ 0 holds).
+    pub worst_margin: Option<f64>,
+    /// The limited quantity at that peak (signed), in `worst_unit`.
+    pub worst_value: Option<f64>,
+    /// The limit there, in `worst_unit`.
+    pub worst_limit: Option<f64>,
+    /// The unit of `worst_value` and `worst_limit` (`N m`, `rad/s`, `deg`, `N`, `W`).
+    pub worst_unit: Option<&'static str>,
+    /// The violation of the located peaks alone.
+    pub peak_violation: Option<f64>,
+    /// Samples per period of the dense grid.
+    pub dense_samples_per_period: Option<usize>,
+    /// The largest violation of the per-instant limits on the dense grid.
+    pub dense_violation: Option<f64>,
+    /// The dense grid's worst constraint kind.
+    pub dense_worst_constraint: Option<String>,
+    /// The dense grid's worst ray (1-based).
+    pub dense_worst_ray: Option<usize>,
+    /// The dense grid's worst sample time, s.
+    pub dense_worst_time_s: Option<f64>,
+    /// Samples per period of `fine_objective` ([`crate::verify::FINE_OBJECTIVE_FACTOR`] × M).
+    pub fine_samples_per_period: Option<usize>,
+    /// The objective at `fine_samples_per_period` samples.
+    pub fine_objective: Option<f64>,
+    /// `fine_objective − objective`: how much the objective moves on the finer grid.
+    pub fine_objective_change: Option<f64>,
 }
 
 /// The result of a solve.

@@ -2,10 +2,9 @@
 
 use finopt_problems::Problem;
 use finopt_problems::optimization::LimitMode;
-use finopt_solvers::continuous::{ContinuousSettings, solve_continuous};
+use finopt_solvers::RunSettings;
 use finopt_solvers::multistart::{MultiStartSettings, multistart, start_point};
 use finopt_solvers::solver::sqp::Sqp;
-use finopt_solvers::{NoObserver, RunSettings};
 
 fn load(name: &str) -> finopt_problems::optimization::OptimizationProblem {
     let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
@@ -51,27 +50,4 @@ fn multistart_is_deterministic_and_keeps_the_best() {
     // The known optimum: 0.989870 N.
     assert!((best - 0.989870).abs() < 1e-5, "best {best}");
     assert!(many.success_rate(0.9898, run.feasibility_tolerance) > 0.0);
-}
-
-/// After tightening, the point passes the 4× check against the problem's own limits, and its
-/// thrust is below the sampled optimum but close to it.
-#[test]
-fn continuous_feasibility_passes_the_fine_check() {
-    // The tightening loop starts from the sampled optimum (limits at the 64 samples).
-    let problem = load("two_ray_torque_limited").with_limit_mode(LimitMode::Sampled);
-    let report = solve_continuous(
-        &Sqp::default(),
-        &problem,
-        &problem.start,
-        &RunSettings::default(),
-        &ContinuousSettings::default(),
-        &mut NoObserver,
-    )
-    .unwrap();
-    assert!(report.fine_feasible);
-    let fine = report.fine.verification.as_ref().unwrap();
-    assert!(fine.feasible && fine.violation <= 1e-7);
-    assert!(report.fine.objective <= report.sampled.objective);
-    assert!(report.fine.objective > 0.98 * report.sampled.objective);
-    assert!(report.rounds.len() >= 2, "the sampled optimum violates between samples, so a re-solve is needed");
 }

@@ -5,7 +5,6 @@ use finopt_problems::Problem;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::analytic::{self, AnalyticProblem};
-use finopt_solvers::continuous::{ContinuousSettings, solve_continuous};
 use finopt_solvers::solver::lbfgs_al::{LbfgsAlSettings, LbfgsAugmentedLagrangian};
 use finopt_solvers::{HistoryEntry, NoObserver, Observer, RunSettings, SolverError, SolverStatus, solve_and_verify};
 use std::path::PathBuf;
@@ -199,35 +198,28 @@ fn same_input_gives_the_same_point() {
 }
 
 /// Measurement on eight_ray_fourier from its start (slow: run with
-/// `cargo test --release -p finopt-solvers --test lbfgs_al -- --ignored --nocapture`): the optimum
-/// on the 64-sample grid, then the continuous-feasibility loop until the point passes the 4 ×
-/// check. The verified point must at least beat the best traveling sine within the same limits
-/// (about 5.86 N).
+/// `cargo test --release -p finopt-solvers --test lbfgs_al -- --ignored --nocapture`): the
+/// optimum with the limits at every instant (the problem's continuous rows). The verified point
+/// must at least beat the best traveling sine within the same limits (about 5.86 N).
 #[test]
 #[ignore]
 fn eight_ray_fourier_measurement() {
     let problem = load("eight_ray_fourier.toml");
     let solver = LbfgsAugmentedLagrangian::default();
     let run = RunSettings::default();
-    let report =
-        solve_continuous(&solver, &problem, &problem.start, &run, &ContinuousSettings::default(), &mut NoObserver)
-            .unwrap();
-    for (name, r) in [("sampled", &report.sampled), ("verified", &report.fine)] {
-        let verification = r.verification.as_ref().unwrap();
-        println!(
-            "eight_ray_fourier {name}: {:?}, thrust {:.6} N, violation {:.2e}; 4× check: thrust {:.6} N, violation {:.2e}, feasible {}; {} values + {} gradients, {:.1} s",
-            r.status,
-            r.objective,
-            r.violation,
-            verification.objective,
-            verification.violation,
-            verification.feasible,
-            r.counts.values,
-            r.counts.gradients,
-            r.wall_time_s
-        );
-    }
-    println!("rounds: {:?}", report.rounds);
-    assert!(report.fine_feasible);
-    assert!(report.fine.objective > 5.86, "thrust {}", report.fine.objective);
+    let r = solve_and_verify(&solver, &problem, &problem.start, &run, &mut NoObserver).unwrap();
+    let verification = r.verification.as_ref().unwrap();
+    println!(
+        "eight_ray_fourier: {:?}, thrust {:.6} N, violation {:.2e}; check: violation {:.2e}, feasible {}; {} values + {} gradients, {:.1} s",
+        r.status,
+        r.objective,
+        r.violation,
+        verification.violation,
+        verification.feasible,
+        r.counts.values,
+        r.counts.gradients,
+        r.wall_time_s
+    );
+    assert!(verification.feasible);
+    assert!(r.objective > 5.86, "thrust {}", r.objective);
 }

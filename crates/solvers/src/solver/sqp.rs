@@ -692,6 +692,11 @@ impl Solver for Sqp {
         let mut best_violation = violation_max(&current.constraints);
         let mut stalled_iterations = 0;
         let mut status = SolverStatus::MaxIterations;
+        let feasible_now = |violation: f64| violation <= settings.feasibility_tolerance;
+        let mut previous_objective = current.objective;
+        let mut best_feasible_objective =
+            if feasible_now(violation_max(&current.constraints)) { current.objective } else { f64::NEG_INFINITY };
+        let mut small_changes = 0;
 
         let entry = |iteration: usize, it: &Iterate, step: f64, evaluator: &Evaluator| HistoryEntry {
             iteration,
@@ -837,8 +842,14 @@ impl Solver for Sqp {
                     }
                 }
                 // Second-order correction: re-solve with the constants c(x + d) − J d, which
-                // accounts for the constraints' curvature along d.
-                if *ratio < config.acceptance_ratio
+                // accounts for the constraints' curvature along d. Tried for a rejected step, and
+                // for an acceptable one that leaves the feasible set (beyond the feasibility
+                // tolerance) which the current point is in: the max-over-interval rows bend (their
+                // argmax moves), and without the correction the iterates drift just outside.
+                let trial_violation = violation_max(&values.constraints);
+                let leaves_feasible = trial_violation > settings.feasibility_tolerance
+                    && violation_max(&current.constraints) <= settings.feasibility_tolerance;
+                if (*ratio < config.acceptance_ratio || leaves_feasible)
                     && config.second_order_correction
                     && violation_sum(&values.constraints) > 0.0
                     && evaluator.budget_spent().is_none()
@@ -859,8 +870,10 @@ impl Solver for Sqp {
                     }
                     if let Some(soc) = correction.solve(initial, config.qp_tolerance) {
                         let second = try_point(&mut evaluator, &soc.step);
-                        if let Trial::Evaluated { ratio: soc_ratio, .. } = &second
+                        if let Trial::Evaluated { ratio: soc_ratio, values: soc_values, .. } = &second
                             && *soc_ratio >= config.acceptance_ratio
+                            && (*ratio < config.acceptance_ratio
+                                || violation_max(&soc_values.constraints) < trial_violation)
                         {
                             replacement = Some((second, soc.step));
                         }
@@ -926,7 +939,24 @@ impl Solver for Sqp {
             history.push(row);
 
             let violation = violation_max(&current.constraints);
-            if violation > settings.feasibility_tolerance {
+            // Progress on the objective near the feasible set (an accepted step that raised it,
+            // at a violation within 100 × the tolerance) is not a stall.
+            let rising = moved > 0.0
+                && violation <= 100.0 * settings.feasibility_tolerance
+                && current.objective > previous_objective;
+            if feasible_now(violation) && current.objective > best_feasible_objective {
+                // A relative objective change below the tolerance between feasible iterates
+                // (twice in a row): converged.
+                let change = (current.objective - best_feasible_objective) / current.objective.abs().max(1.0);
+                best_feasible_objective = current.objective;
+                small_changes = if change <= settings.tolerance { small_changes + 1 } else { 0 };
+                if small_changes >= 2 {
+                    status = SolverStatus::Converged;
+                    break;
+                }
+            }
+            previous_objective = current.objective;
+            if violation > settings.feasibility_tolerance && !rising {
                 if violation < 0.99 * best_violation {
                     best_violation = violation;
                     stalled_iterations = 0;
