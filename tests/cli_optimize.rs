@@ -88,7 +88,7 @@ fn multistart_is_deterministic_for_a_seed() {
 }
 
 #[test]
-fn other_solvers_and_continuous_run() {
+fn other_solvers_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "nm.json");
     let args = ["optimize", &problem("two_ray_torque_limited"), "--solver", "nelder-mead", "--max-evals", "2000"];
@@ -96,13 +96,75 @@ fn other_solvers_and_continuous_run() {
     let r = read_json(&out);
     assert_eq!(r["solver"], "nelder-mead");
     assert!(r["statistics"]["evaluations"].as_u64().unwrap() <= 2000);
+}
 
-    let out = path(dir.path(), "c.json");
-    finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--continuous", "--out", &out]);
+#[test]
+fn the_default_holds_the_limits_at_every_instant_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "r.json");
+    let stdout = finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--out", &out]);
+    let verdict = stdout.lines().rev().nth(1).unwrap();
+    assert!(
+        verdict.starts_with("limits hold at every instant: worst torque 0.5000000 N m (limit 0.5 N m), ray 1, t = "),
+        "{stdout}"
+    );
+    assert!(stdout.contains("dense check") && stdout.contains("4096 samples per period"), "{stdout}");
+    assert!(stdout.contains("fine objective"), "{stdout}");
     let r = read_json(&out);
-    let c = &r["continuous"];
-    assert!(!c["rounds"].as_array().unwrap().is_empty());
-    assert!(c["sampled_optimum"]["objective"].as_f64().unwrap() >= c["fine_optimum"]["objective"].as_f64().unwrap());
+    assert_eq!(r["limits"], "continuous");
+    let v = &r["verification"];
+    assert_eq!(v["feasible"], true);
+    assert!(v["violation"].as_f64().unwrap() <= 1e-7);
+    assert!(v["dense_violation"].as_f64().unwrap() <= 1e-7);
+    assert!(relative(v["worst_value"].as_f64().unwrap().abs(), 0.5) < 1e-6, "{v}");
+    assert_eq!(v["worst_limit"].as_f64().unwrap(), 0.5);
+    let change = v["fine_objective_change"].as_f64().unwrap();
+    assert!(change.abs() < 1e-5, "{change}");
+
+    // The deprecated flag is the default, with a note.
+    let out = finopt(&["optimize", &problem("two_ray_torque_limited"), "--continuous", "--starts", "1", "--out", &out]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().filter(|l| l.starts_with("note:")).count(), 1, "{stderr}");
+    assert!(stderr.contains("--limits continuous"), "{stderr}");
+}
+
+#[test]
+fn sampled_limits_give_the_sampled_optimum_and_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "s.json");
+    let run = finopt(&["optimize", &problem("two_ray_torque_limited"), "--limits", "sampled", "--out", &out]);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(run.status.code(), Some(3), "exceeds the limit between samples: {stdout}");
+    let r = read_json(&out);
+    assert_eq!(r["limits"], "sampled");
+    let a = r["variables"]["amplitude_deg"].as_f64().unwrap();
+    let phase = r["variables"]["phase_deg"].as_f64().unwrap();
+    let thrust = r["mean_thrust_N"].as_f64().unwrap();
+    assert!((a - 44.8629).abs() < 1e-3, "A = {a}");
+    assert!((phase - 33.4613).abs() < 1e-3, "φ0 = {phase}");
+    assert!(relative(thrust, 0.989870) < 1e-5, "mean thrust {thrust}");
+    assert_eq!(r["verification"]["feasible"], false);
+    let verdict = stdout.lines().rev().nth(1).unwrap();
+    assert!(verdict.starts_with("limits enforced only at the 64 samples; between them they do NOT hold: torque exceeds 0.5 N m by 0.00089 N m (0.18 %) at ray 1"), "{stdout}");
+    assert!(verdict.contains("dense check at 4096 samples per period"), "{verdict}");
+}
+
+#[test]
+fn an_infeasible_problem_exits_3_and_still_writes_the_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
+    assert!(text.contains("torque_nm = 0.5\n"));
+    let toml = path(dir.path(), "tiny.toml");
+    std::fs::write(&toml, text.replace("torque_nm = 0.5\n", "torque_nm = 0.0001\n")).unwrap();
+    let out = path(dir.path(), "r.json");
+    let run = finopt(&["optimize", &toml, "--starts", "1", "--out", &out]);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(run.status.code(), Some(3), "{stdout}");
+    assert!(stdout.contains("limits do NOT hold at every instant: torque exceeds 0.0001 N m by"), "{stdout}");
+    let r = read_json(&out);
+    assert_eq!(r["status"], "infeasible");
+    assert_eq!(r["verification"]["feasible"], false);
 }
 
 #[test]
