@@ -6,7 +6,8 @@
 //! the best such objective any solver reached on that problem (problems from files hold their
 //! limits at every instant, so that is feasible at every instant up to the located peaks). The
 //! verification at every instant of every run is recorded beside it: the located peaks'
-//! violation and, independently, the dense grid's (64 × M). For problem p and solver s, the performance measure `t_{p,s}` is
+//! violation and, independently, the dense grid's (64 × M). For problem p and solver s, the
+//! performance measure `t_{p,s}` is
 //! the median wall time of the solved runs (∞ when none solved it); the ratio is
 //! `r_{p,s} = t_{p,s} / min_s t_{p,s}` and the profile is `ρ_s(τ) = |{p : r_{p,s} ≤ τ}| / |P|`.
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
@@ -72,7 +73,7 @@ pub struct BenchRun {
     pub violation: f64,
     /// Whether verification passed.
     pub verified_feasible: bool,
-    /// Objective on the fine grid.
+    /// Objective of the verification (true Coulomb sign).
     pub verified_objective: f64,
     /// Violation at every instant: the worse of the located peaks and the dense grid.
     pub verified_violation: f64,
@@ -98,7 +99,7 @@ pub struct BenchSummary {
     /// Best objective over the repeats among points feasible at the problem's sampling (NaN when
     /// none was).
     pub best_objective: f64,
-    /// Best verified-feasible (fine-grid) objective over the repeats (NaN when none was).
+    /// Best objective verified feasible at every instant over the repeats (NaN when none was).
     pub best_verified_objective: f64,
     /// Smallest violation at every instant over the repeats (the worse of peaks and dense grid).
     pub best_violation: f64,

@@ -122,7 +122,7 @@ pub fn start_point(
 
 /// Runs `solver` from `settings.starts` starts in parallel and keeps the best result: feasible at
 /// the problem's own sampling first (violation ≤ `run.feasibility_tolerance`), then the higher
-/// objective; among infeasible ones the least violation. Every run's fine-grid verification is
+/// objective; among infeasible ones the least violation. Every run's verification at every instant is
 /// kept in its report. Each run gets the full `run` budget and seed `run.seed + index`.
 pub fn multistart(
     solver: &dyn Solver,

@@ -153,6 +153,6 @@ pub struct SolverReport {
     pub wall_time_s: f64,
     /// Iteration history.
     pub history: Vec<HistoryEntry>,
-    /// The fine-grid check of the point (set by [`crate::solve_and_verify`]).
+    /// The check of the point at every instant (set by [`crate::solve_and_verify`]).
     pub verification: Option<Verification>,
 }

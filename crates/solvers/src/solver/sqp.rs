@@ -41,8 +41,15 @@
 //! whose violation is within the smaller of the tolerance and [`RunSettings::feasibility_tolerance`],
 //! with λ the QP multipliers (clarabel's duals `z`: it minimizes `½xᵀPx + qᵀx` s.t. `Ax + s = b`,
 //! `s ∈ K`, so `Px + q + Aᵀz = 0`). It also stops when Δ falls below `min_trust_radius` or the model
-//! promises no decrease at machine precision; as infeasible when the violation is stationary (see
-//! above) or has not dropped by 1 % in `stall_iterations` iterations. Non-finite model values at a
+//! promises no decrease at machine precision, or (converged) when two successive feasible
+//! iterates raise the best feasible objective by at most [`RunSettings::tolerance`] (relative);
+//! as infeasible when the violation is stationary (see above) or has not dropped by 1 % in
+//! `stall_iterations` iterations — iterations whose accepted step raised the objective within
+//! 100 × [`RunSettings::feasibility_tolerance`] of the feasible set do not count as stalled.
+//! Every judgement of feasibility uses [`RunSettings::feasibility_tolerance`]. A trial step that
+//! leaves the feasible set (the max-over-interval rows bend where their argmax moves between a
+//! sample and an interior peak) gets a second-order correction even when acceptable, and the
+//! corrected step is taken when it is acceptable and less violated. Non-finite model values at a
 //! trial point (or a failed QP) shrink Δ by [`SqpSettings::shrink_factor`]; `max_failures` in a
 //! row end the run with [`SolverStatus::NumericalError`]. The reported point is the
 //! [`Evaluator`]'s best by exact values.
