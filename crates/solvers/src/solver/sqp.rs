@@ -42,7 +42,9 @@
 //! with λ the QP multipliers (clarabel's duals `z`: it minimizes `½xᵀPx + qᵀx` s.t. `Ax + s = b`,
 //! `s ∈ K`, so `Px + q + Aᵀz = 0`). It also stops when Δ falls below `min_trust_radius` or the model
 //! promises no decrease at machine precision, or (converged) when two successive feasible
-//! iterates raise the best feasible objective by at most [`RunSettings::tolerance`] (relative);
+//! iterates raise the best feasible objective by at most 1 % of [`RunSettings::tolerance`]
+//! (relative; only with a feasibility tolerance of at least `FEASIBILITY_TOLERANCE`, since a
+//! tighter one asks for the KKT point itself);
 //! as infeasible when the violation is stationary (see above) or has not dropped by 1 % in
 //! `stall_iterations` iterations — iterations whose accepted step raised the objective within
 //! 100 × [`RunSettings::feasibility_tolerance`] of the feasible set do not count as stalled.
@@ -61,6 +63,7 @@ use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 use faer::Mat;
+use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 
 /// Settings of [`Sqp`].
@@ -856,7 +859,8 @@ impl Solver for Sqp {
                 let trial_violation = violation_max(&values.constraints);
                 let leaves_feasible = trial_violation > settings.feasibility_tolerance
                     && violation_max(&current.constraints) <= settings.feasibility_tolerance;
-                if (*ratio < config.acceptance_ratio || leaves_feasible)
+                if (*ratio < config.acceptance_ratio
+                    || (leaves_feasible && settings.feasibility_tolerance >= FEASIBILITY_TOLERANCE))
                     && config.second_order_correction
                     && violation_sum(&values.constraints) > 0.0
                     && evaluator.budget_spent().is_none()
@@ -952,12 +956,12 @@ impl Solver for Sqp {
                 && violation <= 100.0 * settings.feasibility_tolerance
                 && current.objective > previous_objective;
             if feasible_now(violation) && current.objective > best_feasible_objective {
-                // A relative objective change below the tolerance between feasible iterates
-                // (twice in a row): converged.
-                let change = (current.objective - best_feasible_objective) / current.objective.abs().max(1.0);
+                // A relative objective change below 1 % of the tolerance between feasible
+                // iterates (twice in a row): converged.
+                let change = (current.objective - best_feasible_objective) / current.objective.abs().max(1e-300);
                 best_feasible_objective = current.objective;
-                small_changes = if change <= settings.tolerance { small_changes + 1 } else { 0 };
-                if small_changes >= 2 {
+                small_changes = if change <= 0.01 * settings.tolerance { small_changes + 1 } else { 0 };
+                if small_changes >= 2 && settings.feasibility_tolerance >= FEASIBILITY_TOLERANCE {
                     status = SolverStatus::Converged;
                     break;
                 }
