@@ -8,6 +8,7 @@
 //! naming the key; no panic reaches Python.
 
 use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_problems::optimization::LimitMode;
 use finopt_rig::evaluation::evaluate_gait;
 use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
@@ -328,10 +329,11 @@ impl Observer for ProgressCallback {
 /// `solver`: `sqp` (default), `lbfgs-al`, `nelder-mead`, `pso` or `grid`. `starts`: number of
 /// starts (default: 8 for sqp and lbfgs-al on problems of up to 12 variables, else 1). `seed`:
 /// every random choice. `start`: a gait dict (or result dict) of the problem's family to start
-/// from. `progress`: called with each iteration's record (a dict); returning False stops the
+/// from. `limits`: `continuous` (default: every limit holds at every instant of the motion) or
+/// `sampled` (only at the M samples, for comparison). `progress`: called with each iteration's record (a dict); returning False stops the
 /// solve (status `stopped`).
 #[pyfunction]
-#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, max_evaluations = None, progress = None))]
+#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, limits = "continuous", max_evaluations = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn optimize<'py>(
     py: Python<'py>,
@@ -340,9 +342,15 @@ fn optimize<'py>(
     starts: Option<usize>,
     seed: u64,
     start: Option<&Bound<'py, PyAny>>,
+    limits: &str,
     max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let limit_mode = match limits {
+        "continuous" => LimitMode::Continuous,
+        "sampled" => LimitMode::Sampled,
+        other => return Err(PyValueError::new_err(format!("limits: {other:?} is not continuous or sampled"))),
+    };
     let Some(optimization) = problem.inner.optimization.as_ref() else {
         return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
     };
@@ -360,6 +368,7 @@ fn optimize<'py>(
         .seed(seed)
         .max_evaluations(max_evaluations)
         .start(start)
+        .limit_mode(limit_mode)
         .build()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let mut observer = ProgressCallback { callback: progress, stop: false, error: None };

@@ -66,6 +66,18 @@ def test_optimize_matches_the_cli_to_the_last_digit(problems_dir, tmp_path):
     assert got["gait"] == expected["gait"]
 
 
+def test_sampled_limits_give_the_sampled_optimum(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    sampled = finopt.optimize(problem, limits="sampled")
+    continuous = finopt.optimize(problem)
+    assert sampled["limits"] == "sampled" and continuous["limits"] == "continuous"
+    # The sampled optimum gains thrust by exceeding the limit between samples.
+    assert sampled["mean_thrust_N"] > continuous["mean_thrust_N"]
+    assert not sampled["verification"]["feasible"] and continuous["verification"]["feasible"]
+    with pytest.raises(ValueError, match="limits"):
+        finopt.optimize(problem, limits="sometimes")
+
+
 def test_the_progress_callback_can_stop_a_solve(problems_dir):
     problem = finopt.load(problems_dir / "eight_ray_fourier.toml")
     seen = []

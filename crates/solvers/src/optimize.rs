@@ -28,7 +28,7 @@ use crate::{
     HistoryEntry, Observer, RunSettings, SolverError, SolverKind, SolverStatus, Verification, check, finite_or_null,
     solve_and_verify,
 };
-use finopt_problems::constraints::{KindReport, limit_unit, worst_by_kind};
+use finopt_problems::constraints::{KindReport, MarginRecord, worst_by_kind};
 use finopt_problems::gait::GaitDocument;
 use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 use serde::Serialize;
@@ -208,51 +208,6 @@ impl Serialize for Variables {
             map.serialize_entry(name, value)?;
         }
         map.end()
-    }
-}
-
-/// The worst row of one constraint kind at the optimum, as the result file records it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct MarginRecord {
-    /// The kind (`torque`, `speed`, ...).
-    pub kind: &'static str,
-    /// Rows of this kind.
-    pub rows: usize,
-    /// The largest scaled value `c` (≤ 0 satisfied).
-    #[serde(serialize_with = "finite_or_null")]
-    pub worst_margin: f64,
-    /// Time of that row within the period, s (None for a period constraint).
-    pub time_s: Option<f64>,
-    /// Its ray, 1-based (None for a period constraint).
-    pub ray: Option<usize>,
-    /// +1 or −1: the side of the limit reached (None for a period constraint).
-    pub side: Option<i8>,
-    /// The limited quantity there, in `limit_unit`.
-    #[serde(serialize_with = "finite_or_null")]
-    pub value: f64,
-    /// The limit there, in `limit_unit`.
-    #[serde(serialize_with = "finite_or_null")]
-    pub limit: f64,
-    /// The unit of `value` and `limit`.
-    pub limit_unit: &'static str,
-    /// Whether every row of the kind holds.
-    pub satisfied: bool,
-}
-
-impl From<&KindReport> for MarginRecord {
-    fn from(r: &KindReport) -> Self {
-        Self {
-            kind: r.kind.name(),
-            rows: r.rows,
-            worst_margin: r.worst_margin,
-            time_s: r.time_s,
-            ray: r.ray.map(|i| i + 1),
-            side: r.side,
-            value: r.value,
-            limit: r.limit,
-            limit_unit: limit_unit(r.kind),
-            satisfied: r.satisfied(),
-        }
     }
 }
 

@@ -75,6 +75,7 @@ def optimize(
     starts: Optional[int] = None,
     seed: int = 0,
     start: Optional[GaitDict] = None,
+    limits: str = "continuous",
     max_evaluations: Optional[int] = None,
     progress: Optional[Callable[[dict[str, Any]], Optional[bool]]] = None,
 ) -> dict[str, Any]:
