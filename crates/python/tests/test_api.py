@@ -16,8 +16,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 
 def finopt_cli(*args):
-    """Runs the CLI (built by cargo) and returns its stdout."""
-    command = ["cargo", "run", "--quiet", "--release", "--bin", "finopt", "--", *map(str, args)]
+    """Runs the CLI (cargo's dev build, which `cargo test` has already made) and returns its stdout."""
+    command = ["cargo", "run", "--quiet", "--bin", "finopt", "--", *map(str, args)]
     return subprocess.run(command, cwd=ROOT, check=True, capture_output=True, text=True).stdout
 
 
