@@ -15,6 +15,7 @@ mod export;
 mod gait;
 mod load;
 mod optimize;
+mod optimize_summary;
 mod output;
 mod range;
 mod replay;

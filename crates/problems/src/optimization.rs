@@ -78,10 +78,11 @@ impl Objective {
 
 /// Where the per-instant limits (torque, speed, angle, separation) are enforced.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum LimitMode {
-    /// At the M samples only (each row the sample's value).
+    /// At the M samples only (the quantity may exceed its limit between them).
     Sampled,
-    /// At every instant: each row the maximum over its sample interval (see the module docs).
+    /// At every instant: each row the maximum of its quantity over its sample interval.
     #[default]
     Continuous,
 }
