@@ -109,7 +109,7 @@ pub fn verdict(r: &OptimizeResult) -> String {
         Some((value, limit, u)) => {
             let place = at(v.worst_ray, v.worst_time_s);
             let place = if place.is_empty() { String::new() } else { format!(", {place}") };
-            format!("{prefix}: worst {kind} {} {u} (limit {} {u}){place}", format!("{value:.7}"), num(limit))
+            format!("{prefix}: worst {kind} {value:.7} {u} (limit {} {u}){place}", num(limit))
         }
         None => format!("{prefix} (no per-instant limit)"),
     };
