@@ -57,9 +57,9 @@ enum Command {
     /// Every combination of amplitude, frequency, membrane spacing and phase is evaluated over
     /// one period at M samples, in parallel.
     Sweep(sweep::SweepArgs),
-    /// Maximizes a problem's objective over its `[optimize]` variables, verifies the optimum at
-    /// 4 × the samples with the true Coulomb sign and writes it (a gait file for `evaluate` and
-    /// `simulate --gait`), with an optional plot.
+    /// Maximizes a problem's objective over its `[optimize]` variables with its limits holding at
+    /// every instant, verifies the optimum (located peaks and a dense grid, true Coulomb sign)
+    /// and writes it (a gait file for `evaluate` and `simulate --gait`), with an optional plot.
     Optimize(optimize::OptimizeArgs),
     /// Benchmarks solvers on every problem of a directory: a table per problem × solver and a
     /// Dolan–Moré performance profile.
