@@ -514,7 +514,6 @@ pub fn instant_peaks(fin: &finopt_model::Fin, gait: &crate::gait::Gait, samples_
     use crate::optimization::{EvaluationRequest, Friction, LimitMode, Objective, OptimizationProblem};
     let n = fin.ray_count();
     assert_eq!(gait.ray_count(), n, "the gait has {} rays, the fin {n}", gait.ray_count());
-    let count = gait.layout.parameter_count();
     // Unit limits: a row is side·g − 1, so the quantity's peak is the largest row + 1.
     let limits = Limits {
         torque_nm: Some(vec![1.0; n]),
@@ -524,21 +523,15 @@ pub fn instant_peaks(fin: &finopt_model::Fin, gait: &crate::gait::Gait, samples_
         mean_thrust_min_n: None,
         mean_power_max_w: None,
     };
-    let problem = OptimizationProblem {
-        name: String::new(),
-        fin: fin.clone(),
-        smoothed_fin: fin.clone(),
-        layout: gait.layout.clone(),
-        fixed_frequency_hz: gait.frequency_hz,
-        variable_names: gait.layout.parameter_names(),
-        lower: vec![f64::NEG_INFINITY; count],
-        upper: vec![f64::INFINITY; count],
-        start: gait.parameters.clone(),
+    let problem = OptimizationProblem::of_gait(
+        "",
+        fin.clone(),
+        fin.clone(),
+        gait,
         samples_per_period,
-        objective: Objective::MeanThrust,
+        Objective::MeanThrust,
         limits,
-        limit_mode: LimitMode::Continuous,
-    };
+    );
     let friction = if fin.coulomb_smoothing_rad_s() > 0.0 { Friction::Smoothed } else { Friction::True };
     let request = EvaluationRequest {
         friction,

@@ -289,6 +289,38 @@ struct SampleSlots<'a> {
 }
 
 impl OptimizationProblem {
+    /// The problem of one concrete gait: its parameters are the variables, unbounded, starting
+    /// at the gait; the frequency fixed; limits at every instant.
+    #[allow(clippy::too_many_arguments)]
+    pub fn of_gait(
+        name: &str,
+        fin: Fin,
+        smoothed_fin: Fin,
+        gait: &Gait,
+        samples_per_period: usize,
+        objective: Objective,
+        limits: Limits,
+    ) -> Self {
+        let count = gait.layout.parameter_count();
+        Self {
+            name: name.to_string(),
+            fin,
+            smoothed_fin,
+            layout: gait.layout.clone(),
+            fixed_frequency_hz: gait.frequency_hz,
+            variable_names: gait.layout.parameter_names(),
+            lower: vec![f64::NEG_INFINITY; count],
+            upper: vec![f64::INFINITY; count],
+            start: gait.parameters.clone(),
+            samples_per_period,
+            objective,
+            limits,
+            limit_mode: LimitMode::Continuous,
+        }
+    }
+}
+
+impl OptimizationProblem {
     /// Number of variables.
     pub fn variable_count(&self) -> usize {
         self.lower.len()

@@ -2,7 +2,7 @@
 
 use crate::error::{ProblemError, model_error};
 use crate::gait::Gait;
-use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
+use crate::optimization::{Limits, Objective, OptimizationProblem};
 use crate::optimize_file;
 use finopt_model::{Fin, FinParams, TravelingWave};
 use serde::Deserialize;
@@ -76,22 +76,15 @@ impl Problem {
                 (Objective::MeanThrust, optimize_file::DEFAULT_SAMPLES_PER_PERIOD, fin, smoothed)
             }
         };
-        let count = gait.layout.parameter_count();
-        Ok(OptimizationProblem {
-            name: self.name.clone(),
+        Ok(OptimizationProblem::of_gait(
+            &self.name,
             fin,
             smoothed_fin,
-            layout: gait.layout.clone(),
-            fixed_frequency_hz: gait.frequency_hz,
-            variable_names: gait.layout.parameter_names(),
-            lower: vec![f64::NEG_INFINITY; count],
-            upper: vec![f64::INFINITY; count],
-            start: gait.parameters.clone(),
+            gait,
             samples_per_period,
             objective,
-            limits: self.limits.clone(),
-            limit_mode: LimitMode::Continuous,
-        })
+            self.limits.clone(),
+        ))
     }
 
     /// Number of rays.
