@@ -70,9 +70,9 @@ fn verification_rows(v: &Verification, unit: &str) -> Vec<(&'static str, String)
         let kind = v.worst_constraint.as_deref().unwrap_or("");
         rows.push(("worst peak", format!("{kind} {} {u} (limit {} {u})", sig(value.abs(), 7), num(limit))));
     }
-    if let Some(dense) = v.dense_violation {
-        let where_ = place(v.dense_worst_constraint.as_deref(), v.dense_worst_ray, v.dense_worst_time_s);
-        let samples = v.dense_samples_per_period.map_or(String::new(), |m| format!(" ({m} samples per period)"));
+    if let Some(dense) = v.dense.violation {
+        let where_ = place(v.dense.worst_constraint.as_deref(), v.dense.worst_ray, v.dense.worst_time_s);
+        let samples = v.dense.samples_per_period.map_or(String::new(), |m| format!(" ({m} samples per period)"));
         rows.push(("dense check", format!("dense grid{samples}: violation {}, worst {where_}", num(dense))));
     }
     let feasible = format!("{} (violation {}, true Coulomb sign)", yes_no(v.feasible), num(v.violation));
@@ -127,14 +127,14 @@ pub fn verdict(r: &OptimizeResult) -> String {
         }
         _ => {
             let (dense, place) =
-                (num(v.dense_violation.unwrap_or(v.violation)), at(v.dense_worst_ray, v.dense_worst_time_s));
+                (num(v.dense.violation.unwrap_or(v.violation)), at(v.dense.worst_ray, v.dense.worst_time_s));
             format!("{prefix}: violation {} (dense grid {dense}, {place})", num(v.violation))
         }
     };
     let dense = || {
-        let m = v.dense_samples_per_period.map_or(String::new(), |m| format!(" at {m} samples per period"));
-        let place = place(v.dense_worst_constraint.as_deref(), v.dense_worst_ray, v.dense_worst_time_s);
-        format!("; dense check{m}: violation {} ({place})", num(v.dense_violation.unwrap_or(f64::NAN)))
+        let m = v.dense.samples_per_period.map_or(String::new(), |m| format!(" at {m} samples per period"));
+        let place = place(v.dense.worst_constraint.as_deref(), v.dense.worst_ray, v.dense.worst_time_s);
+        format!("; dense check{m}: violation {} ({place})", num(v.dense.violation.unwrap_or(f64::NAN)))
     };
     if r.limits == LimitMode::Sampled.name() {
         let m = r.samples_per_period;

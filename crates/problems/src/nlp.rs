@@ -54,20 +54,32 @@ pub struct FineCheck {
     pub worst_value: Option<f64>,
     /// The violation of the located peaks alone.
     pub continuous_violation: Option<f64>,
-    /// Samples per period of the dense grid.
-    pub dense_samples_per_period: Option<usize>,
-    /// The largest violation of the per-instant limits on the dense grid.
-    pub dense_violation: Option<f64>,
-    /// The dense grid's worst constraint kind.
-    pub dense_worst_constraint: Option<String>,
-    /// The dense grid's worst ray (1-based).
-    pub dense_worst_ray: Option<usize>,
-    /// The dense grid's worst sample time, s.
-    pub dense_worst_time_s: Option<f64>,
+    /// The independent check on a dense grid.
+    pub dense: DenseCheck,
     /// Samples per period at which `fine_objective` is taken.
     pub fine_samples_per_period: Option<usize>,
     /// The objective at `fine_samples_per_period` samples.
     pub fine_objective: Option<f64>,
+}
+
+/// The independent check of a point on a dense grid of samples (serialized with `dense_` keys).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct DenseCheck {
+    /// Samples per period of the dense grid.
+    #[serde(rename = "dense_samples_per_period")]
+    pub samples_per_period: Option<usize>,
+    /// The largest violation of the per-instant limits on the dense grid.
+    #[serde(rename = "dense_violation")]
+    pub violation: Option<f64>,
+    /// The dense grid's worst constraint kind.
+    #[serde(rename = "dense_worst_constraint")]
+    pub worst_constraint: Option<String>,
+    /// The dense grid's worst ray (1-based).
+    #[serde(rename = "dense_worst_ray")]
+    pub worst_ray: Option<usize>,
+    /// The dense grid's worst sample time, s.
+    #[serde(rename = "dense_worst_time_s")]
+    pub worst_time_s: Option<f64>,
 }
 
 /// A constrained maximization problem as solvers see it.

@@ -43,7 +43,7 @@ pub use crate::constraints::Limits;
 use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
 use crate::continuous::SampleBuffers;
 use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
-use crate::nlp::{FineCheck, NlpProblem, NlpValues};
+use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues};
 use faer::Mat;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
 use rayon::prelude::*;
@@ -834,11 +834,13 @@ impl NlpProblem for OptimizationProblem {
             worst_margin: worst.map(|(_, c)| c),
             worst_value,
             continuous_violation: Some(continuous_violation),
-            dense_samples_per_period: Some(dense_m),
-            dense_violation: Some(dense_violation),
-            dense_worst_constraint: dense_info.map(|w| w.kind.name().to_string()),
-            dense_worst_ray: dense_info.and_then(|w| w.ray.map(|r| r + 1)),
-            dense_worst_time_s: dense_info.and_then(|w| w.sample.map(|j| j as f64 * period / dense_m as f64)),
+            dense: DenseCheck {
+                samples_per_period: Some(dense_m),
+                violation: Some(dense_violation),
+                worst_constraint: dense_info.map(|w| w.kind.name().to_string()),
+                worst_ray: dense_info.and_then(|w| w.ray.map(|r| r + 1)),
+                worst_time_s: dense_info.and_then(|w| w.sample.map(|j| j as f64 * period / dense_m as f64)),
+            },
             fine_samples_per_period: Some(FINE_CHECK_FACTOR * m),
             fine_objective: Some(fine_objective),
         }

@@ -351,8 +351,8 @@ fn two_ray_torque_limited_has_the_continuous_optimum() {
     let check = problem.fine_check(&x);
     assert_eq!(check.worst_constraint.as_deref(), Some("torque"));
     assert!((check.worst_value.unwrap().abs() - 0.5).abs() < 5e-5, "{check:?}");
-    assert!(check.dense_violation.unwrap() <= check.continuous_violation.unwrap() + 1e-9, "{check:?}");
-    assert_eq!(check.dense_samples_per_period, Some(64 * 64));
+    assert!(check.dense.violation.unwrap() <= check.continuous_violation.unwrap() + 1e-9, "{check:?}");
+    assert_eq!(check.dense.samples_per_period, Some(64 * 64));
     assert!((check.fine_objective.unwrap() - check.objective).abs() < 1e-3);
     // The sampled optimum of before violates between samples by about 0.18 %.
     let sampled_optimum = problem.evaluate(&TWO_RAY_TORQUE_LIMITED_SAMPLED.variables(), &EvaluationRequest::values());

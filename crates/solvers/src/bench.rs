@@ -197,7 +197,7 @@ pub fn run_bench(
                             verified_objective: v.objective,
                             verified_violation: v.violation,
                             peak_violation: v.peak_violation.unwrap_or(v.violation),
-                            dense_violation: v.dense_violation.unwrap_or(v.violation),
+                            dense_violation: v.dense.violation.unwrap_or(v.violation),
                             evaluations: report.counts.total(),
                             wall_time_s: report.wall_time_s,
                             solved: false,

@@ -552,7 +552,7 @@ mod tests {
         let v = result.verification.as_ref().unwrap();
         assert!(!v.feasible && !result.succeeded());
         assert!((0.0017..0.0019).contains(&v.violation), "{}", v.violation);
-        assert!(v.dense_violation.unwrap() > 0.0017);
+        assert!(v.dense.violation.unwrap() > 0.0017);
     }
 
     #[test]

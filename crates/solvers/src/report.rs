@@ -112,16 +112,10 @@ pub struct Verification {
     pub worst_unit: Option<&'static str>,
     /// The violation of the located peaks alone.
     pub peak_violation: Option<f64>,
-    /// Samples per period of the dense grid.
-    pub dense_samples_per_period: Option<usize>,
-    /// The largest violation of the per-instant limits on the dense grid.
-    pub dense_violation: Option<f64>,
-    /// The dense grid's worst constraint kind.
-    pub dense_worst_constraint: Option<String>,
-    /// The dense grid's worst ray (1-based).
-    pub dense_worst_ray: Option<usize>,
-    /// The dense grid's worst sample time, s.
-    pub dense_worst_time_s: Option<f64>,
+    /// The independent check on a dense grid (`dense_samples_per_period`, `dense_violation`,
+    /// `dense_worst_constraint`, `dense_worst_ray`, `dense_worst_time_s`).
+    #[serde(flatten)]
+    pub dense: finopt_problems::nlp::DenseCheck,
     /// Samples per period of `fine_objective` ([`crate::verify::FINE_OBJECTIVE_FACTOR`] × M).
     pub fine_samples_per_period: Option<usize>,
     /// The objective at `fine_samples_per_period` samples.

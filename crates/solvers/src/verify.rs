@@ -35,7 +35,7 @@ pub fn verify(problem: &dyn NlpProblem, x: &[f64], feasibility_tolerance: f64) -
     let any_nan = check.violation.is_nan()
         || check.objective.is_nan()
         || check.continuous_violation.is_some_and(f64::is_nan)
-        || check.dense_violation.is_some_and(f64::is_nan);
+        || check.dense.violation.is_some_and(f64::is_nan);
     let violation = if any_nan { f64::INFINITY } else { check.violation };
     let unit = check.worst_constraint.as_deref().and_then(kind_named).map(ConstraintKind::unit);
     // c = |value| / limit − 1 for every row but the thrust floor's c = 1 − value / limit.
@@ -58,11 +58,7 @@ pub fn verify(problem: &dyn NlpProblem, x: &[f64], feasibility_tolerance: f64) -
         worst_limit: limit,
         worst_unit: unit,
         peak_violation: check.continuous_violation,
-        dense_samples_per_period: check.dense_samples_per_period,
-        dense_violation: check.dense_violation,
-        dense_worst_constraint: check.dense_worst_constraint,
-        dense_worst_ray: check.dense_worst_ray,
-        dense_worst_time_s: check.dense_worst_time_s,
+        dense: check.dense,
         fine_samples_per_period: check.fine_samples_per_period,
         fine_objective: check.fine_objective,
         fine_objective_change: check.fine_objective.map(|f| f - check.objective),
