@@ -5,6 +5,7 @@ use crate::gait::{GaitArgs, choose};
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_outputs, commit};
 use crate::range::count;
+use crate::text::num;
 use anyhow::{Context, Result};
 use finopt_plot::SimulationTrace;
 use finopt_rig::gait_choice::describe;
@@ -109,13 +110,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
     let _ = writeln!(
         stdout,
-        "{}: {} ({}), {} samples: mean thrust {:.6e} N, mean power {:.6e} W",
+        "{}: {} ({}), {} samples: mean thrust {} N, mean power {} W",
         problem.name,
         describe(&gait),
         origin.text(),
         stats.sample_count,
-        stats.mean_thrust_n(),
-        stats.mean_power_w
+        num(stats.mean_thrust_n()),
+        num(stats.mean_power_w)
     );
     let _ = writeln!(stdout, "wrote {written}");
     Ok(())

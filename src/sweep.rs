@@ -4,8 +4,8 @@
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_outputs, commit};
 use crate::range::{count, flag, parse_values, require_positive};
+use crate::text::num;
 use anyhow::{Result, anyhow};
-use finopt_plot::short;
 use finopt_rig::sweep::{SweepError, SweepPlan, SweepRow, SweepSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Write};
@@ -130,8 +130,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let elapsed = start.elapsed();
     progress.bar.finish_and_clear();
 
-    let header: Vec<String> = SweepRow::CSV_HEADER.iter().map(|h| h.to_string()).collect();
-    csv_file.write_csv(&header, sweep.rows.iter().map(SweepRow::values))?;
+    csv_file.write_csv(&sweep.csv_header(), sweep.rows.iter().map(|row| sweep.csv_row(row)))?;
     let mut files = vec![csv_file];
     if let Some(mut file) = plot_file {
         file.write_svg(finopt_plot::sweep_figure(&sweep, &problem.name))?;
@@ -148,16 +147,28 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         elapsed.as_secs_f64(),
         rayon::current_num_threads()
     );
-    if let Some(best) = sweep.best() {
-        let _ = writeln!(
-            stdout,
-            "best mean thrust {:.6e} N at A = {}°, f = {} Hz, φ0 = {}°, D = {} m",
-            best.mean_thrust_n,
-            short(best.amplitude_deg),
-            short(best.frequency_hz),
-            short(best.phase_deg),
-            short(best.spacing_m)
-        );
+    let at = |row: &SweepRow| {
+        format!(
+            "{} N at A = {}°, f = {} Hz, φ0 = {}°, D = {} m",
+            num(row.mean_thrust_n),
+            num(row.amplitude_deg),
+            num(row.frequency_hz),
+            num(row.phase_deg),
+            num(row.spacing_m)
+        )
+    };
+    if sweep.limited {
+        let feasible = sweep.feasible_count();
+        let _ = writeln!(stdout, "{feasible} of {total} gaits keep every limit at every instant");
+        match sweep.best_feasible() {
+            Some(best) => _ = writeln!(stdout, "best feasible mean thrust {}", at(best)),
+            None => _ = writeln!(stdout, "no gait of the sweep keeps the limits"),
+        }
+        if let Some(best) = sweep.best().filter(|b| b.feasible() != Some(true)) {
+            _ = writeln!(stdout, "(best mean thrust ignoring the limits {})", at(best));
+        }
+    } else if let Some(best) = sweep.best() {
+        let _ = writeln!(stdout, "best mean thrust {} (the problem has no [limits])", at(best));
     }
     let _ = writeln!(stdout, "wrote {written}");
     Ok(())

@@ -4,51 +4,7 @@
 use finopt_problems::constraints::{ConstraintKind, KindReport, limit_unit, within_tolerance};
 use finopt_problems::optimization::LimitMode;
 
-/// A number with 6 significant digits, trailing zeros dropped (`0.5`, `-21.2132`, `3.2e-6`).
-pub fn num(v: f64) -> String {
-    num_digits(v, 6)
-}
-
-/// A number with `digits` ≥ 1 significant digits, trailing zeros dropped.
-pub fn num_digits(v: f64, digits: usize) -> String {
-    let digits = digits.max(1) as i32;
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    if v == 0.0 {
-        return "0".to_string();
-    }
-    let exponent = v.abs().log10().floor() as i32;
-    if (-4..digits).contains(&exponent) {
-        let decimals = (digits - 1 - exponent).max(0) as usize;
-        trim_zeros(&format!("{v:.decimals$}"))
-    } else {
-        let text = format!("{v:.prec$e}", prec = (digits - 1) as usize);
-        match text.split_once('e') {
-            Some((mantissa, exp)) => format!("{}e{exp}", trim_zeros(mantissa)),
-            None => text,
-        }
-    }
-}
-
-/// A number with `digits` significant digits, zeros kept (for the headline values).
-pub fn sig(v: f64, digits: usize) -> String {
-    if !v.is_finite() || v == 0.0 {
-        return num(v);
-    }
-    let exponent = v.abs().log10().floor() as i32;
-    if (-4..7).contains(&exponent) {
-        let decimals = (digits as i32 - 1 - exponent).max(0) as usize;
-        format!("{v:.decimals$}")
-    } else {
-        format!("{v:.prec$e}", prec = digits.saturating_sub(1))
-    }
-}
-
-fn trim_zeros(text: &str) -> String {
-    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { text };
-    if text == "-0" { "0".to_string() } else { text.to_string() }
-}
+pub use finopt_numerics::display::{num, num_digits, sig};
 
 /// Rows of cells as aligned lines: columns padded to their widest cell (by characters),
 /// `right[c]` right-aligns column c; each line is indented by `indent`.
@@ -137,17 +93,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn numbers_are_short_and_exact_enough() {
-        assert_eq!(num(0.5), "0.5");
-        assert_eq!(num(45.0), "45");
-        assert_eq!(num(-21.213203435596427), "-21.2132");
-        assert_eq!(num(-3.2e-6), "-3.2e-6");
-        assert_eq!(num(1234567.0), "1.23457e6");
-        assert_eq!(num(-0.0), "0");
-        assert_eq!(num_digits(0.50000018, 7), "0.5000002");
-        assert_eq!(num_digits(-30.0, 7), "-30");
-        assert_eq!(sig(0.98987012, 7), "0.9898701");
-        assert_eq!(sig(12.5, 7), "12.50000");
+    fn tables_align_their_columns() {
         let lines = table(&[vec!["a".into(), "1".into()], vec!["bcd".into(), "22".into()]], &[false, true], "  ");
         assert_eq!(lines, ["  a     1", "  bcd  22"]);
     }

@@ -1,6 +1,7 @@
 //! finopt-numerics: the numerical kernels finopt's crates share. No domain types: plain slices,
 //! closures and numbers.
 //!
+//! - [`display`]: numbers for people, to a number of significant digits.
 //! - [`quadrature`]: Gauss–Legendre rules on [−1, 1], `∫f ≈ Σ w_k f(x_k)`, exact to degree 2n − 1.
 //! - [`ode`]: the Dormand–Prince 5(4) integrator with error control.
 //! - [`filter`]: Butterworth low-pass (bilinear transform, pre-warped) and zero-phase filtfilt.
@@ -10,6 +11,7 @@
 //! - [`peaks`]: Brent's safeguarded 1-D maximizer and a bracketing root finder.
 
 pub mod differentiate;
+pub mod display;
 pub mod filter;
 pub mod fit;
 pub mod ode;

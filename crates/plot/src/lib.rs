@@ -182,13 +182,7 @@ fn tick(v: f64, decimals: usize) -> String {
     }
 }
 
-/// Short display of a number: at most 6 decimals, trailing zeros dropped (hides the rounding
-/// noise of range grids such as 0.30000000000000004).
-pub fn short(v: f64) -> String {
-    let text = format!("{v:.6}");
-    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
-    if text == "-0" { "0".to_string() } else { text.to_string() }
-}
+pub use finopt_numerics::display::num as short;
 
 fn style(color: RGBColor) -> ShapeStyle {
     color.stroke_width(2)
@@ -653,12 +647,8 @@ mod tests {
 
     #[test]
     fn helpers() {
-        assert_eq!(short(57.0), "57");
         assert_eq!(tick(-0.0001, 2), "0.00");
         assert_eq!(tick(-0.5, 1), "-0.5");
-        assert_eq!(short(0.30000000000000004), "0.3");
-        assert_eq!(short(-0.0000001), "0");
-        assert_eq!(short(0.0725), "0.0725");
         assert_eq!(arg_max(&[1.0, f64::NAN, 3.0, 2.0]), Some((2, 3.0)));
         assert_eq!(arg_max(&[]), None);
         assert_eq!(padded_range([2.0, 2.0].iter()), (1.8, 2.2));

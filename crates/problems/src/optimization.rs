@@ -367,23 +367,20 @@ impl OptimizationProblem {
         }
     }
 
-    /// The variables of a concrete gait of the same family and sizes (its frequency becomes the
-    /// frequency variable when f is one).
+    /// The variables of a concrete gait of the problem's family and sizes, or of one that
+    /// [`crate::gait::convert`] carries over exactly (its frequency becomes the frequency
+    /// variable when f is one).
     pub fn variables_of(&self, gait: &Gait) -> Result<Vec<f64>, String> {
         let expected = GaitLayout { frequency_is_parameter: false, ..self.layout.clone() };
-        if gait.layout != expected {
-            return Err(format!(
-                "the gait is {} with {} rays, K = {}, offset = {}; the problem needs {} with {} rays, K = {}, offset = {}",
-                gait.layout.family.name(),
-                gait.layout.ray_count,
-                gait.layout.harmonics(),
-                gait.layout.offset(),
-                expected.family.name(),
-                expected.ray_count,
-                expected.harmonics(),
-                expected.offset()
-            ));
-        }
+        // A gait of another family that plays exactly the same motion is carried over; any
+        // other is refused with both layouts named.
+        let converted;
+        let gait = if gait.layout == expected {
+            gait
+        } else {
+            converted = crate::gait::convert(gait, &expected).map_err(|e| e.reason)?;
+            &converted
+        };
         let mut x = gait.parameters.clone();
         if self.layout.frequency_is_parameter {
             x.push(gait.frequency_hz);

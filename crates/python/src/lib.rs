@@ -13,7 +13,7 @@ use finopt_rig::evaluation::evaluate_gait;
 use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
 use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped};
-use finopt_rig::sweep::{SweepPlan, SweepRow, SweepSettings};
+use finopt_rig::sweep::{SweepPlan, SweepSettings};
 use finopt_solvers::optimize::{OptimizeSettings, optimize as optimize_problem};
 use finopt_solvers::{HistoryEntry, Observer, SolverKind};
 use numpy::IntoPyArray;
@@ -162,13 +162,14 @@ impl Problem {
         };
         let plan = SweepPlan::new(&self.inner, &settings).map_err(problem_error)?;
         let sweep = py.detach(|| plan.run(&|| {}));
-        let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sweep.rows.len()); SweepRow::CSV_HEADER.len()];
+        let header = sweep.csv_header();
+        let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sweep.rows.len()); header.len()];
         for row in &sweep.rows {
-            for (column, value) in columns.iter_mut().zip(row.values()) {
+            for (column, value) in columns.iter_mut().zip(sweep.csv_row(row)) {
                 column.push(value);
             }
         }
-        columns_dict(py, SweepRow::CSV_HEADER, columns)
+        columns_dict(py, header.iter().map(String::as_str), columns)
     }
 
     /// The objective, means, peaks and every constraint kind's worst row (limits at every

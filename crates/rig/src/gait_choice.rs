@@ -2,6 +2,7 @@
 //! sine `q_i = A sin(2πft − (i−1)φ0)` of the given settings with the problem's `[gait]`
 //! filling the unset ones, else the problem's default gait ([`Problem::default_gait`]).
 
+use finopt_numerics::display::num;
 use finopt_problems::gait::{FamilyName, Gait, GaitError, GaitFamily};
 use finopt_problems::{GaitSource, Problem};
 use std::path::PathBuf;
@@ -174,7 +175,7 @@ pub fn parse_gait(text: &str) -> Result<Gait, GaitError> {
     // field name), so that one is checked here first.
     if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
         let document = match value.get("gait") {
-            Some(inner) if value.get("family").is_none() => inner,
+            Some(inner) if inner.is_object() => inner,
             _ => &value,
         };
         if let Some(family) = document.get("family") {
@@ -196,22 +197,22 @@ pub fn sine_parameters(gait: &Gait) -> Option<(f64, f64)> {
     }
 }
 
-/// A one-line description: `A = 30°, f = 2 Hz, φ0 = 60°` for a traveling sine, else the family,
-/// its size and the frequency (`Fourier K = 3 per ray, f = 2 Hz`).
+/// A one-line description, numbers to 6 significant digits: `A = 30°, f = 2 Hz, φ0 = 60°` for a
+/// traveling sine, else the family, its size and the frequency (`Fourier K = 3 per ray, f = 2 Hz`).
 pub fn describe(gait: &Gait) -> String {
     let l = &gait.layout;
-    let f = gait.frequency_hz;
+    let f = num(gait.frequency_hz);
     let offset = if l.offset() { " with offset" } else { "" };
     match l.family {
         GaitFamily::TravelingSine => {
             let (a, p) = sine_parameters(gait).unwrap_or((f64::NAN, f64::NAN));
-            format!("A = {a}°, f = {f} Hz, φ0 = {p}°")
+            format!("A = {}°, f = {f} Hz, φ0 = {}°", num(a), num(p))
         }
         GaitFamily::PerRaySine => format!("per-ray sine, f = {f} Hz"),
         GaitFamily::Fourier(series) => format!("Fourier K = {} per ray{offset}, f = {f} Hz", series.harmonics),
         GaitFamily::WaveShape(series) => {
             let phase = gait.parameters.last().copied().unwrap_or(f64::NAN);
-            format!("wave shape K = {}{offset}, φ0 = {phase}°, f = {f} Hz", series.harmonics)
+            format!("wave shape K = {}{offset}, φ0 = {}°, f = {f} Hz", series.harmonics, num(phase))
         }
     }
 }

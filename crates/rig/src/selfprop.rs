@@ -12,7 +12,7 @@ use crate::gait_choice::describe;
 use finopt_model::ModelError;
 use finopt_model::surge::{BodyDrag, SelfPropulsion};
 use finopt_numerics::{OdeSettings, OdeStats, integrate_dopri5};
-use finopt_problems::gait::Gait;
+use finopt_problems::gait::{Gait, GaitDocument};
 use serde::Serialize;
 
 /// Settings of a self-propulsion run.
@@ -263,7 +263,9 @@ pub struct SelfPropulsionSummary {
     /// The problem's name.
     pub problem: String,
     /// The gait, described in one line.
-    pub gait: String,
+    pub gait_description: String,
+    /// The gait as a gait document (`--gait` and `--start` read it).
+    pub gait: GaitDocument,
     /// Simulated time, s.
     pub duration_s: f64,
     /// Period T of the gait, s.
@@ -308,7 +310,8 @@ impl SelfPropulsionSummary {
         let steady = run.steady;
         Self {
             problem: problem.to_string(),
-            gait: describe(gait),
+            gait_description: describe(gait),
+            gait: gait.to_document(),
             duration_s: settings.duration_s,
             period_s: settings.period_s,
             steady_speed_m_s: steady.speed_m_s,

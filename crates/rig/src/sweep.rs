@@ -1,11 +1,20 @@
 //! Sweeps (paper figs. 4-6): the mean thrust and the peak forces and torques of every traveling
 //! sine of a grid amplitude × frequency × membrane spacing × phase, each over one period at M
 //! samples ([`gait_stats`]), in parallel.
+//!
+//! When the problem has `[limits]`, each gait is also judged against them at every instant, as
+//! the optimizer judges it: the peaks of τ_i (true Coulomb sign), q̇_i, q_i and q_i − q_{i+1}
+//! located between the samples ([`instant_peaks`]), each scaled `c = |peak|/limit − 1`, and the
+//! period limits `c = 1 − F̄z/F_min`, `c = P̄⁺/P_max − 1`; the row's worst margin is the
+//! largest c, and the gait is feasible when it is within the optimizer's tolerance
+//! ([`within_tolerance`]).
 
 use crate::gait_choice::TravelingSine;
 use crate::simulation::{Sampling, Workspace, gait_stats, max_of};
 use finopt_model::Fin;
+use finopt_problems::constraints::{InstantPeaks, instant_peaks, within_tolerance};
 use finopt_problems::gait::Gait;
+use finopt_problems::optimization::Limits;
 use finopt_problems::{Problem, ProblemError};
 use rayon::prelude::*;
 
@@ -131,6 +140,9 @@ pub struct SweepRow {
     pub peak_membrane_torque_nm: f64,
     /// Peak |τ| over the rays, N m.
     pub peak_torque_nm: f64,
+    /// The largest scaled limit value c over every limit, at every instant (≤ 0 satisfied;
+    /// None when the problem has no `[limits]`).
+    pub worst_margin: Option<f64>,
 }
 
 impl SweepRow {
@@ -166,6 +178,12 @@ impl SweepRow {
             self.peak_torque_nm,
         ]
     }
+
+    /// Whether the gait keeps every limit at every instant (None without `[limits]`; a NaN
+    /// margin is infeasible).
+    pub fn feasible(&self) -> Option<bool> {
+        self.worst_margin.map(within_tolerance)
+    }
 }
 
 /// A validated sweep with one fin per spacing, ready to run.
@@ -176,6 +194,8 @@ pub struct SweepPlan {
     /// Samples per period M.
     pub sampling: Sampling,
     fins: Vec<Fin>,
+    /// With `[limits]`: the limits and one fin per spacing with the true Coulomb sign.
+    limits: Option<(Limits, Vec<Fin>)>,
     template: Gait,
 }
 
@@ -188,6 +208,8 @@ pub struct Sweep {
     pub sampling: Sampling,
     /// One row per gait, nested amplitude, frequency, spacing, phase.
     pub rows: Vec<SweepRow>,
+    /// Whether the rows were judged against the problem's `[limits]`.
+    pub limited: bool,
 }
 
 /// Checks that every value of an axis is finite (and > 0 if `positive`).
@@ -230,27 +252,39 @@ impl SweepPlan {
             Some(total) if total <= MAX_GAITS => {}
             _ => return Err(SweepError::TooLarge { counts }),
         }
-        let (spacings_m, fins) = match &settings.spacings_m {
-            None => (vec![problem.fin.membranes[0].spacing_m], vec![problem.build_fin()?]),
-            Some(values) => {
-                let fin = |&d: &f64| {
-                    let spaced = problem.with_spacing_m(d).and_then(|p| p.build_fin());
-                    spaced.map_err(|source| SweepError::Spacing { spacing_m: d, source })
-                };
-                (values.clone(), values.iter().map(fin).collect::<Result<Vec<_>, _>>()?)
-            }
+        let spaced: Vec<(f64, Problem)> = match &settings.spacings_m {
+            None => vec![(problem.fin.membranes[0].spacing_m, problem.clone())],
+            Some(values) => values
+                .iter()
+                .map(|&d| {
+                    let spaced = problem.with_spacing_m(d);
+                    spaced.map(|p| (d, p)).map_err(|source| SweepError::Spacing { spacing_m: d, source })
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        let fins_of = |build: fn(&Problem) -> Result<Fin, ProblemError>| {
+            let fin =
+                |(d, p): &(f64, Problem)| build(p).map_err(|source| SweepError::Spacing { spacing_m: *d, source });
+            spaced.iter().map(fin).collect::<Result<Vec<_>, _>>()
+        };
+        let spacings_m = spaced.iter().map(|(d, _)| *d).collect();
+        let fins = fins_of(Problem::build_fin)?;
+        let limits = if problem.limits == Limits::default() {
+            None
+        } else {
+            Some((problem.limits.clone(), fins_of(Problem::true_sign_fin)?))
         };
         let template = TravelingSine { amplitude_deg: 0.0, frequency_hz: 1.0, phase_deg: 0.0 }
             .gait(problem.ray_count())
             .map_err(|e| SweepError::Invalid { key: "ray_count", reason: e.to_string() })?;
         let grid = SweepGrid { amplitudes_deg, frequencies_hz, spacings_m, phases_deg: settings.phases_deg.clone() };
         let sampling = Sampling { periods: 1, samples_per_period: settings.samples_per_period };
-        Ok(Self { grid, sampling, fins, template })
+        Ok(Self { grid, sampling, fins, limits, template })
     }
 
     /// Runs every gait in parallel, calling `progress` once per finished gait.
     pub fn run(self, progress: &(dyn Fn() + Sync)) -> Sweep {
-        let Self { grid, sampling, fins, template } = self;
+        let Self { grid, sampling, fins, limits, template } = self;
         let n = template.ray_count();
         let rows = (0..grid.len())
             .into_par_iter()
@@ -262,6 +296,10 @@ impl SweepPlan {
                     gait.parameters.copy_from_slice(&[amplitude_deg, phase_deg]);
                     gait.frequency_hz = grid.frequencies_hz[f];
                     let stats = gait_stats(&fins[s], gait, sampling, workspace);
+                    let worst_margin = limits.as_ref().map(|(limits, true_sign_fins)| {
+                        let peaks = instant_peaks(&true_sign_fins[s], gait, sampling.samples_per_period);
+                        worst_margin(limits, &peaks, stats.mean_thrust_n(), stats.mean_positive_power_w)
+                    });
                     progress();
                     SweepRow {
                         amplitude_deg,
@@ -273,21 +311,83 @@ impl SweepPlan {
                         peak_hydro_torque_nm: max_of(&stats.peak_hydro_torque_nm),
                         peak_membrane_torque_nm: max_of(&stats.peak_membrane_torque_nm),
                         peak_torque_nm: max_of(&stats.peak_torque_nm),
+                        worst_margin,
                     }
                 },
             )
             .collect();
-        Sweep { grid, sampling, rows }
+        Sweep { grid, sampling, rows, limited: limits.is_some() }
     }
+}
+
+/// The largest scaled value c of every limit of `limits` for a gait with these peaks and means
+/// (≤ 0 satisfied; NaN peaks give NaN, never feasible).
+fn worst_margin(limits: &Limits, peaks: &InstantPeaks, mean_thrust_n: f64, mean_positive_power_w: f64) -> f64 {
+    let mut worst = f64::NEG_INFINITY;
+    let mut take = |c: f64| worst = if c.is_nan() || worst.is_nan() { f64::NAN } else { worst.max(c) };
+    if let Some(torque) = &limits.torque_nm {
+        peaks.torque_nm.iter().zip(torque).for_each(|(peak, limit)| take(peak.value / limit - 1.0));
+    }
+    let per_instant = [
+        (limits.speed_rad_s, &peaks.rate_rad_s),
+        (limits.angle_rad, &peaks.angle_rad),
+        (limits.separation_rad, &peaks.separation_rad),
+    ];
+    for (limit, peaks) in per_instant {
+        if let Some(limit) = limit {
+            peaks.iter().for_each(|peak| take(peak.value / limit - 1.0));
+        }
+    }
+    if let Some(floor) = limits.mean_thrust_min_n {
+        take(1.0 - mean_thrust_n / floor);
+    }
+    if let Some(cap) = limits.mean_power_max_w {
+        take(mean_positive_power_w / cap - 1.0);
+    }
+    worst
 }
 
 impl Sweep {
     /// The row of the largest finite mean thrust, if any.
     pub fn best(&self) -> Option<&SweepRow> {
+        self.best_of(|_| true)
+    }
+
+    /// The row of the largest finite mean thrust among the gaits that keep every limit (None
+    /// when none does or the problem has no `[limits]`).
+    pub fn best_feasible(&self) -> Option<&SweepRow> {
+        self.best_of(|row| row.feasible() == Some(true))
+    }
+
+    fn best_of(&self, keep: impl Fn(&SweepRow) -> bool) -> Option<&SweepRow> {
         self.rows
             .iter()
-            .filter(|r| r.mean_thrust_n.is_finite())
+            .filter(|r| r.mean_thrust_n.is_finite() && keep(r))
             .max_by(|x, y| x.mean_thrust_n.total_cmp(&y.mean_thrust_n))
+    }
+
+    /// Rows that keep every limit (0 without `[limits]`).
+    pub fn feasible_count(&self) -> usize {
+        self.rows.iter().filter(|r| r.feasible() == Some(true)).count()
+    }
+
+    /// The CSV header: [`SweepRow::CSV_HEADER`], then `feasible` (1 or 0) and `worst_margin`
+    /// (the largest scaled limit value c, ≤ 0 satisfied) when the rows were judged.
+    pub fn csv_header(&self) -> Vec<String> {
+        let mut header: Vec<String> = SweepRow::CSV_HEADER.iter().map(|h| h.to_string()).collect();
+        if self.limited {
+            header.extend(["feasible".to_string(), "worst_margin".to_string()]);
+        }
+        header
+    }
+
+    /// Row `row`'s values in the order of [`Sweep::csv_header`].
+    pub fn csv_row(&self, row: &SweepRow) -> Vec<f64> {
+        let mut values = row.values().to_vec();
+        if let Some(margin) = row.worst_margin {
+            values.extend([f64::from(u8::from(within_tolerance(margin))), margin]);
+        }
+        values
     }
 }
 
@@ -350,5 +450,40 @@ mod tests {
         assert_eq!(err.to_string(), "the problem has no [gait] section, so frequency_hz is required");
         let huge = SweepSettings { phases_deg: vec![0.0; MAX_GAITS], ..settings };
         assert!(matches!(SweepPlan::new(&problem, &huge), Err(SweepError::TooLarge { counts: [2, 1, 2, _] })));
+    }
+    #[test]
+    fn the_feasible_column_agrees_with_a_dense_sampled_evaluation() {
+        use finopt_problems::optimization::{EvaluationRequest, LimitMode};
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
+        let problem = Problem::from_path(path).unwrap();
+        let settings = SweepSettings {
+            amplitudes_deg: Some(vec![30.0, 44.0, 46.0, 55.0]),
+            frequencies_hz: None,
+            spacings_m: None,
+            phases_deg: vec![20.0, 33.0, 60.0],
+            samples_per_period: 32,
+        };
+        let sweep = SweepPlan::new(&problem, &settings).unwrap().run(&|| {});
+        assert!(sweep.limited);
+        assert_eq!(sweep.csv_header().last().map(String::as_str), Some("worst_margin"));
+        let (mut feasible, mut infeasible) = (0, 0);
+        for row in &sweep.rows {
+            // Independently: the optimizer's sampled rows on a grid 128 times finer than the
+            // sweep's (no peak location), whose worst value approaches the located one from below.
+            let gait = Gait::traveling_sine(2, row.amplitude_deg, row.phase_deg, row.frequency_hz).unwrap();
+            let dense = problem.evaluation_for(&gait).unwrap().with_limit_mode(LimitMode::Sampled);
+            let request = EvaluationRequest { samples_per_period: Some(4096), ..EvaluationRequest::values() };
+            let evaluation = dense.evaluate(&dense.start, &request);
+            let dense_worst = evaluation.constraints.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let located = row.worst_margin.unwrap();
+            assert!(located >= dense_worst - 1e-12 && located - dense_worst < 1e-5, "{row:?}: {dense_worst}");
+            match row.feasible().unwrap() {
+                true => feasible += 1,
+                false => infeasible += 1,
+            }
+        }
+        assert!(feasible > 0 && infeasible > 0, "the grid straddles the torque limit: {feasible} / {infeasible}");
+        let best = sweep.best_feasible().unwrap();
+        assert!(best.worst_margin.unwrap() <= 1e-7 && best.mean_thrust_n < sweep.best().unwrap().mean_thrust_n);
     }
 }

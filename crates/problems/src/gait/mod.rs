@@ -17,6 +17,7 @@
 //! All angle parameters are in degrees (so variables of one problem share a scale); the
 //! frequency is in Hz and may be a parameter of any family (the last one).
 
+pub mod convert;
 pub mod fourier;
 pub mod per_ray_sine;
 pub mod series;
@@ -24,6 +25,7 @@ pub mod sine;
 pub mod traveling_sine;
 pub mod wave_shape;
 
+pub use convert::convert;
 pub use series::Series;
 
 use serde::{Deserialize, Serialize};
@@ -469,13 +471,15 @@ impl Gait {
         Self::new(layout, parameters, document.frequency_hz)
     }
 
-    /// Parses a JSON gait document. If the text is an optimizer's result with a `gait` field,
-    /// that field is read.
+    /// Parses a JSON gait document. If the text is a finopt output with a `gait` document
+    /// (optimize, evaluate, simulate's summary, selfprop's JSON), that document is read.
     pub fn from_json_str(text: &str) -> Result<Self, GaitError> {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| gait_error("<json>", format!("not valid JSON: {e}")))?;
+        // Any finopt output that holds a gait (optimize, evaluate, simulate --summary, selfprop
+        // --json) holds it as the document under `gait`.
         let value = match value.get("gait") {
-            Some(inner) if value.get("family").is_none() => inner.clone(),
+            Some(inner) if inner.is_object() => inner.clone(),
             _ => value,
         };
         // The deserializer's path names the key of a type error (`ray_count`, `parameters.x`).
