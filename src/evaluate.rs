@@ -3,6 +3,7 @@
 use crate::gait::{describe, gait_file};
 use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
+use crate::provenance::stamped;
 use crate::range::count;
 use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
 use anyhow::{Result, bail};
@@ -67,7 +68,7 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
     let record = result.record(&problem.name);
     let mut files = Vec::new();
     if let Some(mut file) = json_file {
-        file.write_json(&record)?;
+        file.write_json(&stamped(&record, &args.problem)?)?;
         files.push(file);
     }
     let written = commit(files)?;

@@ -4,10 +4,13 @@
 
 use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
+use crate::provenance::stamped;
 use crate::range::flag;
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use finopt_problems::gait::Gait;
-use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ServoSettings, Units, export_gait, to_csv};
+use finopt_rig::export::{
+    ExportError, ExportSettings, MAX_ROWS, ProblemMatch, ServoSettings, Units, export_gait, to_csv,
+};
 use std::path::PathBuf;
 
 /// Output format.
@@ -82,6 +85,12 @@ pub struct ExportArgs {
     /// Output file (written atomically, only if every sample respects the limits).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+
+    /// Export even when the result records another problem file than --problem (by its
+    /// SHA-256), or when --rate-hz gives fewer than 10 rows per gait period. The limits of
+    /// --problem are checked all the same.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// An export error with its flags.
@@ -104,6 +113,23 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
     let text = std::fs::read_to_string(&args.gait).with_context(|| format!("cannot read {}", args.gait.display()))?;
     let gait = Gait::from_json_str(&text).map_err(|e| anyhow!("{}: {e}", args.gait.display()))?;
+    let problem_bytes =
+        std::fs::read(&args.problem).with_context(|| format!("cannot read {}", args.problem.display()))?;
+    let document: serde_json::Value = serde_json::from_str(&text)?;
+    let problem_match = ProblemMatch::of(&document, &problem_bytes);
+    if let ProblemMatch::Differs { recorded_sha256, given_sha256, recorded_problem } = &problem_match
+        && !args.force
+    {
+        bail!(
+            "--problem {}: {} was computed for another problem file{} (sha256 {}…, this one {}…); give the problem \
+             it was computed for, or --force to export it against this one",
+            args.problem.display(),
+            args.gait.display(),
+            recorded_problem.as_ref().map(|name| format!(" ({name})")).unwrap_or_default(),
+            &recorded_sha256[..12],
+            &given_sha256[..12]
+        );
+    }
     if gait.ray_count() != problem.ray_count() {
         anyhow::bail!(
             "{}: ray_count: the gait has {} rays, the fin of problem {} (--problem) has {}",
@@ -116,6 +142,9 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let settings = ExportSettings { rate_hz: args.rate_hz, periods: args.periods, ramp_s: args.ramp_s };
     // Settings first, so a bad flag is reported before an unwritable --out.
     settings.validate().map_err(export_error)?;
+    if !args.force {
+        settings.check_rate(&gait).map_err(|e| anyhow!("{}; or give --force", export_error(e)))?;
+    }
     let units = match args.units {
         UnitsName::Rad => Units::Rad,
         UnitsName::Deg => Units::Deg,
@@ -137,7 +166,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let bytes = match args.format {
         Format::Csv => to_csv(&export.columns).into_bytes(),
         Format::Json => {
-            let mut text = serde_json::to_string_pretty(&export.document(&problem.name, &gait, &units))?;
+            let document = stamped(&export.document(&problem.name, &gait, &units), &args.problem)?;
+            let mut text = serde_json::to_string_pretty(&document)?;
             text.push('\n');
             text.into_bytes()
         }
@@ -157,5 +187,6 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", "),
         checked.text()
     );
+    println!("{}", problem_match.text());
     Ok(())
 }

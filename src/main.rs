@@ -17,6 +17,7 @@ mod load;
 mod optimize;
 mod optimize_summary;
 mod output;
+mod provenance;
 mod range;
 mod replay;
 mod selfprop;

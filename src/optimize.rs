@@ -7,6 +7,7 @@
 use crate::gait::{check_ray_count, read_gait_file};
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_distinct, commit};
+use crate::provenance::stamped;
 use crate::text::{num, sig};
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_plot::results::{OptimumTrace, optimum_svg};
@@ -185,7 +186,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     result.problem_file = args.problem.display().to_string();
     result.statistics.total_wall_time_s = command_started.elapsed().as_secs_f64();
 
-    let mut json_bytes = serde_json::to_vec_pretty(&result)?;
+    let mut json_bytes = serde_json::to_vec_pretty(&stamped(&result, &args.problem)?)?;
     json_bytes.push(b'\n');
     out_file.write_all(&json_bytes)?;
     let mut files = vec![out_file];

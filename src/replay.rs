@@ -5,6 +5,7 @@
 
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_outputs, commit};
+use crate::provenance::stamped;
 use crate::range::{flag, positive};
 use anyhow::{Context, Result, anyhow};
 use finopt_numerics::FilterError;
@@ -80,7 +81,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     out.write_csv(&result.csv_header(), (0..result.time_s.len()).map(|j| result.csv_row(j)))?;
     let mut files = vec![out];
     if let Some(mut file) = json_file {
-        file.write_json(&ReplaySummary::new(&result, &problem.name, &log))?;
+        file.write_json(&stamped(&ReplaySummary::new(&result, &problem.name, &log), &args.problem)?)?;
         files.push(file);
     }
     if let Some(mut file) = plot_file {

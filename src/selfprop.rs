@@ -6,6 +6,7 @@
 use crate::gait::{GaitArgs, choose, describe};
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_outputs, commit};
+use crate::provenance::stamped;
 use crate::range::positive;
 use anyhow::{Context, Result, bail};
 use finopt_model::surge::{BodyDrag, SelfPropulsion};
@@ -102,7 +103,8 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
     csv_file.write_csv(&header, rows)?;
     let mut files = vec![csv_file];
     if let Some(mut file) = json_file {
-        file.write_json(&SelfPropulsionSummary::new(&problem.name, &gait, &settings, body_drag, &result))?;
+        let summary = SelfPropulsionSummary::new(&problem.name, &gait, &settings, body_drag, &result);
+        file.write_json(&stamped(&summary, &args.problem)?)?;
         files.push(file);
     }
     let gait_text = describe(&gait);

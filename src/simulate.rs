@@ -4,6 +4,7 @@
 use crate::gait::{GaitArgs, choose};
 use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_outputs, commit};
+use crate::provenance::stamped;
 use crate::range::count;
 use crate::text::num;
 use anyhow::{Context, Result};
@@ -97,7 +98,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut files = vec![csv_file];
     if let Some(mut file) = summary_file {
         let located = located_peaks(&fin, &gait, sampling);
-        file.write_json(&SimulationSummary::new(&problem, &gait, &origin, sampling, &stats, &located))?;
+        let summary = SimulationSummary::new(&problem, &gait, &origin, sampling, &stats, &located);
+        file.write_json(&stamped(&summary, &args.problem)?)?;
         files.push(file);
     }
     if let (Some(mut file), Some(trace)) = (plot_file, trace) {

@@ -174,12 +174,12 @@ fn optimize_errors_exit_2_without_output() {
     let err = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--solver", "magic", "--out", &out]);
     assert!(err.contains("--solver") && err.contains("sqp"), "{err}");
 
-    // A gait of another family as the start.
+    // A gait of another family that no traveling sine plays (unequal amplitudes) as the start.
     let gait = path(dir.path(), "g.json");
     std::fs::write(
         &gait,
         r#"{"family": "per-ray-sine", "ray_count": 2, "frequency_hz": 2,
-            "parameters": {"ray1.amplitude_deg": 30, "ray2.amplitude_deg": 30, "ray2.phase_deg": 60}}"#,
+            "parameters": {"ray1.amplitude_deg": 30, "ray2.amplitude_deg": 25, "ray2.phase_deg": 60}}"#,
     )
     .unwrap();
     let err = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);

@@ -41,6 +41,7 @@ pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
 pub mod problem;
+pub mod provenance;
 pub mod reference;
 pub mod template;
 

@@ -20,7 +20,9 @@
 pub use crate::limits::{Found, LimitViolation, LimitsChecked, check_limits};
 use crate::motion::{Player, RampedGait, play_clamped};
 use finopt_model::Fin;
+use finopt_numerics::display::num;
 use finopt_problems::gait::{Gait, GaitDocument};
+use finopt_problems::provenance::{Provenance, sha256_hex};
 use serde::Serialize;
 
 /// Most rows one export may hold.
@@ -94,6 +96,69 @@ impl ExportSettings {
             return Err(invalid("ramp_s", format!("must be a finite number ≥ 0 (got {})", self.ramp_s)));
         }
         Ok(())
+    }
+
+    /// Checks that the rate samples the gait finely enough for a servo to follow it: at least
+    /// [`MIN_ROWS_PER_PERIOD`] rows per period (`rate_hz ≥ 10 f`); a coarser table aliases the
+    /// motion (a 3 Hz table of a 2 Hz gait plays a different motion).
+    pub fn check_rate(&self, gait: &Gait) -> Result<(), ExportError> {
+        let floor = MIN_ROWS_PER_PERIOD * gait.frequency_hz;
+        if self.rate_hz < floor {
+            let reason = format!(
+                "{} Hz gives {} rows per period of the {} Hz gait; at least {MIN_ROWS_PER_PERIOD} are needed (≥ {} Hz)",
+                num(self.rate_hz),
+                num(self.rate_hz / gait.frequency_hz),
+                num(gait.frequency_hz),
+                num(floor)
+            );
+            return Err(invalid("rate_hz", reason));
+        }
+        Ok(())
+    }
+}
+
+/// Fewest rows per gait period an export accepts by default ([`ExportSettings::check_rate`]).
+pub const MIN_ROWS_PER_PERIOD: f64 = 10.0;
+
+/// Whether a result was computed for the problem file it is exported with, by the SHA-256 its
+/// `provenance` records ([`finopt_problems::provenance`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ProblemMatch {
+    /// The recorded hash is the given file's.
+    Same,
+    /// The result records another problem file.
+    Differs {
+        /// The recorded SHA-256.
+        recorded_sha256: String,
+        /// The given file's SHA-256.
+        given_sha256: String,
+        /// The problem name the result records, if any.
+        recorded_problem: Option<String>,
+    },
+    /// The document records no problem hash (a hand-written gait file, an older output).
+    NotRecorded,
+}
+
+impl ProblemMatch {
+    /// Compares the problem hash `document` records with the SHA-256 of `problem_file_bytes`.
+    pub fn of(document: &serde_json::Value, problem_file_bytes: &[u8]) -> Self {
+        let recorded = Provenance::of_document(document).and_then(|p| p.problem_sha256);
+        let Some(recorded_sha256) = recorded else { return Self::NotRecorded };
+        let given_sha256 = sha256_hex(problem_file_bytes);
+        if recorded_sha256 == given_sha256 {
+            return Self::Same;
+        }
+        let recorded_problem = document.get("problem").and_then(|p| p.as_str()).map(str::to_string);
+        Self::Differs { recorded_sha256, given_sha256, recorded_problem }
+    }
+
+    /// For the console: `problem checked: the result's` / `problem not checked: …`.
+    pub fn text(&self) -> &'static str {
+        match self {
+            Self::Same => "problem file checked: the one the result was computed for",
+            Self::Differs { .. } => "problem file differs from the one the result was computed for (--force)",
+            Self::NotRecorded => "problem file not checked: the gait file records none",
+        }
     }
 }
 

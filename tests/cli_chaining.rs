@@ -1,0 +1,145 @@
+//! End to end: outputs chain into the next command (any output's gait, exact family
+//! conversion), export refuses what can be mixed up, sweeps judge the limits, and every JSON
+//! output carries its provenance.
+
+mod common;
+use common::{finopt, finopt_err, finopt_ok, number, path, problem, read_csv, read_json};
+
+#[test]
+fn every_output_with_a_gait_feeds_gait_and_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let d7 = problem("rig_d7");
+    let (summary, selfprop) = (path(dir.path(), "s.json"), path(dir.path(), "sp.json"));
+    finopt_ok(&["simulate", &d7, "--out", &path(dir.path(), "s.csv"), "--summary", &summary]);
+    finopt_ok(&["selfprop", &d7, "--duration-s", "2", "--out", &path(dir.path(), "sp.csv"), "--json", &selfprop]);
+    assert!(read_json(&selfprop)["gait"].is_object(), "selfprop writes a gait document");
+    for source in [&summary, &selfprop] {
+        let text = finopt_ok(&["evaluate", &d7, "--gait", source]);
+        assert!(text.contains("A = 30°, f = 1.6 Hz"), "{text}");
+        finopt_ok(&["simulate", &d7, "--gait", source, "--out", &path(dir.path(), "again.csv")]);
+    }
+    // The traveling sine, exactly representable as a per-ray sine and a Fourier series, starts
+    // problems of those families; its mean thrust is the same in every family.
+    let thrust = number(&read_json(&summary)["mean_thrust_N"]);
+    for family in ["rig_d7_servo", "rig_d7_servo_fourier"] {
+        let record = path(dir.path(), &format!("{family}.json"));
+        finopt_ok(&["evaluate", &problem(family), "--gait", &summary, "--json", &record]);
+        let evaluated = number(&read_json(&record)["mean_thrust_N"]);
+        assert!((evaluated - thrust).abs() < 1e-3 * thrust, "{family}: {evaluated} vs {thrust}");
+        let out = path(dir.path(), &format!("{family}-opt.json"));
+        let run = finopt(&["optimize", &problem(family), "--start", &summary, "--starts", "1", "--out", &out]);
+        assert!(run.status.code() != Some(2), "{family}: {}", String::from_utf8_lossy(&run.stderr));
+        assert!(number(&read_json(&out)["objective"]) >= evaluated - 1e-9, "the optimum is no worse than its start");
+    }
+    // A Fourier gait with a second harmonic is no per-ray sine: refused, both families named.
+    let fourier = read_json(&path(dir.path(), "rig_d7_servo_fourier-opt.json"));
+    let gait = common::write_json(dir.path(), "fourier.json", &fourier["gait"]);
+    let err =
+        finopt_err(&["optimize", &problem("rig_d7_servo"), "--start", &gait, "--out", &path(dir.path(), "x.json")]);
+    assert!(err.contains("fourier with 2 rays, K = 3") && err.contains("per-ray-sine"), "{err}");
+}
+
+#[test]
+fn export_refuses_another_problem_and_an_aliasing_rate_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let result = path(dir.path(), "r.json");
+    finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--out", &result]);
+    let out = path(dir.path(), "rig.csv");
+    let text = finopt_ok(&["export", &result, "--problem", &problem("two_ray_torque_limited"), "--out", &out]);
+    assert!(text.contains("problem file checked"), "{text}");
+    let err = finopt_err(&["export", &result, "--problem", &problem("two_ray_paper"), "--out", &path(dir.path(), "a")]);
+    assert!(err.contains("computed for another problem file (two_ray_torque_limited)") && err.contains("--force"));
+    let forced = path(dir.path(), "forced.csv");
+    let text = finopt_ok(&["export", &result, "--problem", &problem("two_ray_paper"), "--out", &forced, "--force"]);
+    assert!(text.contains("limits checked: none") && text.contains("differs"), "{text}");
+    let err = finopt_err(&[
+        "export",
+        &result,
+        "--problem",
+        &problem("two_ray_torque_limited"),
+        "--rate-hz",
+        "3",
+        "--out",
+        &path(dir.path(), "b"),
+    ]);
+    assert!(err.contains("--rate-hz: 3 Hz gives 1.5 rows per period") && err.contains("--force"), "{err}");
+    assert!(!dir.path().join("a").exists() && !dir.path().join("b").exists(), "nothing written on refusal");
+}
+
+#[test]
+fn sweeps_judge_every_gait_against_the_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "sweep.csv");
+    let args = ["--amplitude-deg", "20:60:10", "--phase-deg", "0:180:30", "--out", &out];
+    let text = finopt_ok(&[&["sweep", &problem("two_ray_torque_limited")][..], &args].concat());
+    assert!(text.contains("gaits keep every limit") && text.contains("best feasible mean thrust"), "{text}");
+    let (header, rows) = read_csv(&out);
+    let (feasible, margin) = (header.len() - 2, header.len() - 1);
+    assert_eq!(&header[feasible..], ["feasible", "worst_margin"]);
+    let torque = header.iter().position(|h| h == "peak_torque_Nm").unwrap();
+    for row in &rows {
+        assert_eq!(row[feasible] == 1.0, row[margin] <= 1e-7, "{row:?}");
+        // The sampled peak is never above the located one the margin is taken from.
+        assert!(row[torque] / 0.5 - 1.0 <= row[margin] + 1e-12, "{row:?}");
+    }
+    assert!(rows.iter().any(|r| r[feasible] == 1.0) && rows.iter().any(|r| r[feasible] == 0.0));
+    // Without [limits] no such columns.
+    let plain = path(dir.path(), "plain.csv");
+    finopt_ok(&["sweep", &problem("two_ray_paper"), "--phase-deg", "0:180:60", "--out", &plain]);
+    assert!(!read_csv(&plain).0.contains(&"feasible".to_string()));
+}
+
+#[test]
+fn every_json_output_carries_its_provenance() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("two_ray_torque_limited");
+    let runs: [(&str, Vec<String>); 4] = [
+        ("optimize", vec!["optimize".into(), p.clone(), "--out".into(), path(dir.path(), "o.json")]),
+        (
+            "evaluate",
+            vec![
+                "evaluate".into(),
+                p.clone(),
+                "--gait".into(),
+                path(dir.path(), "o.json"),
+                "--json".into(),
+                path(dir.path(), "e.json"),
+            ],
+        ),
+        (
+            "simulate",
+            vec![
+                "simulate".into(),
+                p.clone(),
+                "--out".into(),
+                path(dir.path(), "s.csv"),
+                "--summary".into(),
+                path(dir.path(), "s.json"),
+            ],
+        ),
+        (
+            "selfprop",
+            vec![
+                "selfprop".into(),
+                p.clone(),
+                "--duration-s".into(),
+                "1".into(),
+                "--out".into(),
+                path(dir.path(), "sp.csv"),
+                "--json".into(),
+                path(dir.path(), "sp.json"),
+            ],
+        ),
+    ];
+    let sha = finopt_problems::provenance::sha256_hex(&std::fs::read(&p).unwrap());
+    for (name, args) in runs {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        finopt_ok(&args);
+        let json = args.iter().rev().find(|a| a.ends_with(".json")).unwrap();
+        let provenance = &read_json(json)["provenance"];
+        assert_eq!(provenance["problem_sha256"], sha.as_str(), "{name}");
+        assert_eq!(provenance["finopt_version"], env!("CARGO_PKG_VERSION"), "{name}");
+        assert_eq!(provenance["command"][1], name, "{name}");
+        assert!(provenance["git_commit"].is_string() || provenance["git_commit"].is_null(), "{name}");
+    }
+}
