@@ -13,6 +13,7 @@ mod check;
 mod evaluate;
 mod export;
 mod gait;
+mod init;
 mod load;
 mod optimize;
 mod optimize_summary;
@@ -75,6 +76,9 @@ enum Command {
     /// low-pass, differentiated angles, inverse dynamics with the surge joint clamped; with a
     /// measured thrust column, the least-squares drag coefficient C_n, R² and RMSE.
     Replay(replay::ReplayArgs),
+    /// Writes a commented problem file to start from: a fin preset, a gait family's
+    /// `[optimize]` section and servo `[limits]`, every key with its unit.
+    Init(init::InitArgs),
 }
 
 fn main() -> ExitCode {
@@ -89,6 +93,7 @@ fn main() -> ExitCode {
         Command::Export(args) => export::run(&args),
         Command::Selfprop(args) => selfprop::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Init(args) => init::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -143,3 +143,23 @@ fn every_json_output_carries_its_provenance() {
         assert!(provenance["git_commit"].is_string() || provenance["git_commit"].is_null(), "{name}");
     }
 }
+
+#[test]
+fn init_writes_a_problem_that_check_and_optimize_accept() {
+    let dir = tempfile::tempdir().unwrap();
+    for (fin, family) in [("paper", "traveling-sine"), ("rig-d9", "per-ray-sine"), ("eight-ray", "fourier")] {
+        let file = path(dir.path(), &format!("{fin}-{family}.toml"));
+        let text = finopt_ok(&["init", "--fin", fin, "--family", family, "--out", &file]);
+        assert!(text.contains("wrote") && text.contains("finopt check"), "{text}");
+        let report = finopt_ok(&["check", &file]);
+        assert!(report.contains(family), "{report}");
+        let err = finopt_err(&["init", "--fin", fin, "--out", &file]);
+        assert!(err.contains("exists"), "{err}");
+    }
+    let file = path(dir.path(), "paper-traveling-sine.toml");
+    let out = path(dir.path(), "r.json");
+    finopt_ok(&["optimize", &file, "--out", &out]);
+    assert!(number(&read_json(&out)["objective"]) > 0.0);
+    let err = finopt_err(&["init", "--fin", "dolphin", "--out", &path(dir.path(), "x.toml")]);
+    assert!(err.contains("--fin") && err.contains("rig-d7"), "{err}");
+}

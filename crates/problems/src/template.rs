@@ -6,6 +6,7 @@ use crate::gait::FamilyName;
 
 /// The fins a template can start from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum FinPreset {
     /// The paper's simulated two-ray fin (Section IV).
     Paper,

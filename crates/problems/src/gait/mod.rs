@@ -34,14 +34,15 @@ use std::f64::consts::TAU;
 /// A family's name as files write it (`family = "fourier"`); [`GaitFamily`] carries its sizes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum FamilyName {
-    /// `traveling-sine`.
+    /// `traveling-sine`: q_i = A sin(θ − iφ0), one amplitude and one phase shift.
     TravelingSine,
-    /// `per-ray-sine`.
+    /// `per-ray-sine`: q_i = A_i sin(θ − φ_i), an amplitude and a phase per ray.
     PerRaySine,
-    /// `fourier`.
+    /// `fourier`: a Fourier series of K harmonics per ray (non-sinusoidal).
     Fourier,
-    /// `wave-shape`.
+    /// `wave-shape`: one non-sinusoidal shape of K harmonics traveling along the fin.
     WaveShape,
 }
 
