@@ -26,7 +26,16 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
     }
     let (values, gradients, iterations) = (stats.value_evaluations, stats.gradient_evaluations, stats.iterations);
     rows.push(("evaluations", format!("{values} values, {gradients} gradients, {iterations} iterations")));
-    rows.push(("wall time", format!("{} s", sig(stats.wall_time_s, 4))));
+    let per_start = match &r.multistart {
+        Some(ms) => {
+            let times = ms.runs.iter().map(|run| run.wall_time_s);
+            let (fastest, slowest) = times.fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| (lo.min(t), hi.max(t)));
+            let (fastest, slowest, best) = (sig(fastest, 3), sig(slowest, 3), sig(stats.wall_time_s, 3));
+            format!(" ({} starts in parallel, {fastest}–{slowest} s each; best start {best} s)", ms.starts)
+        }
+        None => format!(" (solve {} s)", sig(stats.wall_time_s, 3)),
+    };
+    rows.push(("wall time", format!("{} s for the whole run{per_start}", sig(stats.total_wall_time_s, 4))));
     if let Some(ms) = &r.multistart {
         let (starts, seed, within) = (ms.starts, stats.seed, num(ms.success_tolerance));
         let reached = format!("{} reached the best objective within {within} (relative)", ms.success_count);
