@@ -48,7 +48,7 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "FIT.json")]
     pub json: Option<PathBuf>,
 
-    /// Plot (SVG) of the measured and predicted thrust over time.
+    /// Plot (SVG): the measured and predicted thrust over time, and their residual.
     #[arg(long, value_name = "FIT.svg")]
     pub plot: Option<PathBuf>,
 }

@@ -157,7 +157,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             num(row.spacing_m)
         )
     };
-    if sweep.limited {
+    if sweep.limited() {
         let feasible = sweep.feasible_count();
         let _ = writeln!(stdout, "{feasible} of {total} gaits keep every limit at every instant");
         match sweep.best_feasible() {

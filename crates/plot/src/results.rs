@@ -1,14 +1,14 @@
 //! Plots of `optimize` (the optimum over one period and the convergence history) and `bench`
 //! (the Dolan–Moré performance profile).
 
-use super::{Curve, FONT, LegendKey, Marker, Panel, Stroke, TAB10, draw_panel, plot_error};
 use crate::Result;
+use crate::panel::{Curve, LegendKey, Marker, Panel, Stroke, TAB10, ray_color, render};
 use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem, SampleRecord};
 use finopt_solvers::bench::PerformanceProfile;
 use finopt_solvers::optimize::OptimizeResult;
 use finopt_solvers::{FINE_OBJECTIVE_FACTOR, HistoryEntry};
-use plotters::prelude::*;
+use plotters::prelude::{BLACK, RGBColor};
 
 /// What the optimum's figure shows.
 #[derive(Clone, Debug, Default)]
@@ -106,19 +106,12 @@ fn columns(samples: &[SampleRecord], pick: impl Fn(&SampleRecord) -> Vec<f64>, c
     out
 }
 
-fn solid<'a>(label: String, x: &'a [f64], y: &'a [f64], color: RGBColor) -> Curve<'a> {
-    Curve { label: Some(label), x, y, color, stroke: Stroke::Solid }
-}
-
 /// Dashed ±limit lines over `[x0, x1]` for each distinct limit, as (x, y) pairs.
 fn limit_lines(limits: &[f64], x0: f64, x1: f64) -> Vec<(Vec<f64>, Vec<f64>)> {
-    let mut distinct: Vec<f64> = Vec::new();
-    for &l in limits {
-        if l.is_finite() && !distinct.iter().any(|d| (d - l).abs() <= 1e-12 * l.abs()) {
-            distinct.push(l);
-        }
-    }
-    distinct.iter().flat_map(|&l| [(vec![x0, x1], vec![l, l]), (vec![x0, x1], vec![-l, -l])]).collect()
+    crate::panel::distinct(limits)
+        .iter()
+        .flat_map(|&l| [(vec![x0, x1], vec![l, l]), (vec![x0, x1], vec![-l, -l])])
+        .collect()
 }
 
 /// Renders the optimum: (a) ray angles (deg) with the angle limit, and the separations
@@ -134,82 +127,79 @@ pub fn optimum_svg(trace: &OptimumTrace, title: &str) -> Result<String> {
     let torques = columns(samples, |s| s.torque_nm.clone(), n);
     let forces = columns(samples, |s| s.force_n.to_vec(), 3);
     let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
-    let color = |i: usize| TAB10[i % TAB10.len()];
-    let per_ray = |cols: &'_ [Vec<f64>], symbol: &str| -> Vec<(String, usize)> {
-        (0..cols.len()).map(|i| (format!("{symbol}{}", i + 1), i)).collect()
-    };
-    let grey = RGBColor(90, 90, 90);
+    let limit_color = RGBColor(200, 30, 30);
+    let separation_color = RGBColor(120, 120, 120);
+    let time = "t (s)";
 
-    let mut angle_curves = Vec::new();
-    for (label, i) in per_ray(&angles, "q") {
-        angle_curves.push(solid(label, &t, &angles[i], color(i)));
-    }
     let separations: Vec<Vec<f64>> = if trace.separation_limit_deg.is_some() {
         (0..n.saturating_sub(1)).map(|i| angles[i].iter().zip(&angles[i + 1]).map(|(a, b)| a - b).collect()).collect()
     } else {
         Vec::new()
     };
-    for (i, y) in separations.iter().enumerate() {
-        let label = Some(format!("q{}−q{}", i + 1, i + 2));
-        angle_curves.push(Curve { label, x: &t, y, color: color(i), stroke: Stroke::Dotted });
-    }
-    let angle_lines = trace.angle_limit_deg.map(|l| limit_lines(&[l], t0, t1)).unwrap_or_default();
-    for (x, y) in &angle_lines {
-        angle_curves.push(Curve { label: None, x, y, color: grey, stroke: Stroke::Dashed });
-    }
-    let separation_grey = RGBColor(170, 120, 60);
-    let separation_lines = trace.separation_limit_deg.map(|l| limit_lines(&[l], t0, t1)).unwrap_or_default();
-    for (x, y) in &separation_lines {
-        angle_curves.push(Curve { label: None, x, y, color: separation_grey, stroke: Stroke::Dashed });
-    }
+    let lines = |limits: Option<&[f64]>| limits.map(|l| limit_lines(l, t0, t1)).unwrap_or_default();
+    let angle_lines = lines(trace.angle_limit_deg.as_ref().map(std::slice::from_ref));
+    let separation_lines = lines(trace.separation_limit_deg.as_ref().map(std::slice::from_ref));
+    let speed_lines = lines(trace.speed_limit_rad_s.as_ref().map(std::slice::from_ref));
+    let torque_lines = lines(trace.torque_limits_nm.as_deref());
     let peak_markers = |kinds: &[ConstraintKind]| -> Vec<Marker> {
-        trace
-            .peaks
-            .iter()
-            .filter(|p| kinds.contains(&p.kind))
-            .map(|p| Marker { x: p.time_s, y: p.value, color: color(p.ray), text: None })
-            .collect()
+        let marks = trace.peaks.iter().filter(|p| kinds.contains(&p.kind));
+        marks.map(|p| Marker { x: p.time_s, y: p.value, color: ray_color(p.ray, n), text: None }).collect()
     };
-    let mut rate_curves = Vec::new();
-    for (label, i) in per_ray(&rates, "q̇") {
-        rate_curves.push(solid(label, &t, &rates[i], color(i)));
-    }
-    let speed_lines = trace.speed_limit_rad_s.map(|l| limit_lines(&[l], t0, t1)).unwrap_or_default();
-    for (x, y) in &speed_lines {
-        rate_curves.push(Curve { label: None, x, y, color: grey, stroke: Stroke::Dashed });
-    }
-    let force_names = ["Fx (heave)", "Fy (sway)", "Fz (surge, thrust)"];
-    let force_curves: Vec<Curve<'_>> =
-        force_names.iter().zip(&forces).enumerate().map(|(c, (l, y))| solid(l.to_string(), &t, y, color(c))).collect();
-    let mut torque_curves = Vec::new();
-    for (label, i) in per_ray(&torques, "τ") {
-        torque_curves.push(solid(label, &t, &torques[i], color(i)));
-    }
-    let torque_lines = trace.torque_limits_nm.as_deref().map(|l| limit_lines(l, t0, t1)).unwrap_or_default();
-    for (x, y) in &torque_lines {
-        torque_curves.push(Curve { label: None, x, y, color: grey, stroke: Stroke::Dashed });
-    }
-    let limit_key = |present: bool, peaks: bool| -> Vec<LegendKey> {
-        let mut keys = Vec::new();
+    // A panel of one curve per ray, its ±limit lines and located peaks.
+    let limited = |caption: &str, y_label: &'static str, columns, symbol: &str| {
+        Panel::of_rays(caption, time, y_label, &t, columns, symbol)
+    };
+    let add_limits = |panel: &mut Panel<'_>, label: &str, peaks: Vec<Marker>, present: bool| {
         if present {
-            keys.push(LegendKey { label: "± limit".into(), color: grey, stroke: Some(Stroke::Dashed) });
+            panel.keys.push(LegendKey::limit(label, limit_color));
         }
-        if peaks {
-            keys.push(LegendKey { label: "located peak (worst instant)".into(), color: grey, stroke: None });
+        if !peaks.is_empty() {
+            panel.keys.push(LegendKey { label: "● located peak".into(), color: BLACK, stroke: None });
         }
-        keys
+        panel.markers = peaks;
     };
-    let (angle_peaks, speed_peaks, torque_peaks) = (
-        peak_markers(&[ConstraintKind::Angle, ConstraintKind::Separation]),
-        peak_markers(&[ConstraintKind::Speed]),
-        peak_markers(&[ConstraintKind::Torque]),
+
+    let mut angle_panel = limited(
+        if separations.is_empty() {
+            "(a) Ray angles q_i over one period"
+        } else {
+            "(a) Ray angles q_i, separations q_i − q_{i+1} dotted"
+        },
+        "angle (deg)",
+        &angles,
+        "q",
     );
-    let mut angle_keys = limit_key(!angle_lines.is_empty(), !angle_peaks.is_empty());
-    if !separation_lines.is_empty() {
-        let key =
-            LegendKey { label: "± separation limit".into(), color: separation_grey, stroke: Some(Stroke::Dashed) };
-        angle_keys.insert(usize::from(!angle_lines.is_empty()), key);
+    for (i, y) in separations.iter().enumerate() {
+        angle_panel.curves.push(Curve { label: None, x: &t, y, color: ray_color(i, n), stroke: Stroke::Dotted });
     }
+    for (x, y) in &angle_lines {
+        angle_panel.curves.push(Curve { label: None, x, y, color: limit_color, stroke: Stroke::Dashed });
+    }
+    for (x, y) in &separation_lines {
+        angle_panel.curves.push(Curve { label: None, x, y, color: separation_color, stroke: Stroke::Dashed });
+    }
+    if !separation_lines.is_empty() {
+        angle_panel.keys.push(LegendKey::limit("± separation limit", separation_color));
+    }
+    let angle_peaks = peak_markers(&[ConstraintKind::Angle, ConstraintKind::Separation]);
+    add_limits(&mut angle_panel, "± angle limit", angle_peaks, !angle_lines.is_empty());
+
+    let mut rate_panel = limited("(b) Ray rates q̇_i", "rate (rad/s)", &rates, "q̇");
+    for (x, y) in &speed_lines {
+        rate_panel.curves.push(Curve { label: None, x, y, color: limit_color, stroke: Stroke::Dashed });
+    }
+    add_limits(&mut rate_panel, "± speed limit", peak_markers(&[ConstraintKind::Speed]), !speed_lines.is_empty());
+
+    let mut force_panel = Panel::new("(c) Hydrodynamic force on the fin", time, "force (N)");
+    for (c, (label, y)) in ["Fx (heave)", "Fy (sway)", "Fz (surge, thrust)"].iter().zip(&forces).enumerate() {
+        force_panel.curves.push(Curve::solid(*label, &t, y, TAB10[c]));
+    }
+
+    let mut torque_panel = limited("(d) Actuator torques τ_i and their limits", "torque (N m)", &torques, "τ");
+    for (x, y) in &torque_lines {
+        torque_panel.curves.push(Curve { label: None, x, y, color: limit_color, stroke: Stroke::Dashed });
+    }
+    add_limits(&mut torque_panel, "± torque limit", peak_markers(&[ConstraintKind::Torque]), !torque_lines.is_empty());
 
     let iterations: Vec<f64> = trace.history.iter().map(|h| h.iteration as f64).collect();
     let objective: Vec<f64> = trace.history.iter().map(|h| h.objective).collect();
@@ -224,79 +214,20 @@ pub fn optimum_svg(trace: &OptimumTrace, title: &str) -> Result<String> {
     } else {
         (trace.history.iter().map(|h| h.violation).collect(), "violation", "(f) Constraint violation vs iteration")
     };
+    let mut objective_panel = Panel::new("(e) Objective vs iteration", "iteration", &trace.objective_label);
+    objective_panel.curves.push(Curve::solid("objective", &iterations, &objective, TAB10[0]));
+    let mut violation_panel = Panel::new(violation_caption, "iteration", violation_label);
+    violation_panel.curves.push(Curve::solid("violation", &iterations, &violation, TAB10[3]));
+    // Dots too: an infeasible iterate between feasible ones has no line to draw.
+    violation_panel.markers = iterations
+        .iter()
+        .zip(&violation)
+        .filter(|(_, v)| v.is_finite())
+        .map(|(&x, &y)| Marker { x, y, color: TAB10[3], text: None })
+        .collect();
 
-    let time = "t (s)";
-    let panels = [
-        Panel {
-            caption: if separations.is_empty() {
-                "(a) Ray angles q_i over one period".into()
-            } else {
-                "(a) Ray angles q_i and separations q_i − q_{i+1} over one period".into()
-            },
-            x_label: time,
-            y_label: "angle (deg)",
-            curves: angle_curves,
-            markers: angle_peaks,
-            keys: angle_keys,
-        },
-        Panel {
-            caption: "(b) Ray rates q̇_i".into(),
-            x_label: time,
-            y_label: "rate (rad/s)",
-            curves: rate_curves,
-            keys: limit_key(!speed_lines.is_empty(), !speed_peaks.is_empty()),
-            markers: speed_peaks,
-        },
-        Panel {
-            caption: "(c) Hydrodynamic force on the fin".into(),
-            x_label: time,
-            y_label: "force (N)",
-            curves: force_curves,
-            markers: Vec::new(),
-            keys: Vec::new(),
-        },
-        Panel {
-            caption: "(d) Actuator torques τ_i and their limits".into(),
-            x_label: time,
-            y_label: "torque (N m)",
-            curves: torque_curves,
-            keys: limit_key(!torque_lines.is_empty(), !torque_peaks.is_empty()),
-            markers: torque_peaks,
-        },
-        Panel {
-            caption: "(e) Objective vs iteration".into(),
-            x_label: "iteration",
-            y_label: &trace.objective_label,
-            curves: vec![solid("objective".into(), &iterations, &objective, color(0))],
-            markers: Vec::new(),
-            keys: Vec::new(),
-        },
-        Panel {
-            caption: violation_caption.into(),
-            x_label: "iteration",
-            y_label: violation_label,
-            curves: vec![solid("violation".into(), &iterations, &violation, color(3))],
-            // Dots too: an infeasible iterate between feasible ones has no line to draw.
-            markers: iterations
-                .iter()
-                .zip(&violation)
-                .filter(|(_, v)| v.is_finite())
-                .map(|(&x, &y)| Marker { x, y, color: color(3), text: None })
-                .collect(),
-            keys: Vec::new(),
-        },
-    ];
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1400, 1500)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
-        let root = root.titled(title, (FONT, 24)).map_err(plot_error)?;
-        for (area, panel) in root.split_evenly((3, 2)).iter().zip(&panels) {
-            draw_panel(area, panel)?;
-        }
-        root.present().map_err(plot_error)?;
-    }
-    Ok(svg)
+    let panels = [angle_panel, rate_panel, force_panel, torque_panel, objective_panel, violation_panel];
+    render(&panels, (3, 2), (1400, 1500), (title, 24))
 }
 
 /// Renders a Dolan–Moré performance profile: ρ_s(τ) against log₂ τ, one step curve per solver.
@@ -323,34 +254,13 @@ pub fn profile_svg(profile: &PerformanceProfile, title: &str) -> Result<String> 
             (x, y)
         })
         .collect();
-    let curves = profile
-        .solvers
-        .iter()
-        .zip(&steps)
-        .enumerate()
-        .map(|(s, (name, (x, y)))| Curve {
-            label: Some(name.clone()),
-            x,
-            y,
-            color: TAB10[s % TAB10.len()],
-            stroke: Stroke::Solid,
-        })
-        .collect();
-    let panel = Panel {
-        caption: "Performance profile over median solved wall time".into(),
-        x_label: "log₂ τ (time ratio to the fastest solver)",
-        y_label: "ρ_s(τ): fraction of problems solved",
-        curves,
-        markers: Vec::new(),
-        keys: Vec::new(),
-    };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
-        let root = root.titled(title, (FONT, 22)).map_err(plot_error)?;
-        draw_panel(&root, &panel)?;
-        root.present().map_err(plot_error)?;
+    let mut panel = Panel::new(
+        "Performance profile over median solved wall time",
+        "log₂ τ (time ratio to the fastest solver)",
+        "ρ_s(τ): fraction of problems solved",
+    );
+    for (s, (name, (x, y))) in profile.solvers.iter().zip(&steps).enumerate() {
+        panel.curves.push(Curve::solid(name.clone(), x, y, TAB10[s % TAB10.len()]));
     }
-    Ok(svg)
+    render(&[panel], (1, 1), (900, 600), (title, 22))
 }

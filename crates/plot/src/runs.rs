@@ -1,8 +1,8 @@
 //! Plots of `selfprop` (surge speed and position over time) and `replay` (measured against
 //! predicted thrust), drawn with the shared panel renderer.
 
-use super::{Curve, Marker, Panel, Stroke, TAB10, render};
 use crate::Result;
+use crate::panel::{Curve, Marker, Panel, Stroke, TAB10, render};
 use finopt_rig::replay::Replay;
 use finopt_rig::selfprop::SelfPropulsionRun;
 
@@ -25,7 +25,7 @@ pub fn selfprop_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
     let steady_line = [steady, steady];
     let speed_panel = Panel {
         curves: vec![
-            Curve { label: Some("q̇0".into()), x: &t, y: &speed, color: TAB10[0], stroke: Stroke::Solid },
+            Curve::solid("q̇0", &t, &speed, TAB10[0]),
             Curve {
                 label: Some(format!("steady {steady:.4} m/s")),
                 x: &t_span,
@@ -49,28 +49,40 @@ pub fn selfprop_svg(run: &SelfPropulsionRun, title: &str) -> Result<String> {
     render(&[speed_panel, position_panel], (2, 1), (1200, 900), (title, 22))
 }
 
-/// Measured (filtered) and predicted thrust against time.
+/// (a) Measured (filtered) thrust, drawn over the predicted one (dashed), against time;
+/// (b) their residual, measured − predicted, with its RMSE band.
 pub fn replay_svg(result: &Replay, title: &str) -> Result<String> {
     let t = thinned(&result.time_s);
     let predicted = thinned(&result.thrust_predicted_n);
     let measured = result.thrust_measured_n.as_deref().map(thinned);
-    let mut curves = Vec::new();
-    if let Some(measured) = &measured {
-        curves.push(Curve {
-            label: Some("measured (filtered)".into()),
-            x: &t,
-            y: measured,
-            color: TAB10[0],
-            stroke: Stroke::Solid,
-        });
-    }
-    curves.push(Curve {
+    let mut thrust = Panel::new("(a) Surge thrust Fz", "t (s)", "thrust Fz (N)");
+    thrust.curves.push(Curve {
         label: Some(format!("predicted (C_n = {:.4})", result.drag_coefficient)),
         x: &t,
         y: &predicted,
         color: TAB10[1],
-        stroke: Stroke::Solid,
+        stroke: Stroke::Dashed,
     });
-    let panel = Panel { curves, ..Panel::new("Surge thrust", "t (s)", "thrust Fz (N)") };
-    render(&[panel], (1, 1), (1200, 600), (title, 22))
+    let Some(measured) = &measured else {
+        return render(&[thrust], (1, 1), (1200, 600), (title, 22));
+    };
+    thrust.curves.insert(0, Curve::solid("measured (filtered)", &t, measured, TAB10[0]));
+    // The measured trace on top: the dashed prediction shows through its gaps.
+    thrust.curves.swap(0, 1);
+    let residual: Vec<f64> = measured.iter().zip(&predicted).map(|(m, p)| m - p).collect();
+    let rms =
+        (residual.iter().filter(|r| r.is_finite()).map(|r| r * r).sum::<f64>() / residual.len().max(1) as f64).sqrt();
+    let span = [t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0)];
+    let (plus, minus) = ([rms, rms], [-rms, -rms]);
+    let mut residual_panel = Panel::new("(b) Residual, measured − predicted", "t (s)", "residual (N)");
+    residual_panel.curves.push(Curve::solid("residual", &t, &residual, TAB10[2]));
+    residual_panel.curves.push(Curve {
+        label: Some(format!("± RMSE {:.4} N", rms)),
+        x: &span,
+        y: &plus,
+        color: TAB10[7],
+        stroke: Stroke::Dashed,
+    });
+    residual_panel.curves.push(Curve { label: None, x: &span, y: &minus, color: TAB10[7], stroke: Stroke::Dashed });
+    render(&[thrust, residual_panel], (2, 1), (1200, 900), (title, 22))
 }

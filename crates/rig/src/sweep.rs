@@ -208,8 +208,8 @@ pub struct Sweep {
     pub sampling: Sampling,
     /// One row per gait, nested amplitude, frequency, spacing, phase.
     pub rows: Vec<SweepRow>,
-    /// Whether the rows were judged against the problem's `[limits]`.
-    pub limited: bool,
+    /// The problem's `[limits]` the rows were judged against (None without them).
+    pub limits: Option<Limits>,
 }
 
 /// Checks that every value of an axis is finite (and > 0 if `positive`).
@@ -316,7 +316,7 @@ impl SweepPlan {
                 },
             )
             .collect();
-        Sweep { grid, sampling, rows, limited: limits.is_some() }
+        Sweep { grid, sampling, rows, limits: limits.map(|(limits, _)| limits) }
     }
 }
 
@@ -348,6 +348,11 @@ fn worst_margin(limits: &Limits, peaks: &InstantPeaks, mean_thrust_n: f64, mean_
 }
 
 impl Sweep {
+    /// Whether the rows were judged against the problem's `[limits]`.
+    pub fn limited(&self) -> bool {
+        self.limits.is_some()
+    }
+
     /// The row of the largest finite mean thrust, if any.
     pub fn best(&self) -> Option<&SweepRow> {
         self.best_of(|_| true)
@@ -375,7 +380,7 @@ impl Sweep {
     /// (the largest scaled limit value c, ≤ 0 satisfied) when the rows were judged.
     pub fn csv_header(&self) -> Vec<String> {
         let mut header: Vec<String> = SweepRow::CSV_HEADER.iter().map(|h| h.to_string()).collect();
-        if self.limited {
+        if self.limited() {
             header.extend(["feasible".to_string(), "worst_margin".to_string()]);
         }
         header
@@ -464,7 +469,7 @@ mod tests {
             samples_per_period: 32,
         };
         let sweep = SweepPlan::new(&problem, &settings).unwrap().run(&|| {});
-        assert!(sweep.limited);
+        assert!(sweep.limited());
         assert_eq!(sweep.csv_header().last().map(String::as_str), Some("worst_margin"));
         let (mut feasible, mut infeasible) = (0, 0);
         for row in &sweep.rows {
