@@ -367,6 +367,7 @@ mod tests {
         let svg = sweep_svg(&curves, &SweepLimits::default(), "test").unwrap();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("showing 120 of 300 curves"));
-        assert!(svg.contains("and 111 more in between"), "legend capped");
+        let named = MAX_LEGEND_ENTRIES - 1;
+        assert!(svg.contains(&format!("and {} more in between", 120 - named)), "legend capped");
     }
 }
