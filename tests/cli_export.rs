@@ -73,8 +73,8 @@ fn exports_a_low_amplitude_sine_as_csv() {
     );
     assert_eq!(doc["units"], "deg");
     assert_eq!(doc["rows"], 1001);
-    assert!(doc["mean_thrust_n"].as_f64().unwrap() > 0.0);
-    assert_eq!(doc["peak_torque_nm"].as_array().unwrap().len(), 2);
+    assert!(doc["mean_thrust_N"].as_f64().unwrap() > 0.0);
+    assert_eq!(doc["peak_torque_Nm"].as_array().unwrap().len(), 2);
     assert_eq!(doc["columns"]["q1_deg"].as_array().unwrap().len(), 1001);
     assert_eq!(doc["columns"]["t_s"][1000].as_f64(), Some(10.0));
 }

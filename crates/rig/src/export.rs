@@ -495,8 +495,10 @@ pub struct ExportDocument {
     /// Number of rows.
     pub rows: usize,
     /// Predicted mean thrust over the steady periods' rows, N.
+    #[serde(rename = "mean_thrust_N")]
     pub mean_thrust_n: f64,
     /// Predicted peak |τ_i| per ray over every row, N m.
+    #[serde(rename = "peak_torque_Nm")]
     pub peak_torque_nm: Vec<f64>,
     /// Which limits were checked, and how.
     pub limits_checked: LimitsChecked,
