@@ -163,3 +163,18 @@ fn init_writes_a_problem_that_check_and_optimize_accept() {
     let err = finopt_err(&["init", "--fin", "dolphin", "--out", &path(dir.path(), "x.toml")]);
     assert!(err.contains("--fin") && err.contains("rig-d7"), "{err}");
 }
+
+#[test]
+fn the_shipped_example_gaits_evaluate() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/gaits");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let file = entry.unwrap().path().display().to_string();
+        let gait = finopt_problems::gait::Gait::from_json_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+        let fin = if gait.ray_count() == 2 { "two_ray_paper" } else { "eight_ray" };
+        let text = finopt_ok(&["evaluate", &problem(fin), "--gait", &file]);
+        assert!(text.contains("objective (mean-thrust, maximized)"), "{file}: {text}");
+        count += 1;
+    }
+    assert!(count >= 4, "the README's four gait files are shipped");
+}
