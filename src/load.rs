@@ -8,6 +8,11 @@ use finopt_problems::Problem;
 use std::path::Path;
 
 /// Reads, parses and validates a problem file; every error is one line naming the key.
+/// Values accepted but unusual (likely unit typos) are printed as `warning:` lines on stderr.
 pub fn load_problem(path: &Path) -> Result<Problem> {
-    Ok(Problem::from_path(path)?)
+    let problem = Problem::from_path(path)?;
+    for warning in &problem.warnings {
+        eprintln!("warning: {}: {warning}", path.display());
+    }
+    Ok(problem)
 }

@@ -5,8 +5,10 @@
 //! evaluation are [`finopt_problems`], the model [`finopt_model`], simulations, sweeps, gait
 //! choice, self-propulsion, replays and exports [`finopt_rig`], figures [`finopt_plot`]; here
 //! only flags, output formatting (text, CSV, JSON) and atomic writes.
-//! Every error is reported as `error: <message>` on stderr with exit code 2, and no output file
-//! appears unless the whole command succeeded.
+//! Every error is reported as one `error: <message>` line on stderr, and no output file appears
+//! unless the whole command succeeded. Exit codes: 0 done (an optimization: solved and
+//! verified), 2 bad input (flags, files, values), 3 an optimization ended infeasible or
+//! numerically failed, 130 / 143 interrupted by SIGINT / SIGTERM (temporaries removed).
 
 mod bench;
 mod check;
@@ -24,9 +26,13 @@ mod simulate;
 mod sweep;
 mod text;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;
+use std::path::Path;
 use std::process::ExitCode;
+
+/// The exit code of bad input: flags, files or values.
+const EXIT_BAD_INPUT: u8 = 2;
 
 /// Model, optimize and export gaits of robotic undulatory fins.
 #[derive(Debug, Parser)]
@@ -76,8 +82,95 @@ enum Command {
     Replay(replay::ReplayArgs),
 }
 
+impl Command {
+    /// The input files the command reads (no output may replace one of them).
+    fn inputs(&self) -> Vec<&Path> {
+        fn gait_file(gait: &gait::GaitArgs) -> Option<&Path> {
+            gait.gait.as_deref()
+        }
+        match self {
+            Command::Check(a) => vec![a.problem.as_path()],
+            Command::Evaluate(a) => vec![a.problem.as_path(), a.gait.as_path()],
+            Command::Simulate(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
+            Command::Sweep(a) => vec![a.problem.as_path()],
+            Command::Optimize(a) => [Some(a.problem.as_path()), a.start.as_deref()].into_iter().flatten().collect(),
+            Command::Bench(_) => Vec::new(),
+            Command::Export(a) => vec![a.problem.as_path(), a.gait.as_path()],
+            Command::Selfprop(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
+            Command::Replay(a) => vec![a.log.as_path(), a.problem.as_path()],
+        }
+    }
+}
+
+/// The command line's grammar, with negative numbers accepted as option values (so that a
+/// negative value reaches its flag's own check instead of reading as an unknown flag).
+fn grammar() -> clap::Command {
+    fn negative_values(command: clap::Command) -> clap::Command {
+        let names: Vec<String> = command.get_subcommands().map(|c| c.get_name().to_string()).collect();
+        let command =
+            command.mut_args(|arg| if arg.get_action().takes_values() { arg.allow_negative_numbers(true) } else { arg });
+        names.into_iter().fold(command, |command, name| command.mut_subcommand(name, negative_values))
+    }
+    negative_values(Cli::command())
+}
+
+/// Parses the command line; help and version are printed and exit 0, any other clap error is
+/// one `error:` line naming the flag, exit 2.
+fn parse() -> Result<Cli, ExitCode> {
+    let parsed = grammar().try_get_matches().and_then(|matches| Cli::from_arg_matches(&matches));
+    parsed.map_err(|error| {
+        use clap::error::ErrorKind;
+        match error.kind() {
+            ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                let _ = error.print();
+                let code = if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand { EXIT_BAD_INPUT } else { 0 };
+                ExitCode::from(code)
+            }
+            _ => {
+                let _ = writeln!(std::io::stderr(), "error: {}", clap_message(&error));
+                ExitCode::from(EXIT_BAD_INPUT)
+            }
+        }
+    })
+}
+
+/// A clap error on one line: its text without the usage block and tips, and a negative value
+/// of a non-negative flag said as such.
+fn clap_message(error: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue};
+    let context = |kind| match error.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        _ => None,
+    };
+    if let (Some(arg), Some(value)) = (context(ContextKind::InvalidArg), context(ContextKind::InvalidValue)) {
+        let unsigned = error.to_string().contains("invalid digit");
+        if unsigned && value.starts_with('-') && value.parse::<f64>().is_ok() {
+            let flag = arg.split_whitespace().next().unwrap_or(&arg).to_string();
+            return format!("{flag}: must be ≥ 0 (got {value})");
+        }
+    }
+    let rendered = error.render().to_string();
+    let lines: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .take_while(|line| !line.starts_with("Usage:") && !line.starts_with("tip:") && !line.starts_with("For more information"))
+        .filter(|line| !line.is_empty())
+        .collect();
+    let text = lines.join(" ");
+    let text = text.strip_prefix("error: ").unwrap_or(&text).to_string();
+    format!("{text} (see --help)")
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match parse() {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
+    if let Err(error) = output::remove_temporaries_on_signals() {
+        let _ = writeln!(std::io::stderr(), "error: {}", error_message(&error));
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    output::note_inputs(cli.command.inputs());
     let result = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),
@@ -93,7 +186,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             let _ = writeln!(std::io::stderr(), "error: {}", error_message(&error));
-            ExitCode::from(2)
+            ExitCode::from(EXIT_BAD_INPUT)
         }
     }
 }

@@ -4,11 +4,148 @@
 //! the computation, so a missing or read-only directory fails fast), filled, and renamed onto
 //! the target only once every output of the command has been written. On any error the
 //! temporary files are deleted, so a failed command leaves no output file, partial or whole.
+//!
+//! File safety:
+//! - SIGINT and SIGTERM remove every temporary of the run and exit 130 / 143
+//!   ([`remove_temporaries_on_signals`]);
+//! - a temporary is named `.NAME.finopt-PID.XXXXXX.tmp`; one left by a run that was killed
+//!   outright (SIGKILL, power loss) is removed by the next run that writes into that directory,
+//!   once no process of that PID is alive;
+//! - only a regular file is replaced: a symbolic link, FIFO, device or socket is refused, and so
+//!   is a read-only file (its mode says "keep"); a replaced file keeps its mode;
+//! - an output that is one of the command's inputs ([`note_inputs`]) is refused.
 
 use anyhow::{Context, Result, bail};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 use tempfile::NamedTempFile;
+
+/// Temporaries of this run not yet renamed onto their targets (removed on SIGINT / SIGTERM).
+static STAGED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The command's input files, which no output may replace.
+static INPUTS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Installs the SIGINT / SIGTERM handler: it removes this run's temporaries and exits with
+/// 128 + the signal number (130, 143), the shell's convention.
+pub fn remove_temporaries_on_signals() -> Result<()> {
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+        std::thread::spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                // Held until exit: no temporary is renamed or created after this point.
+                let staged = lock(&STAGED);
+                for temp in staged.iter() {
+                    let _ = std::fs::remove_file(temp);
+                }
+                std::process::exit(128 + signal);
+            }
+        });
+    }
+    Ok(())
+}
+
+/// Records the command's input files: an output naming one of them is refused.
+pub fn note_inputs<'a>(paths: impl IntoIterator<Item = &'a Path>) {
+    lock(&INPUTS).extend(paths.into_iter().map(Path::to_path_buf));
+}
+
+/// Whether `a` and `b` are the same existing file (same device and inode on Unix).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        #[cfg(unix)]
+        (Ok(a), Ok(b)) => {
+            use std::os::unix::fs::MetadataExt;
+            (a.dev(), a.ino()) == (b.dev(), b.ino())
+        }
+        #[cfg(not(unix))]
+        (Ok(_), Ok(_)) => a.canonicalize().ok() == b.canonicalize().ok(),
+        _ => false,
+    }
+}
+
+/// What kind of non-regular file `meta` is, for a message.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    let kind = meta.file_type();
+    if kind.is_symlink() {
+        return "a symbolic link";
+    }
+    if kind.is_dir() {
+        return "a directory";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            return "a FIFO";
+        }
+        if kind.is_char_device() || kind.is_block_device() {
+            return "a device";
+        }
+        if kind.is_socket() {
+            return "a socket";
+        }
+    }
+    "not a regular file"
+}
+
+/// Checks that `path` may be replaced: absent, or a writable regular file that is not an input;
+/// returns the permissions of an existing file (kept by the replacement).
+fn check_target(flag: &str, path: &Path) -> Result<Option<std::fs::Permissions>> {
+    let meta = match std::fs::symlink_metadata(path) {
+        Ok(meta) => meta,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => bail!("{flag}: cannot inspect {}: {e}", path.display()),
+    };
+    if !meta.is_file() {
+        bail!("{flag}: {} is {}; finopt replaces only regular files", path.display(), file_kind(&meta));
+    }
+    if meta.permissions().readonly() {
+        bail!("{flag}: {} is read-only; finopt does not replace a read-only file", path.display());
+    }
+    if let Some(input) = lock(&INPUTS).iter().find(|input| same_file(input, path)) {
+        bail!("{flag}: {} is one of the command's inputs ({}); choose another output", path.display(), input.display());
+    }
+    Ok(Some(meta.permissions()))
+}
+
+/// The marker in our temporaries' names: `.NAME.finopt-PID.XXXXXX.tmp`.
+const TEMP_MARK: &str = ".finopt-";
+
+/// The PID in one of our temporaries' names, if `name` is one.
+fn temp_owner(name: &str) -> Option<u32> {
+    let head = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (head, _random) = head.rsplit_once('.')?;
+    let (_stem, pid) = head.rsplit_once(TEMP_MARK)?;
+    pid.parse().ok()
+}
+
+/// Removes temporaries of our naming in `dir` whose process is gone (left by a killed run).
+/// Only where `/proc` tells which processes are alive; errors are ignored (best effort).
+fn remove_stale_temporaries(dir: &Path) {
+    let proc = Path::new("/proc/self");
+    if !proc.exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name.to_str().and_then(temp_owner) else { continue };
+        let alive = pid == std::process::id() || Path::new("/proc").join(pid.to_string()).exists();
+        let regular = entry.file_type().is_ok_and(|t| t.is_file());
+        if !alive && regular {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
 
 /// An output file being written: a temporary file next to its final path.
 #[derive(Debug)]
@@ -24,6 +161,7 @@ impl StagedFile {
         if path.is_dir() {
             bail!("{flag}: {} is a directory", path.display());
         }
+        let permissions = check_target(flag, path)?;
         let dir = match path.parent() {
             Some(dir) if !dir.as_os_str().is_empty() => dir,
             _ => Path::new("."),
@@ -32,7 +170,8 @@ impl StagedFile {
             bail!("{flag}: directory {} does not exist", dir.display());
         }
         let stem = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let prefix = format!(".{stem}.");
+        remove_stale_temporaries(dir);
+        let prefix = format!(".{stem}{TEMP_MARK}{}.", std::process::id());
         let mut builder = tempfile::Builder::new();
         builder.prefix(&prefix).suffix(".tmp");
         #[cfg(unix)]
@@ -41,8 +180,16 @@ impl StagedFile {
             // Like any new file: 0666 less the umask (tempfile's default 0600 would stick).
             builder.permissions(std::fs::Permissions::from_mode(0o666));
         }
+        let mut staged = lock(&STAGED);
         let temp =
             builder.tempfile_in(dir).with_context(|| format!("{flag}: cannot create a file in {}", dir.display()))?;
+        staged.push(temp.path().to_path_buf());
+        drop(staged);
+        if let Some(permissions) = permissions {
+            temp.as_file()
+                .set_permissions(permissions)
+                .with_context(|| format!("{flag}: cannot set the mode of {}", temp.path().display()))?;
+        }
         Ok(Self { flag, path: path.to_path_buf(), temp })
     }
 
@@ -137,8 +284,13 @@ pub fn commit(files: Vec<StagedFile>) -> Result<String> {
         file.temp.as_file().sync_all().with_context(|| file.error_context())?;
     }
     let written: Vec<String> = files.iter().map(|f| f.path.display().to_string()).collect();
+    for file in &files {
+        check_target(file.flag, &file.path)?;
+    }
     for file in files {
         let context = file.error_context();
+        let mut staged = lock(&STAGED);
+        staged.retain(|t| t != file.temp.path());
         file.temp.persist(&file.path).map_err(|e| e.error).context(context)?;
     }
     Ok(written.join(", "))
@@ -157,8 +309,12 @@ impl<W: Write> CsvSink<W> {
         Ok(Self { writer })
     }
 
-    /// Writes one record of numbers (shortest representation that reads back exactly).
+    /// Writes one record of numbers (shortest representation that reads back exactly); a NaN
+    /// or infinite value is refused, so no file carries one.
     pub fn row(&mut self, values: &[f64]) -> Result<()> {
+        if let Some(value) = values.iter().find(|v| !v.is_finite()) {
+            bail!("refusing to write a row with the non-finite value {value}: the inputs are outside what the model can compute");
+        }
         self.writer.serialize(values)?;
         Ok(())
     }

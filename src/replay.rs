@@ -6,7 +6,7 @@
 use crate::load::load_problem;
 use crate::output::{StagedFile, check_outputs, commit};
 use crate::range::{flag, positive};
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use finopt_numerics::FilterError;
 use finopt_rig::replay::{
     DEFAULT_SAMPLING_TOLERANCE, Replay, ReplayError, ReplaySettings, ReplaySummary, parse_log, replay,
@@ -57,7 +57,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
     positive("--sampling-tolerance", args.sampling_tolerance)?;
     let log = args.log.display().to_string();
-    let text = std::fs::read_to_string(&args.log).with_context(|| format!("cannot read {log}"))?;
+    let text = finopt_problems::error::read_text(&args.log)?;
     // Fail fast on unwritable outputs, before the computation.
     let mut out = StagedFile::create("--out", &args.out)?;
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
@@ -67,6 +67,10 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let run = parse_log(&text, args.sampling_tolerance).map_err(|e| anyhow!("{log}: {e}"))?;
     let settings = ReplaySettings { cutoff_hz: args.cutoff_hz, order: args.order };
     let result = replay(&problem.fin, &run, settings).map_err(|e| match e {
+        // The sample rate is the log's own (its t_s column), not a flag.
+        ReplayError::Filter(FilterError::Settings { key, reason }) if key == "sample_rate_hz" => {
+            anyhow!("{log}: column `t_s`: the sample rate {reason}")
+        }
         ReplayError::Settings { key, reason } | ReplayError::Filter(FilterError::Settings { key, reason }) => {
             anyhow!("{}: {reason}", flag(&key))
         }

@@ -29,7 +29,7 @@ pub enum ProblemError {
         reason: String,
     },
     /// A value is non-physical or inconsistent.
-    #[error("{origin}: {key}: {reason}")]
+    #[error("{}: {key}: {reason}", shorten(.origin))]
     Invalid {
         /// Where the text came from.
         origin: String,
@@ -48,6 +48,67 @@ fn parse_location(key: Option<&str>, line: usize, column: usize, reason: &str) -
     }
 }
 
+/// `value` for a message: its shortest exact form when short, else scientific (`1e300`, not a
+/// 301-digit decimal).
+pub fn compact_number(value: f64) -> String {
+    let plain = value.to_string();
+    if plain.len() <= 16 { plain } else { format!("{value:e}") }
+}
+
+/// The longest text quoted from the input in a message, in characters.
+pub const MAX_QUOTED_CHARS: usize = 80;
+
+/// `text` cut to [`MAX_QUOTED_CHARS`] characters for a message, saying how long it was.
+pub fn shorten(text: &str) -> String {
+    if text.chars().count() <= MAX_QUOTED_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(MAX_QUOTED_CHARS).collect();
+    format!("{head}… ({} bytes)", text.len())
+}
+
+/// A message with every run of more than 16 digits (a huge number printed in full) written in
+/// scientific form, and cut to a few quoted lengths.
+pub fn compact_message(text: &str) -> String {
+    let mut out = String::with_capacity(text.len().min(4 * MAX_QUOTED_CHARS));
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        out.push_str(&rest[..start]);
+        let tail = &rest[start..];
+        let end = tail.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(tail.len());
+        let number = &tail[..end];
+        match number.parse::<f64>() {
+            Ok(value) if number.len() > 16 => out.push_str(&format!("{value:e}")),
+            _ => out.push_str(number),
+        }
+        rest = &tail[end..];
+    }
+    out.push_str(rest);
+    if out.chars().count() > 4 * MAX_QUOTED_CHARS { shorten_to(&out, 4 * MAX_QUOTED_CHARS) } else { out }
+}
+
+fn shorten_to(text: &str, chars: usize) -> String {
+    let head: String = text.chars().take(chars).collect();
+    format!("{head}… (message cut, {} bytes)", text.len())
+}
+
+/// Reads a text file: an I/O error, or invalid UTF-8 named by its line, column and byte offset.
+pub fn read_text(path: &std::path::Path) -> Result<String, ProblemError> {
+    let bytes = std::fs::read(path).map_err(|reason| ProblemError::Io { path: path.to_path_buf(), reason })?;
+    String::from_utf8(bytes).map_err(|error| {
+        let offset = error.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&error.as_bytes()[..offset]).unwrap_or_default();
+        let (line, column) = line_and_column(valid, offset);
+        ProblemError::Parse {
+            origin: path.display().to_string(),
+            key: None,
+            line,
+            column,
+            reason: format!("invalid UTF-8 at byte {offset} (the file must be UTF-8 text)"),
+        }
+    })
+}
+
 /// 1-based (line, column) of byte `offset` in `text`.
 fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -61,7 +122,7 @@ fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T, ProblemError> {
     let parse_error = |error: &toml::de::Error, key: Option<String>| {
         let (line, column) = error.span().map_or((1, 1), |span| line_and_column(text, span.start));
-        let reason = error.message().split_whitespace().collect::<Vec<_>>().join(" ");
+        let reason = compact_message(&error.message().split_whitespace().collect::<Vec<_>>().join(" "));
         ProblemError::Parse { origin: origin.to_string(), key, line, column, reason }
     };
     let deserializer = toml::de::Deserializer::parse(text).map_err(|e| parse_error(&e, None))?;
@@ -75,7 +136,7 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> R
 pub(crate) fn model_error(prefix: &str, error: ModelError, origin: &str) -> ProblemError {
     let ModelError::InvalidParameter { key, reason } = error;
     let key = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
-    ProblemError::Invalid { origin: origin.to_string(), key, reason }
+    ProblemError::Invalid { origin: origin.to_string(), key, reason: compact_message(&reason) }
 }
 
 pub(crate) fn check_finite(
@@ -83,7 +144,26 @@ pub(crate) fn check_finite(
     key: &str,
     value: f64,
 ) -> Result<(), ProblemError> {
-    if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {value})"))) }
+    if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {})", compact_number(value)))) }
+}
+
+/// Checks `value` against its plausible range; a warning (accepted but unusual) is pushed onto
+/// `warnings` as `key: warning`.
+pub(crate) fn check_plausible(
+    invalid: &impl Fn(&str, String) -> ProblemError,
+    warnings: &mut Vec<String>,
+    key: &str,
+    value: f64,
+    range: &crate::plausible::PlausibleRange,
+) -> Result<(), ProblemError> {
+    match range.check(value) {
+        Ok(None) => Ok(()),
+        Ok(Some(warning)) => {
+            warnings.push(format!("{key}: {warning}"));
+            Ok(())
+        }
+        Err(reason) => Err(invalid(key, reason)),
+    }
 }
 
 pub(crate) fn check_non_negative(
@@ -94,6 +174,6 @@ pub(crate) fn check_non_negative(
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(invalid(key, format!("must be a finite number ≥ 0 (got {value})")))
+        Err(invalid(key, format!("must be a finite number ≥ 0 (got {})", compact_number(value))))
     }
 }

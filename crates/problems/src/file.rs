@@ -1,6 +1,7 @@
 //! The problem file as written (TOML), and its validation into a [`Problem`].
 
-use crate::error::{ProblemError, check_finite, check_non_negative, model_error, parse_toml};
+use crate::error::{ProblemError, check_finite, check_non_negative, check_plausible, model_error, parse_toml, read_text};
+use crate::plausible;
 use crate::optimize_file;
 use crate::problem::{BodySection, Problem};
 use finopt_model::{
@@ -90,8 +91,7 @@ impl Problem {
     /// Reads, parses and validates a problem file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, ProblemError> {
         let path = path.as_ref();
-        let text =
-            std::fs::read_to_string(path).map_err(|reason| ProblemError::Io { path: path.to_path_buf(), reason })?;
+        let text = read_text(path)?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem");
         Self::from_toml_str(&text, &path.display().to_string(), stem)
     }
@@ -118,6 +118,7 @@ impl ProblemFile {
         }
         crate::memory::check_fits(crate::memory::fin_bytes(n), &format!("a fin of {n} rays"))
             .map_err(|reason| invalid("fin.ray_count", reason))?;
+        let (shared_ray, shared_membrane) = (self.ray.is_some(), self.membrane.is_some());
         let rays: Vec<RayParams> = match (self.ray, self.rays) {
             (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
             (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
@@ -157,6 +158,51 @@ impl ProblemFile {
             }
         };
         let fluid = self.fluid;
+        let mut warnings = Vec::new();
+        {
+            let mut check = |key: &str, value: f64, range: &plausible::PlausibleRange| {
+                check_plausible(&invalid, &mut warnings, key, value, range)
+            };
+            check("fin.gravity_m_s2", self.fin.gravity_m_s2, &plausible::GRAVITY_M_S2)?;
+            check("fin.coulomb_smoothing_rad_s", self.fin.coulomb_smoothing_rad_s, &plausible::COULOMB_SMOOTHING_RAD_S)?;
+            for (k, ray) in rays.iter().enumerate().take(if shared_ray { 1 } else { rays.len() }) {
+                let prefix = if shared_ray { "ray".to_string() } else { format!("rays[{k}]") };
+                check(&format!("{prefix}.mass_kg"), ray.mass_kg, &plausible::RAY_MASS_KG)?;
+                check(&format!("{prefix}.length_m"), ray.length_m, &plausible::RAY_LENGTH_M)?;
+                check(&format!("{prefix}.inertia_kg_m2"), ray.inertia_kg_m2, &plausible::RAY_INERTIA_KG_M2)?;
+                let viscous = ray.viscous_friction_nm_s_rad;
+                check(&format!("{prefix}.viscous_friction_nm_s_rad"), viscous, &plausible::RAY_VISCOUS_FRICTION)?;
+                let coulomb = ray.coulomb_friction_nm;
+                check(&format!("{prefix}.coulomb_friction_nm"), coulomb, &plausible::RAY_COULOMB_FRICTION_NM)?;
+            }
+            for (k, m) in membranes.iter().enumerate().take(if shared_membrane { 1 } else { membranes.len() }) {
+                let prefix = if shared_membrane { "membrane".to_string() } else { format!("membranes[{k}]") };
+                check(&format!("{prefix}.spacing_m"), m.spacing_m, &plausible::SPACING_M)?;
+                check(&format!("{prefix}.h_min_m"), m.h_min_m, &plausible::MEMBRANE_HEIGHT_M)?;
+                check(&format!("{prefix}.h_max_m"), m.h_max_m, &plausible::MEMBRANE_HEIGHT_M)?;
+                check(&format!("{prefix}.stiffness_n_m"), m.stiffness_n_m, &plausible::STIFFNESS_N_M)?;
+                check(&format!("{prefix}.tension_ratio"), m.tension_ratio, &plausible::TENSION_RATIO)?;
+            }
+            check("fluid.density_kg_m3", fluid.density_kg_m3, &plausible::DENSITY_KG_M3)?;
+            check("fluid.drag_coefficient", fluid.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
+            if let Some(c) = &self.carriage {
+                if let Some(mass) = c.mass_kg {
+                    check("carriage.mass_kg", mass, &plausible::CARRIAGE_MASS_KG)?;
+                }
+                let viscous = c.viscous_friction_n_s_m;
+                check("carriage.viscous_friction_n_s_m", viscous, &plausible::CARRIAGE_VISCOUS_FRICTION)?;
+                check("carriage.coulomb_friction_n", c.coulomb_friction_n, &plausible::CARRIAGE_COULOMB_FRICTION_N)?;
+            }
+            if let Some(body) = &self.body {
+                check("body.drag_coefficient", body.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
+                check("body.frontal_area_m2", body.frontal_area_m2, &plausible::FRONTAL_AREA_M2)?;
+            }
+            if let Some(g) = &self.gait {
+                check("gait.amplitude_deg", g.amplitude_deg, &plausible::AMPLITUDE_DEG)?;
+                check("gait.frequency_hz", g.frequency_hz, &plausible::FREQUENCY_HZ)?;
+                check("gait.phase_deg", g.phase_deg, &plausible::PHASE_DEG)?;
+            }
+        }
         let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
         let carriage = match self.carriage {
             Some(c) => CarriageParams {
@@ -208,6 +254,7 @@ impl ProblemFile {
             body: self.body,
             limits,
             optimization,
+            warnings,
         })
     }
 }

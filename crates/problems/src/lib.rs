@@ -40,6 +40,7 @@ pub mod memory;
 pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
+pub mod plausible;
 pub mod problem;
 pub mod reference;
 pub mod template;

@@ -35,6 +35,8 @@ pub struct Problem {
     pub limits: Limits,
     /// The optimization problem of the `[optimize]` section, if any.
     pub optimization: Option<OptimizationProblem>,
+    /// Values accepted but unusual for a fin (likely unit typos), as `key: why` lines.
+    pub warnings: Vec<String>,
 }
 
 impl Problem {

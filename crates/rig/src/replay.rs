@@ -115,6 +115,22 @@ pub enum ReplayError {
     /// The thrust cannot be fitted (the predicted thrust is zero throughout).
     #[error("cannot fit the drag coefficient: the predicted thrust is zero at every sample (no ray motion?)")]
     Degenerate,
+    /// The fit exists but says nothing physical (R² undefined, C_n outside its plausible range).
+    #[error("cannot fit the drag coefficient: {reason}")]
+    Implausible {
+        /// Why the fit was refused.
+        reason: String,
+    },
+    /// A logged value is outside any physical sense.
+    #[error("line {line}, column `{column}`: {reason}")]
+    ImplausibleValue {
+        /// 1-based line of the value.
+        line: usize,
+        /// The column's name.
+        column: String,
+        /// Why it was refused, with the plausible range.
+        reason: String,
+    },
 }
 
 /// Unit of the angle columns of a log.
@@ -189,6 +205,15 @@ impl MeasuredRun {
     }
 }
 
+/// The largest ray angle a log may hold, rad: a full turn (a fin ray swings well within ±90°).
+pub const MAX_RAY_ANGLE_RAD: f64 = std::f64::consts::TAU;
+
+/// The largest thrust a log may hold, N: far beyond any fin rig's load cell.
+pub const MAX_THRUST_N: f64 = 1e6;
+
+/// The plausible range of a fitted drag coefficient C_n (a flat plate's is about 1–3).
+pub const PLAUSIBLE_DRAG_COEFFICIENT: std::ops::RangeInclusive<f64> = 1e-3..=100.0;
+
 /// Relative tolerance on each sampling interval against the mean, by default.
 pub const DEFAULT_SAMPLING_TOLERANCE: f64 = 0.1;
 
@@ -197,15 +222,18 @@ pub const DEFAULT_SAMPLING_TOLERANCE: f64 = 0.1;
 /// `sampling_tolerance` is the largest relative deviation of one interval from the mean
 /// interval (e.g. [`DEFAULT_SAMPLING_TOLERANCE`]).
 pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, ReplayError> {
+    // A byte-order mark (spreadsheet exports) is not part of the first column's name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l.trim())).filter(|(_, l)| !l.is_empty());
     let (_, header) = lines.find(|(_, l)| !l.starts_with('#')).ok_or(ReplayError::Empty)?;
     let names: Vec<String> = header.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
+    let mut columns: std::collections::HashMap<&str, usize> = std::collections::HashMap::with_capacity(names.len());
     for (k, name) in names.iter().enumerate() {
-        if !name.is_empty() && names[..k].contains(name) {
-            return Err(ReplayError::Header { reason: format!("column `{name}` appears twice") });
+        if !name.is_empty() && columns.insert(name.as_str(), k).is_some() {
+            return Err(ReplayError::Header { reason: format!("column `{}` appears twice", finopt_problems::error::shorten(name)) });
         }
     }
-    let find = |name: &str| names.iter().position(|n| n == name);
+    let find = |name: &str| columns.get(name).copied();
     let time_col = find("t_s")
         .ok_or_else(|| ReplayError::Header { reason: format!("missing column `t_s` (found: {})", names.join(", ")) })?;
     // Angle columns: q1..qN, all in one unit.
@@ -285,13 +313,31 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
         run.lines.push(line);
         for (ray, &col) in angle_cols.iter().enumerate() {
             let v = value(col)?;
-            run.angles_rad[ray].push(match unit {
+            let rad = match unit {
                 AngleUnit::Rad => v,
                 AngleUnit::Deg => v.to_radians(),
-            });
+            };
+            if rad.abs() > MAX_RAY_ANGLE_RAD {
+                return Err(ReplayError::ImplausibleValue {
+                    line,
+                    column: names[col].clone(),
+                    reason: format!(
+                        "{v} is beyond a full turn (|q| ≤ {MAX_RAY_ANGLE_RAD:.4} rad = 360°): degrees in a _rad column?"
+                    ),
+                });
+            }
+            run.angles_rad[ray].push(rad);
         }
         if let (Some(col), Some(thrust)) = (thrust_col, run.thrust_n.as_mut()) {
-            thrust.push(value(col)?);
+            let v = value(col)?;
+            if v.abs() > MAX_THRUST_N {
+                return Err(ReplayError::ImplausibleValue {
+                    line,
+                    column: names[col].clone(),
+                    reason: format!("{} N is beyond any fin's thrust (|Fz| ≤ {MAX_THRUST_N:e} N)", finopt_problems::error::compact_number(v)),
+                });
+            }
+            thrust.push(v);
         }
         if let (Some(col), Some(current)) = (current_col, run.current_a.as_mut()) {
             current.push(value(col)?);
@@ -512,6 +558,18 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
         .into());
     }
     let dt = run.mean_interval_s();
+    let duration_s = run.time_s[run.len() - 1] - run.time_s[0];
+    if settings.cutoff_hz.is_finite() && settings.cutoff_hz > 0.0 && settings.cutoff_hz * duration_s < 1.0 {
+        return Err(ReplayError::Settings {
+            key: "cutoff_hz".into(),
+            reason: format!(
+                "{} Hz is below 1/(the log's duration {} s) = {} Hz: the filter would average the whole run away",
+                finopt_problems::error::compact_number(settings.cutoff_hz),
+                finopt_problems::error::compact_number(duration_s),
+                finopt_problems::error::compact_number(1.0 / duration_s)
+            ),
+        });
+    }
     let filter = Butterworth::low_pass(settings.order, settings.cutoff_hz, 1.0 / dt)?;
     if run.len() < filter.min_samples() {
         return Err(FilterError::TooFewSamples {
@@ -550,7 +608,7 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
         }
     });
     let fit = match &thrust_measured {
-        Some(m) => Some(fit_drag(m, &unit_thrust).ok_or(ReplayError::Degenerate)?),
+        Some(m) => Some(check_fit(fit_drag(m, &unit_thrust).ok_or(ReplayError::Degenerate)?)?),
         None => None,
     };
     let c = fit.map_or(fin.fluid.drag_coefficient, |f| f.drag_coefficient);
@@ -569,6 +627,26 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
         fit,
         filter,
     })
+}
+
+/// Refuses a fit that says nothing physical: an undefined R² (constant measured thrust) or a
+/// C_n outside [`PLAUSIBLE_DRAG_COEFFICIENT`].
+fn check_fit(fit: DragFit) -> Result<DragFit, ReplayError> {
+    let implausible = |reason: String| Err(ReplayError::Implausible { reason });
+    if !fit.r_squared.is_finite() {
+        return implausible("the filtered measured thrust is constant, so R² is undefined (is the Fz_N column logged?)".into());
+    }
+    if !PLAUSIBLE_DRAG_COEFFICIENT.contains(&fit.drag_coefficient) {
+        return implausible(format!(
+            "the least-squares C_n = {} is outside the plausible {}..{} (R² = {:.3}): the measured thrust does not \
+             follow the model's",
+            finopt_problems::error::compact_number(fit.drag_coefficient),
+            PLAUSIBLE_DRAG_COEFFICIENT.start(),
+            PLAUSIBLE_DRAG_COEFFICIENT.end(),
+            fit.r_squared
+        ));
+    }
+    Ok(fit)
 }
 
 /// A synthetic run made by the model: a traveling sine `q_i = A r(t) sin(2πft − (i−1)φ0)` whose

@@ -226,6 +226,15 @@ impl SweepPlan {
             settings.spacings_m.as_ref().map_or(1, Vec::len),
             settings.phases_deg.len(),
         ];
+        // One period's samples of every ray, a few columns each, per worker thread.
+        let samples = settings.samples_per_period;
+        if samples == 0 {
+            return Err(SweepError::Invalid { key: "samples_per_period", reason: "must be ≥ 1 (got 0)".into() });
+        }
+        let threads = rayon::current_num_threads() as f64;
+        let bytes = 8.0 * samples as f64 * (16.0 * problem.ray_count() as f64 + 16.0) * threads;
+        finopt_problems::memory::check_fits(bytes, &format!("a period of {samples} samples"))
+            .map_err(|reason| SweepError::Invalid { key: "samples_per_period", reason })?;
         match counts.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n)) {
             Some(total) if total <= MAX_GAITS => {}
             _ => return Err(SweepError::TooLarge { counts }),

@@ -49,6 +49,7 @@ impl BenchSettings {
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
         check::at_least_one("repeats", self.repeats)?;
+        check::fits_in_memory("repeats", self.repeats, "repeats")?;
         check::non_negative("solved_tolerance", self.solved_tolerance)?;
         self.run.validate()
     }

@@ -13,6 +13,16 @@ pub(crate) fn at_least_one(setting: &str, value: usize) -> Result<(), SolverErro
     if value == 0 { Err(invalid(setting, "must be ≥ 1")) } else { Ok(()) }
 }
 
+/// Bytes kept per run, start or repeat (its point, report and verification, generously): a
+/// count of them is refused when `count` × this exceeds the memory available.
+pub(crate) const RUN_RECORD_BYTES: f64 = 4096.0;
+
+/// A count of runs whose records must fit in the memory available (the reason gives both figures).
+pub(crate) fn fits_in_memory(setting: &str, count: usize, what: &str) -> Result<(), SolverError> {
+    finopt_problems::memory::check_fits(count as f64 * RUN_RECORD_BYTES, &format!("{count} {what}"))
+        .map_err(|reason| invalid(setting, reason))
+}
+
 /// A finite number above `bound`.
 pub(crate) fn finite_above(setting: &str, value: f64, bound: f64) -> Result<(), SolverError> {
     if value.is_finite() && value > bound {

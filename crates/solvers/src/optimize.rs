@@ -166,6 +166,7 @@ impl OptimizeSettingsBuilder {
     pub fn build(self) -> Result<OptimizeSettings, SolverError> {
         if let Some(starts) = self.starts {
             check::at_least_one("starts", starts)?;
+            check::fits_in_memory("starts", starts, "starts")?;
         }
         let mut run = RunSettings::builder().seed(self.seed);
         if let Some(max_evaluations) = self.max_evaluations {

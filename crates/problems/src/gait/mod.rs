@@ -18,6 +18,7 @@
 //! frequency is in Hz and may be a parameter of any family (the last one).
 
 pub mod fourier;
+mod json;
 pub mod per_ray_sine;
 pub mod series;
 pub mod sine;
@@ -404,11 +405,16 @@ impl Gait {
             ));
         }
         if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
-            return Err(gait_error("frequency_hz", format!("must be a finite number > 0 (got {frequency_hz})")));
+            let got = crate::error::compact_number(frequency_hz);
+            return Err(gait_error("frequency_hz", format!("must be a finite number > 0 (got {got})")));
+        }
+        if let Err(reason) = crate::plausible::FREQUENCY_HZ.check(frequency_hz) {
+            return Err(gait_error("frequency_hz", reason));
         }
         for (name, value) in layout.parameter_names().iter().zip(&parameters) {
             if !value.is_finite() {
-                return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {value})")));
+                let got = crate::error::compact_number(*value);
+                return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {got})")));
             }
         }
         Ok(Self { layout, parameters, frequency_hz })
@@ -472,8 +478,9 @@ impl Gait {
     /// Parses a JSON gait document. If the text is an optimizer's result with a `gait` field,
     /// that field is read.
     pub fn from_json_str(text: &str) -> Result<Self, GaitError> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| gait_error("<json>", format!("not valid JSON: {e}")))?;
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| gait_error("<json>", crate::error::compact_message(&format!("not valid JSON: {e}"))))?;
+        json::check_unique_keys(text)?;
         let value = match value.get("gait") {
             Some(inner) if value.get("family").is_none() => inner.clone(),
             _ => value,
@@ -481,7 +488,8 @@ impl Gait {
         // The deserializer's path names the key of a type error (`ray_count`, `parameters.x`).
         let document: GaitDocument = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
-            gait_error(if path == "." { "<gait>".to_string() } else { path }, e.inner().to_string())
+            let reason = crate::error::compact_message(&e.inner().to_string());
+            gait_error(if path == "." { "<gait>".to_string() } else { crate::error::shorten(&path) }, reason)
         })?;
         Self::from_document(&document)
     }
