@@ -122,7 +122,13 @@ fn line_and_column(text: &str, offset: usize) -> (usize, usize) {
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T, ProblemError> {
     let parse_error = |error: &toml::de::Error, key: Option<String>| {
         let (line, column) = error.span().map_or((1, 1), |span| line_and_column(text, span.start));
-        let reason = compact_message(&error.message().split_whitespace().collect::<Vec<_>>().join(" "));
+        let mut reason = compact_message(&error.message().split_whitespace().collect::<Vec<_>>().join(" "));
+        // The parser says "duplicate key" without the key; its span holds it.
+        if let (true, Some(span)) = (reason.starts_with("duplicate key"), error.span()) {
+            if let Some(key) = text.get(span).map(str::trim).filter(|k| !k.is_empty()) {
+                reason = format!("duplicate key `{}` (a table or key given twice)", shorten(key));
+            }
+        }
         ProblemError::Parse { origin: origin.to_string(), key, line, column, reason }
     };
     let deserializer = toml::de::Deserializer::parse(text).map_err(|e| parse_error(&e, None))?;

@@ -180,6 +180,7 @@ pub fn parse_gait(text: &str) -> Result<Gait, GaitError> {
         if let Some(family) = document.get("family") {
             let known: Vec<&str> = FAMILIES.iter().map(|f| f.name()).collect();
             if !family.as_str().is_some_and(|name| known.contains(&name)) {
+                let family = finopt_problems::error::shorten(&family.to_string());
                 let reason = format!("unknown gait family {family} (expected one of {})", known.join(", "));
                 return Err(GaitError { key: "family".to_string(), reason });
             }
