@@ -107,8 +107,8 @@ impl Command {
 fn grammar() -> clap::Command {
     fn negative_values(command: clap::Command) -> clap::Command {
         let names: Vec<String> = command.get_subcommands().map(|c| c.get_name().to_string()).collect();
-        let command =
-            command.mut_args(|arg| if arg.get_action().takes_values() { arg.allow_negative_numbers(true) } else { arg });
+        let command = command
+            .mut_args(|arg| if arg.get_action().takes_values() { arg.allow_negative_numbers(true) } else { arg });
         names.into_iter().fold(command, |command, name| command.mut_subcommand(name, negative_values))
     }
     negative_values(Cli::command())
@@ -121,9 +121,15 @@ fn parse() -> Result<Cli, ExitCode> {
     parsed.map_err(|error| {
         use clap::error::ErrorKind;
         match error.kind() {
-            ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
                 let _ = error.print();
-                let code = if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand { EXIT_BAD_INPUT } else { 0 };
+                let code = if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    EXIT_BAD_INPUT
+                } else {
+                    0
+                };
                 ExitCode::from(code)
             }
             _ => {
@@ -153,7 +159,9 @@ fn clap_message(error: &clap::Error) -> String {
     let lines: Vec<&str> = rendered
         .lines()
         .map(str::trim)
-        .take_while(|line| !line.starts_with("Usage:") && !line.starts_with("tip:") && !line.starts_with("For more information"))
+        .take_while(|line| {
+            !line.starts_with("Usage:") && !line.starts_with("tip:") && !line.starts_with("For more information")
+        })
         .filter(|line| !line.is_empty())
         .collect();
     let text = lines.join(" ");

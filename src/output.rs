@@ -313,7 +313,9 @@ impl<W: Write> CsvSink<W> {
     /// or infinite value is refused, so no file carries one.
     pub fn row(&mut self, values: &[f64]) -> Result<()> {
         if let Some(value) = values.iter().find(|v| !v.is_finite()) {
-            bail!("refusing to write a row with the non-finite value {value}: the inputs are outside what the model can compute");
+            bail!(
+                "refusing to write a row with the non-finite value {value}: the inputs are outside what the model can compute"
+            );
         }
         self.writer.serialize(values)?;
         Ok(())

@@ -29,7 +29,7 @@ pub enum ProblemError {
         reason: String,
     },
     /// A value is non-physical or inconsistent.
-    #[error("{}: {key}: {reason}", shorten(.origin))]
+    #[error("{}: {key}: {}", shorten(.origin), compact_message(.reason))]
     Invalid {
         /// Where the text came from.
         origin: String,
@@ -150,7 +150,11 @@ pub(crate) fn check_finite(
     key: &str,
     value: f64,
 ) -> Result<(), ProblemError> {
-    if value.is_finite() { Ok(()) } else { Err(invalid(key, format!("must be a finite number (got {})", compact_number(value)))) }
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(key, format!("must be a finite number (got {})", compact_number(value))))
+    }
 }
 
 /// Checks `value` against its plausible range; a warning (accepted but unusual) is pushed onto

@@ -1,8 +1,10 @@
 //! The problem file as written (TOML), and its validation into a [`Problem`].
 
-use crate::error::{ProblemError, check_finite, check_non_negative, check_plausible, model_error, parse_toml, read_text};
-use crate::plausible;
+use crate::error::{
+    ProblemError, check_finite, check_non_negative, check_plausible, model_error, parse_toml, read_text,
+};
 use crate::optimize_file;
+use crate::plausible;
 use crate::problem::{BodySection, Problem};
 use finopt_model::{
     CarriageParams, Fin, FinParams, FluidParams, MembraneParams, QuadratureSettings, RayParams, STANDARD_GRAVITY_M_S2,
@@ -164,7 +166,11 @@ impl ProblemFile {
                 check_plausible(&invalid, &mut warnings, key, value, range)
             };
             check("fin.gravity_m_s2", self.fin.gravity_m_s2, &plausible::GRAVITY_M_S2)?;
-            check("fin.coulomb_smoothing_rad_s", self.fin.coulomb_smoothing_rad_s, &plausible::COULOMB_SMOOTHING_RAD_S)?;
+            check(
+                "fin.coulomb_smoothing_rad_s",
+                self.fin.coulomb_smoothing_rad_s,
+                &plausible::COULOMB_SMOOTHING_RAD_S,
+            )?;
             for (k, ray) in rays.iter().enumerate().take(if shared_ray { 1 } else { rays.len() }) {
                 let prefix = if shared_ray { "ray".to_string() } else { format!("rays[{k}]") };
                 check(&format!("{prefix}.mass_kg"), ray.mass_kg, &plausible::RAY_MASS_KG)?;

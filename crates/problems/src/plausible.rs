@@ -86,11 +86,7 @@ impl PlausibleRange {
     /// but larger in magnitude than fins have, `Ok(None)` otherwise.
     pub fn check(&self, value: f64) -> Result<Option<String>, String> {
         if !self.contains(value) {
-            return Err(format!(
-                "{} is outside the plausible range {}",
-                compact_number(value),
-                self.describe()
-            ));
+            return Err(format!("{} is outside the plausible range {}", compact_number(value), self.describe()));
         }
         if value.abs() > self.warn_above {
             let unit = if self.unit.is_empty() { String::new() } else { format!(" {}", self.unit) };

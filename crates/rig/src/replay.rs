@@ -211,6 +211,10 @@ pub const MAX_RAY_ANGLE_RAD: f64 = std::f64::consts::TAU;
 /// The largest thrust a log may hold, N: far beyond any fin rig's load cell.
 pub const MAX_THRUST_N: f64 = 1e6;
 
+/// More samples than any log holds (a year at 30 kHz is 1e12): bounds sample counts derived
+/// from the cutoff.
+const MAX_LOG_SAMPLES: f64 = 1e15;
+
 /// The plausible range of a fitted drag coefficient C_n (a flat plate's is about 1–3).
 pub const PLAUSIBLE_DRAG_COEFFICIENT: std::ops::RangeInclusive<f64> = 1e-3..=100.0;
 
@@ -230,7 +234,9 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
     let mut columns: std::collections::HashMap<&str, usize> = std::collections::HashMap::with_capacity(names.len());
     for (k, name) in names.iter().enumerate() {
         if !name.is_empty() && columns.insert(name.as_str(), k).is_some() {
-            return Err(ReplayError::Header { reason: format!("column `{}` appears twice", finopt_problems::error::shorten(name)) });
+            return Err(ReplayError::Header {
+                reason: format!("column `{}` appears twice", finopt_problems::error::shorten(name)),
+            });
         }
     }
     let find = |name: &str| columns.get(name).copied();
@@ -334,7 +340,10 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
                 return Err(ReplayError::ImplausibleValue {
                     line,
                     column: names[col].clone(),
-                    reason: format!("{} N is beyond any fin's thrust (|Fz| ≤ {MAX_THRUST_N:e} N)", finopt_problems::error::compact_number(v)),
+                    reason: format!(
+                        "{} N is beyond any fin's thrust (|Fz| ≤ {MAX_THRUST_N:e} N)",
+                        finopt_problems::error::compact_number(v)
+                    ),
                 });
             }
             thrust.push(v);
@@ -558,19 +567,21 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
         .into());
     }
     let dt = run.mean_interval_s();
-    let duration_s = run.time_s[run.len() - 1] - run.time_s[0];
-    if settings.cutoff_hz.is_finite() && settings.cutoff_hz > 0.0 && settings.cutoff_hz * duration_s < 1.0 {
+    let filter = Butterworth::low_pass(settings.order, settings.cutoff_hz, 1.0 / dt)?;
+    // The filter's padding is a period of the cutoff, fs/fc samples; a cutoff so low that no log
+    // could be that long is refused here, before that count is taken.
+    if 1.0 / (dt * settings.cutoff_hz) > MAX_LOG_SAMPLES {
+        let duration_s = run.time_s[run.len() - 1] - run.time_s[0];
         return Err(ReplayError::Settings {
             key: "cutoff_hz".into(),
             reason: format!(
-                "{} Hz is below 1/(the log's duration {} s) = {} Hz: the filter would average the whole run away",
+                "{} Hz is far below 1/(the log's duration {} s) = {} Hz: the filter would average the whole run away",
                 finopt_problems::error::compact_number(settings.cutoff_hz),
                 finopt_problems::error::compact_number(duration_s),
                 finopt_problems::error::compact_number(1.0 / duration_s)
             ),
         });
     }
-    let filter = Butterworth::low_pass(settings.order, settings.cutoff_hz, 1.0 / dt)?;
     if run.len() < filter.min_samples() {
         return Err(FilterError::TooFewSamples {
             found: run.len(),
@@ -634,7 +645,9 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
 fn check_fit(fit: DragFit) -> Result<DragFit, ReplayError> {
     let implausible = |reason: String| Err(ReplayError::Implausible { reason });
     if !fit.r_squared.is_finite() {
-        return implausible("the filtered measured thrust is constant, so R² is undefined (is the Fz_N column logged?)".into());
+        return implausible(
+            "the filtered measured thrust is constant, so R² is undefined (is the Fz_N column logged?)".into(),
+        );
     }
     if !PLAUSIBLE_DRAG_COEFFICIENT.contains(&fit.drag_coefficient) {
         return implausible(format!(

@@ -361,7 +361,7 @@ pub struct GaitDocument {
 
 /// Why a gait document was rejected: the key and the reason.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key}: {reason}")]
+#[error("{key}: {}", crate::error::compact_message(.reason))]
 pub struct GaitError {
     /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`.
     pub key: String,

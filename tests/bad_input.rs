@@ -1,0 +1,243 @@
+//! The bad-input catalogue: every reproducer of a crash, a NaN with exit 0 or a poor message
+//! gives one `error:` line naming the key or flag and exit 2, and leaves no file behind.
+
+use std::path::Path;
+
+mod common;
+use common::{finopt, finopt_err, listing, path, problem};
+
+/// Writes the shipped problem `base` with `from` replaced by `to` as `dir/name`.
+fn variant(dir: &Path, name: &str, base: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(problem(base)).unwrap();
+    assert!(text.contains(from), "{base} has no `{from}`");
+    let file = path(dir, name);
+    std::fs::write(&file, text.replacen(from, to, 1)).unwrap();
+    file
+}
+
+/// Asserts one `error:` line, exit 2, containing every one of `parts`.
+fn refused(args: &[&str], parts: &[&str]) {
+    let stderr = finopt_err(args);
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.len() < 600, "short: {} bytes", stderr.len());
+    for part in parts {
+        assert!(stderr.contains(part), "`{part}` missing in: {stderr}");
+    }
+}
+
+#[test]
+fn sizes_beyond_memory_are_refused_with_the_key_and_the_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = path(d, "o.json");
+    for rays in ["18446744073709551615", "100000000000"] {
+        let p = variant(d, "rays.toml", "eight_ray_fourier", "ray_count = 8", &format!("ray_count = {rays}"));
+        refused(&["check", &p], &["fin.ray_count", "of memory", "available"]);
+    }
+    // A 1,000-ray Fourier problem: its dense optimization does not fit.
+    let p = variant(d, "wide.toml", "eight_ray_fourier", "ray_count = 8", "ray_count = 1000");
+    refused(&["optimize", &p, "--out", &out], &["of memory"]);
+    for samples in ["1000000000", "18446744073709551615"] {
+        let p = variant(
+            d,
+            "m.toml",
+            "eight_ray_fourier",
+            "samples_per_period = 64",
+            &format!("samples_per_period = {samples}"),
+        );
+        refused(&["check", &p], &["optimize.samples_per_period", "of memory"]);
+    }
+    for harmonics in ["1000000000", "100000"] {
+        let p = variant(d, "k.toml", "eight_ray_fourier", "harmonics = 3", &format!("harmonics = {harmonics}"));
+        refused(&["check", &p], &["optimize.harmonics", "of memory"]);
+        refused(&["optimize", &p, "--out", &out], &["optimize.harmonics", "of memory"]);
+    }
+    let eight = problem("eight_ray_fourier");
+    for (rays, harmonics) in
+        [("18446744073709551615", "18446744073709551615"), ("1000000000", "3"), ("8", "1000000000")]
+    {
+        let gait = path(d, "g.json");
+        let text = format!(
+            r#"{{"family":"fourier","ray_count":{rays},"harmonics":{harmonics},"frequency_hz":2,"parameters":{{}}}}"#
+        );
+        std::fs::write(&gait, text).unwrap();
+        refused(&["evaluate", &eight, "--gait", &gait], &["--gait", "parameters"]);
+    }
+    let efficiency = problem("two_ray_efficiency");
+    refused(&["optimize", &efficiency, "--starts", "1000000000000", "--out", &out], &["--starts:", "of memory"]);
+    let problems = path(Path::new(env!("CARGO_MANIFEST_DIR")), "problems");
+    let bench = ["bench", "--problems", problems.as_str(), "--repeats", "18446744073709551615", "--out", out.as_str()];
+    refused(&bench, &["--repeats:", "of memory"]);
+    let paper = problem("two_ray_paper");
+    let csv = path(d, "s.csv");
+    let sweep = [
+        "sweep",
+        paper.as_str(),
+        "--phase-deg",
+        "0:90:30",
+        "--samples-per-period",
+        "1000000000",
+        "--out",
+        csv.as_str(),
+    ];
+    refused(&sweep, &["--samples-per-period:", "of memory"]);
+    let names: Vec<_> = listing(d).iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| n.ends_with(".toml") || n == "g.json"), "no output: {names:?}");
+}
+
+#[test]
+fn values_outside_physical_sense_are_refused_with_the_range_and_typos_warned() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let huge = variant(d, "huge.toml", "two_ray_efficiency", "spacing_m = 0.08", "spacing_m = 1e300");
+    let o = path(d, "o.json");
+    for command in [&["check", huge.as_str()][..], &["optimize", huge.as_str(), "--out", o.as_str()]] {
+        refused(command, &["membrane.spacing_m: 1e300 is outside the plausible range 0 < x ≤ 100 m"]);
+    }
+    let gravity = variant(d, "g.toml", "two_ray_paper", "gravity_m_s2 = 9.81", "gravity_m_s2 = nan");
+    refused(&["check", &gravity], &["fin.gravity_m_s2:"]);
+    // A spacing of 80 m (millimetres as metres?) is accepted with a warning.
+    let typo = variant(d, "typo.toml", "two_ray_paper", "spacing_m = 0.08", "spacing_m = 80");
+    let out = finopt(&["check", &typo]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.starts_with("warning:") && stderr.contains("membrane.spacing_m: 80 m is unusually large"),
+        "{stderr}"
+    );
+
+    // Gait frequencies no fin beats at: refused, never a NaN or "inf s" table.
+    let paper = problem("two_ray_paper");
+    for frequency in ["1e308", "1e-320"] {
+        let gait = path(d, "gait.json");
+        let text = format!(
+            r#"{{"family":"traveling-sine","ray_count":2,"frequency_hz":{frequency},"parameters":{{"amplitude_deg":30,"phase_deg":60}}}}"#
+        );
+        std::fs::write(&gait, text).unwrap();
+        let csv = path(d, "rig.csv");
+        refused(
+            &["export", &gait, "--problem", &paper, "--out", &csv],
+            &["frequency_hz:", "outside the plausible range"],
+        );
+        assert!(!Path::new(&csv).exists());
+    }
+}
+
+#[test]
+fn flag_errors_are_one_line_naming_the_flag() {
+    let p = problem("two_ray_efficiency");
+    refused(&["optimize", &p, "--seed", "-1", "--out", "o.json"], &["--seed: must be ≥ 0 (got -1)"]);
+    refused(&["optimize", &p, "--seed", "x", "--out", "o.json"], &["--seed"]);
+    refused(&["optimize", &p], &["--out"]);
+    refused(&["simulate", "--bogus"], &["--bogus"]);
+    refused(&["sweep", &p, "--out", "s.csv"], &["--phase-deg"]);
+    refused(&["frobnicate"], &["frobnicate"]);
+    refused(&["bench", "--repeats"], &["--repeats"]);
+}
+
+#[test]
+fn messages_name_the_key_and_stay_short() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let paper = problem("two_ray_paper");
+    let gait = |text: &str| {
+        let file = path(d, "gait.json");
+        std::fs::write(&file, text).unwrap();
+        file
+    };
+    let typed = gait(r#"{"family":"traveling-sine","ray_count":"2","frequency_hz":2,"parameters":{}}"#);
+    refused(&["evaluate", &paper, "--gait", &typed], &["ray_count: invalid type"]);
+    let twice = gait(
+        r#"{"family":"traveling-sine","ray_count":2,"frequency_hz":2,"frequency_hz":3,"parameters":{"amplitude_deg":30,"phase_deg":60}}"#,
+    );
+    refused(&["evaluate", &paper, "--gait", &twice], &["frequency_hz: appears twice"]);
+    let long =
+        gait(&format!(r#"{{"family":"{}","ray_count":2,"frequency_hz":2,"parameters":{{}}}}"#, "x".repeat(10_000_000)));
+    refused(&["evaluate", &paper, "--gait", &long], &["family:"]);
+
+    let text = std::fs::read_to_string(&paper).unwrap();
+    let table = path(d, "table.toml");
+    std::fs::write(&table, format!("{text}\n[fin]\nray_count = 3\n")).unwrap();
+    refused(&["check", &table], &["duplicate key `fin`"]);
+    let utf8 = path(d, "utf8.toml");
+    let mut bytes = b"[fin]\nray_count = 2\xff\n".to_vec();
+    bytes.extend_from_slice(text.as_bytes());
+    std::fs::write(&utf8, bytes).unwrap();
+    refused(&["check", &utf8], &["line 2, column 14: invalid UTF-8 at byte 19"]);
+    let big = variant(d, "big.toml", "two_ray_paper", "gravity_m_s2 = 9.81", "gravity_m_s2 = 1e300");
+    refused(&["check", &big], &["fin.gravity_m_s2: 1e300 is outside"]);
+    let string = variant(
+        d,
+        "s.toml",
+        "two_ray_paper",
+        "surface_element = \"exact\"",
+        &format!("surface_element = \"{}\"", "y".repeat(10_000_000)),
+    );
+    refused(&["check", &string], &["fluid.surface_element", "message cut"]);
+}
+
+/// A clean 1 kHz log of two rays (1 Hz sine, 2 s) with the given thrust column.
+fn log(dir: &Path, name: &str, angle: impl Fn(usize, f64) -> f64, thrust: impl Fn(usize) -> f64) -> String {
+    let mut text = String::from("t_s,q1_rad,q2_rad,Fz_N\n");
+    for j in 0..2000 {
+        let t = j as f64 / 1000.0;
+        text.push_str(&format!("{t},{},{},{}\n", angle(j, t), angle(j, t - 0.1), thrust(j)));
+    }
+    let file = path(dir, name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn replay_refuses_degenerate_fits_and_absurd_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = problem("two_ray_paper");
+    let out = path(d, "pred.csv");
+    let sine = |_: usize, t: f64| 0.5 * (std::f64::consts::TAU * t).sin();
+    let spike = log(d, "spike.csv", sine, |j| if j == 1000 { 1e308 } else { 0.1 });
+    refused(
+        &["replay", &spike, "--problem", &p, "--out", &out],
+        &["line 1002, column `Fz_N`", "beyond any fin's thrust"],
+    );
+    let turns = log(d, "turns.csv", |_, _| 1e6, |_| 0.1);
+    refused(&["replay", &turns, "--problem", &p, "--out", &out], &["column `q1_rad`", "beyond a full turn"]);
+    let zero = log(d, "zero.csv", sine, |_| 0.0);
+    refused(&["replay", &zero, "--problem", &p, "--out", &out], &["R² is undefined"]);
+    let good = log(d, "good.csv", sine, |j| 0.2 + 0.01 * (j as f64).sin());
+    refused(&["replay", &good, "--problem", &p, "--cutoff-hz", "1e-20", "--out", &out], &["--cutoff-hz:", "Hz"]);
+    // A log sampled too finely for its rate to be a number names its column, not a flag.
+    let fine = path(d, "fine.csv");
+    let rows: String = (0..200).map(|j| format!("{},0,0\n", j as f64 * 1e-310)).collect();
+    std::fs::write(&fine, format!("t_s,q1_rad,q2_rad\n{rows}")).unwrap();
+    let stderr = finopt_err(&["replay", &fine, "--problem", &p, "--out", &out]);
+    assert!(stderr.contains("column `t_s`") && !stderr.contains("--sample-rate"), "{stderr}");
+    assert!(!Path::new(&out).exists());
+}
+
+#[test]
+fn replay_reads_a_byte_order_mark_and_wide_headers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = problem("two_ray_paper");
+    let out = path(d, "pred.csv");
+    let rows: String = (0..2000)
+        .map(|j| {
+            let t = j as f64 / 1000.0;
+            format!(
+                "{t},{},{}\n",
+                0.3 * (std::f64::consts::TAU * t).sin(),
+                0.3 * (std::f64::consts::TAU * t - 1.0).sin()
+            )
+        })
+        .collect();
+    let bom = path(d, "bom.csv");
+    std::fs::write(&bom, format!("\u{feff}t_s,q1_rad,q2_rad\n{rows}")).unwrap();
+    let stdout = common::finopt_ok(&["replay", &bom, "--problem", &p, "--out", &out]);
+    assert!(stdout.contains("replayed 2000 samples"), "{stdout}");
+    // 100,000 columns: the duplicate check is linear (it was quadratic: 12.7 s).
+    let wide = path(d, "wide.csv");
+    let extra: String = (0..100_000).map(|k| format!(",x{k}")).collect();
+    std::fs::write(&wide, format!("t_s,q1_rad,q2_rad{extra},x7\n")).unwrap();
+    refused(&["replay", &wide, "--problem", &p, "--out", &out], &["column `x7` appears twice"]);
+}
