@@ -240,8 +240,9 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
         }
     }
     let find = |name: &str| columns.get(name).copied();
-    let time_col = find("t_s")
-        .ok_or_else(|| ReplayError::Header { reason: format!("missing column `t_s` (found: {})", names.join(", ")) })?;
+    let time_col = find("t_s").ok_or_else(|| ReplayError::Header {
+        reason: format!("missing column `t_s` (found: {})", finopt_problems::error::shorten(&names.join(", "))),
+    })?;
     // Angle columns: q1..qN, all in one unit.
     let mut angle_cols = Vec::new();
     let mut unit = None;
@@ -264,7 +265,10 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
         angle_cols.push(col);
     }
     let unit = unit.ok_or_else(|| ReplayError::Header {
-        reason: format!("missing angle columns `q1_rad`..`qN_rad` or `q1_deg`..`qN_deg` (found: {})", names.join(", ")),
+        reason: format!(
+            "missing angle columns `q1_rad`..`qN_rad` or `q1_deg`..`qN_deg` (found: {})",
+            finopt_problems::error::shorten(&names.join(", "))
+        ),
     })?;
     let n_rays = angle_cols.len();
     if let Some(extra) = names.iter().find(|n| {
