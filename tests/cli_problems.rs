@@ -213,22 +213,18 @@ fn evaluate_every_family_and_simulation_problems() {
     shape.insert("phase_deg".into(), json!(22.5));
     let wave_shape =
         json!({ "family": "wave-shape", "ray_count": 16, "frequency_hz": 2.0, "harmonics": 4, "parameters": shape });
-    for (name, gait, within) in [
-        ("rig_d7_servo", per_ray, true),
-        ("sixteen_ray_wave_shape", wave_shape, true),
-        // A traveling sine evaluated on a Fourier problem: not a point of its own variables.
-        ("eight_ray_fourier", sine_gait(8, 30.0, 45.0, 2.0), false),
+    for (name, gait) in [
+        ("rig_d7_servo", per_ray),
+        ("sixteen_ray_wave_shape", wave_shape),
+        // A traveling sine evaluated on a Fourier problem: carried over exactly, so a point of it.
+        ("eight_ray_fourier", sine_gait(8, 30.0, 45.0, 2.0)),
     ] {
         let file = write_json(dir.path(), "g.json", &gait);
         finopt_ok(&["evaluate", &problem(name), "--gait", &file, "--json", &out]);
         let result = read_json(&out);
         assert!(number(&result["mean_thrust_N"]) > 0.0, "{name}: {result:#}");
         assert_eq!(result["gait"], gait);
-        if within {
-            assert_eq!(result["within_bounds"], true, "{name}");
-        } else {
-            assert!(result["within_bounds"].is_null(), "{name}");
-        }
+        assert_eq!(result["within_bounds"], true, "{name}");
     }
     // A simulation problem: mean thrust at 64 samples, no constraints, feasible.
     let file = write_json(dir.path(), "g.json", &sine_gait(2, 30.0, 60.0, 2.0));

@@ -19,6 +19,7 @@
 
 pub mod convert;
 pub mod fourier;
+mod json;
 pub mod per_ray_sine;
 pub mod series;
 pub mod sine;
@@ -363,7 +364,7 @@ pub struct GaitDocument {
 
 /// Why a gait document was rejected: the key and the reason.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key}: {reason}")]
+#[error("{key}: {}", crate::error::compact_message(.reason))]
 pub struct GaitError {
     /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`.
     pub key: String,
@@ -407,11 +408,16 @@ impl Gait {
             ));
         }
         if !(frequency_hz.is_finite() && frequency_hz > 0.0) {
-            return Err(gait_error("frequency_hz", format!("must be a finite number > 0 (got {frequency_hz})")));
+            let got = crate::error::compact_number(frequency_hz);
+            return Err(gait_error("frequency_hz", format!("must be a finite number > 0 (got {got})")));
+        }
+        if let Err(reason) = crate::plausible::FREQUENCY_HZ.check(frequency_hz) {
+            return Err(gait_error("frequency_hz", reason));
         }
         for (name, value) in layout.parameter_names().iter().zip(&parameters) {
             if !value.is_finite() {
-                return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {value})")));
+                let got = crate::error::compact_number(*value);
+                return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {got})")));
             }
         }
         Ok(Self { layout, parameters, frequency_hz })
@@ -475,8 +481,9 @@ impl Gait {
     /// Parses a JSON gait document. If the text is a finopt output with a `gait` document
     /// (optimize, evaluate, simulate's summary, selfprop's JSON), that document is read.
     pub fn from_json_str(text: &str) -> Result<Self, GaitError> {
-        let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| gait_error("<json>", format!("not valid JSON: {e}")))?;
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| gait_error("<json>", crate::error::compact_message(&format!("not valid JSON: {e}"))))?;
+        json::check_unique_keys(text)?;
         // Any finopt output that holds a gait (optimize, evaluate, simulate --summary, selfprop
         // --json) holds it as the document under `gait`.
         let value = match value.get("gait") {
@@ -486,7 +493,8 @@ impl Gait {
         // The deserializer's path names the key of a type error (`ray_count`, `parameters.x`).
         let document: GaitDocument = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
-            gait_error(if path == "." { "<gait>".to_string() } else { path }, e.inner().to_string())
+            let reason = crate::error::compact_message(&e.inner().to_string());
+            gait_error(if path == "." { "<gait>".to_string() } else { crate::error::shorten(&path) }, reason)
         })?;
         Self::from_document(&document)
     }
