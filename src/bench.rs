@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::OptimizationProblem;
-use finopt_solvers::bench::{BenchResult, BenchSettings, run_bench};
+use finopt_solvers::bench::{BenchProgress, BenchResult, BenchSettings, run_bench};
 use finopt_solvers::{RunSettings, Solver, SolverKind};
 use std::io::Write;
 use std::path::PathBuf;
@@ -184,10 +184,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let solver_refs: Vec<&dyn Solver> = solvers.iter().map(|s| s.as_ref()).collect();
     let total = problem_refs.len() * solver_refs.len() * args.repeats;
     let bar = progress_bar(Some(total as u64));
-    bar.set_message(format!("{} problems × {} solvers × {} repeats", problems.len(), solvers.len(), args.repeats));
     let started = std::time::Instant::now();
-    let result = run_bench(&problem_refs, &solver_refs, &settings, &mut |done, _| bar.set_position(done as u64))
-        .map_err(solver_error)?;
+    let mut progress = |p: BenchProgress<'_>| {
+        bar.set_position(p.done as u64);
+        if let Some((problem, solver, repeat)) = p.next {
+            bar.set_message(format!("now {solver} on {problem}, repeat {}", repeat + 1));
+        }
+    };
+    let result = run_bench(&problem_refs, &solver_refs, &settings, &mut progress).map_err(solver_error)?;
     bar.finish_and_clear();
     let wall_time = started.elapsed().as_secs_f64();
 

@@ -85,7 +85,7 @@ pub fn progress_bar(length: Option<u64>) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let (bar, template) = match length {
-        Some(n) => (ProgressBar::new(n), "{elapsed_precise} [{bar:30}] {pos}/{len} {msg}"),
+        Some(n) => (ProgressBar::new(n), "{elapsed_precise} [{bar:30}] {pos}/{len}, ETA {eta} {msg}"),
         None => (ProgressBar::new_spinner(), "{spinner} {elapsed_precise} {msg}"),
     };
     let style = ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar());
@@ -94,11 +94,13 @@ pub fn progress_bar(length: Option<u64>) -> ProgressBar {
     bar
 }
 
-/// Shows each iteration's best objective and violation so far on the progress bar.
+/// Shows each iteration's best objective and violation so far on the progress bar, or the
+/// starts done of a multi-start run.
 struct ProgressObserver {
     bar: ProgressBar,
     unit: &'static str,
     best: Option<(f64, f64)>,
+    starts: Box<dyn Fn(usize, usize) + Sync>,
 }
 
 impl Observer for ProgressObserver {
@@ -113,6 +115,10 @@ impl Observer for ProgressObserver {
             "iteration {}, best objective {objective} {unit}, violation {violation}, {} evaluations",
             e.iteration, e.evaluations
         ));
+    }
+
+    fn starts_progress(&self) -> Option<&(dyn Fn(usize, usize) + Sync)> {
+        Some(self.starts.as_ref())
     }
 }
 
@@ -177,10 +183,17 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
     check_distinct(&[&out_file].into_iter().chain(plot_file.as_ref()).collect::<Vec<_>>())?;
 
-    let bar = progress_bar(None);
-    let parallel = Some(settings.starts_for(problem)).filter(|&k| k > 1).map(|k| format!(": {k} starts in parallel"));
-    bar.set_message(format!("{} on {}{}", args.solver, problem.name, parallel.unwrap_or_default()));
-    let mut observer = ProgressObserver { bar: bar.clone(), unit: problem.objective.unit(), best: None };
+    let starts = settings.starts_for(problem);
+    let bar = progress_bar((starts > 1).then_some(starts as u64));
+    let parallel = if starts > 1 { format!(": {starts} starts in parallel") } else { String::new() };
+    bar.set_message(format!("{} on {}{parallel}", args.solver, problem.name));
+    let starts_bar = bar.clone();
+    let mut observer = ProgressObserver {
+        bar: bar.clone(),
+        unit: problem.objective.unit(),
+        best: None,
+        starts: Box::new(move |done, _| starts_bar.set_position(done as u64)),
+    };
     let mut result = optimize(problem, &settings, &mut observer).map_err(solver_error)?;
     bar.finish_and_clear();
     result.problem_file = args.problem.display().to_string();

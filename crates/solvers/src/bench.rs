@@ -167,13 +167,24 @@ fn median(values: &mut [f64]) -> f64 {
     if n % 2 == 1 { values[n / 2] } else { 0.5 * (values[n / 2 - 1] + values[n / 2]) }
 }
 
+/// Where a bench is: runs done, runs in all, and the run about to start (None once all are done).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BenchProgress<'a> {
+    /// Runs done.
+    pub done: usize,
+    /// Runs in all.
+    pub total: usize,
+    /// The run about to start: problem, solver and repeat (0-based).
+    pub next: Option<(&'a str, &'a str, usize)>,
+}
+
 /// Runs every solver on every problem `settings.repeats` times from each problem's start.
-/// `progress` is called after each run with (runs done, runs in all).
+/// `progress` is called before each run and once at the end.
 pub fn run_bench(
     problems: &[&dyn NlpProblem],
     solvers: &[&dyn Solver],
     settings: &BenchSettings,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(BenchProgress<'_>),
 ) -> Result<BenchResult, SolverError> {
     settings.validate()?;
     let total = problems.len() * solvers.len() * settings.repeats;
@@ -181,6 +192,8 @@ pub fn run_bench(
     for problem in problems {
         for solver in solvers {
             for repeat in 0..settings.repeats {
+                let next = Some((problem.name(), solver.name(), repeat));
+                progress(BenchProgress { done: runs.len(), total, next });
                 let seed = settings.run.seed.wrapping_add(repeat as u64);
                 let run = RunSettings { seed, ..settings.run.clone() };
                 let record = match solve_and_verify(*solver, *problem, problem.start_point(), &run, &mut NoObserver) {
@@ -224,10 +237,10 @@ pub fn run_bench(
                     Err(other) => return Err(other),
                 };
                 runs.push(record);
-                progress(runs.len(), total);
             }
         }
     }
+    progress(BenchProgress { done: runs.len(), total, next: None });
 
     // Solved: feasible at the problem's sampling and within the tolerance of the best such run.
     let tolerance = settings.run.feasibility_tolerance;

@@ -162,6 +162,12 @@ pub trait Observer {
     fn stop_requested(&self) -> bool {
         false
     }
+
+    /// For a multi-start run, whose starts run in parallel unobserved: called as each start
+    /// ends, from any thread, with (starts done, starts in all). Default: none.
+    fn starts_progress(&self) -> Option<&(dyn Fn(usize, usize) + Sync)> {
+        None
+    }
 }
 
 /// Forwards iterations to the caller's observer and records a stop request where the

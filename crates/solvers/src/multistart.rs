@@ -131,14 +131,29 @@ pub fn multistart(
     run: &RunSettings,
     settings: &MultiStartSettings,
 ) -> Result<MultiStartReport, SolverError> {
+    multistart_with_progress(solver, problem, start, run, settings, &|_, _| {})
+}
+
+/// [`multistart`], calling `finished(starts done, starts in all)` as each start ends (from the
+/// thread that ran it; the results do not depend on the order).
+pub fn multistart_with_progress(
+    solver: &dyn Solver,
+    problem: &dyn NlpProblem,
+    start: &[f64],
+    run: &RunSettings,
+    settings: &MultiStartSettings,
+    finished: &(dyn Fn(usize, usize) + Sync),
+) -> Result<MultiStartReport, SolverError> {
     settings.validate()?;
     let started = std::time::Instant::now();
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<Result<StartOutcome, SolverError>> = (0..settings.starts)
         .into_par_iter()
         .map(|index| {
             let point = start_point(problem, start, settings, run.seed, index);
             let run = RunSettings { seed: run.seed.wrapping_add(index as u64), ..run.clone() };
             let report = solve_and_verify(solver, problem, &point, &run, &mut NoObserver)?;
+            finished(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, settings.starts);
             Ok(StartOutcome { start_index: index, start: point, report })
         })
         .collect();

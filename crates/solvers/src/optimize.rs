@@ -23,7 +23,7 @@
 //! [`OptimizeResult`] serializes (serde_json) to the result file `finopt optimize` writes, which
 //! `evaluate` and `simulate` read back as a gait.
 
-use crate::multistart::{MultiStartReport, MultiStartSettings, multistart};
+use crate::multistart::{MultiStartReport, MultiStartSettings, multistart_with_progress};
 use crate::{
     HistoryEntry, Observer, RunSettings, SolverError, SolverKind, SolverStatus, Verification, check, finite_or_null,
     solve_and_verify,
@@ -402,7 +402,8 @@ pub fn optimize(
 
     let multi = if starts > 1 {
         let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
-        Some(multistart(solver.as_ref(), problem, &x0, run, &ms)?)
+        let finished = observer.starts_progress().unwrap_or(&|_, _| {});
+        Some(multistart_with_progress(solver.as_ref(), problem, &x0, run, &ms, finished)?)
     } else {
         None
     };
