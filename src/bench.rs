@@ -14,6 +14,9 @@ use finopt_solvers::{RunSettings, Solver, SolverKind};
 use std::io::Write;
 use std::path::PathBuf;
 
+#[path = "bench_scaling.rs"]
+mod scaling;
+
 /// Arguments of `finopt bench`.
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
@@ -45,9 +48,19 @@ pub struct BenchArgs {
     #[arg(long, value_name = "BENCH.md")]
     pub markdown: Option<PathBuf>,
 
-    /// Also plot the performance profile ρ_s(τ) against log₂ τ (SVG).
+    /// Also plot the performance profile ρ_s(τ) against log₂ τ (SVG; with --scaling: time
+    /// and memory against rays, log-log).
     #[arg(long, value_name = "PROFILE.svg")]
     pub plot: Option<PathBuf>,
+
+    /// Instead: how SQP's cost grows with the ray count, on this problem rebuilt with each of
+    /// --rays rays (one start from its start, side by side).
+    #[arg(long, value_name = "PROBLEM.toml")]
+    pub scaling: Option<PathBuf>,
+
+    /// Ray counts of --scaling (comma-separated).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', default_value = "8,16,32,64")]
+    pub rays: Vec<usize>,
 }
 
 /// A median count: whole when it is (an odd number of runs), else with one decimal.
@@ -125,6 +138,9 @@ fn markdown(rows: &[Vec<String>]) -> String {
 
 /// Runs `finopt bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if let Some(problem) = &args.scaling {
+        return scaling::run(args, problem);
+    }
     let names: Vec<String> = match &args.solvers {
         None => SolverKind::ALL.iter().map(|s| s.to_string()).collect(),
         Some(list) => list.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),

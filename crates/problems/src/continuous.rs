@@ -7,8 +7,9 @@
 //! a quantity needs.
 
 use crate::constraints::{ConstraintKind, ConstraintLayout};
-use crate::gait::{GaitFamily, ShapeSample, sample_phase_rad};
+use crate::gait::{GaitFamily, sample_phase_rad};
 use crate::optimization::{EvaluationRequest, Friction, OptimizationProblem};
+use crate::pattern::{DerivativePattern, RayMotion};
 use finopt_model::{Fin, FinState};
 use finopt_numerics::peaks::{find_root, maximize_bracketed};
 use rayon::prelude::*;
@@ -23,11 +24,13 @@ const ROOT_TOLERANCE: f64 = 1e-15;
 pub(crate) struct SampleBuffers<'a> {
     /// Samples per period M.
     pub m: usize,
+    /// The derivatives' sparsity.
+    pub pattern: &'a DerivativePattern,
     /// Sample rows, `row_stride` per sample.
     pub rows: &'a [f64],
     /// Stride of `rows`.
     pub row_stride: usize,
-    /// Sample row gradients, `gradient_stride` per sample (rows × P).
+    /// Sample row gradients, `gradient_stride` per sample (compact, at the pattern's row offsets).
     pub row_gradients: &'a [f64],
     /// Stride of `row_gradients`.
     pub gradient_stride: usize,
@@ -40,7 +43,7 @@ pub(crate) struct SampleBuffers<'a> {
 }
 
 /// The continuous rows of one series (both sides): global row indices, values, worst-instant
-/// times and gradients (rows × P, empty without derivatives).
+/// times and gradients (each row over its series' columns, empty without derivatives).
 pub(crate) struct SeriesRows {
     pub rows: Vec<usize>,
     pub values: Vec<f64>,
@@ -75,14 +78,15 @@ struct Local<'a> {
     angles: Vec<f64>,
     rates: Vec<f64>,
     accelerations: Vec<f64>,
-    shape: ShapeSample,
+    pattern: &'a DerivativePattern,
+    motion: RayMotion,
     gradient: Vec<f64>,
 }
 
 impl<'a> Local<'a> {
-    fn new(problem: &'a OptimizationProblem, fin: &'a Fin, x: &'a [f64]) -> Self {
+    fn new(problem: &'a OptimizationProblem, fin: &'a Fin, x: &'a [f64], pattern: &'a DerivativePattern) -> Self {
         let n = problem.ray_count();
-        let nv = problem.variable_count();
+        let widest = pattern.series.iter().map(|s| s.columns.len()).max().unwrap_or(0);
         Self {
             problem,
             fin,
@@ -91,8 +95,9 @@ impl<'a> Local<'a> {
             angles: vec![0.0; n],
             rates: vec![0.0; n],
             accelerations: vec![0.0; n],
-            shape: ShapeSample::new(n, nv),
-            gradient: vec![0.0; nv],
+            pattern,
+            motion: RayMotion::new(pattern, &problem.layout),
+            gradient: vec![0.0; widest],
         }
     }
 
@@ -144,51 +149,58 @@ impl<'a> Local<'a> {
         self.fin.ray_torque(ray, &self.state())
     }
 
-    /// The quantity's gradient with respect to the variables at fixed `phase`, into
-    /// `self.gradient` (the frequency column as the samples': q̇ = 2πf g', q̈ = (2πf)² g'').
-    fn gradient_at(&mut self, quantity: Quantity, phase: f64) {
-        let nv = self.problem.variable_count();
-        let omega = self.omega;
-        self.problem.layout.shape(self.x, phase, true, &mut self.shape);
-        let frequency_column = self.problem.layout.frequency_is_parameter.then(|| nv - 1);
-        let shape = &self.shape;
-        let d_angle = |r: usize, p: usize| shape.d_value[r * nv + p];
-        let d_rate = |r: usize, p: usize| {
-            if Some(p) == frequency_column { TAU * shape.slope[r] } else { omega * shape.d_slope[r * nv + p] }
+    /// The quantity's gradient with respect to its series' columns at fixed `phase`, into
+    /// `self.gradient[..columns]` (the frequency column as the samples': q̇ = 2πf g',
+    /// q̈ = (2πf)² g'').
+    fn gradient_at(&mut self, quantity: Quantity, series: usize, phase: f64) {
+        let pattern = self.pattern;
+        let rays = match quantity {
+            Quantity::Torque(i) => self.neighbours(i),
+            Quantity::Speed(i) | Quantity::Angle(i) => i..i + 1,
+            Quantity::Separation(i) => i..i + 2,
         };
-        let d_acceleration = |r: usize, p: usize| {
-            if Some(p) == frequency_column {
-                2.0 * TAU * omega * shape.curvature[r]
-            } else {
-                omega * omega * shape.d_curvature[r * nv + p]
-            }
-        };
+        let layout = &self.problem.layout;
+        self.motion.set(pattern, layout, self.x, phase, self.omega, true, rays);
+        let motion = &self.motion;
+        let target = &pattern.series[series];
+        let gradient = &mut self.gradient[..target.columns.len()];
+        gradient.fill(0.0);
         match quantity {
             Quantity::Torque(i) => {
-                for r in self.neighbours(i) {
-                    self.angles[r] = shape.value[r];
-                    self.rates[r] = omega * shape.slope[r];
-                    self.accelerations[r] = omega * omega * shape.curvature[r];
-                }
                 let state = FinState {
                     surge_velocity_m_s: 0.0,
-                    angles_rad: &self.angles,
-                    rates_rad_s: &self.rates,
-                    accelerations_rad_s2: &self.accelerations,
+                    angles_rad: &motion.angles,
+                    rates_rad_s: &motion.rates,
+                    accelerations_rad_s2: &motion.accelerations,
                 };
                 let g = self.fin.ray_torque_with_gradient(i, &state);
-                for p in 0..nv {
-                    let mut d = g.wrt_acceleration * d_acceleration(i, p);
-                    for r in i.saturating_sub(1)..(i + 2).min(self.problem.ray_count()) {
-                        let slot = r + 1 - i;
-                        d += g.wrt_angle[slot] * d_angle(r, p) + g.wrt_rate[slot] * d_rate(r, p);
+                for (r, positions) in &target.rays {
+                    if *r == i {
+                        let (_, _, d_acceleration) = motion.ray(pattern, i);
+                        for (k, &pos) in positions.iter().enumerate() {
+                            gradient[pos] = g.wrt_acceleration * d_acceleration[k];
+                        }
                     }
-                    self.gradient[p] = d;
+                }
+                for (r, positions) in &target.rays {
+                    let slot = r + 1 - i;
+                    let (d_angle, d_rate, _) = motion.ray(pattern, *r);
+                    for (k, &pos) in positions.iter().enumerate() {
+                        gradient[pos] += g.wrt_angle[slot] * d_angle[k] + g.wrt_rate[slot] * d_rate[k];
+                    }
                 }
             }
-            Quantity::Speed(i) => (0..nv).for_each(|p| self.gradient[p] = d_rate(i, p)),
-            Quantity::Angle(i) => (0..nv).for_each(|p| self.gradient[p] = d_angle(i, p)),
-            Quantity::Separation(i) => (0..nv).for_each(|p| self.gradient[p] = d_angle(i, p) - d_angle(i + 1, p)),
+            Quantity::Speed(i) => gradient.copy_from_slice(motion.ray(pattern, i).1),
+            Quantity::Angle(i) => gradient.copy_from_slice(motion.ray(pattern, i).0),
+            Quantity::Separation(_) => {
+                for (side, (r, positions)) in target.rays.iter().enumerate() {
+                    let sign = if side == 0 { 1.0 } else { -1.0 };
+                    let d_angle = motion.ray(pattern, *r).0;
+                    for (k, &pos) in positions.iter().enumerate() {
+                        gradient[pos] += sign * d_angle[k];
+                    }
+                }
+            }
         }
     }
 }
@@ -218,10 +230,11 @@ impl OptimizationProblem {
         let run = |local: &mut Local, &(kind, i, limit, row, slot): &(ConstraintKind, usize, f64, usize, usize)| {
             self.series_rows(local, request, buffers, rows_per_sample, kind, i, limit, row, slot)
         };
+        let pattern = buffers.pattern;
         if request.parallel {
-            tasks.par_iter().map_init(|| Local::new(self, fin, x), run).collect()
+            tasks.par_iter().map_init(|| Local::new(self, fin, x, pattern), run).collect()
         } else {
-            let mut local = Local::new(self, fin, x);
+            let mut local = Local::new(self, fin, x, pattern);
             tasks.iter().map(|task| run(&mut local, task)).collect()
         }
     }
@@ -274,7 +287,7 @@ impl OptimizationProblem {
         slot: usize,
     ) -> SeriesRows {
         let m = buffers.m;
-        let nv = self.variable_count();
+        let width = buffers.pattern.series[slot].columns.len();
         let h = TAU / m as f64;
         let x = local.x;
         let quantity = match kind {
@@ -313,7 +326,7 @@ impl OptimizationProblem {
             rows: Vec::with_capacity(2 * m),
             values: Vec::with_capacity(2 * m),
             times_s: Vec::with_capacity(2 * m),
-            gradients: Vec::with_capacity(if derivatives { 2 * m * nv } else { 0 }),
+            gradients: Vec::with_capacity(if derivatives { 2 * m * width } else { 0 }),
         };
         for (side_index, side) in [(0, 1.0), (1, -1.0)] {
             let row_in_sample = first_row + side_index;
@@ -382,12 +395,12 @@ impl OptimizationProblem {
                 if derivatives {
                     match source {
                         Source::Sample(k) => {
-                            let first = k * buffers.gradient_stride + row_in_sample * nv;
-                            out.gradients.extend_from_slice(&buffers.row_gradients[first..first + nv]);
+                            let first = k * buffers.gradient_stride + buffers.pattern.row_offsets[row_in_sample];
+                            out.gradients.extend_from_slice(&buffers.row_gradients[first..first + width]);
                         }
                         Source::Phase(phase) => {
-                            local.gradient_at(quantity, phase);
-                            out.gradients.extend(local.gradient.iter().map(|d| d / limit * side));
+                            local.gradient_at(quantity, slot, phase);
+                            out.gradients.extend(local.gradient[..width].iter().map(|d| d / limit * side));
                         }
                     }
                 }

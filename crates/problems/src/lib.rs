@@ -40,8 +40,10 @@ pub mod memory;
 pub mod nlp;
 pub mod optimization;
 pub mod optimize_file;
+pub mod pattern;
 pub mod problem;
 pub mod reference;
+pub mod sparse;
 pub mod template;
 
 pub use error::{ProblemError, parse_toml};

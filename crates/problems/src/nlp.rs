@@ -3,7 +3,7 @@
 //!
 //! Maximize `f(x)` subject to `c(x) ≤ 0` (every row) and `lower ≤ x ≤ upper`.
 
-use faer::Mat;
+use crate::sparse::SparseRows;
 
 /// Values (and optionally derivatives) at one point.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,8 +14,8 @@ pub struct NlpValues {
     pub constraints: Vec<f64>,
     /// ∇f(x), with derivatives.
     pub gradient: Option<Vec<f64>>,
-    /// ∂c/∂x (rows: constraints, columns: variables), with derivatives.
-    pub jacobian: Option<Mat<f64>>,
+    /// ∂c/∂x (rows: constraints, columns: variables; sparse by rows), with derivatives.
+    pub jacobian: Option<SparseRows>,
 }
 
 impl NlpValues {
@@ -114,6 +114,12 @@ pub trait NlpProblem: Sync {
             worst_time_s: None,
             ..FineCheck::default()
         }
+    }
+    /// Groups of variables whose cross-curvature may be left out of a quasi-Newton Hessian
+    /// (a partition of the variables, each ascending; for fins: each ray's coefficients), or
+    /// None when every variable couples to every other.
+    fn variable_groups(&self) -> Option<Vec<Vec<usize>>> {
+        None
     }
     /// Number of variables.
     fn variable_count(&self) -> usize {

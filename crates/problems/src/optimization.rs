@@ -42,9 +42,10 @@
 pub use crate::constraints::Limits;
 use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
 use crate::continuous::SampleBuffers;
-use crate::gait::{Gait, GaitLayout, ShapeSample, sample_phase_rad};
+use crate::gait::{Gait, GaitLayout, sample_phase_rad};
 use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues};
-use faer::Mat;
+use crate::pattern::{DerivativePattern, RayMotion};
+use crate::sparse::SparseRows;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -169,8 +170,9 @@ pub struct Evaluation {
     pub constraints: Vec<f64>,
     /// Gradient of the objective, if requested.
     pub objective_gradient: Option<Vec<f64>>,
-    /// Constraint Jacobian (rows: constraints, columns: variables), if requested.
-    pub jacobian: Option<Mat<f64>>,
+    /// Constraint Jacobian (rows: constraints, columns: variables; each row stores the
+    /// variables it touches), if requested.
+    pub jacobian: Option<SparseRows>,
     /// Per-sample records, if requested.
     pub samples: Option<Vec<SampleRecord>>,
     /// With continuous limits, the time of each row's worst instant, s (NaN for period rows).
@@ -240,36 +242,32 @@ impl EvaluationRequest {
 /// Reusable buffers of one sample evaluation (no allocation per sample).
 #[derive(Clone, Debug)]
 pub struct SampleWorkspace {
-    shape: ShapeSample,
-    angles: Vec<f64>,
-    rates: Vec<f64>,
-    accelerations: Vec<f64>,
-    d_angles: Vec<f64>,
-    d_rates: Vec<f64>,
-    d_accelerations: Vec<f64>,
+    motion: RayMotion,
     output: FinOutput,
     jacobian: FinJacobian,
+    /// Each ray's torque derivatives over its torque pattern, at `torque_offsets`.
     d_torque: Vec<f64>,
-    d_thrust: Vec<f64>,
+    torque_offsets: Vec<usize>,
+    /// `∂(τ_i q̇_i)` over ray i's torque pattern (scratch).
+    d_power: Vec<f64>,
 }
 
 impl SampleWorkspace {
-    /// Buffers for `ray_count` rays and `variable_count` variables.
-    pub fn new(ray_count: usize, variable_count: usize) -> Self {
-        let n = ray_count;
-        let np = n * variable_count;
+    /// Buffers for a problem's derivative pattern.
+    pub fn new(pattern: &DerivativePattern, gait: &GaitLayout) -> Self {
+        let n = pattern.ray_columns.len();
+        let mut torque_offsets = vec![0];
+        for t in &pattern.torques {
+            torque_offsets.push(torque_offsets.last().copied().unwrap_or(0) + t.columns.len());
+        }
+        let widest = pattern.torques.iter().map(|t| t.columns.len()).max().unwrap_or(0);
         Self {
-            shape: ShapeSample::new(n, variable_count),
-            angles: vec![0.0; n],
-            rates: vec![0.0; n],
-            accelerations: vec![0.0; n],
-            d_angles: vec![0.0; np],
-            d_rates: vec![0.0; np],
-            d_accelerations: vec![0.0; np],
+            motion: RayMotion::new(pattern, gait),
             output: FinOutput::new(n),
             jacobian: FinJacobian::new(n),
-            d_torque: vec![0.0; np],
-            d_thrust: vec![0.0; variable_count],
+            d_torque: vec![0.0; torque_offsets.last().copied().unwrap_or(0)],
+            torque_offsets,
+            d_power: vec![0.0; widest],
         }
     }
 }
@@ -280,7 +278,7 @@ struct SampleSlots<'a> {
     scalars: &'a mut [f64],
     /// The sample's constraint rows.
     rows: &'a mut [f64],
-    /// The rows' gradients, row-major rows × P.
+    /// The rows' gradients, compact: row r at [`DerivativePattern::row_offsets`]`[r]`.
     row_gradients: &'a mut [f64],
     /// The limited quantities, one per series of each block (unscaled: N m, rad/s, rad).
     quantities: &'a mut [f64],
@@ -398,6 +396,10 @@ impl OptimizationProblem {
 
     /// Evaluates the objective and constraints at `x` (and what `request` asks for besides).
     ///
+    /// Samples run in parallel when `request.parallel` is set or the evaluation is large
+    /// (at least [`PARALLEL_UNIT_SAMPLES`] ray-samples); the numbers are the same either way
+    /// (each sample writes its own slots, and the sums run in sample order).
+    ///
     /// Panics if `x` does not have one entry per variable.
     pub fn evaluate(&self, x: &[f64], request: &EvaluationRequest) -> Evaluation {
         assert_eq!(x.len(), self.variable_count(), "one value per variable");
@@ -409,19 +411,22 @@ impl OptimizationProblem {
         let n = self.ray_count();
         let nv = self.variable_count();
         let layout = self.constraint_layout();
+        let pattern = DerivativePattern::new(&self.layout, &layout);
+        let request = &EvaluationRequest { parallel: request.parallel || m * n >= PARALLEL_UNIT_SAMPLES, ..*request };
         let rows_per_sample = layout.rows_per_sample();
         let series_per_sample: usize = layout.blocks.iter().map(|b| b.series()).sum();
         // Each sample writes into its own slots of these buffers (allocated once per evaluation;
         // a zero-width stride would make empty chunks, so strides are at least 1).
         let scalar_stride = 3 + n + 2 * nv;
         let row_stride = rows_per_sample.max(1);
-        let gradient_stride = if request.derivatives { (rows_per_sample * nv).max(1) } else { 1 };
+        let gradient_stride = if request.derivatives { pattern.row_entries().max(1) } else { 1 };
         let quantity_stride = series_per_sample.max(1);
         let mut scalars = vec![0.0; m * scalar_stride];
         let mut rows = vec![0.0; m * row_stride];
         let mut row_gradients = vec![0.0; m * gradient_stride];
         let mut quantities = vec![0.0; m * quantity_stride];
         let mut rates = vec![0.0; m * n];
+        let context = SampleContext { fin, layout: &layout, pattern: &pattern, x, m, request };
         let records: Option<Vec<SampleRecord>> = if request.parallel {
             let slots = scalars
                 .par_chunks_mut(scalar_stride)
@@ -432,16 +437,16 @@ impl OptimizationProblem {
                 .enumerate();
             let records: Vec<Option<SampleRecord>> = slots
                 .map_init(
-                    || SampleWorkspace::new(n, nv),
+                    || SampleWorkspace::new(&pattern, &self.layout),
                     |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
                         let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
-                        self.sample(fin, &layout, x, j, m, request, ws, slots)
+                        self.sample(&context, j, ws, slots)
                     },
                 )
                 .collect();
             request.samples.then(|| records.into_iter().flatten().collect())
         } else {
-            let mut ws = SampleWorkspace::new(n, nv);
+            let mut ws = SampleWorkspace::new(&pattern, &self.layout);
             let mut records = Vec::new();
             let slots = scalars
                 .chunks_mut(scalar_stride)
@@ -452,7 +457,7 @@ impl OptimizationProblem {
                 .enumerate();
             for (j, ((((scalars, rows), row_gradients), quantities), rates)) in slots {
                 let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
-                let record = self.sample(fin, &layout, x, j, m, request, &mut ws, slots);
+                let record = self.sample(&context, j, &mut ws, slots);
                 records.extend(record);
             }
             request.samples.then_some(records)
@@ -490,6 +495,7 @@ impl OptimizationProblem {
         let continuous_rows = continuous.then(|| {
             let buffers = SampleBuffers {
                 m,
+                pattern: &pattern,
                 rows: &rows,
                 row_stride,
                 row_gradients: &row_gradients,
@@ -529,31 +535,31 @@ impl OptimizationProblem {
                     })
                     .collect(),
             };
-            let mut jacobian = Mat::<f64>::zeros(total_rows, nv);
-            for (j, gradients) in row_gradients.chunks(gradient_stride).enumerate() {
+            let entries = m * pattern.row_entries() + layout.period.len() * nv;
+            let mut jacobian = SparseRows::with_capacity(nv, total_rows, entries);
+            for gradients in row_gradients.chunks(gradient_stride) {
                 for r in 0..rows_per_sample {
-                    for p in 0..nv {
-                        jacobian[(j * rows_per_sample + r, p)] = gradients[r * nv + p];
-                    }
+                    let range = pattern.row_offsets[r]..pattern.row_offsets[r + 1];
+                    jacobian.push_row(&pattern.series_of_row(r).columns, &gradients[range]);
                 }
             }
             if let Some(series) = &continuous_rows {
                 for s in series {
+                    let width = s.gradients.len() / s.rows.len().max(1);
                     for (k, &row) in s.rows.iter().enumerate() {
-                        for p in 0..nv {
-                            jacobian[(row, p)] = s.gradients[k * nv + p];
-                        }
+                        jacobian.row_values_mut(row).copy_from_slice(&s.gradients[k * width..(k + 1) * width]);
                     }
                 }
             }
-            for (k, row) in layout.period.iter().enumerate() {
-                let r = m * rows_per_sample + k;
-                for p in 0..nv {
-                    jacobian[(r, p)] = match row.kind {
+            let all: Vec<usize> = (0..nv).collect();
+            for row in &layout.period {
+                let values: Vec<f64> = (0..nv)
+                    .map(|p| match row.kind {
                         ConstraintKind::MeanThrustFloor => -d_thrust[p] / row.limit,
                         _ => d_power[p] / row.limit,
-                    };
-                }
+                    })
+                    .collect();
+                jacobian.push_row(&all, &values);
             }
             (Some(gradient), Some(jacobian))
         } else {
@@ -573,19 +579,15 @@ impl OptimizationProblem {
         }
     }
 
-    /// Evaluates sample `j` of `m` into `slots`; returns the record if requested.
-    #[allow(clippy::too_many_arguments)]
+    /// Evaluates sample `j` into `slots`; returns the record if requested.
     fn sample(
         &self,
-        fin: &Fin,
-        layout: &ConstraintLayout,
-        x: &[f64],
+        context: &SampleContext,
         j: usize,
-        m: usize,
-        request: &EvaluationRequest,
         ws: &mut SampleWorkspace,
         slots: SampleSlots,
     ) -> Option<SampleRecord> {
+        let SampleContext { fin, layout, pattern, x, m, request } = *context;
         let n = self.ray_count();
         let nv = self.variable_count();
         let frequency = self.frequency_hz(x);
@@ -593,57 +595,51 @@ impl OptimizationProblem {
         let phase = sample_phase_rad(j, m);
         let time = phase / omega;
         let derivatives = request.derivatives;
-        self.layout.shape(x, phase, derivatives, &mut ws.shape);
-        for i in 0..n {
-            ws.angles[i] = ws.shape.value[i];
-            ws.rates[i] = omega * ws.shape.slope[i];
-            ws.accelerations[i] = omega * omega * ws.shape.curvature[i];
-        }
+        ws.motion.set(pattern, &self.layout, x, phase, omega, derivatives, 0..n);
+        let motion = &ws.motion;
         let state = FinState {
             surge_velocity_m_s: 0.0,
-            angles_rad: &ws.angles,
-            rates_rad_s: &ws.rates,
-            accelerations_rad_s2: &ws.accelerations,
+            angles_rad: &motion.angles,
+            rates_rad_s: &motion.rates,
+            accelerations_rad_s2: &motion.accelerations,
         };
+        let (head, derivative_part) = slots.scalars.split_at_mut(3 + n);
+        let (d_thrust, d_positive_power) = derivative_part.split_at_mut(nv);
         if derivatives {
             fin.inverse_dynamics_with_jacobian(&state, &mut ws.output, &mut ws.jacobian);
-            // Chain rule through the gait: dq/dx, dq̇/dx, dq̈/dx.
-            let frequency_column = self.layout.frequency_is_parameter.then(|| nv - 1);
-            for i in 0..n {
-                for p in 0..nv {
-                    let k = i * nv + p;
-                    ws.d_angles[k] = ws.shape.d_value[k];
-                    ws.d_rates[k] = omega * ws.shape.d_slope[k];
-                    ws.d_accelerations[k] = omega * omega * ws.shape.d_curvature[k];
-                }
-                if let Some(p) = frequency_column {
-                    // q̇ = 2πf g', q̈ = (2πf)² g''.
-                    ws.d_rates[i * nv + p] = TAU * ws.shape.slope[i];
-                    ws.d_accelerations[i * nv + p] = 2.0 * TAU * omega * ws.shape.curvature[i];
-                }
-            }
+            // Chain rule through the gait over each ray's columns only.
             let jac = &ws.jacobian;
-            ws.d_thrust.fill(0.0);
+            d_thrust.fill(0.0);
             for jr in 0..n {
                 let (fq, fqd) = (jac.force_wrt_angle[2][jr], jac.force_wrt_rate[2][jr]);
-                for p in 0..nv {
-                    ws.d_thrust[p] += fq * ws.d_angles[jr * nv + p] + fqd * ws.d_rates[jr * nv + p];
+                let (d_angle, d_rate, _) = motion.ray(pattern, jr);
+                for (k, &p) in pattern.ray_columns[jr].iter().enumerate() {
+                    d_thrust[p] += fq * d_angle[k] + fqd * d_rate[k];
                 }
             }
             for i in 0..n {
-                let row = &mut ws.d_torque[i * nv..(i + 1) * nv];
+                let torque = &pattern.torques[i];
+                let row = &mut ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
+                row.fill(0.0);
                 let tqdd = jac.torque_wrt_acceleration[i];
-                for p in 0..nv {
-                    row[p] = tqdd * ws.d_accelerations[i * nv + p];
-                }
                 // The fin's torque Jacobian is tridiagonal: ray i couples to its neighbours only.
-                for jr in i.saturating_sub(1)..(i + 2).min(n) {
+                for (jr, positions) in &torque.rays {
+                    if *jr == i {
+                        let d_acceleration = motion.ray(pattern, i).2;
+                        for (k, &pos) in positions.iter().enumerate() {
+                            row[pos] = tqdd * d_acceleration[k];
+                        }
+                    }
+                }
+                for (jr, positions) in &torque.rays {
+                    let jr = *jr;
                     let (tq, tqd) = (jac.torque_wrt_angle[i * n + jr], jac.torque_wrt_rate[i * n + jr]);
                     if tq == 0.0 && tqd == 0.0 {
                         continue;
                     }
-                    for p in 0..nv {
-                        row[p] += tq * ws.d_angles[jr * nv + p] + tqd * ws.d_rates[jr * nv + p];
+                    let (d_angle, d_rate, _) = motion.ray(pattern, jr);
+                    for (k, &pos) in positions.iter().enumerate() {
+                        row[pos] += tq * d_angle[k] + tqd * d_rate[k];
                     }
                 }
             }
@@ -652,19 +648,28 @@ impl OptimizationProblem {
         }
         let out = &ws.output;
 
-        let (head, derivative_part) = slots.scalars.split_at_mut(3 + n);
-        let (d_thrust_slot, d_positive_power) = derivative_part.split_at_mut(nv);
         let mut power = 0.0;
         let mut positive_power = 0.0;
         d_positive_power.fill(0.0);
         for i in 0..n {
-            let p = out.torque_nm[i] * ws.rates[i];
+            let p = out.torque_nm[i] * motion.rates[i];
             power += p;
             if p > 0.0 {
                 positive_power += p;
                 if derivatives {
-                    for (k, d) in d_positive_power.iter_mut().enumerate() {
-                        *d += ws.d_torque[i * nv + k] * ws.rates[i] + out.torque_nm[i] * ws.d_rates[i * nv + k];
+                    // ∂(τ_i q̇_i) = ∂τ_i q̇_i + τ_i ∂q̇_i over ray i's torque pattern.
+                    let torque = &pattern.torques[i];
+                    let d_power = &mut ws.d_power[..torque.columns.len()];
+                    d_power.fill(0.0);
+                    let (_, d_rate, _) = motion.ray(pattern, i);
+                    if let Some((_, positions)) = torque.rays.iter().find(|(r, _)| *r == i) {
+                        for (k, &pos) in positions.iter().enumerate() {
+                            d_power[pos] = d_rate[k];
+                        }
+                    }
+                    let d_torque = &ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
+                    for (pos, &c) in torque.columns.iter().enumerate() {
+                        d_positive_power[c] += d_torque[pos] * motion.rates[i] + out.torque_nm[i] * d_power[pos];
                     }
                 }
             }
@@ -673,11 +678,8 @@ impl OptimizationProblem {
         head[0] = out.force_n[2];
         head[1] = power;
         head[2] = positive_power;
-        if derivatives {
-            d_thrust_slot.copy_from_slice(&ws.d_thrust);
-        }
 
-        slots.rates.copy_from_slice(&ws.rates);
+        slots.rates.copy_from_slice(&motion.rates);
         // The rows, block by block of the layout: per series side +1 then −1.
         let (rows, row_gradients, quantities) = (slots.rows, slots.row_gradients, slots.quantities);
         let mut row = 0;
@@ -686,39 +688,65 @@ impl OptimizationProblem {
             for (i, &limit) in block.limits.iter().enumerate() {
                 let value = match block.kind {
                     ConstraintKind::Torque => out.torque_nm[i],
-                    ConstraintKind::Speed => ws.rates[i],
-                    ConstraintKind::Angle => ws.angles[i],
-                    _ => ws.angles[i] - ws.angles[i + 1],
+                    ConstraintKind::Speed => motion.rates[i],
+                    ConstraintKind::Angle => motion.angles[i],
+                    _ => motion.angles[i] - motion.angles[i + 1],
                 };
                 quantities[series] = value;
-                series += 1;
                 rows[row] = value / limit - 1.0;
                 rows[row + 1] = -value / limit - 1.0;
                 if derivatives {
-                    for p in 0..nv {
-                        let d = match block.kind {
-                            ConstraintKind::Torque => ws.d_torque[i * nv + p],
-                            ConstraintKind::Speed => ws.d_rates[i * nv + p],
-                            ConstraintKind::Angle => ws.d_angles[i * nv + p],
-                            _ => ws.d_angles[i * nv + p] - ws.d_angles[(i + 1) * nv + p],
-                        };
-                        let g = d / limit;
-                        row_gradients[row * nv + p] = g;
-                        row_gradients[(row + 1) * nv + p] = -g;
+                    let width = pattern.series[series].columns.len();
+                    let (plus, minus) =
+                        row_gradients[pattern.row_offsets[row]..pattern.row_offsets[row] + 2 * width].split_at_mut(width);
+                    match block.kind {
+                        ConstraintKind::Torque => {
+                            plus.copy_from_slice(&ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]])
+                        }
+                        ConstraintKind::Speed => plus.copy_from_slice(motion.ray(pattern, i).1),
+                        ConstraintKind::Angle => plus.copy_from_slice(motion.ray(pattern, i).0),
+                        _ => {
+                            plus.fill(0.0);
+                            for (side, (r, positions)) in pattern.series[series].rays.iter().enumerate() {
+                                let sign = if side == 0 { 1.0 } else { -1.0 };
+                                for (k, &pos) in positions.iter().enumerate() {
+                                    plus[pos] += sign * motion.ray(pattern, *r).0[k];
+                                }
+                            }
+                        }
+                    }
+                    for (g, minus) in plus.iter_mut().zip(minus) {
+                        *g /= limit;
+                        *minus = -*g;
                     }
                 }
+                series += 1;
                 row += 2;
             }
         }
         request.samples.then(|| SampleRecord {
             time_s: time,
-            angles_rad: ws.angles.clone(),
-            rates_rad_s: ws.rates.clone(),
+            angles_rad: motion.angles.clone(),
+            rates_rad_s: motion.rates.clone(),
             force_n: out.force_n,
             torque_nm: out.torque_nm.clone(),
         })
     }
 }
+
+/// What every sample of one evaluation shares.
+#[derive(Clone, Copy)]
+struct SampleContext<'a> {
+    fin: &'a Fin,
+    layout: &'a ConstraintLayout,
+    pattern: &'a DerivativePattern,
+    x: &'a [f64],
+    m: usize,
+    request: &'a EvaluationRequest,
+}
+
+/// Evaluations of at least this many ray-samples (N · M) run their samples in parallel.
+pub const PARALLEL_UNIT_SAMPLES: usize = 1024;
 
 /// Samples per period at which the fine check restates the objective: this many times the
 /// problem's.
@@ -777,6 +805,18 @@ impl NlpProblem for OptimizationProblem {
     }
     fn derivatives(&self, x: &[f64]) -> NlpValues {
         Self::nlp_values(self.evaluate(x, &EvaluationRequest::derivatives()))
+    }
+    fn variable_groups(&self) -> Option<Vec<Vec<usize>>> {
+        let series = match self.layout.family {
+            crate::gait::GaitFamily::Fourier(series) => series,
+            _ => return None,
+        };
+        let count = series.coefficient_count();
+        let mut groups: Vec<Vec<usize>> = (0..self.ray_count()).map(|i| (i * count..(i + 1) * count).collect()).collect();
+        if self.layout.frequency_is_parameter {
+            groups.push(vec![self.variable_count() - 1]);
+        }
+        Some(groups)
     }
     fn fine_check(&self, x: &[f64]) -> FineCheck {
         let m = self.samples_per_period;

@@ -235,7 +235,12 @@ pub fn build_optimization(
             + per_ray(limits.speed_rad_s.is_some())
             + per_ray(limits.angle_deg.is_some())
             + if limits.separation_deg.is_some() { n as f64 - 1.0 } else { 0.0 });
-    let bytes = crate::memory::evaluation_bytes(samples_per_period as f64, rows_per_sample, variables);
+    // A row touches three rays' coefficients (a torque) for the Fourier family, all else.
+    let row_width = match layout.family {
+        GaitFamily::Fourier(series) => 3.0 * series.coefficient_count() as f64 + 1.0,
+        _ => variables,
+    };
+    let bytes = crate::memory::evaluation_bytes(samples_per_period as f64, rows_per_sample, row_width, variables);
     let what = format!(
         "optimizing {variables} variables at {samples_per_period} samples per period ({} constraint rows)",
         samples_per_period as f64 * rows_per_sample

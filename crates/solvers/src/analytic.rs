@@ -1,6 +1,6 @@
 //! Small analytic problems with known optima, for testing solvers independently of fins.
 
-use faer::Mat;
+use finopt_problems::sparse::SparseRows;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 
 /// An analytic problem: closures for the objective, the constraints and their derivatives.
@@ -51,7 +51,7 @@ impl NlpProblem for AnalyticProblem {
     }
     fn derivatives(&self, x: &[f64]) -> NlpValues {
         let (objective, gradient, constraints, rows) = (self.function)(x);
-        let jacobian = Mat::from_fn(rows.len(), x.len(), |r, c| rows[r][c]);
+        let jacobian = SparseRows::from_dense_rows(x.len(), &rows);
         NlpValues { objective, constraints, gradient: Some(gradient), jacobian: Some(jacobian) }
     }
 }

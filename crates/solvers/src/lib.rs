@@ -26,6 +26,7 @@ pub(crate) mod check;
 pub mod multistart;
 pub mod optimize;
 pub mod report;
+pub mod scaling;
 pub mod solver;
 pub mod verify;
 

@@ -2,6 +2,7 @@
 //! failures of the model, budgets, settings and determinism.
 
 use faer::Mat;
+use finopt_problems::sparse::SparseRows;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::analytic::{self, AnalyticProblem};
@@ -199,7 +200,7 @@ impl NlpProblem for NanBeyond {
         let mut values = self.inner.derivatives(x);
         if x[0] > self.nan_beyond {
             values.objective = f64::NAN;
-            values.jacobian = Some(Mat::from_fn(1, 2, |_, _| f64::NAN));
+            values.jacobian = Some(SparseRows::from_dense(&Mat::from_fn(1, 2, |_, _| f64::NAN)));
         }
         values
     }

@@ -14,7 +14,7 @@ pub fn check_jacobian(
     mut also: impl FnMut(usize, f64, &Evaluation, &Evaluation),
 ) {
     let jacobian = exact.jacobian.as_ref().expect("derivatives were requested");
-    let scale = jacobian.norm_max().max(1e-12);
+    let scale = jacobian.max_abs().max(1e-12);
     for p in 0..x.len() {
         let h = 1e-5 * (1.0 + x[p].abs());
         let (mut up, mut down) = (x.to_vec(), x.to_vec());
@@ -24,7 +24,7 @@ pub fn check_jacobian(
         also(p, h, &a, &b);
         for r in 0..a.constraints.len() {
             let fd = (a.constraints[r] - b.constraints[r]) / (2.0 * h);
-            let g = jacobian[(r, p)];
+            let g = jacobian.get(r, p);
             assert!(
                 (fd - g).abs() < 1e-6 * scale + 1e-6 * g.abs(),
                 "{}: row {r} d/d{}: {g} vs fd {fd}",

@@ -401,15 +401,15 @@ impl Subproblem<'_> {
         let cost = -self.objective_scale * values.objective + penalty_sum / (2.0 * mu);
         let magnitude = (self.objective_scale * values.objective).abs() + penalty_magnitude / (2.0 * mu);
         // ∇_x L_A = −s ∇f + Jᵀ y, over the free variables only.
+        let mut penalty_part = vec![0.0; gradient.len()];
+        for &(r, y) in &active {
+            jacobian.add_row_to(r, y, &mut penalty_part);
+        }
         let gradient_x: Vec<f64> = self
             .transform
             .free
             .iter()
-            .map(|&(k, _)| {
-                let column = jacobian.col_as_slice(k);
-                let penalty_part: f64 = active.iter().map(|&(r, y)| column[r] * y).sum();
-                -self.objective_scale * gradient[k] + penalty_part
-            })
+            .map(|&(k, _)| -self.objective_scale * gradient[k] + penalty_part[k])
             .collect();
         let gradient_z: Vec<f64> = gradient_x.iter().zip(self.transform.dx_dz(z)).map(|(g, d)| g * d).collect();
         let finite = cost.is_finite() && gradient_z.iter().all(|g| g.is_finite());

@@ -62,9 +62,10 @@ use crate::check::{self, End::*, within};
 use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use faer::Mat;
+use super::hessian::Hessian;
 use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
+use finopt_problems::sparse::SparseRows;
 
 /// Settings of [`Sqp`].
 #[derive(Clone, Debug, PartialEq)]
@@ -220,8 +221,8 @@ struct Iterate {
     constraints: Vec<f64>,
     /// `s ⊙ ∇F = −s ⊙ ∇f` of the smoothed model.
     gradient: Vec<f64>,
-    /// `∂c/∂x · diag(s)` of the smoothed model.
-    jacobian: Mat<f64>,
+    /// `∂c/∂x · diag(s)` of the smoothed model (sparse by rows).
+    jacobian: SparseRows,
 }
 
 impl Iterate {
@@ -248,21 +249,20 @@ fn finite(values: &NlpValues, derivatives: bool) -> bool {
         return base;
     }
     let gradient = values.gradient.as_ref().is_some_and(|g| g.iter().all(|v| v.is_finite()));
-    let jacobian =
-        values.jacobian.as_ref().is_some_and(|j| (0..j.nrows()).all(|r| (0..j.ncols()).all(|c| j[(r, c)].is_finite())));
+    let jacobian = values.jacobian.as_ref().is_some_and(SparseRows::all_finite);
     base && gradient && jacobian
 }
 
 /// One QP (or, with `hessian: None` and `objective: false`, the ℓ1 feasibility LP).
 struct Subproblem<'a> {
-    /// B, row-major n × n; None for an LP.
-    hessian: Option<&'a [f64]>,
+    /// B; None for an LP.
+    hessian: Option<&'a Hessian>,
     /// Whether `g·d` enters the objective.
     objective: bool,
     /// g.
     gradient: &'a [f64],
     /// J (all rows; only the candidates are used).
-    jacobian: &'a Mat<f64>,
+    jacobian: &'a SparseRows,
     /// The constant of each row (c, or for a correction c(x + d) − J d), all rows.
     constants: &'a [f64],
     /// The rows that may bind in the QP (the others are satisfied by every step in the box).
@@ -320,7 +320,7 @@ impl Subproblem<'_> {
             let qp = self.solve_rows(&rows, tolerance)?;
             let mut missed = false;
             for &r in self.candidates {
-                if !working[r] && self.constants[r] + row_dot(self.jacobian, r, &qp.step) > 1e-12 {
+                if !working[r] && self.constants[r] + self.jacobian.row_dot(r, &qp.step) > 1e-12 {
                     working[r] = true;
                     missed = true;
                 }
@@ -347,9 +347,20 @@ impl Subproblem<'_> {
         let lower_start = upper_start + free.len();
         let total_rows = lower_start + free.len();
 
+        // The rows' entries by column (rows ascending within each column).
+        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        for (k, &r) in rows.iter().enumerate() {
+            let (columns, values) = self.jacobian.row(r);
+            for (&j, &value) in columns.iter().zip(values) {
+                if value != 0.0 {
+                    by_column[j].push((row_start + k, value));
+                }
+            }
+        }
+        let stored: usize = by_column.iter().map(Vec::len).sum();
         let mut colptr = Vec::with_capacity(n + e + 1);
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
+        let mut rowval = Vec::with_capacity(stored + 2 * n + 2 * e);
+        let mut nzval = Vec::with_capacity(stored + 2 * n + 2 * e);
         colptr.push(0);
         let mut fixed_index = 0;
         let mut free_index = 0;
@@ -359,12 +370,9 @@ impl Subproblem<'_> {
                 nzval.push(1.0);
                 fixed_index += 1;
             }
-            for (k, &r) in rows.iter().enumerate() {
-                let value = self.jacobian[(r, j)];
-                if value != 0.0 {
-                    rowval.push(row_start + k);
-                    nzval.push(value);
-                }
+            for &(row, value) in &by_column[j] {
+                rowval.push(row);
+                nzval.push(value);
             }
             if !self.fixed[j] {
                 rowval.push(upper_start + free_index);
@@ -394,16 +402,17 @@ impl Subproblem<'_> {
         }
 
         // P: the upper triangle of B (zero columns for the slacks).
+        let upper = self.hessian.map_or(0, Hessian::upper_count);
         let mut p_colptr = Vec::with_capacity(n + e + 1);
-        let mut p_rowval = Vec::new();
-        let mut p_nzval = Vec::new();
+        let mut p_rowval = Vec::with_capacity(upper);
+        let mut p_nzval = Vec::with_capacity(upper);
         p_colptr.push(0);
         for j in 0..n {
             if let Some(hessian) = self.hessian {
-                for i in 0..=j {
+                hessian.upper_column(j, |i, value| {
                     p_rowval.push(i);
-                    p_nzval.push(hessian[i * n + j]);
-                }
+                    p_nzval.push(value);
+                });
             }
             p_colptr.push(p_rowval.len());
         }
@@ -457,20 +466,14 @@ impl Subproblem<'_> {
 
     /// The model's linearized violation `Σ_r max(0, constant_r + J_r d)` over the rows.
     fn linear_violation(&self, step: &[f64]) -> f64 {
-        self.candidates.iter().map(|&r| (self.constants[r] + row_dot(self.jacobian, r, step)).max(0.0)).sum()
+        self.candidates.iter().map(|&r| (self.constants[r] + self.jacobian.row_dot(r, step)).max(0.0)).sum()
     }
 
     /// `g·d + ½ dᵀBd`.
     fn quadratic(&self, step: &[f64]) -> f64 {
-        let n = step.len();
-        let hessian = self.hessian.unwrap_or(&[]);
         let mut value = dot(self.gradient, step);
-        if !hessian.is_empty() {
-            for i in 0..n {
-                for j in 0..n {
-                    value += 0.5 * step[i] * hessian[i * n + j] * step[j];
-                }
-            }
+        if let Some(hessian) = self.hessian {
+            value += 0.5 * hessian.quadratic_form(step);
         }
         value
     }
@@ -481,7 +484,7 @@ impl Subproblem<'_> {
 /// bind in the QP, so leaving them out changes nothing but the QP's size.
 fn select_rows(
     constants: &[f64],
-    jacobian: &Mat<f64>,
+    jacobian: &SparseRows,
     candidate: impl Fn(usize) -> bool,
     lower: &[f64],
     upper: &[f64],
@@ -491,8 +494,8 @@ fn select_rows(
             if !candidate(r) {
                 return false;
             }
-            let reach: f64 =
-                (0..lower.len()).map(|j| (jacobian[(r, j)] * upper[j]).max(jacobian[(r, j)] * lower[j])).sum();
+            let (columns, values) = jacobian.row(r);
+            let reach: f64 = columns.iter().zip(values).map(|(&j, &v)| (v * upper[j]).max(v * lower[j])).sum();
             constants[r] + reach > 0.0
         })
         .collect()
@@ -501,11 +504,6 @@ fn select_rows(
 /// `a · b`.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// `J_r · d`.
-fn row_dot(jacobian: &Mat<f64>, r: usize, step: &[f64]) -> f64 {
-    (0..step.len()).map(|j| jacobian[(r, j)] * step[j]).sum()
 }
 
 /// `∞`-norm.
@@ -518,9 +516,7 @@ fn lagrangian_gradient(iterate: &Iterate, rows: &[usize], multipliers: &[f64]) -
     let mut out = iterate.gradient.clone();
     for (&r, &lambda) in rows.iter().zip(multipliers) {
         if lambda != 0.0 {
-            for (j, value) in out.iter_mut().enumerate() {
-                *value += lambda * iterate.jacobian[(r, j)];
-            }
+            iterate.jacobian.add_row_to(r, lambda, &mut out);
         }
     }
     out
@@ -579,8 +575,14 @@ impl Scaling {
         let n = x.len();
         let gradient: Vec<f64> =
             smooth.gradient.unwrap_or_default().iter().zip(&self.scale).map(|(g, s)| -g * s).collect();
-        let raw = smooth.jacobian.unwrap_or_else(|| Mat::zeros(exact.constraints.len(), n));
-        let jacobian = Mat::from_fn(raw.nrows(), n, |r, j| raw[(r, j)] * self.scale[j]);
+        let mut jacobian = smooth.jacobian.unwrap_or_else(|| {
+            let mut empty = SparseRows::with_capacity(n, exact.constraints.len(), 0);
+            for _ in 0..exact.constraints.len() {
+                empty.push_row(&[], &[]);
+            }
+            empty
+        });
+        jacobian.scale_columns(&self.scale);
         Iterate { x, objective: exact.objective, constraints: exact.constraints, gradient, jacobian }
     }
 
@@ -608,52 +610,6 @@ impl Scaling {
             rows.iter().zip(multipliers).fold(0.0f64, |m, (&r, &l)| m.max((l * iterate.constraints[r]).abs()));
         let scale = norm_inf(&iterate.gradient).max(1.0);
         (stationarity / scale, complementarity / scale)
-    }
-}
-
-/// The damped BFGS update of `b` (row-major n × n) with the step `s` and gradient change `y`
-/// (Powell: when `sᵀy < θ_min sᵀBs`, `y ← θ y + (1 − θ) Bs` with `θ = (1 − θ_min) sᵀBs / (sᵀBs − sᵀy)`,
-/// so that `sᵀy = θ_min sᵀBs > 0` and B stays positive definite).
-fn damped_bfgs(b: &mut [f64], s: &[f64], y: &[f64], damping: f64, first: bool) {
-    let n = s.len();
-    let ss = dot(s, s);
-    if ss.is_nan() || ss <= 0.0 {
-        return;
-    }
-    if first {
-        // Shanno–Phua scaling of the initial B = I to the curvature seen along the first step.
-        let sy = dot(s, y);
-        let yy = dot(y, y);
-        if sy > 0.0 && yy > 0.0 {
-            let gamma = yy / sy;
-            for i in 0..n {
-                for j in 0..n {
-                    b[i * n + j] = if i == j { gamma } else { 0.0 };
-                }
-            }
-        }
-    }
-    let bs: Vec<f64> = (0..n).map(|i| (0..n).map(|j| b[i * n + j] * s[j]).sum()).collect();
-    let sbs = dot(s, &bs);
-    if !(sbs > 0.0 && sbs.is_finite()) {
-        return;
-    }
-    let sy = dot(s, y);
-    let theta = if sy >= damping * sbs { 1.0 } else { (1.0 - damping) * sbs / (sbs - sy) };
-    let r: Vec<f64> = (0..n).map(|i| theta * y[i] + (1.0 - theta) * bs[i]).collect();
-    let sr = dot(s, &r);
-    if !(sr > 0.0 && sr.is_finite()) {
-        return;
-    }
-    // B ← B − (Bs)(Bs)ᵀ/(sᵀBs) + r rᵀ/(sᵀr).
-    let mut updated = b.to_vec();
-    for i in 0..n {
-        for j in 0..n {
-            updated[i * n + j] += -bs[i] * bs[j] / sbs + r[i] * r[j] / sr;
-        }
-    }
-    if updated.iter().all(|v| v.is_finite()) {
-        b.copy_from_slice(&updated);
     }
 }
 
@@ -688,7 +644,7 @@ impl Solver for Sqp {
         }
         let row_count = exact.constraints.len();
         let mut current = scaling.iterate(x0, exact, smooth);
-        let mut hessian: Vec<f64> = (0..n * n).map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 }).collect();
+        let mut hessian = Hessian::identity(n, problem.variable_groups());
         let mut first_update = true;
         let mut penalty = config.initial_penalty;
         let mut radius = config.initial_trust_radius;
@@ -867,7 +823,7 @@ impl Solver for Sqp {
                 {
                     let mut corrected = current.constraints.clone();
                     for (r, value) in corrected.iter_mut().enumerate() {
-                        *value = values.constraints[r] - row_dot(&current.jacobian, r, &qp.step);
+                        *value = values.constraints[r] - current.jacobian.row_dot(r, &qp.step);
                     }
                     let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
                     let rows_now = select_rows(&corrected, &current.jacobian, candidate, &lower, &upper);
@@ -933,7 +889,7 @@ impl Solver for Sqp {
                 let new_gradient = lagrangian_gradient(&next, &qp.rows, &qp.multipliers);
                 let old_gradient = lagrangian_gradient(&current, &qp.rows, &qp.multipliers);
                 let y: Vec<f64> = new_gradient.iter().zip(&old_gradient).map(|(a, b)| a - b).collect();
-                damped_bfgs(&mut hessian, &s, &y, config.bfgs_damping, first_update);
+                hessian.update(&s, &y, config.bfgs_damping, first_update);
                 first_update = false;
                 let taken = norm_inf(&taken_step);
                 if ratio < config.shrink_ratio {

@@ -1,0 +1,98 @@
+//! `finopt bench --scaling PROBLEM.toml`: the problem rebuilt with each ray count of `--rays`,
+//! solved by SQP from its start (one start), side by side in one process: a table of rays,
+//! variables, constraint rows, Jacobian nonzeros, iterations, time and peak memory, with a
+//! log-log plot.
+
+use crate::bench::BenchArgs;
+use crate::output::{StagedFile, check_distinct, commit};
+use crate::text::{sig, table};
+use anyhow::{Context, Result, bail};
+use finopt_plot::scaling::scaling_svg;
+use finopt_solvers::scaling::{ScalingRow, run_scaling};
+use std::io::Write;
+use std::path::Path;
+
+/// The table: header, then one row per ray count.
+fn rows(result: &[ScalingRow]) -> Vec<Vec<String>> {
+    let mut rows = vec![
+        [
+            "rays",
+            "variables",
+            "constraint rows",
+            "Jacobian nonzeros (dense)",
+            "iterations",
+            "status",
+            "objective",
+            "optimize wall (s)",
+            "ms per iteration",
+            "peak RSS (MB)",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for r in result {
+        rows.push(vec![
+            r.rays.to_string(),
+            r.variables.to_string(),
+            r.constraint_rows.to_string(),
+            format!("{} ({})", r.jacobian_nonzeros, r.jacobian_dense_entries),
+            r.iterations.to_string(),
+            r.status.clone(),
+            sig(r.objective, 7),
+            sig(r.wall_time_s, 3),
+            sig(r.ms_per_iteration, 3),
+            r.peak_rss_bytes.map_or("–".into(), |b| sig(b as f64 / 1e6, 3)),
+        ]);
+    }
+    rows
+}
+
+/// Runs the scaling mode of `finopt bench` on `problem`.
+pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
+    let rays = &args.rays;
+    if let Some(&n) = rays.iter().find(|&&n| n < 2) {
+        bail!("--rays: a fin needs at least 2 rays (got {n})");
+    }
+    let text = std::fs::read_to_string(problem).with_context(|| format!("--scaling: cannot read {}", problem.display()))?;
+    let out_file = StagedFile::create("--out", &args.out)?;
+    let md_file = StagedFile::optional("--markdown", args.markdown.as_deref())?;
+    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    {
+        let mut all = vec![&out_file];
+        all.extend(md_file.as_ref());
+        all.extend(plot_file.as_ref());
+        check_distinct(&all)?;
+    }
+    let origin = problem.display().to_string();
+    let mut stdout = std::io::stdout().lock();
+    let result = run_scaling(&text, &origin, rays, |row| {
+        let _ = writeln!(stdout, "{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
+    })
+    .map_err(|e| anyhow::anyhow!("--scaling: {e}"))?;
+    let table_rows = rows(&result);
+    let mut out_file = out_file;
+    out_file.write_json(&serde_json::json!({ "problem": origin, "rows": result }))?;
+    let mut files = vec![out_file];
+    if let Some(mut file) = md_file {
+        let mut text = String::new();
+        for (k, row) in table_rows.iter().enumerate() {
+            text.push_str(&format!("| {} |\n", row.join(" | ")));
+            if k == 0 {
+                text.push_str(&format!("|{}\n", " ---: |".repeat(row.len())));
+            }
+        }
+        file.write_all(text.as_bytes())?;
+        files.push(file);
+    }
+    if let Some(mut file) = plot_file {
+        file.write_svg(scaling_svg(&result, &format!("finopt bench --scaling {}", origin)))?;
+        files.push(file);
+    }
+    let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
+    commit(files)?;
+    for line in table(&table_rows, &[true; 10], "") {
+        let _ = writeln!(stdout, "{line}");
+    }
+    let _ = writeln!(stdout, "wrote {}", written.join(", "));
+    Ok(())
+}
