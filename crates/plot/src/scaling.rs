@@ -16,19 +16,16 @@ pub fn scaling_svg(rows: &[ScalingRow], title: &str) -> Result<String> {
     let (x0, t0) = (log_rays.first().copied().unwrap_or(0.0), log_time.first().copied().unwrap_or(0.0));
     let linear: Vec<f64> = log_rays.iter().map(|x| t0 + (x - x0) * 2f64.log10()).collect();
     let quadratic: Vec<f64> = log_rays.iter().map(|x| t0 + 2.0 * (x - x0) * 2f64.log10()).collect();
-    let curve = |label: &str, y: &'_ [f64], color, stroke| Curve {
-        label: Some(label.to_string()),
-        x: &log_rays,
-        y,
-        color,
-        stroke,
-    };
-    let curves = vec![
-        curve("optimize wall time, log₁₀ s", &log_time, TAB10[0], Stroke::Solid),
-        curve("peak memory, log₁₀ MB", &log_memory, TAB10[1], Stroke::Solid),
-        curve("∝ N (time)", &linear, TAB10[7], Stroke::Dashed),
-        curve("∝ N² (time)", &quadratic, TAB10[7], Stroke::Dotted),
+    let series = [
+        ("optimize wall time, log₁₀ s", &log_time, TAB10[0], Stroke::Solid),
+        ("peak memory, log₁₀ MB", &log_memory, TAB10[1], Stroke::Solid),
+        ("∝ N (time)", &linear, TAB10[7], Stroke::Dashed),
+        ("∝ N² (time)", &quadratic, TAB10[7], Stroke::Dotted),
     ];
+    let curves = series
+        .into_iter()
+        .map(|(label, y, color, stroke)| Curve { label: Some(label.to_string()), x: &log_rays, y, color, stroke })
+        .collect();
     let panel = Panel {
         caption: "SQP from the problem's start, one start".into(),
         x_label: "log₂ N (rays)",
