@@ -257,3 +257,31 @@ fn bench_writes_json_markdown_and_profile() {
     let err = finopt_err(&["bench", "--problems", &problems, "--solvers", "sqp,magic", "--out", &out]);
     assert!(err.contains("--solvers"), "{err}");
 }
+
+#[test]
+fn bench_scaling_rebuilds_the_fin_with_each_ray_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, md, svg) = (path(dir.path(), "s.json"), path(dir.path(), "s.md"), path(dir.path(), "s.svg"));
+    let base = problem("eight_ray_fourier");
+    let stdout =
+        finopt_ok(&["bench", "--scaling", &base, "--rays", "2,3", "--out", &out, "--markdown", &md, "--plot", &svg]);
+    assert!(stdout.contains("2 rays") && stdout.contains("3 rays"), "{stdout}");
+    let s = read_json(&out);
+    let rows = s["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for (row, n) in rows.iter().zip([2u64, 3]) {
+        assert_eq!(row["rays"], n);
+        // K = 3 without offset: six coefficients per ray.
+        assert_eq!(row["variables"], 6 * n);
+        // Per sample two sides of n torques, n angles and n − 1 separations; M = 64.
+        assert_eq!(row["constraint_rows"], 64 * 2 * (3 * n - 1));
+        let nonzeros = row["jacobian_nonzeros"].as_u64().unwrap();
+        assert!(nonzeros > 0 && nonzeros <= row["jacobian_dense_entries"].as_u64().unwrap());
+        assert!(row["objective"].as_f64().unwrap() > 0.0);
+    }
+    assert!(std::fs::read_to_string(&md).unwrap().contains("| rays | variables |"));
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+
+    let err = finopt_err(&["bench", "--scaling", &base, "--rays", "1", "--out", &out]);
+    assert!(err.contains("--rays"), "{err}");
+}

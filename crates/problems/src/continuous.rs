@@ -159,8 +159,7 @@ impl<'a> Local<'a> {
             Quantity::Speed(i) | Quantity::Angle(i) => i..i + 1,
             Quantity::Separation(i) => i..i + 2,
         };
-        let layout = &self.problem.layout;
-        self.motion.set(pattern, layout, self.x, phase, self.omega, true, rays);
+        self.motion.set(pattern, self.x, phase, self.omega, true, rays);
         let motion = &self.motion;
         let target = &pattern.series[series];
         let gradient = &mut self.gradient[..target.columns.len()];

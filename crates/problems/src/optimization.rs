@@ -595,7 +595,7 @@ impl OptimizationProblem {
         let phase = sample_phase_rad(j, m);
         let time = phase / omega;
         let derivatives = request.derivatives;
-        ws.motion.set(pattern, &self.layout, x, phase, omega, derivatives, 0..n);
+        ws.motion.set(pattern, x, phase, omega, derivatives, 0..n);
         let motion = &ws.motion;
         let state = FinState {
             surge_velocity_m_s: 0.0,
@@ -697,8 +697,8 @@ impl OptimizationProblem {
                 rows[row + 1] = -value / limit - 1.0;
                 if derivatives {
                     let width = pattern.series[series].columns.len();
-                    let (plus, minus) =
-                        row_gradients[pattern.row_offsets[row]..pattern.row_offsets[row] + 2 * width].split_at_mut(width);
+                    let (plus, minus) = row_gradients[pattern.row_offsets[row]..pattern.row_offsets[row] + 2 * width]
+                        .split_at_mut(width);
                     match block.kind {
                         ConstraintKind::Torque => {
                             plus.copy_from_slice(&ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]])
@@ -812,7 +812,8 @@ impl NlpProblem for OptimizationProblem {
             _ => return None,
         };
         let count = series.coefficient_count();
-        let mut groups: Vec<Vec<usize>> = (0..self.ray_count()).map(|i| (i * count..(i + 1) * count).collect()).collect();
+        let mut groups: Vec<Vec<usize>> =
+            (0..self.ray_count()).map(|i| (i * count..(i + 1) * count).collect()).collect();
         if self.layout.frequency_is_parameter {
             groups.push(vec![self.variable_count() - 1]);
         }

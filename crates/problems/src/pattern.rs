@@ -95,7 +95,15 @@ impl DerivativePattern {
                 series.push(pattern);
             }
         }
-        Self { ray_columns, ray_offsets, torques, series, row_offsets, frequency_column, variable_count: shape + usize::from(frequency_column.is_some()) }
+        Self {
+            ray_columns,
+            ray_offsets,
+            torques,
+            series,
+            row_offsets,
+            frequency_column,
+            variable_count: shape + usize::from(frequency_column.is_some()),
+        }
     }
 
     /// Stored derivatives of one sample's rows.
@@ -131,6 +139,8 @@ pub struct RayMotion {
     pub d_accelerations: Vec<f64>,
     /// Scratch of the gait's shapes: one ray (series families) or all rays (the others).
     shape: ShapeSample,
+    /// The gait family and sizes.
+    gait: GaitLayout,
 }
 
 impl RayMotion {
@@ -147,6 +157,7 @@ impl RayMotion {
             d_rates: vec![0.0; entries],
             d_accelerations: vec![0.0; entries],
             shape: ShapeSample::new(shape_rays, pattern.variable_count),
+            gait: gait.clone(),
         }
     }
 
@@ -156,7 +167,6 @@ impl RayMotion {
     pub fn set(
         &mut self,
         pattern: &DerivativePattern,
-        gait: &GaitLayout,
         x: &[f64],
         phase_rad: f64,
         omega: f64,
@@ -164,6 +174,7 @@ impl RayMotion {
         rays: std::ops::Range<usize>,
     ) {
         let np = pattern.variable_count;
+        let gait = &self.gait;
         let fourier = match gait.family {
             GaitFamily::Fourier(series) => Some(series),
             _ => None,

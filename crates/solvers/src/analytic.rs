@@ -1,7 +1,7 @@
 //! Small analytic problems with known optima, for testing solvers independently of fins.
 
-use finopt_problems::sparse::SparseRows;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
+use finopt_problems::sparse::SparseRows;
 
 /// An analytic problem: closures for the objective, the constraints and their derivatives.
 pub struct AnalyticProblem {

@@ -2,9 +2,9 @@
 //! failures of the model, budgets, settings and determinism.
 
 use faer::Mat;
-use finopt_problems::sparse::SparseRows;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
+use finopt_problems::sparse::SparseRows;
 use finopt_solvers::analytic::{self, AnalyticProblem};
 use finopt_solvers::solver::sqp::{Sqp, SqpSettings};
 use finopt_solvers::{

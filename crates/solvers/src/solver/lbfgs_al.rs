@@ -405,12 +405,8 @@ impl Subproblem<'_> {
         for &(r, y) in &active {
             jacobian.add_row_to(r, y, &mut penalty_part);
         }
-        let gradient_x: Vec<f64> = self
-            .transform
-            .free
-            .iter()
-            .map(|&(k, _)| -self.objective_scale * gradient[k] + penalty_part[k])
-            .collect();
+        let gradient_x: Vec<f64> =
+            self.transform.free.iter().map(|&(k, _)| -self.objective_scale * gradient[k] + penalty_part[k]).collect();
         let gradient_z: Vec<f64> = gradient_x.iter().zip(self.transform.dx_dz(z)).map(|(g, d)| g * d).collect();
         let finite = cost.is_finite() && gradient_z.iter().all(|g| g.is_finite());
         finite.then(|| InnerPoint { z: z.to_vec(), cost, magnitude, gradient_z, gradient_x, values })

@@ -56,13 +56,13 @@
 //! row end the run with [`SolverStatus::NumericalError`]. The reported point is the
 //! [`Evaluator`]'s best by exact values.
 
+use super::hessian::Hessian;
 #[cfg(doc)]
 use crate::RunSettings;
 use crate::check::{self, End::*, within};
 use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
-use super::hessian::Hessian;
 use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 use finopt_problems::sparse::SparseRows;
