@@ -86,7 +86,8 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
         files.push(file);
     }
     if let Some(mut file) = plot_file {
-        file.write_svg(scaling_svg(&result, &format!("finopt bench --scaling {}", origin)))?;
+        let name = problem.file_name().map_or(origin.clone(), |n| n.to_string_lossy().into_owned());
+        file.write_svg(scaling_svg(&result, &format!("finopt bench --scaling {name}")))?;
         files.push(file);
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();

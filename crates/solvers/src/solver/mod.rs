@@ -1,7 +1,7 @@
 //! The solvers, one file each, and [`SolverKind`], which names them.
 
 pub mod grid;
-mod hessian;
+pub mod hessian;
 pub mod lbfgs_al;
 pub mod nelder_mead;
 pub mod pso;

@@ -15,7 +15,10 @@
 //! ```
 //!
 //! with `g = s ⊙ ∇F`, `J = ∂c/∂x · diag(s)` (smoothed-friction derivatives, exact-value
-//! constants `c`), the damped BFGS approximation `B ≻ 0` of the Lagrangian's Hessian, and only the
+//! constants `c`; J sparse by rows, as the problem gives it, and the QP's constraint matrix built
+//! from its nonzeros only), the damped BFGS approximation `B ≻ 0` of the Lagrangian's Hessian
+//! (dense up to [`DENSE_HESSIAN_MAX_VARIABLES`] variables, beyond that one block per group of
+//! [`NlpProblem::variable_groups`], e.g. per ray of a Fourier fin, so that the QP stays sparse), and only the
 //! rows with `c_r > −active_set_threshold` (plus rows once found violated at a trial point). The
 //! elastic slacks keep the QP feasible (`d = 0` always is): far from feasibility it becomes the
 //! ℓ1 feasibility-restoration step. A step is judged by the exact ℓ1 merit
@@ -56,6 +59,8 @@
 //! row end the run with [`SolverStatus::NumericalError`]. The reported point is the
 //! [`Evaluator`]'s best by exact values.
 
+#[cfg(doc)]
+use super::hessian::DENSE_HESSIAN_MAX_VARIABLES;
 use super::hessian::Hessian;
 #[cfg(doc)]
 use crate::RunSettings;
