@@ -13,6 +13,7 @@ pub(crate) mod heatmap;
 pub(crate) mod panel;
 pub mod results;
 pub mod runs;
+pub mod scaling;
 pub mod sweep;
 
 pub use sweep::{SweepCurve, sweep_figure, sweep_svg};

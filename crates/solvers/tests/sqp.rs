@@ -4,6 +4,7 @@
 use faer::Mat;
 use finopt_problems::nlp::{NlpProblem, NlpValues};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
+use finopt_problems::sparse::SparseRows;
 use finopt_solvers::analytic::{self, AnalyticProblem};
 use finopt_solvers::solver::sqp::{Sqp, SqpSettings};
 use finopt_solvers::{
@@ -199,7 +200,7 @@ impl NlpProblem for NanBeyond {
         let mut values = self.inner.derivatives(x);
         if x[0] > self.nan_beyond {
             values.objective = f64::NAN;
-            values.jacobian = Some(Mat::from_fn(1, 2, |_, _| f64::NAN));
+            values.jacobian = Some(SparseRows::from_dense(&Mat::from_fn(1, 2, |_, _| f64::NAN)));
         }
         values
     }
