@@ -208,9 +208,18 @@ impl StagedFile {
         BufWriter::new(self.temp.as_file_mut())
     }
 
-    /// Writes all of `bytes` to the temporary file.
+    /// Writes all of `bytes` to the temporary file; a CSV with a NaN or infinite field is
+    /// refused (the last guard before a rig reads it).
     pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
         let flag = self.flag;
+        if self.path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+            if let Some((line, field)) = non_finite_field(bytes) {
+                bail!(
+                    "{flag}: refusing to write {}: line {line} holds the non-finite value {field}",
+                    self.path.display()
+                );
+            }
+        }
         let path = self.path.display().to_string();
         let mut writer = self.writer();
         writer.write_all(bytes).and_then(|()| writer.flush()).with_context(|| format!("{flag}: cannot write {path}"))
@@ -245,6 +254,18 @@ impl StagedFile {
     fn error_context(&self) -> String {
         format!("{}: cannot write {}", self.flag, self.path.display())
     }
+}
+
+/// The first CSV field that spells a non-finite number (`NaN`, `inf`, `-inf`), with its 1-based
+/// line.
+fn non_finite_field(bytes: &[u8]) -> Option<(usize, String)> {
+    let text = String::from_utf8_lossy(bytes);
+    text.lines().enumerate().find_map(|(k, line)| {
+        line.split(',')
+            .map(str::trim)
+            .find(|field| field.parse::<f64>().is_ok_and(|v| !v.is_finite()))
+            .map(|field| (k + 1, field.to_string()))
+    })
 }
 
 /// `path` with its directory resolved (the file itself need not exist yet).
@@ -351,6 +372,25 @@ mod tests {
     }
 
     #[test]
+    fn our_temporaries_are_recognized_by_name_and_stale_ones_removed() {
+        assert_eq!(temp_owner(".a.csv.finopt-123.AbC9xz.tmp"), Some(123));
+        assert_eq!(temp_owner(".a.finopt-.csv.finopt-7.x.tmp"), Some(7));
+        assert_eq!(temp_owner(".a.csv.AbC9xz.tmp"), None);
+        assert_eq!(temp_owner("a.csv.finopt-123.x.tmp"), None);
+        assert_eq!(temp_owner(".a.csv.finopt-123.x.txt"), None);
+        let dir = tempfile::tempdir().unwrap();
+        // PID 0 is never a process of ours (the kernel's scheduler has no /proc entry).
+        let stale = dir.path().join(".a.csv.finopt-0.XYZabc.tmp");
+        let live = dir.path().join(format!(".a.csv.finopt-{}.XYZabc.tmp", std::process::id()));
+        let other = dir.path().join(".a.csv.XYZabc.tmp");
+        for file in [&stale, &live, &other] {
+            std::fs::write(file, "x").unwrap();
+        }
+        remove_stale_temporaries(dir.path());
+        assert!(!stale.exists() && live.exists() && other.exists());
+    }
+
+    #[test]
     fn errors_name_the_flag() {
         let dir = tempfile::tempdir().unwrap();
         let err = StagedFile::create("--plot", &dir.path().join("no/such/dir/p.svg")).unwrap_err();
@@ -360,6 +400,18 @@ mod tests {
         let a = StagedFile::create("--out", &dir.path().join("x")).unwrap();
         let b = StagedFile::create("--plot", &dir.path().join(".").join("x")).unwrap();
         assert!(check_distinct(&[&a, &b]).unwrap_err().to_string().contains("same file"));
+    }
+
+    #[test]
+    fn non_finite_values_are_never_written() {
+        assert_eq!(non_finite_field(b"t_s,q\n0,1\n1,NaN\n"), Some((3, "NaN".into())));
+        assert_eq!(non_finite_field(b"a\n-inf\n"), Some((2, "-inf".into())));
+        assert_eq!(non_finite_field(b"name,info\n1e308,2\n"), None);
+        let dir = tempfile::tempdir().unwrap();
+        let mut file = StagedFile::create("--out", &dir.path().join("x.csv")).unwrap();
+        assert!(file.write_all(b"a\nNaN\n").unwrap_err().to_string().contains("line 2"));
+        let mut sink = CsvSink::new(Vec::new(), &["a".to_string()]).unwrap();
+        assert!(sink.row(&[f64::INFINITY]).is_err());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use crate::error::{
     ProblemError, check_finite, check_non_negative, check_plausible, model_error, parse_toml, read_text,
 };
-use crate::optimize_file;
+use crate::optimize_file::{self, FrequencySpec};
 use crate::plausible;
 use crate::problem::{BodySection, Problem};
 use finopt_model::{
@@ -208,6 +208,18 @@ impl ProblemFile {
                 check("gait.frequency_hz", g.frequency_hz, &plausible::FREQUENCY_HZ)?;
                 check("gait.phase_deg", g.phase_deg, &plausible::PHASE_DEG)?;
             }
+            // Optimized frequencies become gait files: the same range (a non-positive one gets
+            // the section's own message).
+            let frequencies = match self.optimize.as_ref().map(|o| &o.frequency_hz) {
+                Some(FrequencySpec::Fixed(f)) => vec![("optimize.frequency_hz", *f)],
+                Some(FrequencySpec::Free { lower, upper, .. }) => {
+                    vec![("optimize.frequency_hz.lower", *lower), ("optimize.frequency_hz.upper", *upper)]
+                }
+                None => Vec::new(),
+            };
+            for (key, f) in frequencies.into_iter().filter(|(_, f)| f.is_finite() && *f > 0.0) {
+                check(key, f, &plausible::FREQUENCY_HZ)?;
+            }
         }
         let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
         let carriage = match self.carriage {
@@ -357,5 +369,42 @@ mod tests {
         let text = format!("{PAPER}\n[gait]\namplitude_deg = 30\nfrequency_hz = 0\nphase_deg = 60\n");
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
         assert!(err.contains("gait.frequency_hz"), "{err}");
+    }
+
+    #[test]
+    fn implausible_values_are_refused_with_the_range_and_unusual_ones_warned() {
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = 1e300");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert_eq!(err, "<test>: membrane.spacing_m: 1e300 is outside the plausible range 0 < x ≤ 100 m");
+        let text = PAPER.replace("ray_count = 2", "ray_count = 2\ngravity_m_s2 = nan");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains(": fin.gravity_m_s2: "), "{err}");
+        let text = PAPER.replace("spacing_m = 0.08", "spacing_m = 80.0");
+        let problem = Problem::from_toml_str(&text, "<test>", "paper").unwrap();
+        assert_eq!(problem.warnings.len(), 1);
+        assert!(
+            problem.warnings[0].starts_with("membrane.spacing_m: 80 m is unusually large"),
+            "{:?}",
+            problem.warnings
+        );
+        assert!(Problem::from_toml_str(PAPER, "<test>", "paper").unwrap().warnings.is_empty());
+        // Per-ray entries are named by index.
+        let ray = PAPER.split("[membrane]").next().unwrap().split("[ray]").nth(1).unwrap();
+        let rays = format!("[[rays]]{ray}[[rays]]{}", ray.replace("length_m = 0.12", "length_m = 1e9"));
+        let text = PAPER.replace(&format!("[ray]{ray}"), &rays);
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("rays[1].length_m: 1000000000 is outside the plausible range 0 < x ≤ 10 m"), "{err}");
+    }
+
+    #[test]
+    fn syntax_errors_name_duplicate_keys_and_invalid_utf8() {
+        let text = format!("{PAPER}\n[fin]\nray_count = 3\n");
+        let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
+        assert!(err.contains("duplicate key `fin`"), "{err}");
+        let path = std::env::temp_dir().join(format!("finopt-utf8-{}.toml", std::process::id()));
+        std::fs::write(&path, b"# \xc3\n[fin]").unwrap();
+        let err = Problem::from_path(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).unwrap();
+        assert!(err.ends_with("line 1, column 3: invalid UTF-8 at byte 2 (the file must be UTF-8 text)"), "{err}");
     }
 }
