@@ -14,6 +14,7 @@ mod bench;
 mod check;
 mod evaluate;
 mod export;
+mod file_safety;
 mod gait;
 mod load;
 mod optimize;
@@ -121,16 +122,19 @@ fn parse() -> Result<Cli, ExitCode> {
     parsed.map_err(|error| {
         use clap::error::ErrorKind;
         match error.kind() {
-            ErrorKind::DisplayHelp
-            | ErrorKind::DisplayVersion
-            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
                 let _ = error.print();
-                let code = if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                    EXIT_BAD_INPUT
-                } else {
-                    0
-                };
-                ExitCode::from(code)
+                ExitCode::SUCCESS
+            }
+            ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                let commands: Vec<String> =
+                    Cli::command().get_subcommands().map(|c| c.get_name().to_string()).collect();
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "error: a command is required, one of: {} (see --help)",
+                    commands.join(", ")
+                );
+                ExitCode::from(EXIT_BAD_INPUT)
             }
             _ => {
                 let _ = writeln!(std::io::stderr(), "error: {}", clap_message(&error));
@@ -174,11 +178,11 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(code) => return code,
     };
-    if let Err(error) = output::remove_temporaries_on_signals() {
+    if let Err(error) = file_safety::remove_temporaries_on_signals() {
         let _ = writeln!(std::io::stderr(), "error: {}", error_message(&error));
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    output::note_inputs(cli.command.inputs());
+    file_safety::note_inputs(cli.command.inputs());
     let result = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),

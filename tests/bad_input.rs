@@ -133,6 +133,12 @@ fn flag_errors_are_one_line_naming_the_flag() {
     refused(&["sweep", &p, "--out", "s.csv"], &["--phase-deg"]);
     refused(&["frobnicate"], &["frobnicate"]);
     refused(&["bench", "--repeats"], &["--repeats"]);
+    refused(&[], &["a command is required", "optimize"]);
+    // A negative value is a value, not an unknown flag.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = path(dir.path(), "s.csv");
+    common::finopt_ok(&["sweep", &problem("two_ray_paper"), "--phase-deg", "-30:30:10", "--out", &csv]);
+    assert_eq!(common::read_csv(&csv).1.len(), 7);
 }
 
 #[test]
