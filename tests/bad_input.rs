@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{finopt, finopt_err, listing, path, problem};
+use common::{finopt, finopt_err, finopt_ok, listing, path, problem};
 
 /// Writes the shipped problem `base` with `from` replaced by `to` as `dir/name`.
 fn variant(dir: &Path, name: &str, base: &str, from: &str, to: &str) -> String {
@@ -34,9 +34,10 @@ fn sizes_beyond_memory_are_refused_with_the_key_and_the_figure() {
         let p = variant(d, "rays.toml", "eight_ray_fourier", "ray_count = 8", &format!("ray_count = {rays}"));
         refused(&["check", &p], &["fin.ray_count", "of memory", "available"]);
     }
-    // A 1,000-ray Fourier problem: its dense optimization does not fit.
+    // A 1,000-ray Fourier problem once needed an 18 GB dense Jacobian; with the sparse one it
+    // fits, and is accepted (its optimization is timed in the README's scaling table).
     let p = variant(d, "wide.toml", "eight_ray_fourier", "ray_count = 8", "ray_count = 1000");
-    refused(&["optimize", &p, "--out", &out], &["of memory"]);
+    finopt_ok(&["check", &p]);
     for samples in ["1000000000", "18446744073709551615"] {
         let p = variant(
             d,
