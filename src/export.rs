@@ -104,14 +104,14 @@ fn export_error(error: ExportError) -> anyhow::Error {
         e @ ExportError::ServoRange { .. } => {
             anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
         }
-        e @ ExportError::Limit(_) => anyhow!(e),
+        e @ (ExportError::Limit(_) | ExportError::NotFinite { .. }) => anyhow!(e),
     }
 }
 
 /// Runs `finopt export`.
 pub fn run(args: &ExportArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
-    let text = std::fs::read_to_string(&args.gait).with_context(|| format!("cannot read {}", args.gait.display()))?;
+    let text = finopt_problems::error::read_text(&args.gait)?;
     let gait = Gait::from_json_str(&text).map_err(|e| anyhow!("{}: {e}", args.gait.display()))?;
     let problem_bytes =
         std::fs::read(&args.problem).with_context(|| format!("cannot read {}", args.problem.display()))?;

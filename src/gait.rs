@@ -87,7 +87,7 @@ fn choice_error(error: GaitChoiceError, problem_path: &Path, problem_name: &str,
 /// Reads a gait file (JSON, any family; an optimizer's result file is read through its `gait`
 /// field). Errors name the flag, the file and the key: `--gait g.json: harmonics: must be ≥ 1`.
 pub fn read_gait_file(path: &Path) -> Result<Gait> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--gait: cannot read {}", path.display()))?;
+    let text = finopt_problems::error::read_text(path).context("--gait")?;
     parse_gait(&text).map_err(|e| anyhow!("--gait {}: {e}", path.display()))
 }
 

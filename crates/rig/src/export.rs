@@ -48,6 +48,16 @@ pub enum ExportError {
     /// The gait or the limits do not fit the problem's fin.
     #[error("{0}")]
     Mismatch(String),
+    /// A value of the table is not a finite number (nothing is written).
+    #[error("row {row}, column {column}: {value} is not a finite number; nothing was written")]
+    NotFinite {
+        /// Row, 1-based.
+        row: usize,
+        /// The column's name.
+        column: String,
+        /// The value.
+        value: f64,
+    },
     /// The motion exceeds one of the problem's limits (at a row, between rows or in a servo
     /// command).
     #[error("{0}")]
@@ -206,6 +216,14 @@ pub fn export_gait(
     let table = build_table(&fin, gait, settings)?;
     let checked = check_limits(&fin, gait, &table, &problem.limits, units)?;
     let columns = columns(&table, units)?;
+    // Nothing non-finite ever reaches a rig, whatever the problem's limits.
+    for (name, column) in &columns {
+        if let Column::Real(values) = column
+            && let Some(k) = values.iter().position(|v| !v.is_finite())
+        {
+            return Err(ExportError::NotFinite { row: k + 1, column: name.clone(), value: values[k] });
+        }
+    }
     Ok(Export { table, checked, columns })
 }
 
@@ -570,6 +588,19 @@ mod tests {
 
     fn settings(rate_hz: f64, periods: u32, ramp_s: f64) -> ExportSettings {
         ExportSettings { rate_hz, periods, ramp_s }
+    }
+
+    #[test]
+    fn a_table_that_is_not_a_number_is_refused_whatever_the_limits() {
+        // A membrane spacing beyond any plausible one (the loader refuses it; set here behind
+        // its back) makes the torques NaN; the paper's problem has no limits to catch them.
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_paper.toml");
+        let mut problem = finopt_problems::Problem::from_path(path).unwrap();
+        problem.fin.membranes[0].spacing_m = 1e300;
+        let gait = Gait::traveling_sine(2, 30.0, 60.0, 2.0).unwrap();
+        let error = export_gait(&problem, &gait, settings(100.0, 1, 0.0), &Units::Rad).unwrap_err();
+        assert!(matches!(error, ExportError::NotFinite { .. }), "{error}");
+        assert!(error.to_string().contains("not a finite number; nothing was written"), "{error}");
     }
 
     #[test]
