@@ -11,7 +11,6 @@ use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::OptimizationProblem;
 use finopt_solvers::bench::{BenchProgress, BenchResult, BenchSettings, run_bench};
 use finopt_solvers::{RunSettings, Solver, SolverKind};
-use std::io::Write;
 use std::path::PathBuf;
 
 #[path = "bench_scaling.rs"]
@@ -274,9 +273,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         lines.push(format!("unsupported: {}", unsupported_pairs.join(", ")));
     }
     lines.push(format!("wrote {}", written.join(", ")));
-    let mut stdout = std::io::stdout().lock();
     for line in lines {
-        let _ = writeln!(stdout, "{line}");
+        crate::report!("{line}");
     }
     Ok(())
 }

@@ -9,7 +9,6 @@ use crate::text::{sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::scaling::scaling_svg;
 use finopt_solvers::scaling::{ScalingRow, run_scaling};
-use std::io::Write;
 use std::path::Path;
 
 /// The table: header, then one row per ray count.
@@ -65,9 +64,8 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
         check_distinct(&all)?;
     }
     let origin = problem.display().to_string();
-    let mut stdout = std::io::stdout().lock();
     let result = run_scaling(&text, &origin, rays, |row| {
-        let _ = writeln!(stdout, "{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
+        crate::report!("{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
     })
     .map_err(|e| anyhow::anyhow!("--scaling: {e}"))?;
     let table_rows = rows(&result);
@@ -93,8 +91,8 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
     for line in table(&table_rows, &[true; 10], "") {
-        let _ = writeln!(stdout, "{line}");
+        crate::report!("{line}");
     }
-    let _ = writeln!(stdout, "wrote {}", written.join(", "));
+    crate::report!("wrote {}", written.join(", "));
     Ok(())
 }

@@ -9,7 +9,6 @@ use finopt_problems::constraints::{all_within_tolerance, constraint_counts, wors
 use finopt_problems::gait::degrees_of;
 use finopt_problems::gait::{Gait, GaitFamily};
 use finopt_problems::optimization::{EvaluationRequest, Limits, OptimizationProblem};
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Variables listed in one column up to this count; more are laid out in several columns.
@@ -45,9 +44,8 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         ),
         Some(optimization) => optimization_lines(optimization, &mut lines),
     }
-    let mut stdout = std::io::stdout().lock();
     for line in lines {
-        let _ = writeln!(stdout, "{line}");
+        crate::report!("{line}");
     }
     Ok(())
 }

@@ -8,7 +8,6 @@ use crate::range::count;
 use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
 use anyhow::{Result, bail};
 use finopt_rig::evaluation::{OutOfBounds, evaluate_gait};
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Most samples per period of one evaluation (every sample holds every constraint row).
@@ -111,9 +110,8 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
     if !written.is_empty() {
         lines.push(format!("wrote {written}"));
     }
-    let mut stdout = std::io::stdout().lock();
     for line in lines {
-        let _ = writeln!(stdout, "{line}");
+        crate::report!("{line}");
     }
     Ok(())
 }

@@ -174,7 +174,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     file.write_all(&bytes)?;
     commit(vec![file])?;
-    println!(
+    crate::report!(
         "exported {} rows ({:.3} s at {} Hz, {} steady periods, {} s ramps) to {}: mean steady thrust {:.6} N, \
          peak torque {} N m; {}",
         table.time_s.len(),
@@ -187,6 +187,6 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", "),
         checked.text()
     );
-    println!("{}", problem_match.text());
+    crate::report!("{}", problem_match.text());
     Ok(())
 }

@@ -41,7 +41,9 @@ pub fn run(args: &InitArgs) -> Result<()> {
     let mut file = StagedFile::create("--out", &args.out)?;
     file.write_all(text.as_bytes())?;
     let written = commit(vec![file])?;
-    println!("wrote {written}: problem {name}, fin {}, family {}", args.fin.name(), args.family.name());
-    println!("next: finopt check {written} (edit it first), then finopt optimize {written} --out out/result.json");
+    crate::report!("wrote {written}: problem {name}, fin {}, family {}", args.fin.name(), args.family.name());
+    crate::report!(
+        "next: finopt check {written} (edit it first), then finopt optimize {written} --out out/result.json"
+    );
     Ok(())
 }

@@ -24,6 +24,7 @@ mod output;
 mod provenance;
 mod range;
 mod replay;
+mod report;
 mod selfprop;
 mod simulate;
 mod sweep;
@@ -41,6 +42,10 @@ const EXIT_BAD_INPUT: u8 = 2;
 #[derive(Debug, Parser)]
 #[command(name = "finopt", version, about, long_about = None, propagate_version = true)]
 struct Cli {
+    /// No report on the console (errors and warnings still go to standard error).
+    #[arg(long, short, global = true)]
+    quiet: bool,
+
     /// What to do.
     #[command(subcommand)]
     command: Command,
@@ -189,6 +194,7 @@ fn main() -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     file_safety::note_inputs(cli.command.inputs());
+    report::set_quiet(cli.quiet);
     let result = match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Evaluate(args) => evaluate::run(&args),

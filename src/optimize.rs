@@ -15,7 +15,7 @@ use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::optimize::{OptimizeSettings, optimize};
 use finopt_solvers::{HistoryEntry, Observer, SolverError, SolverKind, first_out_of_bounds};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -214,13 +214,10 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     commit(files)?;
     let mut lines = crate::optimize_summary::summary(args, problem, &result);
     lines.push(format!("wrote {}", written.join(", ")));
-    let mut stdout = std::io::stdout().lock();
     for line in lines {
-        let _ = writeln!(stdout, "{line}");
+        crate::report!("{line}");
     }
     if !result.succeeded() {
-        let _ = stdout.flush();
-        drop(stdout);
         let why = if result.verified_feasible() { result.status.name() } else { "not verified feasible" };
         eprintln!("note: exit status {EXIT_NOT_VERIFIED}: the result is {why} (written anyway)");
         std::process::exit(EXIT_NOT_VERIFIED);

@@ -12,17 +12,32 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use tempfile::NamedTempFile;
 
-/// An output file being written: a temporary file next to its final path.
+/// An output file being written: a temporary file next to its final path, or (path `-`) a
+/// buffer written to standard output on commit.
 #[derive(Debug)]
 pub struct StagedFile {
     flag: &'static str,
     path: PathBuf,
-    temp: NamedTempFile,
+    target: Target,
 }
+
+/// Where a staged output's bytes wait.
+#[derive(Debug)]
+enum Target {
+    File(NamedTempFile),
+    Stdout(Vec<u8>),
+}
+
+/// The path that names standard output.
+const STDOUT: &str = "-";
 
 impl StagedFile {
     /// Reserves a temporary file for `path`, the value of option `flag` (named in errors).
     pub fn create(flag: &'static str, path: &Path) -> Result<Self> {
+        if path.as_os_str() == STDOUT {
+            crate::report::take_stdout();
+            return Ok(Self { flag, path: path.to_path_buf(), target: Target::Stdout(Vec::new()) });
+        }
         if path.is_dir() {
             bail!("{flag}: {} is a directory", path.display());
         }
@@ -55,7 +70,7 @@ impl StagedFile {
                 .set_permissions(permissions)
                 .with_context(|| format!("{flag}: cannot set the mode of {}", temp.path().display()))?;
         }
-        Ok(Self { flag, path: path.to_path_buf(), temp })
+        Ok(Self { flag, path: path.to_path_buf(), target: Target::File(temp) })
     }
 
     /// Reserves a temporary file for `path` if it is given.
@@ -68,16 +83,20 @@ impl StagedFile {
         &self.path
     }
 
-    /// A buffered writer into the temporary file.
-    pub fn writer(&mut self) -> BufWriter<&mut std::fs::File> {
-        BufWriter::new(self.temp.as_file_mut())
+    /// A buffered writer into the temporary file (or the standard-output buffer).
+    pub fn writer(&mut self) -> BufWriter<Box<dyn Write + '_>> {
+        match &mut self.target {
+            Target::File(temp) => BufWriter::new(Box::new(temp.as_file_mut())),
+            Target::Stdout(buffer) => BufWriter::new(Box::new(buffer)),
+        }
     }
 
     /// Writes all of `bytes` to the temporary file; a CSV with a NaN or infinite field is
     /// refused (the last guard before a rig reads it).
     pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
         let flag = self.flag;
-        if self.path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+        let csv = self.path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        if csv || self.path.as_os_str() == STDOUT {
             if let Some((line, field)) = non_finite_field(bytes) {
                 bail!(
                     "{flag}: refusing to write {}: line {line} holds the non-finite value {field}",
@@ -167,17 +186,28 @@ pub fn check_outputs(files: &[Option<&StagedFile>]) -> Result<()> {
 /// paths, comma-separated (for a `wrote …` line).
 pub fn commit(files: Vec<StagedFile>) -> Result<String> {
     for file in &files {
-        file.temp.as_file().sync_all().with_context(|| file.error_context())?;
+        if let Target::File(temp) = &file.target {
+            temp.as_file().sync_all().with_context(|| file.error_context())?;
+            check_target(file.flag, &file.path)?;
+        }
     }
-    let written: Vec<String> = files.iter().map(|f| f.path.display().to_string()).collect();
-    for file in &files {
-        check_target(file.flag, &file.path)?;
-    }
+    let written: Vec<String> = files
+        .iter()
+        .map(|f| if let Target::Stdout(_) = f.target { "standard output".into() } else { f.path.display().to_string() })
+        .collect();
     for file in files {
         let context = file.error_context();
-        let mut staged = lock(&STAGED);
-        staged.retain(|t| t != file.temp.path());
-        file.temp.persist(&file.path).map_err(|e| e.error).context(context)?;
+        match file.target {
+            Target::File(temp) => {
+                let mut staged = lock(&STAGED);
+                staged.retain(|t| t != temp.path());
+                temp.persist(&file.path).map_err(|e| e.error).context(context)?;
+            }
+            Target::Stdout(bytes) => {
+                let mut stdout = std::io::stdout().lock();
+                stdout.write_all(&bytes).and_then(|()| stdout.flush()).context(context)?;
+            }
+        }
     }
     Ok(written.join(", "))
 }

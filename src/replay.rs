@@ -103,7 +103,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         settings.cutoff_hz
     );
     match &result.fit {
-        Some(fit) => println!(
+        Some(fit) => crate::report!(
             "{head}: C_n = {:.4}, R² = {:.4}, RMSE = {:.6} N, mean thrust measured {:.6} N, predicted {:.6} N; wrote {}",
             fit.drag_coefficient,
             fit.r_squared,
@@ -112,7 +112,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             fit.mean_thrust_predicted_n,
             args.out.display()
         ),
-        None => println!(
+        None => crate::report!(
             "{head}: no Fz_N column, predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {}",
             result.drag_coefficient,
             result.mean_thrust_predicted_n(),

@@ -14,7 +14,6 @@ use finopt_rig::simulation::{
     MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, located_peaks,
     simulate_clamped,
 };
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Most samples drawn in the plot; longer simulations are thinned evenly for it.
@@ -108,10 +107,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         files.push(file);
     }
     let written = commit(files)?;
-
-    let mut stdout = std::io::stdout().lock();
-    let _ = writeln!(
-        stdout,
+    crate::report!(
         "{}: {} ({}), {} samples: mean thrust {} N, mean power {} W",
         problem.name,
         describe(&gait),
@@ -120,6 +116,6 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         num(stats.mean_thrust_n()),
         num(stats.mean_power_w)
     );
-    let _ = writeln!(stdout, "wrote {written}");
+    crate::report!("wrote {written}");
     Ok(())
 }

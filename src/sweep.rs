@@ -8,7 +8,7 @@ use crate::text::num;
 use anyhow::{Result, anyhow};
 use finopt_rig::sweep::{SweepError, SweepPlan, SweepRow, SweepSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -137,10 +137,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         files.push(file);
     }
     let written = commit(files)?;
-
-    let mut stdout = std::io::stdout().lock();
-    let _ = writeln!(
-        stdout,
+    crate::report!(
         "{}: {total} gaits × {} samples in {:.3} s on {} threads",
         problem.name,
         sweep.sampling.samples_per_period,
@@ -159,17 +156,17 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     };
     if sweep.limited() {
         let feasible = sweep.feasible_count();
-        let _ = writeln!(stdout, "{feasible} of {total} gaits keep every limit at every instant");
+        crate::report!("{feasible} of {total} gaits keep every limit at every instant");
         match sweep.best_feasible() {
-            Some(best) => _ = writeln!(stdout, "best feasible mean thrust {}", at(best)),
-            None => _ = writeln!(stdout, "no gait of the sweep keeps the limits"),
+            Some(best) => crate::report!("best feasible mean thrust {}", at(best)),
+            None => crate::report!("no gait of the sweep keeps the limits"),
         }
         if let Some(best) = sweep.best().filter(|b| b.feasible() != Some(true)) {
-            _ = writeln!(stdout, "(best mean thrust ignoring the limits {})", at(best));
+            crate::report!("(best mean thrust ignoring the limits {})", at(best));
         }
     } else if let Some(best) = sweep.best() {
-        let _ = writeln!(stdout, "best mean thrust {} (the problem has no [limits])", at(best));
+        crate::report!("best mean thrust {} (the problem has no [limits])", at(best));
     }
-    let _ = writeln!(stdout, "wrote {written}");
+    crate::report!("wrote {written}");
     Ok(())
 }

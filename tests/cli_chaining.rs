@@ -178,3 +178,28 @@ fn the_shipped_example_gaits_evaluate() {
     }
     assert!(count >= 4, "the README's four gait files are shipped");
 }
+
+#[test]
+fn outputs_to_standard_output_and_quiet_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    // `--out -`: the CSV on standard output, the report moved to standard error.
+    let run = finopt(&["sweep", &problem("two_ray_paper"), "--phase-deg", "0:180:60", "--out", "-"]);
+    assert!(run.status.success());
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert!(stdout.starts_with("amplitude_deg,frequency_hz,phase_deg"), "{stdout}");
+    assert_eq!(stdout.lines().count(), 5, "header and four gaits only: {stdout}");
+    assert!(String::from_utf8_lossy(&run.stderr).contains("wrote standard output"));
+    // A result document on standard output parses as one JSON document.
+    let run = finopt(&["--quiet", "optimize", &problem("two_ray_torque_limited"), "--out", "-"]);
+    assert!(run.status.success() && run.stderr.is_empty(), "{}", String::from_utf8_lossy(&run.stderr));
+    let document: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!(number(&document["objective"]) > 0.98);
+    // `--quiet`: the files, and nothing on the console.
+    let out = path(dir.path(), "s.csv");
+    let run = finopt(&["simulate", &problem("two_ray_paper"), "--out", &out, "-q"]);
+    assert!(run.status.success() && run.stdout.is_empty() && run.stderr.is_empty());
+    assert!(std::path::Path::new(&out).exists());
+    // Two outputs cannot both be standard output.
+    let err = finopt_err(&["simulate", &problem("two_ray_paper"), "--out", "-", "--summary", "-"]);
+    assert!(err.contains("name the same file"), "{err}");
+}
