@@ -8,9 +8,7 @@ use crate::provenance::stamped;
 use crate::range::flag;
 use anyhow::{Context, Result, anyhow, bail};
 use finopt_problems::gait::Gait;
-use finopt_rig::export::{
-    ExportError, ExportSettings, MAX_ROWS, ProblemMatch, ServoSettings, Units, export_gait, to_csv,
-};
+use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ProblemMatch, Units, export_gait, to_csv};
 use std::path::PathBuf;
 
 /// Output format.
@@ -66,21 +64,9 @@ pub struct ExportArgs {
     #[arg(long, value_enum, default_value_t = UnitsName::Rad)]
     pub units: UnitsName,
 
-    /// Servo position counts over --servo-range-deg (Herkulex DRS-0201: 1024).
-    #[arg(long, value_name = "COUNTS", default_value_t = 1024)]
-    pub servo_counts: u32,
-
-    /// Angle spanned by --servo-counts, degrees (DRS-0201: 320).
-    #[arg(long, value_name = "DEG", default_value_t = 320.0, allow_negative_numbers = true)]
-    pub servo_range_deg: f64,
-
-    /// Servo count at q = 0 (DRS-0201: 512).
-    #[arg(long, value_name = "COUNT", default_value_t = 512.0, allow_negative_numbers = true)]
-    pub servo_centre: f64,
-
-    /// Direction of each ray's servo, +1 or −1, comma-separated, one per ray [default: all +1].
-    #[arg(long, value_name = "D1,D2,...", value_delimiter = ',', allow_negative_numbers = true)]
-    pub servo_direction: Option<Vec<i32>>,
+    /// The servo encoding of `--units servo`.
+    #[command(flatten)]
+    pub servo: crate::servo::ServoArgs,
 
     /// Output file (written atomically, only if every sample respects the limits).
     #[arg(long, value_name = "FILE")]
@@ -149,12 +135,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         UnitsName::Rad => Units::Rad,
         UnitsName::Deg => Units::Deg,
         UnitsName::Servo => {
-            let servo = ServoSettings {
-                counts: args.servo_counts,
-                range_deg: args.servo_range_deg,
-                centre: args.servo_centre,
-                direction: args.servo_direction.clone().unwrap_or_else(|| vec![1; problem.ray_count()]),
-            };
+            let servo = args.servo.settings(problem.ray_count());
             servo.validate(problem.ray_count()).map_err(export_error)?;
             Units::Servo(servo)
         }

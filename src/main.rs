@@ -26,6 +26,7 @@ mod range;
 mod replay;
 mod report;
 mod selfprop;
+mod servo;
 mod simulate;
 mod sweep;
 mod text;

@@ -10,15 +10,17 @@ use crate::range::{flag, positive};
 use anyhow::{Result, anyhow};
 use finopt_numerics::FilterError;
 use finopt_rig::replay::{
-    DEFAULT_SAMPLING_TOLERANCE, Replay, ReplayError, ReplaySettings, ReplaySummary, parse_log, replay,
+    DEFAULT_SAMPLING_TOLERANCE, Replay, ReplayError, ReplaySettings, ReplaySummary, parse_log_with_servo, replay,
 };
 use std::path::PathBuf;
 
 /// Arguments of `finopt replay`.
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {
-    /// Measured run (CSV): `t_s` and `q1_rad..qN_rad` (or `q1_deg..qN_deg`), optionally `Fz_N`
-    /// (measured thrust) and `current_A`, columns in any order, uniformly sampled.
+    /// Measured run (CSV): `t_s` and `q1_rad..qN_rad` (or `q1_deg..qN_deg`, or servo counts
+    /// `q1_counts..qN_counts` read with the --servo-* encoding, e.g. an `export --units servo`
+    /// table), optionally `Fz_N` (measured thrust) and `current_A`, columns in any order,
+    /// uniformly sampled.
     #[arg(value_name = "LOG.csv")]
     pub log: PathBuf,
 
@@ -51,6 +53,10 @@ pub struct ReplayArgs {
     /// Plot (SVG): the measured and predicted thrust over time, and their residual.
     #[arg(long, value_name = "FIT.svg")]
     pub plot: Option<PathBuf>,
+
+    /// The servo encoding of `q{i}_counts` columns.
+    #[command(flatten)]
+    pub servo: crate::servo::ServoArgs,
 }
 
 /// Runs `finopt replay`.
@@ -65,7 +71,8 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     check_outputs(&[Some(&out), json_file.as_ref(), plot_file.as_ref()])?;
 
-    let run = parse_log(&text, args.sampling_tolerance).map_err(|e| anyhow!("{log}: {e}"))?;
+    let servo = args.servo.settings(problem.ray_count());
+    let run = parse_log_with_servo(&text, args.sampling_tolerance, Some(&servo)).map_err(|e| anyhow!("{log}: {e}"))?;
     let settings = ReplaySettings { cutoff_hz: args.cutoff_hz, order: args.order };
     let result = replay(&problem.fin, &run, settings).map_err(|e| match e {
         // The sample rate is the log's own (its t_s column), not a flag.

@@ -203,3 +203,30 @@ fn outputs_to_standard_output_and_quiet_runs() {
     let err = finopt_err(&["simulate", &problem("two_ray_paper"), "--out", "-", "--summary", "-"]);
     assert!(err.contains("name the same file"), "{err}");
 }
+
+#[test]
+fn replay_reads_an_exported_servo_table_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let d7 = problem("rig_d7");
+    let summary = path(dir.path(), "s.json");
+    finopt_ok(&["simulate", &d7, "--out", &path(dir.path(), "s.csv"), "--summary", &summary]);
+    let table = path(dir.path(), "servo.csv");
+    let servo = ["--servo-direction", "1,-1", "--servo-centre", "500"];
+    finopt_ok(
+        &[&["export", &summary, "--problem", &d7, "--units", "servo", "--rate-hz", "200", "--out", &table][..], &servo]
+            .concat(),
+    );
+    assert!(std::fs::read_to_string(&table).unwrap().starts_with("t_s,q1_counts,q2_counts"));
+    // The table's predicted thrust as the "measured" one: the fit gives back the problem's
+    // C_n = 2.8 up to the counts' rounding, read with the same encoding.
+    let fit = path(dir.path(), "fit.json");
+    finopt_ok(
+        &[&["replay", &table, "--problem", &d7, "--out", &path(dir.path(), "r.csv"), "--json", &fit][..], &servo]
+            .concat(),
+    );
+    let drag = number(&read_json(&fit)["drag_coefficient"]);
+    assert!((drag - 2.8).abs() < 0.03, "C_n = {drag}");
+    // Without the table's encoding the angles are wrong (ray 2 mirrored): no fit is plausible.
+    let err = finopt_err(&["replay", &table, "--problem", &d7, "--out", &path(dir.path(), "r2.csv")]);
+    assert!(err.contains("cannot fit the drag coefficient"), "{err}");
+}

@@ -347,6 +347,13 @@ impl ServoSettings {
         Self { counts: 1024, range_deg: 320.0, centre: 512.0, direction: vec![1; ray_count] }
     }
 
+    /// The angle of ray `ray` (0-based) commanded by position `count`, rad:
+    /// `(count − centre)·range/counts / direction` (the inverse of the export's encoding).
+    pub fn angle_rad(&self, ray: usize, count: f64) -> f64 {
+        let direction = f64::from(self.direction.get(ray).copied().unwrap_or(1));
+        ((count - self.centre) * self.range_deg / f64::from(self.counts) / direction).to_radians()
+    }
+
     /// Checks the settings for a fin of `ray_count` rays; errors name the setting.
     pub fn validate(&self, ray_count: usize) -> Result<(), ExportError> {
         if self.counts < 2 {

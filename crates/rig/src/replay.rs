@@ -142,6 +142,14 @@ pub enum AngleUnit {
     Deg,
 }
 
+/// Unit of a log's angle columns as read: [`AngleUnit`]s, or servo counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LogUnit {
+    Rad,
+    Deg,
+    Counts,
+}
+
 /// A measured (or synthetic) run, as read from a log; angles in radians.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeasuredRun {
@@ -226,6 +234,16 @@ pub const DEFAULT_SAMPLING_TOLERANCE: f64 = 0.1;
 /// `sampling_tolerance` is the largest relative deviation of one interval from the mean
 /// interval (e.g. [`DEFAULT_SAMPLING_TOLERANCE`]).
 pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, ReplayError> {
+    parse_log_with_servo(text, sampling_tolerance, None)
+}
+
+/// [`parse_log`], also reading servo position counts `q1_counts..qN_counts` (an `export
+/// --units servo` table) through `servo`: `q = (count − centre)·range/counts / direction`.
+pub fn parse_log_with_servo(
+    text: &str,
+    sampling_tolerance: f64,
+    servo: Option<&crate::export::ServoSettings>,
+) -> Result<MeasuredRun, ReplayError> {
     // A byte-order mark (spreadsheet exports) is not part of the first column's name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l.trim())).filter(|(_, l)| !l.is_empty());
@@ -247,18 +265,27 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
     let mut angle_cols = Vec::new();
     let mut unit = None;
     for i in 1.. {
-        let (rad, deg) = (find(&format!("q{i}_rad")), find(&format!("q{i}_deg")));
-        let (col, this_unit) = match (rad, deg) {
-            (Some(_), Some(_)) => {
-                return Err(ReplayError::Header { reason: format!("both `q{i}_rad` and `q{i}_deg` are given") });
+        let given: Vec<(usize, LogUnit)> = [
+            (find(&format!("q{i}_rad")), LogUnit::Rad),
+            (find(&format!("q{i}_deg")), LogUnit::Deg),
+            (find(&format!("q{i}_counts")), LogUnit::Counts),
+        ]
+        .into_iter()
+        .filter_map(|(col, unit)| col.map(|c| (c, unit)))
+        .collect();
+        let (col, this_unit) = match given[..] {
+            [] => break,
+            [one] => one,
+            _ => {
+                let names: Vec<String> = given.iter().map(|(c, _)| format!("`{}`", names[*c])).collect();
+                return Err(ReplayError::Header { reason: format!("both {} are given", names.join(" and ")) });
             }
-            (Some(c), None) => (c, AngleUnit::Rad),
-            (None, Some(c)) => (c, AngleUnit::Deg),
-            (None, None) => break,
         };
         if unit.is_some_and(|u| u != this_unit) {
             return Err(ReplayError::Header {
-                reason: format!("angle columns mix units (`q{i}_...` differs from `q1_...`): use all _rad or all _deg"),
+                reason: format!(
+                    "angle columns mix units (`q{i}_...` differs from `q1_...`): use all _rad, all _deg or all _counts"
+                ),
             });
         }
         unit = Some(this_unit);
@@ -266,15 +293,27 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
     }
     let unit = unit.ok_or_else(|| ReplayError::Header {
         reason: format!(
-            "missing angle columns `q1_rad`..`qN_rad` or `q1_deg`..`qN_deg` (found: {})",
+            "missing angle columns `q1_rad`..`qN_rad`, `q1_deg`..`qN_deg` or `q1_counts`..`qN_counts` (found: {})",
             finopt_problems::error::shorten(&names.join(", "))
         ),
     })?;
     let n_rays = angle_cols.len();
+    let servo = match (unit, servo) {
+        (LogUnit::Counts, None) => {
+            return Err(ReplayError::Header {
+                reason: "servo counts (`q1_counts`…) need the servo settings (counts, range, centre, direction)".into(),
+            });
+        }
+        (LogUnit::Counts, Some(servo)) => {
+            servo.validate(n_rays).map_err(|e| ReplayError::Header { reason: e.to_string() })?;
+            Some(servo)
+        }
+        _ => None,
+    };
     if let Some(extra) = names.iter().find(|n| {
         let Some(rest) = n.strip_prefix('q') else { return false };
         let digits = rest.split('_').next().unwrap_or("");
-        (rest.ends_with("_rad") || rest.ends_with("_deg"))
+        (rest.ends_with("_rad") || rest.ends_with("_deg") || rest.ends_with("_counts"))
             && digits.parse::<usize>().is_ok_and(|i| i > n_rays + 1 || i == 0)
     }) {
         return Err(ReplayError::Header {
@@ -323,9 +362,11 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
         run.lines.push(line);
         for (ray, &col) in angle_cols.iter().enumerate() {
             let v = value(col)?;
-            let rad = match unit {
-                AngleUnit::Rad => v,
-                AngleUnit::Deg => v.to_radians(),
+            let rad = match (unit, servo) {
+                (LogUnit::Rad, _) => v,
+                (LogUnit::Deg, _) => v.to_radians(),
+                (LogUnit::Counts, Some(servo)) => servo.angle_rad(ray, v),
+                (LogUnit::Counts, None) => unreachable!("counts need the servo settings (checked above)"),
             };
             if rad.abs() > MAX_RAY_ANGLE_RAD {
                 return Err(ReplayError::ImplausibleValue {
@@ -657,7 +698,7 @@ fn check_fit(fit: DragFit) -> Result<DragFit, ReplayError> {
         return implausible(format!(
             "the least-squares C_n = {} is outside the plausible {}..{} (R² = {:.3}): the measured thrust does not \
              follow the model's",
-            finopt_problems::error::compact_number(fit.drag_coefficient),
+            finopt_numerics::display::num(fit.drag_coefficient),
             PLAUSIBLE_DRAG_COEFFICIENT.start(),
             PLAUSIBLE_DRAG_COEFFICIENT.end(),
             fit.r_squared
