@@ -214,14 +214,15 @@ pub struct EvaluationRequest {
     pub friction: Friction,
     /// Samples per period (None: the problem's M).
     pub samples_per_period: Option<usize>,
-    /// Evaluate samples in parallel (rayon).
+    /// Evaluate samples in parallel (rayon); evaluations of at least [`PARALLEL_UNIT_SAMPLES`]
+    /// ray-samples run in parallel anyway (the numbers are the same).
     pub parallel: bool,
     /// Where per-instant limits are enforced (None: the problem's mode).
     pub limit_mode: Option<LimitMode>,
 }
 
 impl EvaluationRequest {
-    /// Values only, true friction, the problem's M, serial.
+    /// Values only, true friction, the problem's M, serial (below [`PARALLEL_UNIT_SAMPLES`]).
     pub fn values() -> Self {
         Self {
             derivatives: false,

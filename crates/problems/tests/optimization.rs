@@ -105,3 +105,42 @@ fn smoothing_changes_only_friction() {
         assert!((a - b).abs() <= kc + 1e-12);
     }
 }
+
+/// A 20-ray Fourier fin with the frequency as a variable, a speed limit and both period rows:
+/// big enough that its samples run in parallel, and its Jacobian stored sparse. Every entry
+/// (stored or not) matches central differences, and the stored ones are far fewer than the dense
+/// matrix's (a torque row touches three rays' 6 coefficients and the frequency: 19 of 121).
+#[test]
+fn sparse_jacobian_of_a_large_fourier_fin_matches_central_differences() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../problems/eight_ray_fourier.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let text = text
+        .replace("ray_count = 8", "ray_count = 20")
+        .replace("frequency_hz = 2.0", "frequency_hz = { lower = 1.0, upper = 3.0, start = 2.0 }")
+        .replace(
+            "separation_deg = 60.0",
+            "separation_deg = 60.0\nspeed_rad_s = 20.0\nmean_thrust_min_n = 1.0\nmean_power_max_w = 50.0",
+        );
+    let problem = Problem::from_toml_str(&text, "twenty_rays.toml", "twenty_rays").unwrap().optimization.unwrap();
+    assert_eq!(problem.variable_count(), 121);
+    let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.2 * ((k * 7 % 11) as f64 - 5.0)).collect();
+    let request = EvaluationRequest::derivatives();
+    let exact = problem.evaluate(&x, &request);
+    let jacobian = exact.jacobian.as_ref().unwrap();
+    let rows = exact.constraints.len();
+    assert_eq!(jacobian.row_count(), rows);
+    // Per sample: 20 torque, speed and angle series and 19 separations, two sides each; then two
+    // dense period rows.
+    let widths = 2 * (20 * 19 + 20 * 7 + 20 * 7 + 19 * 13) - 2 * (2 * 6);
+    assert_eq!(jacobian.stored_count(), 64 * widths + 2 * 121);
+    let values = EvaluationRequest { derivatives: false, ..request };
+    let gradient = exact.objective_gradient.as_ref().unwrap();
+    common::check_jacobian(&problem, &x, &exact, &values, |p, h, a, b| {
+        let fd = (a.objective - b.objective) / (2.0 * h);
+        assert!(
+            (fd - gradient[p]).abs() < 1e-6 * (1.0 + gradient[p].abs()),
+            "objective d/dx{p}: {} vs {fd}",
+            gradient[p]
+        );
+    });
+}
