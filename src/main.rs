@@ -21,6 +21,7 @@ mod range;
 mod replay;
 mod selfprop;
 mod simulate;
+mod study;
 mod sweep;
 mod text;
 
@@ -74,6 +75,9 @@ enum Command {
     /// low-pass, differentiated angles, inverse dynamics with the surge joint clamped; with a
     /// measured thrust column, the least-squares drag coefficient C_n, R² and RMSE.
     Replay(replay::ReplayArgs),
+    /// Design studies: one optimization per cell of a cross product of problem-key overrides,
+    /// run as shards (`--shard I/N`, a Slurm job array), resumable, merged into one table.
+    Study(study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -88,6 +92,7 @@ fn main() -> ExitCode {
         Command::Export(args) => export::run(&args),
         Command::Selfprop(args) => selfprop::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Study(args) => study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,6 +10,7 @@ use plotters::prelude::*;
 
 pub mod results;
 pub mod runs;
+pub mod study;
 
 /// Font of every text.
 const FONT: &str = "sans-serif";

@@ -27,6 +27,7 @@ pub mod multistart;
 pub mod optimize;
 pub mod report;
 pub mod solver;
+pub mod study;
 pub mod verify;
 
 pub use finopt_problems as problems;

@@ -1,0 +1,175 @@
+//! The figure of a merged design study ([`study_svg`]): a heatmap of the objective over two
+//! axes, one panel per combination of the other axes' values, or curves over one axis.
+
+use crate::{Curve, FONT, Panel, Result, Stroke, TAB10, draw_panel, plot_error};
+use finopt_solvers::study::StudyTable;
+use finopt_solvers::study::merge::value_text;
+use plotters::prelude::*;
+
+/// Most panels drawn; a study with more combinations of its other axes is refused.
+const MAX_PANELS: usize = 12;
+
+/// Viridis at five stops, interpolated linearly.
+const VIRIDIS: [(u8, u8, u8); 5] = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)];
+
+/// The colour of `t` in [0, 1].
+fn viridis(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0) * (VIRIDIS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = t - k as f64;
+    let mix = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (VIRIDIS[k], VIRIDIS[k + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The distinct values of every axis column, in order of first appearance.
+fn distinct_values(table: &StudyTable) -> Vec<Vec<String>> {
+    (0..table.columns.len())
+        .map(|c| {
+            let mut values: Vec<String> = Vec::new();
+            for row in &table.rows {
+                let text = value_text(&row.axes[c]);
+                if !values.contains(&text) {
+                    values.push(text);
+                }
+            }
+            values
+        })
+        .collect()
+}
+
+/// `value` with 3 significant digits.
+fn short(value: f64) -> String {
+    if value == 0.0 || !value.is_finite() {
+        return format!("{value}");
+    }
+    let digits = (2 - value.abs().log10().floor() as i32).max(0) as usize;
+    format!("{value:.digits$}")
+}
+
+/// The study's objective: a heatmap over the first two axes with more than one value (a panel per
+/// combination of the other such axes' values; grey cells are not verified feasible), or a curve
+/// over the one such axis.
+pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
+    let values = distinct_values(table);
+    let varying: Vec<usize> = (0..values.len()).filter(|&c| values[c].len() > 1).collect();
+    let text = |row: &finopt_solvers::study::merge::StudyRow, c: usize| value_text(&row.axes[c]);
+    let mut svg = String::new();
+    match varying.as_slice() {
+        [] => return Err(plot_error("nothing to plot: no axis of the study has two values")),
+        [axis] => {
+            let axis = *axis;
+            let numeric: Option<Vec<f64>> = values[axis].iter().map(|v| v.parse().ok()).collect();
+            let (x, y): (Vec<f64>, Vec<f64>) = table
+                .rows
+                .iter()
+                .map(|row| {
+                    let k = values[axis].iter().position(|v| *v == text(row, axis)).unwrap_or(0);
+                    (numeric.as_ref().map_or(k as f64, |n| n[k]), row.objective.unwrap_or(f64::NAN))
+                })
+                .unzip();
+            let x_label = table.columns[axis].clone();
+            let panel = Panel {
+                caption: "objective by cell".into(),
+                x_label: &x_label,
+                y_label: "objective",
+                curves: vec![Curve { label: None, x: &x, y: &y, color: TAB10[0], stroke: Stroke::Solid }],
+                markers: Vec::new(),
+                keys: Vec::new(),
+            };
+            let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+            root.fill(&WHITE).map_err(plot_error)?;
+            let root = root.titled(title, (FONT, 22)).map_err(plot_error)?;
+            draw_panel(&root, &panel)?;
+            root.present().map_err(plot_error)?;
+        }
+        [x_axis, y_axis, others @ ..] => {
+            let (x_axis, y_axis) = (*x_axis, *y_axis);
+            // Panels: the combinations of the other varying axes, in order of first appearance.
+            let mut panels: Vec<Vec<String>> = Vec::new();
+            for row in &table.rows {
+                let key: Vec<String> = others.iter().map(|&c| text(row, c)).collect();
+                if !panels.contains(&key) {
+                    panels.push(key);
+                }
+            }
+            if panels.len() > MAX_PANELS {
+                return Err(plot_error(format!(
+                    "{} panels (more than {MAX_PANELS}): give a study of at most 2 + a few axes",
+                    panels.len()
+                )));
+            }
+            let finite = table.rows.iter().filter_map(|r| r.objective).filter(|v| v.is_finite());
+            let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            let columns = panels.len().min(2);
+            let rows = panels.len().div_ceil(columns);
+            let root =
+                SVGBackend::with_string(&mut svg, (700 * columns as u32, 90 + 480 * rows as u32)).into_drawing_area();
+            root.fill(&WHITE).map_err(plot_error)?;
+            let root = root
+                .titled(&format!("{title} (colour: {} to {})", short(lo), short(hi)), (FONT, 22))
+                .map_err(plot_error)?;
+            let (nx, ny) = (values[x_axis].len(), values[y_axis].len());
+            for (area, key) in root.split_evenly((rows, columns)).iter().zip(&panels) {
+                let caption: Vec<String> =
+                    others.iter().zip(key).map(|(&c, v)| format!("{} = {v}", table.columns[c])).collect();
+                let mut chart = ChartBuilder::on(area)
+                    .caption(caption.join(", "), (FONT, 18))
+                    .margin(12)
+                    .x_label_area_size(45)
+                    .y_label_area_size(70)
+                    .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
+                    .map_err(plot_error)?;
+                let label_of = |axis: usize, n: usize| {
+                    let labels = values[axis].clone();
+                    move |v: &f64| {
+                        let k = (v - 0.5).round();
+                        if (v - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < n {
+                            labels[k as usize].clone()
+                        } else {
+                            String::new()
+                        }
+                    }
+                };
+                let (x_format, y_format) = (label_of(x_axis, nx), label_of(y_axis, ny));
+                chart
+                    .configure_mesh()
+                    .disable_mesh()
+                    .x_labels(2 * nx + 1)
+                    .y_labels(2 * ny + 1)
+                    .x_label_formatter(&x_format)
+                    .y_label_formatter(&y_format)
+                    .x_desc(table.columns[x_axis].as_str())
+                    .y_desc(table.columns[y_axis].as_str())
+                    .label_style((FONT, 14))
+                    .draw()
+                    .map_err(plot_error)?;
+                for row in table.rows.iter().filter(|r| others.iter().map(|&c| text(r, c)).eq(key.iter().cloned())) {
+                    let i = values[x_axis].iter().position(|v| *v == text(row, x_axis)).unwrap_or(0) as f64;
+                    let j = values[y_axis].iter().position(|v| *v == text(row, y_axis)).unwrap_or(0) as f64;
+                    let value = row.objective.filter(|v| v.is_finite());
+                    let color = match value {
+                        Some(v) if row.feasible => viridis(if hi > lo { (v - lo) / (hi - lo) } else { 0.5 }),
+                        _ => RGBColor(190, 190, 190),
+                    };
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new([(i, j), (i + 1.0, j + 1.0)], color.filled())))
+                        .map_err(plot_error)?;
+                    let label = value.map_or("—".to_string(), short);
+                    let ink = if color.1 > 150 { BLACK } else { WHITE };
+                    let style = TextStyle::from((FONT, 14).into_font()).color(&ink).pos(
+                        plotters::style::text_anchor::Pos::new(
+                            plotters::style::text_anchor::HPos::Center,
+                            plotters::style::text_anchor::VPos::Center,
+                        ),
+                    );
+                    chart
+                        .draw_series(std::iter::once(Text::new(label, (i + 0.5, j + 0.5), style)))
+                        .map_err(plot_error)?;
+                }
+            }
+            root.present().map_err(plot_error)?;
+        }
+    }
+    Ok(svg)
+}

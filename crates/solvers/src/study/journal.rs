@@ -1,0 +1,118 @@
+//! A shard's JSONL file: one complete line per finished cell.
+//!
+//! Each record is serialized to one string ending in `\n` and written with a single
+//! `write_all` on a file opened with `O_APPEND`, then fsync'd, so a line is on disk whole or not
+//! at all (a process killed mid-write leaves at most a trailing partial line). On open, a
+//! trailing partial line is truncated away and the cells already present are read back.
+
+use super::StudyError;
+use super::shard::Shard;
+use serde::Deserialize;
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// What identifies a record: its cell and the hash of the cell's problem.
+#[derive(Clone, Debug, Deserialize, PartialEq, Eq)]
+pub struct RecordKey {
+    /// The cell index.
+    pub cell: usize,
+    /// [`super::Cell::problem_hash`] of the cell when it ran.
+    pub problem_hash: String,
+}
+
+/// The file of shard `shard` in `dir`: `DIR/shard-I.jsonl`.
+pub fn shard_path(dir: &Path, shard: Shard) -> PathBuf {
+    dir.join(format!("shard-{}.jsonl", shard.index))
+}
+
+/// The complete lines of `bytes` (each without its `\n`), and the length of a trailing partial
+/// line (0 when `bytes` ends in `\n`).
+pub fn complete_lines(bytes: &[u8]) -> (Vec<&[u8]>, usize) {
+    let whole = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    let lines = bytes[..whole].split(|&b| b == b'\n').filter(|l| !l.is_empty()).collect();
+    (lines, bytes.len() - whole)
+}
+
+/// Parses a complete line of `path` as `T`, or names the line.
+pub fn parse_line<'a, T: Deserialize<'a>>(path: &Path, number: usize, line: &'a [u8]) -> Result<T, StudyError> {
+    serde_json::from_slice(line).map_err(|e| StudyError::Journal {
+        path: path.to_path_buf(),
+        reason: format!("line {number} is not a study record: {e}"),
+    })
+}
+
+/// An open shard file, appended to by any thread.
+#[derive(Debug)]
+pub struct Journal {
+    path: PathBuf,
+    file: Mutex<File>,
+}
+
+impl Journal {
+    /// Opens (creating) the file at `path`, truncates away a trailing partial line and returns
+    /// the keys of the records it holds.
+    pub fn open(path: &Path) -> Result<(Self, Vec<RecordKey>), StudyError> {
+        let io = |reason| StudyError::Io { path: path.to_path_buf(), reason };
+        let mut file = OpenOptions::new().read(true).append(true).create(true).open(path).map_err(io)?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).map_err(io)?;
+        let (lines, partial) = complete_lines(&bytes);
+        let keys = lines
+            .iter()
+            .enumerate()
+            .map(|(k, line)| parse_line(path, k + 1, line))
+            .collect::<Result<Vec<RecordKey>, _>>()?;
+        if partial > 0 {
+            file.set_len((bytes.len() - partial) as u64).map_err(io)?;
+            file.sync_all().map_err(io)?;
+        }
+        Ok((Self { path: path.to_path_buf(), file: Mutex::new(file) }, keys))
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one record: `line` must end in `\n` and hold no other; one `write_all`, then fsync.
+    pub fn append(&self, line: &str) -> Result<(), StudyError> {
+        debug_assert!(line.ends_with('\n') && line.matches('\n').count() == 1);
+        let io = |reason| StudyError::Io { path: self.path.clone(), reason };
+        let mut file = self.file.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        file.write_all(line.as_bytes()).map_err(io)?;
+        file.sync_data().map_err(io)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partial_lines_are_split_off() {
+        assert_eq!(complete_lines(b""), (vec![], 0));
+        assert_eq!(complete_lines(b"a\nb\n"), (vec![&b"a"[..], b"b"], 0));
+        assert_eq!(complete_lines(b"a\nb\nc"), (vec![&b"a"[..], b"b"], 1));
+        assert_eq!(complete_lines(b"abc"), (vec![], 3));
+    }
+
+    #[test]
+    fn a_trailing_partial_line_is_truncated_on_open() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shard-0.jsonl");
+        let whole = "{\"cell\":0,\"problem_hash\":\"ab\"}\n";
+        std::fs::write(&path, format!("{whole}{{\"cell\":1,\"prob")).unwrap();
+        let (journal, keys) = Journal::open(&path).unwrap();
+        assert_eq!(keys, [RecordKey { cell: 0, problem_hash: "ab".into() }]);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
+        journal.append("{\"cell\":1,\"problem_hash\":\"cd\"}\n").unwrap();
+        drop(journal);
+        let (_, keys) = Journal::open(&path).unwrap();
+        assert_eq!(keys.iter().map(|k| k.cell).collect::<Vec<_>>(), [0, 1]);
+        std::fs::write(&path, "not json\n").unwrap();
+        let err = Journal::open(&path).unwrap_err().to_string();
+        assert!(err.contains("line 1 is not a study record"), "{err}");
+    }
+}

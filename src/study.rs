@@ -1,0 +1,169 @@
+//! `finopt study`: design studies, one optimization per cell of a cross product of problem-file
+//! overrides. `run` runs one shard (cell k belongs to shard k mod N; the shard comes from
+//! `--shard`, a Slurm job array or a Kubernetes indexed job) into `DIR/shard-I.jsonl`,
+//! resumably; `merge` reads every shard file into one CSV in cell order, with optional plots and
+//! best gaits. The logic is [`finopt_solvers::study`]; this is the command line around it.
+
+use crate::optimize::progress_bar;
+use crate::output::{StagedFile, check_outputs, commit};
+use anyhow::{Context, Result};
+use finopt_solvers::study::{Shard, Study, merge_dir, run_shard};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// The exit code of a merge with cells missing (the table of the others is still written).
+pub const EXIT_CELLS_MISSING: i32 = 4;
+
+/// Arguments of `finopt study`.
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: StudyCommand,
+}
+
+/// The study subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum StudyCommand {
+    /// Runs one shard of a study: its cells not yet in DIR/shard-I.jsonl, in parallel, each
+    /// appended as one whole line when it finishes (re-running skips the cells present).
+    Run(RunArgs),
+    /// Merges the shard files of DIR into one table in cell order (the same bytes whatever the
+    /// shard and thread counts), with optional plot and best gaits; lists the missing cells.
+    Merge(MergeArgs),
+}
+
+/// Arguments of `finopt study run`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "The shard: --shard I/N; else SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN of \
+SLURM_ARRAY_TASK_COUNT (a Slurm job array); else JOB_COMPLETION_INDEX of --shard-count (a Kubernetes \
+indexed job); else 0/1 (every cell). Exit status: 0 when the shard's cells are all recorded (a cell \
+that is infeasible is a result, with feasible = false); 2 for bad input.")]
+pub struct RunArgs {
+    /// The study file (TOML): base problem, [axes], [[cells]], [run].
+    #[arg(value_name = "STUDY.toml")]
+    pub study: PathBuf,
+
+    /// The study directory (created if missing): the shard writes DIR/shard-I.jsonl.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+
+    /// This process's shard I of N (0 ≤ I < N): the cells k with k mod N = I.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+
+    /// The shard count N of a Kubernetes indexed job (the index is JOB_COMPLETION_INDEX).
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<usize>,
+}
+
+/// Arguments of `finopt study merge`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Exit status: 0 when every cell is present; 4 when cells are missing (they are \
+listed, and the table of the others is written); 2 for bad input.")]
+pub struct MergeArgs {
+    /// The study directory with the shards' shard-*.jsonl files.
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
+
+    /// The table (CSV): a column per axis, then objective, mean_thrust_N, mean_power_W,
+    /// feasible, the worst margin of each constraint kind, status, starts, starts_at_best.
+    #[arg(long, value_name = "TABLE.csv")]
+    pub out: PathBuf,
+
+    /// Also plot the objective (SVG): a heatmap over the first two axes with more than one
+    /// value (one panel per value of the others), or curves over the one such axis.
+    #[arg(long, value_name = "PLOT.svg")]
+    pub plot: Option<PathBuf>,
+
+    /// Also write each cell's best gait, GAITDIR/cell-K.json (created if missing).
+    #[arg(long, value_name = "GAITDIR")]
+    pub gaits: Option<PathBuf>,
+}
+
+/// Runs `finopt study`.
+pub fn run(args: &StudyArgs) -> Result<()> {
+    match &args.command {
+        StudyCommand::Run(args) => run_study(args),
+        StudyCommand::Merge(args) => merge(args),
+    }
+}
+
+/// Runs `finopt study run`.
+fn run_study(args: &RunArgs) -> Result<()> {
+    let (shard, source) = Shard::resolve(args.shard.as_deref(), args.shard_count, |name| std::env::var(name).ok())?;
+    let study = Study::load(&args.study)?;
+    let cells = study.cells.iter().filter(|c| shard.holds(c.index)).count();
+    let bar = progress_bar(Some(cells as u64));
+    bar.set_message(format!("cells of shard {shard}"));
+    let summary = run_shard(&study, shard, source, &args.out, &|done| {
+        bar.set_position(done.done as u64);
+    })
+    .with_context(|| format!("--out {}", args.out.display()))?;
+    bar.finish_and_clear();
+    let mut stdout = std::io::stdout().lock();
+    let _ = writeln!(
+        stdout,
+        "study {}: shard {shard} holds {} of {} cells: {} already done, ran {} in {:.1} s ({} not verified feasible)",
+        study.name,
+        summary.cells,
+        study.cells.len(),
+        summary.skipped,
+        summary.ran,
+        summary.wall_time_s,
+        summary.not_verified
+    );
+    let _ = writeln!(stdout, "wrote {}", summary.path.display());
+    Ok(())
+}
+
+/// Runs `finopt study merge`.
+fn merge(args: &MergeArgs) -> Result<()> {
+    let table = merge_dir(&args.dir)?;
+    let mut out_file = StagedFile::create("--out", &args.out)?;
+    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    check_outputs(&[Some(&out_file), plot_file.as_ref()])?;
+    let context = format!("--out: cannot write {}", args.out.display());
+    {
+        let mut writer = csv::Writer::from_writer(out_file.writer());
+        writer.write_record(table.header()).context(context.clone())?;
+        for record in table.records() {
+            writer.write_record(record).context(context.clone())?;
+        }
+        writer.flush().context(context)?;
+    }
+    let mut files = vec![out_file];
+    if let Some(mut file) = plot_file {
+        let title = format!("{}: objective over the study", table.study);
+        file.write_svg(finopt_plot::study::study_svg(&table, &title))?;
+        files.push(file);
+    }
+    let tables = files.len();
+    if let Some(dir) = &args.gaits {
+        std::fs::create_dir_all(dir).with_context(|| format!("--gaits: cannot create {}", dir.display()))?;
+        for row in &table.rows {
+            let mut file = StagedFile::create("--gaits", &dir.join(format!("cell-{:04}.json", row.cell)))?;
+            file.write_json(&row.gait)?;
+            files.push(file);
+        }
+    }
+    let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
+    commit(files)?;
+    let mut stdout = std::io::stdout().lock();
+    let (held, count) = (table.rows.len(), table.cell_count);
+    let _ = writeln!(stdout, "study {}: {held} of {count} cells", table.study);
+    match &args.gaits {
+        Some(dir) => {
+            _ = writeln!(stdout, "wrote {} and {held} gaits in {}", written[..tables].join(", "), dir.display())
+        }
+        None => _ = writeln!(stdout, "wrote {}", written.join(", ")),
+    }
+    if !table.missing.is_empty() {
+        let list: Vec<String> = table.missing.iter().map(|k| k.to_string()).collect();
+        let _ = stdout.flush();
+        drop(stdout);
+        eprintln!("error: {} of {count} cells missing: {}", table.missing.len(), list.join(", "));
+        std::process::exit(EXIT_CELLS_MISSING);
+    }
+    Ok(())
+}
