@@ -1,0 +1,236 @@
+//! `finopt study run` and `finopt study merge` end to end: shards merge to the bytes of one
+//! process, cells match `finopt optimize` on the same problem written by hand, a killed shard
+//! resumes without loss or duplicates, and bad studies fail with one line naming the cell.
+
+mod common;
+
+use common::{finopt, finopt_err, finopt_ok, path, problem, read_json};
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// A tiny two-ray study: torque limit × spacing on the grid, and one three-ray Fourier cell.
+fn write_study(dir: &Path, starts: usize) -> String {
+    let text = format!(
+        r#"base = "{base}"
+[axes]
+"limits.torque_nm" = [0.3, 0.5]
+"membrane.spacing_m" = [0.06, 0.08]
+[[cells]]
+"fin.ray_count" = 3
+"optimize.family" = {{ value = "fourier", with = {{ "optimize.harmonics" = 1, "optimize.bounds" = {{ coefficient_deg = [-60.0, 60.0] }} }} }}
+[run]
+solver = "sqp"
+starts = {starts}
+seed = 7
+"#,
+        base = problem("two_ray_torque_limited").replace('\\', "/")
+    );
+    let file = path(dir, "study.toml");
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+/// Runs the binary with `RAYON_NUM_THREADS` and further environment variables.
+fn finopt_env(args: &[&str], threads: usize, vars: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_finopt"));
+    command.args(args).env("RAYON_NUM_THREADS", threads.to_string());
+    for name in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX"] {
+        command.env_remove(name);
+    }
+    command.envs(vars.iter().copied()).output().expect("run finopt")
+}
+
+fn assert_ok(out: &Output) -> String {
+    assert!(out.status.success(), "failed ({:?}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+/// The lines of a shard file.
+fn lines(file: &str) -> Vec<String> {
+    std::fs::read_to_string(file).unwrap().lines().map(String::from).collect()
+}
+
+#[test]
+fn shards_and_threads_merge_to_the_bytes_of_one_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 2);
+    let (one, three) = (path(dir.path(), "one"), path(dir.path(), "three"));
+    let stdout = assert_ok(&finopt_env(&["study", "run", &study, "--out", &one], 1, &[]));
+    assert!(stdout.contains("shard 0/1 holds 5 of 5 cells: 0 already done, ran 5"), "{stdout}");
+    for shard in ["0/3", "1/3", "2/3"] {
+        assert_ok(&finopt_env(&["study", "run", &study, "--out", &three, "--shard", shard], 2, &[]));
+    }
+    // Cell k is in shard k mod 3.
+    let cells = |file: &str| -> Vec<u64> {
+        lines(file)
+            .iter()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["cell"].as_u64().unwrap())
+            .collect()
+    };
+    assert_eq!(cells(&path(dir.path(), "three/shard-1.jsonl")), [1, 4]);
+
+    let (a, b) = (path(dir.path(), "a.csv"), path(dir.path(), "b.csv"));
+    let gaits = path(dir.path(), "gaits");
+    finopt_ok(&["study", "merge", &one, "--out", &a, "--gaits", &gaits]);
+    assert_ok(&finopt_env(&["study", "merge", &three, "--out", &b], 2, &[]));
+    let table = std::fs::read_to_string(&a).unwrap();
+    assert_eq!(table, std::fs::read_to_string(&b).unwrap(), "byte-identical tables");
+    let rows: Vec<Vec<&str>> = table.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(
+        rows[0],
+        [
+            "limits.torque_nm",
+            "membrane.spacing_m",
+            "fin.ray_count",
+            "optimize.family",
+            "objective",
+            "mean_thrust_N",
+            "mean_power_W",
+            "feasible",
+            "worst_torque_margin",
+            "status",
+            "starts",
+            "starts_at_best"
+        ]
+    );
+    assert_eq!(rows.len(), 6);
+    assert_eq!(rows[1][..4], ["0.3", "0.06", "", ""]);
+    assert_eq!(rows[5][..4], ["", "", "3", "fourier"]);
+    assert!(rows[1..].iter().all(|r| r[7] == "true" && r[10] == "2"), "{table}");
+
+    // The documented optimum of the base problem (limits at every instant): torque 0.5, D = 0.08.
+    let objective = |row: &[&str]| row[4].parse::<f64>().unwrap();
+    assert!((objective(&rows[4]) - 0.986959).abs() < 1e-5, "{}", rows[4][4]);
+    // A more limited servo or a narrower membrane makes less thrust.
+    assert!(objective(&rows[1]) < objective(&rows[2]) && objective(&rows[2]) < objective(&rows[4]));
+    // The three-ray cell got the Fourier family's start for three rays; its best gait is a file.
+    let gait = read_json(&path(dir.path(), "gaits/cell-0004.json"));
+    assert_eq!((gait["family"].as_str(), gait["ray_count"].as_u64()), (Some("fourier"), Some(3)));
+    assert_eq!(gait["parameters"].as_object().unwrap().len(), 6);
+}
+
+#[test]
+fn a_cell_is_the_optimum_of_its_problem_written_by_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 1);
+    let out = path(dir.path(), "out");
+    finopt_ok(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    // Cell 0: torque 0.3 N m, D = 0.06 m, written into the base file's text.
+    let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
+    let text = text.replace("torque_nm = 0.5", "torque_nm = 0.3").replace("spacing_m = 0.08", "spacing_m = 0.06");
+    let edited = path(dir.path(), "edited.toml");
+    std::fs::write(&edited, text).unwrap();
+    let result = path(dir.path(), "result.json");
+    finopt_ok(&["optimize", &edited, "--starts", "1", "--out", &result]);
+    let expected = read_json(&result);
+    let line = &lines(&path(dir.path(), "out/shard-0.jsonl"))[0];
+    let record: serde_json::Value = serde_json::from_str(line).unwrap();
+    assert_eq!(record["cell"], 0);
+    assert_eq!(record["axes"]["limits.torque_nm"], 0.3);
+    for key in ["objective", "mean_thrust_N", "mean_power_W", "variables", "constraint_margins", "verification"] {
+        assert_eq!(record["result"][key], expected[key], "{key}");
+    }
+    assert!(record["provenance"]["hostname"].is_string() && record["provenance"]["optimize_wall_time_s"].is_number());
+}
+
+#[test]
+fn a_killed_shard_resumes_without_loss_or_duplicates() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 1);
+    let out = path(dir.path(), "out");
+    let file = path(dir.path(), "out/shard-0.jsonl");
+    finopt_ok(&["study", "run", &study, "--out", &out]);
+    let whole = lines(&file);
+    let full = path(dir.path(), "full.csv");
+    finopt_ok(&["study", "merge", &out, "--out", &full]);
+    // Killed while writing its third cell: two whole lines and part of a third.
+    let cut = format!("{}\n{}\n{}", whole[0], whole[1], &whole[2][..whole[2].len() / 2]);
+    std::fs::write(&file, cut).unwrap();
+    let partial = path(dir.path(), "partial.csv");
+    let merged = finopt(&["study", "merge", &out, "--out", &partial]);
+    assert_eq!(merged.status.code(), Some(4));
+    let stderr = String::from_utf8_lossy(&merged.stderr);
+    assert!(stderr.starts_with("error: 3 of 5 cells missing: "), "{stderr}");
+
+    let stdout = finopt_ok(&["study", "run", &study, "--out", &out]);
+    assert!(stdout.contains("2 already done, ran 3"), "{stdout}");
+    let resumed = lines(&file);
+    let mut cells: Vec<u64> = resumed
+        .iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("whole lines")["cell"].as_u64().unwrap())
+        .collect();
+    cells.sort();
+    assert_eq!(cells, [0, 1, 2, 3, 4], "no cell lost or twice");
+    let again = path(dir.path(), "again.csv");
+    finopt_ok(&["study", "merge", &out, "--out", &again]);
+    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&full).unwrap());
+    let stdout = finopt_ok(&["study", "run", &study, "--out", &out]);
+    assert!(stdout.contains("5 already done, ran 0"), "{stdout}");
+
+    // A changed study is refused rather than mixed into the old results.
+    let changed = write_study(dir.path(), 2);
+    let err = finopt_err(&["study", "run", &changed, "--out", &out]);
+    assert!(err.contains("shard-0.jsonl: cell 0 was run with another problem or run settings"), "{err}");
+}
+
+#[test]
+fn shards_come_from_slurm_and_missing_cells_are_listed() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 1);
+    let out = path(dir.path(), "out");
+    let slurm = [("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_MIN", "1"), ("SLURM_ARRAY_TASK_COUNT", "2")];
+    let stdout = assert_ok(&finopt_env(&["study", "run", &study, "--out", &out], 1, &slurm));
+    assert!(stdout.contains("shard 1/2 holds 2 of 5 cells"), "{stdout}");
+    let table = path(dir.path(), "t.csv");
+    let merged = finopt(&["study", "merge", &out, "--out", &table]);
+    assert_eq!(merged.status.code(), Some(4));
+    assert_eq!(String::from_utf8_lossy(&merged.stderr), "error: 3 of 5 cells missing: 0, 2, 4\n");
+    assert_eq!(std::fs::read_to_string(&table).unwrap().lines().count(), 3, "the header and the cells present");
+    let k8s = [("JOB_COMPLETION_INDEX", "0")];
+    let out_k8s = finopt_env(&["study", "run", &study, "--out", &out], 1, &k8s);
+    assert_eq!(out_k8s.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out_k8s.stderr).contains("JOB_COMPLETION_INDEX: set, but the shard count"));
+}
+
+#[test]
+fn bad_studies_fail_with_one_line_naming_the_cell_and_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "out");
+    let base = problem("two_ray_torque_limited").replace('\\', "/");
+    let study = |body: &str| {
+        let file = path(dir.path(), "bad.toml");
+        std::fs::write(&file, format!("base = \"{base}\"\n{body}")).unwrap();
+        file
+    };
+    let err = finopt_err(&[
+        "study",
+        "run",
+        &study("[axes]\n\"limits.torque_nm\" = [0.5]\n\"fin.ray_count\" = [2, 1]\n"),
+        "--out",
+        &out,
+    ]);
+    assert!(err.contains(": cell 1 (fin.ray_count = 1): "), "{err}");
+    assert!(err.contains("fin.ray_count: a fin needs at least 2 rays (got 1)") && err.lines().count() == 1, "{err}");
+    assert!(!Path::new(&out).exists(), "nothing runs before every cell is valid");
+    let err = finopt_err(&["study", "run", &study("[axes]\n\"limits.torque_nm\" = [0.5, -1.0]\n"), "--out", &out]);
+    assert!(err.contains("cell 1 (limits.torque_nm = -1.0): ") && err.contains("limits.torque_nm"), "{err}");
+    let err = finopt_err(&["study", "run", &study("[axes]\n\"membrane.spacing\" = [0.5]\n"), "--out", &out]);
+    assert!(err.contains("cell 0 (membrane.spacing = 0.5)") && err.contains("spacing"), "{err}");
+    let err = finopt_err(&["study", "run", &study("[axes]\n\"fin.ray_count\" = 2\n"), "--out", &out]);
+    assert!(err.contains("axes.\"fin.ray_count\": must be a list of values"), "{err}");
+    let err = finopt_err(&["study", "run", &study("[run]\nstarts = 0\n"), "--out", &out]);
+    assert!(err.contains("run.starts"), "{err}");
+    let err = finopt_err(&[
+        "study",
+        "run",
+        &study("[axes]\n\"fin.ray_count\" = [2]\n[run]\nsolver = \"magic\"\n"),
+        "--out",
+        &out,
+    ]);
+    assert!(err.contains("run.solver: unknown solver \"magic\""), "{err}");
+    let good = study("[axes]\n\"fin.ray_count\" = [2]\n");
+    let err = finopt_err(&["study", "run", &good, "--out", &out, "--shard", "3/3"]);
+    assert_eq!(err, "error: --shard: shard 3 of 3: the index must be < 3\n");
+    let err = finopt_err(&["study", "merge", &path(dir.path(), "nowhere"), "--out", &path(dir.path(), "t.csv")]);
+    assert!(err.contains("nowhere"), "{err}");
+}
