@@ -113,6 +113,10 @@ fn run_study(args: &RunArgs) -> Result<()> {
         summary.wall_time_s,
         summary.not_verified
     );
+    if summary.ran > 0 {
+        let overhead_ms = 1e3 * (summary.cell_time_s - summary.optimize_time_s) / summary.ran as f64;
+        let _ = writeln!(stdout, "overhead per cell beyond its optimization (record, append, fsync): {overhead_ms:.2} ms");
+    }
     let _ = writeln!(stdout, "wrote {}", summary.path.display());
     Ok(())
 }

@@ -1,0 +1,18 @@
+#!/bin/bash
+# One task of a design study's job array: task I of N runs shard I/N of $STUDY into $OUT
+# (finopt reads SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT itself).
+# A task killed or timed out loses only the cell it was running: resubmit the same array and
+# each shard skips the cells already in $OUT/shard-I.jsonl. Submit with examples/slurm/submit,
+# or by hand:
+#   sbatch --array=0-9 --export=ALL,STUDY=problems/studies/rays_spacing.toml,OUT=runs/rays examples/slurm/study.sbatch
+#SBATCH --job-name=finopt-study
+#SBATCH --array=0-9
+#SBATCH --ntasks=1
+#SBATCH --cpus-per-task=2
+#SBATCH --time=02:00:00
+#SBATCH --output=finopt-study-%A_%a.out
+set -euo pipefail
+: "${STUDY:?set STUDY to the study file}" "${OUT:?set OUT to the study directory}"
+# Each cell's starts run in parallel on the task's CPUs.
+export RAYON_NUM_THREADS="${SLURM_CPUS_PER_TASK:-1}"
+exec "${FINOPT:-finopt}" study run "$STUDY" --out "$OUT"
