@@ -7,7 +7,7 @@
 use crate::optimize::progress_bar;
 use crate::output::{StagedFile, check_outputs, commit};
 use anyhow::{Context, Result};
-use finopt_solvers::study::{Shard, Study, merge_dir, run_shard};
+use finopt_solvers::study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -76,6 +76,10 @@ pub struct MergeArgs {
     #[arg(long, value_name = "PLOT.svg")]
     pub plot: Option<PathBuf>,
 
+    /// What the plot shows: objective, or objective-per-ray (per servo).
+    #[arg(long, value_name = "QUANTITY", value_enum, default_value_t = StudyQuantity::Objective)]
+    pub plot_quantity: StudyQuantity,
+
     /// Also write each cell's best gait, GAITDIR/cell-K.json (created if missing).
     #[arg(long, value_name = "GAITDIR")]
     pub gaits: Option<PathBuf>,
@@ -114,8 +118,13 @@ fn run_study(args: &RunArgs) -> Result<()> {
         summary.not_verified
     );
     if summary.ran > 0 {
-        let overhead_ms = 1e3 * (summary.cell_time_s - summary.optimize_time_s) / summary.ran as f64;
-        let _ = writeln!(stdout, "overhead per cell beyond its optimization (record, append, fsync): {overhead_ms:.2} ms");
+        let per_cell_ms = |s: f64| 1e3 * s / summary.ran as f64;
+        let (record_ms, append_ms) = (per_cell_ms(summary.record_time_s), per_cell_ms(summary.append_time_s));
+        let _ = writeln!(
+            stdout,
+            "overhead per cell beyond its optimization: {:.2} ms ({record_ms:.2} ms record, {append_ms:.2} ms write; fsync on its own thread)",
+            record_ms + append_ms
+        );
     }
     let _ = writeln!(stdout, "wrote {}", summary.path.display());
     Ok(())
@@ -138,8 +147,7 @@ fn merge(args: &MergeArgs) -> Result<()> {
     }
     let mut files = vec![out_file];
     if let Some(mut file) = plot_file {
-        let title = format!("{}: objective over the study", table.study);
-        file.write_svg(finopt_plot::study::study_svg(&table, &title))?;
+        file.write_svg(finopt_plot::study::study_svg(&table, args.plot_quantity, &table.study))?;
         files.push(file);
     }
     let tables = files.len();

@@ -2,8 +2,8 @@
 //! axes, one panel per combination of the other axes' values, or curves over one axis.
 
 use crate::{Curve, FONT, Panel, Result, Stroke, TAB10, draw_panel, plot_error};
-use finopt_solvers::study::StudyTable;
 use finopt_solvers::study::merge::value_text;
+use finopt_solvers::study::{StudyQuantity, StudyTable};
 use plotters::prelude::*;
 
 /// Most panels drawn; a study with more combinations of its other axes is refused.
@@ -47,10 +47,10 @@ fn short(value: f64) -> String {
     format!("{value:.digits$}")
 }
 
-/// The study's objective: a heatmap over the first two axes with more than one value (a panel per
+/// The study's `quantity`: a heatmap over the first two axes with more than one value (a panel per
 /// combination of the other such axes' values; grey cells are not verified feasible), or a curve
 /// over the one such axis.
-pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
+pub fn study_svg(table: &StudyTable, quantity: StudyQuantity, title: &str) -> Result<String> {
     let values = distinct_values(table);
     let varying: Vec<usize> = (0..values.len()).filter(|&c| values[c].len() > 1).collect();
     let text = |row: &finopt_solvers::study::merge::StudyRow, c: usize| value_text(&row.axes[c]);
@@ -65,14 +65,14 @@ pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
                 .iter()
                 .map(|row| {
                     let k = values[axis].iter().position(|v| *v == text(row, axis)).unwrap_or(0);
-                    (numeric.as_ref().map_or(k as f64, |n| n[k]), row.objective.unwrap_or(f64::NAN))
+                    (numeric.as_ref().map_or(k as f64, |n| n[k]), quantity.of(row).unwrap_or(f64::NAN))
                 })
                 .unzip();
             let x_label = table.columns[axis].clone();
             let panel = Panel {
-                caption: "objective by cell".into(),
+                caption: format!("{} by cell", quantity.label()),
                 x_label: &x_label,
-                y_label: "objective",
+                y_label: quantity.label(),
                 curves: vec![Curve { label: None, x: &x, y: &y, color: TAB10[0], stroke: Stroke::Solid }],
                 markers: Vec::new(),
                 keys: Vec::new(),
@@ -99,7 +99,7 @@ pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
                     panels.len()
                 )));
             }
-            let finite = table.rows.iter().filter_map(|r| r.objective).filter(|v| v.is_finite());
+            let finite = table.rows.iter().filter_map(|r| quantity.of(r));
             let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
             let columns = panels.len().min(2);
             let rows = panels.len().div_ceil(columns);
@@ -107,7 +107,7 @@ pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
                 SVGBackend::with_string(&mut svg, (700 * columns as u32, 90 + 480 * rows as u32)).into_drawing_area();
             root.fill(&WHITE).map_err(plot_error)?;
             let root = root
-                .titled(&format!("{title} (colour: {} to {})", short(lo), short(hi)), (FONT, 22))
+                .titled(&format!("{title}: {} (colour: {} to {})", quantity.label(), short(lo), short(hi)), (FONT, 22))
                 .map_err(plot_error)?;
             let (nx, ny) = (values[x_axis].len(), values[y_axis].len());
             for (area, key) in root.split_evenly((rows, columns)).iter().zip(&panels) {
@@ -147,7 +147,7 @@ pub fn study_svg(table: &StudyTable, title: &str) -> Result<String> {
                 for row in table.rows.iter().filter(|r| others.iter().map(|&c| text(r, c)).eq(key.iter().cloned())) {
                     let i = values[x_axis].iter().position(|v| *v == text(row, x_axis)).unwrap_or(0) as f64;
                     let j = values[y_axis].iter().position(|v| *v == text(row, y_axis)).unwrap_or(0) as f64;
-                    let value = row.objective.filter(|v| v.is_finite());
+                    let value = quantity.of(row);
                     let color = match value {
                         Some(v) if row.feasible => viridis(if hi > lo { (v - lo) / (hi - lo) } else { 0.5 }),
                         _ => RGBColor(190, 190, 190),

@@ -1,8 +1,8 @@
 //! A shard's JSONL file: one complete line per finished cell.
 //!
 //! Each record is serialized to one string ending in `\n` and written with a single
-//! `write_all` on a file opened with `O_APPEND`, then fsync'd, so a line is on disk whole or not
-//! at all (a process killed mid-write leaves at most a trailing partial line). On open, a
+//! `write_all` on a file opened with `O_APPEND`, then fsync'd, so a line is in the file whole or
+//! not at all (a process killed mid-write leaves at most a trailing partial line). On open, a
 //! trailing partial line is truncated away and the cells already present are read back.
 
 use super::StudyError;
@@ -47,7 +47,8 @@ pub fn parse_line<'a, T: Deserialize<'a>>(path: &Path, number: usize, line: &'a 
 #[derive(Debug)]
 pub struct Journal {
     path: PathBuf,
-    file: Mutex<File>,
+    file: File,
+    writing: Mutex<()>,
 }
 
 impl Journal {
@@ -68,7 +69,7 @@ impl Journal {
             file.set_len((bytes.len() - partial) as u64).map_err(io)?;
             file.sync_all().map_err(io)?;
         }
-        Ok((Self { path: path.to_path_buf(), file: Mutex::new(file) }, keys))
+        Ok((Self { path: path.to_path_buf(), file, writing: Mutex::new(()) }, keys))
     }
 
     /// The file's path.
@@ -76,13 +77,17 @@ impl Journal {
         &self.path
     }
 
-    /// Appends one record: `line` must end in `\n` and hold no other; one `write_all`, then fsync.
+    /// Appends one record: `line` must end in `\n` and hold no other; one `write_all` under a
+    /// lock, so lines never interleave ([`Journal::sync`] makes it durable).
     pub fn append(&self, line: &str) -> Result<(), StudyError> {
         debug_assert!(line.ends_with('\n') && line.matches('\n').count() == 1);
-        let io = |reason| StudyError::Io { path: self.path.clone(), reason };
-        let mut file = self.file.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        file.write_all(line.as_bytes()).map_err(io)?;
-        file.sync_data().map_err(io)
+        let _writing = self.writing.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        (&self.file).write_all(line.as_bytes()).map_err(|reason| StudyError::Io { path: self.path.clone(), reason })
+    }
+
+    /// Flushes the lines appended so far to the disk (fsync).
+    pub fn sync(&self) -> Result<(), StudyError> {
+        self.file.sync_data().map_err(|reason| StudyError::Io { path: self.path.clone(), reason })
     }
 }
 
@@ -108,6 +113,7 @@ mod tests {
         assert_eq!(keys, [RecordKey { cell: 0, problem_hash: "ab".into() }]);
         assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
         journal.append("{\"cell\":1,\"problem_hash\":\"cd\"}\n").unwrap();
+        journal.sync().unwrap();
         drop(journal);
         let (_, keys) = Journal::open(&path).unwrap();
         assert_eq!(keys.iter().map(|k| k.cell).collect::<Vec<_>>(), [0, 1]);

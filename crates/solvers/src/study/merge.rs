@@ -96,6 +96,36 @@ pub struct StudyTable {
     pub missing: Vec<usize>,
 }
 
+/// What a study's plot shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum StudyQuantity {
+    /// The objective.
+    #[default]
+    Objective,
+    /// The objective per ray (per servo): which fin makes the most of each actuator.
+    ObjectivePerRay,
+}
+
+impl StudyQuantity {
+    /// The quantity of `row` (None: not a number).
+    pub fn of(self, row: &StudyRow) -> Option<f64> {
+        let objective = row.objective.filter(|v| v.is_finite());
+        match self {
+            Self::Objective => objective,
+            Self::ObjectivePerRay => objective.map(|v| v / row.gait.ray_count as f64),
+        }
+    }
+
+    /// The quantity as a plot names it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Objective => "objective",
+            Self::ObjectivePerRay => "objective per ray",
+        }
+    }
+}
+
 /// A JSON axis value as a table cell: strings bare, numbers in their shortest exact form.
 pub fn value_text(value: &serde_json::Value) -> String {
     match value {

@@ -20,7 +20,7 @@ pub mod run;
 pub mod shard;
 pub mod spec;
 
-pub use merge::{StudyTable, merge_dir};
+pub use merge::{StudyQuantity, StudyTable, merge_dir};
 pub use run::{CellDone, ShardSummary, run_shard};
 pub use shard::{Shard, ShardSource};
 pub use spec::{AxisValue, Cell, Study};

@@ -1,5 +1,7 @@
 //! Runs a shard: the cells it holds that its file does not, in parallel, each appended to the
-//! file as it finishes.
+//! file as it finishes. A thread of its own fsyncs the file after every append (coalescing the
+//! appends that come while it syncs), so the solvers never wait for the disk; the run returns
+//! only once everything appended is synced.
 
 use super::journal::{Journal, shard_path};
 use super::shard::{Shard, ShardSource};
@@ -44,8 +46,10 @@ pub struct ShardSummary {
     pub wall_time_s: f64,
     /// Sum over the cells run of the optimize driver's wall time, s.
     pub optimize_time_s: f64,
-    /// Sum over the cells run of each cell's wall time (optimize, record, append, fsync), s.
-    pub cell_time_s: f64,
+    /// Sum over the cells run of the time to make and serialize their records, s.
+    pub record_time_s: f64,
+    /// Sum over the cells run of the time to append their lines (the fsync is another thread's), s.
+    pub append_time_s: f64,
 }
 
 /// Where and when a record was made (timings and hosts live here only, never in the table).
@@ -151,57 +155,81 @@ pub fn run_shard(
     let pending: Vec<&Cell> = mine.iter().copied().filter(|c| !done.contains(&c.index)).collect();
     let finished = AtomicUsize::new(mine.len() - pending.len());
     let (host, slurm_job_id) = (hostname(), std::env::var("SLURM_JOB_ID").ok());
-    let times = pending
-        .par_iter()
-        .map(|cell| {
-            let cell_started = Instant::now();
-            let settings =
-                study.settings_for(cell).map_err(|source| StudyError::Solver { cell: cell.index, source })?;
-            let mut result = optimize(&cell.problem, &settings, &mut NoObserver)
-                .map_err(|source| StudyError::Solver { cell: cell.index, source })?;
-            let optimize_time_s = cell_started.elapsed().as_secs_f64();
-            result.problem_file = study.base_path.display().to_string();
-            let record = CellRecord {
-                cell: cell.index,
-                problem_hash: &cell.problem_hash,
-                cell_count: study.cells.len(),
-                study: &study.name,
-                axes: axes_json(study, cell),
-                seed: cell.seed,
-                result: &result,
-                provenance: Provenance {
-                    finopt_version: env!("CARGO_PKG_VERSION"),
-                    study_file: study.path.display().to_string(),
-                    base_file: study.base_path.display().to_string(),
-                    shard: shard.to_string(),
-                    shard_source: source.name(),
-                    hostname: host.clone(),
-                    slurm_job_id: slurm_job_id.clone(),
-                    rayon_threads: rayon::current_num_threads(),
-                    finished_unix_s: SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64()),
-                    optimize_wall_time_s: optimize_time_s,
-                },
-            };
-            let mut line = serde_json::to_string(&record).map_err(|e| StudyError::Journal {
-                path: path.clone(),
-                reason: format!("cell {}: cannot serialize its record: {e}", cell.index),
-            })?;
-            line.push('\n');
-            journal.append(&line)?;
-            let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
-            on_done(&CellDone { cell: cell.index, done, total: mine.len() });
-            Ok((optimize_time_s, cell_started.elapsed().as_secs_f64(), !result.succeeded()))
-        })
-        .collect::<Result<Vec<_>, StudyError>>()?;
+    let (times, synced) = std::thread::scope(|scope| {
+        let (appended, to_sync) = std::sync::mpsc::channel::<()>();
+        let journal = &journal;
+        let syncer = scope.spawn(move || -> Result<(), StudyError> {
+            while to_sync.recv().is_ok() {
+                while to_sync.try_recv().is_ok() {}
+                journal.sync()?;
+            }
+            Ok(())
+        });
+        let times = pending
+            .par_iter()
+            .map(|cell| {
+                let cell_started = Instant::now();
+                let settings =
+                    study.settings_for(cell).map_err(|source| StudyError::Solver { cell: cell.index, source })?;
+                let mut result = optimize(&cell.problem, &settings, &mut NoObserver)
+                    .map_err(|source| StudyError::Solver { cell: cell.index, source })?;
+                let optimize_time_s = cell_started.elapsed().as_secs_f64();
+                result.problem_file = study.base_path.display().to_string();
+                let record = CellRecord {
+                    cell: cell.index,
+                    problem_hash: &cell.problem_hash,
+                    cell_count: study.cells.len(),
+                    study: &study.name,
+                    axes: axes_json(study, cell),
+                    seed: cell.seed,
+                    result: &result,
+                    provenance: Provenance {
+                        finopt_version: env!("CARGO_PKG_VERSION"),
+                        study_file: study.path.display().to_string(),
+                        base_file: study.base_path.display().to_string(),
+                        shard: shard.to_string(),
+                        shard_source: source.name(),
+                        hostname: host.clone(),
+                        slurm_job_id: slurm_job_id.clone(),
+                        rayon_threads: rayon::current_num_threads(),
+                        finished_unix_s: SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64()),
+                        optimize_wall_time_s: optimize_time_s,
+                    },
+                };
+                let mut line = serde_json::to_string(&record).map_err(|e| StudyError::Journal {
+                    path: path.clone(),
+                    reason: format!("cell {}: cannot serialize its record: {e}", cell.index),
+                })?;
+                line.push('\n');
+                let record_time_s = cell_started.elapsed().as_secs_f64() - optimize_time_s;
+                let append_started = Instant::now();
+                journal.append(&line)?;
+                let _ = appended.send(());
+                let append_time_s = append_started.elapsed().as_secs_f64();
+                let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                on_done(&CellDone { cell: cell.index, done, total: mine.len() });
+                Ok((optimize_time_s, record_time_s, append_time_s, !result.succeeded()))
+            })
+            .collect::<Result<Vec<_>, StudyError>>();
+        drop(appended);
+        let synced = syncer.join().unwrap_or_else(|_| {
+            Err(StudyError::Journal { path: path.clone(), reason: "the fsync thread failed".into() })
+        });
+        (times, synced)
+    });
+    let times = times?;
+    synced?;
+    journal.sync()?;
     Ok(ShardSummary {
         shard,
         path,
         cells: mine.len(),
         skipped: mine.len() - pending.len(),
         ran: pending.len(),
-        not_verified: times.iter().filter(|t| t.2).count(),
+        not_verified: times.iter().filter(|t| t.3).count(),
         wall_time_s: started.elapsed().as_secs_f64(),
         optimize_time_s: times.iter().map(|t| t.0).sum(),
-        cell_time_s: times.iter().map(|t| t.1).sum(),
+        record_time_s: times.iter().map(|t| t.1).sum(),
+        append_time_s: times.iter().map(|t| t.2).sum(),
     })
 }
