@@ -122,7 +122,7 @@ fn run_study(args: &RunArgs) -> Result<()> {
         let (record_ms, append_ms) = (per_cell_ms(summary.record_time_s), per_cell_ms(summary.append_time_s));
         let _ = writeln!(
             stdout,
-            "overhead per cell beyond its optimization: {:.2} ms ({record_ms:.2} ms record, {append_ms:.2} ms write; fsync on its own thread)",
+            "overhead per cell beyond its optimization: {:.2} ms ({record_ms:.2} ms record, {append_ms:.2} ms hand-off; the write and fsync are another thread's)",
             record_ms + append_ms
         );
     }

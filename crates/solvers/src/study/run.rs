@@ -1,7 +1,8 @@
 //! Runs a shard: the cells it holds that its file does not, in parallel, each appended to the
-//! file as it finishes. A thread of its own fsyncs the file after every append (coalescing the
-//! appends that come while it syncs), so the solvers never wait for the disk; the run returns
-//! only once everything appended is synced.
+//! file as it finishes. The workers hand each record's line to a writing thread, which appends
+//! it (one `write_all`) and fsyncs (once per batch of lines that came while it synced), so the
+//! solvers never wait for the disk; the run returns only once every line is written and synced.
+//! A process killed loses at most the lines still queued: those cells run again on resume.
 
 use super::journal::{Journal, shard_path};
 use super::shard::{Shard, ShardSource};
@@ -48,7 +49,7 @@ pub struct ShardSummary {
     pub optimize_time_s: f64,
     /// Sum over the cells run of the time to make and serialize their records, s.
     pub record_time_s: f64,
-    /// Sum over the cells run of the time to append their lines (the fsync is another thread's), s.
+    /// Sum over the cells run of the time to hand their lines to the writing thread, s.
     pub append_time_s: f64,
 }
 
@@ -155,12 +156,15 @@ pub fn run_shard(
     let pending: Vec<&Cell> = mine.iter().copied().filter(|c| !done.contains(&c.index)).collect();
     let finished = AtomicUsize::new(mine.len() - pending.len());
     let (host, slurm_job_id) = (hostname(), std::env::var("SLURM_JOB_ID").ok());
-    let (times, synced) = std::thread::scope(|scope| {
-        let (appended, to_sync) = std::sync::mpsc::channel::<()>();
+    let (times, written) = std::thread::scope(|scope| {
+        let (to_write, lines) = std::sync::mpsc::channel::<String>();
         let journal = &journal;
-        let syncer = scope.spawn(move || -> Result<(), StudyError> {
-            while to_sync.recv().is_ok() {
-                while to_sync.try_recv().is_ok() {}
+        let writer = scope.spawn(move || -> Result<(), StudyError> {
+            while let Ok(line) = lines.recv() {
+                journal.append(&line)?;
+                while let Ok(line) = lines.try_recv() {
+                    journal.append(&line)?;
+                }
                 journal.sync()?;
             }
             Ok(())
@@ -203,23 +207,25 @@ pub fn run_shard(
                 line.push('\n');
                 let record_time_s = cell_started.elapsed().as_secs_f64() - optimize_time_s;
                 let append_started = Instant::now();
-                journal.append(&line)?;
-                let _ = appended.send(());
+                to_write.send(line).map_err(|_| StudyError::Journal {
+                    path: path.clone(),
+                    reason: "the writing thread stopped".into(),
+                })?;
                 let append_time_s = append_started.elapsed().as_secs_f64();
                 let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
                 on_done(&CellDone { cell: cell.index, done, total: mine.len() });
                 Ok((optimize_time_s, record_time_s, append_time_s, !result.succeeded()))
             })
             .collect::<Result<Vec<_>, StudyError>>();
-        drop(appended);
-        let synced = syncer.join().unwrap_or_else(|_| {
-            Err(StudyError::Journal { path: path.clone(), reason: "the fsync thread failed".into() })
+        drop(to_write);
+        let written = writer.join().unwrap_or_else(|_| {
+            Err(StudyError::Journal { path: path.clone(), reason: "the writing thread failed".into() })
         });
-        (times, synced)
+        (times, written)
     });
+    // The writer's error first: a worker only sees that it stopped.
+    written?;
     let times = times?;
-    synced?;
-    journal.sync()?;
     Ok(ShardSummary {
         shard,
         path,
