@@ -1,10 +1,11 @@
 #!/bin/bash
-# One task of a design study's job array: task I of N runs shard I/N of $STUDY into $OUT
-# (finopt reads SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT itself).
-# A task killed or timed out loses only the cell it was running: resubmit the same array and
-# each shard skips the cells already in $OUT/shard-I.jsonl. Submit with examples/slurm/submit,
-# or by hand:
-#   sbatch --array=0-9 --export=ALL,STUDY=problems/studies/rays_spacing.toml,OUT=runs/rays examples/slurm/study.sbatch
+# One task of a design study's job array: task I runs shard I of $STUDY into $OUT. With SHARDS
+# set, the shard is $SLURM_ARRAY_TASK_ID/$SHARDS (so a resubmitted subset, --array=3,7, runs the
+# right shards); without it finopt takes SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN of
+# SLURM_ARRAY_TASK_COUNT (a whole array). A task killed or timed out loses only the cells it was
+# running: resubmit it and it skips the cells already in $OUT/shard-I.jsonl. Submit with
+# examples/slurm/submit, or by hand:
+#   sbatch --array=0-9 --export=ALL,SHARDS=10,STUDY=problems/studies/rays_spacing.toml,OUT=runs/rays examples/slurm/study.sbatch
 #SBATCH --job-name=finopt-study
 #SBATCH --array=0-9
 #SBATCH --ntasks=1
@@ -15,4 +16,4 @@ set -euo pipefail
 : "${STUDY:?set STUDY to the study file}" "${OUT:?set OUT to the study directory}"
 # Each cell's starts run in parallel on the task's CPUs.
 export RAYON_NUM_THREADS="${SLURM_CPUS_PER_TASK:-1}"
-exec "${FINOPT:-finopt}" study run "$STUDY" --out "$OUT"
+exec "${FINOPT:-finopt}" study run "$STUDY" --out "$OUT" ${SHARDS:+--shard "$SLURM_ARRAY_TASK_ID/$SHARDS"}
