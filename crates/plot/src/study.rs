@@ -173,3 +173,81 @@ pub fn study_svg(table: &StudyTable, quantity: StudyQuantity, title: &str) -> Re
     }
     Ok(svg)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use finopt_problems::gait::{FamilyName, GaitDocument};
+    use finopt_solvers::study::merge::StudyRow;
+
+    fn table(points: &[(f64, f64, &str, f64, usize)]) -> StudyTable {
+        let rows = points
+            .iter()
+            .enumerate()
+            .map(|(cell, &(x, y, family, objective, ray_count))| StudyRow {
+                cell,
+                axes: vec![x.into(), y.into(), family.into()],
+                objective: Some(objective),
+                mean_thrust_n: Some(objective),
+                mean_power_w: Some(1.0),
+                feasible: objective > 0.0,
+                margins: Vec::new(),
+                status: "converged".into(),
+                starts: 1,
+                starts_at_best: 1,
+                gait: GaitDocument {
+                    family: FamilyName::TravelingSine,
+                    ray_count,
+                    frequency_hz: 2.0,
+                    harmonics: None,
+                    offset: false,
+                    parameters: Default::default(),
+                },
+            })
+            .collect();
+        StudyTable {
+            study: "s".into(),
+            cell_count: points.len(),
+            columns: vec!["fin.ray_count".into(), "membrane.spacing_m".into(), "optimize.family".into()],
+            margin_kinds: Vec::new(),
+            rows,
+            missing: Vec::new(),
+        }
+    }
+
+    /// The text of every `<text>` element.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim().to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn heatmaps_have_a_panel_per_other_value_and_label_every_cell() {
+        let t = table(&[
+            (2.0, 0.06, "sine", 0.4, 2),
+            (2.0, 0.08, "sine", 0.6, 2),
+            (4.0, 0.06, "sine", 1.2, 4),
+            (4.0, 0.08, "sine", -1.0, 4),
+            (2.0, 0.06, "fourier", 0.5, 2),
+        ]);
+        let svg = study_svg(&t, StudyQuantity::ObjectivePerRay, "s").unwrap();
+        let labels = texts(&svg);
+        let has = |label: &str| labels.iter().filter(|t| *t == label).count();
+        assert_eq!((has("optimize.family = sine"), has("optimize.family = fourier")), (1, 1), "{labels:?}");
+        // Per ray: 0.4 N over 2 rays, 0.6 N over 2 and 1.2 N over 4, -1.0 N over 4, 0.5 N over 2.
+        assert_eq!((has("0.200"), has("0.300"), has("-0.250"), has("0.250")), (1, 2, 1, 1), "{labels:?}");
+        assert!(svg.contains("rgb(190,190,190)") || svg.contains("#BEBEBE"), "the infeasible cell is grey");
+        let svg = study_svg(&t, StudyQuantity::Objective, "s").unwrap();
+        assert_eq!(texts(&svg).iter().filter(|t| *t == "1.20").count(), 1);
+    }
+
+    #[test]
+    fn one_varying_axis_is_a_curve_and_none_is_refused() {
+        let t = table(&[(2.0, 0.06, "sine", 0.4, 2), (2.0, 0.08, "sine", 0.6, 2)]);
+        assert!(study_svg(&t, StudyQuantity::Objective, "s").unwrap().contains("objective by cell"));
+        let t = table(&[(2.0, 0.06, "sine", 0.4, 2)]);
+        assert!(study_svg(&t, StudyQuantity::Objective, "s").unwrap_err().0.contains("nothing to plot"));
+    }
+}
