@@ -4,12 +4,14 @@
 //! resumably; `merge` reads every shard file into one CSV in cell order, with optional plots and
 //! best gaits. The logic is [`finopt_solvers::study`]; this is the command line around it.
 
-use crate::optimize::progress_bar;
 use crate::output::{StagedFile, check_outputs, commit};
 use anyhow::{Context, Result};
 use finopt_solvers::study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::io::Write;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// The exit code of a merge with cells missing (the table of the others is still written).
 pub const EXIT_CELLS_MISSING: i32 = 4;
@@ -85,6 +87,20 @@ pub struct MergeArgs {
     pub gaits: Option<PathBuf>,
 }
 
+/// A bar of the shard's cells with the ETA, on stderr, drawn only when stderr is a terminal.
+fn cells_bar(cells: usize) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(cells as u64);
+    let template = "{elapsed_precise} [{bar:30}] {pos}/{len} cells {msg}, ETA {eta}";
+    bar.set_style(
+        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    bar
+}
+
 /// Runs `finopt study`.
 pub fn run(args: &StudyArgs) -> Result<()> {
     match &args.command {
@@ -98,8 +114,8 @@ fn run_study(args: &RunArgs) -> Result<()> {
     let (shard, source) = Shard::resolve(args.shard.as_deref(), args.shard_count, |name| std::env::var(name).ok())?;
     let study = Study::load(&args.study)?;
     let cells = study.cells.iter().filter(|c| shard.holds(c.index)).count();
-    let bar = progress_bar(Some(cells as u64));
-    bar.set_message(format!("cells of shard {shard}"));
+    let bar = cells_bar(cells);
+    bar.set_message(format!("of shard {shard}"));
     let summary = run_shard(&study, shard, source, &args.out, &|done| {
         bar.set_position(done.done as u64);
     })
