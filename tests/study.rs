@@ -67,7 +67,9 @@ fn shards_and_threads_merge_to_the_bytes_of_one_process() {
             .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["cell"].as_u64().unwrap())
             .collect()
     };
-    assert_eq!(cells(&path(dir.path(), "three/shard-1.jsonl")), [1, 4]);
+    let mut held = cells(&path(dir.path(), "three/shard-1.jsonl"));
+    held.sort();
+    assert_eq!(held, [1, 4], "in the order they finished");
 
     let (a, b) = (path(dir.path(), "a.csv"), path(dir.path(), "b.csv"));
     let gaits = path(dir.path(), "gaits");
@@ -123,9 +125,10 @@ fn a_cell_is_the_optimum_of_its_problem_written_by_hand() {
     let result = path(dir.path(), "result.json");
     finopt_ok(&["optimize", &edited, "--starts", "1", "--out", &result]);
     let expected = read_json(&result);
-    let line = &lines(&path(dir.path(), "out/shard-0.jsonl"))[0];
-    let record: serde_json::Value = serde_json::from_str(line).unwrap();
-    assert_eq!(record["cell"], 0);
+    let records: Vec<serde_json::Value> =
+        lines(&path(dir.path(), "out/shard-0.jsonl")).iter().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(records.len(), 2, "cells 0 and 4");
+    let record = records.iter().find(|r| r["cell"] == 0).expect("cell 0");
     assert_eq!(record["axes"]["limits.torque_nm"], 0.3);
     for key in ["objective", "mean_thrust_N", "mean_power_W", "variables", "constraint_margins", "verification"] {
         assert_eq!(record["result"][key], expected[key], "{key}");
@@ -170,7 +173,11 @@ fn a_killed_shard_resumes_without_loss_or_duplicates() {
     // A changed study is refused rather than mixed into the old results.
     let changed = write_study(dir.path(), 2);
     let err = finopt_err(&["study", "run", &changed, "--out", &out]);
-    assert!(err.contains("shard-0.jsonl: cell 0 was run with another problem or run settings"), "{err}");
+    // The first line the file holds is refused (cells finish, and are written, in any order).
+    assert!(
+        err.contains("shard-0.jsonl: cell ") && err.contains(" was run with another problem or run settings"),
+        "{err}"
+    );
 }
 
 #[test]
