@@ -28,6 +28,7 @@ mod report;
 mod selfprop;
 mod servo;
 mod simulate;
+mod study;
 mod sweep;
 mod text;
 
@@ -92,6 +93,9 @@ enum Command {
     /// Writes a commented problem file to start from: a fin preset, a gait family's
     /// `[optimize]` section and servo `[limits]`, every key with its unit.
     Init(init::InitArgs),
+    /// Design studies: one optimization per cell of a cross product of problem-key overrides,
+    /// run as shards (`--shard I/N`, a Slurm job array), resumable, merged into one table.
+    Study(study::StudyArgs),
 }
 
 impl Command {
@@ -111,6 +115,7 @@ impl Command {
             Command::Selfprop(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
             Command::Replay(a) => vec![a.log.as_path(), a.problem.as_path()],
             Command::Init(_) => Vec::new(),
+            Command::Study(_) => Vec::new(),
         }
     }
 }
@@ -207,6 +212,7 @@ fn main() -> ExitCode {
         Command::Selfprop(args) => selfprop::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Init(args) => init::run(&args),
+        Command::Study(args) => study::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

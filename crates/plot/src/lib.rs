@@ -14,6 +14,7 @@ pub(crate) mod panel;
 pub mod results;
 pub mod runs;
 pub mod scaling;
+pub mod study;
 pub mod sweep;
 
 pub use sweep::{SweepCurve, sweep_figure, sweep_svg};
