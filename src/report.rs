@@ -31,7 +31,7 @@ pub fn line(text: std::fmt::Arguments<'_>) {
     };
 }
 
-/// `report!("…", args)`: one line of the console report ([`line`]).
+/// `report!("…", args)`: one line of the console report ([`line()`]).
 #[macro_export]
 macro_rules! report {
     ($($arg:tt)*) => {

@@ -42,7 +42,7 @@ SLURM_ARRAY_TASK_COUNT (a Slurm job array); else JOB_COMPLETION_INDEX of --shard
 indexed job); else 0/1 (every cell). Exit status: 0 when the shard's cells are all recorded (a cell \
 that is infeasible is a result, with feasible = false); 2 for bad input.")]
 pub struct RunArgs {
-    /// The study file (TOML): base problem, [axes], [[cells]], [run].
+    /// The study file (TOML): base problem, `[axes]`, `[[cells]]`, `[run]`.
     #[arg(value_name = "STUDY.toml")]
     pub study: PathBuf,
 

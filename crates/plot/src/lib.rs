@@ -2,7 +2,7 @@
 //! [`simulation_svg`] (the time series of a simulation, paper fig. 3), [`sweep::sweep_figure`]
 //! (phase sweeps as curves, paper figs. 4-6, or a heatmap over two swept axes),
 //! [`results::optimum_svg`], [`results::profile_svg`], [`runs::selfprop_svg`] and
-//! [`runs::replay_svg`]. Every panel keeps its legend beside the data ([`panel`]), draws each
+//! [`runs::replay_svg`]. Every panel keeps its legend beside the data (the panel module), draws each
 //! limit it has, and colours many rays along the fin with a colour bar.
 
 use finopt_rig::motion::Sample;

@@ -246,9 +246,9 @@ fn axes(grid: &SweepGrid) -> [(&'static str, &'static str, &'static str, &[f64])
     ]
 }
 
-/// Two heatmaps over the two swept axes (`outer` on y, `inner` on x, as indices of
-/// [`axes`]): (a) mean thrust with the best feasible gait marked, (b) the peak total torque;
-/// with `[limits]` the gaits that exceed one are faded in both.
+/// Two heatmaps over the two swept axes (`outer` on y, `inner` on x, as indices 0..4 of
+/// amplitude, frequency, spacing, phase): (a) mean thrust with the best feasible gait marked,
+/// (b) the peak total torque; with `[limits]` the gaits that exceed one are faded in both.
 pub fn heatmap_figure(sweep: &Sweep, (outer, inner): (usize, usize), problem: &str) -> Result<String> {
     let grid = &sweep.grid;
     let axes = axes(grid);

@@ -367,7 +367,7 @@ impl OptimizationProblem {
     }
 
     /// The variables of a concrete gait of the problem's family and sizes, or of one that
-    /// [`crate::gait::convert`] carries over exactly (its frequency becomes the frequency
+    /// [`crate::gait::convert()`] carries over exactly (its frequency becomes the frequency
     /// variable when f is one).
     pub fn variables_of(&self, gait: &Gait) -> Result<Vec<f64>, String> {
         let expected = GaitLayout { frequency_is_parameter: false, ..self.layout.clone() };

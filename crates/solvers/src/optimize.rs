@@ -5,7 +5,7 @@
 //! The policy, in one place:
 //! - **Starts.** [`OptimizeSettings::starts_for`]: the given count, else
 //!   [`DEFAULT_LOCAL_STARTS`] for the local solvers (sqp, lbfgs-al) on problems of up to
-//!   [`MULTISTART_MAX_VARIABLES`] variables, else 1. More than one start runs [`multistart`] from
+//!   [`MULTISTART_MAX_VARIABLES`] variables, else 1. More than one start runs [`multistart`](crate::multistart::multistart) from
 //!   the start (the problem's, or [`OptimizeSettings::start`]) and seeded others.
 //! - **Limits.** [`OptimizeSettings::limit_mode`]: [`LimitMode::Continuous`] (the default) makes
 //!   each per-sample row the maximum of its quantity over its sample interval, so the limits hold
