@@ -95,6 +95,8 @@ fn values_outside_physical_sense_are_refused_with_the_range_and_typos_warned() {
     for command in [&["check", huge.as_str()][..], &["optimize", huge.as_str(), "--out", o.as_str()]] {
         refused(command, &["membrane.spacing_m: 1e300 is outside the plausible range 0 < x ≤ 100 m"]);
     }
+    let torque = variant(d, "t.toml", "two_ray_torque_limited", "torque_nm = 0.5", "torque_nm = 1e300");
+    refused(&["check", &torque], &["limits.torque_nm[0]: 1e300 is outside the plausible range"]);
     let gravity = variant(d, "g.toml", "two_ray_paper", "gravity_m_s2 = 9.81", "gravity_m_s2 = nan");
     refused(&["check", &gravity], &["fin.gravity_m_s2:"]);
     // A spacing of 80 m (millimetres as metres?) is accepted with a warning.

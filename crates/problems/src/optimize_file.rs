@@ -27,6 +27,9 @@
 use crate::error::ProblemError;
 use crate::gait::{FamilyName, GaitFamily, GaitLayout, fourier, wave_shape};
 use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
+use crate::plausible::{
+    ANGLE_LIMIT_DEG, POWER_CAP_W, SEPARATION_LIMIT_DEG, SPEED_LIMIT_RAD_S, THRUST_FLOOR_N, TORQUE_LIMIT_NM,
+};
 use finopt_model::{Fin, FinParams};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -170,13 +173,19 @@ fn lookup<'a, T>(table: &'a BTreeMap<String, T>, variable: &str) -> Option<&'a T
         .map(|(_, value)| value)
 }
 
-fn positive_limit(origin: &str, key: &str, value: Option<f64>) -> Result<Option<f64>, ProblemError> {
+/// A limit: a finite number > 0 inside its plausible range (the range named when it is not).
+fn plausible_limit(
+    origin: &str,
+    key: &str,
+    value: Option<f64>,
+    plausible: crate::plausible::PlausibleRange,
+) -> Result<Option<f64>, ProblemError> {
+    let invalid = |reason: String| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason };
     match value {
-        Some(v) if !(v.is_finite() && v > 0.0) => Err(ProblemError::Invalid {
-            origin: origin.to_string(),
-            key: key.to_string(),
-            reason: format!("must be a finite number > 0 (got {v})"),
-        }),
+        Some(v) if !(v.is_finite() && v > 0.0) => {
+            Err(invalid(format!("must be a finite number > 0 (got {})", crate::error::compact_number(v))))
+        }
+        Some(v) if !plausible.contains(v) => Err(invalid(plausible.check(v).err().unwrap_or_default())),
         other => Ok(other),
     }
 }
@@ -389,7 +398,8 @@ pub fn sine_in_family(layout: &GaitLayout, seed: SineSeed) -> Vec<f64> {
     out
 }
 
-/// Validates the `[limits]` section for a fin of `ray_count` rays.
+/// Validates the `[limits]` section for a fin of `ray_count` rays (each limit > 0 and inside its
+/// plausible range, [`crate::plausible`]).
 pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> Result<Limits, ProblemError> {
     let n = ray_count;
     let invalid =
@@ -406,15 +416,21 @@ pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> R
     };
     if let Some(list) = &torque_nm {
         for (i, v) in list.iter().enumerate() {
-            positive_limit(origin, &format!("limits.torque_nm[{i}]"), Some(*v))?;
+            plausible_limit(origin, &format!("limits.torque_nm[{i}]"), Some(*v), TORQUE_LIMIT_NM)?;
         }
     }
     Ok(Limits {
         torque_nm,
-        speed_rad_s: positive_limit(origin, "limits.speed_rad_s", limits.speed_rad_s)?,
-        angle_rad: positive_limit(origin, "limits.angle_deg", limits.angle_deg)?.map(f64::to_radians),
-        separation_rad: positive_limit(origin, "limits.separation_deg", limits.separation_deg)?.map(f64::to_radians),
-        mean_thrust_min_n: positive_limit(origin, "limits.mean_thrust_min_n", limits.mean_thrust_min_n)?,
-        mean_power_max_w: positive_limit(origin, "limits.mean_power_max_w", limits.mean_power_max_w)?,
+        speed_rad_s: plausible_limit(origin, "limits.speed_rad_s", limits.speed_rad_s, SPEED_LIMIT_RAD_S)?,
+        angle_rad: plausible_limit(origin, "limits.angle_deg", limits.angle_deg, ANGLE_LIMIT_DEG)?.map(f64::to_radians),
+        separation_rad: plausible_limit(origin, "limits.separation_deg", limits.separation_deg, SEPARATION_LIMIT_DEG)?
+            .map(f64::to_radians),
+        mean_thrust_min_n: plausible_limit(
+            origin,
+            "limits.mean_thrust_min_n",
+            limits.mean_thrust_min_n,
+            THRUST_FLOOR_N,
+        )?,
+        mean_power_max_w: plausible_limit(origin, "limits.mean_power_max_w", limits.mean_power_max_w, POWER_CAP_W)?,
     })
 }

@@ -68,6 +68,19 @@ pub const AMPLITUDE_DEG: PlausibleRange = range(-180.0, false, 180.0, 180.0, "°
 /// Phase shift between neighbouring rays, degrees (either sign).
 pub const PHASE_DEG: PlausibleRange = range(-720.0, false, 720.0, 720.0, "°");
 
+/// Actuator torque limit, N m.
+pub const TORQUE_LIMIT_NM: PlausibleRange = range(0.0, true, 1e5, 1e3, "N m");
+/// Ray speed limit, rad/s.
+pub const SPEED_LIMIT_RAD_S: PlausibleRange = range(0.0, true, 1e4, 100.0, "rad/s");
+/// Ray angle limit, degrees.
+pub const ANGLE_LIMIT_DEG: PlausibleRange = range(0.0, true, 360.0, 180.0, "°");
+/// Separation limit between neighbouring rays, degrees.
+pub const SEPARATION_LIMIT_DEG: PlausibleRange = range(0.0, true, 720.0, 360.0, "°");
+/// Mean thrust floor, N.
+pub const THRUST_FLOOR_N: PlausibleRange = range(0.0, true, 1e7, 1e4, "N");
+/// Mean positive power cap, W.
+pub const POWER_CAP_W: PlausibleRange = range(0.0, true, 1e9, 1e5, "W");
+
 impl PlausibleRange {
     /// The range as written in a message: `0 < x ≤ 100 m`.
     pub fn describe(&self) -> String {
@@ -114,5 +127,7 @@ mod tests {
         assert!(RAY_MASS_KG.check(0.0).is_ok());
         assert!(FREQUENCY_HZ.check(1e308).is_err() && FREQUENCY_HZ.check(1e-320).is_err());
         assert!(GRAVITY_M_S2.check(-9.81).unwrap().is_none());
+        assert!(TORQUE_LIMIT_NM.check(0.5).unwrap().is_none() && TORQUE_LIMIT_NM.check(1e300).is_err());
+        assert!(ANGLE_LIMIT_DEG.check(0.0).is_err() && ANGLE_LIMIT_DEG.check(400.0).is_err());
     }
 }
