@@ -12,6 +12,7 @@
 
 mod bench;
 mod check;
+mod csv_sink;
 mod evaluate;
 mod export;
 mod file_safety;
