@@ -101,6 +101,14 @@ def test_a_raising_callback_raises(problems_dir):
         finopt.optimize(problem, starts=1, progress=progress)
 
 
+def test_sweep_judges_the_limits(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    sweep = problem.sweep(np.arange(0, 181, 30.0), amplitude_deg=[30, 45, 60])
+    assert list(sweep)[-2:] == ["feasible", "worst_margin"]
+    assert np.array_equal(sweep["feasible"] == 1.0, sweep["worst_margin"] <= 1e-7)
+    assert 0 < sweep["feasible"].sum() < len(sweep["feasible"])
+
+
 def test_sweep_columns(problems_dir):
     problem = finopt.load(problems_dir / "two_ray_paper.toml")
     sweep = problem.sweep(np.arange(0, 181, 30.0), amplitude_deg=[15, 30])

@@ -54,7 +54,8 @@ class Problem:
         samples_per_period: int = 64,
     ) -> dict[str, npt.NDArray[np.float64]]:
         """Mean thrust (N) and peak forces (N) and torques (N m) of every traveling sine of the
-        grid; keys are the CSV columns of `finopt sweep`."""
+        grid; keys are the CSV columns of `finopt sweep` (with `feasible`, 1 or 0, and
+        `worst_margin` when the problem has limits, judged at every instant)."""
     def evaluate(self, gait: GaitDict, samples_per_period: Optional[int] = None) -> dict[str, Any]:
         """The objective, means, peaks and every constraint kind's worst margin: the document of
         `finopt evaluate --json`."""
