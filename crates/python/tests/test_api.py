@@ -173,6 +173,8 @@ def test_evaluate_is_the_cli_document(problems_dir, tmp_path):
     out = tmp_path / "eval.json"
     finopt_cli("evaluate", path, "--gait", gait_file, "--json", out)
     expected = json.loads(out.read_text())
+    # The CLI's file also records where it came from (version, commit, problem hash, command).
+    assert expected.pop("provenance")["problem_sha256"]
     got = finopt.load(path).evaluate(gait)
     assert got == expected
     # The sampled optimum exceeds the torque limit between samples: not feasible at every instant.
