@@ -91,6 +91,9 @@ fn export_error(error: ExportError) -> anyhow::Error {
             anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
         }
         e @ (ExportError::Limit(_) | ExportError::NotFinite { .. }) => anyhow!(e),
+        e @ ExportError::CoarseRate { .. } => {
+            anyhow!("--{}; or give --force", e.to_string().replacen("rate_hz", "rate-hz", 1))
+        }
     }
 }
 
@@ -125,12 +128,14 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             problem.ray_count()
         );
     }
-    let settings = ExportSettings { rate_hz: args.rate_hz, periods: args.periods, ramp_s: args.ramp_s };
+    let settings = ExportSettings {
+        rate_hz: args.rate_hz,
+        periods: args.periods,
+        ramp_s: args.ramp_s,
+        allow_coarse_rate: args.force,
+    };
     // Settings first, so a bad flag is reported before an unwritable --out.
     settings.validate().map_err(export_error)?;
-    if !args.force {
-        settings.check_rate(&gait).map_err(|e| anyhow!("{}; or give --force", export_error(e)))?;
-    }
     let units = match args.units {
         UnitsName::Rad => Units::Rad,
         UnitsName::Deg => Units::Deg,

@@ -403,9 +403,11 @@ fn optimize<'py>(
 /// raises `ValueError` naming the ray, the time and the excess. Returns a dict of NumPy arrays
 /// keyed by the CSV columns of `finopt export` (`t_s`, `q1_rad`… or `q1_deg`…/`q1_counts`…,
 /// rates, `tau1_Nm`…, `Fz_N`). `units`: `rad`, `deg` or `servo` (Herkulex DRS-0201: 1024
-/// counts over 320°, centre 512).
+/// counts over 320°, centre 512). A rate below 10 rows per gait period is refused unless
+/// `force` (it would alias the motion).
 #[pyfunction]
-#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad"))]
+#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad", force = false))]
+#[allow(clippy::too_many_arguments)] // Python keyword arguments, one per export setting
 fn export<'py>(
     py: Python<'py>,
     result_or_gait: &Bound<'py, PyAny>,
@@ -414,6 +416,7 @@ fn export<'py>(
     periods: u32,
     ramp_s: f64,
     units: &str,
+    force: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gait = gait_of(result_or_gait)?;
     let n = problem.inner.ray_count();
@@ -423,7 +426,7 @@ fn export<'py>(
         "servo" => Units::Servo(ServoSettings::drs_0201(n)),
         other => return Err(PyValueError::new_err(format!("units: {other:?} is not one of rad, deg, servo"))),
     };
-    let settings = ExportSettings { rate_hz, periods, ramp_s };
+    let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
     let export = py
         .detach(|| export_gait(&problem.inner, &gait, settings, &units))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;

@@ -181,6 +181,16 @@ def test_evaluate_is_the_cli_document(problems_dir, tmp_path):
     assert got["feasible"] is False and got["limit_mode"] == "continuous"
 
 
+def test_export_refuses_an_aliasing_rate_unless_forced(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_paper.toml")
+    gait = {"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+            "parameters": {"amplitude_deg": 30.0, "phase_deg": 60.0}}
+    with pytest.raises(ValueError, match="rows per period"):
+        finopt.export(gait, problem, rate_hz=3.0, periods=2, ramp_s=0.0)
+    table = finopt.export(gait, problem, rate_hz=3.0, periods=2, ramp_s=0.0, force=True)
+    assert len(table["t_s"]) == 3
+
+
 def test_export_checks_every_instant(problems_dir, tmp_path):
     path = problems_dir / "two_ray_torque_limited.toml"
     problem = finopt.load(path)

@@ -48,6 +48,20 @@ pub enum ExportError {
     /// The gait or the limits do not fit the problem's fin.
     #[error("{0}")]
     Mismatch(String),
+    /// The rate gives fewer than [`MIN_ROWS_PER_PERIOD`] rows per gait period.
+    #[error(
+        "rate_hz: {} Hz gives {} rows per period of the {} Hz gait; at least {MIN_ROWS_PER_PERIOD} are needed (≥ {} Hz)",
+        num(*rate_hz),
+        num(rate_hz / frequency_hz),
+        num(*frequency_hz),
+        num(MIN_ROWS_PER_PERIOD * frequency_hz)
+    )]
+    CoarseRate {
+        /// The rate asked for, Hz.
+        rate_hz: f64,
+        /// The gait's frequency, Hz.
+        frequency_hz: f64,
+    },
     /// A value of the table is not a finite number (nothing is written).
     #[error("row {row}, column {column}: {value} is not a finite number; nothing was written")]
     NotFinite {
@@ -93,6 +107,8 @@ pub struct ExportSettings {
     pub periods: u32,
     /// Length of each ramp, s (≥ 0; 0: no ramps).
     pub ramp_s: f64,
+    /// Accept fewer than [`MIN_ROWS_PER_PERIOD`] rows per gait period (`--force`).
+    pub allow_coarse_rate: bool,
 }
 
 impl ExportSettings {
@@ -112,16 +128,8 @@ impl ExportSettings {
     /// [`MIN_ROWS_PER_PERIOD`] rows per period (`rate_hz ≥ 10 f`); a coarser table aliases the
     /// motion (a 3 Hz table of a 2 Hz gait plays a different motion).
     pub fn check_rate(&self, gait: &Gait) -> Result<(), ExportError> {
-        let floor = MIN_ROWS_PER_PERIOD * gait.frequency_hz;
-        if self.rate_hz < floor {
-            let reason = format!(
-                "{} Hz gives {} rows per period of the {} Hz gait; at least {MIN_ROWS_PER_PERIOD} are needed (≥ {} Hz)",
-                num(self.rate_hz),
-                num(self.rate_hz / gait.frequency_hz),
-                num(gait.frequency_hz),
-                num(floor)
-            );
-            return Err(invalid("rate_hz", reason));
+        if self.rate_hz < MIN_ROWS_PER_PERIOD * gait.frequency_hz {
+            return Err(ExportError::CoarseRate { rate_hz: self.rate_hz, frequency_hz: gait.frequency_hz });
         }
         Ok(())
     }
@@ -209,6 +217,9 @@ pub fn export_gait(
         )));
     }
     settings.validate()?;
+    if !settings.allow_coarse_rate {
+        settings.check_rate(gait)?;
+    }
     if let Units::Servo(servo) = units {
         servo.validate(problem.ray_count())?;
     }
@@ -594,7 +605,7 @@ mod tests {
     }
 
     fn settings(rate_hz: f64, periods: u32, ramp_s: f64) -> ExportSettings {
-        ExportSettings { rate_hz, periods, ramp_s }
+        ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: false }
     }
 
     #[test]

@@ -347,7 +347,7 @@ mod tests {
         let gait = Gait::traveling_sine(2, 40.0, 180.0, 2.0).unwrap();
         // 100 Hz at 2 Hz: the crests θ = π/2 (ray 2: 3π/2) fall half-way between rows, whose largest |q| is
         // 40° cos(π/50) = 39.92°.
-        let settings = ExportSettings { rate_hz: 100.0, periods: 2, ramp_s: 0.0 };
+        let settings = ExportSettings { rate_hz: 100.0, periods: 2, ramp_s: 0.0, allow_coarse_rate: false };
         let table = build_table(&fin, &gait, settings).unwrap();
         let row_peak = table.angles_rad.iter().flatten().fold(0.0_f64, |m, q| m.max(q.abs())).to_degrees();
         assert!(row_peak < 39.95, "{row_peak}");

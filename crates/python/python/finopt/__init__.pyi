@@ -91,6 +91,7 @@ def export(
     periods: int = 10,
     ramp_s: float = 2.5,
     units: str = "rad",
+    force: bool = False,
 ) -> dict[str, npt.NDArray[np.float64]]:
     """A servo joint table (columns of `finopt export`), every instant checked against the
-    problem's limits."""
+    problem's limits; a rate below 10 rows per gait period is refused unless `force`."""
