@@ -9,7 +9,6 @@ use anyhow::{Context, Result};
 use finopt_solvers::study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -121,9 +120,7 @@ fn run_study(args: &RunArgs) -> Result<()> {
     })
     .with_context(|| format!("--out {}", args.out.display()))?;
     bar.finish_and_clear();
-    let mut stdout = std::io::stdout().lock();
-    let _ = writeln!(
-        stdout,
+    crate::report!(
         "study {}: shard {shard} holds {} of {} cells: {} already done, ran {} in {:.1} s ({} not verified feasible)",
         study.name,
         summary.cells,
@@ -136,13 +133,12 @@ fn run_study(args: &RunArgs) -> Result<()> {
     if summary.ran > 0 {
         let per_cell_ms = |s: f64| 1e3 * s / summary.ran as f64;
         let (record_ms, append_ms) = (per_cell_ms(summary.record_time_s), per_cell_ms(summary.append_time_s));
-        let _ = writeln!(
-            stdout,
+        crate::report!(
             "overhead per cell beyond its optimization: {:.2} ms ({record_ms:.2} ms record, {append_ms:.2} ms hand-off; the write and fsync are another thread's)",
             record_ms + append_ms
         );
     }
-    let _ = writeln!(stdout, "wrote {}", summary.path.display());
+    crate::report!("wrote {}", summary.path.display());
     Ok(())
 }
 
@@ -177,19 +173,16 @@ fn merge(args: &MergeArgs) -> Result<()> {
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
-    let mut stdout = std::io::stdout().lock();
     let (held, count) = (table.rows.len(), table.cell_count);
-    let _ = writeln!(stdout, "study {}: {held} of {count} cells", table.study);
+    crate::report!("study {}: {held} of {count} cells", table.study);
     match &args.gaits {
         Some(dir) => {
-            _ = writeln!(stdout, "wrote {} and {held} gaits in {}", written[..tables].join(", "), dir.display())
+            crate::report!("wrote {} and {held} gaits in {}", written[..tables].join(", "), dir.display())
         }
-        None => _ = writeln!(stdout, "wrote {}", written.join(", ")),
+        None => crate::report!("wrote {}", written.join(", ")),
     }
     if !table.missing.is_empty() {
         let list: Vec<String> = table.missing.iter().map(|k| k.to_string()).collect();
-        let _ = stdout.flush();
-        drop(stdout);
         eprintln!("error: {} of {count} cells missing: {}", table.missing.len(), list.join(", "));
         std::process::exit(EXIT_CELLS_MISSING);
     }
