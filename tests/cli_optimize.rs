@@ -156,7 +156,12 @@ fn an_infeasible_problem_exits_3_and_still_writes_the_result() {
     let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
     assert!(text.contains("torque_nm = 0.5\n"));
     let toml = path(dir.path(), "tiny.toml");
-    std::fs::write(&toml, text.replace("torque_nm = 0.5\n", "torque_nm = 0.0001\n")).unwrap();
+    assert!(text.contains("amplitude_deg = [0.0, 60.0]"));
+    // (With A = 0 allowed the fin at rest would satisfy any torque limit.)
+    let tiny = text
+        .replace("torque_nm = 0.5\n", "torque_nm = 0.0001\n")
+        .replace("amplitude_deg = [0.0, 60.0]", "amplitude_deg = [10.0, 60.0]");
+    std::fs::write(&toml, tiny).unwrap();
     let out = path(dir.path(), "r.json");
     let run = finopt(&["optimize", &toml, "--starts", "1", "--out", &out]);
     let stdout = String::from_utf8_lossy(&run.stdout);

@@ -49,7 +49,14 @@ pub(crate) struct SeriesRows {
     pub values: Vec<f64>,
     pub times_s: Vec<f64>,
     pub gradients: Vec<f64>,
+    /// With derivatives, the rows whose maximum is an interior peak: (global row, κ, u over the
+    /// series' columns), see [`crate::nlp::PeakCurvature`].
+    pub curvature: Vec<(usize, f64, Vec<f64>)>,
 }
+
+/// Half-width of the central differences in phase that give a peak's curvature, as a fraction
+/// of the sample interval.
+const CURVATURE_STEP: f64 = 2e-3;
 
 /// A limited quantity of one series.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,8 +72,10 @@ enum Quantity {
 enum Source {
     /// At sample k.
     Sample(usize),
-    /// At an interior phase (or a rate reversal).
+    /// At an interior peak, phase in rad.
     Phase(f64),
+    /// At a rate reversal (the one-sided limit of the Coulomb jump), phase in rad.
+    Jump(f64),
 }
 
 /// Local evaluation of one quantity at any phase, with reusable buffers.
@@ -204,6 +213,33 @@ impl<'a> Local<'a> {
     }
 }
 
+/// The curvature of a row `scale·g(θ, x) − 1` at an interior peak θ* of `g`, by central
+/// differences of half-width `step` in phase: `κ = −scale·∂²g/∂θ²` and
+/// `u = scale·∂²g/∂x∂θ` over the series' columns; None unless κ is positive and everything finite.
+fn peak_curvature(
+    local: &mut Local,
+    quantity: Quantity,
+    slot: usize,
+    width: usize,
+    phase: f64,
+    step: f64,
+    scale: f64,
+) -> Option<(f64, Vec<f64>)> {
+    let centre = local.value(quantity, phase);
+    let before = local.value(quantity, phase - step);
+    let after = local.value(quantity, phase + step);
+    let kappa = -scale * (after - 2.0 * centre + before) / (step * step);
+    if !(kappa.is_finite() && kappa > 0.0) {
+        return None;
+    }
+    local.gradient_at(quantity, slot, phase + step);
+    let ahead = local.gradient[..width].to_vec();
+    local.gradient_at(quantity, slot, phase - step);
+    let direction: Vec<f64> =
+        ahead.iter().zip(&local.gradient[..width]).map(|(a, b)| scale * (a - b) / (2.0 * step)).collect();
+    direction.iter().all(|v| v.is_finite()).then_some((kappa, direction))
+}
+
 impl OptimizationProblem {
     /// The continuous rows of every series of every block.
     pub(crate) fn continuous_rows(
@@ -326,6 +362,7 @@ impl OptimizationProblem {
             values: Vec::with_capacity(2 * m),
             times_s: Vec::with_capacity(2 * m),
             gradients: Vec::with_capacity(if derivatives { 2 * m * width } else { 0 }),
+            curvature: Vec::new(),
         };
         for (side_index, side) in [(0, 1.0), (1, -1.0)] {
             let row_in_sample = first_row + side_index;
@@ -346,16 +383,16 @@ impl OptimizationProblem {
                 })
                 .collect();
             if !any_nan {
-                let offer = |best: &mut Vec<(f64, Source)>, interval: usize, value: f64, phase: f64| {
+                let offer = |best: &mut Vec<(f64, Source)>, interval: usize, value: f64, source: Source| {
                     if value > best[interval].0 || value.is_nan() {
-                        best[interval] = (value, Source::Phase(phase));
+                        best[interval] = (value, source);
                     }
                 };
                 let interval_of = |phase: f64| ((phase / h).floor() as i64).rem_euclid(m as i64) as usize;
                 match self.closed_form_peak(x, quantity, side) {
                     Some(Some(phase)) => {
                         let value = row_of(side * local.value(quantity, phase));
-                        offer(&mut best, interval_of(phase), value, phase);
+                        offer(&mut best, interval_of(phase), value, Source::Phase(phase));
                     }
                     Some(None) => {}
                     None => {
@@ -372,14 +409,15 @@ impl OptimizationProblem {
                                 (theta + h, side * raw[next]),
                                 PEAK_TOLERANCE,
                             );
-                            offer(&mut best, interval_of(peak.t), row_of(peak.value), peak.t.rem_euclid(TAU));
+                            let phase = peak.t.rem_euclid(TAU);
+                            offer(&mut best, interval_of(peak.t), row_of(peak.value), Source::Phase(phase));
                         }
                     }
                 }
                 for (j, reversal) in reversals.iter().enumerate() {
                     if let Some((phase, torque)) = *reversal {
                         // The one-sided limits at the jump are τ_i|_{k_c=0} ± k_ci.
-                        offer(&mut best, j, row_of(side * torque + coulomb), phase);
+                        offer(&mut best, j, row_of(side * torque + coulomb), Source::Jump(phase));
                     }
                 }
             }
@@ -388,7 +426,7 @@ impl OptimizationProblem {
                 out.values.push(value);
                 let phase = match source {
                     Source::Sample(k) => sample_phase_rad(k, m),
-                    Source::Phase(phase) => phase,
+                    Source::Phase(phase) | Source::Jump(phase) => phase,
                 };
                 out.times_s.push(phase / local.omega);
                 if derivatives {
@@ -397,10 +435,16 @@ impl OptimizationProblem {
                             let first = k * buffers.gradient_stride + buffers.pattern.row_offsets[row_in_sample];
                             out.gradients.extend_from_slice(&buffers.row_gradients[first..first + width]);
                         }
-                        Source::Phase(phase) => {
+                        Source::Phase(phase) | Source::Jump(phase) => {
                             local.gradient_at(quantity, slot, phase);
                             out.gradients.extend(local.gradient[..width].iter().map(|d| d / limit * side));
                         }
+                    }
+                    if let Source::Phase(phase) = source
+                        && let Some((kappa, direction)) =
+                            peak_curvature(local, quantity, slot, width, phase, CURVATURE_STEP * h, side / limit)
+                    {
+                        out.curvature.push((j * rows_per_sample + row_in_sample, kappa, direction));
                     }
                 }
             }

@@ -16,6 +16,24 @@ pub struct NlpValues {
     pub gradient: Option<Vec<f64>>,
     /// ∂c/∂x (rows: constraints, columns: variables; sparse by rows), with derivatives.
     pub jacobian: Option<SparseRows>,
+    /// With derivatives, the curvature of the rows that are a maximum at a moving instant (None
+    /// when no row is).
+    pub peak_curvature: Option<PeakCurvature>,
+}
+
+/// The second-order part of rows that are a maximum over an instant: a row
+/// `c(x) = max_θ g(θ, x)` whose maximum is at an interior θ* moves its instant with `x`, which
+/// adds `½ (u·Δx)² / κ` to the row's change (`u = ∂²g/∂x∂θ`, `κ = −∂²g/∂θ² > 0`, at θ*; from
+/// maximizing the quadratic model of g over θ): large where g is nearly flat in θ, however smooth
+/// g is in x. A solver may add it to its model of the row (it is convex).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeakCurvature {
+    /// The rows concerned, ascending.
+    pub rows: Vec<usize>,
+    /// κ of each (positive).
+    pub kappa: Vec<f64>,
+    /// u of each, one sparse row per entry (over the row's Jacobian columns).
+    pub directions: SparseRows,
 }
 
 impl NlpValues {

@@ -43,7 +43,7 @@ pub use crate::constraints::Limits;
 use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
 use crate::continuous::SampleBuffers;
 use crate::gait::{Gait, GaitLayout, sample_phase_rad};
-use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues};
+use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues, PeakCurvature};
 use crate::pattern::{DerivativePattern, RayMotion};
 use crate::sparse::SparseRows;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
@@ -177,6 +177,8 @@ pub struct Evaluation {
     pub samples: Option<Vec<SampleRecord>>,
     /// With continuous limits, the time of each row's worst instant, s (NaN for period rows).
     pub peak_times_s: Option<Vec<f64>>,
+    /// With continuous limits and derivatives, the curvature of the rows at interior peaks.
+    pub peak_curvature: Option<PeakCurvature>,
 }
 
 impl Evaluation {
@@ -514,6 +516,7 @@ impl OptimizationProblem {
             }
         }
 
+        let mut peak_curvature = None;
         let (objective_gradient, jacobian) = if request.derivatives {
             let mut d_thrust = vec![0.0; nv];
             let mut d_power = vec![0.0; nv];
@@ -549,6 +552,20 @@ impl OptimizationProblem {
                     }
                 }
             }
+            if let Some(series) = &continuous_rows {
+                let mut entries: Vec<&(usize, f64, Vec<f64>)> = series.iter().flat_map(|s| &s.curvature).collect();
+                entries.sort_by_key(|entry| entry.0);
+                let stored = entries.iter().map(|entry| entry.2.len()).sum();
+                let mut directions = SparseRows::with_capacity(nv, entries.len(), stored);
+                for (row, _, direction) in &entries {
+                    directions.push_row(jacobian.row(*row).0, direction);
+                }
+                peak_curvature = Some(PeakCurvature {
+                    rows: entries.iter().map(|entry| entry.0).collect(),
+                    kappa: entries.iter().map(|entry| entry.1).collect(),
+                    directions,
+                });
+            }
             let all: Vec<usize> = (0..nv).collect();
             for row in &layout.period {
                 let values: Vec<f64> = (0..nv)
@@ -574,6 +591,7 @@ impl OptimizationProblem {
             jacobian,
             samples: records,
             peak_times_s: peak_times,
+            peak_curvature,
         }
     }
 
@@ -775,6 +793,7 @@ impl OptimizationProblem {
             constraints: evaluation.constraints,
             gradient: evaluation.objective_gradient,
             jacobian: evaluation.jacobian,
+            peak_curvature: evaluation.peak_curvature,
         }
     }
 }

@@ -432,3 +432,46 @@ fn coulomb_jump_peaks_at_the_rate_reversal() {
         .evaluate(&gait.parameters, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });
     assert!(smoothed.constraints[row] < worst);
 }
+
+/// The peak curvature of the rows whose maximum lies between samples, against central second
+/// differences of the continuous values: for a quantity linear in the variables (angle, speed,
+/// separation of a Fourier gait), a row `max_θ g(θ, x)` changes along d by exactly
+/// `J·d + ½ (u·d)²/κ` to second order, so its second difference is `(u·d)²/κ`.
+#[test]
+fn peak_curvature_is_the_second_derivative_of_linear_rows() {
+    let mut eight = load("eight_ray_fourier");
+    eight.limits.speed_rad_s = Some(7.0);
+    let x: Vec<f64> = eight.start.iter().enumerate().map(|(k, s)| s + 0.3 * ((k * 7 % 11) as f64 - 5.0)).collect();
+    let m = 16;
+    let request = EvaluationRequest { samples_per_period: Some(m), ..EvaluationRequest::derivatives() };
+    let at_x = eight.evaluate(&x, &request);
+    let curvature = at_x.peak_curvature.as_ref().expect("continuous rows with derivatives give curvature");
+    let info = eight.constraint_info(m);
+    let values = EvaluationRequest { derivatives: false, ..request };
+    let mut rng = Lcg(11);
+    let mut checked = 0;
+    for trial in 0..4 {
+        let d: Vec<f64> = x.iter().map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let step = 1e-3;
+        let moved = |sign: f64| -> Vec<f64> { x.iter().zip(&d).map(|(v, dv)| v + sign * step * dv).collect() };
+        let ahead = eight.evaluate(&moved(1.0), &values).constraints;
+        let behind = eight.evaluate(&moved(-1.0), &values).constraints;
+        for (k, &row) in curvature.rows.iter().enumerate() {
+            if info[row].kind == ConstraintKind::Torque {
+                continue;
+            }
+            let (columns, direction) = curvature.directions.row(k);
+            let ud: f64 = columns.iter().zip(direction).map(|(&j, u)| u * d[j]).sum();
+            let expected = ud * ud / curvature.kappa[k];
+            let second = (ahead[row] - 2.0 * at_x.constraints[row] + behind[row]) / (step * step);
+            let scale = expected.abs().max(1e-4);
+            assert!(
+                (second - expected).abs() <= 1e-3 * scale,
+                "trial {trial}, row {row} ({:?}): second difference {second:e}, (u·d)²/κ {expected:e}",
+                info[row].kind
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 8, "only {checked} rows checked");
+}

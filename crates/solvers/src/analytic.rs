@@ -47,12 +47,12 @@ impl NlpProblem for AnalyticProblem {
     }
     fn values(&self, x: &[f64]) -> NlpValues {
         let (objective, _, constraints, _) = (self.function)(x);
-        NlpValues { objective, constraints, gradient: None, jacobian: None }
+        NlpValues { objective, constraints, gradient: None, jacobian: None, peak_curvature: None }
     }
     fn derivatives(&self, x: &[f64]) -> NlpValues {
         let (objective, gradient, constraints, rows) = (self.function)(x);
         let jacobian = SparseRows::from_dense_rows(x.len(), &rows);
-        NlpValues { objective, constraints, gradient: Some(gradient), jacobian: Some(jacobian) }
+        NlpValues { objective, constraints, gradient: Some(gradient), jacobian: Some(jacobian), peak_curvature: None }
     }
 }
 

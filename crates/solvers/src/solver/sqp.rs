@@ -9,16 +9,27 @@
 //!
 //! ```text
 //! minimize    g·d + ½ dᵀB d + ν Σ_{r elastic} t_r
-//! subject to  c_r + J_r d ≤ t_r   (rows r with c_r > 0: elastic, t_r ≥ 0)
-//!             c_r + J_r d ≤ 0     (the other included rows)
+//! subject to  m_r(d) ≤ t_r   (rows r with c_r > 0: elastic, t_r ≥ 0)
+//!             m_r(d) ≤ 0     (the other included rows)
 //!             max(−Δ, (l − x)/s) ≤ d ≤ min(Δ, (u − x)/s)
+//! m_r(d) = c_r + J_r d + ½ (u_r·d)² / κ_r
 //! ```
+//!
+//! The last term is there only for rows that are a maximum at an instant that moves with `x`
+//! ([`NlpValues::peak_curvature`]: a fin's limit rows whose maximum lies between two samples).
+//! Moving the instant adds `½ (u·d)²/κ` to such a row, and where the limited quantity is nearly
+//! flat around its peak (as at an optimum that holds a torque at its limit) this term dwarfs the
+//! row's own curvature: with the linearization alone, steps of a thousandth of the variables'
+//! ranges overshoot the limits and the trust region crawls (105 iterations for
+//! `eight_ray_fourier`; 25–40 with the term). The constraint `m_r(d) ≤ t` is convex and enters
+//! clarabel as a three-dimensional second-order cone (see `Subproblem::solve_rows`).
 //!
 //! with `g = s ⊙ ∇F`, `J = ∂c/∂x · diag(s)` (smoothed-friction derivatives, exact-value
 //! constants `c`; J sparse by rows, as the problem gives it, and the QP's constraint matrix built
 //! from its nonzeros only), the damped BFGS approximation `B ≻ 0` of the Lagrangian's Hessian
-//! (dense up to [`DENSE_HESSIAN_MAX_VARIABLES`] variables, beyond that one block per group of
-//! [`NlpProblem::variable_groups`], e.g. per ray of a Fourier fin, so that the QP stays sparse), and only the
+//! (dense up to [`DENSE_HESSIAN_MAX_VARIABLES`] variables, beyond that the diagonal blocks, one
+//! per group of [`NlpProblem::variable_groups`], e.g. per ray of a Fourier fin, of a dense
+//! damped-BFGS matrix, so that the QP stays sparse), and only the
 //! rows with `c_r > −active_set_threshold` (plus rows once found violated at a trial point). The
 //! elastic slacks keep the QP feasible (`d = 0` always is): far from feasibility it becomes the
 //! ℓ1 feasibility-restoration step. A step is judged by the exact ℓ1 merit
@@ -34,7 +45,8 @@
 //! needed), which gives the same step as the QP with all of them, at a fraction of the cost.
 //!
 //! The penalty ν follows the "steering" rule of Byrd, Nocedal and Waltz: when the QP leaves
-//! linearized violation, ν grows ×10 until the step removes at least a tenth of the violation an
+//! linearized violation (beyond its own accuracy: `QP_NOISE` × the QP tolerance per row, which
+//! the QP cannot remove and ν must not chase), ν grows ×10 until the step removes at least a tenth of the violation an
 //! ℓ1 feasibility LP could remove within the same trust region; then ν ≥ (1 + margin)·max λ so
 //! that the penalty is exact. When that LP can remove nothing while the point is infeasible, the
 //! point is a stationary point of the violation: the problem is (locally) infeasible.
@@ -69,7 +81,7 @@ use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
-use finopt_problems::nlp::{NlpProblem, NlpValues};
+use finopt_problems::nlp::{NlpProblem, NlpValues, PeakCurvature};
 use finopt_problems::sparse::SparseRows;
 
 /// Settings of [`Sqp`].
@@ -228,6 +240,80 @@ struct Iterate {
     gradient: Vec<f64>,
     /// `∂c/∂x · diag(s)` of the smoothed model (sparse by rows).
     jacobian: SparseRows,
+    /// The rows' peak curvature (smoothed model, scaled variables).
+    curvature: Curvature,
+}
+
+/// The second-order term `½ (u_r·d)² / κ_r` of the rows that are a maximum at a moving instant
+/// ([`finopt_problems::nlp::PeakCurvature`]), in scaled variables (`u = s ⊙ ∂²g/∂x∂θ`).
+struct Curvature {
+    /// κ_r of each row (0: the row has no such term).
+    kappa: Vec<f64>,
+    /// `u_r / √κ_r`, one row per constraint row (empty without a term).
+    directions: SparseRows,
+}
+
+impl Curvature {
+    /// No term for any of `rows` rows, `columns` variables.
+    fn none(rows: usize, columns: usize) -> Self {
+        let mut directions = SparseRows::with_capacity(columns, rows, 0);
+        for _ in 0..rows {
+            directions.push_row(&[], &[]);
+        }
+        Self { kappa: vec![0.0; rows], directions }
+    }
+
+    /// The terms of `peaks` for `rows` rows, scaled by `scale` (the variables' ranges).
+    fn of(peaks: Option<&PeakCurvature>, rows: usize, scale: &[f64]) -> Self {
+        let Some(peaks) = peaks else { return Self::none(rows, scale.len()) };
+        let mut kappa = vec![0.0; rows];
+        let mut directions = SparseRows::with_capacity(scale.len(), rows, peaks.directions.stored_count());
+        let mut next = 0;
+        for (k, &row) in peaks.rows.iter().enumerate() {
+            if row >= rows || row < next {
+                continue;
+            }
+            while next < row {
+                directions.push_row(&[], &[]);
+                next += 1;
+            }
+            let (columns, values) = peaks.directions.row(k);
+            let root = peaks.kappa[k].sqrt();
+            let scaled: Vec<f64> = columns.iter().zip(values).map(|(&j, v)| v * scale[j] / root).collect();
+            kappa[row] = peaks.kappa[k];
+            directions.push_row(columns, &scaled);
+            next += 1;
+        }
+        while next < rows {
+            directions.push_row(&[], &[]);
+            next += 1;
+        }
+        Self { kappa, directions }
+    }
+
+    /// Whether row r has a term.
+    fn has(&self, r: usize) -> bool {
+        self.kappa[r] > 0.0
+    }
+
+    /// `½ (u_r·d)² / κ_r`.
+    fn term(&self, r: usize, step: &[f64]) -> f64 {
+        if !self.has(r) {
+            return 0.0;
+        }
+        let v = self.directions.row_dot(r, step);
+        0.5 * v * v
+    }
+
+    /// The largest term of row r over the box `lower ≤ d ≤ upper`.
+    fn bound(&self, r: usize, lower: &[f64], upper: &[f64]) -> f64 {
+        if !self.has(r) {
+            return 0.0;
+        }
+        let (columns, values) = self.directions.row(r);
+        let reach: f64 = columns.iter().zip(values).map(|(&j, v)| v.abs() * lower[j].abs().max(upper[j].abs())).sum();
+        0.5 * reach * reach
+    }
 }
 
 impl Iterate {
@@ -268,6 +354,8 @@ struct Subproblem<'a> {
     gradient: &'a [f64],
     /// J (all rows; only the candidates are used).
     jacobian: &'a SparseRows,
+    /// The rows' peak-curvature terms (second-order cones in the QP).
+    curvature: &'a Curvature,
     /// The constant of each row (c, or for a correction c(x + d) − J d), all rows.
     constants: &'a [f64],
     /// The rows that may bind in the QP (the others are satisfied by every step in the box).
@@ -280,6 +368,9 @@ struct Subproblem<'a> {
     fixed: &'a [bool],
     /// ν.
     penalty: f64,
+    /// How far a QP solution may leave a row by the QP's accuracy (QP_NOISE × its tolerance, at
+    /// most a tenth of the feasibility tolerance).
+    row_noise: f64,
 }
 
 /// A QP's solution.
@@ -297,6 +388,9 @@ struct QpSolution {
 /// step are mostly among those, and the few others are added when the step violates them.
 const WORKING_SET_REACH: f64 = 0.1;
 
+/// Multiple of the QP tolerance, per row, within which the QP's rows count as satisfied.
+const QP_NOISE: f64 = 10.0;
+
 /// Rounds of constraint generation before the QP is solved with every candidate row.
 const GENERATION_ROUNDS: usize = 8;
 
@@ -307,9 +401,14 @@ impl Subproblem<'_> {
         let lower: Vec<f64> = self.lower.iter().map(|l| l.max(-radius)).collect();
         let upper: Vec<f64> = self.upper.iter().map(|u| u.min(radius)).collect();
         let mut mark = vec![false; self.constants.len()];
-        for r in
-            select_rows(self.constants, self.jacobian, |r| self.candidates.binary_search(&r).is_ok(), &lower, &upper)
-        {
+        for r in select_rows(
+            self.constants,
+            self.jacobian,
+            self.curvature,
+            |r| self.candidates.binary_search(&r).is_ok(),
+            &lower,
+            &upper,
+        ) {
             mark[r] = true;
         }
         mark
@@ -325,7 +424,7 @@ impl Subproblem<'_> {
             let qp = self.solve_rows(&rows, tolerance)?;
             let mut missed = false;
             for &r in self.candidates {
-                if !working[r] && self.constants[r] + self.jacobian.row_dot(r, &qp.step) > 1e-12 {
+                if !working[r] && self.row_model(r, &qp.step) > 1e-12 {
                     working[r] = true;
                     missed = true;
                 }
@@ -338,72 +437,118 @@ impl Subproblem<'_> {
     }
 
     /// Solves the QP with only these rows, with clarabel; None when clarabel fails.
+    ///
+    /// A row with a peak-curvature term, `c + J d + ½ v² ≤ t` with `v = (u/√κ)·d` (t the elastic
+    /// slack, 0 for a hard row), is the second-order cone
+    /// `‖(v, (w − 1)/√2)‖ ≤ (w + 1)/√2` with `w = t − c − J d`, whose multiplier is
+    /// `(z₁ + z₃)/√2` of the cone's duals.
+    /// When clarabel fails with the cones, the QP is solved again with the rows linearized (the
+    /// step is then judged by the same model).
     fn solve_rows(&self, rows: &[usize], tolerance: f64) -> Option<QpSolution> {
+        let solved = self.solve_rows_with(rows, tolerance, true);
+        if solved.is_none() && rows.iter().any(|&r| self.curvature.has(r)) {
+            return self.solve_rows_with(rows, tolerance, false);
+        }
+        solved
+    }
+
+    /// [`Subproblem::solve_rows`], with the curved rows as cones when `cones`, else linearized.
+    fn solve_rows_with(&self, rows: &[usize], tolerance: f64, cones: bool) -> Option<QpSolution> {
         let n = self.gradient.len();
         let elastic: Vec<usize> = (0..rows.len()).filter(|&k| self.constants[rows[k]] > 0.0).collect();
         let e = elastic.len();
+        let mut slack_of = vec![None; rows.len()];
+        for (i, &k) in elastic.iter().enumerate() {
+            slack_of[k] = Some(n + i);
+        }
+        let curved: Vec<usize> = (0..rows.len()).filter(|&k| cones && self.curvature.has(rows[k])).collect();
+        let linear: Vec<usize> = (0..rows.len()).filter(|&k| !(cones && self.curvature.has(rows[k]))).collect();
         let free: Vec<usize> = (0..n).filter(|&j| !self.fixed[j]).collect();
         let nf = n - free.len();
-        let m = rows.len();
-        // Row blocks: [fixed d_j = 0 (zero cone)] [constraint rows] [t ≥ 0] [d ≤ upper] [−d ≤ −lower].
+        // Row blocks: [fixed d_j = 0 (zero cone)] [linear constraint rows] [t ≥ 0] [d ≤ upper]
+        // [−d ≤ −lower] [three rows per curved constraint row (second-order cones)].
         let row_start = nf;
-        let slack_start = row_start + m;
+        let slack_start = row_start + linear.len();
         let upper_start = slack_start + e;
         let lower_start = upper_start + free.len();
-        let total_rows = lower_start + free.len();
+        let cone_start = lower_start + free.len();
+        let total_rows = cone_start + 3 * curved.len();
+        let root_half = std::f64::consts::FRAC_1_SQRT_2;
 
-        // The rows' entries by column (rows ascending within each column).
-        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-        for (k, &r) in rows.iter().enumerate() {
-            let (columns, values) = self.jacobian.row(r);
+        // The entries by column (rows ascending within each column).
+        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n + e];
+        for j in 0..n {
+            if self.fixed[j] {
+                by_column[j].push((j - self.fixed[..j].iter().filter(|f| !**f).count(), 1.0));
+            }
+        }
+        for (position, &k) in linear.iter().enumerate() {
+            let (columns, values) = self.jacobian.row(rows[k]);
             for (&j, &value) in columns.iter().zip(values) {
                 if value != 0.0 {
-                    by_column[j].push((row_start + k, value));
+                    by_column[j].push((row_start + position, value));
                 }
+            }
+            if let Some(t) = slack_of[k] {
+                by_column[t].push((row_start + position, -1.0));
+            }
+        }
+        for (i, column) in (n..n + e).enumerate() {
+            by_column[column].push((slack_start + i, -1.0));
+        }
+        for (i, &j) in free.iter().enumerate() {
+            by_column[j].push((upper_start + i, 1.0));
+            by_column[j].push((lower_start + i, -1.0));
+        }
+        for (position, &k) in curved.iter().enumerate() {
+            let first = cone_start + 3 * position;
+            let (columns, values) = self.jacobian.row(rows[k]);
+            for (&j, &value) in columns.iter().zip(values) {
+                by_column[j].push((first, root_half * value));
+                by_column[j].push((first + 2, root_half * value));
+            }
+            let (columns, values) = self.curvature.directions.row(rows[k]);
+            for (&j, &value) in columns.iter().zip(values) {
+                by_column[j].push((first + 1, -value));
+            }
+            if let Some(t) = slack_of[k] {
+                by_column[t].push((first, -root_half));
+                by_column[t].push((first + 2, -root_half));
             }
         }
         let stored: usize = by_column.iter().map(Vec::len).sum();
         let mut colptr = Vec::with_capacity(n + e + 1);
-        let mut rowval = Vec::with_capacity(stored + 2 * n + 2 * e);
-        let mut nzval = Vec::with_capacity(stored + 2 * n + 2 * e);
+        let mut rowval = Vec::with_capacity(stored);
+        let mut nzval = Vec::with_capacity(stored);
         colptr.push(0);
-        let mut fixed_index = 0;
-        let mut free_index = 0;
-        for j in 0..n {
-            if self.fixed[j] {
-                rowval.push(fixed_index);
-                nzval.push(1.0);
-                fixed_index += 1;
+        for column in &mut by_column {
+            column.sort_unstable_by_key(|entry| entry.0);
+            // A Jacobian and a curvature entry of one cone row in one column add up.
+            for &(row, value) in column.iter() {
+                if rowval.len() > *colptr.last().unwrap() && rowval.last() == Some(&row) {
+                    *nzval.last_mut().unwrap() += value;
+                } else {
+                    rowval.push(row);
+                    nzval.push(value);
+                }
             }
-            for &(row, value) in &by_column[j] {
-                rowval.push(row);
-                nzval.push(value);
-            }
-            if !self.fixed[j] {
-                rowval.push(upper_start + free_index);
-                nzval.push(1.0);
-                rowval.push(lower_start + free_index);
-                nzval.push(-1.0);
-                free_index += 1;
-            }
-            colptr.push(rowval.len());
-        }
-        for (i, &k) in elastic.iter().enumerate() {
-            rowval.push(row_start + k);
-            nzval.push(-1.0);
-            rowval.push(slack_start + i);
-            nzval.push(-1.0);
             colptr.push(rowval.len());
         }
         let a = CscMatrix::new(total_rows, n + e, colptr, rowval, nzval);
 
         let mut b = vec![0.0; total_rows];
-        for (k, &r) in rows.iter().enumerate() {
-            b[row_start + k] = -self.constants[r];
+        for (position, &k) in linear.iter().enumerate() {
+            b[row_start + position] = -self.constants[rows[k]];
         }
         for (i, &j) in free.iter().enumerate() {
             b[upper_start + i] = self.upper[j];
             b[lower_start + i] = -self.lower[j];
+        }
+        for (position, &k) in curved.iter().enumerate() {
+            let first = cone_start + 3 * position;
+            let constant = self.constants[rows[k]];
+            b[first] = root_half * (1.0 - constant);
+            b[first + 2] = root_half * (-1.0 - constant);
         }
 
         // P: the upper triangle of B (zero columns for the slacks).
@@ -434,12 +579,15 @@ impl Subproblem<'_> {
             *value = self.penalty;
         }
 
-        let mut cones = Vec::with_capacity(2);
+        let mut cones = Vec::with_capacity(2 + curved.len());
         if nf > 0 {
             cones.push(SupportedConeT::ZeroConeT(nf));
         }
-        if total_rows > nf {
-            cones.push(SupportedConeT::NonnegativeConeT(total_rows - nf));
+        if cone_start > nf {
+            cones.push(SupportedConeT::NonnegativeConeT(cone_start - nf));
+        }
+        for _ in &curved {
+            cones.push(SupportedConeT::SecondOrderConeT(3));
         }
         let settings = DefaultSettings {
             verbose: false,
@@ -465,13 +613,32 @@ impl Subproblem<'_> {
         if step.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        let multipliers = solution.z[row_start..row_start + m].iter().map(|z| z.max(0.0)).collect();
+        let mut multipliers = vec![0.0; rows.len()];
+        for (position, &k) in linear.iter().enumerate() {
+            multipliers[k] = solution.z[row_start + position].max(0.0);
+        }
+        for (position, &k) in curved.iter().enumerate() {
+            let first = cone_start + 3 * position;
+            multipliers[k] = (root_half * (solution.z[first] + solution.z[first + 2])).max(0.0);
+        }
         Some(QpSolution { step, rows: rows.to_vec(), multipliers })
     }
 
-    /// The model's linearized violation `Σ_r max(0, constant_r + J_r d)` over the rows.
+    /// The model's violation `Σ_r max(0, m_r(d))` over the rows (a row that holds at d = 0 counts
+    /// only beyond the QP's accuracy, [`Subproblem::row_noise`]).
     fn linear_violation(&self, step: &[f64]) -> f64 {
-        self.candidates.iter().map(|&r| (self.constants[r] + self.jacobian.row_dot(r, step)).max(0.0)).sum()
+        self.candidates
+            .iter()
+            .map(|&r| {
+                let floor = if self.constants[r] > 0.0 { 0.0 } else { self.row_noise };
+                (self.row_model(r, step) - floor).max(0.0)
+            })
+            .sum()
+    }
+
+    /// Row r's model `constant_r + J_r d + ½ (u_r·d)² / κ_r`.
+    fn row_model(&self, r: usize, step: &[f64]) -> f64 {
+        self.constants[r] + self.jacobian.row_dot(r, step) + self.curvature.term(r, step)
     }
 
     /// `g·d + ½ dᵀBd`.
@@ -490,6 +657,7 @@ impl Subproblem<'_> {
 fn select_rows(
     constants: &[f64],
     jacobian: &SparseRows,
+    curvature: &Curvature,
     candidate: impl Fn(usize) -> bool,
     lower: &[f64],
     upper: &[f64],
@@ -501,7 +669,7 @@ fn select_rows(
             }
             let (columns, values) = jacobian.row(r);
             let reach: f64 = columns.iter().zip(values).map(|(&j, &v)| (v * upper[j]).max(v * lower[j])).sum();
-            constants[r] + reach > 0.0
+            constants[r] + reach + curvature.bound(r, lower, upper) > 0.0
         })
         .collect()
 }
@@ -588,7 +756,8 @@ impl Scaling {
             empty
         });
         jacobian.scale_columns(&self.scale);
-        Iterate { x, objective: exact.objective, constraints: exact.constraints, gradient, jacobian }
+        let curvature = Curvature::of(smooth.peak_curvature.as_ref(), exact.constraints.len(), &self.scale);
+        Iterate { x, objective: exact.objective, constraints: exact.constraints, gradient, jacobian, curvature }
     }
 
     /// KKT residuals at the iterate with these multipliers: (stationarity, complementarity),
@@ -623,7 +792,7 @@ enum Trial {
     /// Exact values at the trial point were not finite.
     NotFinite,
     /// The trial point and its values, with the ratio ρ.
-    Evaluated { x: Vec<f64>, values: NlpValues, ratio: f64 },
+    Evaluated { x: Vec<f64>, values: Box<NlpValues>, ratio: f64 },
 }
 
 impl Solver for Sqp {
@@ -687,7 +856,8 @@ impl Solver for Sqp {
             }
             let (lower, upper) = scaling.step_box(&current.x, radius);
             let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
-            let rows = select_rows(&current.constraints, &current.jacobian, candidate, &lower, &upper);
+            let rows =
+                select_rows(&current.constraints, &current.jacobian, &current.curvature, candidate, &lower, &upper);
             // The QP's step is expected to be about as long as the last one.
             let guess = radius.min(2.0 * last_step);
             let mut subproblem = Subproblem {
@@ -695,8 +865,10 @@ impl Solver for Sqp {
                 objective: true,
                 gradient: &current.gradient,
                 jacobian: &current.jacobian,
+                curvature: &current.curvature,
                 constants: &current.constraints,
                 candidates: &rows,
+                row_noise: (QP_NOISE * config.qp_tolerance).min(0.1 * settings.feasibility_tolerance),
                 lower: &lower,
                 upper: &upper,
                 fixed: &scaling.fixed,
@@ -727,7 +899,10 @@ impl Solver for Sqp {
             let mut infeasible_stationary = false;
             // (The LP is needed only when the step leaves more than 90 % of the violation: otherwise
             // it removes at least a tenth of it, and so of anything achievable.)
-            if violation_now > 0.0 && linear > 0.9 * violation_now {
+            // (A violation within the QP's own accuracy, QP_NOISE per row, is left alone: the
+            // QP cannot remove it, and raising ν against it only spoils the model.)
+            let noise = subproblem.row_noise * qp.rows.len().max(1) as f64;
+            if violation_now > noise && linear > 0.9 * violation_now {
                 let feasibility = Subproblem { hessian: None, objective: false, penalty: 1.0, ..subproblem };
                 let achievable = match feasibility.solve(initial.clone(), config.qp_tolerance) {
                     Some(lp) => (violation_now - feasibility.linear_violation(&lp.step)).max(0.0),
@@ -801,7 +976,7 @@ impl Solver for Sqp {
                     return Trial::NotFinite;
                 }
                 let ratio = (merit_now - merit(values.objective, &values.constraints)) / predicted;
-                Trial::Evaluated { x, values, ratio }
+                Trial::Evaluated { x, values: Box::new(values), ratio }
             };
             let mut trial = try_point(&mut evaluator, &qp.step);
             let mut taken_step = qp.step.clone();
@@ -828,10 +1003,13 @@ impl Solver for Sqp {
                 {
                     let mut corrected = current.constraints.clone();
                     for (r, value) in corrected.iter_mut().enumerate() {
-                        *value = values.constraints[r] - current.jacobian.row_dot(r, &qp.step);
+                        *value = values.constraints[r]
+                            - current.jacobian.row_dot(r, &qp.step)
+                            - current.curvature.term(r, &qp.step);
                     }
                     let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
-                    let rows_now = select_rows(&corrected, &current.jacobian, candidate, &lower, &upper);
+                    let rows_now =
+                        select_rows(&corrected, &current.jacobian, &current.curvature, candidate, &lower, &upper);
                     let correction = Subproblem { constants: &corrected, candidates: &rows_now, ..subproblem };
                     let mut initial = correction.reachable(WORKING_SET_REACH * step_norm);
                     for (k, &r) in qp.rows.iter().enumerate() {
@@ -872,7 +1050,7 @@ impl Solver for Sqp {
                         let smooth = evaluator.derivatives(&x);
                         if finite(&smooth, true) {
                             failures = 0;
-                            accepted = Some((scaling.iterate(x, values, smooth), ratio));
+                            accepted = Some((scaling.iterate(x, *values, smooth), ratio));
                         } else {
                             failures += 1;
                             if failures > config.max_failures {
