@@ -72,8 +72,11 @@ enum Quantity {
 enum Source {
     /// At sample k.
     Sample(usize),
-    /// At an interior peak, phase in rad.
+    /// At an interior peak located numerically, phase in rad.
     Phase(f64),
+    /// At the closed-form peak of a sine family's quantity, phase in rad: the row is then a
+    /// smooth function of the variables (an amplitude), with no peak-curvature term.
+    Closed(f64),
     /// At a rate reversal (the one-sided limit of the Coulomb jump), phase in rad.
     Jump(f64),
 }
@@ -392,7 +395,7 @@ impl OptimizationProblem {
                 match self.closed_form_peak(x, quantity, side) {
                     Some(Some(phase)) => {
                         let value = row_of(side * local.value(quantity, phase));
-                        offer(&mut best, interval_of(phase), value, Source::Phase(phase));
+                        offer(&mut best, interval_of(phase), value, Source::Closed(phase));
                     }
                     Some(None) => {}
                     None => {
@@ -426,7 +429,7 @@ impl OptimizationProblem {
                 out.values.push(value);
                 let phase = match source {
                     Source::Sample(k) => sample_phase_rad(k, m),
-                    Source::Phase(phase) | Source::Jump(phase) => phase,
+                    Source::Phase(phase) | Source::Closed(phase) | Source::Jump(phase) => phase,
                 };
                 out.times_s.push(phase / local.omega);
                 if derivatives {
@@ -435,7 +438,7 @@ impl OptimizationProblem {
                             let first = k * buffers.gradient_stride + buffers.pattern.row_offsets[row_in_sample];
                             out.gradients.extend_from_slice(&buffers.row_gradients[first..first + width]);
                         }
-                        Source::Phase(phase) | Source::Jump(phase) => {
+                        Source::Phase(phase) | Source::Closed(phase) | Source::Jump(phase) => {
                             local.gradient_at(quantity, slot, phase);
                             out.gradients.extend(local.gradient[..width].iter().map(|d| d / limit * side));
                         }

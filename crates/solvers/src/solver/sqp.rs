@@ -21,8 +21,12 @@
 //! flat around its peak (as at an optimum that holds a torque at its limit) this term dwarfs the
 //! row's own curvature: with the linearization alone, steps of a thousandth of the variables'
 //! ranges overshoot the limits and the trust region crawls (105 iterations for
-//! `eight_ray_fourier`; 25–40 with the term). The constraint `m_r(d) ≤ t` is convex and enters
-//! clarabel as a three-dimensional second-order cone (see `Subproblem::solve_rows`).
+//! `eight_ray_fourier`; 29 with the term). Where moving the instant merely shifts the quantity
+//! in time, the quantity's own curvature in `x` cancels the term instead: each row's term is
+//! therefore weighted by what the last trial step showed of it (the row's change beyond its
+//! linearization over the term, within [`PEAK_WEIGHT_MIN`, 1]; `eight_ray_sine` 140 → 56
+//! iterations). The constraint `m_r(d) ≤ t` is convex and enters clarabel as a
+//! three-dimensional second-order cone (see `Subproblem::solve_rows`).
 //!
 //! with `g = s ⊙ ∇F`, `J = ∂c/∂x · diag(s)` (smoothed-friction derivatives, exact-value
 //! constants `c`; J sparse by rows, as the problem gives it, and the QP's constraint matrix built
@@ -387,6 +391,12 @@ struct QpSolution {
 /// fraction of the expected step (with the rows active in the last QP): the rows that bind at the
 /// step are mostly among those, and the few others are added when the step violates them.
 const WORKING_SET_REACH: f64 = 0.1;
+
+/// The smallest weight of a row's peak-curvature term.
+const PEAK_WEIGHT_MIN: f64 = 0.01;
+
+/// A trial's peak-curvature term below this tells nothing of its weight (rounding).
+const PEAK_WEIGHT_SIGNAL: f64 = 1e-10;
 
 /// Multiple of the QP tolerance, per row, within which the QP's rows count as satisfied.
 const QP_NOISE: f64 = 10.0;
@@ -818,6 +828,8 @@ impl Solver for Sqp {
         }
         let row_count = exact.constraints.len();
         let mut current = scaling.iterate(x0, exact, smooth);
+        // Each row's weight of its peak-curvature term, learned from the trial steps.
+        let mut peak_weights = vec![1.0f64; row_count];
         let mut hessian = Hessian::identity(n, problem.variable_groups());
         let mut first_update = true;
         let mut penalty = config.initial_penalty;
@@ -979,6 +991,24 @@ impl Solver for Sqp {
                 Trial::Evaluated { x, values: Box::new(values), ratio }
             };
             let mut trial = try_point(&mut evaluator, &qp.step);
+            // The term's weight is what the trial showed of it: the row's change beyond its
+            // linearization over the (unweighted) term, within [PEAK_WEIGHT_MIN, 1]. Where moving
+            // the instant only shifts the quantity in time (the quantity's own curvature in x
+            // then cancels the term) it falls; where the quantity is flat around its peak it stays.
+            if let Trial::Evaluated { values, .. } = &trial {
+                for (r, weight) in peak_weights.iter_mut().enumerate() {
+                    if !current.curvature.has(r) {
+                        continue;
+                    }
+                    let unweighted = current.curvature.term(r, &qp.step) / *weight;
+                    if unweighted > PEAK_WEIGHT_SIGNAL {
+                        let observed =
+                            (values.constraints[r] - current.constraints[r] - current.jacobian.row_dot(r, &qp.step))
+                                / unweighted;
+                        *weight = observed.clamp(PEAK_WEIGHT_MIN, 1.0);
+                    }
+                }
+            }
             let mut taken_step = qp.step.clone();
             let mut replacement = None;
             if let Trial::Evaluated { values, ratio, .. } = &trial {
@@ -1082,6 +1112,12 @@ impl Solver for Sqp {
                 }
                 moved = (0..n).fold(0.0f64, |m, j| m.max((next.x[j] - current.x[j]).abs()));
                 current = next;
+                for (r, weight) in peak_weights.iter().enumerate() {
+                    if current.curvature.has(r) && *weight != 1.0 {
+                        let root = weight.sqrt();
+                        current.curvature.directions.row_values_mut(r).iter_mut().for_each(|v| *v *= root);
+                    }
+                }
             }
 
             let row = entry(iteration, &current, moved, &evaluator);
