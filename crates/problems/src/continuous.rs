@@ -49,9 +49,12 @@ pub(crate) struct SeriesRows {
     pub values: Vec<f64>,
     pub times_s: Vec<f64>,
     pub gradients: Vec<f64>,
-    /// With derivatives, the rows whose maximum is an interior peak: (global row, κ, u over the
-    /// series' columns), see [`crate::nlp::PeakCurvature`].
-    pub curvature: Vec<(usize, f64, Vec<f64>)>,
+    /// With derivatives, the rows whose maximum is an interior peak (global rows), with their κ
+    /// and u (over the series' columns, `curvature_directions` holds one run of the series' width
+    /// per row), see [`crate::nlp::PeakCurvature`].
+    pub curvature_rows: Vec<usize>,
+    pub curvature_kappa: Vec<f64>,
+    pub curvature_directions: Vec<f64>,
 }
 
 /// Half-width of the central differences in phase that give a peak's curvature, as a fraction
@@ -93,6 +96,8 @@ struct Local<'a> {
     pattern: &'a DerivativePattern,
     motion: RayMotion,
     gradient: Vec<f64>,
+    /// A second gradient buffer (the peak curvature's central difference).
+    gradient_ahead: Vec<f64>,
 }
 
 impl<'a> Local<'a> {
@@ -110,6 +115,7 @@ impl<'a> Local<'a> {
             pattern,
             motion: RayMotion::new(pattern, &problem.layout),
             gradient: vec![0.0; widest],
+            gradient_ahead: vec![0.0; widest],
         }
     }
 
@@ -218,7 +224,9 @@ impl<'a> Local<'a> {
 
 /// The curvature of a row `scale·g(θ, x) − 1` at an interior peak θ* of `g`, by central
 /// differences of half-width `step` in phase: `κ = −scale·∂²g/∂θ²` and
-/// `u = scale·∂²g/∂x∂θ` over the series' columns; None unless κ is positive and everything finite.
+/// `u = scale·∂²g/∂x∂θ` over the series' columns (appended to `directions`, `width` of them);
+/// None (and nothing appended) unless κ is positive and everything finite.
+#[allow(clippy::too_many_arguments)]
 fn peak_curvature(
     local: &mut Local,
     quantity: Quantity,
@@ -227,7 +235,8 @@ fn peak_curvature(
     phase: f64,
     step: f64,
     scale: f64,
-) -> Option<(f64, Vec<f64>)> {
+    directions: &mut Vec<f64>,
+) -> Option<f64> {
     let centre = local.value(quantity, phase);
     let before = local.value(quantity, phase - step);
     let after = local.value(quantity, phase + step);
@@ -236,11 +245,17 @@ fn peak_curvature(
         return None;
     }
     local.gradient_at(quantity, slot, phase + step);
-    let ahead = local.gradient[..width].to_vec();
+    std::mem::swap(&mut local.gradient, &mut local.gradient_ahead);
     local.gradient_at(quantity, slot, phase - step);
-    let direction: Vec<f64> =
-        ahead.iter().zip(&local.gradient[..width]).map(|(a, b)| scale * (a - b) / (2.0 * step)).collect();
-    direction.iter().all(|v| v.is_finite()).then_some((kappa, direction))
+    let start = directions.len();
+    let ahead = &local.gradient_ahead[..width];
+    directions.extend(ahead.iter().zip(&local.gradient[..width]).map(|(a, b)| scale * (a - b) / (2.0 * step)));
+    if directions[start..].iter().all(|v| v.is_finite()) {
+        Some(kappa)
+    } else {
+        directions.truncate(start);
+        None
+    }
 }
 
 impl OptimizationProblem {
@@ -365,7 +380,9 @@ impl OptimizationProblem {
             values: Vec::with_capacity(2 * m),
             times_s: Vec::with_capacity(2 * m),
             gradients: Vec::with_capacity(if derivatives { 2 * m * width } else { 0 }),
-            curvature: Vec::new(),
+            curvature_rows: Vec::new(),
+            curvature_kappa: Vec::new(),
+            curvature_directions: Vec::new(),
         };
         for (side_index, side) in [(0, 1.0), (1, -1.0)] {
             let row_in_sample = first_row + side_index;
@@ -443,11 +460,15 @@ impl OptimizationProblem {
                             out.gradients.extend(local.gradient[..width].iter().map(|d| d / limit * side));
                         }
                     }
-                    if let Source::Phase(phase) = source
-                        && let Some((kappa, direction)) =
-                            peak_curvature(local, quantity, slot, width, phase, CURVATURE_STEP * h, side / limit)
-                    {
-                        out.curvature.push((j * rows_per_sample + row_in_sample, kappa, direction));
+                    if let Source::Phase(phase) = source {
+                        let step = CURVATURE_STEP * h;
+                        let directions = &mut out.curvature_directions;
+                        if let Some(kappa) =
+                            peak_curvature(local, quantity, slot, width, phase, step, side / limit, directions)
+                        {
+                            out.curvature_rows.push(j * rows_per_sample + row_in_sample);
+                            out.curvature_kappa.push(kappa);
+                        }
                     }
                 }
             }

@@ -553,16 +553,23 @@ impl OptimizationProblem {
                 }
             }
             if let Some(series) = &continuous_rows {
-                let mut entries: Vec<&(usize, f64, Vec<f64>)> = series.iter().flat_map(|s| &s.curvature).collect();
-                entries.sort_by_key(|entry| entry.0);
-                let stored = entries.iter().map(|entry| entry.2.len()).sum();
+                // (row, series, position in it), in row order.
+                let mut entries: Vec<(usize, usize, usize)> = series
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(k, s)| s.curvature_rows.iter().enumerate().map(move |(i, &row)| (row, k, i)))
+                    .collect();
+                entries.sort_unstable();
+                let stored = series.iter().map(|s| s.curvature_directions.len()).sum();
                 let mut directions = SparseRows::with_capacity(nv, entries.len(), stored);
-                for (row, _, direction) in &entries {
-                    directions.push_row(jacobian.row(*row).0, direction);
+                for &(row, k, i) in &entries {
+                    let columns = jacobian.row(row).0;
+                    let width = columns.len();
+                    directions.push_row(columns, &series[k].curvature_directions[i * width..(i + 1) * width]);
                 }
                 peak_curvature = Some(PeakCurvature {
                     rows: entries.iter().map(|entry| entry.0).collect(),
-                    kappa: entries.iter().map(|entry| entry.1).collect(),
+                    kappa: entries.iter().map(|&(_, k, i)| series[k].curvature_kappa[i]).collect(),
                     directions,
                 });
             }

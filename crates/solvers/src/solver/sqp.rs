@@ -487,10 +487,8 @@ impl Subproblem<'_> {
 
         // The entries by column (rows ascending within each column).
         let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n + e];
-        for j in 0..n {
-            if self.fixed[j] {
-                by_column[j].push((j - self.fixed[..j].iter().filter(|f| !**f).count(), 1.0));
-            }
+        for (position, j) in (0..n).filter(|&j| self.fixed[j]).enumerate() {
+            by_column[j].push((position, 1.0));
         }
         for (position, &k) in linear.iter().enumerate() {
             let (columns, values) = self.jacobian.row(rows[k]);
@@ -532,15 +530,12 @@ impl Subproblem<'_> {
         let mut nzval = Vec::with_capacity(stored);
         colptr.push(0);
         for column in &mut by_column {
+            // (A cone's middle row, from u, comes after its other two, from J.)
             column.sort_unstable_by_key(|entry| entry.0);
-            // A Jacobian and a curvature entry of one cone row in one column add up.
+            debug_assert!(column.windows(2).all(|pair| pair[0].0 < pair[1].0));
             for &(row, value) in column.iter() {
-                if rowval.len() > *colptr.last().unwrap() && rowval.last() == Some(&row) {
-                    *nzval.last_mut().unwrap() += value;
-                } else {
-                    rowval.push(row);
-                    nzval.push(value);
-                }
+                rowval.push(row);
+                nzval.push(value);
             }
             colptr.push(rowval.len());
         }
@@ -1167,5 +1162,59 @@ impl Solver for Sqp {
             }
         }
         Ok(evaluator.report(self.name(), status, history))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The QP of one variable d with the objective −d + ½d² and one row with a peak-curvature
+    /// term `c + j d + ½ (u d)²/κ` (u = 2, κ = 4: the term is ½d²), solved with clarabel, against
+    /// the solution by hand.
+    fn solve_one(constant: f64, slope: f64, penalty: f64) -> QpSolution {
+        let hessian = Hessian::identity(1, None);
+        let mut jacobian = SparseRows::with_capacity(1, 1, 1);
+        jacobian.push_row(&[0], &[slope]);
+        let mut directions = SparseRows::with_capacity(1, 1, 1);
+        directions.push_row(&[0], &[2.0]);
+        let peaks = PeakCurvature { rows: vec![0], kappa: vec![4.0], directions };
+        let curvature = Curvature::of(Some(&peaks), 1, &[1.0]);
+        let subproblem = Subproblem {
+            hessian: Some(&hessian),
+            objective: true,
+            gradient: &[-1.0],
+            jacobian: &jacobian,
+            curvature: &curvature,
+            constants: &[constant],
+            candidates: &[0],
+            lower: &[-10.0],
+            upper: &[10.0],
+            fixed: &[false],
+            penalty,
+            row_noise: 0.0,
+        };
+        assert!((subproblem.row_model(0, &[0.3]) - (constant + slope * 0.3 + 0.045)).abs() < 1e-15);
+        subproblem.solve_rows(&[0], 1e-10).expect("clarabel solves the QP")
+    }
+
+    #[test]
+    fn a_curved_row_is_held_as_its_quadratic_model() {
+        // −1/8 + ½d² ≤ 0 cuts the minimizer d = 1 to d = ½; −1 + d + λ d = 0 gives λ = 1.
+        let qp = solve_one(-0.125, 0.0, 10.0);
+        assert!((qp.step[0] - 0.5).abs() < 1e-7, "{:?}", qp.step);
+        assert!((qp.multipliers[0] - 1.0).abs() < 1e-6, "{:?}", qp.multipliers);
+        // −1/8 + d/4 + ½d² = 0 at d = (−1/2 + √(5/4))/2; −1 + d + λ(1/4 + d) = 0.
+        let qp = solve_one(-0.125, 0.25, 10.0);
+        let d = (-0.5 + 1.25f64.sqrt()) / 2.0;
+        assert!((qp.step[0] - d).abs() < 1e-7, "{:?} vs {d}", qp.step);
+        assert!((qp.multipliers[0] - (1.0 - d) / (0.25 + d)).abs() < 1e-6, "{:?}", qp.multipliers);
+        // Violated at d = 0 (c = ½): elastic, −d + ½d² + ν(½ + ½d²) is least at d = 1/(1 + ν),
+        // and the row's multiplier is ν.
+        // (There the step is fixed by the objective alone, which the interior point meets to
+        // its 1e-10 gap: the step to about its square root.)
+        let qp = solve_one(0.5, 0.0, 10.0);
+        assert!((qp.step[0] - 1.0 / 11.0).abs() < 1e-5, "{:?}", qp.step);
+        assert!((qp.multipliers[0] - 10.0).abs() < 1e-5, "{:?}", qp.multipliers);
     }
 }
