@@ -91,8 +91,9 @@ impl Hessian {
 
     /// The damped BFGS update with the step `s` and gradient change `y`, block by block.
     ///
-    /// A block whose part of the step is negligible (below 1e-6 of the step's length) keeps its
-    /// matrix: its curvature pair would be rounding noise.
+    /// With tracking the dense matrix gets the whole pair and the blocks are copied from it;
+    /// without, a block whose part of the step is negligible (below [`BLOCK_STEP_FLOOR`] of the
+    /// longest block's part) keeps its matrix: its curvature pair would be rounding noise.
     pub fn update(&mut self, s: &[f64], y: &[f64], damping: f64, first: bool) {
         if let Some(dense) = &mut self.tracked {
             damped_bfgs(dense, s, y, damping, first);
@@ -120,7 +121,8 @@ impl Hessian {
     }
 }
 
-/// Relative length of a block's part of the step below which the block is not updated.
+/// Length of a block's part of the step, relative to the longest block's part, below which the
+/// partitioned update leaves the block alone.
 const BLOCK_STEP_FLOOR: f64 = 1e-6;
 
 /// Whether `groups` partition `0..n` with each group ascending.
