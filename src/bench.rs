@@ -8,7 +8,7 @@ use crate::text::{num, sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
-use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::bench::{BenchProgress, BenchResult, BenchSettings, run_bench};
 use finopt_solvers::{RunSettings, Solver, SolverKind};
 use std::path::PathBuf;
@@ -60,6 +60,11 @@ pub struct BenchArgs {
     /// Ray counts of --scaling (comma-separated).
     #[arg(long, value_name = "LIST", value_delimiter = ',', default_value = "8,16,32,64")]
     pub rays: Vec<usize>,
+
+    /// Where --scaling's limits hold: continuous (at every instant, as `finopt optimize`) or
+    /// sampled (at the problem's M samples only).
+    #[arg(long, value_name = "MODE", value_enum, default_value_t = LimitMode::Continuous, requires = "scaling")]
+    pub limits: LimitMode,
 }
 
 /// A median count: whole when it is (an odd number of runs), else with one decimal.

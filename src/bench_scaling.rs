@@ -1,13 +1,15 @@
 //! `finopt bench --scaling PROBLEM.toml`: the problem rebuilt with each ray count of `--rays`,
 //! solved by SQP from its start (one start), side by side in one process: a table of rays,
 //! variables, constraint rows, Jacobian nonzeros, iterations, time and peak memory, with a
-//! log-log plot.
+//! log-log plot. `--limits sampled` holds the limits at the samples only (default: at every
+//! instant, as `finopt optimize`).
 
 use crate::bench::BenchArgs;
 use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::scaling::scaling_svg;
+use finopt_problems::optimization::LimitMode;
 use finopt_solvers::scaling::{ScalingRow, run_scaling};
 use std::path::Path;
 
@@ -64,13 +66,21 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
         check_distinct(&all)?;
     }
     let origin = problem.display().to_string();
-    let result = run_scaling(&text, &origin, rays, |row| {
+    let limits = args.limits.name();
+    crate::report!(
+        "limits {limits} ({})",
+        match args.limits {
+            LimitMode::Continuous => "at every instant",
+            LimitMode::Sampled => "at the samples only",
+        }
+    );
+    let result = run_scaling(&text, &origin, rays, args.limits, |row| {
         crate::report!("{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
     })
     .map_err(|e| anyhow::anyhow!("--scaling: {e}"))?;
     let table_rows = rows(&result);
     let mut out_file = out_file;
-    out_file.write_json(&serde_json::json!({ "problem": origin, "rows": result }))?;
+    out_file.write_json(&serde_json::json!({ "problem": origin, "limits": limits, "rows": result }))?;
     let mut files = vec![out_file];
     if let Some(mut file) = md_file {
         let mut text = String::new();
@@ -85,7 +95,7 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
     }
     if let Some(mut file) = plot_file {
         let name = problem.file_name().map_or(origin.clone(), |n| n.to_string_lossy().into_owned());
-        file.write_svg(scaling_svg(&result, &format!("finopt bench --scaling {name}")))?;
+        file.write_svg(scaling_svg(&result, &format!("finopt bench --scaling {name} --limits {limits}")))?;
         files.push(file);
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();

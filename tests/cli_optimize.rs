@@ -289,4 +289,20 @@ fn bench_scaling_rebuilds_the_fin_with_each_ray_count() {
 
     let err = finopt_err(&["bench", "--scaling", &base, "--rays", "1", "--out", &out]);
     assert!(err.contains("--rays"), "{err}");
+    assert_eq!(s["limits"], "continuous");
+
+    // With the limits at the samples only: the same sizes, solved to a point that holds them.
+    let sampled = path(dir.path(), "sampled.json");
+    finopt_ok(&["bench", "--scaling", &base, "--rays", "2,3", "--limits", "sampled", "--out", &sampled]);
+    let t = read_json(&sampled);
+    assert_eq!(t["limits"], "sampled");
+    for (row, continuous) in t["rows"].as_array().unwrap().iter().zip(rows) {
+        assert_eq!(row["limits"], "sampled");
+        assert_eq!(row["constraint_rows"], continuous["constraint_rows"]);
+        assert_eq!(row["status"], "converged", "{row}");
+        assert!(row["violation"].as_f64().unwrap() <= 1e-6 && row["objective"].as_f64().unwrap() > 0.0, "{row}");
+    }
+    // --limits belongs to --scaling.
+    let err = finopt_err(&["bench", "--problems", &base, "--solvers", "sqp", "--limits", "sampled", "--out", &out]);
+    assert!(err.contains("--scaling"), "{err}");
 }

@@ -1,12 +1,13 @@
 //! How the optimization's cost grows with the ray count: one problem file (a Fourier fin such
 //! as `problems/eight_ray_fourier.toml`) rebuilt with N rays (every ray and membrane as the
 //! file's, the same family, M and limits), each solved by SQP from the problem's start, one
-//! start, timed side by side in one process.
+//! start, timed side by side in one process, with the limits at every instant (the default) or
+//! at the samples only.
 
 use crate::solver::sqp::Sqp;
 use crate::{NoObserver, RunSettings, Solver, SolverError};
 use finopt_problems::file::ProblemFile;
-use finopt_problems::optimization::{EvaluationRequest, OptimizationProblem};
+use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 use finopt_problems::{ProblemError, parse_toml};
 use serde::Serialize;
 use std::time::Instant;
@@ -30,6 +31,8 @@ pub enum ScalingError {
 pub struct ScalingRow {
     /// Rays N.
     pub rays: usize,
+    /// Where the limits hold (`continuous`: at every instant; `sampled`: at the M samples).
+    pub limits: &'static str,
     /// Variables.
     pub variables: usize,
     /// Constraint rows.
@@ -81,16 +84,18 @@ fn peak_rss_bytes() -> Option<u64> {
 }
 
 /// Solves the problem of `text` with each ray count of `rays` (SQP, default settings, the
-/// problem's start, one start), in order, calling `done` after each.
+/// problem's start, one start) with its limits where `limits` says, in order, calling `done`
+/// after each.
 pub fn run_scaling(
     text: &str,
     origin: &str,
     rays: &[usize],
+    limits: LimitMode,
     mut done: impl FnMut(&ScalingRow),
 ) -> Result<Vec<ScalingRow>, ScalingError> {
     let mut rows = Vec::new();
     for &n in rays {
-        let problem = problem_with_rays(text, origin, n)?;
+        let problem = problem_with_rays(text, origin, n)?.with_limit_mode(limits);
         let start = problem.evaluate(&problem.start, &EvaluationRequest::derivatives());
         let jacobian_nonzeros = start.jacobian.as_ref().map_or(0, |j| j.stored_count());
         let constraint_rows = start.constraints.len();
@@ -102,6 +107,7 @@ pub fn run_scaling(
         let iterations = report.history.len().saturating_sub(1);
         let row = ScalingRow {
             rays: n,
+            limits: limits.name(),
             variables: problem.variable_count(),
             constraint_rows,
             jacobian_nonzeros,
