@@ -9,7 +9,6 @@ use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::scaling::scaling_svg;
-use finopt_problems::optimization::LimitMode;
 use finopt_solvers::scaling::{ScalingRow, run_scaling};
 use std::path::Path;
 
@@ -67,13 +66,7 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
     }
     let origin = problem.display().to_string();
     let limits = args.limits.name();
-    crate::report!(
-        "limits {limits} ({})",
-        match args.limits {
-            LimitMode::Continuous => "at every instant",
-            LimitMode::Sampled => "at the samples only",
-        }
-    );
+    crate::report!("limits {limits} ({})", args.limits.description());
     let result = run_scaling(&text, &origin, rays, args.limits, |row| {
         crate::report!("{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
     })

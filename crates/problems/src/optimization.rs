@@ -96,6 +96,14 @@ impl LimitMode {
             Self::Continuous => "continuous",
         }
     }
+
+    /// Where the mode holds the limits, in words (`at every instant`, `at the samples only`).
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::Sampled => "at the samples only",
+            Self::Continuous => "at every instant",
+        }
+    }
 }
 
 /// Coulomb friction model used in an evaluation.
