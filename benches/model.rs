@@ -76,6 +76,17 @@ fn unit_benches(c: &mut Criterion) {
             start.elapsed() / per_state
         })
     });
+    c.bench_function("unit_forces_with_hessian_per_state", |b| {
+        b.iter_custom(|iters| {
+            let start = std::time::Instant::now();
+            for _ in 0..iters {
+                for s in &states {
+                    black_box(unit.forces_with_hessian(black_box(s)));
+                }
+            }
+            start.elapsed() / per_state
+        })
+    });
 }
 
 fn gait_benches(c: &mut Criterion) {

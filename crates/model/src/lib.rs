@@ -20,7 +20,9 @@
 //!   `G_i = (l_i/2) m_i g sin q_i` (eq. 18).
 //!
 //! Every output has exact first derivatives (forward-mode dual numbers through the same code):
-//! [`TwoRayUnit::forces_with_jacobian`] and [`Fin::inverse_dynamics_with_jacobian`].
+//! [`TwoRayUnit::forces_with_jacobian`] and [`Fin::inverse_dynamics_with_jacobian`]; a unit's
+//! outputs also have exact second derivatives over its state, [`TwoRayUnit::forces_with_hessian`]
+//! (second-order dual numbers), the building block of an exact Lagrangian Hessian.
 
 pub mod fin;
 pub mod kinematics;
@@ -31,7 +33,7 @@ pub mod unit;
 pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState, RayTorqueGradient};
 pub use kinematics::{RayMotion, TravelingWave};
 pub use params::{CarriageParams, FluidParams, MembraneParams, RayParams, STANDARD_GRAVITY_M_S2, SurfaceElement};
-pub use unit::{QuadratureSettings, TwoRayUnit, UnitForces, UnitJacobian, UnitState};
+pub use unit::{QuadratureSettings, TwoRayUnit, UnitForces, UnitHessian, UnitHessianMatrix, UnitJacobian, UnitState};
 
 /// Why a set of model parameters was rejected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,7 +1,8 @@
 //! The two-ray unit: hydrodynamic force, generalized hydrodynamic forces and membrane torque.
 //!
 //! Everything here is written once, generic over the scalar type, so that the same code gives
-//! plain values (`f64`) and exact first derivatives (forward-mode dual numbers from num-dual).
+//! plain values (`f64`), exact first derivatives and exact second derivatives (forward-mode
+//! dual and second-order dual numbers from num-dual).
 //!
 //! Fast path for the drag integral (spec §2). With the exact surface element,
 //! `f_n ds = −½ρC_n N D² h² P|P| / δ² dh dw̄` with `δ² = a + b h²`,
@@ -20,7 +21,7 @@
 use crate::ModelError;
 use crate::params::{FluidParams, MembraneParams, SurfaceElement};
 use finopt_numerics::GaussLegendre;
-use num_dual::{DualNum, DualNumCopy, DualSVec64};
+use num_dual::{Dual2SVec64, DualNum, DualNumCopy, DualSVec64};
 
 /// Columns of every derivative row of a two-ray unit: `[q1, q2, q̇0, q̇1, q̇2]`.
 ///
@@ -76,6 +77,21 @@ pub struct UnitJacobian {
     pub membrane_torque_nm: [[f64; column::COUNT]; 2],
 }
 
+/// Second derivatives of [`UnitForces`]: each entry is a symmetric Hessian over the
+/// [`column`](mod@column)s, `[row][column]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UnitHessian {
+    /// ∂²[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    pub force_n: [UnitHessianMatrix; 3],
+    /// ∂²[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    pub generalized_force: [UnitHessianMatrix; 3],
+    /// ∂²[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    pub membrane_torque_nm: [UnitHessianMatrix; 2],
+}
+
+/// One output's Hessian over the unit's [`column`](mod@column)s.
+pub type UnitHessianMatrix = [[f64; column::COUNT]; column::COUNT];
+
 /// Numerical settings of the drag integral.
 ///
 /// The integrand's nearest complex singularity (a zero of `δ² = a + b h²` in w̄) approaches the
@@ -118,6 +134,9 @@ impl<T: DualNumCopy + DualNum<Primitive = f64>> ModelScalar for T {}
 
 /// Dual number carrying the five unit derivative columns.
 pub(crate) type UnitDual = DualSVec64<{ column::COUNT }>;
+
+/// Second-order dual number over the five unit derivative columns (value, gradient, Hessian).
+type UnitDual2 = Dual2SVec64<{ column::COUNT }>;
 
 /// Below this `x = bH²/a` the h-integrals are summed as series (relative error < 1e-17).
 const SERIES_THRESHOLD: f64 = 0.01;
@@ -202,6 +221,46 @@ impl TwoRayUnit {
             membrane_torque_nm: [membrane_row, minus(membrane_row)],
         };
         (forces, jacobian)
+    }
+
+    /// [`TwoRayUnit::forces`] with its exact first and second derivatives (second-order dual
+    /// numbers through the same code). The w̄ pieces split at the roots of P are fixed at the
+    /// state's values; that is exact, because `P|P|` and its first derivatives vanish at a root.
+    pub fn forces_with_hessian(&self, state: &UnitState) -> (UnitForces, UnitJacobian, UnitHessian) {
+        let [q1, q2] = state.angles_rad;
+        let [qd1, qd2] = state.rates_rad_s;
+        let seed = |value: f64, index: usize| UnitDual2::from_re(value).derivative(index);
+        let q1 = seed(q1, column::ANGLE_1);
+        let q2 = seed(q2, column::ANGLE_2);
+        let qd0 = seed(state.surge_velocity_m_s, column::SURGE_VELOCITY);
+        let qd1 = seed(qd1, column::RATE_1);
+        let qd2 = seed(qd2, column::RATE_2);
+        let hydro = self.hydrodynamics(q1, q2, qd0, qd1, qd2);
+        let membrane = self.membrane_torque(q1 - q2);
+        let forces = UnitForces {
+            force_n: [hydro[0].re, hydro[1].re, hydro[2].re],
+            generalized_force: [-hydro[2].re, hydro[3].re, hydro[4].re],
+            membrane_torque_nm: [membrane.re, -membrane.re],
+        };
+        let minus_row = |row: [f64; column::COUNT]| row.map(|v| -v);
+        let minus_matrix = |matrix: UnitHessianMatrix| matrix.map(minus_row);
+        let membrane_row = gradient_of_second(&membrane);
+        let jacobian = UnitJacobian {
+            force_n: [gradient_of_second(&hydro[0]), gradient_of_second(&hydro[1]), gradient_of_second(&hydro[2])],
+            generalized_force: [
+                minus_row(gradient_of_second(&hydro[2])),
+                gradient_of_second(&hydro[3]),
+                gradient_of_second(&hydro[4]),
+            ],
+            membrane_torque_nm: [membrane_row, minus_row(membrane_row)],
+        };
+        let membrane_matrix = hessian_of(&membrane);
+        let hessian = UnitHessian {
+            force_n: [hessian_of(&hydro[0]), hessian_of(&hydro[1]), hessian_of(&hydro[2])],
+            generalized_force: [minus_matrix(hessian_of(&hydro[2])), hessian_of(&hydro[3]), hessian_of(&hydro[4])],
+            membrane_torque_nm: [membrane_matrix, minus_matrix(membrane_matrix)],
+        };
+        (forces, jacobian, hessian)
     }
 
     /// `[Fx, Fy, Fz, τΦ1, τΦ2]` for ray angles, surge velocity and ray rates.
@@ -465,6 +524,30 @@ fn gradient(value: &UnitDual) -> [f64; column::COUNT] {
     if let Some(eps) = &value.eps.0 {
         for (o, e) in out.iter_mut().zip(eps.iter()) {
             *o = *e;
+        }
+    }
+    out
+}
+
+/// The gradient part of a second-order dual number.
+fn gradient_of_second(value: &UnitDual2) -> [f64; column::COUNT] {
+    let mut out = [0.0; column::COUNT];
+    if let Some(v1) = &value.v1.0 {
+        for (o, e) in out.iter_mut().zip(v1.iter()) {
+            *o = *e;
+        }
+    }
+    out
+}
+
+/// The Hessian part of a second-order dual number, `[row][column]`.
+fn hessian_of(value: &UnitDual2) -> UnitHessianMatrix {
+    let mut out = [[0.0; column::COUNT]; column::COUNT];
+    if let Some(v2) = &value.v2.0 {
+        for (i, row) in out.iter_mut().enumerate() {
+            for (j, entry) in row.iter_mut().enumerate() {
+                *entry = v2[(i, j)];
+            }
         }
     }
     out

@@ -747,6 +747,101 @@ fn unit_jacobian_matches_central_differences() {
     println!("unit jacobian vs central differences: worst {worst:.2e} of the row scale");
 }
 
+/// The second derivatives against central differences of the exact first derivatives (which
+/// the test above checks against differences of the values): symmetric, and each entry within
+/// 1e-6 of its output's Hessian scale, at random states of every configuration and both surface
+/// elements; the value and gradient parts equal `forces_with_jacobian`'s.
+#[test]
+fn unit_hessian_matches_central_differences_of_the_jacobian() {
+    let mut rng = ChaCha8Rng::seed_from_u64(56);
+    let mut worst: f64 = 0.0;
+    let jacobian_rows = |jacobian: &finopt_model::UnitJacobian| -> Vec<[f64; 5]> {
+        jacobian
+            .force_n
+            .iter()
+            .chain(jacobian.generalized_force.iter())
+            .chain(jacobian.membrane_torque_nm.iter())
+            .copied()
+            .collect()
+    };
+    for config in configs() {
+        for element in [SurfaceElement::Exact, SurfaceElement::Paper] {
+            let unit = TwoRayUnit::new(config.membrane, fluid(element)).unwrap();
+            let amplitude = config.gait.amplitude_rad;
+            let rate_max = TAU * config.gait.frequency_hz * amplitude;
+            for _ in 0..4 {
+                let x0 = [
+                    rng.random_range(-amplitude..amplitude),
+                    rng.random_range(-amplitude..amplitude),
+                    rng.random_range(-0.4..0.4),
+                    rng.random_range(-rate_max..rate_max),
+                    rng.random_range(-rate_max..rate_max),
+                ];
+                let to_state = |x: [f64; 5]| state(x[2], [x[0], x[1]], [x[3], x[4]]);
+                let (forces, jacobian, hessian) = unit.forces_with_hessian(&to_state(x0));
+                let (first_forces, first_jacobian) = unit.forces_with_jacobian(&to_state(x0));
+                assert_eq!(flatten(&forces), flatten(&first_forces), "value part");
+                let first_rows = jacobian_rows(&first_jacobian);
+                for (c, row) in jacobian_rows(&jacobian).iter().enumerate() {
+                    for j in 0..5 {
+                        let scale = first_rows[c].iter().fold(0.0_f64, |a, v| a.max(v.abs())).max(1e-300);
+                        assert!(
+                            (row[j] - first_rows[c][j]).abs() <= 1e-13 * scale,
+                            "gradient part of {}",
+                            OUTPUT_NAMES[c]
+                        );
+                    }
+                }
+                let analytic: Vec<[[f64; 5]; 5]> = hessian
+                    .force_n
+                    .iter()
+                    .chain(hessian.generalized_force.iter())
+                    .chain(hessian.membrane_torque_nm.iter())
+                    .copied()
+                    .collect();
+                // numeric[c][i][j] = ∂(∂output_c/∂x_i)/∂x_j.
+                let mut numeric = vec![[[0.0; 5]; 5]; OUTPUTS];
+                for j in 0..5 {
+                    let step = 1e-6 * x0[j].abs().max(if j == 2 { 0.1 } else { 1.0 });
+                    let (mut plus, mut minus) = (x0, x0);
+                    plus[j] += step;
+                    minus[j] -= step;
+                    let gp = jacobian_rows(&unit.forces_with_jacobian(&to_state(plus)).1);
+                    let gm = jacobian_rows(&unit.forces_with_jacobian(&to_state(minus)).1);
+                    for c in 0..OUTPUTS {
+                        for i in 0..5 {
+                            numeric[c][i][j] = (gp[c][i] - gm[c][i]) / (plus[j] - minus[j]);
+                        }
+                    }
+                }
+                for c in 0..OUTPUTS {
+                    let scale = numeric[c]
+                        .iter()
+                        .flatten()
+                        .chain(analytic[c].iter().flatten())
+                        .fold(0.0_f64, |a, v| a.max(v.abs()));
+                    for i in 0..5 {
+                        for j in 0..5 {
+                            assert_eq!(analytic[c][i][j], analytic[c][j][i], "{} Hessian symmetric", OUTPUT_NAMES[c]);
+                            let error = (analytic[c][i][j] - numeric[c][i][j]).abs() / scale.max(1e-300);
+                            worst = worst.max(error);
+                            assert!(
+                                error <= 1e-6,
+                                "{} {element:?} at {x0:?}: ∂²{}/∂x{i}∂x{j} = {} vs FD {} ({error:e})",
+                                config.name,
+                                OUTPUT_NAMES[c],
+                                analytic[c][i][j],
+                                numeric[c][i][j]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("unit Hessian vs central differences of the Jacobian: worst {worst:.2e} of the output's scale");
+}
+
 fn four_ray_fin(smoothing: f64, element: SurfaceElement) -> Fin {
     let ray = |k: f64| RayParams {
         mass_kg: 0.01 + 0.002 * k,
