@@ -84,6 +84,64 @@ pub struct FinJacobian {
     pub torque_wrt_surge_velocity: Vec<f64>,
 }
 
+/// Weights of a scalar combination `w_F·[Fx, Fy, Fz] + Σ_i w_i τ_i` of a fin's outputs at one
+/// instant (e.g. one sample's part of an optimizer's Lagrangian).
+#[derive(Clone, Copy, Debug)]
+pub struct OutputWeights<'a> {
+    /// Weights of the force components `[Fx, Fy, Fz]`, 1/N.
+    pub force_n: [f64; 3],
+    /// Weight of each ray's torque τ_i, 1/(N m), one per ray.
+    pub torque_nm: &'a [f64],
+}
+
+/// Exact second derivatives of a weighted combination of a fin's outputs ([`OutputWeights`])
+/// over the rays' angles and rates, the surge velocity held (accelerations enter linearly).
+///
+/// A unit couples only its two rays, so the Hessian is the sum of one 4 × 4 block per unit over
+/// `[q_k, q_{k+1}, q̇_k, q̇_{k+1}]` and one 2 × 2 block per ray over `[q_i, q̇_i]` (the rigid
+/// torque's gravity and Coulomb terms): block-tridiagonal by ray.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FinHessian {
+    /// Per unit k (rays k and k + 1): the block over `[q_k, q_{k+1}, q̇_k, q̇_{k+1}]`.
+    pub unit_blocks: Vec<[[f64; 4]; 4]>,
+    /// Per ray i: the rigid torque's weighted block over `[q_i, q̇_i]`.
+    pub ray_blocks: Vec<[[f64; 2]; 2]>,
+}
+
+impl FinHessian {
+    /// A zeroed Hessian for `ray_count` rays, to be reused across samples.
+    pub fn new(ray_count: usize) -> Self {
+        Self {
+            unit_blocks: vec![[[0.0; 4]; 4]; ray_count.saturating_sub(1)],
+            ray_blocks: vec![[[0.0; 2]; 2]; ray_count],
+        }
+    }
+
+    /// The whole Hessian, dense and row-major over `[q_0 … q_{N−1}, q̇_0 … q̇_{N−1}]` (2N × 2N).
+    pub fn to_dense(&self) -> Vec<f64> {
+        let n = self.ray_blocks.len();
+        let size = 2 * n;
+        let mut dense = vec![0.0; size * size];
+        for (k, block) in self.unit_blocks.iter().enumerate() {
+            let index = [k, k + 1, n + k, n + k + 1];
+            for (a, &i) in index.iter().enumerate() {
+                for (b, &j) in index.iter().enumerate() {
+                    dense[i * size + j] += block[a][b];
+                }
+            }
+        }
+        for (i, block) in self.ray_blocks.iter().enumerate() {
+            let index = [i, n + i];
+            for (a, &r) in index.iter().enumerate() {
+                for (b, &c) in index.iter().enumerate() {
+                    dense[r * size + c] += block[a][b];
+                }
+            }
+        }
+        dense
+    }
+}
+
 impl FinJacobian {
     /// A zeroed Jacobian for `ray_count` rays, to be reused across samples.
     pub fn new(ray_count: usize) -> Self {
@@ -358,6 +416,75 @@ impl Fin {
         out.wrt_rate[1] += rigid[2];
         out.wrt_acceleration = rigid[3];
         out
+    }
+
+    /// The weighted combination `w_F·F + Σ_i w_i τ_i` of [`Fin::inverse_dynamics`]'s outputs at
+    /// one instant, with its exact second derivatives over the angles and rates in `out` (see
+    /// [`FinHessian`]): each unit's by [`TwoRayUnit::forces_with_hessian`], the rigid torque's
+    /// `∂²/∂q² = −g_i sin q_i` and, with smoothing ε > 0, `∂²/∂q̇² = k_ci·d²tanh(q̇/ε)/dq̇²`
+    /// (0 for the true sign away from q̇ = 0).
+    ///
+    /// Panics if the state's slices or the torque weights do not have one entry per ray.
+    pub fn weighted_hessian(&self, state: &FinState, weights: &OutputWeights, out: &mut FinHessian) -> f64 {
+        self.check_state(state);
+        let n = self.ray_count();
+        assert_eq!(weights.torque_nm.len(), n, "one torque weight per ray");
+        if out.ray_blocks.len() != n {
+            *out = FinHessian::new(n);
+        }
+        // Unit columns [q1, q2, q̇0, q̇1, q̇2] → block positions [0, 1, −, 2, 3].
+        let position = [Some(0), Some(1), None, Some(2), Some(3)];
+        let mut value = 0.0;
+        for (k, unit) in self.units.iter().enumerate() {
+            let (forces, _, hessian) = unit.forces_with_hessian(&Self::unit_state(state, k));
+            let (w1, w2) = (weights.torque_nm[k], weights.torque_nm[k + 1]);
+            for c in 0..3 {
+                value += weights.force_n[c] * forces.force_n[c];
+            }
+            value += w1 * (forces.generalized_force[1] + forces.membrane_torque_nm[0]);
+            value += w2 * (forces.generalized_force[2] + forces.membrane_torque_nm[1]);
+            let terms = [
+                (weights.force_n[0], &hessian.force_n[0]),
+                (weights.force_n[1], &hessian.force_n[1]),
+                (weights.force_n[2], &hessian.force_n[2]),
+                (w1, &hessian.generalized_force[1]),
+                (w1, &hessian.membrane_torque_nm[0]),
+                (w2, &hessian.generalized_force[2]),
+                (w2, &hessian.membrane_torque_nm[1]),
+            ];
+            let block = &mut out.unit_blocks[k];
+            *block = [[0.0; 4]; 4];
+            for (weight, matrix) in terms {
+                if weight == 0.0 {
+                    continue;
+                }
+                for (i, row) in matrix.iter().enumerate() {
+                    let Some(a) = position[i] else { continue };
+                    for (j, entry) in row.iter().enumerate() {
+                        if let Some(b) = position[j] {
+                            block[a][b] += weight * entry;
+                        }
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            let (angle, rate) = (state.angles_rad[i], state.rates_rad_s[i]);
+            let rigid = self.rigid_torque(i, angle, rate, state.accelerations_rad_s2[i]);
+            let weight = weights.torque_nm[i];
+            value += weight * rigid[0];
+            let params = &self.rays[i];
+            let gravity = params.gravity_torque_nm(self.gravity_m_s2);
+            let friction_curvature = if self.coulomb_smoothing_rad_s > 0.0 {
+                let epsilon = self.coulomb_smoothing_rad_s;
+                let t = (rate / epsilon).tanh();
+                params.coulomb_friction_nm * (-2.0 * t * (1.0 - t * t)) / (epsilon * epsilon)
+            } else {
+                0.0
+            };
+            out.ray_blocks[i] = [[-weight * gravity * angle.sin(), 0.0], [0.0, weight * friction_curvature]];
+        }
+        value
     }
 
     /// Inverse dynamics with the surge joint clamped: forces and torque parts at one instant.

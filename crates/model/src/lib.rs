@@ -22,7 +22,9 @@
 //! Every output has exact first derivatives (forward-mode dual numbers through the same code):
 //! [`TwoRayUnit::forces_with_jacobian`] and [`Fin::inverse_dynamics_with_jacobian`]; a unit's
 //! outputs also have exact second derivatives over its state, [`TwoRayUnit::forces_with_hessian`]
-//! (second-order dual numbers), the building block of an exact Lagrangian Hessian.
+//! (second-order dual numbers), and a fin's weighted combinations of outputs have their exact
+//! block-tridiagonal Hessian, [`Fin::weighted_hessian`]: the building blocks of an exact
+//! Lagrangian Hessian.
 
 pub mod fin;
 pub mod kinematics;
@@ -30,7 +32,7 @@ pub mod params;
 pub mod surge;
 pub mod unit;
 
-pub use fin::{Fin, FinJacobian, FinOutput, FinParams, FinState, RayTorqueGradient};
+pub use fin::{Fin, FinHessian, FinJacobian, FinOutput, FinParams, FinState, OutputWeights, RayTorqueGradient};
 pub use kinematics::{RayMotion, TravelingWave};
 pub use params::{CarriageParams, FluidParams, MembraneParams, RayParams, STANDARD_GRAVITY_M_S2, SurfaceElement};
 pub use unit::{QuadratureSettings, TwoRayUnit, UnitForces, UnitHessian, UnitHessianMatrix, UnitJacobian, UnitState};

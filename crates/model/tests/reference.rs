@@ -17,8 +17,8 @@ use common::{
     reference_outputs, strip_energy_excess, strip_torque,
 };
 use finopt_model::{
-    CarriageParams, Fin, FinJacobian, FinOutput, FinParams, FinState, FluidParams, MembraneParams, QuadratureSettings,
-    RayParams, SurfaceElement, TravelingWave, TwoRayUnit, UnitState,
+    CarriageParams, Fin, FinHessian, FinJacobian, FinOutput, FinParams, FinState, FluidParams, MembraneParams,
+    OutputWeights, QuadratureSettings, RayParams, SurfaceElement, TravelingWave, TwoRayUnit, UnitState,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -881,6 +881,108 @@ fn fin_outputs(fin: &Fin, x: &[f64]) -> Vec<f64> {
     let mut out = FinOutput::new(n);
     fin.inverse_dynamics(&s, &mut out);
     out.force_n.iter().chain(&out.torque_nm).copied().collect()
+}
+
+/// A weighted combination's Hessian against central differences of the exact weighted gradient
+/// (the Jacobian checked above): symmetric, every entry within 1e-6 of the Hessian's scale, with
+/// smooth and true Coulomb friction (rates away from 0), and the weighted value equal to the
+/// combination of `inverse_dynamics`'s outputs.
+#[test]
+fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
+    let n = 4;
+    let mut rng = ChaCha8Rng::seed_from_u64(78);
+    let mut worst: f64 = 0.0;
+    for (smoothing, element) in
+        [(0.05, SurfaceElement::Exact), (0.0, SurfaceElement::Exact), (0.3, SurfaceElement::Paper)]
+    {
+        let fin = four_ray_fin(smoothing, element);
+        for _ in 0..4 {
+            let angles: Vec<f64> = (0..n).map(|_| rng.random_range(-0.6..0.6)).collect();
+            let rates: Vec<f64> = (0..n)
+                .map(|k| {
+                    let r: f64 = rng.random_range(0.05..3.0);
+                    if (k + rng.random_range(0..2)) % 2 == 0 { r } else { -r }
+                })
+                .collect();
+            let accelerations: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
+            let surge = rng.random_range(-0.3..0.3);
+            let torque_weights: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+            let weights = OutputWeights {
+                force_n: [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)],
+                torque_nm: &torque_weights,
+            };
+            // x = [angles, rates]; the weighted gradient over x from the exact Jacobian.
+            let gradient = |x: &[f64]| -> (f64, Vec<f64>) {
+                let s = FinState {
+                    surge_velocity_m_s: surge,
+                    angles_rad: &x[..n],
+                    rates_rad_s: &x[n..],
+                    accelerations_rad_s2: &accelerations,
+                };
+                let mut out = FinOutput::new(n);
+                let mut jac = FinJacobian::new(n);
+                fin.inverse_dynamics_with_jacobian(&s, &mut out, &mut jac);
+                let value = (0..3).map(|c| weights.force_n[c] * out.force_n[c]).sum::<f64>()
+                    + (0..n).map(|i| torque_weights[i] * out.torque_nm[i]).sum::<f64>();
+                let mut g = vec![0.0; 2 * n];
+                for j in 0..n {
+                    for c in 0..3 {
+                        g[j] += weights.force_n[c] * jac.force_wrt_angle[c][j];
+                        g[n + j] += weights.force_n[c] * jac.force_wrt_rate[c][j];
+                    }
+                    for i in 0..n {
+                        g[j] += torque_weights[i] * jac.torque_wrt_angle[i * n + j];
+                        g[n + j] += torque_weights[i] * jac.torque_wrt_rate[i * n + j];
+                    }
+                }
+                (value, g)
+            };
+            let x0: Vec<f64> = angles.iter().chain(&rates).copied().collect();
+            let s = FinState {
+                surge_velocity_m_s: surge,
+                angles_rad: &angles,
+                rates_rad_s: &rates,
+                accelerations_rad_s2: &accelerations,
+            };
+            let mut hessian = FinHessian::new(n);
+            let value = fin.weighted_hessian(&s, &weights, &mut hessian);
+            let (expected, _) = gradient(&x0);
+            // (The combination cancels: compare against the size of its terms.)
+            let mut plain = FinOutput::new(n);
+            fin.inverse_dynamics(&s, &mut plain);
+            let terms = (0..3).map(|c| (weights.force_n[c] * plain.force_n[c]).abs()).sum::<f64>()
+                + (0..n).map(|i| (torque_weights[i] * plain.torque_nm[i]).abs()).sum::<f64>();
+            assert!((value - expected).abs() <= 1e-14 * terms, "value {value} vs {expected} (terms {terms})");
+            let analytic = hessian.to_dense();
+            let size = 2 * n;
+            let mut numeric = vec![0.0; size * size];
+            for j in 0..size {
+                let step = 1e-6 * x0[j].abs().max(1.0);
+                let (mut plus, mut minus) = (x0.clone(), x0.clone());
+                plus[j] += step;
+                minus[j] -= step;
+                let (gp, gm) = (gradient(&plus).1, gradient(&minus).1);
+                for i in 0..size {
+                    numeric[i * size + j] = (gp[i] - gm[i]) / (plus[j] - minus[j]);
+                }
+            }
+            let scale = numeric.iter().chain(&analytic).fold(0.0_f64, |a, v| a.max(v.abs()));
+            for i in 0..size {
+                for j in 0..size {
+                    assert_eq!(analytic[i * size + j], analytic[j * size + i], "symmetric at ({i}, {j})");
+                    let error = (analytic[i * size + j] - numeric[i * size + j]).abs() / scale;
+                    worst = worst.max(error);
+                    assert!(
+                        error <= 1e-6,
+                        "ε = {smoothing}, {element:?}: H[{i}][{j}] = {} vs FD {} ({error:e})",
+                        analytic[i * size + j],
+                        numeric[i * size + j]
+                    );
+                }
+            }
+        }
+    }
+    println!("fin weighted Hessian vs central differences of the gradient: worst {worst:.2e} of its scale");
 }
 
 #[test]
