@@ -36,6 +36,7 @@ pub mod continuous;
 pub mod error;
 pub mod file;
 pub mod gait;
+pub mod hessian;
 pub mod memory;
 pub mod nlp;
 pub mod optimization;

@@ -1,0 +1,198 @@
+//! The exact Hessian of an optimization problem's Lagrangian, from the model's exact second
+//! derivatives ([`finopt_model::Fin::weighted_hessian`]).
+//!
+//! For `L(x) = w f(x) + Σ_r λ_r c_r(x)` (f the mean thrust `(1/M) Σ_j Fz(t_j)`, c the rows):
+//! - the objective gives `(w/M) Σ_j ∇²Fz(t_j)`;
+//! - a torque row `s τ_i(t)/τ_max − 1` at instant t (its sample, or in
+//!   [`LimitMode::Continuous`] its worst instant) gives `(λ s/τ_max) ∇²τ_i(t)`; the mean-thrust
+//!   floor `1 − F̄z/F_min` gives `−(λ/F_min)` times the objective's term;
+//! - angle, speed and separation rows are linear in the coefficients at a fixed instant (0);
+//! - a continuous row whose maximum is an interior peak θ* of `g(x, θ)` (moving with x) adds
+//!   `λ u uᵀ/κ` (`u = ∂²g/∂x∂θ`, `κ = −∂²g/∂θ²`: the peak's movement, [`crate::nlp::PeakCurvature`]),
+//!   since `∇²[g(x, θ*(x))] = g_xx + u uᵀ/κ`.
+//!
+//! At each instant the fin's weighted Hessian over angles and rates is chained through the gait,
+//! which is linear in a Fourier fin's coefficients (at a fixed frequency): `∇²_x = Σ Jᵀ B J` with J
+//! the rays' `∂(q, q̇)/∂x`. Derivatives use the smoothed Coulomb friction, as the gradients do;
+//! at a Coulomb jump (a row at a rate reversal) the jump's own second-order term is left out.
+
+use crate::constraints::ConstraintKind;
+use crate::gait::{GaitFamily, sample_phase_rad};
+use crate::optimization::{EvaluationRequest, LimitMode, Objective, OptimizationProblem};
+use crate::pattern::{DerivativePattern, RayMotion};
+use finopt_model::{FinHessian, FinState, OutputWeights};
+use std::f64::consts::TAU;
+
+/// Why a problem has no exact Lagrangian Hessian here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum HessianUnsupported {
+    /// Only the `fourier` family (linear in its coefficients) is supported.
+    #[error("the exact Hessian needs the fourier family")]
+    Family,
+    /// The frequency is a variable (the motion is then nonlinear in it).
+    #[error("the exact Hessian needs a fixed frequency")]
+    FrequencyVariable,
+    /// Only the mean-thrust objective is supported.
+    #[error("the exact Hessian needs the mean-thrust objective")]
+    Objective,
+    /// A multiplier on the mean positive power row (not twice differentiable).
+    #[error("the exact Hessian has no mean-power row")]
+    PowerRow,
+    /// A multiplier's row index is out of range.
+    #[error("a multiplier's row is out of range")]
+    Row,
+}
+
+impl OptimizationProblem {
+    /// `∇²(w f + Σ_r λ_r c_r)` at `x` (module docs), dense and row-major over the variables, for
+    /// `multipliers` `(row, λ_r)` and the objective's weight `w`.
+    pub fn lagrangian_hessian(
+        &self,
+        x: &[f64],
+        objective_weight: f64,
+        multipliers: &[(usize, f64)],
+    ) -> Result<Vec<f64>, HessianUnsupported> {
+        if !matches!(self.layout.family, GaitFamily::Fourier(_)) {
+            return Err(HessianUnsupported::Family);
+        }
+        if self.layout.frequency_is_parameter {
+            return Err(HessianUnsupported::FrequencyVariable);
+        }
+        if self.objective != Objective::MeanThrust {
+            return Err(HessianUnsupported::Objective);
+        }
+        let n = self.ray_count();
+        let nv = self.variable_count();
+        let m = self.samples_per_period;
+        let layout = self.constraint_layout();
+        let rows_per_sample = layout.rows_per_sample();
+        let total_rows = layout.row_count(m);
+        let continuous = self.limit_mode == LimitMode::Continuous;
+        let evaluation = self.evaluate(x, &EvaluationRequest::derivatives());
+        let omega = TAU * self.frequency_hz(x);
+
+        // Instants with their weights: [the M samples, then each torque row's peak].
+        let mut force_weight = objective_weight / m as f64;
+        let mut sample_torque = vec![0.0; m * n];
+        let mut peak_instants: Vec<(f64, usize, f64)> = Vec::new();
+        let torque_limits = layout.blocks.iter().find(|b| b.kind == ConstraintKind::Torque).map(|b| &b.limits);
+        let mut dense = vec![0.0; nv * nv];
+        for &(row, lambda) in multipliers {
+            if row >= total_rows {
+                return Err(HessianUnsupported::Row);
+            }
+            if lambda == 0.0 {
+                continue;
+            }
+            let info = layout.info_of_row(row, m);
+            match (info.kind, info.sample, info.ray) {
+                (ConstraintKind::MeanThrustFloor, _, _) => {
+                    let limit = layout.period[row - m * rows_per_sample].limit;
+                    force_weight -= lambda / (limit * m as f64);
+                }
+                (ConstraintKind::MeanPowerCap, _, _) => return Err(HessianUnsupported::PowerRow),
+                (ConstraintKind::Torque, Some(sample), Some(ray)) => {
+                    let limit = torque_limits.map_or(f64::NAN, |limits| limits[ray]);
+                    let weight = lambda * f64::from(info.side) / limit;
+                    let time = evaluation.peak_times_s.as_ref().map(|times| times[row]);
+                    match time {
+                        Some(t) if continuous => peak_instants.push(((omega * t).rem_euclid(TAU), ray, weight)),
+                        _ => sample_torque[sample * n + ray] += weight,
+                    }
+                }
+                _ => {}
+            }
+        }
+        // The peaks' movement: λ u uᵀ/κ.
+        if let Some(peaks) = &evaluation.peak_curvature {
+            for &(row, lambda) in multipliers {
+                if lambda == 0.0 {
+                    continue;
+                }
+                if let Ok(k) = peaks.rows.binary_search(&row) {
+                    let (columns, values) = peaks.directions.row(k);
+                    let scale = lambda / peaks.kappa[k];
+                    for (a, &i) in columns.iter().enumerate() {
+                        for (b, &j) in columns.iter().enumerate() {
+                            dense[i * nv + j] += scale * values[a] * values[b];
+                        }
+                    }
+                }
+            }
+        }
+
+        let pattern = DerivativePattern::new(&self.layout, &layout);
+        let mut motion = RayMotion::new(&pattern, &self.layout);
+        let mut fin_hessian = FinHessian::new(n);
+        let mut torque_weights = vec![0.0; n];
+        let instants = (0..m)
+            .map(|j| (sample_phase_rad(j, m), force_weight, Some(j), None))
+            .chain(peak_instants.iter().map(|&(phase, ray, weight)| (phase, 0.0, None, Some((ray, weight)))));
+        for (phase, force, sample, peak) in instants {
+            torque_weights.fill(0.0);
+            if let Some(j) = sample {
+                torque_weights.copy_from_slice(&sample_torque[j * n..(j + 1) * n]);
+            }
+            if let Some((ray, weight)) = peak {
+                torque_weights[ray] = weight;
+            }
+            if force == 0.0 && torque_weights.iter().all(|w| *w == 0.0) {
+                continue;
+            }
+            motion.set(&pattern, x, phase, omega, true, 0..n);
+            let state = FinState {
+                surge_velocity_m_s: 0.0,
+                angles_rad: &motion.angles,
+                rates_rad_s: &motion.rates,
+                accelerations_rad_s2: &motion.accelerations,
+            };
+            let weights = OutputWeights { force_n: [0.0, 0.0, force], torque_nm: &torque_weights };
+            self.smoothed_fin.weighted_hessian(&state, &weights, &mut fin_hessian);
+            // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}], chained through rays k and k + 1.
+            for (k, block) in fin_hessian.unit_blocks.iter().enumerate() {
+                chain(&pattern, &motion, &[k, k + 1], block, nv, &mut dense);
+            }
+            for (i, block) in fin_hessian.ray_blocks.iter().enumerate() {
+                let square = [[block[0][0], block[0][1]], [block[1][0], block[1][1]]];
+                chain(&pattern, &motion, &[i], &square, nv, &mut dense);
+            }
+        }
+        Ok(dense)
+    }
+}
+
+/// Adds `Jᵀ B J` to `dense` (nv × nv), B over `[q_r …, q̇_r …]` of `rays` and J their
+/// `∂(q, q̇)/∂x` over each ray's columns.
+fn chain<const S: usize>(
+    pattern: &DerivativePattern,
+    motion: &RayMotion,
+    rays: &[usize],
+    block: &[[f64; S]; S],
+    nv: usize,
+    dense: &mut [f64],
+) {
+    let count = rays.len();
+    debug_assert_eq!(S, 2 * count);
+    // Entry a of the block: quantity (angle when a < count) of ray rays[a % count].
+    let column_derivatives = |a: usize| {
+        let ray = rays[a % count];
+        let (d_angle, d_rate, _) = motion.ray(pattern, ray);
+        (&pattern.ray_columns[ray], if a < count { d_angle } else { d_rate })
+    };
+    for a in 0..S {
+        let (columns_a, derivative_a) = column_derivatives(a);
+        for b in 0..S {
+            let weight = block[a][b];
+            if weight == 0.0 {
+                continue;
+            }
+            let (columns_b, derivative_b) = column_derivatives(b);
+            for (p, &i) in columns_a.iter().enumerate() {
+                let left = weight * derivative_a[p];
+                for (q, &j) in columns_b.iter().enumerate() {
+                    dense[i * nv + j] += left * derivative_b[q];
+                }
+            }
+        }
+    }
+}
