@@ -53,39 +53,28 @@ fn mean_thrust(fin: &Fin, wave: &TravelingWave, samples: usize, out: &mut FinOut
 fn unit_benches(c: &mut Criterion) {
     let unit = TwoRayUnit::new(MembraneParams::paper(), FluidParams::paper()).unwrap();
     let states = paper_states(64);
-    let per_state = states.len() as u32;
-    c.bench_function("unit_forces_per_state", |b| {
-        b.iter_custom(|iters| {
-            let start = std::time::Instant::now();
-            for _ in 0..iters {
-                for s in &states {
-                    black_box(unit.forces(black_box(s)));
+    let count = states.len() as u32;
+    let mut per_state = |name: &str, evaluate: &dyn Fn(&UnitState)| {
+        c.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let start = std::time::Instant::now();
+                for _ in 0..iters {
+                    for s in &states {
+                        evaluate(black_box(s));
+                    }
                 }
-            }
-            start.elapsed() / per_state
-        })
+                start.elapsed() / count
+            })
+        });
+    };
+    per_state("unit_forces_per_state", &|s| {
+        black_box(unit.forces(s));
     });
-    c.bench_function("unit_forces_with_jacobian_per_state", |b| {
-        b.iter_custom(|iters| {
-            let start = std::time::Instant::now();
-            for _ in 0..iters {
-                for s in &states {
-                    black_box(unit.forces_with_jacobian(black_box(s)));
-                }
-            }
-            start.elapsed() / per_state
-        })
+    per_state("unit_forces_with_jacobian_per_state", &|s| {
+        black_box(unit.forces_with_jacobian(s));
     });
-    c.bench_function("unit_forces_with_hessian_per_state", |b| {
-        b.iter_custom(|iters| {
-            let start = std::time::Instant::now();
-            for _ in 0..iters {
-                for s in &states {
-                    black_box(unit.forces_with_hessian(black_box(s)));
-                }
-            }
-            start.elapsed() / per_state
-        })
+    per_state("unit_forces_with_hessian_per_state", &|s| {
+        black_box(unit.forces_with_hessian(s));
     });
 }
 

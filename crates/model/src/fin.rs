@@ -435,9 +435,16 @@ impl Fin {
         // Unit columns [q1, q2, q̇0, q̇1, q̇2] → block positions [0, 1, −, 2, 3].
         let position = [Some(0), Some(1), None, Some(2), Some(3)];
         let mut value = 0.0;
+        let force_weighted = weights.force_n.iter().any(|w| *w != 0.0);
         for (k, unit) in self.units.iter().enumerate() {
-            let (forces, _, hessian) = unit.forces_with_hessian(&Self::unit_state(state, k));
             let (w1, w2) = (weights.torque_nm[k], weights.torque_nm[k + 1]);
+            // A unit none of whose outputs is weighted adds nothing (e.g. at a torque peak only
+            // the peak ray's two units count): skip its second-order evaluation.
+            if !force_weighted && w1 == 0.0 && w2 == 0.0 {
+                out.unit_blocks[k] = [[0.0; 4]; 4];
+                continue;
+            }
+            let (forces, _, hessian) = unit.forces_with_hessian(&Self::unit_state(state, k));
             for c in 0..3 {
                 value += weights.force_n[c] * forces.force_n[c];
             }

@@ -185,82 +185,46 @@ impl TwoRayUnit {
 
     /// Hydrodynamic force, generalized forces and membrane torque for one state.
     pub fn forces(&self, state: &UnitState) -> UnitForces {
-        let [q1, q2] = state.angles_rad;
-        let [qd1, qd2] = state.rates_rad_s;
-        let hydro = self.hydrodynamics(q1, q2, state.surge_velocity_m_s, qd1, qd2);
-        let membrane = self.membrane_torque(q1 - q2);
-        UnitForces {
-            force_n: [hydro[0], hydro[1], hydro[2]],
-            generalized_force: [-hydro[2], hydro[3], hydro[4]],
-            membrane_torque_nm: [membrane, -membrane],
-        }
+        let (hydro, membrane) = self.seeded_outputs(state, |value, _| value);
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| *v, |v| -v);
+        UnitForces { force_n, generalized_force, membrane_torque_nm }
     }
 
     /// [`TwoRayUnit::forces`] and its exact first derivatives (forward-mode dual numbers).
     pub fn forces_with_jacobian(&self, state: &UnitState) -> (UnitForces, UnitJacobian) {
-        let [q1, q2] = state.angles_rad;
-        let [qd1, qd2] = state.rates_rad_s;
-        let seed = |value: f64, index: usize| UnitDual::from_re(value).derivative(index);
-        let q1 = seed(q1, column::ANGLE_1);
-        let q2 = seed(q2, column::ANGLE_2);
-        let qd0 = seed(state.surge_velocity_m_s, column::SURGE_VELOCITY);
-        let qd1 = seed(qd1, column::RATE_1);
-        let qd2 = seed(qd2, column::RATE_2);
-        let hydro = self.hydrodynamics(q1, q2, qd0, qd1, qd2);
-        let membrane = self.membrane_torque(q1 - q2);
-        let forces = UnitForces {
-            force_n: [hydro[0].re, hydro[1].re, hydro[2].re],
-            generalized_force: [-hydro[2].re, hydro[3].re, hydro[4].re],
-            membrane_torque_nm: [membrane.re, -membrane.re],
-        };
-        let minus = |row: [f64; column::COUNT]| row.map(|v| -v);
-        let membrane_row = gradient(&membrane);
-        let jacobian = UnitJacobian {
-            force_n: [gradient(&hydro[0]), gradient(&hydro[1]), gradient(&hydro[2])],
-            generalized_force: [minus(gradient(&hydro[2])), gradient(&hydro[3]), gradient(&hydro[4])],
-            membrane_torque_nm: [membrane_row, minus(membrane_row)],
-        };
-        (forces, jacobian)
+        let (hydro, membrane) = self.seeded_outputs(state, |value, index| UnitDual::from_re(value).derivative(index));
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| v.re, |v| -v);
+        let forces = UnitForces { force_n, generalized_force, membrane_torque_nm };
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, gradient, negated_row);
+        (forces, UnitJacobian { force_n, generalized_force, membrane_torque_nm })
     }
 
     /// [`TwoRayUnit::forces`] with its exact first and second derivatives (second-order dual
     /// numbers through the same code). The w̄ pieces split at the roots of P are fixed at the
     /// state's values; that is exact, because `P|P|` and its first derivatives vanish at a root.
     pub fn forces_with_hessian(&self, state: &UnitState) -> (UnitForces, UnitJacobian, UnitHessian) {
+        let (hydro, membrane) = self.seeded_outputs(state, |value, index| UnitDual2::from_re(value).derivative(index));
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| v.re, |v| -v);
+        let forces = UnitForces { force_n, generalized_force, membrane_torque_nm };
+        let (force_n, generalized_force, membrane_torque_nm) =
+            arrange(&hydro, &membrane, gradient_of_second, negated_row);
+        let jacobian = UnitJacobian { force_n, generalized_force, membrane_torque_nm };
+        let (force_n, generalized_force, membrane_torque_nm) =
+            arrange(&hydro, &membrane, hessian_of, |matrix| matrix.map(negated_row));
+        (forces, jacobian, UnitHessian { force_n, generalized_force, membrane_torque_nm })
+    }
+
+    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` and the membrane torque τΓ1 at `state`, each state entry seeded
+    /// by `seed(value, column)` (the identity for values, a dual number's variable otherwise).
+    fn seeded_outputs<T: ModelScalar>(&self, state: &UnitState, seed: impl Fn(f64, usize) -> T) -> ([T; 5], T) {
         let [q1, q2] = state.angles_rad;
         let [qd1, qd2] = state.rates_rad_s;
-        let seed = |value: f64, index: usize| UnitDual2::from_re(value).derivative(index);
         let q1 = seed(q1, column::ANGLE_1);
         let q2 = seed(q2, column::ANGLE_2);
         let qd0 = seed(state.surge_velocity_m_s, column::SURGE_VELOCITY);
         let qd1 = seed(qd1, column::RATE_1);
         let qd2 = seed(qd2, column::RATE_2);
-        let hydro = self.hydrodynamics(q1, q2, qd0, qd1, qd2);
-        let membrane = self.membrane_torque(q1 - q2);
-        let forces = UnitForces {
-            force_n: [hydro[0].re, hydro[1].re, hydro[2].re],
-            generalized_force: [-hydro[2].re, hydro[3].re, hydro[4].re],
-            membrane_torque_nm: [membrane.re, -membrane.re],
-        };
-        let minus_row = |row: [f64; column::COUNT]| row.map(|v| -v);
-        let minus_matrix = |matrix: UnitHessianMatrix| matrix.map(minus_row);
-        let membrane_row = gradient_of_second(&membrane);
-        let jacobian = UnitJacobian {
-            force_n: [gradient_of_second(&hydro[0]), gradient_of_second(&hydro[1]), gradient_of_second(&hydro[2])],
-            generalized_force: [
-                minus_row(gradient_of_second(&hydro[2])),
-                gradient_of_second(&hydro[3]),
-                gradient_of_second(&hydro[4]),
-            ],
-            membrane_torque_nm: [membrane_row, minus_row(membrane_row)],
-        };
-        let membrane_matrix = hessian_of(&membrane);
-        let hessian = UnitHessian {
-            force_n: [hessian_of(&hydro[0]), hessian_of(&hydro[1]), hessian_of(&hydro[2])],
-            generalized_force: [minus_matrix(hessian_of(&hydro[2])), hessian_of(&hydro[3]), hessian_of(&hydro[4])],
-            membrane_torque_nm: [membrane_matrix, minus_matrix(membrane_matrix)],
-        };
-        (forces, jacobian, hessian)
+        (self.hydrodynamics(q1, q2, qd0, qd1, qd2), self.membrane_torque(q1 - q2))
     }
 
     /// `[Fx, Fy, Fz, τΦ1, τΦ2]` for ray angles, surge velocity and ray rates.
@@ -527,6 +491,25 @@ fn gradient(value: &UnitDual) -> [f64; column::COUNT] {
         }
     }
     out
+}
+
+/// The unit's outputs in [`UnitForces`]' arrangement, `([Fx, Fy, Fz], [−Fz, τΦ1, τΦ2],
+/// [τΓ1, −τΓ1])`, from `[Fx, Fy, Fz, τΦ1, τΦ2]` and τΓ1, each mapped by `part` (its value or a
+/// derivative) and negated by `negate`.
+fn arrange<X, R: Copy>(
+    hydro: &[X; 5],
+    membrane: &X,
+    part: impl Fn(&X) -> R,
+    negate: impl Fn(R) -> R,
+) -> ([R; 3], [R; 3], [R; 2]) {
+    let h = [part(&hydro[0]), part(&hydro[1]), part(&hydro[2]), part(&hydro[3]), part(&hydro[4])];
+    let m = part(membrane);
+    ([h[0], h[1], h[2]], [negate(h[2]), h[3], h[4]], [m, negate(m)])
+}
+
+/// A derivative row with its sign flipped.
+fn negated_row(row: [f64; column::COUNT]) -> [f64; column::COUNT] {
+    row.map(|v| -v)
 }
 
 /// The gradient part of a second-order dual number.

@@ -677,6 +677,17 @@ fn membrane_torque_with_poisson_ratio_matches_equation_6() {
 // ---------------------------------------------------------------------------------------------
 // Requirement 5: exact derivatives against central finite differences.
 
+/// A random unit state `[q1, q2, q̇0, q̇1, q̇2]` within a gait's amplitude and peak rate.
+fn random_unit_state(rng: &mut ChaCha8Rng, amplitude: f64, rate_max: f64) -> [f64; 5] {
+    [
+        rng.random_range(-amplitude..amplitude),
+        rng.random_range(-amplitude..amplitude),
+        rng.random_range(-0.4..0.4),
+        rng.random_range(-rate_max..rate_max),
+        rng.random_range(-rate_max..rate_max),
+    ]
+}
+
 #[test]
 fn unit_jacobian_matches_central_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(55);
@@ -687,13 +698,7 @@ fn unit_jacobian_matches_central_differences() {
             let amplitude = config.gait.amplitude_rad;
             let rate_max = TAU * config.gait.frequency_hz * amplitude;
             for _ in 0..6 {
-                let x0 = [
-                    rng.random_range(-amplitude..amplitude),
-                    rng.random_range(-amplitude..amplitude),
-                    rng.random_range(-0.4..0.4),
-                    rng.random_range(-rate_max..rate_max),
-                    rng.random_range(-rate_max..rate_max),
-                ];
+                let x0 = random_unit_state(&mut rng, amplitude, rate_max);
                 let to_state = |x: [f64; 5]| state(x[2], [x[0], x[1]], [x[3], x[4]]);
                 let rows = |forces: &finopt_model::UnitForces| flatten(forces);
                 let (forces, jacobian) = unit.forces_with_jacobian(&to_state(x0));
@@ -770,13 +775,7 @@ fn unit_hessian_matches_central_differences_of_the_jacobian() {
             let amplitude = config.gait.amplitude_rad;
             let rate_max = TAU * config.gait.frequency_hz * amplitude;
             for _ in 0..4 {
-                let x0 = [
-                    rng.random_range(-amplitude..amplitude),
-                    rng.random_range(-amplitude..amplitude),
-                    rng.random_range(-0.4..0.4),
-                    rng.random_range(-rate_max..rate_max),
-                    rng.random_range(-rate_max..rate_max),
-                ];
+                let x0 = random_unit_state(&mut rng, amplitude, rate_max);
                 let to_state = |x: [f64; 5]| state(x[2], [x[0], x[1]], [x[3], x[4]]);
                 let (forces, jacobian, hessian) = unit.forces_with_hessian(&to_state(x0));
                 let (first_forces, first_jacobian) = unit.forces_with_jacobian(&to_state(x0));
@@ -954,6 +953,24 @@ fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
                 + (0..n).map(|i| (torque_weights[i] * plain.torque_nm[i]).abs()).sum::<f64>();
             assert!((value - expected).abs() <= 1e-14 * terms, "value {value} vs {expected} (terms {terms})");
             let analytic = hessian.to_dense();
+            // Linear in the weights, also where units are skipped (only ray 1's torque weighted).
+            let only_ray_1: Vec<f64> = (0..n).map(|i| if i == 1 { torque_weights[i] } else { 0.0 }).collect();
+            let the_rest: Vec<f64> = (0..n).map(|i| if i == 1 { 0.0 } else { torque_weights[i] }).collect();
+            let parts = [
+                OutputWeights { force_n: [0.0; 3], torque_nm: &only_ray_1 },
+                OutputWeights { force_n: weights.force_n, torque_nm: &the_rest },
+            ];
+            let mut sum = vec![0.0; 4 * n * n];
+            for part in &parts {
+                fin.weighted_hessian(&s, part, &mut hessian);
+                for (total, entry) in sum.iter_mut().zip(hessian.to_dense()) {
+                    *total += entry;
+                }
+            }
+            let largest = analytic.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            for (a, b) in sum.iter().zip(&analytic) {
+                assert!((a - b).abs() <= 1e-13 * largest, "parts {a} vs whole {b}");
+            }
             let size = 2 * n;
             let mut numeric = vec![0.0; size * size];
             for j in 0..size {

@@ -45,7 +45,10 @@ pub enum HessianUnsupported {
 
 impl OptimizationProblem {
     /// `∇²(w f + Σ_r λ_r c_r)` at `x` (module docs), dense and row-major over the variables, for
-    /// `multipliers` `(row, λ_r)` and the objective's weight `w`.
+    /// `multipliers` `(row, λ_r)` and the objective's weight `w`. It evaluates the problem once
+    /// with derivatives (for the rows' worst instants and the peaks' `u`, `κ`), then the fin's
+    /// second derivatives at the M samples and at each weighted torque row's instant (there only
+    /// the peak ray's two units).
     pub fn lagrangian_hessian(
         &self,
         x: &[f64],
