@@ -476,9 +476,13 @@ impl Fin {
             }
         }
         for i in 0..n {
+            let weight = weights.torque_nm[i];
+            if weight == 0.0 {
+                out.ray_blocks[i] = [[0.0; 2]; 2];
+                continue;
+            }
             let (angle, rate) = (state.angles_rad[i], state.rates_rad_s[i]);
             let rigid = self.rigid_torque(i, angle, rate, state.accelerations_rad_s2[i]);
-            let weight = weights.torque_nm[i];
             value += weight * rigid[0];
             let params = &self.rays[i];
             let gravity = params.gravity_torque_nm(self.gravity_m_s2);

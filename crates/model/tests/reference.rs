@@ -882,6 +882,20 @@ fn fin_outputs(fin: &Fin, x: &[f64]) -> Vec<f64> {
     out.force_n.iter().chain(&out.torque_nm).copied().collect()
 }
 
+/// A random fin state `[angles (rad), rates (rad/s, 0.05–3 in size, either sign), accelerations
+/// (rad/s²), surge velocity (m/s)]` for `n` rays.
+fn random_fin_state(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
+    let mut x: Vec<f64> = Vec::new();
+    x.extend((0..n).map(|_| rng.random_range(-0.6..0.6)));
+    x.extend((0..n).map(|k| {
+        let r: f64 = rng.random_range(0.05..3.0);
+        if (k + rng.random_range(0..2)) % 2 == 0 { r } else { -r }
+    }));
+    x.extend((0..n).map(|_| rng.random_range(-30.0..30.0)));
+    x.push(rng.random_range(-0.3..0.3));
+    x
+}
+
 /// A weighted combination's Hessian against central differences of the exact weighted gradient
 /// (the Jacobian checked above): symmetric, every entry within 1e-6 of the Hessian's scale, with
 /// smooth and true Coulomb friction (rates away from 0), and the weighted value equal to the
@@ -896,15 +910,9 @@ fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
     {
         let fin = four_ray_fin(smoothing, element);
         for _ in 0..4 {
-            let angles: Vec<f64> = (0..n).map(|_| rng.random_range(-0.6..0.6)).collect();
-            let rates: Vec<f64> = (0..n)
-                .map(|k| {
-                    let r: f64 = rng.random_range(0.05..3.0);
-                    if (k + rng.random_range(0..2)) % 2 == 0 { r } else { -r }
-                })
-                .collect();
-            let accelerations: Vec<f64> = (0..n).map(|_| rng.random_range(-30.0..30.0)).collect();
-            let surge = rng.random_range(-0.3..0.3);
+            let x = random_fin_state(&mut rng, n);
+            let (angles, rates, accelerations) = (x[..n].to_vec(), x[n..2 * n].to_vec(), x[2 * n..3 * n].to_vec());
+            let surge = x[3 * n];
             let torque_weights: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
             let weights = OutputWeights {
                 force_n: [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)],
@@ -1013,14 +1021,7 @@ fn fin_jacobian_matches_central_differences() {
         let fin = four_ray_fin(smoothing, element);
         for _ in 0..5 {
             // [angles, rates, accelerations, surge velocity]; rates away from 0 when smoothing = 0.
-            let mut x: Vec<f64> = Vec::new();
-            x.extend((0..n).map(|_| rng.random_range(-0.6..0.6)));
-            x.extend((0..n).map(|k| {
-                let r: f64 = rng.random_range(0.05..3.0);
-                if (k + rng.random_range(0..2)) % 2 == 0 { r } else { -r }
-            }));
-            x.extend((0..n).map(|_| rng.random_range(-30.0..30.0)));
-            x.push(rng.random_range(-0.3..0.3));
+            let mut x = random_fin_state(&mut rng, n);
             // Include a ray with q̇ = 0 once the friction is smooth.
             if smoothing > 0.0 {
                 x[n + 1] = 0.0;
