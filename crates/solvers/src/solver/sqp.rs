@@ -600,6 +600,10 @@ impl Subproblem<'_> {
             tol_gap_rel: tolerance,
             tol_feas: tolerance,
             presolve_enable: false,
+            // Iterative refinement of the KKT solves (a product with the KKT matrix and another
+            // triangular solve per refinement step) took about 40 % of the QP time at 8 to 32 rays
+            // of eight_ray_fourier, without changing which QPs solve or the optima reached.
+            iterative_refinement_enable: false,
             max_threads: 1,
             ..DefaultSettings::default()
         };
