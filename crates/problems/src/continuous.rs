@@ -55,6 +55,9 @@ pub(crate) struct SeriesRows {
     pub curvature_rows: Vec<usize>,
     pub curvature_kappa: Vec<f64>,
     pub curvature_directions: Vec<f64>,
+    /// With derivatives, `(row, peak row)` of the rows whose maximum is the sample they share
+    /// with the adjacent interval's interior peak, see [`crate::nlp::PeakCurvature`].
+    pub shared_samples: Vec<(usize, usize)>,
 }
 
 /// Half-width of the central differences in phase that give a peak's curvature, as a fraction
@@ -383,6 +386,7 @@ impl OptimizationProblem {
             curvature_rows: Vec::new(),
             curvature_kappa: Vec::new(),
             curvature_directions: Vec::new(),
+            shared_samples: Vec::new(),
         };
         for (side_index, side) in [(0, 1.0), (1, -1.0)] {
             let row_in_sample = first_row + side_index;
@@ -458,6 +462,14 @@ impl OptimizationProblem {
                         Source::Phase(phase) | Source::Closed(phase) | Source::Jump(phase) => {
                             local.gradient_at(quantity, slot, phase);
                             out.gradients.extend(local.gradient[..width].iter().map(|d| d / limit * side));
+                        }
+                    }
+                    if let Source::Sample(k) = source {
+                        // The sample is shared with interval j − 1 (k = j) or j + 1.
+                        let other = if k == j { (j + m - 1) % m } else { (j + 1) % m };
+                        if matches!(best[other], (peak, Source::Phase(_)) if peak >= value) {
+                            let rows = (j * rows_per_sample + row_in_sample, other * rows_per_sample + row_in_sample);
+                            out.shared_samples.push(rows);
                         }
                     }
                     if let Source::Phase(phase) = source {

@@ -21,6 +21,7 @@ use crate::gait::{GaitFamily, sample_phase_rad};
 use crate::optimization::{EvaluationRequest, LimitMode, Objective, OptimizationProblem};
 use crate::pattern::{DerivativePattern, RayMotion};
 use finopt_model::{FinHessian, FinState, OutputWeights};
+use rayon::prelude::*;
 use std::f64::consts::TAU;
 
 /// Why a problem has no exact Lagrangian Hessian here.
@@ -35,7 +36,7 @@ pub enum HessianUnsupported {
     /// Only the mean-thrust objective is supported.
     #[error("the exact Hessian needs the mean-thrust objective")]
     Objective,
-    /// A multiplier on the mean positive power row (not twice differentiable).
+    /// A mean positive power row (not twice differentiable).
     #[error("the exact Hessian has no mean-power row")]
     PowerRow,
     /// A multiplier's row index is out of range.
@@ -44,6 +45,23 @@ pub enum HessianUnsupported {
 }
 
 impl OptimizationProblem {
+    /// Whether [`OptimizationProblem::lagrangian_hessian`] supports this problem.
+    pub fn hessian_support(&self) -> Result<(), HessianUnsupported> {
+        if self.constraint_layout().period.iter().any(|row| row.kind == ConstraintKind::MeanPowerCap) {
+            return Err(HessianUnsupported::PowerRow);
+        }
+        if !matches!(self.layout.family, GaitFamily::Fourier(_)) {
+            return Err(HessianUnsupported::Family);
+        }
+        if self.layout.frequency_is_parameter {
+            return Err(HessianUnsupported::FrequencyVariable);
+        }
+        if self.objective != Objective::MeanThrust {
+            return Err(HessianUnsupported::Objective);
+        }
+        Ok(())
+    }
+
     /// `∇²(w f + Σ_r λ_r c_r)` at `x` (module docs), dense and row-major over the variables, for
     /// `multipliers` `(row, λ_r)` and the objective's weight `w`. It evaluates the problem once
     /// with derivatives (for the rows' worst instants and the peaks' `u`, `κ`), then the fin's
@@ -55,15 +73,7 @@ impl OptimizationProblem {
         objective_weight: f64,
         multipliers: &[(usize, f64)],
     ) -> Result<Vec<f64>, HessianUnsupported> {
-        if !matches!(self.layout.family, GaitFamily::Fourier(_)) {
-            return Err(HessianUnsupported::Family);
-        }
-        if self.layout.frequency_is_parameter {
-            return Err(HessianUnsupported::FrequencyVariable);
-        }
-        if self.objective != Objective::MeanThrust {
-            return Err(HessianUnsupported::Objective);
-        }
+        self.hessian_support()?;
         let n = self.ray_count();
         let nv = self.variable_count();
         let m = self.samples_per_period;
@@ -125,42 +135,96 @@ impl OptimizationProblem {
         }
 
         let pattern = DerivativePattern::new(&self.layout, &layout);
-        let mut motion = RayMotion::new(&pattern, &self.layout);
+        let instants: Vec<Instant> = (0..m)
+            .map(|j| {
+                let mut torque = sample_torque[j * n..(j + 1) * n].to_vec();
+                if torque.iter().all(|w| *w == 0.0) {
+                    torque.clear();
+                }
+                Instant { phase: sample_phase_rad(j, m), force: force_weight, torque, peak: None }
+            })
+            .chain(peak_instants.iter().map(|&(phase, ray, weight)| Instant {
+                phase,
+                force: 0.0,
+                torque: Vec::new(),
+                peak: Some((ray, weight)),
+            }))
+            .collect();
+        // Fixed chunks summed in order: the same numbers on any number of threads.
+        let chunk = instants.len().div_ceil(HESSIAN_CHUNKS).max(1);
+        let parts: Vec<Vec<f64>> = instants
+            .par_chunks(chunk)
+            .map(|instants| self.instants_hessian(&pattern, x, omega, instants, nv))
+            .collect();
+        for part in parts {
+            for (total, value) in dense.iter_mut().zip(part) {
+                *total += value;
+            }
+        }
+        Ok(dense)
+    }
+}
+
+/// Chunks of instants for the two cores (fixed, so the sum is the same on any number of threads).
+const HESSIAN_CHUNKS: usize = 8;
+
+/// One instant of the Hessian: its phase (rad) and weights.
+struct Instant {
+    /// Phase, rad.
+    phase: f64,
+    /// Weight of the surge force.
+    force: f64,
+    /// Weights of the rays' torques at a sample (empty: none).
+    torque: Vec<f64>,
+    /// At a torque row's worst instant: the ray and the row's weight.
+    peak: Option<(usize, f64)>,
+}
+
+impl OptimizationProblem {
+    /// `Σ` over `instants` of the fin's weighted Hessian chained through the gait (dense nv × nv).
+    fn instants_hessian(
+        &self,
+        pattern: &DerivativePattern,
+        x: &[f64],
+        omega: f64,
+        instants: &[Instant],
+        nv: usize,
+    ) -> Vec<f64> {
+        let n = self.ray_count();
+        let mut dense = vec![0.0; nv * nv];
+        let mut motion = RayMotion::new(pattern, &self.layout);
         let mut fin_hessian = FinHessian::new(n);
         let mut torque_weights = vec![0.0; n];
-        let instants = (0..m)
-            .map(|j| (sample_phase_rad(j, m), force_weight, Some(j), None))
-            .chain(peak_instants.iter().map(|&(phase, ray, weight)| (phase, 0.0, None, Some((ray, weight)))));
-        for (phase, force, sample, peak) in instants {
+        for instant in instants {
             torque_weights.fill(0.0);
-            if let Some(j) = sample {
-                torque_weights.copy_from_slice(&sample_torque[j * n..(j + 1) * n]);
+            if !instant.torque.is_empty() {
+                torque_weights.copy_from_slice(&instant.torque);
             }
-            if let Some((ray, weight)) = peak {
+            if let Some((ray, weight)) = instant.peak {
                 torque_weights[ray] = weight;
             }
-            if force == 0.0 && torque_weights.iter().all(|w| *w == 0.0) {
+            if instant.force == 0.0 && torque_weights.iter().all(|w| *w == 0.0) {
                 continue;
             }
-            motion.set(&pattern, x, phase, omega, true, 0..n);
+            motion.set(pattern, x, instant.phase, omega, true, 0..n);
             let state = FinState {
                 surge_velocity_m_s: 0.0,
                 angles_rad: &motion.angles,
                 rates_rad_s: &motion.rates,
                 accelerations_rad_s2: &motion.accelerations,
             };
-            let weights = OutputWeights { force_n: [0.0, 0.0, force], torque_nm: &torque_weights };
+            let weights = OutputWeights { force_n: [0.0, 0.0, instant.force], torque_nm: &torque_weights };
             self.smoothed_fin.weighted_hessian(&state, &weights, &mut fin_hessian);
             // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}], chained through rays k and k + 1.
             for (k, block) in fin_hessian.unit_blocks.iter().enumerate() {
-                chain(&pattern, &motion, &[k, k + 1], block, nv, &mut dense);
+                chain(pattern, &motion, &[k, k + 1], block, nv, &mut dense);
             }
             for (i, block) in fin_hessian.ray_blocks.iter().enumerate() {
                 let square = [[block[0][0], block[0][1]], [block[1][0], block[1][1]]];
-                chain(&pattern, &motion, &[i], &square, nv, &mut dense);
+                chain(pattern, &motion, &[i], &square, nv, &mut dense);
             }
         }
-        Ok(dense)
+        dense
     }
 }
 

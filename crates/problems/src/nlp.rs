@@ -34,6 +34,11 @@ pub struct PeakCurvature {
     pub kappa: Vec<f64>,
     /// u of each, one sparse row per entry (over the row's Jacobian columns).
     pub directions: SparseRows,
+    /// Rows whose maximum is the sample they share with the adjacent interval's interior peak,
+    /// each with that peak's row: `(row, peak row)`, ascending. Such a row is the peak's own
+    /// quantity a fraction of a sample away; linearized at the sample it lets the peak move only
+    /// part of the way to it per step, so a solver may linearize it as the peak.
+    pub shared_samples: Vec<(usize, usize)>,
 }
 
 impl NlpValues {
@@ -119,6 +124,21 @@ pub trait NlpProblem: Sync {
     /// Values, gradient and Jacobian with the differentiable model (for fins: smoothed
     /// Coulomb friction). Solvers that use derivatives must judge points by [`NlpProblem::values`].
     fn derivatives(&self, x: &[f64]) -> NlpValues;
+    /// Whether [`NlpProblem::exact_lagrangian_hessian`] gives a Hessian (false by default).
+    fn has_exact_lagrangian_hessian(&self) -> bool {
+        false
+    }
+    /// The exact Hessian `∇²(w f + Σ_r λ_r c_r)` at `x` for the objective's weight `w` and
+    /// `multipliers` `(row, λ_r)`, dense and row-major over the variables, with the derivatives'
+    /// model; None where the problem has none (the default).
+    fn exact_lagrangian_hessian(
+        &self,
+        _x: &[f64],
+        _objective_weight: f64,
+        _multipliers: &[(usize, f64)],
+    ) -> Option<Vec<f64>> {
+        None
+    }
     /// The check a returned point must pass (for fins: the true sign and the limits at every
     /// instant, by the located peaks and on a dense grid).
     fn fine_check(&self, x: &[f64]) -> FineCheck {

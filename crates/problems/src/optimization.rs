@@ -575,10 +575,14 @@ impl OptimizationProblem {
                     let width = columns.len();
                     directions.push_row(columns, &series[k].curvature_directions[i * width..(i + 1) * width]);
                 }
+                let mut shared_samples: Vec<(usize, usize)> =
+                    series.iter().flat_map(|s| s.shared_samples.iter().copied()).collect();
+                shared_samples.sort_unstable();
                 peak_curvature = Some(PeakCurvature {
                     rows: entries.iter().map(|entry| entry.0).collect(),
                     kappa: entries.iter().map(|&(_, k, i)| series[k].curvature_kappa[i]).collect(),
                     directions,
+                    shared_samples,
                 });
             }
             let all: Vec<usize> = (0..nv).collect();
@@ -837,6 +841,17 @@ impl NlpProblem for OptimizationProblem {
     }
     fn derivatives(&self, x: &[f64]) -> NlpValues {
         Self::nlp_values(self.evaluate(x, &EvaluationRequest::derivatives()))
+    }
+    fn has_exact_lagrangian_hessian(&self) -> bool {
+        self.hessian_support().is_ok()
+    }
+    fn exact_lagrangian_hessian(
+        &self,
+        x: &[f64],
+        objective_weight: f64,
+        multipliers: &[(usize, f64)],
+    ) -> Option<Vec<f64>> {
+        self.lagrangian_hessian(x, objective_weight, multipliers).ok()
     }
     fn variable_groups(&self) -> Option<Vec<Vec<usize>>> {
         let series = match self.layout.family {

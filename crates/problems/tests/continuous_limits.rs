@@ -475,3 +475,59 @@ fn peak_curvature_is_the_second_derivative_of_linear_rows() {
     }
     assert!(checked >= 8, "only {checked} rows checked");
 }
+
+#[test]
+fn shared_sample_rows_are_listed_next_to_their_peaks() {
+    // At eight_ray_fourier's start each torque and separation peak lies between two samples, and
+    // the rows of the intervals on either side have their maximum at the sample they share with
+    // the peak's interval.
+    let eight = load("eight_ray_fourier");
+    let x = eight.start.clone();
+    let m = eight.samples_per_period;
+    let at_x = eight.evaluate(&x, &EvaluationRequest::derivatives());
+    let curvature = at_x.peak_curvature.as_ref().expect("curvature with derivatives");
+    let times = at_x.peak_times_s.as_ref().expect("continuous rows have times");
+    let info = eight.constraint_info(m);
+    let per_sample = info.iter().filter(|i| i.sample == Some(0)).count();
+    let interval_s = 1.0 / (m as f64 * eight.frequency_hz(&x));
+    let period_s = m as f64 * interval_s;
+    let same_instant = |a: f64, b: f64| {
+        let d = (a - b).rem_euclid(period_s);
+        d.min(period_s - d) <= 1e-12
+    };
+    let shared = &curvature.shared_samples;
+    assert!(shared.len() >= 8, "only {} shared-sample rows", shared.len());
+    assert!(shared.windows(2).all(|w| w[0].0 < w[1].0), "ascending by row");
+    for &(row, peak) in shared {
+        let (a, b) = (&info[row], &info[peak]);
+        assert_eq!((a.kind, a.ray, a.side), (b.kind, b.ray, b.side), "row {row} and peak {peak}: one quantity");
+        assert!(curvature.rows.binary_search(&peak).is_ok(), "peak row {peak} is an interior peak");
+        let (j, p) = (a.sample.unwrap(), b.sample.unwrap());
+        // Adjacent intervals; the boundary between them is the shared sample.
+        let boundary = if (j + 1) % m == p {
+            p
+        } else {
+            assert_eq!((p + 1) % m, j, "row {row} (interval {j}) next to peak {peak} (interval {p})");
+            j
+        };
+        assert!(same_instant(times[row], boundary as f64 * interval_s), "row {row}: its maximum is the shared sample");
+        assert!(at_x.constraints[peak] >= at_x.constraints[row], "the peak is at least as high");
+        let inside = (times[peak] - p as f64 * interval_s).rem_euclid(period_s);
+        assert!(inside > 0.0 && inside < interval_s, "peak {peak} inside its interval {p}");
+    }
+    // Every such row is listed: for each interior peak, a neighbour interval's row of the same
+    // quantity whose maximum is the shared boundary and not above the peak.
+    let mut expected = Vec::new();
+    for &peak in &curvature.rows {
+        let p = info[peak].sample.unwrap();
+        for (neighbour, boundary) in [((p + m - 1) % m, p), ((p + 1) % m, (p + 1) % m)] {
+            let row = peak - p * per_sample + neighbour * per_sample;
+            if same_instant(times[row], boundary as f64 * interval_s) && at_x.constraints[row] <= at_x.constraints[peak]
+            {
+                expected.push((row, peak));
+            }
+        }
+    }
+    expected.sort_unstable();
+    assert_eq!(shared, &expected);
+}

@@ -315,3 +315,53 @@ fn an_observer_can_stop_the_solve() {
     assert_eq!(observer.0, 1, "no iteration after the stop");
     assert_eq!(report.history.len(), 1);
 }
+
+fn eight_ray_fourier() -> OptimizationProblem {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/eight_ray_fourier.toml");
+    finopt_problems::Problem::from_path(path).expect("problem file").optimization.expect("[optimize]")
+}
+
+fn with_exact_hessian_after(after: Option<usize>) -> Sqp {
+    Sqp::new(SqpSettings { exact_hessian_after: after, ..SqpSettings::default() })
+}
+
+/// The exact Lagrangian Hessian (from the first iteration) and damped BFGS (throughout) reach
+/// the same optimum of eight_ray_fourier with its limits at every instant, the exact one in fewer
+/// iterations (19 against 27 when written).
+#[test]
+fn exact_hessian_reaches_the_bfgs_optimum_in_fewer_iterations() {
+    let problem = eight_ray_fourier();
+    let settings = RunSettings::default();
+    let run = |solver: Sqp| {
+        solve_and_verify(&solver, &problem, problem.start_point(), &settings, &mut NoObserver).expect("solve")
+    };
+    let exact = run(with_exact_hessian_after(Some(0)));
+    let bfgs = run(with_exact_hessian_after(None));
+    for report in [&exact, &bfgs] {
+        assert_eq!(report.status, SolverStatus::Converged, "{report:?}");
+        assert!(report.verification.as_ref().is_some_and(|v| v.feasible), "{:?}", report.verification);
+    }
+    assert!(
+        (exact.objective - bfgs.objective).abs() <= 1e-6 * bfgs.objective,
+        "exact {} N, BFGS {} N",
+        exact.objective,
+        bfgs.objective
+    );
+    assert!(exact.history.len() < bfgs.history.len(), "{} vs {} iterations", exact.history.len(), bfgs.history.len());
+}
+
+#[test]
+fn exact_hessian_runs_give_the_same_numbers_on_one_thread_or_two() {
+    let problem = eight_ray_fourier();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        pool.install(|| {
+            with_exact_hessian_after(Some(0))
+                .solve(&problem, &problem.start, &RunSettings::default(), &mut NoObserver)
+                .expect("solve")
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.x, two.x);
+    assert_eq!(one.history, two.history);
+}

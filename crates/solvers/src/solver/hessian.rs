@@ -60,6 +60,12 @@ impl Hessian {
         Self { groups, blocks, place, tracked }
     }
 
+    /// Replaces B by the symmetric `dense` (row-major n × n); B must be one dense block.
+    pub fn set_dense(&mut self, dense: &[f64]) {
+        debug_assert!(self.groups.len() == 1 && self.tracked.is_none());
+        self.blocks[0].copy_from_slice(dense);
+    }
+
     /// `dᵀ B d`.
     pub fn quadratic_form(&self, d: &[f64]) -> f64 {
         let mut value = 0.0;

@@ -42,6 +42,23 @@
 //! (`ρ ≥ acceptance_ratio`) and grows or shrinks `Δ`. A rejected step first gets a second-order
 //! correction (the QP again with constants `c(x + s⊙d) − J d`) against the Maratos effect.
 //!
+//! **The exact Hessian.** On a fixed active set of peak rows, the damped BFGS matrix (positive
+//! definite, while the Lagrangian's Hessian is indefinite and its peak terms `λ uuᵀ/κ` are also
+//! counted by the cones) converges only linearly: 173 iterations for eight_ray_fourier rebuilt
+//! with 16 rays. When the run has not converged after [`SqpSettings::exact_hessian_after`]
+//! iterations and the problem has an exact Lagrangian Hessian
+//! ([`NlpProblem::exact_lagrangian_hessian`]; at most [`EXACT_HESSIAN_MAX_VARIABLES`]
+//! variables), it switches: B is `∇²(F + Σ λ_r c_r)` at each iterate with the last QP's
+//! multipliers, its eigenvalues below [`EIGENVALUE_FLOOR`] × the largest raised to that floor
+//! (the negative curvature dropped; flipping its sign or shifting the spectrum instead took 157
+//! and 200 iterations at 8 rays, against 20). The rows are then linearized without cones (the
+//! Hessian holds the peaks' movement), a row whose maximum is the sample it shares with the
+//! adjacent interval's peak is linearized as that peak and passes its multiplier to it
+//! ([`PeakCurvature::shared_samples`]: linearized at the sample it lets the peak move only part
+//! of the way there per step), the trust radius gets back at least its initial size, and up to
+//! [`EXACT_HESSIAN_CORRECTIONS`] second-order corrections follow each other while the corrected
+//! point is still infeasible. From the start, this takes 20 iterations at 16 rays.
+//!
 //! Rows far from their limits never bind: a row enters a QP only if `c_r > −active_set_threshold`
 //! and its linearization can reach 0 within the step box. Of those (up to several hundred for 48
 //! variables), each QP is solved by constraint generation: first with the rows active in the last
@@ -137,6 +154,11 @@ pub struct SqpSettings {
     pub stall_iterations: usize,
     /// Gap and feasibility tolerance of clarabel's QP solves. Default 1e-10.
     pub qp_tolerance: f64,
+    /// After this many iterations with damped BFGS, switch to the problem's exact Lagrangian
+    /// Hessian where it has one ([`NlpProblem::exact_lagrangian_hessian`]) and at most
+    /// [`EXACT_HESSIAN_MAX_VARIABLES`] variables (module docs); 0 uses it from the start, None
+    /// never. Default Some(30).
+    pub exact_hessian_after: Option<usize>,
 }
 
 impl Default for SqpSettings {
@@ -159,6 +181,7 @@ impl Default for SqpSettings {
             max_failures: 10,
             stall_iterations: 30,
             qp_tolerance: 1e-10,
+            exact_hessian_after: Some(30),
         }
     }
 }
@@ -246,6 +269,8 @@ struct Iterate {
     jacobian: SparseRows,
     /// The rows' peak curvature (smoothed model, scaled variables).
     curvature: Curvature,
+    /// `(row, peak row)` of the rows linearized as their adjacent peak (exact-Hessian mode).
+    shared_samples: Vec<(usize, usize)>,
 }
 
 /// The second-order term `½ (u_r·d)² / κ_r` of the rows that are a maximum at a moving instant
@@ -683,6 +708,50 @@ fn select_rows(
         .collect()
 }
 
+/// Up to this many variables the SQP uses the problem's exact Lagrangian Hessian where it has one
+/// (a dense n × n matrix, its eigendecomposition every iteration and a dense block in the QP).
+pub const EXACT_HESSIAN_MAX_VARIABLES: usize = 128;
+
+/// Second-order corrections per iteration with the exact Hessian.
+pub const EXACT_HESSIAN_CORRECTIONS: usize = 3;
+
+/// Eigenvalues of the exact Hessian below this fraction of the largest |eigenvalue| are raised
+/// to it.
+pub const EIGENVALUE_FLOOR: f64 = 1e-8;
+
+/// The multipliers for the exact Hessian: a row linearized as its adjacent peak passes its
+/// multiplier to the peak's row (its model's curvature is the peak's).
+fn peak_multipliers(multipliers: &[(usize, f64)], shared_samples: &[(usize, usize)]) -> Vec<(usize, f64)> {
+    multipliers
+        .iter()
+        .map(|&(row, lambda)| match shared_samples.binary_search_by_key(&row, |pair| pair.0) {
+            Ok(k) => (shared_samples[k].1, lambda),
+            Err(_) => (row, lambda),
+        })
+        .collect()
+}
+
+/// `S H S` (S = diag(scale), H dense row-major) with its eigenvalues below
+/// [`EIGENVALUE_FLOOR`] × the largest |eigenvalue| raised to that floor: the positive definite
+/// matrix closest to it with the same eigenvectors (its negative curvature dropped; the trust
+/// region bounds the steps there). None if H is not finite or the eigensolver fails.
+fn positive_part(hessian: &[f64], scale: &[f64]) -> Option<Vec<f64>> {
+    let n = scale.len();
+    if hessian.len() != n * n || hessian.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let scaled = faer::Mat::from_fn(n, n, |i, j| 0.5 * (hessian[i * n + j] + hessian[j * n + i]) * scale[i] * scale[j]);
+    let eigen = scaled.self_adjoint_eigen(faer::Side::Lower).ok()?;
+    let values = eigen.S().column_vector();
+    let largest = (0..n).fold(0.0f64, |m, k| m.max(values[k].abs()));
+    let floor = EIGENVALUE_FLOOR * largest.max(f64::MIN_POSITIVE);
+    let vectors = eigen.U();
+    let weighted = faer::Mat::from_fn(n, n, |i, k| vectors[(i, k)] * values[k].max(floor));
+    let product = &weighted * vectors.transpose();
+    let out: Vec<f64> = (0..n * n).map(|k| product[(k / n, k % n)]).collect();
+    out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
 /// `a · b`.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -752,8 +821,10 @@ impl Scaling {
         (lo, hi)
     }
 
-    /// The iterate from exact values and derivatives at `x`.
-    fn iterate(&self, x: Vec<f64>, exact: NlpValues, smooth: NlpValues) -> Iterate {
+    /// The iterate from exact values and derivatives at `x`. With `exact_hessian` the rows keep
+    /// no peak-curvature term (the Hessian holds it) and a row whose maximum is a sample shared
+    /// with the adjacent interval's peak is linearized as that peak.
+    fn iterate(&self, x: Vec<f64>, exact: NlpValues, smooth: NlpValues, exact_hessian: bool) -> Iterate {
         let n = x.len();
         let gradient: Vec<f64> =
             smooth.gradient.unwrap_or_default().iter().zip(&self.scale).map(|(g, s)| -g * s).collect();
@@ -765,8 +836,27 @@ impl Scaling {
             empty
         });
         jacobian.scale_columns(&self.scale);
-        let curvature = Curvature::of(smooth.peak_curvature.as_ref(), exact.constraints.len(), &self.scale);
-        Iterate { x, objective: exact.objective, constraints: exact.constraints, gradient, jacobian, curvature }
+        let rows = exact.constraints.len();
+        let (curvature, shared_samples) = if exact_hessian {
+            let shared = smooth.peak_curvature.map(|peaks| peaks.shared_samples).unwrap_or_default();
+            for &(row, peak) in &shared {
+                // The same series: the same columns.
+                let peak_values = jacobian.row(peak).1.to_vec();
+                jacobian.row_values_mut(row).copy_from_slice(&peak_values);
+            }
+            (Curvature::none(rows, n), shared)
+        } else {
+            (Curvature::of(smooth.peak_curvature.as_ref(), rows, &self.scale), Vec::new())
+        };
+        Iterate {
+            x,
+            objective: exact.objective,
+            constraints: exact.constraints,
+            gradient,
+            jacobian,
+            curvature,
+            shared_samples,
+        }
     }
 
     /// KKT residuals at the iterate with these multipliers: (stationarity, complementarity),
@@ -826,10 +916,18 @@ impl Solver for Sqp {
             return Ok(evaluator.report(self.name(), SolverStatus::NumericalError, history));
         }
         let row_count = exact.constraints.len();
-        let mut current = scaling.iterate(x0, exact, smooth);
+        // The iteration from which the exact Hessian is used, where the problem has one.
+        let exact_from = config
+            .exact_hessian_after
+            .filter(|_| n <= EXACT_HESSIAN_MAX_VARIABLES && problem.has_exact_lagrangian_hessian())
+            .map(|after| after + 1);
+        let mut exact_mode = exact_from == Some(1);
+        let mut current = scaling.iterate(x0, exact, smooth, exact_mode);
         // Each row's weight of its peak-curvature term, learned from the trial steps.
         let mut peak_weights = vec![1.0f64; row_count];
-        let mut hessian = Hessian::identity(n, problem.variable_groups());
+        let mut hessian = Hessian::identity(n, if exact_mode { None } else { problem.variable_groups() });
+        // The multipliers of the last QP, for the next exact Hessian.
+        let mut last_multipliers: Vec<(usize, f64)> = Vec::new();
         let mut first_update = true;
         let mut penalty = config.initial_penalty;
         let mut radius = config.initial_trust_radius;
@@ -864,6 +962,31 @@ impl Solver for Sqp {
             if let Some(spent) = evaluator.budget_spent() {
                 status = spent;
                 break;
+            }
+            if !exact_mode && exact_from == Some(iteration) {
+                // The switch: the rows without their cones, shared samples as their peaks.
+                let exact = evaluator.values(&current.x);
+                let smooth = evaluator.derivatives(&current.x);
+                if !(finite(&exact, false) && finite(&smooth, true)) {
+                    status = SolverStatus::NumericalError;
+                    break;
+                }
+                current = scaling.iterate(current.x.clone(), exact, smooth, true);
+                hessian = Hessian::identity(n, None);
+                exact_mode = true;
+                // BFGS's slow tail has shrunk the radius; Newton steps need their room back.
+                radius = radius.max(config.initial_trust_radius);
+            }
+            if exact_mode {
+                let multipliers = peak_multipliers(&last_multipliers, &current.shared_samples);
+                let dense = problem.exact_lagrangian_hessian(&current.x, -1.0, &multipliers);
+                match dense.and_then(|dense| positive_part(&dense, &scaling.scale)) {
+                    Some(positive) => hessian.set_dense(&positive),
+                    None => {
+                        status = SolverStatus::NumericalError;
+                        break;
+                    }
+                }
             }
             let (lower, upper) = scaling.step_box(&current.x, radius);
             let candidate = |r: usize| forced[r] || current.constraints[r] > -config.active_set_threshold;
@@ -1047,14 +1170,46 @@ impl Solver for Sqp {
                     for (r, c) in values.constraints.iter().enumerate() {
                         initial[r] |= *c > 0.0;
                     }
-                    if let Some(soc) = correction.solve(initial, config.qp_tolerance) {
+                    // With the exact Hessian, corrections repeat while the corrected point is
+                    // still infeasible (each from the last one's constants).
+                    let rounds = if exact_mode { EXACT_HESSIAN_CORRECTIONS } else { 1 };
+                    let (mut corrected, mut rows_now, mut initial) = (corrected, rows_now, initial);
+                    for _ in 0..rounds {
+                        let correction = Subproblem { constants: &corrected, candidates: &rows_now, ..subproblem };
+                        let Some(soc) = correction.solve(initial.clone(), config.qp_tolerance) else { break };
                         let second = try_point(&mut evaluator, &soc.step);
-                        if let Trial::Evaluated { ratio: soc_ratio, values: soc_values, .. } = &second
-                            && *soc_ratio >= config.acceptance_ratio
-                            && (*ratio < config.acceptance_ratio
-                                || violation_max(&soc_values.constraints) < trial_violation)
+                        let Trial::Evaluated { ratio: soc_ratio, values: soc_values, .. } = &second else { break };
+                        let soc_violation = violation_max(&soc_values.constraints);
+                        let next = (soc_violation > settings.feasibility_tolerance).then(|| {
+                            (0..row_count)
+                                .map(|r| {
+                                    soc_values.constraints[r]
+                                        - current.jacobian.row_dot(r, &soc.step)
+                                        - current.curvature.term(r, &soc.step)
+                                })
+                                .collect::<Vec<f64>>()
+                        });
+                        for (r, c) in soc_values.constraints.iter().enumerate() {
+                            initial[r] |= *c > 0.0;
+                        }
+                        if *soc_ratio >= config.acceptance_ratio
+                            && (*ratio < config.acceptance_ratio || soc_violation < trial_violation)
                         {
                             replacement = Some((second, soc.step));
+                        }
+                        match next {
+                            Some(next) if evaluator.budget_spent().is_none() => {
+                                rows_now = select_rows(
+                                    &next,
+                                    &current.jacobian,
+                                    &current.curvature,
+                                    candidate,
+                                    &lower,
+                                    &upper,
+                                );
+                                corrected = next;
+                            }
+                            _ => break,
                         }
                     }
                 }
@@ -1079,7 +1234,7 @@ impl Solver for Sqp {
                         let smooth = evaluator.derivatives(&x);
                         if finite(&smooth, true) {
                             failures = 0;
-                            accepted = Some((scaling.iterate(x, *values, smooth), ratio));
+                            accepted = Some((scaling.iterate(x, *values, smooth, exact_mode), ratio));
                         } else {
                             failures += 1;
                             if failures > config.max_failures {
@@ -1094,6 +1249,8 @@ impl Solver for Sqp {
                 }
             }
 
+            last_multipliers =
+                qp.rows.iter().zip(&qp.multipliers).filter(|(_, l)| **l != 0.0).map(|(&r, &l)| (r, l)).collect();
             let mut moved = 0.0;
             if let Some((next, ratio)) = accepted {
                 // BFGS on the Lagrangian with the new multipliers: y = ∇L(x⁺, λ) − ∇L(x, λ).
@@ -1101,7 +1258,9 @@ impl Solver for Sqp {
                 let new_gradient = lagrangian_gradient(&next, &qp.rows, &qp.multipliers);
                 let old_gradient = lagrangian_gradient(&current, &qp.rows, &qp.multipliers);
                 let y: Vec<f64> = new_gradient.iter().zip(&old_gradient).map(|(a, b)| a - b).collect();
-                hessian.update(&s, &y, config.bfgs_damping, first_update);
+                if !exact_mode {
+                    hessian.update(&s, &y, config.bfgs_damping, first_update);
+                }
                 first_update = false;
                 let taken = norm_inf(&taken_step);
                 if ratio < config.shrink_ratio {
@@ -1182,7 +1341,7 @@ mod tests {
         jacobian.push_row(&[0], &[slope]);
         let mut directions = SparseRows::with_capacity(1, 1, 1);
         directions.push_row(&[0], &[2.0]);
-        let peaks = PeakCurvature { rows: vec![0], kappa: vec![4.0], directions };
+        let peaks = PeakCurvature { rows: vec![0], kappa: vec![4.0], directions, shared_samples: Vec::new() };
         let curvature = Curvature::of(Some(&peaks), 1, &[1.0]);
         let subproblem = Subproblem {
             hessian: Some(&hessian),
@@ -1200,6 +1359,46 @@ mod tests {
         };
         assert!((subproblem.row_model(0, &[0.3]) - (constant + slope * 0.3 + 0.045)).abs() < 1e-15);
         subproblem.solve_rows(&[0], 1e-10).expect("clarabel solves the QP")
+    }
+
+    #[test]
+    fn positive_part_keeps_the_eigenvectors_and_raises_negative_eigenvalues_to_the_floor() {
+        // S H S = Q diag(4, −1, 0) Qᵀ with Q a rotation about (1, 1, 1) and S = diag(1, 2, 0.5).
+        let (c, s) = (0.6f64, 0.8f64);
+        let third: f64 = 1.0 / 3.0;
+        let k = third.sqrt();
+        let axis = [k, k, k];
+        // Rodrigues: Q = c I + s [a]× + (1 − c) a aᵀ.
+        let cross = [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]];
+        let q: Vec<[f64; 3]> = (0..3)
+            .map(|i| {
+                let mut row = [0.0; 3];
+                for (j, entry) in row.iter_mut().enumerate() {
+                    *entry = if i == j { c } else { 0.0 } + s * cross[i][j] + (1.0 - c) * axis[i] * axis[j];
+                }
+                row
+            })
+            .collect();
+        let with = |eigenvalues: [f64; 3]| -> Vec<f64> {
+            (0..9).map(|e| (0..3).map(|m| q[e / 3][m] * eigenvalues[m] * q[e % 3][m]).sum()).collect()
+        };
+        let scale = [1.0, 2.0, 0.5];
+        let scaled = with([4.0, -1.0, 0.0]);
+        let hessian: Vec<f64> = (0..9).map(|e| scaled[e] / (scale[e / 3] * scale[e % 3])).collect();
+        let positive = positive_part(&hessian, &scale).expect("finite");
+        let floor = EIGENVALUE_FLOOR * 4.0;
+        let expected = with([4.0, floor, floor]);
+        for (got, want) in positive.iter().zip(&expected) {
+            assert!((got - want).abs() <= 1e-12, "{positive:?} vs {expected:?}");
+        }
+        assert!(positive_part(&[f64::NAN; 9], &scale).is_none());
+    }
+
+    #[test]
+    fn a_shared_sample_row_passes_its_multiplier_to_its_peak() {
+        let shared = [(3, 10), (7, 10), (12, 20)];
+        let mapped = peak_multipliers(&[(3, 0.5), (5, 1.0), (7, 0.25), (20, 2.0)], &shared);
+        assert_eq!(mapped, vec![(10, 0.5), (5, 1.0), (10, 0.25), (20, 2.0)]);
     }
 
     #[test]
