@@ -50,14 +50,14 @@
 //! ([`NlpProblem::exact_lagrangian_hessian`]; at most [`EXACT_HESSIAN_MAX_VARIABLES`]
 //! variables), it switches: B is `∇²(F + Σ λ_r c_r)` at each iterate with the last QP's
 //! multipliers, its eigenvalues below [`EIGENVALUE_FLOOR`] × the largest raised to that floor
-//! (the negative curvature dropped; flipping its sign or shifting the spectrum instead took 157
-//! and 200 iterations at 8 rays, against 20). The rows are then linearized without cones (the
+//! (the negative curvature dropped; with its sign flipped instead eight_ray_fourier took 28
+//! iterations, with the spectrum shifted 157, against 19). The rows are then linearized without cones (the
 //! Hessian holds the peaks' movement), a row whose maximum is the sample it shares with the
 //! adjacent interval's peak is linearized as that peak and passes its multiplier to it
 //! ([`PeakCurvature::shared_samples`]: linearized at the sample it lets the peak move only part
 //! of the way there per step), the trust radius gets back at least its initial size, and up to
 //! [`EXACT_HESSIAN_CORRECTIONS`] second-order corrections follow each other while the corrected
-//! point is still infeasible. From the start, this takes 20 iterations at 16 rays.
+//! point is still infeasible. From the start, this takes 21 iterations at 16 rays.
 //!
 //! Rows far from their limits never bind: a row enters a QP only if `c_r > −active_set_threshold`
 //! and its linearization can reach 0 within the step box. Of those (up to several hundred for 48
