@@ -136,17 +136,11 @@ impl OptimizationProblem {
 
         let pattern = DerivativePattern::new(&self.layout, &layout);
         let instants: Vec<Instant> = (0..m)
-            .map(|j| {
-                let mut torque = sample_torque[j * n..(j + 1) * n].to_vec();
-                if torque.iter().all(|w| *w == 0.0) {
-                    torque.clear();
-                }
-                Instant { phase: sample_phase_rad(j, m), force: force_weight, torque, peak: None }
-            })
+            .map(|j| Instant { phase: sample_phase_rad(j, m), force: force_weight, sample: Some(j), peak: None })
             .chain(peak_instants.iter().map(|&(phase, ray, weight)| Instant {
                 phase,
                 force: 0.0,
-                torque: Vec::new(),
+                sample: None,
                 peak: Some((ray, weight)),
             }))
             .collect();
@@ -154,7 +148,7 @@ impl OptimizationProblem {
         let chunk = instants.len().div_ceil(HESSIAN_CHUNKS).max(1);
         let parts: Vec<Vec<f64>> = instants
             .par_chunks(chunk)
-            .map(|instants| self.instants_hessian(&pattern, x, omega, instants, nv))
+            .map(|instants| self.instants_hessian(&pattern, x, omega, instants, &sample_torque, nv))
             .collect();
         for part in parts {
             for (total, value) in dense.iter_mut().zip(part) {
@@ -174,20 +168,22 @@ struct Instant {
     phase: f64,
     /// Weight of the surge force.
     force: f64,
-    /// Weights of the rays' torques at a sample (empty: none).
-    torque: Vec<f64>,
+    /// The sample it is, whose rays' torques carry the weights of `sample_torque`.
+    sample: Option<usize>,
     /// At a torque row's worst instant: the ray and the row's weight.
     peak: Option<(usize, f64)>,
 }
 
 impl OptimizationProblem {
-    /// `Σ` over `instants` of the fin's weighted Hessian chained through the gait (dense nv × nv).
+    /// `Σ` over `instants` of the fin's weighted Hessian chained through the gait (dense nv × nv);
+    /// `sample_torque` holds the rays' torque weights of each sample (M × N).
     fn instants_hessian(
         &self,
         pattern: &DerivativePattern,
         x: &[f64],
         omega: f64,
         instants: &[Instant],
+        sample_torque: &[f64],
         nv: usize,
     ) -> Vec<f64> {
         let n = self.ray_count();
@@ -196,9 +192,9 @@ impl OptimizationProblem {
         let mut fin_hessian = FinHessian::new(n);
         let mut torque_weights = vec![0.0; n];
         for instant in instants {
-            torque_weights.fill(0.0);
-            if !instant.torque.is_empty() {
-                torque_weights.copy_from_slice(&instant.torque);
+            match instant.sample {
+                Some(j) => torque_weights.copy_from_slice(&sample_torque[j * n..(j + 1) * n]),
+                None => torque_weights.fill(0.0),
             }
             if let Some((ray, weight)) = instant.peak {
                 torque_weights[ray] = weight;

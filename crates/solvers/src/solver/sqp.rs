@@ -1253,15 +1253,15 @@ impl Solver for Sqp {
                 qp.rows.iter().zip(&qp.multipliers).filter(|(_, l)| **l != 0.0).map(|(&r, &l)| (r, l)).collect();
             let mut moved = 0.0;
             if let Some((next, ratio)) = accepted {
-                // BFGS on the Lagrangian with the new multipliers: y = ∇L(x⁺, λ) − ∇L(x, λ).
-                let s: Vec<f64> = (0..n).map(|j| (next.x[j] - current.x[j]) / scaling.scale[j]).collect();
-                let new_gradient = lagrangian_gradient(&next, &qp.rows, &qp.multipliers);
-                let old_gradient = lagrangian_gradient(&current, &qp.rows, &qp.multipliers);
-                let y: Vec<f64> = new_gradient.iter().zip(&old_gradient).map(|(a, b)| a - b).collect();
                 if !exact_mode {
+                    // BFGS on the Lagrangian with the new multipliers: y = ∇L(x⁺, λ) − ∇L(x, λ).
+                    let s: Vec<f64> = (0..n).map(|j| (next.x[j] - current.x[j]) / scaling.scale[j]).collect();
+                    let new_gradient = lagrangian_gradient(&next, &qp.rows, &qp.multipliers);
+                    let old_gradient = lagrangian_gradient(&current, &qp.rows, &qp.multipliers);
+                    let y: Vec<f64> = new_gradient.iter().zip(&old_gradient).map(|(a, b)| a - b).collect();
                     hessian.update(&s, &y, config.bfgs_damping, first_update);
+                    first_update = false;
                 }
-                first_update = false;
                 let taken = norm_inf(&taken_step);
                 if ratio < config.shrink_ratio {
                     radius = config.shrink_factor * taken;
