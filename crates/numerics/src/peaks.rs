@@ -5,13 +5,18 @@
 //! three known points `a < x < b` with `f(x) ≥ f(a), f(b)` (for instance three neighbouring
 //! samples of a periodic signal), so its first step is the parabola through them and no
 //! evaluation is spent on the known values. Both stop when the bracket is below the tolerance
-//! in `t` or when a step changes the best value by no more than [`VALUE_TOLERANCE`] relative. A
-//! NaN value stops the search and is returned (a peak of a NaN signal is NaN, never a number).
+//! in `t` or when a step changes the best value by no more than [`VALUE_TOLERANCE`] relative; the
+//! peak is then polished by the vertex of a parabola through three points [`POLISH_STEP`] apart.
+//! A NaN value stops the search and is returned (a peak of a NaN signal is NaN, never a number).
 
 /// Relative change of the best value below which a maximizer stops: above the rounding noise
 /// of a model evaluation (about 1e-14 relative), which a tighter test would chase for dozens of
 /// evaluations; at a smooth peak it leaves the value within about this much of the maximum.
 pub const VALUE_TOLERANCE: f64 = 1e-13;
+
+/// Half-width, relative to the initial bracket, of the three points whose parabola polishes a
+/// located peak (well above the noise band of a model evaluation, about 1e-8 of a bracket).
+pub const POLISH_STEP: f64 = 1e-4;
 /// Most evaluations of one search.
 pub const MAX_EVALUATIONS: usize = 200;
 
@@ -146,6 +151,30 @@ fn brent(
         }
         if converged {
             break;
+        }
+    }
+    // Polish. Stopping on a small change of the value can leave x off the peak by far more than
+    // the value's noise suggests (a parabolic step lands next to x with nearly its value while
+    // both are off the peak), and a gradient taken there by Danskin's theorem is then off by the
+    // peak's movement. The vertex of the parabola through x − δ, x, x + δ, with δ well above the
+    // noise band, is the peak to O(δ²) and a smooth function of the signal (no dependence on
+    // which points the search happened to try).
+    let delta = POLISH_STEP * scale;
+    if !(gx.is_finite() && delta > 0.0) {
+        return Peak { t: x, value: -gx, evaluations };
+    }
+    let (g_before, g_after) = (-f(x - delta), -f(x + delta));
+    evaluations += 2;
+    let curvature = g_after - 2.0 * gx + g_before;
+    if curvature > 0.0 {
+        let offset = 0.5 * delta * (g_before - g_after) / curvature;
+        if offset.abs() <= delta {
+            let t = x + offset;
+            let gt = -f(t);
+            evaluations += 1;
+            if gt.is_finite() {
+                return Peak { t, value: -gt, evaluations };
+            }
         }
     }
     Peak { t: x, value: -gx, evaluations }
