@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the model's hot paths (single thread).
 //!
-//! Targets: one two-ray unit, all outputs ≤ 1.5 µs; with first derivatives ≤ 6 µs;
-//! mean thrust of a two-ray gait at 64 samples ≤ 100 µs.
+//! Targets: one two-ray unit, all outputs ≤ 1.5 µs; with first derivatives ≤ 6 µs; with the
+//! added mass (C_a = 1) ≤ 1.3× the same evaluation without; mean thrust of a two-ray gait at 64
+//! samples ≤ 100 µs.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use finopt_model::{
@@ -20,6 +21,8 @@ fn paper_states(count: usize) -> Vec<UnitState> {
                 surge_velocity_m_s: 0.0,
                 angles_rad: [m1.angle_rad, m2.angle_rad],
                 rates_rad_s: [m1.rate_rad_s, m2.rate_rad_s],
+                accelerations_rad_s2: [m1.acceleration_rad_s2, m2.acceleration_rad_s2],
+                surge_acceleration_m_s2: 0.0,
             }
         })
         .collect()
@@ -50,12 +53,24 @@ fn mean_thrust(fin: &Fin, wave: &TravelingWave, samples: usize, out: &mut FinOut
     sum / samples as f64
 }
 
+/// The unit's three evaluations without added mass (the paper's model, C_a = 0) and with it
+/// (C_a = 1), side by side: `…_added_mass` is the cost with the added mass.
 fn unit_benches(c: &mut Criterion) {
-    let unit = TwoRayUnit::new(MembraneParams::paper(), FluidParams::paper()).unwrap();
+    let paper = TwoRayUnit::new(MembraneParams::paper(), FluidParams::paper()).unwrap();
+    let with_added_mass =
+        TwoRayUnit::new(MembraneParams::paper(), FluidParams { added_mass_coefficient: 1.0, ..FluidParams::paper() })
+            .unwrap();
+    for (suffix, unit) in [("", &paper), ("_added_mass", &with_added_mass)] {
+        unit_bench(c, unit, suffix);
+    }
+}
+
+fn unit_bench(c: &mut Criterion, unit: &TwoRayUnit, suffix: &str) {
     let states = paper_states(64);
     let count = states.len() as u32;
     let mut per_state = |name: &str, evaluate: &dyn Fn(&UnitState)| {
-        c.bench_function(name, |b| {
+        let name = format!("{name}{suffix}");
+        c.bench_function(&name, |b| {
             b.iter_custom(|iters| {
                 let start = std::time::Instant::now();
                 for _ in 0..iters {

@@ -108,9 +108,10 @@ fn fin_lines(fin: &FinParams, lines: &mut Vec<String>) {
         SurfaceElement::Paper => "paper",
     };
     lines.push(format!(
-        "  fluid: ρ = {} kg/m³, Cn = {}, surface element {surface}",
+        "  fluid: ρ = {} kg/m³, Cn = {}, added mass Ca = {}, surface element {surface}",
         num(fin.fluid.density_kg_m3),
-        num(fin.fluid.drag_coefficient)
+        num(fin.fluid.drag_coefficient),
+        num(fin.fluid.added_mass_coefficient)
     ));
     let c = &fin.carriage;
     lines.push(format!(

@@ -74,10 +74,11 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
 
     let mut lines = vec![
         format!(
-            "{}: {} from {}, {m} samples per period, true Coulomb sign",
+            "{}: {} from {}, {m} samples per period, true Coulomb sign, added mass Ca = {}",
             problem.name,
             describe(&gait),
-            args.gait.display()
+            args.gait.display(),
+            num(problem.fin.fluid.added_mass_coefficient)
         ),
         format!("objective ({}, maximized): {} {}", objective.name(), sig(evaluation.objective, 7), objective.unit()),
         format!(

@@ -63,7 +63,8 @@ impl FinOutput {
 /// Exact first derivatives of a [`FinOutput`]'s force and total torques.
 ///
 /// Matrices are dense, row-major `ray_count × ray_count`: entry `(i, j)` is `∂τ_i/∂x_j`.
-/// Torques depend on accelerations only through the diagonal inertia `M_i`.
+/// Torques depend on the accelerations through the rays' inertia `M_i` (diagonal) and the
+/// added mass of the membranes beside them (tridiagonal).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FinJacobian {
     /// Number of rays N.
@@ -72,13 +73,15 @@ pub struct FinJacobian {
     pub force_wrt_angle: [Vec<f64>; 3],
     /// `∂[Fx, Fy, Fz]/∂q̇_j`: three rows of N entries, N s/rad.
     pub force_wrt_rate: [Vec<f64>; 3],
+    /// `∂[Fx, Fy, Fz]/∂q̈_j` (the added mass): three rows of N entries, N s²/rad.
+    pub force_wrt_acceleration: [Vec<f64>; 3],
     /// `∂[Fx, Fy, Fz]/∂q̇0`, N s/m.
     pub force_wrt_surge_velocity: [f64; 3],
     /// `∂τ_i/∂q_j`, N m/rad, N × N row-major.
     pub torque_wrt_angle: Vec<f64>,
     /// `∂τ_i/∂q̇_j`, N m s/rad, N × N row-major.
     pub torque_wrt_rate: Vec<f64>,
-    /// `∂τ_i/∂q̈_i` (diagonal), kg m².
+    /// `∂τ_i/∂q̈_j`, kg m², N × N row-major (tridiagonal).
     pub torque_wrt_acceleration: Vec<f64>,
     /// `∂τ_i/∂q̇0`, N s.
     pub torque_wrt_surge_velocity: Vec<f64>,
@@ -95,15 +98,17 @@ pub struct OutputWeights<'a> {
 }
 
 /// Exact second derivatives of a weighted combination of a fin's outputs ([`OutputWeights`])
-/// over the rays' angles and rates, the surge velocity held (accelerations enter linearly).
+/// over the rays' angles, rates and accelerations, the surge velocity held.
 ///
-/// A unit couples only its two rays, so the Hessian is the sum of one 4 × 4 block per unit over
-/// `[q_k, q_{k+1}, q̇_k, q̇_{k+1}]` and one 2 × 2 block per ray over `[q_i, q̇_i]` (the rigid
-/// torque's gravity and Coulomb terms): block-tridiagonal by ray.
+/// A unit couples only its two rays, so the Hessian is the sum of one 6 × 6 block per unit over
+/// `[q_k, q_{k+1}, q̇_k, q̇_{k+1}, q̈_k, q̈_{k+1}]` (the outputs are linear in the accelerations, so
+/// the acceleration-acceleration part is 0; the added mass couples them to angles and rates) and
+/// one 2 × 2 block per ray over `[q_i, q̇_i]` (the rigid torque's gravity and Coulomb terms):
+/// block-tridiagonal by ray.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FinHessian {
-    /// Per unit k (rays k and k + 1): the block over `[q_k, q_{k+1}, q̇_k, q̇_{k+1}]`.
-    pub unit_blocks: Vec<[[f64; 4]; 4]>,
+    /// Per unit k (rays k and k + 1): the block over `[q_k, q_{k+1}, q̇_k, q̇_{k+1}, q̈_k, q̈_{k+1}]`.
+    pub unit_blocks: Vec<[[f64; 6]; 6]>,
     /// Per ray i: the rigid torque's weighted block over `[q_i, q̇_i]`.
     pub ray_blocks: Vec<[[f64; 2]; 2]>,
 }
@@ -112,18 +117,19 @@ impl FinHessian {
     /// A zeroed Hessian for `ray_count` rays, to be reused across samples.
     pub fn new(ray_count: usize) -> Self {
         Self {
-            unit_blocks: vec![[[0.0; 4]; 4]; ray_count.saturating_sub(1)],
+            unit_blocks: vec![[[0.0; 6]; 6]; ray_count.saturating_sub(1)],
             ray_blocks: vec![[[0.0; 2]; 2]; ray_count],
         }
     }
 
-    /// The whole Hessian, dense and row-major over `[q_0 … q_{N−1}, q̇_0 … q̇_{N−1}]` (2N × 2N).
+    /// The whole Hessian, dense and row-major over `[q_0 … q_{N−1}, q̇_0 … q̇_{N−1},
+    /// q̈_0 … q̈_{N−1}]` (3N × 3N).
     pub fn to_dense(&self) -> Vec<f64> {
         let n = self.ray_blocks.len();
-        let size = 2 * n;
+        let size = 3 * n;
         let mut dense = vec![0.0; size * size];
         for (k, block) in self.unit_blocks.iter().enumerate() {
-            let index = [k, k + 1, n + k, n + k + 1];
+            let index = [k, k + 1, n + k, n + k + 1, 2 * n + k, 2 * n + k + 1];
             for (a, &i) in index.iter().enumerate() {
                 for (b, &j) in index.iter().enumerate() {
                     dense[i * size + j] += block[a][b];
@@ -150,16 +156,22 @@ impl FinJacobian {
             ray_count: n,
             force_wrt_angle: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             force_wrt_rate: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            force_wrt_acceleration: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             force_wrt_surge_velocity: [0.0; 3],
             torque_wrt_angle: vec![0.0; n * n],
             torque_wrt_rate: vec![0.0; n * n],
-            torque_wrt_acceleration: vec![0.0; n],
+            torque_wrt_acceleration: vec![0.0; n * n],
             torque_wrt_surge_velocity: vec![0.0; n],
         }
     }
 
     fn clear(&mut self) {
-        for row in self.force_wrt_angle.iter_mut().chain(self.force_wrt_rate.iter_mut()) {
+        for row in self
+            .force_wrt_angle
+            .iter_mut()
+            .chain(self.force_wrt_rate.iter_mut())
+            .chain(self.force_wrt_acceleration.iter_mut())
+        {
             row.fill(0.0);
         }
         self.force_wrt_surge_velocity = [0.0; 3];
@@ -182,8 +194,8 @@ pub struct RayTorqueGradient {
     pub wrt_angle: [f64; 3],
     /// `∂τ_i/∂q̇_j`, j = i − 1, i, i + 1, N m s/rad.
     pub wrt_rate: [f64; 3],
-    /// `∂τ_i/∂q̈_i`, kg m².
-    pub wrt_acceleration: f64,
+    /// `∂τ_i/∂q̈_j`, j = i − 1, i, i + 1, kg m² (the ray's inertia and the added mass).
+    pub wrt_acceleration: [f64; 3],
     /// `∂τ_i/∂q̇0`, N s.
     pub wrt_surge_velocity: f64,
 }
@@ -314,6 +326,18 @@ impl Fin {
         Ok(fin)
     }
 
+    /// A copy of this fin in another fluid (validated), e.g. without added mass to compare
+    /// with the paper's model.
+    pub fn with_fluid(&self, fluid: FluidParams) -> Result<Self, ModelError> {
+        let units = self.units.iter().map(|unit| unit.with_fluid(fluid)).collect::<Result<_, _>>()?;
+        Ok(Self { units, ..self.clone() })
+    }
+
+    /// The fluid around the fin.
+    pub fn fluid(&self) -> &FluidParams {
+        self.units[0].fluid()
+    }
+
     fn check_state(&self, state: &FinState) {
         let n = self.ray_count();
         assert!(
@@ -346,12 +370,14 @@ impl Fin {
         [inertia * acceleration + b * rate + friction + gravity * sin, gravity * cos, b + friction_slope, inertia]
     }
 
-    /// The unit state of unit `k` (between rays k and k + 1).
+    /// The unit state of unit `k` (between rays k and k + 1), the surge joint not accelerating.
     fn unit_state(state: &FinState, k: usize) -> UnitState {
         UnitState {
             surge_velocity_m_s: state.surge_velocity_m_s,
             angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
             rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
+            accelerations_rad_s2: [state.accelerations_rad_s2[k], state.accelerations_rad_s2[k + 1]],
+            surge_acceleration_m_s2: 0.0,
         }
     }
 
@@ -407,6 +433,8 @@ impl Fin {
             out.wrt_angle[second] += h[column::ANGLE_2] + m[column::ANGLE_2];
             out.wrt_rate[first] += h[column::RATE_1];
             out.wrt_rate[second] += h[column::RATE_2];
+            out.wrt_acceleration[first] += h[column::ACCELERATION_1];
+            out.wrt_acceleration[second] += h[column::ACCELERATION_2];
             out.wrt_surge_velocity += h[column::SURGE_VELOCITY];
         }
         let rigid =
@@ -414,7 +442,7 @@ impl Fin {
         out.torque_nm = rigid[0] + membrane + hydro;
         out.wrt_angle[1] += rigid[1];
         out.wrt_rate[1] += rigid[2];
-        out.wrt_acceleration = rigid[3];
+        out.wrt_acceleration[1] += rigid[3];
         out
     }
 
@@ -432,8 +460,8 @@ impl Fin {
         if out.ray_blocks.len() != n {
             *out = FinHessian::new(n);
         }
-        // Unit columns [q1, q2, q̇0, q̇1, q̇2] → block positions [0, 1, −, 2, 3].
-        let position = [Some(0), Some(1), None, Some(2), Some(3)];
+        // Unit columns [q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2] → block positions [0, 1, −, 2, 3, 4, 5].
+        let position = [Some(0), Some(1), None, Some(2), Some(3), Some(4), Some(5)];
         let mut value = 0.0;
         let force_weighted = weights.force_n.iter().any(|w| *w != 0.0);
         for (k, unit) in self.units.iter().enumerate() {
@@ -441,7 +469,7 @@ impl Fin {
             // A unit none of whose outputs is weighted adds nothing (e.g. at a torque peak only
             // the peak ray's two units count): skip its second-order evaluation.
             if !force_weighted && w1 == 0.0 && w2 == 0.0 {
-                out.unit_blocks[k] = [[0.0; 4]; 4];
+                out.unit_blocks[k] = [[0.0; 6]; 6];
                 continue;
             }
             let (forces, _, hessian) = unit.forces_with_hessian(&Self::unit_state(state, k));
@@ -460,7 +488,7 @@ impl Fin {
                 (w2, &hessian.membrane_torque_nm[1]),
             ];
             let block = &mut out.unit_blocks[k];
-            *block = [[0.0; 4]; 4];
+            *block = [[0.0; 6]; 6];
             for (weight, matrix) in terms {
                 if weight == 0.0 {
                     continue;
@@ -507,12 +535,7 @@ impl Fin {
         out.hydro_torque_nm.fill(0.0);
         out.membrane_torque_nm.fill(0.0);
         for (k, unit) in self.units.iter().enumerate() {
-            let unit_state = UnitState {
-                surge_velocity_m_s: state.surge_velocity_m_s,
-                angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
-                rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
-            };
-            let forces = unit.forces(&unit_state);
+            let forces = unit.forces(&Self::unit_state(state, k));
             for (total, part) in out.force_n.iter_mut().zip(forces.force_n) {
                 *total += part;
             }
@@ -540,12 +563,7 @@ impl Fin {
         out.hydro_torque_nm.fill(0.0);
         out.membrane_torque_nm.fill(0.0);
         for (k, unit) in self.units.iter().enumerate() {
-            let unit_state = UnitState {
-                surge_velocity_m_s: state.surge_velocity_m_s,
-                angles_rad: [state.angles_rad[k], state.angles_rad[k + 1]],
-                rates_rad_s: [state.rates_rad_s[k], state.rates_rad_s[k + 1]],
-            };
-            let (forces, d) = unit.forces_with_jacobian(&unit_state);
+            let (forces, d) = unit.forces_with_jacobian(&Self::unit_state(state, k));
             for c in 0..3 {
                 out.force_n[c] += forces.force_n[c];
                 let row = &d.force_n[c];
@@ -553,6 +571,8 @@ impl Fin {
                 jacobian.force_wrt_angle[c][k + 1] += row[column::ANGLE_2];
                 jacobian.force_wrt_rate[c][k] += row[column::RATE_1];
                 jacobian.force_wrt_rate[c][k + 1] += row[column::RATE_2];
+                jacobian.force_wrt_acceleration[c][k] += row[column::ACCELERATION_1];
+                jacobian.force_wrt_acceleration[c][k + 1] += row[column::ACCELERATION_2];
                 jacobian.force_wrt_surge_velocity[c] += row[column::SURGE_VELOCITY];
             }
             out.hydro_torque_nm[k] += forces.generalized_force[1];
@@ -569,6 +589,8 @@ impl Fin {
                 jacobian.torque_wrt_angle[row + k + 1] += hydro[column::ANGLE_2] + membrane[column::ANGLE_2];
                 jacobian.torque_wrt_rate[row + k] += hydro[column::RATE_1];
                 jacobian.torque_wrt_rate[row + k + 1] += hydro[column::RATE_2];
+                jacobian.torque_wrt_acceleration[row + k] += hydro[column::ACCELERATION_1];
+                jacobian.torque_wrt_acceleration[row + k + 1] += hydro[column::ACCELERATION_2];
                 jacobian.torque_wrt_surge_velocity[ray] += hydro[column::SURGE_VELOCITY];
             }
         }
@@ -578,7 +600,7 @@ impl Fin {
             out.torque_nm[i] = rigid[0] + out.membrane_torque_nm[i] + out.hydro_torque_nm[i];
             jacobian.torque_wrt_angle[i * n + i] += rigid[1];
             jacobian.torque_wrt_rate[i * n + i] += rigid[2];
-            jacobian.torque_wrt_acceleration[i] = rigid[3];
+            jacobian.torque_wrt_acceleration[i * n + i] += rigid[3];
         }
     }
 }
@@ -594,7 +616,9 @@ mod tests {
     #[test]
     fn one_ray_torque_matches_the_full_inverse_dynamics() {
         for smoothing in [0.0, 0.05] {
-            let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: smoothing, ..FinParams::paper(5) }).unwrap();
+            let mut params = FinParams { coulomb_smoothing_rad_s: smoothing, ..FinParams::paper(5) };
+            params.fluid.added_mass_coefficient = 1.0;
+            let fin = Fin::new(params).unwrap();
             let n = 5;
             for sample in 0..7 {
                 let s = sample as f64;
@@ -619,15 +643,19 @@ mod tests {
                     assert!(close(g.torque_nm, out.torque_nm[i], g.torque_nm.abs()));
                     for (slot, j) in (i as isize - 1..=i as isize + 1).enumerate() {
                         if j < 0 || j as usize >= n {
-                            assert_eq!((g.wrt_angle[slot], g.wrt_rate[slot]), (0.0, 0.0));
+                            assert_eq!(
+                                (g.wrt_angle[slot], g.wrt_rate[slot], g.wrt_acceleration[slot]),
+                                (0.0, 0.0, 0.0)
+                            );
                             continue;
                         }
-                        let (a, r) =
-                            (jac.torque_wrt_angle[i * n + j as usize], jac.torque_wrt_rate[i * n + j as usize]);
+                        let at = i * n + j as usize;
+                        let (a, r, c) =
+                            (jac.torque_wrt_angle[at], jac.torque_wrt_rate[at], jac.torque_wrt_acceleration[at]);
                         assert!(close(g.wrt_angle[slot], a, a.abs()), "ray {i} wrt q{j}");
                         assert!(close(g.wrt_rate[slot], r, r.abs()), "ray {i} wrt qd{j}");
+                        assert!(close(g.wrt_acceleration[slot], c, c.abs()), "ray {i} wrt qdd{j}");
                     }
-                    assert!(close(g.wrt_acceleration, jac.torque_wrt_acceleration[i], 1.0));
                     let sv = jac.torque_wrt_surge_velocity[i];
                     assert!(close(g.wrt_surge_velocity, sv, sv.abs()));
                 }

@@ -12,9 +12,12 @@
 //!   (eq. 11); force `F = ∫∫ f_n ds` (eq. 13) and generalized forces `Φ = ∫∫ Jᵀ(−f_n) ds =
 //!   [−Fz, τΦ1, τΦ2]` (eqs. 14-16), with the exact surface element `ds = δ dh dw̄` (default) or the
 //!   paper's `ds = w_max dh dw̄`. Membrane torque `τΓ1 = −τΓ2 = sin q12 · Eζ · (Λ(h_max) − Λ(h_min))`
-//!   (eqs. 5-7).
-//! - [`surge`]: the surge joint free (spec §4): `M0 q̈0 + b0 q̇0 + kc0 sgn(q̇0) + ½ρC_dA q̇0|q̇0| =
-//!   Fz(q, q̇, q̇0)`, its right-hand side and the Coulomb stick law.
+//!   (eqs. 5-7). Beyond the paper, the strips' added mass (strip theory)
+//!   `df_a = −C_a ρ (π/4) w(h) (e_n·r̈) e_n ds`, `w(h) = sqrt(D² + 2h²(1 − cos q12))`, joins the
+//!   hydrodynamic forces and torques.
+//! - [`surge`]: the surge joint free (spec §4): `(M0 + m_a) q̈0 + b0 q̇0 + kc0 sgn(q̇0) +
+//!   ½ρC_dA q̇0|q̇0| = Fz(q, q̇, q̈, q̇0)` (m_a the membranes' surge added mass), its right-hand
+//!   side and the Coulomb stick law.
 //! - [`fin`]: N rays chained by N − 1 units (spec §5) and the inverse dynamics `τ = L + Γ + Φ`
 //!   (eq. 17) with `L = M q̈ + B q̇ + K_c sgn(q̇) + G(q)`, `M_i = m_i(l_i/2)² + I_zi`,
 //!   `G_i = (l_i/2) m_i g sin q_i` (eq. 18).

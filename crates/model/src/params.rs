@@ -16,7 +16,9 @@ pub enum SurfaceElement {
     Paper,
 }
 
-/// The fluid and its quasi-steady drag law `f_n = −½ ρ C_n e_n v_n |v_n|` (eq. 11).
+/// The fluid: its quasi-steady drag law `f_n = −½ ρ C_n e_n v_n |v_n|` (eq. 11) and the
+/// strip-theory added mass `f_a = −C_a ρ (π/4) w a_n e_n` (the reaction of the water a strip of
+/// chord w accelerates normal to itself).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]
 pub struct FluidParams {
@@ -27,18 +29,48 @@ pub struct FluidParams {
     /// Which surface element the force integral uses (`"exact"`, the default, or `"paper"`).
     #[cfg_attr(feature = "serde", serde(default))]
     pub surface_element: SurfaceElement,
+    /// Added-mass coefficient C_a of a membrane strip, dimensionless, in [0, 3]: 1 is strip
+    /// theory's flat plate (what `finopt init` writes), 0 (the default of a problem file that
+    /// does not set it) leaves the added mass out as the paper's model does.
+    #[cfg_attr(feature = "serde", serde(default = "FluidParams::default_added_mass_coefficient"))]
+    pub added_mass_coefficient: f64,
 }
 
 impl FluidParams {
-    /// The paper's Section IV fluid: ρ = 1022 kg/m³, C_n = 2.8, exact surface element.
+    /// Largest accepted added-mass coefficient C_a (a flat plate in strip theory has 1).
+    pub const MAX_ADDED_MASS_COEFFICIENT: f64 = 3.0;
+
+    /// The paper's Section IV fluid: ρ = 1022 kg/m³, C_n = 2.8, exact surface element and no
+    /// added mass (C_a = 0: the paper's model is quasi-steady drag only).
     pub fn paper() -> Self {
-        Self { density_kg_m3: 1022.0, drag_coefficient: 2.8, surface_element: SurfaceElement::Exact }
+        Self {
+            density_kg_m3: 1022.0,
+            drag_coefficient: 2.8,
+            surface_element: SurfaceElement::Exact,
+            added_mass_coefficient: 0.0,
+        }
     }
 
-    /// Checks that density and drag coefficient are finite and non-negative.
+    /// The added-mass coefficient a problem file gets when it does not set one: 0, the paper's
+    /// model (the shipped problems' reference optima are computed without added mass).
+    pub fn default_added_mass_coefficient() -> f64 {
+        0.0
+    }
+
+    /// Checks that density and drag coefficient are finite and non-negative and the added-mass
+    /// coefficient lies in [0, 3].
     pub fn validate(&self) -> Result<(), ModelError> {
         non_negative("fluid.density_kg_m3", self.density_kg_m3)?;
-        non_negative("fluid.drag_coefficient", self.drag_coefficient)
+        non_negative("fluid.drag_coefficient", self.drag_coefficient)?;
+        let c_a = self.added_mass_coefficient;
+        finite("fluid.added_mass_coefficient", c_a)?;
+        if !(0.0..=Self::MAX_ADDED_MASS_COEFFICIENT).contains(&c_a) {
+            return Err(ModelError::invalid(
+                "fluid.added_mass_coefficient",
+                format!("must lie in [0, {}] (got {c_a})", Self::MAX_ADDED_MASS_COEFFICIENT),
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -17,17 +17,34 @@
 //!
 //! The paper's surface element `ds = w_max dh dw̄` has no closed-form h-integral; it uses a
 //! tensor Gauss–Legendre rule in h on the same w̄ pieces.
+//!
+//! Added mass (strip theory, after Lighthill's elongated-body theory): each strip of local chord
+//! `w(h) = |r(h, 1) − r(h, 0)| = sqrt(D² + 2h²(1 − C))` accelerating normal to itself feels
+//! `df_a = −C_a ρ (π/4) w(h) a_n e_n ds`, `a_n = e_n·r̈`. Differentiating r twice at fixed
+//! (h, w̄), `N·r̈ = D h Q(w̄)` with `Q = A0 + A1 w̄ + A2 w̄²` independent of h:
+//! `A0 = q̈1 − S q̈0/D`, `A1 = C(q̈1 + q̈2) − 2q̈1 + S(q̇2² − q̇1²)`,
+//! `A2 = (1 − C)(q̈1 + q̈2) − S(q̇2² − q̇1²)`. With `K = C_a ρ π/4` and the exact element,
+//! `Fx = −K D² ∫∫ w h Q (s1(w̄−1) − s2 w̄)/δ`, `Fy = −K D² ∫∫ w h Q (c1(1−w̄) + c2 w̄)/δ`,
+//! `Fz = K D S ∫∫ w h² Q/δ`, `τ1 = K D² ∫∫ w h² Q (1−w̄)((1−w̄) + C w̄)/δ`,
+//! `τ2 = K D² ∫∫ w h² Q w̄((1−w̄)C + w̄)/δ` (the paper element has `w²/δ²` for `w/δ`). Q and the
+//! ray factors are polynomials in w̄, so every output is a combination of the moments
+//! `∫∫ h^p w̄^k w/δ dh dw̄` (p = 1, 2; k ≤ 4), which depend on the separation q12 alone: in
+//! `s = w̄ − ½`, `δ² = D²(1 + C)/2 + S²h² + 2D²(1 − C)s²` is even, so only the even s-moments
+//! `μ_{p,m}` (m = 0, 2, 4) are integrated, by a tensor Gauss–Legendre rule, once per state and
+//! with the derivatives in q12 only; the outputs' derivatives in every column follow by the
+//! chain rule. The outputs are linear in the accelerations and in `q̇²`.
 
 use crate::ModelError;
 use crate::params::{FluidParams, MembraneParams, SurfaceElement};
 use finopt_numerics::GaussLegendre;
-use num_dual::{Dual2SVec64, DualNum, DualNumCopy, DualSVec64};
+use num_dual::{Dual2_64, Dual2SVec64, Dual64, DualNum, DualNumCopy, DualSVec64};
 
 /// Columns of every derivative row of a two-ray unit: `[q1, q2, q̇0, q̇1, q̇2]`.
 ///
 /// The unit's outputs do not depend on the surge position q0 (the fin is invariant under
-/// translation along the body) nor on accelerations, so those columns are identically zero and
-/// are not stored.
+/// translation along the body), so that column is identically zero and is not stored; the surge
+/// acceleration q̈0 enters only the added mass, linearly, and has no column (it is 0 with the
+/// carriage clamped, and self-propulsion uses [`TwoRayUnit::surge_added_mass_kg`]).
 pub mod column {
     /// ∂/∂q1 (first ray's angle, rad).
     pub const ANGLE_1: usize = 0;
@@ -39,8 +56,14 @@ pub mod column {
     pub const RATE_1: usize = 3;
     /// ∂/∂q̇2 (second ray's rate, rad/s).
     pub const RATE_2: usize = 4;
+    /// ∂/∂q̈1 (first ray's acceleration, rad/s²; the added mass).
+    pub const ACCELERATION_1: usize = 5;
+    /// ∂/∂q̈2 (second ray's acceleration, rad/s²; the added mass).
+    pub const ACCELERATION_2: usize = 6;
     /// Number of columns.
-    pub const COUNT: usize = 5;
+    pub const COUNT: usize = 7;
+    /// Columns the drag and membrane depend on (the first five).
+    pub(crate) const DRAG_COUNT: usize = 5;
 }
 
 /// Kinematic state of a two-ray unit. The surge position q0 does not enter the forces.
@@ -52,15 +75,20 @@ pub struct UnitState {
     pub angles_rad: [f64; 2],
     /// Ray rates [q̇1, q̇2], rad/s.
     pub rates_rad_s: [f64; 2],
+    /// Ray accelerations [q̈1, q̈2], rad/s² (the added mass).
+    pub accelerations_rad_s2: [f64; 2],
+    /// Surge acceleration q̈0, m/s² (the added mass; 0 with the carriage clamped).
+    pub surge_acceleration_m_s2: f64,
 }
 
 /// Everything a two-ray unit exerts for one state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UnitForces {
-    /// Hydrodynamic force on the membrane `[Fx, Fy, Fz]` (heave, sway, surge), N (eq. 13).
+    /// Hydrodynamic force on the membrane `[Fx, Fy, Fz]` (heave, sway, surge), N (eq. 13, plus
+    /// the added mass).
     pub force_n: [f64; 3],
     /// Generalized hydrodynamic forces `Φ = [Φ0, τΦ1, τΦ2] = [−Fz (N), τΦ1 (N m), τΦ2 (N m)]`
-    /// (eqs. 14-16): the torques the rays must overcome against the water.
+    /// (eqs. 14-16): the torques the rays must overcome against the water (drag and added mass).
     pub generalized_force: [f64; 3],
     /// Membrane restoring torques `[τΓ1, τΓ2]`, N m, with `τΓ2 = −τΓ1` (eqs. 5-7).
     pub membrane_torque_nm: [f64; 2],
@@ -69,23 +97,24 @@ pub struct UnitForces {
 /// First derivatives of [`UnitForces`]: each row is a gradient over the [`column`](mod@column)s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UnitJacobian {
-    /// ∂[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2].
+    /// ∂[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2].
     pub force_n: [[f64; column::COUNT]; 3],
-    /// ∂[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2].
+    /// ∂[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2].
     pub generalized_force: [[f64; column::COUNT]; 3],
-    /// ∂[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2].
+    /// ∂[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2].
     pub membrane_torque_nm: [[f64; column::COUNT]; 2],
 }
 
 /// Second derivatives of [`UnitForces`]: each entry is a symmetric Hessian over the
-/// [`column`](mod@column)s, `[row][column]`.
+/// [`column`](mod@column)s, `[row][column]` (the acceleration-acceleration block is 0: the
+/// outputs are linear in the accelerations).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UnitHessian {
-    /// ∂²[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    /// ∂²[Fx, Fy, Fz]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2]².
     pub force_n: [UnitHessianMatrix; 3],
-    /// ∂²[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    /// ∂²[Φ0, τΦ1, τΦ2]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2]².
     pub generalized_force: [UnitHessianMatrix; 3],
-    /// ∂²[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2]².
+    /// ∂²[τΓ1, τΓ2]/∂[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2]².
     pub membrane_torque_nm: [UnitHessianMatrix; 2],
 }
 
@@ -98,15 +127,16 @@ pub type UnitHessianMatrix = [[f64; column::COUNT]; column::COUNT];
 /// real interval as the separation |q1 − q2| grows, so the default picks the Gauss–Legendre
 /// size from `1 − cos(q1 − q2)`: 8 points per piece up to 50°, 10 up to 70°, 12 up to 85°,
 /// 16 up to 120° and 24 beyond (and, for the paper element, 16 points along the ray up to 90°,
-/// 24 beyond). Against an adaptive reference this keeps every output within 1e-10 of its
+/// 24 beyond). The added mass's tensor rule uses the same sizes across the strip and along the
+/// ray. Against an adaptive reference this keeps every output within 1e-10 of its
 /// period maximum for units up to D/h_max ≈ 1.2 (see `tests/reference.rs`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct QuadratureSettings {
     /// Gauss–Legendre points on each w̄ piece between roots of P; `None` (default) chooses by
     /// separation as above.
     pub points_per_piece: Option<usize>,
-    /// Gauss–Legendre points along h, used only by [`SurfaceElement::Paper`]; `None` (default)
-    /// chooses by separation.
+    /// Gauss–Legendre points along h, used by [`SurfaceElement::Paper`]'s drag and by the added
+    /// mass; `None` (default) chooses by separation.
     pub points_along_ray: Option<usize>,
 }
 
@@ -124,19 +154,68 @@ const SCHEDULE: [(f64, usize, usize); 5] = [
 pub struct TwoRayUnit {
     membrane: MembraneParams,
     fluid: FluidParams,
-    /// `(1 − cos q12 upper limit, rule along the fin, rule along the ray)`, by growing separation.
-    rules: Vec<(f64, GaussLegendre, GaussLegendre)>,
+    /// The quadrature rules, by growing separation.
+    rules: Vec<Rules>,
+}
+
+/// One level of the quadrature schedule: the rules used up to a separation.
+#[derive(Clone, Debug, PartialEq)]
+struct Rules {
+    /// Upper limit of `1 − cos q12` for this level.
+    limit: f64,
+    /// Gauss–Legendre rule on each w̄ piece of the drag integral.
+    along_fin: GaussLegendre,
+    /// Gauss–Legendre rule along the ray (the paper element's drag integral).
+    along_ray: GaussLegendre,
+    /// The added mass's rule across the strip, `s = w̄ − ½ ∈ [−½, ½]`: `(s², weight)` of the
+    /// nodes s ≥ 0 of `along_fin`, weights doubled off the centre (the integrands are even in s).
+    across_strip: Vec<(f64, f64)>,
+    /// The added mass's rule along the ray, `(h, weight)` on `[h_min, h_max]` (`along_ray`).
+    along_membrane: Vec<(f64, f64)>,
+}
+
+impl Rules {
+    fn new(limit: f64, points_along_fin: usize, points_along_ray: usize, membrane: &MembraneParams) -> Self {
+        let along_fin = GaussLegendre::new(points_along_fin);
+        let along_ray = GaussLegendre::new(points_along_ray);
+        let across_strip = along_fin
+            .nodes
+            .iter()
+            .zip(&along_fin.weights)
+            .filter(|(node, _)| **node >= 0.0)
+            .map(|(&node, &weight)| {
+                let s = 0.5 * node;
+                // Mapped to [−½, ½] (weight/2); the mirror node s < 0 adds the same again.
+                (s * s, if node == 0.0 { 0.5 * weight } else { weight })
+            })
+            .collect();
+        let (h_min, h_max) = (membrane.h_min_m, membrane.h_max_m);
+        let (half, mid) = (0.5 * (h_max - h_min), 0.5 * (h_max + h_min));
+        let along_membrane = along_fin
+            .nodes
+            .iter()
+            .zip(&along_fin.weights)
+            .map(|(&node, &weight)| (mid + half * node, half * weight))
+            .collect();
+        Self { limit, along_fin, along_ray, across_strip, along_membrane }
+    }
 }
 
 /// The scalar the generic model is written in: `f64`, or a dual number over `f64`.
 pub(crate) trait ModelScalar: DualNumCopy + DualNum<Primitive = f64> {}
 impl<T: DualNumCopy + DualNum<Primitive = f64>> ModelScalar for T {}
 
-/// Dual number carrying the five unit derivative columns.
-pub(crate) type UnitDual = DualSVec64<{ column::COUNT }>;
+/// Dual number carrying the drag's five unit derivative columns.
+pub(crate) type UnitDual = DualSVec64<{ column::DRAG_COUNT }>;
 
-/// Second-order dual number over the five unit derivative columns (value, gradient, Hessian).
-type UnitDual2 = Dual2SVec64<{ column::COUNT }>;
+/// Second-order dual number over the drag's five columns (value, gradient, Hessian).
+type UnitDual2 = Dual2SVec64<{ column::DRAG_COUNT }>;
+
+/// Dual number over the two ray angles (the added mass's response, which depends on them alone).
+type AngleDual = DualSVec64<2>;
+
+/// Second-order dual number over the two ray angles.
+type AngleDual2 = Dual2SVec64<2>;
 
 /// Below this `x = bH²/a` the h-integrals are summed as series (relative error < 1e-17).
 const SERIES_THRESHOLD: f64 = 0.01;
@@ -163,14 +242,21 @@ impl TwoRayUnit {
         let rules = SCHEDULE
             .iter()
             .map(|&(limit, along_fin, along_ray)| {
-                (
+                Rules::new(
                     limit,
-                    GaussLegendre::new(quadrature.points_per_piece.unwrap_or(along_fin)),
-                    GaussLegendre::new(quadrature.points_along_ray.unwrap_or(along_ray)),
+                    quadrature.points_per_piece.unwrap_or(along_fin),
+                    quadrature.points_along_ray.unwrap_or(along_ray),
+                    &membrane,
                 )
             })
             .collect();
         Ok(Self { membrane, fluid, rules })
+    }
+
+    /// The same unit in another fluid (validated; the quadrature is kept).
+    pub fn with_fluid(&self, fluid: FluidParams) -> Result<Self, ModelError> {
+        fluid.validate()?;
+        Ok(Self { fluid, ..self.clone() })
     }
 
     /// The unit's membrane parameters.
@@ -183,19 +269,38 @@ impl TwoRayUnit {
         &self.fluid
     }
 
+    /// Whether the fluid has added mass (C_a > 0).
+    fn has_added_mass(&self) -> bool {
+        self.fluid.added_mass_coefficient > 0.0
+    }
+
     /// Hydrodynamic force, generalized forces and membrane torque for one state.
     pub fn forces(&self, state: &UnitState) -> UnitForces {
-        let (hydro, membrane) = self.seeded_outputs(state, |value, _| value);
-        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| *v, |v| -v);
+        let (mut hydro, membrane) = self.seeded_outputs(state, |value, _| value);
+        if self.has_added_mass() {
+            for (total, part) in hydro.iter_mut().zip(self.added_mass(state)) {
+                *total += part;
+            }
+        }
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| -v);
         UnitForces { force_n, generalized_force, membrane_torque_nm }
     }
 
     /// [`TwoRayUnit::forces`] and its exact first derivatives (forward-mode dual numbers).
     pub fn forces_with_jacobian(&self, state: &UnitState) -> (UnitForces, UnitJacobian) {
         let (hydro, membrane) = self.seeded_outputs(state, |value, index| UnitDual::from_re(value).derivative(index));
-        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| v.re, |v| -v);
+        let mut values = hydro.map(|v| v.re);
+        let mut rows = hydro.map(|v| gradient(&v));
+        if self.has_added_mass() {
+            let (added, added_rows) = self.added_mass_with_jacobian(state);
+            for c in 0..5 {
+                values[c] += added[c];
+                add_rows(&mut rows[c], &added_rows[c]);
+            }
+        }
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&values, &membrane.re, |v| -v);
         let forces = UnitForces { force_n, generalized_force, membrane_torque_nm };
-        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, gradient, negated_row);
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&rows, &gradient(&membrane), negated_row);
         (forces, UnitJacobian { force_n, generalized_force, membrane_torque_nm })
     }
 
@@ -204,18 +309,250 @@ impl TwoRayUnit {
     /// state's values; that is exact, because `P|P|` and its first derivatives vanish at a root.
     pub fn forces_with_hessian(&self, state: &UnitState) -> (UnitForces, UnitJacobian, UnitHessian) {
         let (hydro, membrane) = self.seeded_outputs(state, |value, index| UnitDual2::from_re(value).derivative(index));
-        let (force_n, generalized_force, membrane_torque_nm) = arrange(&hydro, &membrane, |v| v.re, |v| -v);
+        let mut values = hydro.map(|v| v.re);
+        let mut rows = hydro.map(|v| gradient_of_second(&v));
+        let mut matrices = hydro.map(|v| hessian_of(&v));
+        if self.has_added_mass() {
+            let (added, added_rows, added_matrices) = self.added_mass_with_hessian(state);
+            for c in 0..5 {
+                values[c] += added[c];
+                add_rows(&mut rows[c], &added_rows[c]);
+                for (row, added_row) in matrices[c].iter_mut().zip(&added_matrices[c]) {
+                    add_rows(row, added_row);
+                }
+            }
+        }
+        let (force_n, generalized_force, membrane_torque_nm) = arrange(&values, &membrane.re, |v| -v);
         let forces = UnitForces { force_n, generalized_force, membrane_torque_nm };
         let (force_n, generalized_force, membrane_torque_nm) =
-            arrange(&hydro, &membrane, gradient_of_second, negated_row);
+            arrange(&rows, &gradient_of_second(&membrane), negated_row);
         let jacobian = UnitJacobian { force_n, generalized_force, membrane_torque_nm };
         let (force_n, generalized_force, membrane_torque_nm) =
-            arrange(&hydro, &membrane, hessian_of, |matrix| matrix.map(negated_row));
+            arrange(&matrices, &hessian_of(&membrane), |matrix| matrix.map(negated_row));
         (forces, jacobian, UnitHessian { force_n, generalized_force, membrane_torque_nm })
     }
 
-    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` and the membrane torque τΓ1 at `state`, each state entry seeded
-    /// by `seed(value, column)` (the identity for values, a dual number's variable otherwise).
+    /// The surge added mass `m_a = C_a ρ (π/4) S² ∫∫ w h²/δ dh dw̄` (kg) at separation q12 (rad):
+    /// the added mass contributes `−m_a q̈0` to Fz, so a free carriage moves as
+    /// `(M0 + Σ m_a) q̈0 = Fz(q̈0 = 0) − R`.
+    pub fn surge_added_mass_kg(&self, separation_rad: f64) -> f64 {
+        if !self.has_added_mass() {
+            return 0.0;
+        }
+        let sin_sep = separation_rad.sin();
+        self.added_mass_factor() * sin_sep * sin_sep * self.added_mass_moments(separation_rad)[2]
+    }
+
+    /// `C_a ρ π/4`, kg/m³.
+    fn added_mass_factor(&self) -> f64 {
+        self.fluid.added_mass_coefficient * self.fluid.density_kg_m3 * std::f64::consts::FRAC_PI_4
+    }
+
+    /// The rules for a separation with `1 − cos q12 = one_minus_cos`.
+    fn rules_for(&self, one_minus_cos: f64) -> &Rules {
+        self.rules.iter().find(|rules| one_minus_cos <= rules.limit).unwrap_or(&self.rules[self.rules.len() - 1])
+    }
+
+    /// The added mass's separation-only moments `[μ_{1,0}, μ_{1,2}, μ_{2,0}, μ_{2,2}, μ_{2,4}]`,
+    /// `μ_{p,m} = ∫∫ h^p s^m K dh ds` over `h ∈ [h_min, h_max]`, `s = w̄ − ½ ∈ [−½, ½]`, with
+    /// `K = w/δ` (exact element) or `w²/δ²` (paper element), `w² = D² + 2h²(1 − C)` and
+    /// `δ² = c0 + c2 s²`, `c0 = D²(1 + C)/2 + S²h²`, `c2 = 2D²(1 − C)`; by a tensor Gauss–Legendre
+    /// rule (the integrand is analytic; the rule's size grows with the separation).
+    fn added_mass_moments<M: ModelScalar>(&self, separation: M) -> [M; 5] {
+        let spacing_sq = self.membrane.spacing_m * self.membrane.spacing_m;
+        let half_sin = (separation * 0.5).sin();
+        let one_minus_cos = half_sin * half_sin * 2.0;
+        let sin_sep = separation.sin();
+        let b = sin_sep * sin_sep;
+        let c0_rest = (one_minus_cos * (-0.5) + 1.0) * spacing_sq;
+        let c2 = one_minus_cos * (2.0 * spacing_sq);
+        let rules = self.rules_for(one_minus_cos.re());
+        let exact = self.fluid.surface_element == SurfaceElement::Exact;
+        let zero = M::from(0.0);
+        let mut out = [zero; 5];
+        for &(h, weight) in &rules.along_membrane {
+            let h_sq = h * h;
+            let width_sq = one_minus_cos * (2.0 * h_sq) + spacing_sq;
+            let c0 = c0_rest + b * h_sq;
+            let (mut i0, mut i2, mut i4) = (zero, zero, zero);
+            for &(s_sq, strip_weight) in &rules.across_strip {
+                let delta_sq = c0 + c2 * s_sq;
+                let kernel = if exact { delta_sq.sqrt().recip() } else { delta_sq.recip() } * strip_weight;
+                i0 += kernel;
+                i2 += kernel * s_sq;
+                i4 += kernel * (s_sq * s_sq);
+            }
+            let first = if exact { width_sq.sqrt() } else { width_sq } * (weight * h);
+            let second = first * h;
+            out[0] += first * i0;
+            out[1] += first * i2;
+            out[2] += second * i0;
+            out[3] += second * i2;
+            out[4] += second * i4;
+        }
+        out
+    }
+
+    /// The added mass's response to each of its drivers `d = [q̈1, q̈2, q̈0, q̇2² − q̇1²]`:
+    /// `R[c][j]` with the outputs `[Fx, Fy, Fz, τ1, τ2]_c = Σ_j R[c][j] d_j` (module docs; the
+    /// outputs are linear in d, and R depends on the angles alone). `q1`, `q2` are seeded by the
+    /// caller (plain values, or dual numbers over the two angles), and `moments` holds the
+    /// moments' Taylor coefficients `[μ, dμ/dq12, d²μ/dq12²]` at the state's separation.
+    fn added_mass_response<T: ModelScalar>(&self, q1: T, q2: T, moments: &[[f64; 3]; 5]) -> [[T; 4]; 5] {
+        let spacing = self.membrane.spacing_m;
+        let separation = q1 - q2;
+        // μ(q12) lifted into T by its Taylor series about the state's separation: exact to second
+        // order, which is all a (second-order) dual number carries.
+        let offset = separation - separation.re();
+        let [m10, m12, m20, m22, m24] = moments.map(|[f0, f1, f2]| offset * (offset * (0.5 * f2) + f1) + f0);
+        // w̄-moments W_k = ∫∫ h^p w̄^k K from the s-moments (w̄ = s + ½; odd s-moments vanish).
+        let w1 = [m10, m10 * 0.5, m12 + m10 * 0.25, m12 * 1.5 + m10 * 0.125];
+        let w2 = [m20, m20 * 0.5, m22 + m20 * 0.25, m22 * 1.5 + m20 * 0.125, m24 + m22 * 1.5 + m20 * 0.0625];
+        let (sin_sep, cos_sep) = separation.sin_cos();
+        let half_sin = (separation * 0.5).sin();
+        let one_minus_cos = half_sin * half_sin * 2.0;
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let k = self.added_mass_factor();
+        let k_d2 = k * spacing * spacing;
+        // L[c][i]: output c for Q = w̄^i. The ray factors are (1 − w̄)((1 − w̄) + C w̄) =
+        // 1 − (2 − C) w̄ + (1 − C) w̄² and w̄((1 − w̄)C + w̄) = C w̄ + (1 − C) w̄².
+        let per_power = |i: usize| {
+            let tail = one_minus_cos * (w2[i + 1] - w2[i + 2]);
+            [
+                (s1 * w1[i] - (s1 - s2) * w1[i + 1]) * k_d2,
+                -(c1 * w1[i] + (c2 - c1) * w1[i + 1]) * k_d2,
+                sin_sep * w2[i] * (k * spacing),
+                (w2[i] - w2[i + 1] - tail) * k_d2,
+                (w2[i + 1] - tail) * k_d2,
+            ]
+        };
+        let l = [per_power(0), per_power(1)];
+        // Q = A0 + A1 w̄ + A2 w̄²; the last power's row needs w1[3] and w2[4] only.
+        let tail = one_minus_cos * (w2[3] - w2[4]);
+        let l2 = [
+            (s1 * w1[2] - (s1 - s2) * w1[3]) * k_d2,
+            -(c1 * w1[2] + (c2 - c1) * w1[3]) * k_d2,
+            sin_sep * w2[2] * (k * spacing),
+            (w2[2] - w2[3] - tail) * k_d2,
+            (w2[3] - tail) * k_d2,
+        ];
+        // [A0, A1, A2] per driver: q̈1 → (1, C − 2, 1 − C), q̈2 → (0, C, 1 − C), q̈0 → (−S/D, 0, 0),
+        // q̇2² − q̇1² → (0, S, −S).
+        std::array::from_fn(|c| {
+            let (a, b, e) = (l[0][c], l[1][c], l2[c]);
+            [
+                a + b * (cos_sep - 2.0) + e * one_minus_cos,
+                b * cos_sep + e * one_minus_cos,
+                a * sin_sep * (-1.0 / spacing),
+                (b - e) * sin_sep,
+            ]
+        })
+    }
+
+    /// The added mass's drivers `[q̈1, q̈2, q̈0, q̇2² − q̇1²]` at `state`.
+    fn added_mass_drivers(state: &UnitState) -> [f64; 4] {
+        let [qd1, qd2] = state.rates_rad_s;
+        let [qdd1, qdd2] = state.accelerations_rad_s2;
+        [qdd1, qdd2, state.surge_acceleration_m_s2, qd2 * qd2 - qd1 * qd1]
+    }
+
+    /// The added mass's `[Fx, Fy, Fz, τ1, τ2]` at `state`.
+    fn added_mass(&self, state: &UnitState) -> [f64; 5] {
+        let [q1, q2] = state.angles_rad;
+        let moments = self.added_mass_moments(q1 - q2).map(|m| [m, 0.0, 0.0]);
+        let response = self.added_mass_response(q1, q2, &moments);
+        let drivers = Self::added_mass_drivers(state);
+        response.map(|row| row.iter().zip(drivers).map(|(r, d)| r * d).sum())
+    }
+
+    /// [`TwoRayUnit::added_mass`] and its derivative rows over the unit's columns.
+    fn added_mass_with_jacobian(&self, state: &UnitState) -> ([f64; 5], [[f64; column::COUNT]; 5]) {
+        let [q1, q2] = state.angles_rad;
+        let separation = Dual64::from_re(q1 - q2).derivative();
+        let moments = self.added_mass_moments(separation).map(|m| [m.re, m.eps, 0.0]);
+        let angle = |value: f64, index: usize| AngleDual::from_re(value).derivative(index);
+        let response = self.added_mass_response(angle(q1, 0), angle(q2, 1), &moments);
+        let drivers = Self::added_mass_drivers(state);
+        let [qd1, qd2] = state.rates_rad_s;
+        let mut values = [0.0; 5];
+        let mut rows = [[0.0; column::COUNT]; 5];
+        for c in 0..5 {
+            let response = &response[c];
+            for (r, d) in response.iter().zip(drivers) {
+                values[c] += r.re * d;
+                let g = gradient(r);
+                rows[c][column::ANGLE_1] += g[0] * d;
+                rows[c][column::ANGLE_2] += g[1] * d;
+            }
+            rows[c][column::ACCELERATION_1] = response[0].re;
+            rows[c][column::ACCELERATION_2] = response[1].re;
+            rows[c][column::RATE_1] = -2.0 * qd1 * response[3].re;
+            rows[c][column::RATE_2] = 2.0 * qd2 * response[3].re;
+        }
+        (values, rows)
+    }
+
+    /// [`TwoRayUnit::added_mass`] with its derivative rows and Hessians over the unit's columns:
+    /// the angle-angle block from the response's second derivatives, the angle-rate and
+    /// angle-acceleration blocks from its gradients, `∂²/∂q̇² = ∓2 R[·][3]`; the rest is 0.
+    fn added_mass_with_hessian(
+        &self,
+        state: &UnitState,
+    ) -> ([f64; 5], [[f64; column::COUNT]; 5], [UnitHessianMatrix; 5]) {
+        use column::{ACCELERATION_1, ACCELERATION_2, ANGLE_1, ANGLE_2, RATE_1, RATE_2};
+        let [q1, q2] = state.angles_rad;
+        let separation = Dual2_64::from_re(q1 - q2).derivative();
+        let moments = self.added_mass_moments(separation).map(|m| [m.re, m.v1, m.v2]);
+        let angle = |value: f64, index: usize| AngleDual2::from_re(value).derivative(index);
+        let response = self.added_mass_response(angle(q1, 0), angle(q2, 1), &moments);
+        let drivers = Self::added_mass_drivers(state);
+        let [qd1, qd2] = state.rates_rad_s;
+        // ∂(q̇2² − q̇1²)/∂q̇ = (−2q̇1, 2q̇2); the second derivatives are (−2, 2).
+        let rate_factor = [(RATE_1, -2.0 * qd1, -2.0), (RATE_2, 2.0 * qd2, 2.0)];
+        let mut values = [0.0; 5];
+        let mut rows = [[0.0; column::COUNT]; 5];
+        let mut matrices = [[[0.0; column::COUNT]; column::COUNT]; 5];
+        for c in 0..5 {
+            let response = &response[c];
+            let (row, matrix) = (&mut rows[c], &mut matrices[c]);
+            for (r, d) in response.iter().zip(drivers) {
+                values[c] += r.re * d;
+                let (g, h) = (gradient_of_second(r), hessian_of(r));
+                row[ANGLE_1] += g[0] * d;
+                row[ANGLE_2] += g[1] * d;
+                matrix[ANGLE_1][ANGLE_1] += h[0][0] * d;
+                matrix[ANGLE_2][ANGLE_2] += h[1][1] * d;
+                // One of the mixed entries for both, so that the matrix is exactly symmetric.
+                matrix[ANGLE_1][ANGLE_2] += h[0][1] * d;
+                matrix[ANGLE_2][ANGLE_1] = matrix[ANGLE_1][ANGLE_2];
+            }
+            row[ACCELERATION_1] = response[0].re;
+            row[ACCELERATION_2] = response[1].re;
+            let centripetal = gradient_of_second(&response[3]);
+            for (rate, slope, curvature) in rate_factor {
+                row[rate] = slope * response[3].re;
+                matrix[rate][rate] = curvature * response[3].re;
+            }
+            for (a, angle) in [ANGLE_1, ANGLE_2].into_iter().enumerate() {
+                let acceleration = [gradient_of_second(&response[0])[a], gradient_of_second(&response[1])[a]];
+                for (other, value) in [
+                    (ACCELERATION_1, acceleration[0]),
+                    (ACCELERATION_2, acceleration[1]),
+                    (RATE_1, -2.0 * qd1 * centripetal[a]),
+                    (RATE_2, 2.0 * qd2 * centripetal[a]),
+                ] {
+                    matrix[angle][other] = value;
+                    matrix[other][angle] = value;
+                }
+            }
+        }
+        (values, rows, matrices)
+    }
+
+    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` of the drag and the membrane torque τΓ1 at `state`, each state
+    /// entry seeded by `seed(value, column)` (the identity for values, a dual number's variable
+    /// otherwise).
     fn seeded_outputs<T: ModelScalar>(&self, state: &UnitState, seed: impl Fn(f64, usize) -> T) -> ([T; 5], T) {
         let [q1, q2] = state.angles_rad;
         let [qd1, qd2] = state.rates_rad_s;
@@ -227,7 +564,7 @@ impl TwoRayUnit {
         (self.hydrodynamics(q1, q2, qd0, qd1, qd2), self.membrane_torque(q1 - q2))
     }
 
-    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` for ray angles, surge velocity and ray rates.
+    /// `[Fx, Fy, Fz, τΦ1, τΦ2]` of the drag for ray angles, surge velocity and ray rates.
     pub(crate) fn hydrodynamics<T: ModelScalar>(&self, q1: T, q2: T, qd0: T, qd1: T, qd2: T) -> [T; 5] {
         let spacing = self.membrane.spacing_m;
         let half_rho_cn = 0.5 * self.fluid.density_kg_m3 * self.fluid.drag_coefficient;
@@ -244,11 +581,7 @@ impl TwoRayUnit {
         let p2 = one_minus_cos * rate_sum;
 
         let one_minus_cos_value = one_minus_cos.re();
-        let (_, rule_along_fin, rule_along_ray) = self
-            .rules
-            .iter()
-            .find(|(limit, _, _)| one_minus_cos_value <= *limit)
-            .unwrap_or(&self.rules[self.rules.len() - 1]);
+        let Rules { along_fin: rule_along_fin, along_ray: rule_along_ray, .. } = self.rules_for(one_minus_cos_value);
 
         let mut breaks = [0.0, 1.0, 1.0, 1.0];
         let piece_count = split_at_roots(p0.re(), p1.re(), p2.re(), &mut breaks);
@@ -483,7 +816,8 @@ fn split_at_roots(p0: f64, p1: f64, p2: f64, breaks: &mut [f64; 4]) -> usize {
     count + 1
 }
 
-fn gradient(value: &UnitDual) -> [f64; column::COUNT] {
+/// The gradient part of a dual number over the first `N` columns, as a full row.
+fn gradient<const N: usize>(value: &DualSVec64<N>) -> [f64; column::COUNT] {
     let mut out = [0.0; column::COUNT];
     if let Some(eps) = &value.eps.0 {
         for (o, e) in out.iter_mut().zip(eps.iter()) {
@@ -493,17 +827,19 @@ fn gradient(value: &UnitDual) -> [f64; column::COUNT] {
     out
 }
 
+/// `row += other`, entry by entry.
+fn add_rows(row: &mut [f64; column::COUNT], other: &[f64; column::COUNT]) {
+    for (total, part) in row.iter_mut().zip(other) {
+        *total += part;
+    }
+}
+
 /// The unit's outputs in [`UnitForces`]' arrangement, `([Fx, Fy, Fz], [−Fz, τΦ1, τΦ2],
-/// [τΓ1, −τΓ1])`, from `[Fx, Fy, Fz, τΦ1, τΦ2]` and τΓ1, each mapped by `part` (its value or a
-/// derivative) and negated by `negate`.
-fn arrange<X, R: Copy>(
-    hydro: &[X; 5],
-    membrane: &X,
-    part: impl Fn(&X) -> R,
-    negate: impl Fn(R) -> R,
-) -> ([R; 3], [R; 3], [R; 2]) {
-    let h = [part(&hydro[0]), part(&hydro[1]), part(&hydro[2]), part(&hydro[3]), part(&hydro[4])];
-    let m = part(membrane);
+/// [τΓ1, −τΓ1])`, from `[Fx, Fy, Fz, τΦ1, τΦ2]` and τΓ1 (values or derivatives), negated by
+/// `negate`.
+fn arrange<R: Copy>(hydro: &[R; 5], membrane: &R, negate: impl Fn(R) -> R) -> ([R; 3], [R; 3], [R; 2]) {
+    let h = hydro;
+    let m = *membrane;
     ([h[0], h[1], h[2]], [negate(h[2]), h[3], h[4]], [m, negate(m)])
 }
 
@@ -512,8 +848,8 @@ fn negated_row(row: [f64; column::COUNT]) -> [f64; column::COUNT] {
     row.map(|v| -v)
 }
 
-/// The gradient part of a second-order dual number.
-fn gradient_of_second(value: &UnitDual2) -> [f64; column::COUNT] {
+/// The gradient part of a second-order dual number over the first `N` columns, as a full row.
+fn gradient_of_second<const N: usize>(value: &Dual2SVec64<N>) -> [f64; column::COUNT] {
     let mut out = [0.0; column::COUNT];
     if let Some(v1) = &value.v1.0 {
         for (o, e) in out.iter_mut().zip(v1.iter()) {
@@ -523,13 +859,14 @@ fn gradient_of_second(value: &UnitDual2) -> [f64; column::COUNT] {
     out
 }
 
-/// The Hessian part of a second-order dual number, `[row][column]`.
-fn hessian_of(value: &UnitDual2) -> UnitHessianMatrix {
+/// The Hessian part of a second-order dual number over the first `N` columns, as a full
+/// matrix `[row][column]`.
+fn hessian_of<const N: usize>(value: &Dual2SVec64<N>) -> UnitHessianMatrix {
     let mut out = [[0.0; column::COUNT]; column::COUNT];
     if let Some(v2) = &value.v2.0 {
-        for (i, row) in out.iter_mut().enumerate() {
-            for (j, entry) in row.iter_mut().enumerate() {
-                *entry = v2[(i, j)];
+        for i in 0..N {
+            for j in 0..N {
+                out[i][j] = v2[(i, j)];
             }
         }
     }

@@ -85,8 +85,16 @@ fn configs() -> Vec<Config> {
     ]
 }
 
+/// The paper's fluid (drag only, C_a = 0) with the given surface element: the drag's accuracy
+/// suite (the added mass has its own, `tests/added_mass.rs`).
 fn fluid(element: SurfaceElement) -> FluidParams {
     FluidParams { surface_element: element, ..FluidParams::paper() }
+}
+
+/// [`fluid`] with the added mass of strip theory (C_a = 1): the derivative tests cover drag,
+/// membrane and added mass together.
+fn added_mass_fluid(element: SurfaceElement) -> FluidParams {
+    FluidParams { added_mass_coefficient: 1.0, ..fluid(element) }
 }
 
 /// One sampled state with its reference outputs.
@@ -107,7 +115,18 @@ struct Suite {
 }
 
 fn state(qd0: f64, angles: [f64; 2], rates: [f64; 2]) -> UnitState {
-    UnitState { surge_velocity_m_s: qd0, angles_rad: angles, rates_rad_s: rates }
+    UnitState { surge_velocity_m_s: qd0, angles_rad: angles, rates_rad_s: rates, ..UnitState::default() }
+}
+
+/// A unit state from `[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2]` (the unit's derivative columns).
+fn state_from_columns(x: [f64; 7]) -> UnitState {
+    UnitState {
+        surge_velocity_m_s: x[2],
+        angles_rad: [x[0], x[1]],
+        rates_rad_s: [x[3], x[4]],
+        accelerations_rad_s2: [x[5], x[6]],
+        surge_acceleration_m_s2: 0.0,
+    }
 }
 
 /// Generic random states within the gait's ranges, plus special states: q1 = q2, |q1 − q2| down
@@ -677,15 +696,30 @@ fn membrane_torque_with_poisson_ratio_matches_equation_6() {
 // ---------------------------------------------------------------------------------------------
 // Requirement 5: exact derivatives against central finite differences.
 
-/// A random unit state `[q1, q2, q̇0, q̇1, q̇2]` within a gait's amplitude and peak rate.
-fn random_unit_state(rng: &mut ChaCha8Rng, amplitude: f64, rate_max: f64) -> [f64; 5] {
+/// A random unit state `[q1, q2, q̇0, q̇1, q̇2, q̈1, q̈2]` within a gait's amplitude, peak rate
+/// and peak acceleration (`rate_max²/amplitude`).
+fn random_unit_state(rng: &mut ChaCha8Rng, amplitude: f64, rate_max: f64) -> [f64; 7] {
+    let acceleration_max = rate_max * rate_max / amplitude;
     [
         rng.random_range(-amplitude..amplitude),
         rng.random_range(-amplitude..amplitude),
         rng.random_range(-0.4..0.4),
         rng.random_range(-rate_max..rate_max),
         rng.random_range(-rate_max..rate_max),
+        rng.random_range(-acceleration_max..acceleration_max),
+        rng.random_range(-acceleration_max..acceleration_max),
     ]
+}
+
+/// A step for central differences in column j of a unit state (m/s columns are smaller,
+/// accelerations larger).
+fn unit_step(x: &[f64; 7], j: usize) -> f64 {
+    let typical = match j {
+        2 => 0.1,
+        5 | 6 => 10.0,
+        _ => 1.0,
+    };
+    1e-6 * x[j].abs().max(typical)
 }
 
 #[test]
@@ -694,12 +728,12 @@ fn unit_jacobian_matches_central_differences() {
     let mut worst: f64 = 0.0;
     for config in configs() {
         for element in [SurfaceElement::Exact, SurfaceElement::Paper] {
-            let unit = TwoRayUnit::new(config.membrane, fluid(element)).unwrap();
+            let unit = TwoRayUnit::new(config.membrane, added_mass_fluid(element)).unwrap();
             let amplitude = config.gait.amplitude_rad;
             let rate_max = TAU * config.gait.frequency_hz * amplitude;
             for _ in 0..6 {
                 let x0 = random_unit_state(&mut rng, amplitude, rate_max);
-                let to_state = |x: [f64; 5]| state(x[2], [x[0], x[1]], [x[3], x[4]]);
+                let to_state = state_from_columns;
                 let rows = |forces: &finopt_model::UnitForces| flatten(forces);
                 let (forces, jacobian) = unit.forces_with_jacobian(&to_state(x0));
                 let (dual_value, plain_value) = (rows(&forces), rows(&unit.forces(&to_state(x0))));
@@ -713,16 +747,16 @@ fn unit_jacobian_matches_central_differences() {
                         plain_value[c]
                     );
                 }
-                let analytic: Vec<[f64; 5]> = jacobian
+                let analytic: Vec<[f64; 7]> = jacobian
                     .force_n
                     .iter()
                     .chain(jacobian.generalized_force.iter())
                     .chain(jacobian.membrane_torque_nm.iter())
                     .copied()
                     .collect();
-                let mut numeric = vec![[0.0; 5]; OUTPUTS];
-                for j in 0..5 {
-                    let step = 1e-6 * x0[j].abs().max(if j == 2 { 0.1 } else { 1.0 });
+                let mut numeric = vec![[0.0; 7]; OUTPUTS];
+                for j in 0..7 {
+                    let step = unit_step(&x0, j);
                     let (mut plus, mut minus) = (x0, x0);
                     plus[j] += step;
                     minus[j] -= step;
@@ -733,7 +767,7 @@ fn unit_jacobian_matches_central_differences() {
                 }
                 for c in 0..OUTPUTS {
                     let row_scale = numeric[c].iter().chain(&analytic[c]).fold(0.0_f64, |a, v| a.max(v.abs()));
-                    for j in 0..5 {
+                    for j in 0..7 {
                         let error = (analytic[c][j] - numeric[c][j]).abs() / row_scale.max(1e-300);
                         worst = worst.max(error);
                         assert!(
@@ -760,7 +794,7 @@ fn unit_jacobian_matches_central_differences() {
 fn unit_hessian_matches_central_differences_of_the_jacobian() {
     let mut rng = ChaCha8Rng::seed_from_u64(56);
     let mut worst: f64 = 0.0;
-    let jacobian_rows = |jacobian: &finopt_model::UnitJacobian| -> Vec<[f64; 5]> {
+    let jacobian_rows = |jacobian: &finopt_model::UnitJacobian| -> Vec<[f64; 7]> {
         jacobian
             .force_n
             .iter()
@@ -771,18 +805,18 @@ fn unit_hessian_matches_central_differences_of_the_jacobian() {
     };
     for config in configs() {
         for element in [SurfaceElement::Exact, SurfaceElement::Paper] {
-            let unit = TwoRayUnit::new(config.membrane, fluid(element)).unwrap();
+            let unit = TwoRayUnit::new(config.membrane, added_mass_fluid(element)).unwrap();
             let amplitude = config.gait.amplitude_rad;
             let rate_max = TAU * config.gait.frequency_hz * amplitude;
             for _ in 0..4 {
                 let x0 = random_unit_state(&mut rng, amplitude, rate_max);
-                let to_state = |x: [f64; 5]| state(x[2], [x[0], x[1]], [x[3], x[4]]);
+                let to_state = state_from_columns;
                 let (forces, jacobian, hessian) = unit.forces_with_hessian(&to_state(x0));
                 let (first_forces, first_jacobian) = unit.forces_with_jacobian(&to_state(x0));
                 assert_eq!(flatten(&forces), flatten(&first_forces), "value part");
                 let first_rows = jacobian_rows(&first_jacobian);
                 for (c, row) in jacobian_rows(&jacobian).iter().enumerate() {
-                    for j in 0..5 {
+                    for j in 0..7 {
                         let scale = first_rows[c].iter().fold(0.0_f64, |a, v| a.max(v.abs())).max(1e-300);
                         assert!(
                             (row[j] - first_rows[c][j]).abs() <= 1e-13 * scale,
@@ -791,7 +825,7 @@ fn unit_hessian_matches_central_differences_of_the_jacobian() {
                         );
                     }
                 }
-                let analytic: Vec<[[f64; 5]; 5]> = hessian
+                let analytic: Vec<[[f64; 7]; 7]> = hessian
                     .force_n
                     .iter()
                     .chain(hessian.generalized_force.iter())
@@ -799,16 +833,16 @@ fn unit_hessian_matches_central_differences_of_the_jacobian() {
                     .copied()
                     .collect();
                 // numeric[c][i][j] = ∂(∂output_c/∂x_i)/∂x_j.
-                let mut numeric = vec![[[0.0; 5]; 5]; OUTPUTS];
-                for j in 0..5 {
-                    let step = 1e-6 * x0[j].abs().max(if j == 2 { 0.1 } else { 1.0 });
+                let mut numeric = vec![[[0.0; 7]; 7]; OUTPUTS];
+                for j in 0..7 {
+                    let step = unit_step(&x0, j);
                     let (mut plus, mut minus) = (x0, x0);
                     plus[j] += step;
                     minus[j] -= step;
                     let gp = jacobian_rows(&unit.forces_with_jacobian(&to_state(plus)).1);
                     let gm = jacobian_rows(&unit.forces_with_jacobian(&to_state(minus)).1);
                     for c in 0..OUTPUTS {
-                        for i in 0..5 {
+                        for i in 0..7 {
                             numeric[c][i][j] = (gp[c][i] - gm[c][i]) / (plus[j] - minus[j]);
                         }
                     }
@@ -819,8 +853,8 @@ fn unit_hessian_matches_central_differences_of_the_jacobian() {
                         .flatten()
                         .chain(analytic[c].iter().flatten())
                         .fold(0.0_f64, |a, v| a.max(v.abs()));
-                    for i in 0..5 {
-                        for j in 0..5 {
+                    for i in 0..7 {
+                        for j in 0..7 {
                             assert_eq!(analytic[c][i][j], analytic[c][j][i], "{} Hessian symmetric", OUTPUT_NAMES[c]);
                             let error = (analytic[c][i][j] - numeric[c][i][j]).abs() / scale.max(1e-300);
                             worst = worst.max(error);
@@ -856,7 +890,7 @@ fn four_ray_fin(smoothing: f64, element: SurfaceElement) -> Fin {
             membrane(0.08, 0.01, 0.13, 1.2, 0.3),
             membrane(0.11, 0.02, 0.12, 1.5, 0.0),
         ],
-        fluid: fluid(element),
+        fluid: added_mass_fluid(element),
         carriage: CarriageParams { mass_kg: 2.42, viscous_friction_n_s_m: 0.0, coulomb_friction_n: 0.0 },
         gravity_m_s2: 9.81,
         coulomb_smoothing_rad_s: smoothing,
@@ -918,33 +952,35 @@ fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
                 force_n: [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)],
                 torque_nm: &torque_weights,
             };
-            // x = [angles, rates]; the weighted gradient over x from the exact Jacobian.
+            // x = [angles, rates, accelerations]; the weighted gradient over x from the exact Jacobian.
             let gradient = |x: &[f64]| -> (f64, Vec<f64>) {
                 let s = FinState {
                     surge_velocity_m_s: surge,
                     angles_rad: &x[..n],
-                    rates_rad_s: &x[n..],
-                    accelerations_rad_s2: &accelerations,
+                    rates_rad_s: &x[n..2 * n],
+                    accelerations_rad_s2: &x[2 * n..],
                 };
                 let mut out = FinOutput::new(n);
                 let mut jac = FinJacobian::new(n);
                 fin.inverse_dynamics_with_jacobian(&s, &mut out, &mut jac);
                 let value = (0..3).map(|c| weights.force_n[c] * out.force_n[c]).sum::<f64>()
                     + (0..n).map(|i| torque_weights[i] * out.torque_nm[i]).sum::<f64>();
-                let mut g = vec![0.0; 2 * n];
+                let mut g = vec![0.0; 3 * n];
                 for j in 0..n {
                     for c in 0..3 {
                         g[j] += weights.force_n[c] * jac.force_wrt_angle[c][j];
                         g[n + j] += weights.force_n[c] * jac.force_wrt_rate[c][j];
+                        g[2 * n + j] += weights.force_n[c] * jac.force_wrt_acceleration[c][j];
                     }
                     for i in 0..n {
                         g[j] += torque_weights[i] * jac.torque_wrt_angle[i * n + j];
                         g[n + j] += torque_weights[i] * jac.torque_wrt_rate[i * n + j];
+                        g[2 * n + j] += torque_weights[i] * jac.torque_wrt_acceleration[i * n + j];
                     }
                 }
                 (value, g)
             };
-            let x0: Vec<f64> = angles.iter().chain(&rates).copied().collect();
+            let x0: Vec<f64> = angles.iter().chain(&rates).chain(&accelerations).copied().collect();
             let s = FinState {
                 surge_velocity_m_s: surge,
                 angles_rad: &angles,
@@ -968,7 +1004,7 @@ fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
                 OutputWeights { force_n: [0.0; 3], torque_nm: &only_ray_1 },
                 OutputWeights { force_n: weights.force_n, torque_nm: &the_rest },
             ];
-            let mut sum = vec![0.0; 4 * n * n];
+            let mut sum = vec![0.0; 9 * n * n];
             for part in &parts {
                 fin.weighted_hessian(&s, part, &mut hessian);
                 for (total, entry) in sum.iter_mut().zip(hessian.to_dense()) {
@@ -979,10 +1015,10 @@ fn fin_weighted_hessian_matches_central_differences_of_the_gradient() {
             for (a, b) in sum.iter().zip(&analytic) {
                 assert!((a - b).abs() <= 1e-13 * largest, "parts {a} vs whole {b}");
             }
-            let size = 2 * n;
+            let size = 3 * n;
             let mut numeric = vec![0.0; size * size];
             for j in 0..size {
-                let step = 1e-6 * x0[j].abs().max(1.0);
+                let step = 1e-6 * x0[j].abs().max(if j < 2 * n { 1.0 } else { 10.0 });
                 let (mut plus, mut minus) = (x0.clone(), x0.clone());
                 plus[j] += step;
                 minus[j] -= step;
@@ -1056,6 +1092,7 @@ fn fin_jacobian_matches_central_differences() {
                 for j in 0..n {
                     analytic[c][j] = jac.force_wrt_angle[c][j];
                     analytic[c][n + j] = jac.force_wrt_rate[c][j];
+                    analytic[c][2 * n + j] = jac.force_wrt_acceleration[c][j];
                 }
                 analytic[c][3 * n] = jac.force_wrt_surge_velocity[c];
             }
@@ -1063,8 +1100,8 @@ fn fin_jacobian_matches_central_differences() {
                 for j in 0..n {
                     analytic[3 + i][j] = jac.torque_wrt_angle[i * n + j];
                     analytic[3 + i][n + j] = jac.torque_wrt_rate[i * n + j];
+                    analytic[3 + i][2 * n + j] = jac.torque_wrt_acceleration[i * n + j];
                 }
-                analytic[3 + i][2 * n + i] = jac.torque_wrt_acceleration[i];
                 analytic[3 + i][3 * n] = jac.torque_wrt_surge_velocity[i];
             }
             let mut numeric = vec![vec![0.0; columns]; 3 + n];
@@ -1117,7 +1154,8 @@ fn fin_outputs_are_the_sum_of_their_units_and_the_rigid_part() {
             membrane(0.08, 0.01, 0.13, 1.2, 0.3),
             membrane(0.11, 0.02, 0.12, 1.5, 0.0),
         ];
-        let units: Vec<TwoRayUnit> = membranes.iter().map(|m| TwoRayUnit::new(*m, fluid(element)).unwrap()).collect();
+        let units: Vec<TwoRayUnit> =
+            membranes.iter().map(|m| TwoRayUnit::new(*m, added_mass_fluid(element)).unwrap()).collect();
         for sample in 0..8 {
             let angles: Vec<f64> = (0..n).map(|_| rng.random_range(-0.6..0.6)).collect();
             let mut rates: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
@@ -1139,7 +1177,10 @@ fn fin_outputs_are_the_sum_of_their_units_and_the_rigid_part() {
             let mut hydro = vec![0.0; n];
             let mut elastic = vec![0.0; n];
             for (k, unit) in units.iter().enumerate() {
-                let f = unit.forces(&state(surge, [angles[k], angles[k + 1]], [rates[k], rates[k + 1]]));
+                let f = unit.forces(&UnitState {
+                    accelerations_rad_s2: [accelerations[k], accelerations[k + 1]],
+                    ..state(surge, [angles[k], angles[k + 1]], [rates[k], rates[k + 1]])
+                });
                 for c in 0..3 {
                     force[c] += f.force_n[c];
                 }

@@ -195,18 +195,12 @@ impl<'a> Local<'a> {
                 };
                 let g = self.fin.ray_torque_with_gradient(i, &state);
                 for (r, positions) in &target.rays {
-                    if *r == i {
-                        let (_, _, d_acceleration) = motion.ray(pattern, i);
-                        for (k, &pos) in positions.iter().enumerate() {
-                            gradient[pos] = g.wrt_acceleration * d_acceleration[k];
-                        }
-                    }
-                }
-                for (r, positions) in &target.rays {
                     let slot = r + 1 - i;
-                    let (d_angle, d_rate, _) = motion.ray(pattern, *r);
+                    let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, *r);
                     for (k, &pos) in positions.iter().enumerate() {
-                        gradient[pos] += g.wrt_angle[slot] * d_angle[k] + g.wrt_rate[slot] * d_rate[k];
+                        gradient[pos] += g.wrt_angle[slot] * d_angle[k]
+                            + g.wrt_rate[slot] * d_rate[k]
+                            + g.wrt_acceleration[slot] * d_acceleration[k];
                     }
                 }
             }

@@ -191,6 +191,8 @@ impl ProblemFile {
             }
             check("fluid.density_kg_m3", fluid.density_kg_m3, &plausible::DENSITY_KG_M3)?;
             check("fluid.drag_coefficient", fluid.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
+            let added_mass = fluid.added_mass_coefficient;
+            check("fluid.added_mass_coefficient", added_mass, &plausible::ADDED_MASS_COEFFICIENT)?;
             if let Some(c) = &self.carriage {
                 if let Some(mass) = c.mass_kg {
                     check("carriage.mass_kg", mass, &plausible::CARRIAGE_MASS_KG)?;

@@ -11,9 +11,9 @@
 //!   `λ u uᵀ/κ` (`u = ∂²g/∂x∂θ`, `κ = −∂²g/∂θ²`: the peak's movement, [`crate::nlp::PeakCurvature`]),
 //!   since `∇²[g(x, θ*(x))] = g_xx + u uᵀ/κ`.
 //!
-//! At each instant the fin's weighted Hessian over angles and rates is chained through the gait,
-//! which is linear in a Fourier fin's coefficients (at a fixed frequency): `∇²_x = Σ Jᵀ B J` with J
-//! the rays' `∂(q, q̇)/∂x`. Derivatives use the smoothed Coulomb friction, as the gradients do;
+//! At each instant the fin's weighted Hessian over angles, rates and accelerations is chained
+//! through the gait, which is linear in a Fourier fin's coefficients (at a fixed frequency):
+//! `∇²_x = Σ Jᵀ B J` with J the rays' `∂(q, q̇, q̈)/∂x`. Derivatives use the smoothed Coulomb friction, as the gradients do;
 //! at a Coulomb jump (a row at a rate reversal) the jump's own second-order term is left out.
 
 use crate::constraints::ConstraintKind;
@@ -42,6 +42,10 @@ pub enum HessianUnsupported {
     /// A multiplier's row index is out of range.
     #[error("a multiplier's row is out of range")]
     Row,
+    /// The fluid has added mass (C_a > 0): its exact Hessian is not chained through the
+    /// continuous peak rows yet (the SQP keeps its quasi-Newton Hessian).
+    #[error("the exact Hessian needs a fluid without added mass (C_a = 0)")]
+    AddedMass,
 }
 
 impl OptimizationProblem {
@@ -58,6 +62,9 @@ impl OptimizationProblem {
         }
         if self.objective != Objective::MeanThrust {
             return Err(HessianUnsupported::Objective);
+        }
+        if self.fin.fluid().added_mass_coefficient > 0.0 {
+            return Err(HessianUnsupported::AddedMass);
         }
         Ok(())
     }
@@ -211,12 +218,13 @@ impl OptimizationProblem {
             };
             let weights = OutputWeights { force_n: [0.0, 0.0, instant.force], torque_nm: &torque_weights };
             self.smoothed_fin.weighted_hessian(&state, &weights, &mut fin_hessian);
-            // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}], chained through rays k and k + 1.
+            // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}, q̈_k, q̈_{k+1}], chained through rays
+            // k and k + 1.
             for (k, block) in fin_hessian.unit_blocks.iter().enumerate() {
                 chain(pattern, &motion, &[k, k + 1], block, nv, &mut dense);
             }
             for (i, block) in fin_hessian.ray_blocks.iter().enumerate() {
-                let square = [[block[0][0], block[0][1]], [block[1][0], block[1][1]]];
+                let square = [[block[0][0], block[0][1], 0.0], [block[1][0], block[1][1], 0.0], [0.0; 3]];
                 chain(pattern, &motion, &[i], &square, nv, &mut dense);
             }
         }
@@ -224,8 +232,8 @@ impl OptimizationProblem {
     }
 }
 
-/// Adds `Jᵀ B J` to `dense` (nv × nv), B over `[q_r …, q̇_r …]` of `rays` and J their
-/// `∂(q, q̇)/∂x` over each ray's columns.
+/// Adds `Jᵀ B J` to `dense` (nv × nv), B over `[q_r …, q̇_r …, q̈_r …]` of `rays` and J their
+/// `∂(q, q̇, q̈)/∂x` over each ray's columns.
 fn chain<const S: usize>(
     pattern: &DerivativePattern,
     motion: &RayMotion,
@@ -235,12 +243,12 @@ fn chain<const S: usize>(
     dense: &mut [f64],
 ) {
     let count = rays.len();
-    debug_assert_eq!(S, 2 * count);
-    // Entry a of the block: quantity (angle when a < count) of ray rays[a % count].
+    debug_assert_eq!(S, 3 * count);
+    // Entry a of the block: quantity a / count (angle, rate, acceleration) of ray rays[a % count].
     let column_derivatives = |a: usize| {
         let ray = rays[a % count];
-        let (d_angle, d_rate, _) = motion.ray(pattern, ray);
-        (&pattern.ray_columns[ray], if a < count { d_angle } else { d_rate })
+        let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, ray);
+        (&pattern.ray_columns[ray], [d_angle, d_rate, d_acceleration][a / count])
     };
     for a in 0..S {
         let (columns_a, derivative_a) = column_derivatives(a);

@@ -330,6 +330,23 @@ impl OptimizationProblem {
 }
 
 impl OptimizationProblem {
+    /// The same problem in another fluid (both fins rebuilt, validated): e.g. the paper's model
+    /// without added mass, `FluidParams { added_mass_coefficient: 0.0, ..*problem.fin.fluid() }`.
+    pub fn with_fluid(&self, fluid: finopt_model::FluidParams) -> Result<Self, finopt_model::ModelError> {
+        Ok(Self {
+            fin: self.fin.with_fluid(fluid)?,
+            smoothed_fin: self.smoothed_fin.with_fluid(fluid)?,
+            ..self.clone()
+        })
+    }
+
+    /// The same problem without added mass (C_a = 0): the paper's model, which the
+    /// independently computed optima of [`crate::reference`] solve.
+    pub fn without_added_mass(&self) -> Self {
+        let fluid = finopt_model::FluidParams { added_mass_coefficient: 0.0, ..*self.fin.fluid() };
+        self.with_fluid(fluid).expect("C_a = 0 is valid")
+    }
+
     /// Number of variables.
     pub fn variable_count(&self) -> usize {
         self.lower.len()
@@ -646,35 +663,28 @@ impl OptimizationProblem {
             let jac = &ws.jacobian;
             d_thrust.fill(0.0);
             for jr in 0..n {
-                let (fq, fqd) = (jac.force_wrt_angle[2][jr], jac.force_wrt_rate[2][jr]);
-                let (d_angle, d_rate, _) = motion.ray(pattern, jr);
+                let (fq, fqd, fqdd) =
+                    (jac.force_wrt_angle[2][jr], jac.force_wrt_rate[2][jr], jac.force_wrt_acceleration[2][jr]);
+                let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, jr);
                 for (k, &p) in pattern.ray_columns[jr].iter().enumerate() {
-                    d_thrust[p] += fq * d_angle[k] + fqd * d_rate[k];
+                    d_thrust[p] += fq * d_angle[k] + fqd * d_rate[k] + fqdd * d_acceleration[k];
                 }
             }
             for i in 0..n {
                 let torque = &pattern.torques[i];
                 let row = &mut ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
                 row.fill(0.0);
-                let tqdd = jac.torque_wrt_acceleration[i];
                 // The fin's torque Jacobian is tridiagonal: ray i couples to its neighbours only.
                 for (jr, positions) in &torque.rays {
-                    if *jr == i {
-                        let d_acceleration = motion.ray(pattern, i).2;
-                        for (k, &pos) in positions.iter().enumerate() {
-                            row[pos] = tqdd * d_acceleration[k];
-                        }
-                    }
-                }
-                for (jr, positions) in &torque.rays {
-                    let jr = *jr;
-                    let (tq, tqd) = (jac.torque_wrt_angle[i * n + jr], jac.torque_wrt_rate[i * n + jr]);
-                    if tq == 0.0 && tqd == 0.0 {
+                    let at = i * n + *jr;
+                    let (tq, tqd, tqdd) =
+                        (jac.torque_wrt_angle[at], jac.torque_wrt_rate[at], jac.torque_wrt_acceleration[at]);
+                    if tq == 0.0 && tqd == 0.0 && tqdd == 0.0 {
                         continue;
                     }
-                    let (d_angle, d_rate, _) = motion.ray(pattern, jr);
+                    let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, *jr);
                     for (k, &pos) in positions.iter().enumerate() {
-                        row[pos] += tq * d_angle[k] + tqd * d_rate[k];
+                        row[pos] += tq * d_angle[k] + tqd * d_rate[k] + tqdd * d_acceleration[k];
                     }
                 }
             }

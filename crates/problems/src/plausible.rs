@@ -47,6 +47,8 @@ pub const STIFFNESS_N_M: PlausibleRange = range(0.0, false, 1e9, 1e6, "N/m");
 pub const TENSION_RATIO: PlausibleRange = range(0.0, true, 1e3, 100.0, "");
 /// Fluid density, kg/m³ (air 1.2, water 1000, mercury 13 534).
 pub const DENSITY_KG_M3: PlausibleRange = range(0.0, false, 2.5e4, 2000.0, "kg/m³");
+/// Added-mass coefficient C_a of the membrane's strips (strip theory's flat plate: 1).
+pub const ADDED_MASS_COEFFICIENT: PlausibleRange = range(0.0, false, 3.0, 3.0, "");
 /// Normal drag coefficient C_n of the membrane, and the body's drag coefficient.
 pub const DRAG_COEFFICIENT: PlausibleRange = range(0.0, false, 100.0, 10.0, "");
 /// Gravity along the rays' rest direction, m/s² (either sign).

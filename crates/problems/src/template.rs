@@ -66,6 +66,8 @@ tension_ratio = 1.0              # α = D/ℓ ≥ 1 (ℓ the membrane's natural 
 density_kg_m3 = {density}           # ρ
 drag_coefficient = 2.8           # C_n of the drag law f_n = −½ρC_n e_n v_n|v_n|
 surface_element = "exact"        # or "paper" (the paper's ds = dh dw)
+added_mass_coefficient = 1.0     # C_a in [0, 3] of the strips' added mass −C_a ρ (π/4) w a_n e_n
+                                 # (strip theory: 1; 0 leaves it out, as the paper's model does)
 "#
     );
     if let Some(carriage) = carriage {

@@ -15,9 +15,11 @@
 //!   sample, so there are no edge transients.
 //! - Derivatives: central differences of the filtered angles (second-order one-sided at the
 //!   ends), on the mean sampling interval.
-//! - Fit: the drag force is linear in C_n (eq. 11), so with `p(t)` the predicted thrust at
-//!   C_n = 1 and `m(t)` the filtered measured thrust, the least-squares `C_n = Σ m p / Σ p²`.
-//!   The hydrodynamic torques scale by C_n too; membrane and rigid torques do not depend on it.
+//! - Fit: the drag force is linear in C_n (eq. 11), so with `p(t)` the predicted drag thrust at
+//!   C_n = 1, `a(t)` the added mass's thrust at the fin's C_a (from the filtered accelerations)
+//!   and `m(t)` the filtered measured thrust, the least-squares `C_n = Σ (m − a) p / Σ p²`. The
+//!   drag's torques scale by C_n too; the added mass's, membrane and rigid torques do not depend
+//!   on it.
 
 use crate::gait_choice::TravelingSine;
 use crate::motion::{Player, RampedGait, play_clamped};
@@ -488,7 +490,7 @@ pub struct Replay {
     pub accelerations_rad_s2: Vec<Vec<f64>>,
     /// Filtered measured thrust, N, if logged.
     pub thrust_measured_n: Option<Vec<f64>>,
-    /// Predicted thrust Fz at C_n = 1, N.
+    /// Predicted drag thrust Fz at C_n = 1 (without the added mass), N.
     pub thrust_per_unit_drag_n: Vec<f64>,
     /// The C_n of the predictions: the fitted one if thrust was logged, else the problem's.
     pub drag_coefficient: f64,
@@ -641,21 +643,26 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
     let accelerations: Vec<Vec<f64>> = angles.iter().map(|q| second_derivative(q, dt)).collect();
     let thrust_measured = run.thrust_n.as_ref().map(|m| filter.filtfilt(m)).transpose()?;
 
-    // The model at C_n = 1: thrust and hydrodynamic torques per unit C_n.
-    let mut unit_params = fin.clone();
-    unit_params.fluid.drag_coefficient = 1.0;
-    unit_params.coulomb_smoothing_rad_s = 0.0;
-    let model = Fin::new(unit_params).map_err(|e| ReplayError::Model(e.to_string()))?;
+    // The drag at C_n = 1 (thrust and hydrodynamic torques per unit C_n, with the membrane and
+    // rigid torques), and the added mass at the fin's C_a (no drag): the outputs are the drag's
+    // times C_n plus the added mass's.
+    let part = |drag_coefficient: f64, added_mass_coefficient: f64| -> Result<Fin, ReplayError> {
+        let mut params = fin.clone();
+        params.fluid.drag_coefficient = drag_coefficient;
+        params.fluid.added_mass_coefficient = added_mass_coefficient;
+        params.coulomb_smoothing_rad_s = 0.0;
+        Fin::new(params).map_err(|e| ReplayError::Model(e.to_string()))
+    };
     let n = run.len();
-    let mut unit_thrust = Vec::with_capacity(n);
-    let mut hydro = vec![Vec::with_capacity(n); n_rays];
-    let mut other = vec![Vec::with_capacity(n); n_rays];
     let measured = |j: usize, _t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
         for i in 0..n_rays {
             (q[i], qd[i], qdd[i]) = (angles[i][j], rates[i][j], accelerations[i][j]);
         }
     };
-    play_clamped(&model, &mut Player::new(n_rays), run.time_s.iter().copied(), measured, |sample| {
+    let mut unit_thrust = Vec::with_capacity(n);
+    let mut hydro = vec![Vec::with_capacity(n); n_rays];
+    let mut other = vec![Vec::with_capacity(n); n_rays];
+    play_clamped(&part(1.0, 0.0)?, &mut Player::new(n_rays), run.time_s.iter().copied(), measured, |sample| {
         let out = sample.output;
         unit_thrust.push(out.force_n[2]);
         for i in 0..n_rays {
@@ -663,12 +670,28 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
             other[i].push(out.membrane_torque_nm[i] + out.rigid_torque_nm[i]);
         }
     });
+    let mut added_thrust = vec![0.0; n];
+    if fin.fluid.added_mass_coefficient > 0.0 {
+        let added = part(0.0, fin.fluid.added_mass_coefficient)?;
+        let mut j = 0;
+        play_clamped(&added, &mut Player::new(n_rays), run.time_s.iter().copied(), measured, |sample| {
+            let out = sample.output;
+            added_thrust[j] = out.force_n[2];
+            for i in 0..n_rays {
+                other[i][j] += out.hydro_torque_nm[i];
+            }
+            j += 1;
+        });
+    }
     let fit = match &thrust_measured {
-        Some(m) => Some(check_fit(fit_drag(m, &unit_thrust).ok_or(ReplayError::Degenerate)?)?),
+        Some(m) => {
+            let drag_part: Vec<f64> = m.iter().zip(&added_thrust).map(|(m, a)| m - a).collect();
+            Some(check_fit(fit_drag(&drag_part, &unit_thrust).ok_or(ReplayError::Degenerate)?)?)
+        }
         None => None,
     };
     let c = fit.map_or(fin.fluid.drag_coefficient, |f| f.drag_coefficient);
-    let thrust_predicted = unit_thrust.iter().map(|p| c * p).collect();
+    let thrust_predicted = unit_thrust.iter().zip(&added_thrust).map(|(p, a)| c * p + a).collect();
     let torque = (0..n_rays).map(|i| (0..n).map(|j| other[i][j] + c * hydro[i][j]).collect()).collect();
     Ok(Replay {
         time_s: run.time_s.clone(),

@@ -141,17 +141,16 @@ impl SelfPropulsionRun {
 }
 
 /// Integrates the surge state of `surge` from rest at q0 = 0 (or `initial_velocity_m_s`) for
-/// `duration_s`, the rays following `ray_motion(t, angles, rates)`, which writes the ray
-/// angles (rad) and rates (rad/s) at time t into the two slices (one entry per ray).
+/// `duration_s`, the rays following `ray_motion(t, angles, rates, accelerations)`, which writes
+/// the ray angles (rad), rates (rad/s) and accelerations (rad/s², for the added mass) at time t
+/// into the three slices (one entry per ray).
 pub fn simulate(
     surge: &SelfPropulsion,
-    mut ray_motion: impl FnMut(f64, &mut [f64], &mut [f64]),
+    mut ray_motion: impl FnMut(f64, &mut [f64], &mut [f64], &mut [f64]),
     settings: &SelfPropulsionSettings,
 ) -> Result<SelfPropulsionRun, ModelError> {
     settings.validate()?;
     let n = surge.fin().ray_count();
-    let mut angles = vec![0.0; n];
-    let mut rates = vec![0.0; n];
     let period = settings.period_s;
     let end = settings.duration_s;
     // Stop times: every output time and every period boundary, merged.
@@ -184,14 +183,16 @@ pub fn simulate(
         }
     }
     // State: [q0, q̇0, ∫Fz dt, ∫R dt].
-    let mut evaluate = |t: f64, y: &[f64; 4], angles: &mut [f64], rates: &mut [f64]| {
-        ray_motion(t, angles, rates);
-        let thrust = surge.thrust_n(angles, rates, y[1]);
-        let (acceleration, resistance) = surge.surge_acceleration(thrust, y[1]);
-        (thrust, acceleration, resistance)
+    let mut evaluate = |t: f64, y: &[f64; 4], motion: &mut [Vec<f64>; 3]| {
+        let [angles, rates, accelerations] = motion;
+        ray_motion(t, angles, rates, accelerations);
+        let thrust = surge.thrust(angles, rates, accelerations, y[1]);
+        let motion = surge.surge_acceleration(thrust, y[1]);
+        (motion.thrust_n, motion.acceleration_m_s2, motion.resistance_n)
     };
     let y0 = [0.0, settings.initial_velocity_m_s, 0.0, 0.0];
-    let (thrust0, _, resistance0) = evaluate(0.0, &y0, &mut angles, &mut rates);
+    let mut motion = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let (thrust0, _, resistance0) = evaluate(0.0, &y0, &mut motion);
     let mut samples = vec![SelfPropulsionSample {
         time_s: 0.0,
         position_m: 0.0,
@@ -203,8 +204,7 @@ pub fn simulate(
     let mut last_boundary = (0.0, y0);
     let mut stop_index = 0usize;
     let ode = OdeSettings { max_step_s: period * settings.max_step_fraction, ..settings.ode };
-    let mut angles_stop = vec![0.0; n];
-    let mut rates_stop = vec![0.0; n];
+    let mut motion_stop = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut output = |t: f64, y: &[f64; 4], samples: &mut Vec<SelfPropulsionSample>, periods: &mut Vec<PeriodMean>| {
         let (boundary, sample) = is_boundary[stop_index];
         stop_index += 1;
@@ -230,7 +230,7 @@ pub fn simulate(
     };
     let stats = {
         let rhs = |t: f64, y: &[f64; 4]| {
-            let (thrust, acceleration, resistance) = evaluate(t, y, &mut angles, &mut rates);
+            let (thrust, acceleration, resistance) = evaluate(t, y, &mut motion);
             [y[1], acceleration, thrust, resistance]
         };
         integrate_dopri5(rhs, 0.0, y0, &stops, &ode, |t, y| output(t, y, &mut samples, &mut periods))
@@ -238,9 +238,9 @@ pub fn simulate(
     .map_err(|e| ModelError::InvalidParameter { key: "self-propulsion".into(), reason: e.to_string() })?;
     // Thrust and resistance at the samples (one extra evaluation each).
     for sample in samples.iter_mut().skip(1) {
-        ray_motion(sample.time_s, &mut angles_stop, &mut rates_stop);
-        sample.thrust_n = surge.thrust_n(&angles_stop, &rates_stop, sample.velocity_m_s);
-        sample.resistance_n = surge.surge_acceleration(sample.thrust_n, sample.velocity_m_s).1;
+        let (thrust, _, resistance) = evaluate(sample.time_s, &[0.0, sample.velocity_m_s, 0.0, 0.0], &mut motion_stop);
+        sample.thrust_n = thrust;
+        sample.resistance_n = resistance;
     }
     let steady = steady_state(&periods, period, end, settings.initial_velocity_m_s, settings.steady_tolerance);
     Ok(SelfPropulsionRun { samples, periods, steady, stats })
@@ -253,8 +253,11 @@ pub fn simulate_gait(
     settings: &SelfPropulsionSettings,
 ) -> Result<SelfPropulsionRun, ModelError> {
     let mut scratch = gait.scratch();
-    let mut accelerations = vec![0.0; gait.ray_count()];
-    simulate(surge, |t, angles, rates| gait.motion_at(t, &mut scratch, angles, rates, &mut accelerations), settings)
+    simulate(
+        surge,
+        |t, angles, rates, accelerations| gait.motion_at(t, &mut scratch, angles, rates, accelerations),
+        settings,
+    )
 }
 
 /// The JSON summary of a run (`selfprop --json`).
@@ -408,11 +411,12 @@ mod tests {
         let settings = SelfPropulsionSettings::new(duration_s, wave.period_s());
         simulate(
             setup,
-            |t, angles, rates| {
+            |t, angles, rates, accelerations| {
                 for i in 0..angles.len() {
                     let m = wave.ray_motion(i, t);
                     angles[i] = m.angle_rad;
                     rates[i] = m.rate_rad_s;
+                    accelerations[i] = m.acceleration_rad_s2;
                 }
             },
             &settings,

@@ -9,6 +9,7 @@
 //! - [`reference_membrane_torque`]: eq. 6 with the `asinh` part written as the integral it came
 //!   from, `(D²/2p³)(sqrt(κ⁴+κ²) − asinh κ) = ∫_0^x s²/sqrt(D² + p²s²) ds`, so it does not cancel.
 //! - [`strip_torque`], [`strip_energy_excess`]: the ν = 0 strip model of spec §3.
+#![allow(dead_code)] // each test binary uses a part of the reference
 
 use finopt_model::{FluidParams, MembraneParams, SurfaceElement, TravelingWave, UnitForces, UnitState};
 
@@ -236,6 +237,15 @@ impl Surface {
         [[0.0, 0.0, 1.0], [-h * s1 * (1.0 - w), h * c1 * (1.0 - w), 0.0], [-h * s2 * w, h * c2 * w, 0.0]]
     }
 
+    /// `[∂²r/∂q1², ∂²r/∂q2²]` (the mixed and q0 second derivatives vanish), differentiated by
+    /// hand from [`Surface::r_q`].
+    pub fn r_qq(&self, h: f64, w: f64) -> [[f64; 3]; 2] {
+        let [q1, q2] = self.angles;
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        [[-h * c1 * (1.0 - w), -h * s1 * (1.0 - w), 0.0], [-h * c2 * w, -h * s2 * w, 0.0]]
+    }
+
     /// Length of the strip at height h, `|r(h, 1) − r(h, 0)|` (the paper's w_max).
     pub fn strip_length(&self, h: f64) -> f64 {
         let (p0, p1) = (self.point(h, 0.0), self.point(h, 1.0));
@@ -457,6 +467,8 @@ pub fn gait_state(wave: &TravelingWave, k: usize, time_s: f64) -> UnitState {
         surge_velocity_m_s: 0.0,
         angles_rad: [a.angle_rad, b.angle_rad],
         rates_rad_s: [a.rate_rad_s, b.rate_rad_s],
+        accelerations_rad_s2: [a.acceleration_rad_s2, b.acceleration_rad_s2],
+        surge_acceleration_m_s2: 0.0,
     }
 }
 
@@ -465,4 +477,69 @@ pub fn max_abs(acc: &mut [f64; OUTPUTS], values: &[f64; OUTPUTS]) {
     for (a, v) in acc.iter_mut().zip(values) {
         *a = a.max(v.abs());
     }
+}
+
+/// The raw added-mass integrand at (h, w̄) per dh dw̄: `[f_a ds (3 components), Jᵀ(−f_a) ds
+/// (3 components), |f_a| ds, h |f_a| ds]` with `f_a = −C_a ρ (π/4) w a_n e_n` (strip theory), the
+/// strip's chord `w = |r(h, 1) − r(h, 0)|`, `a_n = e_n·r̈` and the point acceleration
+/// `r̈ = Σ ∂r/∂q_i q̈_i + Σ ∂²r/∂q_i² q̇_i²` built from the surface point alone.
+pub fn raw_added_mass_integrand(
+    surface: &Surface,
+    rates: [f64; 3],
+    accelerations: [f64; 3],
+    fluid: &FluidParams,
+    h: f64,
+    w: f64,
+) -> [f64; 8] {
+    let normal = cross(surface.r_h(h, w), surface.r_w(h, w));
+    let area = norm(normal);
+    if area == 0.0 {
+        return [0.0; 8];
+    }
+    let e_n = normal.map(|v| v / area);
+    let columns = surface.r_q(h, w);
+    let second = surface.r_qq(h, w);
+    let mut acceleration = [0.0; 3];
+    for k in 0..3 {
+        acceleration[k] = columns[0][k] * accelerations[0]
+            + columns[1][k] * accelerations[1]
+            + columns[2][k] * accelerations[2]
+            + second[0][k] * rates[1] * rates[1]
+            + second[1][k] * rates[2] * rates[2];
+    }
+    let chord = surface.strip_length(h);
+    let a_n = dot(e_n, acceleration);
+    let ds = match fluid.surface_element {
+        SurfaceElement::Exact => area,
+        SurfaceElement::Paper => chord,
+    };
+    let pressure = -fluid.added_mass_coefficient * fluid.density_kg_m3 * std::f64::consts::FRAC_PI_4 * chord * a_n;
+    let f = e_n.map(|v| v * pressure * ds);
+    let magnitude = pressure.abs() * ds;
+    [f[0], f[1], f[2], -dot(columns[0], f), -dot(columns[1], f), -dot(columns[2], f), magnitude, h * magnitude]
+}
+
+/// `[Fx, Fy, Fz, Φ0, τ1, τ2]` of the added mass by adaptive quadrature of
+/// [`raw_added_mass_integrand`] (w̄ outer, h inner; the integrand is smooth), forces to `tolerance`
+/// of `∫∫|f_a| ds` and torques of `∫∫ h|f_a| ds`.
+pub fn reference_added_mass(
+    membrane: &MembraneParams,
+    fluid: &FluidParams,
+    state: &UnitState,
+    tolerance: f64,
+) -> [f64; 6] {
+    let surface = Surface { q0: 0.0, angles: state.angles_rad, spacing: membrane.spacing_m };
+    let rates = [state.surge_velocity_m_s, state.rates_rad_s[0], state.rates_rad_s[1]];
+    let accelerations = [state.surge_acceleration_m_s2, state.accelerations_rad_s2[0], state.accelerations_rad_s2[1]];
+    let (h_min, h_max) = (membrane.h_min_m, membrane.h_max_m);
+    let integrand = |h: f64, w: f64| raw_added_mass_integrand(&surface, rates, accelerations, fluid, h, w);
+    let scale_from = [6, 6, 6, 6, 7, 7, 6, 7];
+    let fixed = Tolerance { relative: f64::INFINITY, absolute: [0.0; 8], scale_from };
+    let rough = integrate(|w| integrate(|h| integrand(h, w), h_min, h_max, &fixed, 2, 2), 0.0, 1.0, &fixed, 4, 4);
+    let lever = [1.0, 1.0, 1.0, 1.0, h_max, h_max, 1.0, h_max];
+    let floor = |relative: f64| -> [f64; 8] { std::array::from_fn(|c| relative * rough[6] * lever[c]) };
+    let inner = Tolerance { relative: 0.1 * tolerance, absolute: floor(1e-15), scale_from };
+    let outer = Tolerance { relative: tolerance, absolute: floor(1e-14), scale_from };
+    let total = integrate(|w| integrate(|h| integrand(h, w), h_min, h_max, &inner, 1, 400), 0.0, 1.0, &outer, 2, 4000);
+    [total[0], total[1], total[2], total[3], total[4], total[5]]
 }
