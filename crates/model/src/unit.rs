@@ -127,8 +127,8 @@ pub type UnitHessianMatrix = [[f64; column::COUNT]; column::COUNT];
 /// real interval as the separation |q1 − q2| grows, so the default picks the Gauss–Legendre
 /// size from `1 − cos(q1 − q2)`: 8 points per piece up to 50°, 10 up to 70°, 12 up to 85°,
 /// 16 up to 120° and 24 beyond (and, for the paper element, 16 points along the ray up to 90°,
-/// 24 beyond). The added mass's tensor rule uses the same sizes across the strip and along the
-/// ray. Against an adaptive reference this keeps every output within 1e-10 of its
+/// 24 beyond). The added mass's tensor rule uses the points per piece both across the strip and
+/// along the ray. Against an adaptive reference this keeps every output within 1e-10 of its
 /// period maximum for units up to D/h_max ≈ 1.2 (see `tests/reference.rs`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct QuadratureSettings {
@@ -170,7 +170,8 @@ struct Rules {
     /// The added mass's rule across the strip, `s = w̄ − ½ ∈ [−½, ½]`: `(s², weight)` of the
     /// nodes s ≥ 0 of `along_fin`, weights doubled off the centre (the integrands are even in s).
     across_strip: Vec<(f64, f64)>,
-    /// The added mass's rule along the ray, `(h, weight)` on `[h_min, h_max]` (`along_ray`).
+    /// The added mass's rule along the ray, `(h, weight)` on `[h_min, h_max]`: `along_fin`'s size
+    /// (its integrand is analytic, and as far from its singularities as across the strip).
     along_membrane: Vec<(f64, f64)>,
 }
 
