@@ -42,10 +42,6 @@ pub enum HessianUnsupported {
     /// A multiplier's row index is out of range.
     #[error("a multiplier's row is out of range")]
     Row,
-    /// The fluid has added mass (C_a > 0): its exact Hessian is not chained through the
-    /// continuous peak rows yet (the SQP keeps its quasi-Newton Hessian).
-    #[error("the exact Hessian needs a fluid without added mass (C_a = 0)")]
-    AddedMass,
 }
 
 impl OptimizationProblem {
@@ -62,9 +58,6 @@ impl OptimizationProblem {
         }
         if self.objective != Objective::MeanThrust {
             return Err(HessianUnsupported::Objective);
-        }
-        if self.fin.fluid().added_mass_coefficient > 0.0 {
-            return Err(HessianUnsupported::AddedMass);
         }
         Ok(())
     }

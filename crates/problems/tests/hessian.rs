@@ -95,6 +95,20 @@ fn lagrangian_hessian_matches_central_differences_of_the_gradient() {
     );
 }
 
+/// The same with the added mass (C_a = 1): the units' Hessians then couple angles and rates to
+/// the accelerations, chained through the gait's `∂q̈/∂x`.
+#[test]
+fn lagrangian_hessian_with_added_mass_matches_central_differences_of_the_gradient() {
+    let paper = load("eight_ray_fourier");
+    let fluid = finopt_model::FluidParams { added_mass_coefficient: 1.0, ..*paper.fin.fluid() };
+    let continuous = paper.with_fluid(fluid).unwrap();
+    let worst_continuous = check(&continuous, 9);
+    let worst_sampled = check(&continuous.clone().with_limit_mode(LimitMode::Sampled), 10);
+    println!(
+        "with added mass: worst {worst_continuous:.2e} (continuous), {worst_sampled:.2e} (sampled)"
+    );
+}
+
 #[test]
 fn the_sine_families_have_no_exact_hessian_here() {
     let problem = load("eight_ray_sine");
