@@ -428,20 +428,11 @@ impl TwoRayUnit {
                 (w2[i + 1] - tail) * k_d2,
             ]
         };
-        let l = [per_power(0), per_power(1)];
-        // Q = A0 + A1 w̄ + A2 w̄²; the last power's row needs w1[3] and w2[4] only.
-        let tail = one_minus_cos * (w2[3] - w2[4]);
-        let l2 = [
-            (s1 * w1[2] - (s1 - s2) * w1[3]) * k_d2,
-            -(c1 * w1[2] + (c2 - c1) * w1[3]) * k_d2,
-            sin_sep * w2[2] * (k * spacing),
-            (w2[2] - w2[3] - tail) * k_d2,
-            (w2[3] - tail) * k_d2,
-        ];
+        let l = [per_power(0), per_power(1), per_power(2)];
         // [A0, A1, A2] per driver: q̈1 → (1, C − 2, 1 − C), q̈2 → (0, C, 1 − C), q̈0 → (−S/D, 0, 0),
         // q̇2² − q̇1² → (0, S, −S).
         std::array::from_fn(|c| {
-            let (a, b, e) = (l[0][c], l[1][c], l2[c]);
+            let (a, b, e) = (l[0][c], l[1][c], l[2][c]);
             [
                 a + b * (cos_sep - 2.0) + e * one_minus_cos,
                 b * cos_sep + e * one_minus_cos,

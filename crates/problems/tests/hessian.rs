@@ -104,9 +104,7 @@ fn lagrangian_hessian_with_added_mass_matches_central_differences_of_the_gradien
     let continuous = paper.with_fluid(fluid).unwrap();
     let worst_continuous = check(&continuous, 9);
     let worst_sampled = check(&continuous.clone().with_limit_mode(LimitMode::Sampled), 10);
-    println!(
-        "with added mass: worst {worst_continuous:.2e} (continuous), {worst_sampled:.2e} (sampled)"
-    );
+    println!("with added mass: worst {worst_continuous:.2e} (continuous), {worst_sampled:.2e} (sampled)");
 }
 
 #[test]
