@@ -202,11 +202,15 @@ fn servo_counts_are_checked_after_rounding() {
     let out = path(dir.path(), "table.csv");
     let stdout = finopt_ok(&export_args(&gait, &p, &[], &out));
     assert!(stdout.contains("limits checked at every instant: angle"), "{stdout}");
-    // At 200 Hz ray 1's crest is a row: round(512 + 44.85 · 1024/320) = 656 counts commands
-    // (656 − 512) · 320/1024 = 45°.
+    // At 200 Hz the rays' crests are rows: round(512 ± 44.85 · 1024/320) = 656 or 368 counts
+    // command (656 − 512) · 320/1024 = 45° (or −45°).
     let servo = path(dir.path(), "servo.csv");
     let err = finopt_err(&export_args(&gait, &p, &["--units", "servo", "--rate-hz", "200"], &servo));
-    assert!(err.contains("servo command exceeds the angle limit") && err.contains("656 counts"), "{err}");
+    assert!(
+        err.contains("servo command exceeds the angle limit")
+            && (err.contains("656 counts") || err.contains("368 counts")),
+        "{err}"
+    );
     assert!(err.contains("45.0000 deg > 44.9000 deg"), "{err}");
     assert!(!Path::new(&servo).exists());
     let none = with_limits(dir.path(), "none.toml", "");
@@ -233,4 +237,28 @@ fn evaluate_calls_a_tiny_positive_margin_feasible() {
         assert!(c > 0.0 && (c - (amplitude / 30.0 - 1.0)).abs() < 1e-12, "{c}");
         assert!((angle["value"].as_f64().unwrap().abs() - amplitude).abs() < 1e-9);
     }
+}
+
+/// With the added mass the ramps' rate terms weigh more: the C_a = 1 optimum of
+/// two_ray_torque_limited (its torque limit active at every instant), ramped in to join the steady
+/// periods at a torque peak, would exceed 0.5 N m by 1.2e-5 relative at the end of the ramp-in.
+/// The export starts the gait's clock so that the joins fall where the torques are least: it
+/// exports, every instant checked, and says where the gait's clock starts.
+#[test]
+fn a_torque_limited_optimum_with_added_mass_exports_with_its_ramps() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(problem("two_ray_torque_limited"))
+        .unwrap()
+        .replace("[fluid]\n", "[fluid]\nadded_mass_coefficient = 1.0\n");
+    assert!(text.contains("added_mass_coefficient = 1.0"));
+    let p = path(dir.path(), "added_mass.toml");
+    std::fs::write(&p, text).unwrap();
+    // The optimum at C_a = 1, full digits (finopt optimize on this file).
+    let gait = sine(dir.path(), "optimum.json", 43.174575532203946, 35.2117022490293);
+    let out = path(dir.path(), "table.json");
+    let stdout = finopt_ok(&export_args(&gait, &p, &["--format", "json"], &out));
+    assert!(stdout.contains("limits checked at every instant: torque"), "{stdout}");
+    let document: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let offset = document["gait_time_offset_s"].as_f64().unwrap();
+    assert!((0.0..0.5).contains(&offset), "{offset}");
 }

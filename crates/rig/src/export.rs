@@ -1,12 +1,21 @@
 //! Joint tables for servos: a gait sampled at the servo rate, faded in and out, with the
 //! predicted torques and thrust, checked against a problem's limits.
 //!
-//! The commanded motion is `q_i(t) = e(t) g_i(t)` where `g` is the gait (its time runs from
-//! t = 0 through the ramps, so its phase is continuous) and `e` an envelope: 0 → 1 over the
+//! The commanded motion is `q_i(t) = e(t) g_i(t + t0)` where `g` is the gait (its time runs
+//! through the ramps, so its phase is continuous) and `e` an envelope: 0 → 1 over the
 //! first `ramp_s` seconds, 1 during `periods` whole periods, 1 → 0 over the last `ramp_s`
 //! seconds, each ramp the quintic smoothstep `S(s) = 10s³ − 15s⁴ + 6s⁵` (C²: S, S', S'' are 0
 //! at s = 0 and 1, 0, 0 at s = 1). Rates and accelerations are exact:
 //! `q̇ = e'g + e ġ`, `q̈ = e''g + 2e'ġ + e g̈`.
+//!
+//! Near a ramp's join with the steady periods the envelope's rate terms outweigh its amplitude
+//! (`1 − e` vanishes faster than `e'` and `e''`), so a ramp that joins at a torque peak pushes the
+//! torque a little above the steady peak: an optimum that holds its torque limit exactly would
+//! fail the check (by 1.2e-5 of the limit for two_ray_torque_limited's optimum with the added mass
+//! and 2.5 s ramps). So the gait's clock starts at `t0` ([`JointTable::gait_time_offset_s`]), a
+//! whole number of rows chosen so that both joins fall nearest the phase where the largest ray
+//! torque, each ray's relative to its own peak, is least (0 without ramps: the table is the
+//! gait).
 //!
 //! Rows are `t_k = k / rate`:
 //! - `ramp_s > 0`: duration `T = 2 ramp_s + periods / f`, rows `k = 0..=K` with
@@ -259,6 +268,8 @@ pub struct JointTable {
     pub torques_nm: Vec<Vec<f64>>,
     /// Predicted thrust Fz, N.
     pub thrust_n: Vec<f64>,
+    /// The gait's time at t = 0, s: rows follow `e(t) g(t + t0)` (module docs).
+    pub gait_time_offset_s: f64,
 }
 
 impl JointTable {
@@ -316,8 +327,17 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         accelerations_rad_s2: column(),
         torques_nm: column(),
         thrust_n: Vec::with_capacity(rows),
+        gait_time_offset_s: 0.0,
     };
-    let mut ramped = RampedGait::new(gait, ramp, duration);
+    // A whole number of rows, so that the rows keep the gait phases they have without the offset
+    // (at 128 Hz for a 2 Hz gait, say, the 64 samples' phases).
+    let offset = if ramp > 0.0 {
+        (quiet_join_offset_s(fin, gait, ramp) * settings.rate_hz).round() / settings.rate_hz
+    } else {
+        0.0
+    };
+    table.gait_time_offset_s = offset;
+    let mut ramped = RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset);
     let times = (0..rows).map(|k| k as f64 / settings.rate_hz);
     play_clamped(
         fin,
@@ -337,6 +357,38 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         },
     );
     Ok(table)
+}
+
+/// Phases per period scanned for the quietest join.
+const JOIN_PHASES: usize = 256;
+
+/// The gait time offset `t0` that puts the ramps' joins (at `ramp_s` and whole periods later) at
+/// the phase where `max_i |τ_i|/max_t |τ_i|` is least over one period of the gait (scanned at
+/// [`JOIN_PHASES`] phases).
+fn quiet_join_offset_s(fin: &Fin, gait: &Gait, ramp_s: f64) -> f64 {
+    let n = gait.ray_count();
+    let period = 1.0 / gait.frequency_hz;
+    let mut torques = vec![vec![0.0; n]; JOIN_PHASES];
+    let times = (0..JOIN_PHASES).map(|j| j as f64 * period / JOIN_PHASES as f64);
+    let mut scratch = gait.scratch();
+    play_clamped(
+        fin,
+        &mut Player::new(n),
+        times,
+        |_, t, q, qd, qdd| gait.motion_at(t, &mut scratch, q, qd, qdd),
+        |sample| {
+            for i in 0..n {
+                torques[sample.index][i] = sample.output.torque_nm[i].abs();
+            }
+        },
+    );
+    let peaks: Vec<f64> = (0..n).map(|i| torques.iter().map(|row| row[i]).fold(0.0, f64::max)).collect();
+    let load =
+        |row: &Vec<f64>| row.iter().zip(&peaks).map(|(t, p)| if *p > 0.0 { t / p } else { 0.0 }).fold(0.0, f64::max);
+    let quietest = (0..JOIN_PHASES).min_by(|a, b| load(&torques[*a]).total_cmp(&load(&torques[*b]))).unwrap_or(0);
+    // The gait's time at the join t = ramp_s is the quietest phase's.
+    let join = quietest as f64 * period / JOIN_PHASES as f64;
+    (join - ramp_s).rem_euclid(period)
 }
 
 /// Position encoding of a servo: `counts = round(centre + direction · q_deg · counts/range)`.
@@ -521,6 +573,8 @@ pub struct ExportDocument {
     pub periods: u32,
     /// Ramp length, s.
     pub ramp_s: f64,
+    /// The gait's time at the table's t = 0, s (the rows follow `e(t) g(t + t0)`).
+    pub gait_time_offset_s: f64,
     /// Total duration, s.
     pub duration_s: f64,
     /// `rad`, `deg` or `servo`.
@@ -574,6 +628,7 @@ pub fn document(
         rate_hz: table.settings.rate_hz,
         periods: table.settings.periods,
         ramp_s: table.settings.ramp_s,
+        gait_time_offset_s: table.gait_time_offset_s,
         duration_s: table.duration_s,
         units: units.name().to_string(),
         servo: match units {

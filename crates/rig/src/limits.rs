@@ -1,7 +1,7 @@
 //! An export's motion checked against the problem's limits at every instant, between the rows
 //! too, ramps included.
 //!
-//! The commanded motion `q(t) = e(t) g(t)` ([`RampedGait`]) is continuous between the rows of a
+//! The commanded motion `q(t) = e(t) g(t + t0)` ([`RampedGait`]) is continuous between the rows of a
 //! [`JointTable`]. For each ray and limited quantity `g` (q_i, q̇_i, τ_i, q_i − q_{i+1}) and side
 //! `s = ±1`, every row is checked, and every discrete local maximum of `s·g` over the rows
 //! (`r_k > r_{k−1}`, `r_k ≥ r_{k+1}`) brackets an interior maximum on `[t_{k−1}, t_{k+1}]`,
@@ -211,7 +211,8 @@ pub fn check_limits(
     };
     let mut motion = Motion {
         fin,
-        ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s),
+        ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s)
+            .with_gait_time_offset(table.gait_time_offset_s),
         q: vec![0.0; n],
         qd: vec![0.0; n],
         qdd: vec![0.0; n],

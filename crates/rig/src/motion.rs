@@ -92,12 +92,14 @@ pub fn envelope(t: f64, ramp_s: f64, duration_s: f64) -> [f64; 3] {
     }
 }
 
-/// A gait under the [`envelope`]: `q(t) = e(t) g(t)` with exact rates and accelerations.
+/// A gait under the [`envelope`]: `q(t) = e(t) g(t + t0)` with exact rates and accelerations
+/// (`t0` the gait's time at t = 0, 0 unless set by [`RampedGait::with_gait_time_offset`]).
 #[derive(Clone, Debug)]
 pub struct RampedGait<'a> {
     gait: &'a Gait,
     ramp_s: f64,
     duration_s: f64,
+    gait_time_offset_s: f64,
     scratch: ShapeSample,
     kinematics: [Vec<f64>; 3],
 }
@@ -110,15 +112,22 @@ impl<'a> RampedGait<'a> {
             gait,
             ramp_s,
             duration_s,
+            gait_time_offset_s: 0.0,
             scratch: gait.scratch(),
             kinematics: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         }
     }
 
+    /// The same with the gait's clock started at `offset_s`: `q(t) = e(t) g(t + offset_s)`.
+    pub fn with_gait_time_offset(mut self, offset_s: f64) -> Self {
+        self.gait_time_offset_s = offset_s;
+        self
+    }
+
     /// Writes `q, q̇, q̈` at time `t` into the three slices (one entry per ray).
     pub fn motion_at(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
         let [g, gd, gdd] = &mut self.kinematics;
-        self.gait.motion_at(t, &mut self.scratch, g, gd, gdd);
+        self.gait.motion_at(t + self.gait_time_offset_s, &mut self.scratch, g, gd, gdd);
         let [e, ed, edd] = envelope(t, self.ramp_s, self.duration_s);
         for i in 0..q.len() {
             q[i] = e * g[i];
