@@ -45,10 +45,9 @@ fn check_gradients(problem: &OptimizationProblem, x: &[f64]) {
     });
 }
 
-/// Every family's exact objective gradient and constraint Jacobian agree with central
-/// differences (smoothed friction, where both are differentiable).
-#[test]
-fn gradients_match_central_differences_on_every_family() {
+/// [`check_gradients`] on one shipped problem of every family, each mapped by `adapt`, at a point
+/// off the start so that no parameter is at a symmetric special value.
+fn check_every_family(adapt: impl Fn(OptimizationProblem) -> OptimizationProblem) {
     for name in [
         "two_ray_torque_limited.toml",
         "two_ray_efficiency.toml",
@@ -57,8 +56,7 @@ fn gradients_match_central_differences_on_every_family() {
         "rig_d9_servo_fourier.toml",
         "sixteen_ray_wave_shape.toml",
     ] {
-        let problem = load(name);
-        // A point off the start so that no parameter is at a symmetric special value.
+        let problem = adapt(load(name));
         let x: Vec<f64> = problem
             .start
             .iter()
@@ -70,32 +68,23 @@ fn gradients_match_central_differences_on_every_family() {
     }
 }
 
+/// Every family's exact objective gradient and constraint Jacobian agree with central
+/// differences (smoothed friction, where both are differentiable).
+#[test]
+fn gradients_match_central_differences_on_every_family() {
+    check_every_family(|problem| problem);
+}
+
 /// With the added mass (C_a = 1) every family's exact gradient and Jacobian agree with central
 /// differences too: the accelerations are chained through the gait (the torque couples to the
 /// neighbours' accelerations, the thrust to every ray's), and the continuous rows' peaks are
 /// located tightly enough for their gradients (Danskin's theorem) to hold.
 #[test]
 fn gradients_with_added_mass_match_central_differences_on_every_family() {
-    for name in [
-        "two_ray_torque_limited.toml",
-        "two_ray_efficiency.toml",
-        "eight_ray_sine.toml",
-        "rig_d7_servo.toml",
-        "rig_d9_servo_fourier.toml",
-        "sixteen_ray_wave_shape.toml",
-    ] {
-        let paper = load(name);
-        let fluid = finopt_model::FluidParams { added_mass_coefficient: 1.0, ..*paper.fin.fluid() };
-        let problem = paper.with_fluid(fluid).unwrap();
-        let x: Vec<f64> = problem
-            .start
-            .iter()
-            .zip(problem.lower.iter().zip(&problem.upper))
-            .enumerate()
-            .map(|(k, (s, (l, u)))| (s + 0.013 * (k as f64 + 1.0) * (u - l) / 10.0).clamp(*l, *u))
-            .collect();
-        check_gradients(&problem, &x);
-    }
+    check_every_family(|problem| {
+        let fluid = finopt_model::FluidParams { added_mass_coefficient: 1.0, ..*problem.fin.fluid() };
+        problem.with_fluid(fluid).unwrap()
+    });
 }
 
 #[test]
