@@ -246,6 +246,14 @@ impl Surface {
         [[-h * c1 * (1.0 - w), -h * s1 * (1.0 - w), 0.0], [-h * c2 * w, -h * s2 * w, 0.0]]
     }
 
+    /// The unit normal `e_n = N/|N|` and the area element `|N|`, `N = r_h × r_w̄`; None where
+    /// the surface degenerates (`|N| = 0`).
+    pub fn unit_normal(&self, h: f64, w: f64) -> Option<([f64; 3], f64)> {
+        let normal = cross(self.r_h(h, w), self.r_w(h, w));
+        let area = norm(normal);
+        (area != 0.0).then(|| (normal.map(|v| v / area), area))
+    }
+
     /// Length of the strip at height h, `|r(h, 1) − r(h, 0)|` (the paper's w_max).
     pub fn strip_length(&self, h: f64) -> f64 {
         let (p0, p1) = (self.point(h, 0.0), self.point(h, 1.0));
@@ -265,12 +273,9 @@ pub fn raw_integrand(
     h: f64,
     w: f64,
 ) -> [f64; 9] {
-    let normal = cross(surface.r_h(h, w), surface.r_w(h, w));
-    let area = norm(normal);
-    if area == 0.0 {
+    let Some((e_n, area)) = surface.unit_normal(h, w) else {
         return [0.0; 9];
-    }
-    let e_n = normal.map(|v| v / area);
+    };
     let columns = surface.r_q(h, w);
     let mut velocity = [0.0; 3];
     for (column, rate) in columns.iter().zip(rates) {
@@ -491,12 +496,9 @@ pub fn raw_added_mass_integrand(
     h: f64,
     w: f64,
 ) -> [f64; 8] {
-    let normal = cross(surface.r_h(h, w), surface.r_w(h, w));
-    let area = norm(normal);
-    if area == 0.0 {
+    let Some((e_n, area)) = surface.unit_normal(h, w) else {
         return [0.0; 8];
-    }
-    let e_n = normal.map(|v| v / area);
+    };
     let columns = surface.r_q(h, w);
     let second = surface.r_qq(h, w);
     let mut acceleration = [0.0; 3];
