@@ -11,6 +11,7 @@
 //! numerically failed, 130 / 143 interrupted by SIGINT / SIGTERM (temporaries removed).
 
 mod bench;
+mod calibrate;
 mod check;
 mod csv_sink;
 mod evaluate;
@@ -91,6 +92,11 @@ enum Command {
     /// low-pass, differentiated angles, inverse dynamics with the surge joint clamped; with a
     /// measured thrust column, the least-squares drag coefficient C_n, R² and RMSE.
     Replay(replay::ReplayArgs),
+    /// Fits the model's coefficients (C_n, C_a, joint friction) to measured or computed data:
+    /// rig logs, force series of a known motion, mean-thrust tables. Weighted linear least
+    /// squares (the outputs are affine in them at a fixed motion), with standard errors, 95 %
+    /// intervals, per-series NRMSE, correlation and lag; writes the calibrated problem.
+    Calibrate(calibrate::CalibrateArgs),
     /// Writes a commented problem file to start from: a fin preset, a gait family's
     /// `[optimize]` section and servo `[limits]`, every key with its unit.
     Init(init::InitArgs),
@@ -115,6 +121,12 @@ impl Command {
             Command::Export(a) => vec![a.problem.as_path(), a.gait.as_path()],
             Command::Selfprop(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
             Command::Replay(a) => vec![a.log.as_path(), a.problem.as_path()],
+            Command::Calibrate(a) => {
+                let mut inputs = vec![a.problem.as_path()];
+                inputs.extend(a.data.iter().map(std::path::PathBuf::as_path));
+                inputs.extend(a.gait.as_deref());
+                inputs
+            }
             Command::Init(_) => Vec::new(),
             Command::Study(_) => Vec::new(),
         }
@@ -212,6 +224,7 @@ fn main() -> ExitCode {
         Command::Export(args) => export::run(&args),
         Command::Selfprop(args) => selfprop::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Init(args) => init::run(&args),
         Command::Study(args) => study::run(&args),
     };

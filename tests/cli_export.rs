@@ -4,7 +4,7 @@ use serde_json::Value;
 use std::path::Path;
 
 mod common;
-use common::{finopt_err, finopt_ok, path, problem};
+use common::{finopt_err, finopt_ok, paper_model_problem, path, problem};
 
 fn sine_gait(dir: &Path, amplitude_deg: f64) -> String {
     let gait = path(dir, &format!("gait_{amplitude_deg}.json"));
@@ -113,7 +113,7 @@ fn a_gait_over_the_torque_limit_writes_nothing() {
     let out = path(dir.path(), "table.csv");
     let err = finopt_err(&export_args(&gait, &problem("two_ray_torque_limited"), &[], &out));
     assert!(err.contains("torque limit") && err.contains("ray ") && err.contains("t = "), "{err}");
-    assert!(err.contains("0.5000 N m"), "{err}");
+    assert!(err.contains("> 0.5000"), "{err}");
     assert!(err.contains("exceeds the torque limit (limits.torque_nm) at t = ") && err.contains("|τ| = "), "{err}");
     assert!(!Path::new(&out).exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the gait file: {err}");
@@ -154,7 +154,12 @@ fn sine(dir: &Path, name: &str, amplitude_deg: f64, phase_deg: f64) -> String {
 
 /// `two_ray_torque_limited` with its `[limits]` replaced by `limits`.
 fn with_limits(dir: &Path, name: &str, limits: &str) -> String {
-    let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
+    with_limits_of(&problem("two_ray_torque_limited"), dir, name, limits)
+}
+
+/// The problem file `source` with its `[limits]` replaced by `limits`.
+fn with_limits_of(source: &str, dir: &Path, name: &str, limits: &str) -> String {
+    let text = std::fs::read_to_string(source).unwrap();
     let text = text.replace("[limits]\ntorque_nm = 0.5", &format!("[limits]\n{limits}"));
     assert!(text.contains(limits));
     let file = path(dir, name);
@@ -165,13 +170,14 @@ fn with_limits(dir: &Path, name: &str, limits: &str) -> String {
 #[test]
 fn a_torque_peak_between_rows_is_refused_and_the_continuous_optimum_exports() {
     let dir = tempfile::tempdir().unwrap();
-    let p = problem("two_ray_torque_limited");
+    // The paper's model (no added mass), whose optima are known.
+    let p = paper_model_problem(dir.path(), "two_ray_torque_limited");
     // The sampled optimum (A = 44.8629°, φ0 = 33.4613°, 64 samples) holds 0.5 N m at its samples
     // only to 3.6e-7 and at 100 Hz rows not at all (0.50072 N m); just below it (A = 44.862°) at
     // 128 Hz, whose rows are the 64 samples' phases, every row holds 0.5 N m …
     let sampled = sine(dir.path(), "sampled.json", 44.862, 33.4613);
     let rate = ["--rate-hz", "128"];
-    let loose = with_limits(dir.path(), "loose.toml", "torque_nm = 0.6");
+    let loose = with_limits_of(&p, dir.path(), "loose.toml", "torque_nm = 0.6");
     let out = path(dir.path(), "loose.csv");
     finopt_ok(&export_args(&sampled, &loose, &rate, &out));
     let rows = parse_rows(&std::fs::read_to_string(&out).unwrap());

@@ -6,7 +6,7 @@ use std::path::Path;
 
 mod common;
 #[allow(unused_imports)]
-use common::{finopt, finopt_err, finopt_ok, path, problem};
+use common::{finopt, finopt_err, finopt_ok, paper_model_problem, path, problem};
 
 fn read_json(path: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("valid json")
@@ -21,7 +21,9 @@ fn optimize_finds_the_known_torque_limited_optimum() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "r.json");
     let svg = path(dir.path(), "r.svg");
-    let stdout = finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--out", &out, "--plot", &svg]);
+    // The paper's model (no added mass), whose optimum is known independently.
+    let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
+    let stdout = finopt_ok(&["optimize", &paper_model, "--out", &out, "--plot", &svg]);
     assert!(stdout.contains("sqp") && stdout.contains("converged") && stdout.contains("amplitude_deg"), "{stdout}");
     assert!(stdout.contains("verified"), "{stdout}");
 
@@ -133,7 +135,8 @@ fn the_default_holds_the_limits_at_every_instant_and_says_so() {
 fn sampled_limits_give_the_sampled_optimum_and_exit_3() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "s.json");
-    let run = finopt(&["optimize", &problem("two_ray_torque_limited"), "--limits", "sampled", "--out", &out]);
+    let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
+    let run = finopt(&["optimize", &paper_model, "--limits", "sampled", "--out", &out]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert_eq!(run.status.code(), Some(3), "exceeds the limit between samples: {stdout}");
     let r = read_json(&out);
@@ -207,9 +210,10 @@ fn optimize_starts_from_a_gait_file() {
     )
     .unwrap();
     let out = path(dir.path(), "r.json");
-    finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--start", &gait, "--out", &out]);
+    let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
+    finopt_ok(&["optimize", &paper_model, "--start", &gait, "--out", &out]);
     let thrust = read_json(&out)["mean_thrust_N"].as_f64().unwrap();
-    // The optimum with the torque limit at every instant (the default).
+    // The paper model's optimum with the torque limit at every instant (the default).
     assert!(relative(thrust, 0.986959) < 1e-5, "{thrust}");
 
     // Outside the bounds (A ≤ 60°).
@@ -305,4 +309,51 @@ fn bench_scaling_rebuilds_the_fin_with_each_ray_count() {
     // --limits belongs to --scaling.
     let err = finopt_err(&["bench", "--problems", &base, "--solvers", "sqp", "--limits", "sampled", "--out", &out]);
     assert!(err.contains("--scaling"), "{err}");
+}
+
+/// The main job as shipped has the default added mass (C_a = 1). Its optimum holds 0.5 N m at
+/// every instant (a dense scan of the exported table, outside the optimizer, agrees) and gives
+/// up thrust to the paper model's optimum, which exceeds the limit with added mass.
+#[test]
+fn the_main_job_with_added_mass_holds_its_limit_at_every_instant() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "r.json");
+    let stdout = finopt_ok(&["optimize", &problem("two_ray_torque_limited"), "--out", &out]);
+    assert!(stdout.contains("converged") && stdout.contains("verified"), "{stdout}");
+    let r = read_json(&out);
+    assert_eq!(r["status"], "converged");
+    assert_eq!(r["verification"]["feasible"], true);
+    let thrust = r["mean_thrust_N"].as_f64().unwrap();
+    assert!(thrust < 0.986959 * 0.95 && thrust > 0.986959 * 0.85, "mean thrust {thrust}");
+    assert_eq!(r["verification"]["worst_constraint"], "torque");
+    let peak = r["verification"]["worst_value"].as_f64().unwrap().abs();
+    assert!((peak - 0.5).abs() < 1e-6, "the torque limit is active at every instant: peak {peak}");
+    // A 2 kHz table of the optimum (no ramps): every row within the limit, the largest at it.
+    let table = path(dir.path(), "table.csv");
+    finopt_ok(&[
+        "export",
+        &out,
+        "--problem",
+        &problem("two_ray_torque_limited"),
+        "--rate-hz",
+        "2000",
+        "--ramp-s",
+        "0",
+        "--out",
+        &table,
+    ]);
+    let (header, rows) = common::read_csv(&table);
+    let columns: Vec<usize> = ["tau1_Nm", "tau2_Nm"].iter().map(|c| common::column(&header, c)).collect();
+    let row_peak = rows.iter().flat_map(|r| columns.iter().map(|&c| r[c].abs())).fold(0.0, f64::max);
+    assert!(row_peak <= 0.5 * (1.0 + 1e-7) && row_peak > 0.5 * (1.0 - 1e-4), "{row_peak}");
+    // The paper model's optimum (A = 44.8801°, φ0 = 33.1345°) is over the limit with added mass.
+    let gait = path(dir.path(), "paper_optimum.json");
+    std::fs::write(
+        &gait,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2,
+            "parameters": {"amplitude_deg": 44.88001462760133, "phase_deg": 33.13466190777471}}"#,
+    )
+    .unwrap();
+    let stdout = finopt_ok(&["evaluate", &problem("two_ray_torque_limited"), "--gait", &gait]);
+    assert!(stdout.contains("added mass Ca = 1\n") && stdout.contains("feasible: no"), "{stdout}");
 }

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 mod common;
 use common::{
-    assert_keys, close, column, finopt_err, finopt_ok, listing, number, path, problem, read_csv, read_json,
-    simulate_summary, simulation_header, write_json,
+    assert_keys, close, column, finopt_err, finopt_ok, listing, number, paper_model_problem, path, problem, read_csv,
+    read_json, simulate_summary, simulation_header, write_json,
 };
 
 fn problems_dir() -> PathBuf {
@@ -121,7 +121,10 @@ fn evaluate_reproduces_the_known_two_ray_optimum() {
     let dir = tempfile::tempdir().unwrap();
     let gait = write_json(dir.path(), "optimum.json", &sine_gait(2, 44.8629, 33.4613, 2.0));
     let out = path(dir.path(), "eval.json");
-    let stdout = finopt_ok(&["evaluate", &problem("two_ray_torque_limited"), "--gait", &gait, "--json", &out]);
+    // The paper's model (no added mass), whose optimum is known independently.
+    let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
+    let stdout = finopt_ok(&["evaluate", &paper_model, "--gait", &gait, "--json", &out]);
+    assert!(stdout.contains("added mass Ca = 0\n"), "{stdout}");
     assert!(stdout.contains("mean thrust 0.98987") && stdout.contains("torque"), "{stdout}");
     let result = read_json(&out);
     let thrust = number(&result["mean_thrust_N"]);
@@ -141,6 +144,16 @@ fn evaluate_reproduces_the_known_two_ray_optimum() {
     let peak = result["peak_torque_Nm"].as_array().unwrap().iter().map(number).fold(0.0, f64::max);
     assert!((peak - 0.5).abs() < 5e-5, "peak torque {peak}");
     assert_eq!(result["within_bounds"], true);
+
+    // The shipped file has the default added mass (C_a = 1): the water the fin accelerates adds
+    // a few per cent to the peak torque, and leaves the mean thrust within 0.1 %.
+    let stdout = finopt_ok(&["evaluate", &problem("two_ray_torque_limited"), "--gait", &gait, "--json", &out]);
+    assert!(stdout.contains("added mass Ca = 1\n") && stdout.contains("feasible: no"), "{stdout}");
+    let with_added_mass = read_json(&out);
+    let peak = with_added_mass["peak_torque_Nm"].as_array().unwrap().iter().map(number).fold(0.0, f64::max);
+    assert!(peak > 0.5 * 1.03 && peak < 0.5 * 1.06, "peak torque with added mass {peak}");
+    let thrust_with = number(&with_added_mass["mean_thrust_N"]);
+    assert!((thrust_with / thrust - 1.0).abs() < 1e-3, "mean thrust with added mass {thrust_with}");
 }
 
 #[test]

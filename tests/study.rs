@@ -4,12 +4,14 @@
 
 mod common;
 
-use common::{finopt, finopt_err, finopt_ok, path, problem, read_json};
+use common::{finopt, finopt_err, finopt_ok, paper_model_problem, path, problem, read_json};
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// A tiny two-ray study: torque limit × spacing on the grid, and one three-ray Fourier cell.
+/// A tiny two-ray study: torque limit × spacing on the grid, and one three-ray Fourier cell; its
+/// base is the main job with the paper's model (no added mass), whose optimum is known.
 fn write_study(dir: &Path, starts: usize) -> String {
+    let base = paper_model_problem(dir, "two_ray_torque_limited");
     let text = format!(
         r#"base = "{base}"
 [axes]
@@ -23,7 +25,7 @@ solver = "sqp"
 starts = {starts}
 seed = 7
 "#,
-        base = problem("two_ray_torque_limited").replace('\\', "/")
+        base = base.replace('\\', "/")
     );
     let file = path(dir, "study.toml");
     std::fs::write(&file, text).unwrap();
@@ -118,7 +120,7 @@ fn a_cell_is_the_optimum_of_its_problem_written_by_hand() {
     let out = path(dir.path(), "out");
     finopt_ok(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
     // Cell 0: torque 0.3 N m, D = 0.06 m, written into the base file's text.
-    let text = std::fs::read_to_string(problem("two_ray_torque_limited")).unwrap();
+    let text = std::fs::read_to_string(path(dir.path(), "two_ray_torque_limited.toml")).unwrap();
     let text = text.replace("torque_nm = 0.5", "torque_nm = 0.3").replace("spacing_m = 0.08", "spacing_m = 0.06");
     let edited = path(dir.path(), "edited.toml");
     std::fs::write(&edited, text).unwrap();

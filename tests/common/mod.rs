@@ -38,6 +38,18 @@ pub fn problem(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(format!("{name}.toml")).display().to_string()
 }
 
+/// A copy in `dir` of a shipped problem file with the paper's model (`added_mass_coefficient =
+/// 0`), whose optima are known independently; its path.
+pub fn paper_model_problem(dir: &Path, name: &str) -> String {
+    let text = std::fs::read_to_string(problem(name)).unwrap();
+    assert!(!text.contains("added_mass_coefficient"), "{name} sets C_a already");
+    let text = text.replacen("[fluid]", "[fluid]\nadded_mass_coefficient = 0.0", 1);
+    assert!(text.contains("added_mass_coefficient"), "{name} has no [fluid] table");
+    let out = path(dir, &format!("{name}.toml"));
+    std::fs::write(&out, text).unwrap();
+    out
+}
+
 /// `dir/name` as a string.
 pub fn path(dir: &Path, name: &str) -> String {
     dir.join(name).display().to_string()

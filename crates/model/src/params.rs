@@ -51,10 +51,10 @@ impl FluidParams {
         }
     }
 
-    /// The added-mass coefficient a problem file gets when it does not set one: 0, the paper's
-    /// model (the shipped problems' reference optima are computed without added mass).
+    /// The added-mass coefficient a problem file gets when it does not set one: 1, strip theory's
+    /// flat plate (a user optimizing for a rig gets the physics unless they turn it off).
     pub fn default_added_mass_coefficient() -> f64 {
-        0.0
+        1.0
     }
 
     /// Checks that density and drag coefficient are finite and non-negative and the added-mass

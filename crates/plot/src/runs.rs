@@ -3,6 +3,7 @@
 
 use crate::Result;
 use crate::panel::{Curve, Marker, Panel, Stroke, TAB10, render};
+use finopt_rig::calibrate::SeriesCurves;
 use finopt_rig::replay::Replay;
 use finopt_rig::selfprop::SelfPropulsionRun;
 
@@ -85,4 +86,38 @@ pub fn replay_svg(result: &Replay, title: &str) -> Result<String> {
     });
     residual_panel.curves.push(Curve { label: None, x: &span, y: &minus, color: TAB10[7], stroke: Stroke::Dashed });
     render(&[thrust, residual_panel], (2, 1), (1200, 900), (title, 22))
+}
+
+/// One panel per calibrated series: the measured values (solid), the model with the problem's
+/// coefficients (dashed) and with the fitted ones (solid), against time (row for a table).
+pub fn calibration_svg(curves: &[SeriesCurves], title: &str) -> Result<String> {
+    let thinned_curves: Vec<[Vec<f64>; 4]> = curves
+        .iter()
+        .map(|c| [thinned(&c.time_s), thinned(&c.measured), thinned(&c.before), thinned(&c.after)])
+        .collect();
+    let letters = "abcdefghijklmnopqrstuvwxyz";
+    let panels: Vec<Panel> = curves
+        .iter()
+        .zip(&thinned_curves)
+        .enumerate()
+        .map(|(k, (c, [t, measured, before, after]))| {
+            let table = c.time_s.len() == c.measured.len() && c.label.ends_with("mean_surge_force_N");
+            let x_label = if table { "row" } else { "t (s)" };
+            let letter = letters.chars().nth(k % 26).unwrap_or('x');
+            let y_label = if c.label.ends_with("_Nm") { "torque (N m)" } else { "force (N)" };
+            let mut panel = Panel::new(format!("({letter}) {}", c.label), x_label, y_label);
+            panel.curves.push(Curve {
+                label: Some("model before".into()),
+                x: t,
+                y: before,
+                color: TAB10[7],
+                stroke: Stroke::Dashed,
+            });
+            panel.curves.push(Curve::solid("measured", t, measured, TAB10[0]));
+            panel.curves.push(Curve::solid("model, fitted", t, after, TAB10[3]));
+            panel
+        })
+        .collect();
+    let rows = panels.len().max(1);
+    render(&panels, (rows, 1), (1200, 420 * rows as u32), (title, 22))
 }

@@ -673,7 +673,7 @@ mod tests {
 
     #[test]
     fn continuous_worst_rows_report_the_peak_instant() {
-        let problem = load("two_ray_torque_limited");
+        let problem = load("two_ray_torque_limited").without_added_mass();
         let x = crate::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED.variables();
         let m = problem.samples_per_period;
         let evaluation = problem.evaluate(&x, &EvaluationRequest::values());

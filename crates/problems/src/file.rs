@@ -308,7 +308,13 @@ mod tests {
     #[test]
     fn parses_the_paper_fin() {
         let problem = Problem::from_toml_str(PAPER, "<test>", "paper").unwrap();
-        assert_eq!(problem.fin, FinParams::paper(2));
+        // The paper's fin, except the added mass a file gets when it does not set C_a.
+        let mut expected = FinParams::paper(2);
+        expected.fluid.added_mass_coefficient = FluidParams::default_added_mass_coefficient();
+        assert_eq!(problem.fin, expected);
+        assert_eq!(expected.fluid.added_mass_coefficient, 1.0);
+        let text = PAPER.replace("drag_coefficient = 2.8", "drag_coefficient = 2.8\nadded_mass_coefficient = 0.0");
+        assert_eq!(Problem::from_toml_str(&text, "<test>", "paper").unwrap().fin, FinParams::paper(2));
         assert_eq!(problem.name, "paper");
         assert!(problem.gait.is_none());
     }

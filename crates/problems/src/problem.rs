@@ -94,6 +94,15 @@ impl Problem {
         self.fin.rays.len()
     }
 
+    /// The same problem without added mass (C_a = 0): the paper's model, which the
+    /// independently computed optima of [`crate::reference`] solve.
+    pub fn without_added_mass(&self) -> Self {
+        let mut out = self.clone();
+        out.fin.fluid.added_mass_coefficient = 0.0;
+        out.optimization = self.optimization.as_ref().map(OptimizationProblem::without_added_mass);
+        out
+    }
+
     /// A copy with every membrane's spacing D set to `spacing_m` (used by sweeps).
     pub fn with_spacing_m(&self, spacing_m: f64) -> Result<Self, ProblemError> {
         let mut out = self.clone();

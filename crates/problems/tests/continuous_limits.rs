@@ -341,7 +341,7 @@ fn nan_gaits_are_never_feasible() {
 /// (bisection on A, golden section on φ0, Brent search over t, outside finopt).
 #[test]
 fn two_ray_torque_limited_has_the_continuous_optimum() {
-    let problem = load("two_ray_torque_limited");
+    let problem = load("two_ray_torque_limited").without_added_mass();
     let x = TWO_RAY_TORQUE_LIMITED_CONTINUOUS.variables();
     let evaluation = problem.evaluate(&x, &EvaluationRequest::values());
     let expected = TWO_RAY_TORQUE_LIMITED_CONTINUOUS.mean_thrust_n;
@@ -426,7 +426,7 @@ fn coulomb_jump_peaks_at_the_rate_reversal() {
             torque(motion(t)).abs() / limit - 1.0
         })
         .fold(f64::NEG_INFINITY, f64::max);
-    assert!(dense < hand && dense > hand - 1e-6 * (1.0 + hand), "dense {dense} vs {hand}");
+    assert!(dense < hand && dense > hand - 1e-8, "dense {dense} vs {hand}");
     // The smoothed evaluation (derivatives) has no jump: its peak is below the true one.
     let smoothed = problem
         .evaluate(&gait.parameters, &EvaluationRequest { friction: Friction::Smoothed, ..EvaluationRequest::values() });

@@ -16,7 +16,7 @@ fn load(name: &str) -> OptimizationProblem {
 /// samples ([`TWO_RAY_TORQUE_LIMITED_SAMPLED`]), the torque limit active.
 #[test]
 fn two_ray_torque_limited_matches_the_known_optimum() {
-    let problem = load("two_ray_torque_limited.toml").with_limit_mode(LimitMode::Sampled);
+    let problem = load("two_ray_torque_limited.toml").without_added_mass().with_limit_mode(LimitMode::Sampled);
     let eval = problem.evaluate(&TWO_RAY_TORQUE_LIMITED_SAMPLED.variables(), &EvaluationRequest::values());
     let expected = TWO_RAY_TORQUE_LIMITED_SAMPLED.mean_thrust_n;
     assert!((eval.mean_thrust_n - expected).abs() < 2e-6, "mean thrust {}", eval.mean_thrust_n);
@@ -140,7 +140,9 @@ fn sparse_jacobian_of_a_large_fourier_fin_matches_central_differences() {
         );
     let problem = Problem::from_toml_str(&text, "twenty_rays.toml", "twenty_rays").unwrap().optimization.unwrap();
     assert_eq!(problem.variable_count(), 121);
-    let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.2 * ((k * 7 % 11) as f64 - 5.0)).collect();
+    // Off-grid offsets: with integer multiples of one step, the rays whose start phase is a whole
+    // turn have q̇ = 0 exactly at t = 3T/4, a kink of the positive power (max(τ q̇, 0)).
+    let x: Vec<f64> = problem.start.iter().enumerate().map(|(k, s)| s + 0.2 * ((k * 7 % 11) as f64 - 5.3)).collect();
     let request = EvaluationRequest::derivatives();
     let exact = problem.evaluate(&x, &request);
     let jacobian = exact.jacobian.as_ref().unwrap();

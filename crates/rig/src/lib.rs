@@ -14,6 +14,9 @@
 //! - [`selfprop`]: the surge joint free (Section V), `M0 q̈0 = Fz − R`, integrated from rest.
 //! - [`replay`]: a measured run filtered, differentiated and replayed through the model, with the
 //!   least-squares drag coefficient `C_n = Σ m p / Σ p²` (thrust is linear in C_n, eq. 11).
+//! - [`calibrate`]: coefficients fitted on data. At a fixed motion the outputs are affine in
+//!   (C_n, C_a, b, k_c), `y = y(0) + A θ`, so the fit is weighted linear least squares (SVD),
+//!   with standard errors `σ̂² (AᵀW²A)⁻¹` and Student-t 95 % intervals, per-dataset fits and lags.
 //! - [`evaluation`]: the `evaluate` report of one gait: objective, means, peaks and each
 //!   constraint kind's worst row `c ≤ 0` (scaled by its limit), and the `[optimize]` bounds.
 //! - [`export`]: a servo joint table with C² ramps, exact rates, predicted torques and thrust,
@@ -21,6 +24,7 @@
 //! - [`limits`]: an export's whole ramped motion checked against the limits at every instant
 //!   (located peaks between rows, Coulomb jumps, servo commands after rounding).
 
+pub mod calibrate;
 pub mod evaluation;
 pub mod export;
 pub mod gait_choice;

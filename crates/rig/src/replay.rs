@@ -597,13 +597,23 @@ impl ReplaySummary {
     }
 }
 
-/// Replays `run` through the fin of `fin`: filter, differentiate, inverse dynamics (surge joint
-/// clamped, the true Coulomb sign), and the C_n fit if thrust was logged.
-pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> Result<Replay, ReplayError> {
-    let n_rays = fin.rays.len();
-    if run.ray_count() != n_rays {
-        return Err(ReplayError::RayCount { log: run.ray_count(), fin: n_rays });
-    }
+/// A log's angles low-passed (zero phase) and differentiated, with the filter used.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilteredMotion {
+    /// Filtered angles, rad, `[ray][sample]`.
+    pub angles_rad: Vec<Vec<f64>>,
+    /// Their rates, rad/s.
+    pub rates_rad_s: Vec<Vec<f64>>,
+    /// Their accelerations, rad/s².
+    pub accelerations_rad_s2: Vec<Vec<f64>>,
+    /// The filter (apply it to the measured series too, so that they stay in phase).
+    pub filter: Butterworth,
+}
+
+/// Filters a run's angles with the Butterworth low-pass of `settings` (forward and backward)
+/// and differentiates them on the mean sampling interval; refuses a cutoff at or above Nyquist,
+/// one that would average the whole run away, and runs too short for the filter.
+pub fn filtered_motion(run: &MeasuredRun, settings: ReplaySettings) -> Result<FilteredMotion, ReplayError> {
     if run.len() < 2 {
         return Err(FilterError::TooFewSamples {
             found: run.len(),
@@ -641,6 +651,18 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
     let angles: Vec<Vec<f64>> = run.angles_rad.iter().map(|q| filter.filtfilt(q)).collect::<Result<_, _>>()?;
     let rates: Vec<Vec<f64>> = angles.iter().map(|q| derivative(q, dt)).collect();
     let accelerations: Vec<Vec<f64>> = angles.iter().map(|q| second_derivative(q, dt)).collect();
+    Ok(FilteredMotion { angles_rad: angles, rates_rad_s: rates, accelerations_rad_s2: accelerations, filter })
+}
+
+/// Replays `run` through the fin of `fin`: filter, differentiate, inverse dynamics (surge joint
+/// clamped, the true Coulomb sign), and the C_n fit if thrust was logged.
+pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> Result<Replay, ReplayError> {
+    let n_rays = fin.rays.len();
+    if run.ray_count() != n_rays {
+        return Err(ReplayError::RayCount { log: run.ray_count(), fin: n_rays });
+    }
+    let FilteredMotion { angles_rad: angles, rates_rad_s: rates, accelerations_rad_s2: accelerations, filter } =
+        filtered_motion(run, settings)?;
     let thrust_measured = run.thrust_n.as_ref().map(|m| filter.filtfilt(m)).transpose()?;
 
     // The drag at C_n = 1 (thrust and hydrodynamic torques per unit C_n, with the membrane and

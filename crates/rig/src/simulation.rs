@@ -572,9 +572,11 @@ mod tests {
 
     #[test]
     fn located_peaks_bound_the_samples_and_match_a_dense_scan() {
+        // The paper's model (no added mass), whose sampled optimum is known.
         let problem =
             Problem::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml"))
-                .unwrap();
+                .unwrap()
+                .without_added_mass();
         let fin = problem.true_sign_fin().unwrap();
         // Just below the sampled optimum (A = 44.8629°, φ0 = 33.4613°) of the problem's 64 samples.
         let gait = Gait::traveling_sine(2, 44.862, 33.4613, 2.0).unwrap();

@@ -484,9 +484,10 @@ mod tests {
         "history",
     ];
 
+    /// The main job with the paper's model (no added mass), whose optimum is known independently.
     fn two_ray() -> OptimizationProblem {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
-        finopt_problems::Problem::from_path(path).unwrap().optimization.unwrap()
+        finopt_problems::Problem::from_path(path).unwrap().optimization.unwrap().without_added_mass()
     }
 
     fn keys(value: &serde_json::Value) -> Vec<&str> {

@@ -23,9 +23,10 @@ const TWO_RAY_AMPLITUDE_DEG: f64 = 44.8629;
 const TWO_RAY_PHASE_DEG: f64 = 33.4613;
 const TWO_RAY_THRUST_N: f64 = 0.989870;
 
+/// A shipped problem with the paper's model (no added mass), whose optima are known independently.
 fn fin(name: &str) -> OptimizationProblem {
     let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    finopt_problems::Problem::from_path(path).unwrap().optimization.unwrap()
+    finopt_problems::Problem::from_path(path).unwrap().optimization.unwrap().without_added_mass()
 }
 
 fn solve(solver: &dyn Solver, problem: &dyn NlpProblem, settings: &RunSettings) -> SolverReport {

@@ -6,9 +6,10 @@ use finopt_solvers::RunSettings;
 use finopt_solvers::multistart::{MultiStartSettings, multistart, start_point};
 use finopt_solvers::solver::sqp::Sqp;
 
+/// A shipped problem with the paper's model (no added mass), whose optima are known independently.
 fn load(name: &str) -> finopt_problems::optimization::OptimizationProblem {
     let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    Problem::from_path(path).unwrap().optimization.unwrap()
+    Problem::from_path(path).unwrap().optimization.unwrap().without_added_mass()
 }
 
 /// Starts depend only on (seed, index) and stay within the bounds.

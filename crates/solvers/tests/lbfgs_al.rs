@@ -9,9 +9,10 @@ use finopt_solvers::solver::lbfgs_al::{LbfgsAlSettings, LbfgsAugmentedLagrangian
 use finopt_solvers::{HistoryEntry, NoObserver, Observer, RunSettings, SolverError, SolverStatus, solve_and_verify};
 use std::path::PathBuf;
 
+/// A shipped problem with the paper's model (no added mass), whose optima are known independently.
 fn load(name: &str) -> OptimizationProblem {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../problems").join(name);
-    Problem::from_path(&path).unwrap().optimization.expect("an [optimize] section")
+    Problem::from_path(&path).unwrap().optimization.expect("an [optimize] section").without_added_mass()
 }
 
 fn solve(problem: &dyn NlpProblem, settings: &RunSettings) -> finopt_solvers::SolverReport {

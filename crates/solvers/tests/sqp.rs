@@ -11,9 +11,14 @@ use finopt_solvers::{
     HistoryEntry, NoObserver, Observer, RunSettings, Solver, SolverError, SolverStatus, solve_and_verify,
 };
 
+/// The main job with the paper's model (no added mass), whose optima are known independently.
 fn two_ray() -> OptimizationProblem {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
-    finopt_problems::Problem::from_path(path).expect("problem file").optimization.expect("[optimize]")
+    finopt_problems::Problem::from_path(path)
+        .expect("problem file")
+        .optimization
+        .expect("[optimize]")
+        .without_added_mass()
 }
 
 fn solve(problem: &dyn NlpProblem) -> finopt_solvers::SolverReport {
