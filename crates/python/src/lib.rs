@@ -440,6 +440,50 @@ fn export<'py>(
     Ok(dict)
 }
 
+/// Fits the model's coefficients (`fit`: keys of `drag_coefficient`, `added_mass_coefficient`,
+/// `viscous_friction_nm_s_rad`, `coulomb_friction_nm`) to data files (paths: force series,
+/// mean-thrust tables, rig logs), as `finopt calibrate`; `lag` is `"auto"` or seconds, `gait`
+/// the force series' motion (default: the problem's). Returns the report as a dict
+/// (`coefficients` with values, standard errors and 95 % intervals, `datasets`, `disagreements`);
+/// bad data raises `ValueError` naming the file, line and column.
+#[pyfunction]
+#[pyo3(signature = (problem, data, *, fit = vec!["drag_coefficient".to_string(), "added_mass_coefficient".to_string()], lag = "auto", gait = None, cutoff_hz = 10.0, order = 4, torque_constant_nm_per_a = None))]
+#[allow(clippy::too_many_arguments)] // Python keyword arguments, one per calibrate setting
+fn calibrate<'py>(
+    py: Python<'py>,
+    problem: &Problem,
+    data: Vec<std::path::PathBuf>,
+    fit: Vec<String>,
+    lag: &str,
+    gait: Option<&Bound<'py, PyAny>>,
+    cutoff_hz: f64,
+    order: usize,
+    torque_constant_nm_per_a: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use finopt_rig::calibrate::{CalibrationSettings, Coefficient, DataFile, Lag};
+    let value_error = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
+    let fit = Coefficient::parse_list(&fit.join(",")).map_err(|e| value_error(&e))?;
+    let lag = Lag::parse(lag).map_err(|e| value_error(&e))?;
+    let gait = gait.map(gait_of).transpose()?;
+    let files = data
+        .iter()
+        .map(|path| {
+            let text = finopt_problems::error::read_text(path).map_err(|e| value_error(&e))?;
+            Ok(DataFile { name: path.display().to_string(), text })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let settings = CalibrationSettings {
+        fit,
+        lag,
+        filter: finopt_rig::replay::ReplaySettings { cutoff_hz, order },
+        torque_constant_nm_per_a,
+    };
+    let calibration = py
+        .detach(|| finopt_rig::calibrate::calibrate(&problem.inner, &files, gait.as_ref(), &settings))
+        .map_err(|e| value_error(&e))?;
+    to_python(py, &calibration.report)
+}
+
 /// The Rust extension behind the `finopt` package.
 #[pymodule]
 fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -452,5 +496,6 @@ fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gait, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     Ok(())
 }

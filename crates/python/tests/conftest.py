@@ -11,3 +11,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 def problems_dir():
     """The shipped problem library."""
     return ROOT / "problems"
+
+
+@pytest.fixture
+def cfd_dir():
+    """The shipped CFD data of a two-ray fin (for calibrate)."""
+    return ROOT / "data" / "cfd"

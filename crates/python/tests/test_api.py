@@ -209,3 +209,22 @@ def test_export_checks_every_instant(problems_dir, tmp_path):
     sampled = dict(result["gait"], parameters={"amplitude_deg": 44.8629, "phase_deg": 33.4613})
     with pytest.raises(ValueError, match="torque"):
         finopt.export(sampled, problem, rate_hz=128)
+
+
+def test_calibrate_matches_the_cli_to_the_last_digit(cfd_dir, tmp_path):
+    problem_path = cfd_dir / "cfd_openfoam_phi0.toml"
+    series = cfd_dir / "openfoam_two_ray_phi0.csv"
+    report = finopt.calibrate(finopt.load(problem_path), [series])
+    assert [c["key"] for c in report["coefficients"]] == ["drag_coefficient", "added_mass_coefficient"]
+    heave = report["datasets"][0]["series"][0]
+    assert heave["column"] == "Fx_heave_N" and heave["after"]["nrmse_percent"] <= 13.0
+    out, json_out = tmp_path / "cal.toml", tmp_path / "cal.json"
+    finopt_cli("calibrate", problem_path, series, "--out", out, "--json", json_out)
+    expected = json.loads(json_out.read_text())
+    same = json.loads(json.dumps(report))  # intervals come as tuples; JSON has lists
+    assert same["coefficients"] == expected["coefficients"]
+    assert same["datasets"] == expected["datasets"]
+    with pytest.raises(ValueError, match="unknown coefficient"):
+        finopt.calibrate(finopt.load(problem_path), [series], fit=["drag"])
+    with pytest.raises(ValueError, match="cannot read"):
+        finopt.calibrate(finopt.load(problem_path), [tmp_path / "missing.csv"])

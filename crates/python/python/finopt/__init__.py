@@ -10,6 +10,17 @@ and out; units are in every key (``_rad``, ``_N``, ``_Nm``, ``_hz``).
 2
 """
 
-from ._finopt import GaitError, Problem, ProblemError, __version__, export, gait, load, loads, optimize
+from ._finopt import GaitError, Problem, ProblemError, __version__, calibrate, export, gait, load, loads, optimize
 
-__all__ = ["GaitError", "Problem", "ProblemError", "__version__", "export", "gait", "load", "loads", "optimize"]
+__all__ = [
+    "GaitError",
+    "Problem",
+    "ProblemError",
+    "__version__",
+    "calibrate",
+    "export",
+    "gait",
+    "load",
+    "loads",
+    "optimize",
+]

@@ -83,6 +83,19 @@ def optimize(
     """Maximizes the problem's objective within its limits; the RESULT.json document, its
     history as NumPy arrays. `progress` gets each iteration's record; returning False stops."""
 
+def calibrate(
+    problem: Problem,
+    data: Sequence[Union[str, PathLike[str]]],
+    *,
+    fit: list[str] = ["drag_coefficient", "added_mass_coefficient"],
+    lag: str = "auto",
+    gait: Optional[GaitDict] = None,
+    cutoff_hz: float = 10.0,
+    order: int = 4,
+    torque_constant_nm_per_a: Optional[float] = None,
+) -> dict[str, Any]:
+    """Fits the model's coefficients to data files, as `finopt calibrate`; the report as a dict."""
+
 def export(
     result_or_gait: GaitDict,
     problem: Problem,
