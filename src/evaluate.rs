@@ -6,12 +6,9 @@ use crate::output::{StagedFile, commit};
 use crate::provenance::stamped;
 use crate::range::count;
 use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
-use anyhow::{Result, bail};
-use finopt_rig::evaluation::{OutOfBounds, evaluate_gait};
+use anyhow::{Result, anyhow};
+use finopt_rig::evaluation::{OutOfBounds, check_samples_per_period, evaluate_gait};
 use std::path::PathBuf;
-
-/// Most samples per period of one evaluation (every sample holds every constraint row).
-const MAX_SAMPLES_PER_PERIOD: u32 = 100_000;
 
 /// Arguments of `finopt evaluate`.
 #[derive(Debug, clap::Args)]
@@ -42,10 +39,9 @@ pub struct EvaluateArgs {
 pub fn run(args: &EvaluateArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
     let gait = gait_file(&args.gait, &problem)?;
-    if let Some(m) = args.samples_per_period
-        && m > MAX_SAMPLES_PER_PERIOD
-    {
-        bail!("--samples-per-period: at most {MAX_SAMPLES_PER_PERIOD} (got {m})");
+    if let Some(m) = args.samples_per_period {
+        let check = problem.evaluation_for(&gait)?;
+        check_samples_per_period(&check, m as usize).map_err(|reason| anyhow!("--samples-per-period: {reason}"))?;
     }
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
 

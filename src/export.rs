@@ -6,7 +6,7 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::provenance::stamped;
 use crate::range::flag;
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use finopt_problems::gait::Gait;
 use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ProblemMatch, Units, export_gait, to_csv};
 use std::path::PathBuf;
@@ -84,9 +84,10 @@ fn export_error(error: ExportError) -> anyhow::Error {
     match error {
         ExportError::Invalid { key, reason } => anyhow!("{}: {reason}", flag(&key)),
         ExportError::TooManyRows { rows } => {
-            anyhow!("--rate-hz: {rows} rows exceed the maximum of {MAX_ROWS}: lower --rate-hz, --periods or --ramp-s")
+            let (rows, max) = (finopt_numerics::display::num(rows), finopt_numerics::display::num(MAX_ROWS));
+            anyhow!("--rate-hz: {rows} rows exceed the maximum of {max}: lower --rate-hz, --periods or --ramp-s")
         }
-        ExportError::Mismatch(reason) => anyhow!("--problem: {reason}"),
+        ExportError::Mismatch(reason) | ExportError::OtherProblem(reason) => anyhow!("--problem: {reason}"),
         e @ ExportError::ServoRange { .. } => {
             anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
         }
@@ -105,20 +106,14 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let problem_bytes =
         std::fs::read(&args.problem).with_context(|| format!("cannot read {}", args.problem.display()))?;
     let document: serde_json::Value = serde_json::from_str(&text)?;
-    let problem_match = ProblemMatch::of(&document, &problem_bytes);
-    if let ProblemMatch::Differs { recorded_sha256, given_sha256, recorded_problem } = &problem_match
-        && !args.force
-    {
-        bail!(
-            "--problem {}: {} was computed for another problem file{} (sha256 {}…, this one {}…); give the problem \
-             it was computed for, or --force to export it against this one",
-            args.problem.display(),
-            args.gait.display(),
-            recorded_problem.as_ref().map(|name| format!(" ({name})")).unwrap_or_default(),
-            &recorded_sha256[..12],
-            &given_sha256[..12]
-        );
-    }
+    let problem_match = ProblemMatch::check(&document, &problem_bytes, &args.gait.display().to_string(), args.force)
+        .map_err(|e| {
+            let text = e
+                .to_string()
+                .replace("or force the export against this one", "or --force to export it against this one")
+                .replace("force the export to skip the check", "give --force to skip the check");
+            anyhow!("--problem {}: {text}", args.problem.display())
+        })?;
     if gait.ray_count() != problem.ray_count() {
         anyhow::bail!(
             "{}: ray_count: the gait has {} rays, the fin of problem {} (--problem) has {}",

@@ -182,7 +182,12 @@ fn merge(args: &MergeArgs) -> Result<()> {
         None => crate::report!("wrote {}", written.join(", ")),
     }
     if !table.missing.is_empty() {
-        let list: Vec<String> = table.missing.iter().map(|k| k.to_string()).collect();
+        // The first few, then a count (a 100,000-cell list is no message).
+        const SHOWN: usize = 20;
+        let mut list: Vec<String> = table.missing.iter().take(SHOWN).map(|k| k.to_string()).collect();
+        if table.missing.len() > SHOWN {
+            list.push(format!("… and {} more", table.missing.len() - SHOWN));
+        }
         eprintln!("error: {} of {count} cells missing: {}", table.missing.len(), list.join(", "));
         std::process::exit(EXIT_CELLS_MISSING);
     }

@@ -64,6 +64,29 @@ fn export_refuses_another_problem_and_an_aliasing_rate_unless_forced() {
     ]);
     assert!(err.contains("--rate-hz: 3 Hz gives 1.5 rows per period") && err.contains("--force"), "{err}");
     assert!(!dir.path().join("a").exists() && !dir.path().join("b").exists(), "nothing written on refusal");
+
+    // A recorded hash that is short, multi-byte or not a string cannot be checked: refused (no
+    // panic on slicing it), unless forced.
+    let mut document = read_json(&result);
+    for hash in [serde_json::json!("abc"), serde_json::json!("é".repeat(40)), serde_json::json!(42)] {
+        document["provenance"]["problem_sha256"] = hash.clone();
+        let broken = common::write_json(dir.path(), "broken.json", &document);
+        let err = finopt_err(&["export", &broken, "--problem", &problem("two_ray_torque_limited"), "--out", &out]);
+        assert!(
+            err.contains("provenance.problem_sha256: expected the 64 hex digits") && err.contains("--force"),
+            "{hash}: {err}"
+        );
+        let text = finopt_ok(&[
+            "export",
+            &broken,
+            "--problem",
+            &problem("two_ray_torque_limited"),
+            "--out",
+            &forced,
+            "--force",
+        ]);
+        assert!(text.contains("hash is unreadable"), "{text}");
+    }
 }
 
 #[test]

@@ -130,11 +130,15 @@ fn bad_flags_are_named() {
         ("--rate-hz", "NaN"),
         ("--periods", "0"),
         ("--ramp-s", "-1"),
+        // Products that overflow: too many rows, not one all-zero row.
+        ("--rate-hz", "2e307"),
+        ("--ramp-s", "1e308"),
         ("--format", "xml"),
         ("--units", "furlongs"),
     ] {
         let err = finopt_err(&export_args(&gait, &p, &[flag, value], &out));
         assert!(err.contains(flag), "{flag} {value}: {err}");
+        assert!(err.len() < 200, "readable numbers: {err}");
     }
     let err = finopt_err(&export_args(&gait, &problem("eight_ray"), &[], &out));
     assert!(err.contains("2 rays"), "{err}");

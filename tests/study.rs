@@ -243,3 +243,86 @@ fn bad_studies_fail_with_one_line_naming_the_cell_and_axis() {
     let err = finopt_err(&["study", "merge", &path(dir.path(), "nowhere"), "--out", &path(dir.path(), "t.csv")]);
     assert!(err.contains("nowhere"), "{err}");
 }
+
+/// Journals must be regular files the tool may append to: a FIFO (which would hang), a symlink
+/// (appended through) and a read-only file are refused by run and merge; a corrupted
+/// `cell_count` is refused by its memory estimate instead of aborting.
+#[test]
+fn journals_that_are_not_plain_writable_files_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 1);
+    let out = path(dir.path(), "out");
+    std::fs::create_dir(&out).unwrap();
+    let journal = path(dir.path(), "out/shard-0.jsonl");
+    assert!(Command::new("mkfifo").arg(&journal).status().unwrap().success());
+    let err = finopt_err(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    assert!(err.contains("shard-0.jsonl") && err.contains("not a regular file"), "{err}");
+    let err = finopt_err(&["study", "merge", &out, "--out", &path(dir.path(), "t.csv")]);
+    assert!(err.contains("not a regular file"), "{err}");
+    std::fs::remove_file(&journal).unwrap();
+
+    let elsewhere = path(dir.path(), "elsewhere.jsonl");
+    std::fs::write(&elsewhere, "").unwrap();
+    std::os::unix::fs::symlink(&elsewhere, &journal).unwrap();
+    let err = finopt_err(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    assert!(err.contains("symbolic link"), "{err}");
+    assert_eq!(std::fs::read(&elsewhere).unwrap(), b"", "nothing written through the link");
+    std::fs::remove_file(&journal).unwrap();
+
+    finopt_ok(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    let text = std::fs::read_to_string(&journal).unwrap();
+    let mut permissions = std::fs::metadata(&journal).unwrap().permissions();
+    permissions.set_readonly(true);
+    std::fs::set_permissions(&journal, permissions.clone()).unwrap();
+    let err = finopt_err(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    assert!(err.contains("read-only"), "{err}");
+    #[allow(clippy::permissions_set_readonly_false)]
+    permissions.set_readonly(false);
+    std::fs::set_permissions(&journal, permissions).unwrap();
+
+    let corrupted = text.replace("\"cell_count\":5", "\"cell_count\":1000000000000000000");
+    assert_ne!(corrupted, text);
+    std::fs::write(&journal, corrupted).unwrap();
+    let err = finopt_err(&["study", "merge", &out, "--out", &path(dir.path(), "t.csv")]);
+    assert!(err.contains("cell_count 1000000000000000000") && err.contains("memory"), "{err}");
+    assert!(!Path::new(&path(dir.path(), "t.csv")).exists());
+}
+
+/// Overrides that set the same value twice are refused, naming both keys: the table would show
+/// one value while the cell ran with the other.
+#[test]
+fn colliding_overrides_are_refused_naming_both_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "out");
+    let base = problem("two_ray_torque_limited").replace('\\', "/");
+    let study = |body: &str| {
+        let file = path(dir.path(), "bad.toml");
+        std::fs::write(&file, format!("base = \"{base}\"\n{body}")).unwrap();
+        file
+    };
+    // An axis value's `with` sets another axis's key.
+    let two_axes = "[axes]\n\"limits.torque_nm\" = [0.3, 0.5]\n\"membrane.spacing_m\" = [{ value = 0.06, with = { \"limits.torque_nm\" = 0.9 } }]\n";
+    let err = finopt_err(&["study", "run", &study(two_axes), "--out", &out]);
+    assert!(err.contains("`limits.torque_nm`") && err.contains("set the same value"), "{err}");
+    // Its own key.
+    let own = "[axes]\n\"limits.torque_nm\" = [{ value = 0.3, with = { \"limits.torque_nm\" = 0.9 } }]\n";
+    let err = finopt_err(&["study", "run", &study(own), "--out", &out]);
+    assert!(err.contains("axes.\"limits.torque_nm\"") && err.contains("set the same value"), "{err}");
+    // A parent table replacing the axis's key.
+    let parent = "[axes]\n\"limits.torque_nm\" = [0.3]\n\"fin.ray_count\" = [{ value = 2, with = { \"limits\" = { speed_rad_s = 50.0 } } }]\n";
+    let err = finopt_err(&["study", "run", &study(parent), "--out", &out]);
+    assert!(err.contains("`limits.torque_nm`") && err.contains("`limits`"), "{err}");
+    // In a [[cells]] row.
+    let cell = "[[cells]]\n\"limits\" = { torque_nm = 0.9 }\n\"limits.torque_nm\" = 0.3\n";
+    let err = finopt_err(&["study", "run", &study(cell), "--out", &out]);
+    assert!(err.contains("cells[0]") && err.contains("set the same value"), "{err}");
+    // A grid too large to hold is refused by its memory estimate before it is built.
+    let values: Vec<String> = (0..1000).map(|k| format!("{}", 0.1 + k as f64 * 1e-4)).collect();
+    let list = values.join(", ");
+    let huge = format!(
+        "[axes]\n\"limits.torque_nm\" = [{list}]\n\"membrane.spacing_m\" = [{list}]\n\"ray.mass_kg\" = [{list}]\n"
+    );
+    let err = finopt_err(&["study", "run", &study(&huge), "--out", &out]);
+    assert!(err.contains("a study of 1000000000 cells") && err.contains("memory"), "{err}");
+    assert!(!Path::new(&out).exists());
+}

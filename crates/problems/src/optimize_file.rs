@@ -299,6 +299,12 @@ pub fn build_optimization(
         if lo > hi {
             return Err(invalid(&format!("optimize.bounds.{name}"), format!("lower {lo} > upper {hi}")));
         }
+        // The gait's plausible ranges (as a gait file's): every gait inside the bounds is one.
+        let range =
+            if name.ends_with("phase_deg") { &crate::plausible::PHASE_DEG } else { &crate::plausible::AMPLITUDE_DEG };
+        for bound in [lo, hi] {
+            range.check(bound).map_err(|reason| invalid(&format!("optimize.bounds.{name}"), reason))?;
+        }
         lower.push(lo);
         upper.push(hi);
     }

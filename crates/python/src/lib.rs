@@ -51,13 +51,15 @@ struct Problem {
     inner: finopt_problems::Problem,
     /// The fin, built once (its quadrature rules are sized at construction).
     fin: finopt_model::Fin,
+    /// The problem file's bytes (what a result's `provenance.problem_sha256` is checked against).
+    source: Vec<u8>,
 }
 
 impl Problem {
     /// Wraps a validated problem, building its fin once.
-    fn new(inner: finopt_problems::Problem) -> PyResult<Self> {
+    fn new(inner: finopt_problems::Problem, source: Vec<u8>) -> PyResult<Self> {
         let fin = inner.build_fin().map_err(problem_error)?;
-        Ok(Self { inner, fin })
+        Ok(Self { inner, fin, source })
     }
 }
 
@@ -191,9 +193,7 @@ impl Problem {
                 self.inner.ray_count()
             )));
         }
-        if samples_per_period == Some(0) {
-            return Err(PyValueError::new_err("samples_per_period: must be ≥ 1"));
-        }
+        // The library bounds samples_per_period (≥ 1, a memory estimate) before allocating.
         let result = py.detach(|| evaluate_gait(&self.inner, &gait, samples_per_period)).map_err(problem_error)?;
         to_python(py, &result.record(&self.inner.name))
     }
@@ -254,7 +254,31 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
 }
 
 /// A gait dict (or a result dict with a `gait` entry) as a validated gait.
+/// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
+const MAX_NESTING: usize = 32;
+
+/// Refuses a value nested deeper than [`MAX_NESTING`], walked without recursion before any
+/// conversion (a converter that recurses would overflow its stack on a 20,000-deep list).
+fn check_nesting(value: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
+    use pyo3::types::{PyList, PyTuple};
+    let mut stack = vec![(value.clone(), 0usize)];
+    while let Some((item, depth)) = stack.pop() {
+        if depth > MAX_NESTING {
+            return Err(gait_error(format!("{what}: nested deeper than {MAX_NESTING} levels")));
+        }
+        if let Ok(dict) = item.cast::<PyDict>() {
+            stack.extend(dict.iter().map(|(_, v)| (v, depth + 1)));
+        } else if let Ok(list) = item.cast::<PyList>() {
+            stack.extend(list.iter().map(|v| (v, depth + 1)));
+        } else if let Ok(tuple) = item.cast::<PyTuple>() {
+            stack.extend(tuple.iter().map(|v| (v, depth + 1)));
+        }
+    }
+    Ok(())
+}
+
 fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
+    check_nesting(value, "gait")?;
     let value = match value.get_item("gait") {
         Ok(inner) if value.get_item("family").is_err() => inner,
         _ => value.clone(),
@@ -266,8 +290,18 @@ fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
 /// Reads, parses and validates a problem file (TOML).
 #[pyfunction]
 fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
-    let inner = py.detach(|| finopt_problems::Problem::from_path(&path)).map_err(problem_error)?;
-    Problem::new(inner)
+    let (inner, source) = py
+        .detach(|| {
+            let text = finopt_problems::error::read_text(&path)?;
+            let inner = finopt_problems::Problem::from_toml_str(
+                &text,
+                &path.display().to_string(),
+                &path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "problem".into()),
+            )?;
+            Ok::<_, finopt_problems::error::ProblemError>((inner, text.into_bytes()))
+        })
+        .map_err(problem_error)?;
+    Problem::new(inner, source)
 }
 
 /// Parses and validates problem text (TOML); `name` is used when the text has no `name` key.
@@ -275,7 +309,7 @@ fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
 #[pyo3(signature = (text, name = "problem"))]
 fn loads(text: &str, name: &str) -> PyResult<Problem> {
     let inner = finopt_problems::Problem::from_toml_str(text, "<string>", name).map_err(problem_error)?;
-    Problem::new(inner)
+    Problem::new(inner, text.as_bytes().to_vec())
 }
 
 /// Validates a gait dict and returns it in canonical form (every parameter present, numbers as
@@ -379,7 +413,16 @@ fn optimize<'py>(
         return Err(error);
     }
     let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let document = to_python(py, &result)?;
+    // Like every output, the result records where it came from (so `export` can refuse it for
+    // another problem file).
+    let provenance = finopt_problems::provenance::Provenance::new(
+        None,
+        Some(&problem.source),
+        vec!["python".into(), "finopt.optimize".into()],
+    );
+    let stamped =
+        finopt_problems::provenance::stamp(&result, &provenance).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let document = to_python(py, &stamped)?;
     let history = &result.history;
     let series: [(&str, Vec<f64>); 5] = [
         ("iteration", history.iter().map(|h| h.iteration as f64).collect()),
@@ -404,7 +447,8 @@ fn optimize<'py>(
 /// keyed by the CSV columns of `finopt export` (`t_s`, `q1_rad`… or `q1_deg`…/`q1_counts`…,
 /// rates, `tau1_Nm`…, `Fz_N`). `units`: `rad`, `deg` or `servo` (Herkulex DRS-0201: 1024
 /// counts over 320°, centre 512). A rate below 10 rows per gait period is refused unless
-/// `force` (it would alias the motion).
+/// `force` (it would alias the motion), and so is a result whose `provenance` records another
+/// problem file (its SHA-256) or a hash that cannot be read.
 #[pyfunction]
 #[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad", force = false))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, one per export setting
@@ -419,6 +463,19 @@ fn export<'py>(
     force: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let gait = gait_of(result_or_gait)?;
+    // A result computed for another problem file (by its recorded SHA-256) is refused, as by the CLI.
+    // Only what the check reads: a result dict also holds NumPy arrays (its history).
+    let mut document = serde_json::Map::new();
+    for key in ["provenance", "problem"] {
+        if let Ok(value) = result_or_gait.get_item(key) {
+            let value: serde_json::Value =
+                pythonize::depythonize(&value).map_err(|e| gait_error(format!("result_or_gait.{key}: {e}")))?;
+            document.insert(key.to_string(), value);
+        }
+    }
+    let document = serde_json::Value::Object(document);
+    finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the result", force)
+        .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
     let n = problem.inner.ray_count();
     let units = match units {
         "rad" => Units::Rad,

@@ -4,6 +4,7 @@ import csv
 import json
 import pathlib
 import subprocess
+import sys
 import threading
 import time
 
@@ -228,3 +229,42 @@ def test_calibrate_matches_the_cli_to_the_last_digit(cfd_dir, tmp_path):
         finopt.calibrate(finopt.load(problem_path), [series], fit=["drag"])
     with pytest.raises(ValueError, match="cannot read"):
         finopt.calibrate(finopt.load(problem_path), [tmp_path / "missing.csv"])
+
+
+def test_export_refuses_a_result_of_another_problem(problems_dir):
+    result = finopt.optimize(finopt.load(problems_dir / "two_ray_torque_limited.toml"), starts=1)
+    other = finopt.load(problems_dir / "two_ray_efficiency.toml")
+    with pytest.raises(ValueError, match="computed for another problem file"):
+        finopt.export(result, other)
+    assert "t_s" in finopt.export(result, other, force=True)
+    broken = dict(result, provenance=dict(result["provenance"], problem_sha256="é"))
+    with pytest.raises(ValueError, match="problem_sha256"):
+        finopt.export(broken, finopt.load(problems_dir / "two_ray_torque_limited.toml"))
+
+
+def test_a_deeply_nested_gait_is_refused_not_a_crash(problems_dir):
+    # In a subprocess: a crash of the converter would kill the interpreter, not fail the test.
+    code = """
+import finopt
+deep = 1.0
+for _ in range(20000):
+    deep = [deep]
+gait = {"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+        "parameters": {"amplitude_deg": deep, "phase_deg": 30.0}}
+try:
+    finopt.gait(gait)
+except ValueError as e:
+    print("refused:", e)
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "refused: gait: nested deeper than 32 levels" in run.stdout
+
+
+def test_evaluate_bounds_its_samples_before_allocating(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    gait = problem.default_gait()
+    with pytest.raises(ValueError, match="samples_per_period: at most"):
+        problem.evaluate(gait, samples_per_period=2_000_000_000)
+    with pytest.raises(ValueError, match="samples_per_period: must be"):
+        problem.evaluate(gait, samples_per_period=0)

@@ -53,6 +53,11 @@ pub fn evaluate_gait(
 ) -> Result<GaitEvaluation, ProblemError> {
     let evaluation_problem = problem.evaluation_for(gait)?;
     let m = samples_per_period.unwrap_or(evaluation_problem.samples_per_period);
+    check_samples_per_period(&evaluation_problem, m).map_err(|reason| ProblemError::Invalid {
+        origin: problem.name.clone(),
+        key: "samples_per_period".into(),
+        reason,
+    })?;
     let x = &evaluation_problem.start;
     let request = EvaluationRequest { samples_per_period: Some(m), parallel: true, ..EvaluationRequest::values() };
     let evaluation = evaluation_problem.evaluate(x, &request);
@@ -66,6 +71,28 @@ pub fn evaluate_gait(
         reports,
         bounds,
     })
+}
+
+/// Most samples per period of one evaluation (every sample holds every constraint row).
+pub const MAX_SAMPLES_PER_PERIOD: usize = 100_000;
+
+/// Checks the samples per period of an evaluation of `problem`: at least 1, at most
+/// [`MAX_SAMPLES_PER_PERIOD`], and its buffers within the memory available (the one check every
+/// front makes before anything is allocated).
+pub fn check_samples_per_period(
+    problem: &finopt_problems::optimization::OptimizationProblem,
+    m: usize,
+) -> Result<(), String> {
+    if m == 0 {
+        return Err("must be ≥ 1 (got 0)".into());
+    }
+    if m > MAX_SAMPLES_PER_PERIOD {
+        return Err(format!("at most {MAX_SAMPLES_PER_PERIOD} (got {m})"));
+    }
+    let rows = problem.constraint_layout().rows_per_sample() as f64;
+    let variables = problem.variable_count() as f64;
+    let bytes = finopt_problems::memory::evaluation_bytes(m as f64, rows, variables, variables);
+    finopt_problems::memory::check_fits(bytes, &format!("an evaluation at {m} samples per period"))
 }
 
 /// The JSON report of `evaluate`.

@@ -31,7 +31,7 @@ use crate::motion::{Player, RampedGait, play_clamped};
 use finopt_model::Fin;
 use finopt_numerics::display::num;
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::provenance::{Provenance, sha256_hex};
+use finopt_problems::provenance::sha256_hex;
 use serde::Serialize;
 
 /// Most rows one export may hold.
@@ -49,7 +49,7 @@ pub enum ExportError {
         reason: String,
     },
     /// The settings ask for more than [`MAX_ROWS`] rows.
-    #[error("rate_hz: {rows} rows exceed the maximum of {MAX_ROWS}: lower rate_hz, periods or ramp_s")]
+    #[error("rate_hz: {} rows exceed the maximum of {}: lower rate_hz, periods or ramp_s", num(*rows), num(MAX_ROWS))]
     TooManyRows {
         /// Rows asked for.
         rows: f64,
@@ -57,6 +57,9 @@ pub enum ExportError {
     /// The gait or the limits do not fit the problem's fin.
     #[error("{0}")]
     Mismatch(String),
+    /// The result was computed for another problem file (or its record cannot be read).
+    #[error("{0}")]
+    OtherProblem(String),
     /// The rate gives fewer than [`MIN_ROWS_PER_PERIOD`] rows per gait period.
     #[error(
         "rate_hz: {} Hz gives {} rows per period of the {} Hz gait; at least {MIN_ROWS_PER_PERIOD} are needed (≥ {} Hz)",
@@ -164,19 +167,78 @@ pub enum ProblemMatch {
     },
     /// The document records no problem hash (a hand-written gait file, an older output).
     NotRecorded,
+    /// The document has a `provenance` whose problem hash cannot be read (not a string of 64
+    /// hex digits): it cannot be told to be the given problem's.
+    Unreadable {
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 impl ProblemMatch {
     /// Compares the problem hash `document` records with the SHA-256 of `problem_file_bytes`.
     pub fn of(document: &serde_json::Value, problem_file_bytes: &[u8]) -> Self {
-        let recorded = Provenance::of_document(document).and_then(|p| p.problem_sha256);
-        let Some(recorded_sha256) = recorded else { return Self::NotRecorded };
+        let Some(provenance) = document.get("provenance") else { return Self::NotRecorded };
+        let recorded = match provenance.get("problem_sha256") {
+            None | Some(serde_json::Value::Null) if provenance.is_object() => return Self::NotRecorded,
+            Some(serde_json::Value::String(hash)) => hash.clone(),
+            other => {
+                let got = other.map_or_else(|| "a provenance that is not an object".to_string(), |v| v.to_string());
+                return Self::Unreadable {
+                    reason: format!(
+                        "provenance.problem_sha256: expected the 64 hex digits of a SHA-256 (got {})",
+                        finopt_problems::error::shorten(&got)
+                    ),
+                };
+            }
+        };
+        if recorded.len() != 64 || !recorded.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Self::Unreadable {
+                reason: format!(
+                    "provenance.problem_sha256: expected the 64 hex digits of a SHA-256 (got \"{}\")",
+                    finopt_problems::error::shorten(&recorded)
+                ),
+            };
+        }
         let given_sha256 = sha256_hex(problem_file_bytes);
-        if recorded_sha256 == given_sha256 {
+        if recorded.eq_ignore_ascii_case(&given_sha256) {
             return Self::Same;
         }
         let recorded_problem = document.get("problem").and_then(|p| p.as_str()).map(str::to_string);
-        Self::Differs { recorded_sha256, given_sha256, recorded_problem }
+        Self::Differs { recorded_sha256: recorded, given_sha256, recorded_problem }
+    }
+
+    /// Refuses a result computed for another problem file, or whose problem hash cannot be
+    /// read, unless `force`: the one check every front makes (`gait_name` names the document).
+    pub fn check(
+        document: &serde_json::Value,
+        problem_file_bytes: &[u8],
+        gait_name: &str,
+        force: bool,
+    ) -> Result<Self, ExportError> {
+        let found = Self::of(document, problem_file_bytes);
+        let refusal = match &found {
+            _ if force => None,
+            Self::Differs { recorded_sha256, given_sha256, recorded_problem } => Some(format!(
+                "{gait_name} was computed for another problem file{} (sha256 {}…, this one {}…); give the problem it \
+                 was computed for, or force the export against this one",
+                recorded_problem
+                    .as_ref()
+                    .map(|name| format!(" ({})", finopt_problems::error::shorten(name)))
+                    .unwrap_or_default(),
+                &recorded_sha256[..12],
+                &given_sha256[..12]
+            )),
+            Self::Unreadable { reason } => Some(format!(
+                "{gait_name}: {reason}, so it cannot be checked against the problem file; force the export to skip \
+                 the check"
+            )),
+            Self::Same | Self::NotRecorded => None,
+        };
+        match refusal {
+            Some(reason) => Err(ExportError::OtherProblem(reason)),
+            None => Ok(found),
+        }
     }
 
     /// For the console: `problem checked: the result's` / `problem not checked: …`.
@@ -185,6 +247,7 @@ impl ProblemMatch {
             Self::Same => "problem file checked: the one the result was computed for",
             Self::Differs { .. } => "problem file differs from the one the result was computed for (--force)",
             Self::NotRecorded => "problem file not checked: the gait file records none",
+            Self::Unreadable { .. } => "problem file not checked: the gait file's problem hash is unreadable (--force)",
         }
     }
 }
@@ -310,6 +373,11 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
     let steady = f64::from(settings.periods) / gait.frequency_hz;
     let duration = 2.0 * ramp + steady;
     let exact = duration * settings.rate_hz;
+    // A product that overflows (a rate of 1e307 Hz, a ramp of 1e308 s) is too many rows too, not
+    // a NaN that would round to one row.
+    if !(exact.is_finite() && exact <= MAX_ROWS) {
+        return Err(ExportError::TooManyRows { rows: exact });
+    }
     let steps = (exact - 1e-9 * exact.max(1.0)).ceil().max(0.0);
     let rows = if ramp > 0.0 { steps + 1.0 } else { steps.max(1.0) };
     if rows > MAX_ROWS {

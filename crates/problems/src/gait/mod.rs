@@ -419,6 +419,17 @@ impl Gait {
                 let got = crate::error::compact_number(*value);
                 return Err(gait_error(format!("parameters.{name}"), format!("must be a finite number (got {got})")));
             }
+            // The same plausible ranges as a problem file's: a phase within two turns, an
+            // amplitude or harmonic coefficient within half a turn (a 1e6° gait is a typo that
+            // would make every sample's forces absurd and a self-propulsion crawl).
+            let range = if name.ends_with("phase_deg") {
+                &crate::plausible::PHASE_DEG
+            } else {
+                &crate::plausible::AMPLITUDE_DEG
+            };
+            if let Err(reason) = range.check(*value) {
+                return Err(gait_error(format!("parameters.{name}"), reason));
+            }
         }
         Ok(Self { layout, parameters, frequency_hz })
     }

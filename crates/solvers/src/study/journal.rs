@@ -43,6 +43,31 @@ pub fn parse_line<'a, T: Deserialize<'a>>(path: &Path, number: usize, line: &'a 
     })
 }
 
+/// Refuses a journal path that exists but is not a regular file the tool may append to: a
+/// symlink (appending would write through it), a FIFO or device (reading it would block), a
+/// directory, or a read-only file (root could write it anyway). The one check every study
+/// command makes before it opens a journal.
+pub fn check_regular(path: &Path, appending: bool) -> Result<(), StudyError> {
+    let refuse = |reason: String| StudyError::Journal { path: path.to_path_buf(), reason };
+    let metadata = match std::fs::symlink_metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(reason) => return Err(StudyError::Io { path: path.to_path_buf(), reason }),
+    };
+    let kind = metadata.file_type();
+    if kind.is_symlink() {
+        return Err(refuse("is a symbolic link, not a regular file: refusing to read or append through it".into()));
+    }
+    if !kind.is_file() {
+        let what = if kind.is_dir() { "a directory" } else { "not a regular file (a FIFO, socket or device?)" };
+        return Err(refuse(format!("is {what}: a journal must be a regular file")));
+    }
+    if appending && metadata.permissions().readonly() {
+        return Err(refuse("is read-only: refusing to append to it (make it writable or use another --out)".into()));
+    }
+    Ok(())
+}
+
 /// An open shard file, appended to by any thread.
 #[derive(Debug)]
 pub struct Journal {
@@ -56,6 +81,7 @@ impl Journal {
     /// the keys of the records it holds.
     pub fn open(path: &Path) -> Result<(Self, Vec<RecordKey>), StudyError> {
         let io = |reason| StudyError::Io { path: path.to_path_buf(), reason };
+        check_regular(path, true)?;
         let mut file = OpenOptions::new().read(true).append(true).create(true).open(path).map_err(io)?;
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(io)?;

@@ -197,6 +197,7 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
     let mut records: BTreeMap<usize, RecordView> = BTreeMap::new();
     let mut study: Option<(String, usize, Vec<String>)> = None;
     for path in shard_files(dir)? {
+        super::journal::check_regular(&path, false)?;
         let bytes = std::fs::read(&path).map_err(io_error(&path))?;
         let refuse = |reason: String| StudyError::Journal { path: path.clone(), reason };
         for (k, line) in complete_lines(&bytes).0.into_iter().enumerate() {
@@ -272,6 +273,16 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
         })
         .collect::<Vec<_>>();
     let held: std::collections::HashSet<usize> = rows.iter().map(|r| r.cell).collect();
+    // A corrupted cell_count (1e18) must not become a list of 1e18 cells: estimate it first.
+    let missing_count = cell_count.saturating_sub(held.len());
+    finopt_problems::memory::check_fits(
+        8.0 * missing_count as f64,
+        &format!("the list of {missing_count} missing cells"),
+    )
+    .map_err(|reason| StudyError::Journal {
+        path: dir.to_path_buf(),
+        reason: format!("cell_count {cell_count} of the records: {reason}"),
+    })?;
     let missing = (0..cell_count).filter(|k| !held.contains(k)).collect();
     Ok(StudyTable { study: name, cell_count, columns, margin_kinds, rows, missing })
 }

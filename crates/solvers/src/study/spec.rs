@@ -198,6 +198,35 @@ fn set_key(doc: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), S
     Ok(())
 }
 
+/// Whether two dotted keys set the same value: equal, or one a table holding the other
+/// (`limits` and `limits.torque_nm`).
+fn keys_collide(a: &str, b: &str) -> bool {
+    a == b
+        || b.strip_prefix(a).is_some_and(|rest| rest.starts_with('.'))
+        || a.strip_prefix(b).is_some_and(|rest| rest.starts_with('.'))
+}
+
+/// The first pair of colliding keys among `sets` (each tagged with where it comes from), named.
+fn collision(sets: &[(&str, String)]) -> Option<String> {
+    for (i, (a, from_a)) in sets.iter().enumerate() {
+        for (b, from_b) in &sets[i + 1..] {
+            if keys_collide(a, b) {
+                return Some(format!(
+                    "`{a}` ({from_a}) and `{b}` ({from_b}) set the same value: a cell would run with one of them \
+                     while the table shows the other; set each key once"
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// Memory a study's cell takes before it runs, estimated from the base problem's text (its
+/// parsed document, its problem and fin): bytes.
+fn cell_bytes(base_text_len: usize) -> f64 {
+    32.0 * base_text_len as f64 + 65_536.0
+}
+
 /// The cross product of the axes' values, first axis slowest.
 fn grid(axes: &[Vec<AxisValue>]) -> Vec<Vec<AxisValue>> {
     axes.iter().fold(vec![Vec::new()], |cells, values| {
@@ -256,6 +285,34 @@ impl Study {
             columns.push(key.clone());
             axes.push(values);
         }
+        // Keys set by two axes (or an axis value's `with` setting an axis key, or a parent table)
+        // would make the table show values that were not used.
+        let mut axis_sets: Vec<(&str, String)> = Vec::new();
+        for (key, values) in columns.iter().zip(&axes) {
+            let mut keys: Vec<&str> = Vec::new();
+            for value in values {
+                let own: Vec<(&str, String)> =
+                    value.sets.iter().map(|(k, _)| (k.as_str(), format!("axis \"{key}\" = {}", value.label))).collect();
+                if let Some(reason) = collision(&own) {
+                    return Err(invalid(&format!("axes.\"{key}\""), reason));
+                }
+                for (k, _) in &value.sets {
+                    if !keys.contains(&k.as_str()) {
+                        keys.push(k);
+                    }
+                }
+            }
+            axis_sets.extend(keys.into_iter().map(|k| (k, format!("axis \"{key}\""))));
+        }
+        if let Some(reason) = collision(&axis_sets) {
+            return Err(invalid("axes", reason));
+        }
+        let grid_cells = axes.iter().fold(1.0_f64, |n, values| n * values.len() as f64) + file.cells.len() as f64;
+        finopt_problems::memory::check_fits(
+            grid_cells * cell_bytes(base_text.len()),
+            &format!("a study of {} cells", finopt_problems::error::compact_number(grid_cells)),
+        )
+        .map_err(|reason| invalid("axes", reason))?;
         let mut rows: Vec<Vec<Option<AxisValue>>> = if axes.is_empty() {
             Vec::new()
         } else {
@@ -273,6 +330,15 @@ impl Study {
                         row.push(Some(value));
                     }
                 }
+            }
+            let sets: Vec<(&str, String)> = row
+                .iter()
+                .zip(&columns)
+                .filter_map(|(v, key)| v.as_ref().map(|v| (v, key)))
+                .flat_map(|(v, key)| v.sets.iter().map(move |(k, _)| (k.as_str(), format!("\"{key}\" = {}", v.label))))
+                .collect();
+            if let Some(reason) = collision(&sets) {
+                return Err(invalid(&format!("cells[{c}]"), reason));
             }
             rows.push(row);
         }
