@@ -138,8 +138,13 @@ impl Command {
 fn grammar() -> clap::Command {
     fn negative_values(command: clap::Command) -> clap::Command {
         let names: Vec<String> = command.get_subcommands().map(|c| c.get_name().to_string()).collect();
-        let command = command
-            .mut_args(|arg| if arg.get_action().takes_values() { arg.allow_negative_numbers(true) } else { arg });
+        // An option's value may start with a hyphen (`--shard -1/2`, `--servo-direction -1,1`,
+        // `--rate-hz -inf`), so it reaches the flag's own check; positionals take negative numbers.
+        let command = command.mut_args(|arg| match (arg.get_action().takes_values(), arg.is_positional()) {
+            (true, false) => arg.allow_hyphen_values(true),
+            (true, true) => arg.allow_negative_numbers(true),
+            _ => arg,
+        });
         names.into_iter().fold(command, |command, name| command.mut_subcommand(name, negative_values))
     }
     negative_values(Cli::command())

@@ -98,13 +98,10 @@ impl StagedFile {
     pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
         let flag = self.flag;
         let csv = self.path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-        if csv || self.path.as_os_str() == STDOUT {
-            if let Some((line, field)) = non_finite_field(bytes) {
-                bail!(
-                    "{flag}: refusing to write {}: line {line} holds the non-finite value {field}",
-                    self.path.display()
-                );
-            }
+        if (csv || self.path.as_os_str() == STDOUT)
+            && let Some((line, field)) = non_finite_field(bytes)
+        {
+            bail!("{flag}: refusing to write {}: line {line} holds the non-finite value {field}", self.path.display());
         }
         let path = self.path.display().to_string();
         let mut writer = self.writer();
@@ -120,7 +117,8 @@ impl StagedFile {
 
     /// Writes a drawn figure, or fails with the flag when it could not be drawn.
     pub fn write_svg(&mut self, svg: finopt_plot::Result<String>) -> Result<()> {
-        let svg = svg.with_context(|| format!("{}: cannot draw the plot", self.flag))?;
+        // The plot's error says "cannot draw the plot: …" itself.
+        let svg = svg.with_context(|| self.flag.to_string())?;
         self.write_all(svg.as_bytes())
     }
 

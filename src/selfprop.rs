@@ -96,7 +96,11 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
 
     let fin = problem.build_fin().with_context(|| args.problem.display().to_string())?;
     let setup = SelfPropulsion::new(fin, body_drag).context("--body-drag-coefficient")?;
-    let result = simulate_gait(&setup, &gait, &settings).context("self-propulsion")?;
+    // One "self-propulsion:" prefix: the model's own errors of the run already carry it.
+    let result = simulate_gait(&setup, &gait, &settings).map_err(|e| {
+        let error = anyhow::Error::from(e);
+        if error.to_string().starts_with("self-propulsion") { error } else { error.context("self-propulsion") }
+    })?;
 
     let header: Vec<String> = ["t_s", "q0_m", "qd0_m_s", "Fz_N", "resistance_N"].map(String::from).to_vec();
     let rows = result.samples.iter().map(|s| [s.time_s, s.position_m, s.velocity_m_s, s.thrust_n, s.resistance_n]);

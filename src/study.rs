@@ -36,8 +36,9 @@ pub enum StudyCommand {
 
 /// Arguments of `finopt study run`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "The shard: --shard I/N; else SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN of \
-SLURM_ARRAY_TASK_COUNT (a Slurm job array); else JOB_COMPLETION_INDEX of --shard-count (a Kubernetes \
+#[command(after_help = "The shard: --shard I/N; else (SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN) / \
+SLURM_ARRAY_TASK_STEP of SLURM_ARRAY_TASK_COUNT (a Slurm job array, any MIN and STEP); a second process on the \
+same shard and directory is refused (the journal is locked); else JOB_COMPLETION_INDEX of --shard-count (a Kubernetes \
 indexed job); else 0/1 (every cell). Exit status: 0 when the shard's cells are all recorded (a cell \
 that is infeasible is a result, with feasible = false); 2 for bad input.")]
 pub struct RunArgs {
@@ -144,6 +145,16 @@ fn run_study(args: &RunArgs) -> Result<()> {
 
 /// Runs `finopt study merge`.
 fn merge(args: &MergeArgs) -> Result<()> {
+    // The shard journals are the merge's inputs: no output may replace one.
+    if let Ok(entries) = std::fs::read_dir(&args.dir) {
+        let journals: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("shard-") && n.ends_with(".jsonl"))
+            })
+            .collect();
+        crate::file_safety::note_inputs(journals.iter().map(PathBuf::as_path));
+    }
     let table = merge_dir(&args.dir)?;
     let mut out_file = StagedFile::create("--out", &args.out)?;
     let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;

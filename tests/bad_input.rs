@@ -250,3 +250,43 @@ fn replay_reads_a_byte_order_mark_and_wide_headers() {
     std::fs::write(&wide, format!("t_s,q1_rad,q2_rad{extra},x7\n")).unwrap();
     refused(&["replay", &wide, "--problem", &p, "--out", &out], &["column `x7` appears twice"]);
 }
+
+/// The second catalogue's messages: a number just outside its range printed once compacted, not
+/// `1e0e2`; one prefix per message; values starting with a hyphen reach their flag's check; a
+/// gait file's absurd amplitude is refused by its plausible range; `init --name` escapes quotes.
+#[test]
+fn messages_of_the_second_catalogue_are_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let drag = variant(
+        dir.path(),
+        "drag.toml",
+        "two_ray_paper",
+        "drag_coefficient = 2.8",
+        "drag_coefficient = 100.00000000000001",
+    );
+    refused(&["check", &drag], &["fluid.drag_coefficient: 1.0000000000000001e2 is outside the plausible range"]);
+    let err = finopt_err(&["check", &drag]);
+    assert!(!err.contains("e0e"), "{err}");
+    refused(
+        &["study", "run", &problem("two_ray_paper"), "--out", &path(dir.path(), "s"), "--shard", "-1/2"],
+        &["--shard"],
+    );
+    let gait = path(dir.path(), "huge.json");
+    std::fs::write(
+        &gait,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 1.0, "parameters": {"amplitude_deg": 1e6, "phase_deg": 30}}"#,
+    )
+    .unwrap();
+    refused(
+        &["selfprop", &problem("rig_d7"), "--gait", &gait, "--out", &path(dir.path(), "sp.csv")],
+        &["parameters.amplitude_deg", "plausible range"],
+    );
+    refused(
+        &["evaluate", &problem("two_ray_torque_limited"), "--gait", &gait],
+        &["parameters.amplitude_deg", "plausible range"],
+    );
+    let out = path(dir.path(), "named.toml");
+    finopt_ok(&["init", "--name", "my \"fin\"\nsecond line", "--out", &out]);
+    finopt_ok(&["check", &out]);
+    assert_eq!(listing(dir.path()).len(), 3, "the two inputs and the init output only");
+}

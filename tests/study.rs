@@ -326,3 +326,16 @@ fn colliding_overrides_are_refused_naming_both_keys() {
     assert!(err.contains("a study of 1000000000 cells") && err.contains("memory"), "{err}");
     assert!(!Path::new(&out).exists());
 }
+
+#[test]
+fn merge_refuses_to_write_over_a_journal() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = write_study(dir.path(), 1);
+    let out = path(dir.path(), "out");
+    finopt_ok(&["study", "run", &study, "--out", &out, "--shard", "0/4"]);
+    let journal = path(dir.path(), "out/shard-0.jsonl");
+    let before = std::fs::read(&journal).unwrap();
+    let err = finopt_err(&["study", "merge", &out, "--out", &journal]);
+    assert!(err.contains("--out") && err.contains("input"), "{err}");
+    assert_eq!(std::fs::read(&journal).unwrap(), before, "the journal is untouched");
+}

@@ -75,10 +75,19 @@ pub fn compact_message(text: &str) -> String {
     while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
         out.push_str(&rest[..start]);
         let tail = &rest[start..];
-        let end = tail.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(tail.len());
+        let mut end = tail.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(tail.len());
+        // A number already in scientific form (`1.0000000000000001e2`, from compact_number)
+        // keeps its exponent: compacting its mantissa alone would print `1e0e2`.
+        let exponent = tail[end..].strip_prefix(['e', 'E']).map(|e| e.strip_prefix(['+', '-']).unwrap_or(e));
+        let scientific = exponent.is_some_and(|e| e.starts_with(|c: char| c.is_ascii_digit()));
+        if scientific {
+            let after = &tail[end + 1..];
+            let sign = usize::from(after.starts_with(['+', '-']));
+            end += 1 + sign + after[sign..].find(|c: char| !c.is_ascii_digit()).unwrap_or(after.len() - sign);
+        }
         let number = &tail[..end];
         match number.parse::<f64>() {
-            Ok(value) if number.len() > 16 => out.push_str(&format!("{value:e}")),
+            Ok(value) if !scientific && number.len() > 16 => out.push_str(&format!("{value:e}")),
             _ => out.push_str(number),
         }
         rest = &tail[end..];
@@ -124,10 +133,10 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> R
         let (line, column) = error.span().map_or((1, 1), |span| line_and_column(text, span.start));
         let mut reason = compact_message(&error.message().split_whitespace().collect::<Vec<_>>().join(" "));
         // The parser says "duplicate key" without the key; its span holds it.
-        if let (true, Some(span)) = (reason.starts_with("duplicate key"), error.span()) {
-            if let Some(key) = text.get(span).map(str::trim).filter(|k| !k.is_empty()) {
-                reason = format!("duplicate key `{}` (a table or key given twice)", shorten(key));
-            }
+        if let (true, Some(span)) = (reason.starts_with("duplicate key"), error.span())
+            && let Some(key) = text.get(span).map(str::trim).filter(|k| !k.is_empty())
+        {
+            reason = format!("duplicate key `{}` (a table or key given twice)", shorten(key));
         }
         ProblemError::Parse { origin: origin.to_string(), key, line, column, reason }
     };
@@ -185,5 +194,19 @@ pub(crate) fn check_non_negative(
         Ok(())
     } else {
         Err(invalid(key, format!("must be a finite number ≥ 0 (got {})", compact_number(value))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_already_compacted_are_not_compacted_again() {
+        let text = format!("{} is outside the plausible range", compact_number(100.00000000000001));
+        assert_eq!(compact_message(&text), "1.0000000000000001e2 is outside the plausible range");
+        assert_eq!(compact_message("got 2.5000000000000004e-4 and 1e300"), "got 2.5000000000000004e-4 and 1e300");
+        assert_eq!(compact_message("got 123456789012345678901 rows"), "got 1.2345678901234568e20 rows");
+        assert_eq!(compact_message("see line 12, e.g. 3 e 4"), "see line 12, e.g. 3 e 4");
     }
 }

@@ -126,10 +126,12 @@ pub fn problem_template(name: &str, fin: FinPreset, family: FamilyName) -> Strin
         FinPreset::RigD7 | FinPreset::RigD9 => 2.0,
         FinPreset::Paper | FinPreset::EightRay => 0.5,
     };
+    // The name as a TOML string (quotes, backslashes and newlines escaped).
+    let name = toml::Value::String(name.to_string()).to_string();
     format!(
         r#"# A finopt problem file: the fin, its fluid, the gait to optimize and the servo limits.
 # Every key names its unit; `finopt check` validates the file and prints what it describes.
-name = "{name}"
+name = {name}
 description = "{} fin, {} gait, {torque} N m servos: maximize the mean thrust"
 
 {}{}

@@ -990,13 +990,13 @@ pub fn calibrate(
     if fit.is_empty() {
         return Err(CalibrateError::Settings { key: "--fit".into(), reason: "no coefficient to fit".into() });
     }
-    if let Some(k) = settings.torque_constant_nm_per_a {
-        if !(k.is_finite() && k > 0.0) {
-            return Err(CalibrateError::Settings {
-                key: "--torque-constant-nm-per-a".into(),
-                reason: format!("must be a finite number > 0 (got {k})"),
-            });
-        }
+    if let Some(k) = settings.torque_constant_nm_per_a
+        && !(k.is_finite() && k > 0.0)
+    {
+        return Err(CalibrateError::Settings {
+            key: "--torque-constant-nm-per-a".into(),
+            reason: format!("must be a finite number > 0 (got {k})"),
+        });
     }
     if files.is_empty() {
         return Err(CalibrateError::Settings { key: "DATA".into(), reason: "no data file given".into() });

@@ -355,10 +355,10 @@ pub fn parse_log_with_servo(
             Ok(v)
         };
         let t = value(time_col)?;
-        if let (Some(&previous_s), Some(&previous_line)) = (run.time_s.last(), run.lines.last()) {
-            if t <= previous_s {
-                return Err(ReplayError::NonMonotonicTime { line, time_s: t, previous_line, previous_s });
-            }
+        if let (Some(&previous_s), Some(&previous_line)) = (run.time_s.last(), run.lines.last())
+            && t <= previous_s
+        {
+            return Err(ReplayError::NonMonotonicTime { line, time_s: t, previous_line, previous_s });
         }
         run.time_s.push(t);
         run.lines.push(line);

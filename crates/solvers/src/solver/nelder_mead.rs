@@ -263,7 +263,7 @@ impl Solver for NelderMead {
             // Sizes initial_step × 10^−k, k = 0 .. restart_scales − 1, in turn; the orientation
             // flips with every cycle.
             let cycle = self.settings.restart_scales;
-            let sign = if (run / cycle) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if (run / cycle).is_multiple_of(2) { 1.0 } else { -1.0 };
             let size = self.settings.initial_step * 0.1f64.powi((run % cycle) as i32);
             let vertices = simplex(problem, &center, size, sign);
             if self.run(&cell, vertices, weight, settings.tolerance * scale, &mut progress, observer) {

@@ -83,6 +83,19 @@ impl Journal {
         let io = |reason| StudyError::Io { path: path.to_path_buf(), reason };
         check_regular(path, true)?;
         let mut file = OpenOptions::new().read(true).append(true).create(true).open(path).map_err(io)?;
+        // One process per shard file: a second `study run` on the same shard and directory
+        // would run every cell again and interleave its lines.
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(StudyError::Journal {
+                    path: path.to_path_buf(),
+                    reason: "is locked by another process running this shard (wait for it, or use another --out)"
+                        .into(),
+                });
+            }
+            Err(std::fs::TryLockError::Error(reason)) => return Err(io(reason)),
+        }
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(io)?;
         let (lines, partial) = complete_lines(&bytes);

@@ -80,6 +80,12 @@ impl Shard {
         var: impl Fn(&str) -> Option<String>,
     ) -> Result<(Self, ShardSource), StudyError> {
         if let Some(text) = flag {
+            if count.is_some() {
+                return Err(StudyError::Shard {
+                    source_name: "--shard-count".into(),
+                    reason: "given with --shard I/N, which names the count itself".into(),
+                });
+            }
             return Ok((Self::parse(text)?, ShardSource::Flag));
         }
         let number = |name: &str| -> Result<Option<usize>, StudyError> {
@@ -93,13 +99,25 @@ impl Shard {
                 .transpose()
         };
         if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
+            // An array `--array=MIN-MAX:STEP`: task IDs MIN, MIN + STEP, …; shard (ID − MIN)/STEP
+            // of SLURM_ARRAY_TASK_COUNT (or (MAX − MIN)/STEP + 1).
+            let error = |reason: String| StudyError::Shard { source_name: "SLURM_ARRAY_TASK_ID".into(), reason };
             let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let error =
-                |reason: &str| StudyError::Shard { source_name: "SLURM_ARRAY_TASK_ID".into(), reason: reason.into() };
-            let count =
-                number("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| error("set, but SLURM_ARRAY_TASK_COUNT is not"))?;
-            let index = id.checked_sub(min).ok_or_else(|| error("below SLURM_ARRAY_TASK_MIN"))?;
-            return Ok((Self::new(index, count, ShardSource::Slurm)?, ShardSource::Slurm));
+            let step = number("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+            if step == 0 {
+                return Err(StudyError::Shard { source_name: "SLURM_ARRAY_TASK_STEP".into(), reason: "is 0".into() });
+            }
+            let offset =
+                id.checked_sub(min).ok_or_else(|| error(format!("{id} is below SLURM_ARRAY_TASK_MIN = {min}")))?;
+            if offset % step != 0 {
+                return Err(error(format!("{id} is not MIN + k·STEP ({min} + k·{step})")));
+            }
+            let count = match (number("SLURM_ARRAY_TASK_COUNT")?, number("SLURM_ARRAY_TASK_MAX")?) {
+                (Some(count), _) => count,
+                (None, Some(max)) if max >= min => (max - min) / step + 1,
+                _ => return Err(error("set, but neither SLURM_ARRAY_TASK_COUNT nor SLURM_ARRAY_TASK_MAX is".into())),
+            };
+            return Ok((Self::new(offset / step, count, ShardSource::Slurm)?, ShardSource::Slurm));
         }
         if let Some(index) = number("JOB_COMPLETION_INDEX")? {
             let count = count.ok_or_else(|| StudyError::Shard {
@@ -107,6 +125,12 @@ impl Shard {
                 reason: "set, but the shard count is not given (--shard-count N)".into(),
             })?;
             return Ok((Self::new(index, count, ShardSource::Kubernetes)?, ShardSource::Kubernetes));
+        }
+        if count.is_some() {
+            return Err(StudyError::Shard {
+                source_name: "--shard-count".into(),
+                reason: "given, but no shard index: JOB_COMPLETION_INDEX is not set (give --shard I/N instead)".into(),
+            });
         }
         Ok((Self::WHOLE, ShardSource::Whole))
     }
@@ -120,6 +144,28 @@ impl Shard {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slurm_steps_and_offsets_and_a_lone_shard_count() {
+        let stepped = [
+            ("SLURM_ARRAY_TASK_ID", "14"),
+            ("SLURM_ARRAY_TASK_MIN", "10"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+            ("SLURM_ARRAY_TASK_MAX", "16"),
+        ];
+        let (shard, _) = Shard::resolve(None, None, env(&stepped)).unwrap();
+        assert_eq!((shard.index, shard.count), (2, 4));
+        let off = [
+            ("SLURM_ARRAY_TASK_ID", "13"),
+            ("SLURM_ARRAY_TASK_MIN", "10"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert!(Shard::resolve(None, None, env(&off)).unwrap_err().to_string().contains("MIN + k·STEP"));
+        let err = Shard::resolve(None, Some(4), env(&[])).unwrap_err().to_string();
+        assert!(err.starts_with("--shard-count") && err.contains("no shard index"), "{err}");
+        assert!(Shard::resolve(Some("0/2"), Some(4), env(&[])).is_err());
+    }
 
     fn env<'a>(pairs: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
         move |name| pairs.iter().find(|(k, _)| *k == name).map(|(_, v)| v.to_string())
