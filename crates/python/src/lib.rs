@@ -319,40 +319,79 @@ fn gait<'py>(py: Python<'py>, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, 
     to_python(py, &gait_of(value)?.to_document())
 }
 
-/// Calls the Python progress callback with each iteration's record (with the GIL held); a
-/// callback that returns False stops the solve.
+/// The progress of a Python solve: the callback (called with the GIL held) with every
+/// iteration of every start, a stop when it returns a false value (`False`, `np.False_`) or
+/// raises, and Ctrl-C: SIGINT sets `interrupted` (a flag the signal handler sets, chained before
+/// Python's own), which every start, on any thread, sees at its next iteration.
 struct ProgressCallback {
     callback: Option<Py<PyAny>>,
-    stop: bool,
-    error: Option<PyErr>,
+    stop: std::sync::atomic::AtomicBool,
+    error: std::sync::Mutex<Option<PyErr>>,
+    interrupted: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
-impl Observer for ProgressCallback {
-    fn on_iteration(&mut self, entry: &HistoryEntry) {
+impl ProgressCallback {
+    fn record(&self, start: Option<usize>, entry: &HistoryEntry) {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.stop.load(Relaxed) || self.interrupted.load(Relaxed) {
+            return;
+        }
         let Some(callback) = &self.callback else { return };
         Python::attach(|py| {
+            let fail = |error: PyErr| {
+                self.stop.store(true, Relaxed);
+                let mut slot = self.error.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+                slot.get_or_insert(error);
+            };
             if let Err(error) = py.check_signals() {
-                self.stop = true;
-                self.error = Some(error);
-                return;
+                return fail(error);
             }
-            let result = to_python(py, entry).and_then(|record| callback.call1(py, (record,)));
-            match result {
+            let record = to_python(py, entry).and_then(|record| {
+                if let Some(start) = start {
+                    record.set_item("start", start)?;
+                }
+                callback.call1(py, (record,))
+            });
+            match record {
                 Ok(value) => {
-                    if value.bind(py).is(&*pyo3::types::PyBool::new(py, false)) {
-                        self.stop = true;
+                    let value = value.bind(py);
+                    match value.is_none() || value.is_truthy().unwrap_or(true) {
+                        true => {}
+                        false => self.stop.store(true, Relaxed),
                     }
                 }
-                Err(error) => {
-                    self.stop = true;
-                    self.error = Some(error);
-                }
+                Err(error) => fail(error),
             }
         });
     }
 
+    fn stopping(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.stop.load(Relaxed) || self.interrupted.load(Relaxed)
+    }
+}
+
+impl Observer for ProgressCallback {
+    fn on_iteration(&mut self, entry: &HistoryEntry) {
+        self.record(None, entry);
+    }
+
     fn stop_requested(&self) -> bool {
-        self.stop
+        self.stopping()
+    }
+
+    fn starts_observer(&self) -> Option<&dyn finopt_solvers::StartsObserver> {
+        Some(self)
+    }
+}
+
+impl finopt_solvers::StartsObserver for ProgressCallback {
+    fn on_iteration(&self, start: usize, entry: &HistoryEntry) {
+        self.record(Some(start), entry);
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stopping()
     }
 }
 
@@ -365,8 +404,10 @@ impl Observer for ProgressCallback {
 /// starts (default: 8 for sqp and lbfgs-al on problems of up to 12 variables, else 1). `seed`:
 /// every random choice. `start`: a gait dict (or result dict) of the problem's family to start
 /// from. `limits`: `continuous` (default: every limit holds at every instant of the motion) or
-/// `sampled` (only at the M samples, for comparison). `progress`: called with each iteration's record (a dict); returning False stops the
-/// solve (status `stopped`).
+/// `sampled` (only at the M samples, for comparison). `progress`: called with each iteration's
+/// record (a dict; with several starts it holds the start's index as `start`, the starts
+/// running in parallel); returning a false value (`False`, `np.False_`) stops the solve (status
+/// `stopped`). Ctrl-C raises `KeyboardInterrupt` within an iteration, with or without `progress`.
 #[pyfunction]
 #[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, limits = "continuous", max_evaluations = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
@@ -406,11 +447,27 @@ fn optimize<'py>(
         .limit_mode(limit_mode)
         .build()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let mut observer = ProgressCallback { callback: progress, stop: false, error: None };
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    // Ctrl-C while the GIL is released: the flag stops every start at its next iteration, and
+    // Python's own handler (called after ours) raises KeyboardInterrupt below.
+    let sigint = signal_hook::flag::register(signal_hook::consts::SIGINT, interrupted.clone()).ok();
+    let mut observer = ProgressCallback {
+        callback: progress,
+        stop: std::sync::atomic::AtomicBool::new(false),
+        error: std::sync::Mutex::new(None),
+        interrupted: interrupted.clone(),
+    };
     let result = py.detach(|| optimize_problem(optimization, &settings, &mut observer));
-    // A callback that raised (or Ctrl-C while solving) re-raises here.
-    if let Some(error) = observer.error.take() {
+    if let Some(id) = sigint {
+        signal_hook::low_level::unregister(id);
+    }
+    // A callback that raised re-raises here; so does Ctrl-C while solving.
+    if let Some(error) = observer.error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()) {
         return Err(error);
+    }
+    if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+        py.check_signals()?;
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"));
     }
     let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
     // Like every output, the result records where it came from (so `export` can refuse it for

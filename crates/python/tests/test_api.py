@@ -268,3 +268,45 @@ def test_evaluate_bounds_its_samples_before_allocating(problems_dir):
         problem.evaluate(gait, samples_per_period=2_000_000_000)
     with pytest.raises(ValueError, match="samples_per_period: must be"):
         problem.evaluate(gait, samples_per_period=0)
+
+
+def test_progress_sees_every_start_and_numpy_false_stops(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    seen = []
+
+    def progress(record):
+        seen.append(record["start"])
+
+    result = finopt.optimize(problem, starts=3, progress=progress)
+    assert sorted(set(seen)) == [0, 1, 2] and result["status"] == "converged"
+    calls = []
+
+    def stop_at_once(record):
+        calls.append(record)
+        return np.False_
+
+    stopped = finopt.optimize(problem, starts=1, progress=stop_at_once)
+    assert stopped["status"] == "stopped" and len(calls) == 1
+
+
+def test_ctrl_c_raises_keyboard_interrupt_within_a_moment(problems_dir):
+    code = f"""
+import os, signal, threading, time
+import finopt
+problem = finopt.load({str(problems_dir / "sixteen_ray_wave_shape.toml")!r})
+sent = []
+def interrupt():
+    time.sleep(0.5)
+    sent.append(time.monotonic())
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Thread(target=interrupt).start()
+try:
+    finopt.optimize(problem, starts=4)
+    print("finished without interruption")
+except KeyboardInterrupt:
+    print("interrupted after", time.monotonic() - sent[0])
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("interrupted after"), run.stdout + run.stderr
+    assert float(run.stdout.split()[-1]) < 1.0, run.stdout

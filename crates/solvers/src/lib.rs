@@ -170,6 +170,42 @@ pub trait Observer {
     fn starts_progress(&self) -> Option<&(dyn Fn(usize, usize) + Sync)> {
         None
     }
+
+    /// For a multi-start run: an observer of every start's iterations, shared by the threads
+    /// that run them, which may also stop them all. Default: none (the starts run unobserved).
+    fn starts_observer(&self) -> Option<&dyn StartsObserver> {
+        None
+    }
+}
+
+/// Observes the parallel starts of a multi-start run: each start's iterations, tagged with its
+/// index, from the thread that runs it; a stop request ends every start.
+pub trait StartsObserver: Sync {
+    /// Called after each iteration of start `start` with its latest history entry.
+    fn on_iteration(&self, start: usize, entry: &HistoryEntry);
+
+    /// Whether every start should stop now. Default: never.
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// One start's [`Observer`] of a [`StartsObserver`].
+pub(crate) struct StartObserver<'a> {
+    /// The start's index.
+    pub start: usize,
+    /// The shared observer.
+    pub shared: &'a dyn StartsObserver,
+}
+
+impl Observer for StartObserver<'_> {
+    fn on_iteration(&mut self, entry: &HistoryEntry) {
+        self.shared.on_iteration(self.start, entry);
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.shared.stop_requested()
+    }
 }
 
 /// Forwards iterations to the caller's observer and records a stop request where the

@@ -131,11 +131,12 @@ pub fn multistart(
     run: &RunSettings,
     settings: &MultiStartSettings,
 ) -> Result<MultiStartReport, SolverError> {
-    multistart_with_progress(solver, problem, start, run, settings, &|_, _| {})
+    multistart_with_progress(solver, problem, start, run, settings, &|_, _| {}, None)
 }
 
 /// [`multistart`], calling `finished(starts done, starts in all)` as each start ends (from the
-/// thread that ran it; the results do not depend on the order).
+/// thread that ran it; the results do not depend on the order), and `observer` (if any) with
+/// every start's iterations; a stop it requests ends every start.
 pub fn multistart_with_progress(
     solver: &dyn Solver,
     problem: &dyn NlpProblem,
@@ -143,6 +144,7 @@ pub fn multistart_with_progress(
     run: &RunSettings,
     settings: &MultiStartSettings,
     finished: &(dyn Fn(usize, usize) + Sync),
+    observer: Option<&dyn crate::StartsObserver>,
 ) -> Result<MultiStartReport, SolverError> {
     settings.validate()?;
     let started = std::time::Instant::now();
@@ -152,7 +154,12 @@ pub fn multistart_with_progress(
         .map(|index| {
             let point = start_point(problem, start, settings, run.seed, index);
             let run = RunSettings { seed: run.seed.wrapping_add(index as u64), ..run.clone() };
-            let report = solve_and_verify(solver, problem, &point, &run, &mut NoObserver)?;
+            let report = match observer {
+                Some(shared) => {
+                    solve_and_verify(solver, problem, &point, &run, &mut crate::StartObserver { start: index, shared })?
+                }
+                None => solve_and_verify(solver, problem, &point, &run, &mut NoObserver)?,
+            };
             finished(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, settings.starts);
             Ok(StartOutcome { start_index: index, start: point, report })
         })

@@ -387,7 +387,8 @@ impl OptimizeResult {
 }
 
 /// Solves `problem` with the settings' limit mode (multi-start when asked or cheap) and describes
-/// the optimum. `observer` sees a single-start solve (multi-start runs in parallel, unobserved).
+/// the optimum. `observer` sees a single-start solve; a multi-start run's parallel starts go to
+/// its [`Observer::starts_observer`] (and [`Observer::starts_progress`]).
 pub fn optimize(
     problem: &OptimizationProblem,
     settings: &OptimizeSettings,
@@ -403,7 +404,7 @@ pub fn optimize(
     let multi = if starts > 1 {
         let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
         let finished = observer.starts_progress().unwrap_or(&|_, _| {});
-        Some(multistart_with_progress(solver.as_ref(), problem, &x0, run, &ms, finished)?)
+        Some(multistart_with_progress(solver.as_ref(), problem, &x0, run, &ms, finished, observer.starts_observer())?)
     } else {
         None
     };
