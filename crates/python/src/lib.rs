@@ -12,7 +12,7 @@ use finopt_problems::optimization::LimitMode;
 use finopt_rig::evaluation::evaluate_gait;
 use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
-use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped};
+use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped, simulate_clamped_until};
 use finopt_rig::sweep::{SweepPlan, SweepSettings};
 use finopt_solvers::optimize::{OptimizeSettings, optimize as optimize_problem};
 use finopt_solvers::{HistoryEntry, Observer, SolverKind};
@@ -126,17 +126,17 @@ impl Problem {
         let fin = &self.fin;
         let n = fin.ray_count();
         let header = csv_header(n);
-        let columns = py.detach(|| {
+        let columns = interruptible(py, |stop| {
             let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sampling.sample_count()); header.len()];
             let mut row = Vec::with_capacity(header.len());
-            simulate_clamped(fin, &gait, sampling, &mut Workspace::new(n), |sample| {
+            simulate_clamped_until(fin, &gait, sampling, &mut Workspace::new(n), stop, |sample| {
                 csv_row(&sample, &mut row);
                 for (column, value) in columns.iter_mut().zip(&row) {
                     column.push(*value);
                 }
             });
             columns
-        });
+        })?;
         columns_dict(py, header.iter().map(String::as_str), columns)
     }
 
@@ -163,7 +163,9 @@ impl Problem {
             samples_per_period,
         };
         let plan = SweepPlan::new(&self.inner, &settings).map_err(problem_error)?;
-        let sweep = py.detach(|| plan.run(&|| {}));
+        let Some(sweep) = interruptible(py, |stop| plan.run_until(&|| {}, stop))? else {
+            return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"));
+        };
         let header = sweep.csv_header();
         let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sweep.rows.len()); header.len()];
         for row in &sweep.rows {
@@ -254,6 +256,26 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
 }
 
 /// A gait dict (or a result dict with a `gait` entry) as a validated gait.
+/// Runs `work` with the GIL released and Ctrl-C watched: SIGINT sets the flag `work` gets (a
+/// handler chained before Python's own, which still runs), so a long loop stops at its next
+/// step; then the interrupt is raised as `KeyboardInterrupt`.
+fn interruptible<R: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&std::sync::atomic::AtomicBool) -> R + Send,
+) -> PyResult<R> {
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let id = signal_hook::flag::register(signal_hook::consts::SIGINT, interrupted.clone()).ok();
+    let result = py.detach(|| work(&interrupted));
+    if let Some(id) = id {
+        signal_hook::low_level::unregister(id);
+    }
+    if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+        py.check_signals()?;
+        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"));
+    }
+    Ok(result)
+}
+
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
 const MAX_NESTING: usize = 32;
 

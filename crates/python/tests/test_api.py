@@ -289,11 +289,20 @@ def test_progress_sees_every_start_and_numpy_false_stops(problems_dir):
     assert stopped["status"] == "stopped" and len(calls) == 1
 
 
-def test_ctrl_c_raises_keyboard_interrupt_within_a_moment(problems_dir):
+@pytest.mark.parametrize(
+    "call",
+    [
+        'finopt.optimize(finopt.load(SIXTEEN), starts=4)',
+        'finopt.load(TWO).simulate(samples_per_period=100000, periods=100)',
+        'finopt.load(TWO).sweep(list(range(0, 180)), amplitude_deg=[float(a) for a in range(1, 60)], samples_per_period=512)',
+    ],
+)
+def test_ctrl_c_raises_keyboard_interrupt_within_a_moment(problems_dir, call):
     code = f"""
 import os, signal, threading, time
 import finopt
-problem = finopt.load({str(problems_dir / "sixteen_ray_wave_shape.toml")!r})
+SIXTEEN = {str(problems_dir / "sixteen_ray_wave_shape.toml")!r}
+TWO = {str(problems_dir / "two_ray_torque_limited.toml")!r}
 sent = []
 def interrupt():
     time.sleep(0.5)
@@ -301,7 +310,7 @@ def interrupt():
     os.kill(os.getpid(), signal.SIGINT)
 threading.Thread(target=interrupt).start()
 try:
-    finopt.optimize(problem, starts=4)
+    {call}
     print("finished without interruption")
 except KeyboardInterrupt:
     print("interrupted after", time.monotonic() - sent[0])

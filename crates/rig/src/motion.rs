@@ -62,16 +62,34 @@ pub fn play_clamped(
     fin: &Fin,
     player: &mut Player,
     times: impl IntoIterator<Item = f64>,
-    mut motion: impl FnMut(usize, f64, &mut [f64], &mut [f64], &mut [f64]),
-    mut visit: impl FnMut(Sample<'_>),
+    motion: impl FnMut(usize, f64, &mut [f64], &mut [f64], &mut [f64]),
+    visit: impl FnMut(Sample<'_>),
 ) {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    play_clamped_until(fin, player, times, motion, &never, visit);
+}
+
+/// [`play_clamped`], stopping before the next sample once `stop` is set (by another thread or a
+/// signal handler); returns whether every sample was played.
+pub fn play_clamped_until(
+    fin: &Fin,
+    player: &mut Player,
+    times: impl IntoIterator<Item = f64>,
+    mut motion: impl FnMut(usize, f64, &mut [f64], &mut [f64], &mut [f64]),
+    stop: &std::sync::atomic::AtomicBool,
+    mut visit: impl FnMut(Sample<'_>),
+) -> bool {
     assert_eq!(player.ray_count(), fin.ray_count(), "player made for another ray count");
     let Player { angles_rad, rates_rad_s, accelerations_rad_s2, output } = player;
     for (index, time_s) in times.into_iter().enumerate() {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            return false;
+        }
         motion(index, time_s, angles_rad, rates_rad_s, accelerations_rad_s2);
         fin.inverse_dynamics(&FinState::clamped(angles_rad, rates_rad_s, accelerations_rad_s2), output);
         visit(Sample { index, time_s, angles_rad, rates_rad_s, accelerations_rad_s2, output });
     }
+    true
 }
 
 /// The envelope `[e, e', e'']` at time `t` for ramps of `ramp_s` and total duration

@@ -1,5 +1,5 @@
 //! Simulating a gait on a fin: the clamped inverse dynamics sampled over whole periods (played
-//! by [`play_clamped`]), reduced to summary statistics, its CSV rows and the `simulate` summary.
+//! by [`crate::motion::play_clamped`]), reduced to summary statistics, its CSV rows and the `simulate` summary.
 //!
 //! Any gait family ([`Gait`]) can be simulated. Sample j of N periods of M samples is taken at
 //! the time `t_j = j/(M f)` and the phase `θ_j = 2π (j mod M)/M` — the same phases as
@@ -19,7 +19,7 @@
 //! ```
 
 use crate::gait_choice::{GaitOrigin, sine_parameters};
-use crate::motion::{Player, Sample, play_clamped};
+use crate::motion::{Player, Sample};
 use finopt_model::Fin;
 use finopt_problems::Problem;
 use finopt_problems::constraints::{InstantPeaks, LocatedPeak, instant_peaks};
@@ -108,6 +108,20 @@ pub fn simulate_clamped(
     workspace: &mut Workspace,
     visit: impl FnMut(Sample<'_>),
 ) {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    simulate_clamped_until(fin, gait, sampling, workspace, &never, visit);
+}
+
+/// [`simulate_clamped`], stopping before the next sample once `stop` is set; returns whether
+/// every sample was played.
+pub fn simulate_clamped_until(
+    fin: &Fin,
+    gait: &Gait,
+    sampling: Sampling,
+    workspace: &mut Workspace,
+    stop: &std::sync::atomic::AtomicBool,
+    visit: impl FnMut(Sample<'_>),
+) -> bool {
     let n = fin.ray_count();
     assert_eq!(gait.ray_count(), n, "the gait has {} rays, the fin {n}", gait.ray_count());
     assert_eq!(workspace.ray_count(), n, "workspace made for another ray count");
@@ -122,7 +136,7 @@ pub fn simulate_clamped(
             qdd[i] = omega * omega * shape.curvature[i];
         }
     };
-    play_clamped(fin, player, times, motion, visit);
+    crate::motion::play_clamped_until(fin, player, times, motion, stop, visit)
 }
 
 /// The CSV header of a simulation of `n` rays: `t_s`, `q_i`, `q̇_i`, `Fx, Fy, Fz`, then the

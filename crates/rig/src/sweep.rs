@@ -293,6 +293,13 @@ impl SweepPlan {
 
     /// Runs every gait in parallel, calling `progress` once per finished gait.
     pub fn run(self, progress: &(dyn Fn() + Sync)) -> Sweep {
+        let never = std::sync::atomic::AtomicBool::new(false);
+        self.run_until(progress, &never).expect("never stopped")
+    }
+
+    /// [`SweepPlan::run`], starting no further gait once `stop` is set (by another thread or a
+    /// signal handler): None when it was.
+    pub fn run_until(self, progress: &(dyn Fn() + Sync), stop: &std::sync::atomic::AtomicBool) -> Option<Sweep> {
         let Self { grid, sampling, fins, limits, template } = self;
         let n = template.ray_count();
         let rows = (0..grid.len())
@@ -300,6 +307,9 @@ impl SweepPlan {
             .map_init(
                 || (Workspace::new(n), template.clone()),
                 |(workspace, gait), row| {
+                    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        return None;
+                    }
                     let (a, f, s, p) = grid.indices(row);
                     let (amplitude_deg, phase_deg) = (grid.amplitudes_deg[a], grid.phases_deg[p]);
                     gait.parameters.copy_from_slice(&[amplitude_deg, phase_deg]);
@@ -310,7 +320,7 @@ impl SweepPlan {
                         worst_margin(limits, &peaks, stats.mean_thrust_n(), stats.mean_positive_power_w)
                     });
                     progress();
-                    SweepRow {
+                    Some(SweepRow {
                         amplitude_deg,
                         frequency_hz: gait.frequency_hz,
                         phase_deg,
@@ -321,11 +331,13 @@ impl SweepPlan {
                         peak_membrane_torque_nm: max_of(&stats.peak_membrane_torque_nm),
                         peak_torque_nm: max_of(&stats.peak_torque_nm),
                         worst_margin,
-                    }
+                    })
                 },
             )
-            .collect();
-        Sweep { grid, sampling, rows, limits: limits.map(|(limits, _)| limits) }
+            .collect::<Vec<Option<SweepRow>>>();
+        // A gait skipped after the stop leaves a None: the sweep is not whole.
+        let rows = rows.into_iter().collect::<Option<Vec<SweepRow>>>()?;
+        Some(Sweep { grid, sampling, rows, limits: limits.map(|(limits, _)| limits) })
     }
 }
 
