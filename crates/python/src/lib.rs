@@ -345,14 +345,14 @@ fn gait<'py>(py: Python<'py>, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, 
 /// iteration of every start, a stop when it returns a false value (`False`, `np.False_`) or
 /// raises, and Ctrl-C: SIGINT sets `interrupted` (a flag the signal handler sets, chained before
 /// Python's own), which every start, on any thread, sees at its next iteration.
-struct ProgressCallback {
+struct ProgressCallback<'a> {
     callback: Option<Py<PyAny>>,
     stop: std::sync::atomic::AtomicBool,
     error: std::sync::Mutex<Option<PyErr>>,
-    interrupted: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    interrupted: &'a std::sync::atomic::AtomicBool,
 }
 
-impl ProgressCallback {
+impl ProgressCallback<'_> {
     fn record(&self, start: Option<usize>, entry: &HistoryEntry) {
         use std::sync::atomic::Ordering::Relaxed;
         if self.stop.load(Relaxed) || self.interrupted.load(Relaxed) {
@@ -393,7 +393,7 @@ impl ProgressCallback {
     }
 }
 
-impl Observer for ProgressCallback {
+impl Observer for ProgressCallback<'_> {
     fn on_iteration(&mut self, entry: &HistoryEntry) {
         self.record(None, entry);
     }
@@ -407,7 +407,7 @@ impl Observer for ProgressCallback {
     }
 }
 
-impl finopt_solvers::StartsObserver for ProgressCallback {
+impl finopt_solvers::StartsObserver for ProgressCallback<'_> {
     fn on_iteration(&self, start: usize, entry: &HistoryEntry) {
         self.record(Some(start), entry);
     }
@@ -469,27 +469,20 @@ fn optimize<'py>(
         .limit_mode(limit_mode)
         .build()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    // Ctrl-C while the GIL is released: the flag stops every start at its next iteration, and
-    // Python's own handler (called after ours) raises KeyboardInterrupt below.
-    let sigint = signal_hook::flag::register(signal_hook::consts::SIGINT, interrupted.clone()).ok();
-    let mut observer = ProgressCallback {
-        callback: progress,
-        stop: std::sync::atomic::AtomicBool::new(false),
-        error: std::sync::Mutex::new(None),
-        interrupted: interrupted.clone(),
-    };
-    let result = py.detach(|| optimize_problem(optimization, &settings, &mut observer));
-    if let Some(id) = sigint {
-        signal_hook::low_level::unregister(id);
-    }
-    // A callback that raised re-raises here; so does Ctrl-C while solving.
-    if let Some(error) = observer.error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()) {
+    // Ctrl-C stops every start at its next iteration (the flag of `interruptible`).
+    let (result, error) = interruptible(py, |interrupted| {
+        let mut observer = ProgressCallback {
+            callback: progress,
+            stop: std::sync::atomic::AtomicBool::new(false),
+            error: std::sync::Mutex::new(None),
+            interrupted,
+        };
+        let result = optimize_problem(optimization, &settings, &mut observer);
+        (result, observer.error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()))
+    })?;
+    // A callback that raised re-raises here.
+    if let Some(error) = error {
         return Err(error);
-    }
-    if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
-        py.check_signals()?;
-        return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"));
     }
     let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
     // Like every output, the result records where it came from (so `export` can refuse it for
