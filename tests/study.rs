@@ -176,10 +176,7 @@ fn a_killed_shard_resumes_without_loss_or_duplicates() {
     let changed = write_study(dir.path(), 2);
     let err = finopt_err(&["study", "run", &changed, "--out", &out]);
     // The first line the file holds is refused (cells finish, and are written, in any order).
-    assert!(
-        err.contains("shard-0.jsonl: cell ") && err.contains(" was run with another problem or run settings"),
-        "{err}"
-    );
+    assert!(err.contains("shard-0.jsonl: cell ") && err.contains(" was run in another version of the study"), "{err}");
 }
 
 #[test]
@@ -338,4 +335,29 @@ fn merge_refuses_to_write_over_a_journal() {
     let err = finopt_err(&["study", "merge", &out, "--out", &journal]);
     assert!(err.contains("--out") && err.contains("input"), "{err}");
     assert_eq!(std::fs::read(&journal).unwrap(), before, "the journal is untouched");
+}
+
+/// Shards run from different versions of the study (here `run.starts` changed) are refused by
+/// merge, saying what changed; a solver that cannot take a cell is refused before the first cell.
+#[test]
+fn versions_are_not_mixed_and_solvers_are_checked_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "out");
+    let one = write_study(dir.path(), 1);
+    finopt_ok(&["study", "run", &one, "--out", &out, "--shard", "0/2"]);
+    let two = write_study(dir.path(), 2);
+    finopt_ok(&["study", "run", &two, "--out", &out, "--shard", "1/2"]);
+    let err = finopt_err(&["study", "merge", &out, "--out", &path(dir.path(), "t.csv")]);
+    assert!(err.contains("another version of the study") && err.contains("run settings differ"), "{err}");
+    assert!(err.contains("Some(1)") && err.contains("Some(2)"), "{err}");
+    // Resuming shard 0 with the edited study is refused, saying what changed.
+    let err = finopt_err(&["study", "run", &two, "--out", &out, "--shard", "0/2"]);
+    assert!(err.contains("the run settings changed"), "{err}");
+
+    let text = std::fs::read_to_string(&two).unwrap().replace("solver = \"sqp\"", "solver = \"grid\"");
+    std::fs::write(&two, text).unwrap();
+    let fresh = path(dir.path(), "fresh");
+    let err = finopt_err(&["study", "run", &two, "--out", &fresh]);
+    assert!(err.contains("cell 4") && err.contains("run.solver grid: grid search needs"), "{err}");
+    assert!(!Path::new(&fresh).exists(), "nothing ran");
 }

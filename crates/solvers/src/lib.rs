@@ -243,6 +243,14 @@ pub trait Solver: Sync {
     /// Checks the solver's own settings; the error names the setting.
     fn check_settings(&self) -> Result<(), SolverError>;
 
+    /// Whether the solver can take `problem` at all (e.g. a grid search's dimension), checked
+    /// before any work, so that a study refuses a cell it could not run before its first cell;
+    /// the reason otherwise. Default: every problem.
+    fn supports(&self, problem: &dyn NlpProblem) -> Result<(), String> {
+        let _ = problem;
+        Ok(())
+    }
+
     /// Runs the solver from a checked start (see [`Solver::solve`]).
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError>;
 

@@ -115,17 +115,24 @@ impl Solver for GridSearch {
         self.settings.validate()
     }
 
+    fn supports(&self, problem: &dyn finopt_problems::nlp::NlpProblem) -> Result<(), String> {
+        let n = problem.variable_count();
+        if n > MAX_VARIABLES {
+            let m = self.settings.points_for(n);
+            return Err(format!(
+                "grid search needs m^n evaluations per level ({m}^{n} here) and handles at most \
+                 {MAX_VARIABLES} variables (got {n}); use nelder-mead, pso or a gradient solver"
+            ));
+        }
+        Ok(())
+    }
+
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
         start.require_variables()?;
         let (problem, settings) = (start.problem, start.settings);
         let n = problem.variable_count();
         let m = self.settings.points_for(n);
-        if n > MAX_VARIABLES {
-            return Err(start.unsupported(format!(
-                "grid search needs m^n evaluations per level ({m}^{n} here) and handles at most \
-                 {MAX_VARIABLES} variables (got {n}); use nelder-mead, pso or a gradient solver"
-            )));
-        }
+        self.supports(problem).map_err(|reason| start.unsupported(reason))?;
         let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
         let range = start.finite_ranges("grid search needs finite bounds")?;
         let per_level = m.pow(n as u32);

@@ -20,6 +20,12 @@ pub struct RecordKey {
     pub cell: usize,
     /// [`super::Cell::problem_hash`] of the cell when it ran.
     pub problem_hash: String,
+    /// [`super::Study::fingerprint`] of the study it ran in (empty in lines of older versions).
+    #[serde(default)]
+    pub study_fingerprint: String,
+    /// [`super::Study::run_settings`] it ran with (empty in lines of older versions).
+    #[serde(default)]
+    pub run_settings: String,
 }
 
 /// The file of shard `shard` in `dir`: `DIR/shard-I.jsonl`.
@@ -149,7 +155,13 @@ mod tests {
         let whole = "{\"cell\":0,\"problem_hash\":\"ab\"}\n";
         std::fs::write(&path, format!("{whole}{{\"cell\":1,\"prob")).unwrap();
         let (journal, keys) = Journal::open(&path).unwrap();
-        assert_eq!(keys, [RecordKey { cell: 0, problem_hash: "ab".into() }]);
+        let key = RecordKey {
+            cell: 0,
+            problem_hash: "ab".into(),
+            study_fingerprint: String::new(),
+            run_settings: String::new(),
+        };
+        assert_eq!(keys, [key]);
         assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
         journal.append("{\"cell\":1,\"problem_hash\":\"cd\"}\n").unwrap();
         journal.sync().unwrap();

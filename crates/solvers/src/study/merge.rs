@@ -15,6 +15,10 @@ use std::path::{Path, PathBuf};
 struct RecordView {
     cell: usize,
     problem_hash: String,
+    #[serde(default)]
+    study_fingerprint: String,
+    #[serde(default)]
+    run_settings: String,
     cell_count: usize,
     study: String,
     axes: serde_json::Map<String, serde_json::Value>,
@@ -196,6 +200,8 @@ fn shard_files(dir: &Path) -> Result<Vec<PathBuf>, StudyError> {
 pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
     let mut records: BTreeMap<usize, RecordView> = BTreeMap::new();
     let mut study: Option<(String, usize, Vec<String>)> = None;
+    // The first line's study version, with where it was read: every line must share it.
+    let mut version: Option<(String, String, String)> = None;
     for path in shard_files(dir)? {
         super::journal::check_regular(&path, false)?;
         let bytes = std::fs::read(&path).map_err(io_error(&path))?;
@@ -215,6 +221,33 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
                         this.1,
                         first.0,
                         first.1
+                    )));
+                }
+                Some(_) => {}
+            }
+            let here = format!(
+                "{} line {}",
+                path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+                k + 1
+            );
+            match &version {
+                None => version = Some((record.study_fingerprint.clone(), record.run_settings.clone(), here)),
+                Some((fingerprint, run_settings, first)) if *fingerprint != record.study_fingerprint => {
+                    let what = if *run_settings != record.run_settings {
+                        format!(
+                            "the run settings differ: `{}` at {first}, `{}` here",
+                            run_settings, record.run_settings
+                        )
+                    } else {
+                        format!(
+                            "the cells differ from those of {first} (an axis value, a [[cells]] entry or the base problem changed)"
+                        )
+                    };
+                    return Err(refuse(format!(
+                        "line {}: cell {} was run in another version of the study than {first} ({what}); merging would \
+                         mix them",
+                        k + 1,
+                        record.cell
                     )));
                 }
                 Some(_) => {}

@@ -73,6 +73,8 @@ struct Provenance {
 struct CellRecord<'a> {
     cell: usize,
     problem_hash: &'a str,
+    study_fingerprint: &'a str,
+    run_settings: &'a str,
     cell_count: usize,
     study: &'a str,
     axes: serde_json::Map<String, serde_json::Value>,
@@ -114,6 +116,18 @@ fn check_existing(
     let refuse = |reason: String| StudyError::Journal { path: journal.path().to_path_buf(), reason };
     let mut done = HashSet::new();
     for key in keys {
+        if key.study_fingerprint != study.fingerprint {
+            let what = if key.run_settings != study.run_settings {
+                format!("the run settings changed: `{}` then, `{}` now", key.run_settings, study.run_settings)
+            } else {
+                "the cells changed (an axis value, a [[cells]] entry or the base problem)".to_string()
+            };
+            return Err(refuse(format!(
+                "cell {} was run in another version of the study ({what}); resuming would mix them: use a new --out \
+                 directory",
+                key.cell
+            )));
+        }
         let Some(cell) = study.cells.get(key.cell) else {
             return Err(refuse(format!(
                 "holds cell {}, but the study has {} cells (the study changed; use a new --out directory)",
@@ -182,6 +196,8 @@ pub fn run_shard(
                 let record = CellRecord {
                     cell: cell.index,
                     problem_hash: &cell.problem_hash,
+                    study_fingerprint: &study.fingerprint,
+                    run_settings: &study.run_settings,
                     cell_count: study.cells.len(),
                     study: &study.name,
                     axes: axes_json(study, cell),

@@ -172,6 +172,11 @@ pub struct Study {
     pub max_evaluations: Option<usize>,
     /// Where the limits hold.
     pub limit_mode: LimitMode,
+    /// The run settings as every journal line records them (solver, starts, budget, limits, seed).
+    pub run_settings: String,
+    /// A hash of the whole study (every cell's problem and the run settings, 16 hex digits):
+    /// every journal line records it, and resume and merge refuse lines of another version.
+    pub fingerprint: String,
 }
 
 /// The seed of cell `index` of a study seeded `study_seed`: ChaCha8 stream `index`.
@@ -392,6 +397,30 @@ impl Study {
             .collect::<Result<Vec<_>, StudyError>>()?;
         let name =
             file.name.unwrap_or_else(|| path.file_stem().and_then(|s| s.to_str()).unwrap_or("study").to_string());
+        // Every cell's solver is checked before the first cell runs (not when its turn comes).
+        let solver_impl = solver.solver();
+        for cell in &cells {
+            if let Err(reason) = solver_impl.supports(&cell.problem) {
+                let named: Vec<String> = columns
+                    .iter()
+                    .zip(&cell.values)
+                    .filter_map(|(key, v)| v.as_ref().map(|v| v.describe(key)))
+                    .collect();
+                return Err(StudyError::Cell {
+                    origin: origin.clone(),
+                    cell: cell.index,
+                    values: named.join(", "),
+                    reason: format!("run.solver {solver}: {reason}"),
+                });
+            }
+        }
+        let run_settings = format!("{run_text}, seed {}", file.run.seed);
+        let mut hasher = fnv::FnvHasher::default();
+        for cell in &cells {
+            hasher.write(cell.problem_hash.as_bytes());
+        }
+        hasher.write(run_settings.as_bytes());
+        let fingerprint = format!("{:016x}", hasher.finish());
         Ok(Self {
             path: path.to_path_buf(),
             name,
@@ -403,6 +432,8 @@ impl Study {
             seed: file.run.seed,
             max_evaluations: file.run.max_evaluations,
             limit_mode,
+            run_settings,
+            fingerprint,
         })
     }
 
