@@ -32,6 +32,14 @@ seed = 7
     file
 }
 
+/// A study file `dir/bad.toml` on the shipped main job with `body` after its `base` line.
+fn study_on_main_job(dir: &Path, body: &str) -> String {
+    let base = problem("two_ray_torque_limited").replace('\\', "/");
+    let file = path(dir, "bad.toml");
+    std::fs::write(&file, format!("base = \"{base}\"\n{body}")).unwrap();
+    file
+}
+
 /// Runs the binary with `RAYON_NUM_THREADS` and further environment variables.
 fn finopt_env(args: &[&str], threads: usize, vars: &[(&str, &str)]) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_finopt"));
@@ -202,12 +210,7 @@ fn shards_come_from_slurm_and_missing_cells_are_listed() {
 fn bad_studies_fail_with_one_line_naming_the_cell_and_axis() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "out");
-    let base = problem("two_ray_torque_limited").replace('\\', "/");
-    let study = |body: &str| {
-        let file = path(dir.path(), "bad.toml");
-        std::fs::write(&file, format!("base = \"{base}\"\n{body}")).unwrap();
-        file
-    };
+    let study = |body: &str| study_on_main_job(dir.path(), body);
     let err = finopt_err(&[
         "study",
         "run",
@@ -291,12 +294,7 @@ fn journals_that_are_not_plain_writable_files_are_refused() {
 fn colliding_overrides_are_refused_naming_both_keys() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "out");
-    let base = problem("two_ray_torque_limited").replace('\\', "/");
-    let study = |body: &str| {
-        let file = path(dir.path(), "bad.toml");
-        std::fs::write(&file, format!("base = \"{base}\"\n{body}")).unwrap();
-        file
-    };
+    let study = |body: &str| study_on_main_job(dir.path(), body);
     // An axis value's `with` sets another axis's key.
     let two_axes = "[axes]\n\"limits.torque_nm\" = [0.3, 0.5]\n\"membrane.spacing_m\" = [{ value = 0.06, with = { \"limits.torque_nm\" = 0.9 } }]\n";
     let err = finopt_err(&["study", "run", &study(two_axes), "--out", &out]);

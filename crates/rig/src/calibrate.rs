@@ -355,25 +355,12 @@ impl Table {
                 )));
             }
             for (k, field) in record.iter().enumerate() {
-                let field = field.trim_matches('"');
-                let err = |reason: String| CalibrateError::Field {
+                let value = crate::finite_field(field).map_err(|reason| CalibrateError::Field {
                     file: file.to_string(),
                     line,
                     column: table.names[k].clone(),
                     reason,
-                };
-                if field.is_empty() {
-                    return Err(err("empty field".into()));
-                }
-                let value: f64 = field
-                    .parse()
-                    .map_err(|_| err(format!("`{}` is not a number", finopt_problems::error::shorten(field))))?;
-                if value.is_nan() {
-                    return Err(err("NaN".into()));
-                }
-                if !value.is_finite() {
-                    return Err(err(format!("`{field}` is not finite")));
-                }
+                })?;
                 table.columns[k].push(value);
             }
             table.lines.push(line);

@@ -47,6 +47,24 @@ pub(crate) fn csv_text<R: IntoIterator<Item = String>>(header: &[String], rows: 
     String::from_utf8(writer.into_inner().expect("CSV in memory")).expect("CSV of UTF-8 cells")
 }
 
+/// A CSV field of a log or data file as a finite number, else the reason (`empty field`, `` `x`
+/// is not a number``, `NaN`, `` `inf` is not finite``); surrounding quotes are dropped.
+pub(crate) fn finite_field(field: &str) -> Result<f64, String> {
+    let field = field.trim_matches('"');
+    if field.is_empty() {
+        return Err("empty field".into());
+    }
+    let value: f64 =
+        field.parse().map_err(|_| format!("`{}` is not a number", finopt_problems::error::shorten(field)))?;
+    if value.is_nan() {
+        return Err("NaN".into());
+    }
+    if !value.is_finite() {
+        return Err(format!("`{field}` is not finite"));
+    }
+    Ok(value)
+}
+
 /// `Ok` for a finite number > 0, else the reason `must be a finite number > 0 (got v)`.
 pub(crate) fn check_positive(value: f64) -> Result<(), String> {
     if value.is_finite() && value > 0.0 { Ok(()) } else { Err(format!("must be a finite number > 0 (got {value})")) }

@@ -340,19 +340,11 @@ pub fn parse_log_with_servo(
             return Err(ReplayError::FieldCount { line, found: fields.len(), expected: names.len() });
         }
         let value = |col: usize| -> Result<f64, ReplayError> {
-            let field = fields[col].trim_matches('"');
-            let err = |reason: String| ReplayError::Field { line, column: names[col].clone(), reason };
-            if field.is_empty() {
-                return Err(err("empty field".to_string()));
-            }
-            let v: f64 = field.parse().map_err(|_| err(format!("`{field}` is not a number")))?;
-            if v.is_nan() {
-                return Err(err("NaN".to_string()));
-            }
-            if !v.is_finite() {
-                return Err(err(format!("`{field}` is not finite")));
-            }
-            Ok(v)
+            crate::finite_field(fields[col]).map_err(|reason| ReplayError::Field {
+                line,
+                column: names[col].clone(),
+                reason,
+            })
         };
         let t = value(time_col)?;
         if let (Some(&previous_s), Some(&previous_line)) = (run.time_s.last(), run.lines.last())
