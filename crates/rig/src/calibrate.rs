@@ -1043,33 +1043,7 @@ pub fn calibrate(
     let mut reports = Vec::with_capacity(datasets.len());
     let mut curves = Vec::new();
     for ((d, design), lag) in datasets.iter().zip(&designs).zip(&lags) {
-        let lag_s = lag.unwrap_or(0.0);
-        let model_before = d.respond(&before, 0.0);
-        let model_after = d.respond(&after, lag_s);
-        let mut series = Vec::with_capacity(d.series.len());
-        for (s, (channel, measured)) in d.series.iter().enumerate() {
-            let quality = |model: &[Option<f64>], fin: &Fin| SeriesFit {
-                best_lag_s: d.lag_scan.map(|_| best_correlation_lag(d, fin, s)),
-                ..series_fit(*channel, measured, model)
-            };
-            series.push(SeriesReport {
-                column: channel.name(),
-                samples: measured.len(),
-                fitted: design.fitted[s],
-                mean_measured: measured.iter().sum::<f64>() / measured.len() as f64,
-                before: quality(&model_before[s], &before),
-                after: quality(&model_after[s], &after),
-            });
-            let x =
-                if d.time_s.is_empty() { (1..=measured.len()).map(|j| j as f64).collect() } else { d.time_s.clone() };
-            curves.push(SeriesCurves {
-                label: format!("{}: {}", d.name, channel.name()),
-                time_s: x,
-                measured: measured.clone(),
-                before: model_before[s].iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
-                after: model_after[s].iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
-            });
-        }
+        let series = series_reports(d, design, *lag, [&before, &after], &mut curves);
         reports.push(DatasetReport {
             file: d.name.clone(),
             kind: d.kind,
@@ -1089,6 +1063,44 @@ pub fn calibrate(
         disagreements,
     };
     Ok(Calibration { report, fin: fitted_fin, curves })
+}
+
+/// Each series of dataset `d` before (the problem's coefficients, lag 0) and after (the
+/// fitted ones, the dataset's lag), and its curves for the plot.
+fn series_reports(
+    d: &Dataset,
+    design: &Design,
+    lag: Option<f64>,
+    [before, after]: [&Fin; 2],
+    curves: &mut Vec<SeriesCurves>,
+) -> Vec<SeriesReport> {
+    let lag_s = lag.unwrap_or(0.0);
+    let model_before = d.respond(before, 0.0);
+    let model_after = d.respond(after, lag_s);
+    let mut series = Vec::with_capacity(d.series.len());
+    for (s, (channel, measured)) in d.series.iter().enumerate() {
+        let quality = |model: &[Option<f64>], fin: &Fin| SeriesFit {
+            best_lag_s: d.lag_scan.map(|_| best_correlation_lag(d, fin, s)),
+            ..series_fit(*channel, measured, model)
+        };
+        series.push(SeriesReport {
+            column: channel.name(),
+            samples: measured.len(),
+            fitted: design.fitted[s],
+            mean_measured: measured.iter().sum::<f64>() / measured.len() as f64,
+            before: quality(&model_before[s], before),
+            after: quality(&model_after[s], after),
+        });
+        let x = if d.time_s.is_empty() { (1..=measured.len()).map(|j| j as f64).collect() } else { d.time_s.clone() };
+        curves.push(SeriesCurves {
+            label: format!("{}: {}", d.name, channel.name()),
+            time_s: x,
+            measured: measured.clone(),
+            before: model_before[s].iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+            after: model_after[s].iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+        });
+    }
+    series
 }
 
 /// Refuses a fitted value the model cannot take: negative, or outside the model's ranges.
