@@ -8,7 +8,7 @@ use crate::provenance::stamped;
 use anyhow::{Result, anyhow, bail};
 use finopt_numerics::display::num;
 use finopt_rig::calibrate::{
-    Calibration, CalibrationSettings, Coefficient, DataFile, Lag, calibrate, calibrated_problem_text,
+    Calibration, CalibrationSettings, DataFile, Lag, calibrate, calibrated_problem_text, parse_fit_list,
 };
 use finopt_rig::replay::ReplaySettings;
 use std::path::PathBuf;
@@ -71,7 +71,7 @@ pub struct CalibrateArgs {
 pub fn run(args: &CalibrateArgs) -> Result<()> {
     let problem = load_problem(&args.problem)?;
     let problem_text = finopt_problems::error::read_text(&args.problem)?;
-    let fit = Coefficient::parse_list(&args.fit)?;
+    let fit = parse_fit_list(&args.fit)?;
     let lag = Lag::parse(&args.lag)?;
     let gait = match &args.gait {
         Some(path) => Some(crate::gait::gait_file(path, &problem)?),

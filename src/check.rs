@@ -5,7 +5,7 @@ use crate::load::load_problem;
 use crate::text::{constraint_table, limit_mode_text, location, num, sig, table};
 use anyhow::Result;
 use finopt_model::{FinParams, MembraneParams, RayParams, SurfaceElement};
-use finopt_problems::constraints::{all_within_tolerance, constraint_counts, worst_by_kind};
+use finopt_problems::constraints::{ConstraintKind, all_within_tolerance, constraint_counts, worst_by_kind};
 use finopt_problems::gait::degrees_of;
 use finopt_problems::gait::{Gait, GaitFamily};
 use finopt_problems::optimization::{EvaluationRequest, Limits, OptimizationProblem};
@@ -152,6 +152,7 @@ fn limit_lines(limits: &Limits, lines: &mut Vec<String>) {
     } else {
         lines.push(format!("limits: {}", items.join(", ")));
     }
+    lines.extend(crate::text::uncertainty_line(limits).map(|l| format!("  {l}")));
 }
 
 fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
@@ -218,7 +219,6 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
     let m = o.samples_per_period;
     let counts = constraint_counts(o, m);
     let total: usize = counts.iter().map(|c| c.rows).sum();
-    let n = o.ray_count();
     if counts.is_empty() {
         lines.push("constraints: none (no [limits])".to_string());
     } else {
@@ -232,9 +232,14 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
                 let how = if c.rows_per_sample == 0 {
                     "period constraint".to_string()
                 } else {
-                    let per = c.rows_per_sample / 2;
-                    let what = if per == n { "rays" } else { "ray pairs" };
-                    format!("{} rows per sample (± × {per} {what}) × {} samples", c.rows_per_sample, c.samples)
+                    let vertices = match (&o.limits.uncertainty, c.kind) {
+                        (Some(b), ConstraintKind::Torque) => b.vertex_count(),
+                        _ => 1,
+                    };
+                    let per = c.rows_per_sample / 2 / vertices;
+                    let what = if c.kind == ConstraintKind::Separation { "ray pairs" } else { "rays" };
+                    let over = if vertices > 1 { format!(" × {vertices} vertices") } else { String::new() };
+                    format!("{} rows per sample (± × {per} {what}{over}) × {} samples", c.rows_per_sample, c.samples)
                 };
                 vec![c.kind.name().to_string(), how, "=".to_string(), c.rows.to_string()]
             })
@@ -263,9 +268,9 @@ fn optimization_lines(o: &OptimizationProblem, lines: &mut Vec<String>) {
                 "  worst constraint margin: {} c = {} ({}) → {verdict}",
                 w.kind.name(),
                 num(w.worst_margin),
-                location(w)
+                location(w, o.limits.uncertainty.as_ref())
             ));
-            lines.extend(constraint_table(&reports, "  "));
+            lines.extend(constraint_table(&reports, o.limits.uncertainty.as_ref(), "  "));
         }
     }
 }

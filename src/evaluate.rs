@@ -96,7 +96,8 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
             evaluation.constraints.len(),
             limit_mode_text(mode)
         ));
-        lines.extend(constraint_table(reports, "  "));
+        lines.extend(crate::text::uncertainty_line(&result.problem.limits).map(|l| format!("  {l}")));
+        lines.extend(constraint_table(reports, result.problem.limits.uncertainty.as_ref(), "  "));
     }
     lines.push(if record.feasible {
         "feasible: yes".to_string()

@@ -52,7 +52,8 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
     lines.extend(table(&variables, &[false, true, false], "  "));
     if !r.margins.is_empty() {
         lines.push(format!("constraints at the optimum ({m} samples per period, worst row of each kind):"));
-        lines.extend(constraint_table(&r.margins, "  "));
+        lines.extend(crate::text::uncertainty_line(&problem.limits).map(|l| format!("  {l}")));
+        lines.extend(constraint_table(&r.margins, problem.limits.uncertainty.as_ref(), "  "));
     }
     lines.push(verdict(r));
     lines

@@ -1,8 +1,9 @@
 //! Console formatting shared by `check` and `evaluate`: numbers, aligned tables and the
 //! per-kind constraint report.
 
+use finopt_model::CoefficientBox;
 use finopt_problems::constraints::{ConstraintKind, KindReport, limit_unit, within_tolerance};
-use finopt_problems::optimization::LimitMode;
+use finopt_problems::optimization::{LimitMode, Limits};
 
 pub use finopt_numerics::display::{num, num_digits, sig};
 
@@ -32,8 +33,8 @@ pub fn table(rows: &[Vec<String>], right: &[bool], indent: &str) -> Vec<String> 
 }
 
 /// `ray 3, t = 0.0234 s, + side` (a separation names its pair of rays; a period constraint
-/// `over the period`).
-pub fn location(report: &KindReport) -> String {
+/// `over the period`; a torque under an uncertainty box adds its vertex, `at C_n = 3.08, …`).
+pub fn location(report: &KindReport, uncertainty: Option<&CoefficientBox>) -> String {
     match (report.ray, report.time_s) {
         (Some(ray), Some(t)) => {
             let rays = match report.kind {
@@ -41,14 +42,30 @@ pub fn location(report: &KindReport) -> String {
                 _ => format!("ray {}", ray + 1),
             };
             let side = if report.side == Some(-1) { "−" } else { "+" };
-            format!("{rays}, t = {} s, {side} side", num(t))
+            let vertex = match (report.vertex, uncertainty) {
+                (Some(v), Some(b)) => format!(", at {}", b.describe_vertex(v)),
+                _ => String::new(),
+            };
+            format!("{rays}, t = {} s, {side} side{vertex}", num(t))
         }
         _ => "over the period".to_string(),
     }
 }
 
-/// The per-kind table: kind, rows, worst c, the quantity there, its limit and where.
-pub fn constraint_table(reports: &[KindReport], indent: &str) -> Vec<String> {
+/// `torque limits hold for every C_n ∈ [2.52, 3.08], C_a ∈ [0.9, 1.1] ([uncertainty], 4
+/// vertices)`, or None without a box.
+pub fn uncertainty_line(limits: &Limits) -> Option<String> {
+    let b = limits.uncertainty.as_ref()?;
+    Some(format!(
+        "torque limits hold for every {} ([uncertainty], {} vertices; the objective at the fin's values)",
+        b.describe(),
+        b.vertex_count()
+    ))
+}
+
+/// The per-kind table: kind, rows, worst c, the quantity there, its limit and where (under an
+/// `uncertainty` box, at which vertex).
+pub fn constraint_table(reports: &[KindReport], uncertainty: Option<&CoefficientBox>, indent: &str) -> Vec<String> {
     let mut rows = vec![["kind", "rows", "worst c", "value", "limit", "where", ""].map(String::from).to_vec()];
     for r in reports {
         let unit = limit_unit(r.kind);
@@ -59,7 +76,7 @@ pub fn constraint_table(reports: &[KindReport], indent: &str) -> Vec<String> {
             // One digit more than the margin's: 0.5000002 N m shows a violation of 3.6e-7.
             format!("{} {unit}", num_digits(r.value, 7)),
             format!("{} {unit}", num(r.limit)),
-            location(r),
+            location(r, uncertainty),
             status(r.worst_margin).to_string(),
         ]);
     }

@@ -357,3 +357,61 @@ fn the_main_job_with_added_mass_holds_its_limit_at_every_instant() {
     let stdout = finopt_ok(&["evaluate", &problem("two_ray_torque_limited"), "--gait", &gait]);
     assert!(stdout.contains("added mass Ca = 1\n") && stdout.contains("feasible: no"), "{stdout}");
 }
+
+/// The robust main job: its optimum holds 0.5 N m at every corner of the ±10 % box (each corner
+/// evaluated here as a plain problem file with that corner's coefficients and no box), gives up
+/// thrust against the main job, exports, and the main job's optimum is refused by its export.
+#[test]
+fn the_robust_main_job_holds_every_corner_and_refuses_the_nominal_optimum() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "robust.json");
+    let stdout = finopt_ok(&["optimize", &problem("two_ray_torque_robust"), "--out", &out]);
+    assert!(stdout.contains("torque limits hold for every C_n ∈ [2.52, 3.08], C_a ∈ [0.9, 1.1]"), "{stdout}");
+    let r = read_json(&out);
+    assert_eq!((r["status"].as_str(), r["verification"]["feasible"].as_bool()), (Some("converged"), Some(true)));
+    let thrust = r["mean_thrust_N"].as_f64().unwrap();
+    assert!(thrust > 0.75 && thrust < 0.915431 * 0.9, "robustness gives up thrust: {thrust}");
+    let torque = &r["constraint_margins"][0];
+    assert_eq!(torque["kind"], "torque");
+    assert!(torque["at_coefficients"]["drag_coefficient"].is_number(), "{torque}");
+    // Every corner as a plain problem: feasible, and the worst corner at its limit.
+    let text = std::fs::read_to_string(problem("two_ray_torque_robust")).unwrap();
+    let plain = text.split("\n[uncertainty]").next().unwrap().to_string();
+    let gait = common::write_json(dir.path(), "gait.json", &r["gait"]);
+    let mut worst: f64 = -1.0;
+    for v in 0..16 {
+        let pick = |k: usize, lo: &str, hi: &str| if v >> k & 1 == 1 { hi.to_string() } else { lo.to_string() };
+        let corner = plain
+            .replace("drag_coefficient = 2.8", &format!("drag_coefficient = {}", pick(0, "2.52", "3.08")))
+            .replace("added_mass_coefficient = 1.0", &format!("added_mass_coefficient = {}", pick(1, "0.9", "1.1")))
+            .replace(
+                "viscous_friction_nm_s_rad = 0.02",
+                &format!("viscous_friction_nm_s_rad = {}", pick(2, "0.018", "0.022")),
+            )
+            .replace("coulomb_friction_nm = 0.001", &format!("coulomb_friction_nm = {}", pick(3, "0.0009", "0.0011")));
+        let file = path(dir.path(), &format!("corner{v}.toml"));
+        std::fs::write(&file, corner).unwrap();
+        let json = path(dir.path(), &format!("corner{v}.json"));
+        let stdout = finopt_ok(&["evaluate", &file, "--gait", &gait, "--samples-per-period", "512", "--json", &json]);
+        assert!(stdout.contains("feasible: yes"), "corner {v}: {stdout}");
+        worst = worst.max(read_json(&json)["constraints"][0]["worst_margin"].as_f64().unwrap());
+    }
+    assert!(worst.abs() < 1e-6, "the worst corner is at the limit: c = {worst}");
+    let table = path(dir.path(), "table.csv");
+    let robust = problem("two_ray_torque_robust");
+    let stdout =
+        finopt_ok(&["export", &out, "--problem", &robust, "--rate-hz", "1000", "--ramp-s", "0", "--out", &table]);
+    assert!(stdout.contains("(torques for every C_n ∈ [2.52, 3.08]"), "{stdout}");
+    // The main job's optimum: refused at a corner, nothing written.
+    let nominal = path(dir.path(), "nominal.json");
+    std::fs::write(
+        &nominal,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2,
+            "parameters": {"amplitude_deg": 43.1746, "phase_deg": 35.2117}}"#,
+    )
+    .unwrap();
+    let refused = path(dir.path(), "refused.csv");
+    let err = finopt_err(&["export", &nominal, "--problem", &robust, "--ramp-s", "0", "--out", &refused]);
+    assert!(err.contains("exceeds the torque limit") && err.contains("([uncertainty])"), "{err}");
+    assert!(!Path::new(&refused).exists());
+}

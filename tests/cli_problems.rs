@@ -44,8 +44,9 @@ fn fourier_gait() -> Value {
 }
 
 /// Variables of every shipped optimization problem.
-const VARIABLE_COUNTS: [(&str, usize); 9] = [
+const VARIABLE_COUNTS: [(&str, usize); 10] = [
     ("two_ray_torque_limited", 2),
+    ("two_ray_torque_robust", 2),
     ("two_ray_efficiency", 2),
     ("eight_ray_fourier", 48),
     ("eight_ray_sine", 3),

@@ -333,6 +333,11 @@ impl Fin {
         Ok(Self { units, ..self.clone() })
     }
 
+    /// Changes every ray's parameters (the caller validates them).
+    pub(crate) fn set_rays(&mut self, change: impl FnMut(&mut RayParams)) {
+        self.rays.iter_mut().for_each(change);
+    }
+
     /// The fluid around the fin.
     pub fn fluid(&self) -> &FluidParams {
         self.units[0].fluid()

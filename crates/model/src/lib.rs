@@ -22,6 +22,10 @@
 //!   (eq. 17) with `L = M q̈ + B q̇ + K_c sgn(q̇) + G(q)`, `M_i = m_i(l_i/2)² + I_zi`,
 //!   `G_i = (l_i/2) m_i g sin q_i` (eq. 18).
 //!
+//! - [`uncertainty`]: the coefficients calibration fits (C_n, C_a, b, k_c) and a box of their
+//!   values; a torque is affine in them at a fixed motion, so its extremes over the box are at
+//!   the box's vertices.
+//!
 //! Every output has exact first derivatives (forward-mode dual numbers through the same code):
 //! [`TwoRayUnit::forces_with_jacobian`] and [`Fin::inverse_dynamics_with_jacobian`]; a unit's
 //! outputs also have exact second derivatives over its state, [`TwoRayUnit::forces_with_hessian`]
@@ -33,11 +37,13 @@ pub mod fin;
 pub mod kinematics;
 pub mod params;
 pub mod surge;
+pub mod uncertainty;
 pub mod unit;
 
 pub use fin::{Fin, FinHessian, FinJacobian, FinOutput, FinParams, FinState, OutputWeights, RayTorqueGradient};
 pub use kinematics::{RayMotion, TravelingWave};
 pub use params::{CarriageParams, FluidParams, MembraneParams, RayParams, STANDARD_GRAVITY_M_S2, SurfaceElement};
+pub use uncertainty::{Coefficient, CoefficientBox, CoefficientInterval, VertexCombination};
 pub use unit::{QuadratureSettings, TwoRayUnit, UnitForces, UnitHessian, UnitHessianMatrix, UnitJacobian, UnitState};
 
 /// Why a set of model parameters was rejected.

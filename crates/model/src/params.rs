@@ -30,8 +30,8 @@ pub struct FluidParams {
     #[cfg_attr(feature = "serde", serde(default))]
     pub surface_element: SurfaceElement,
     /// Added-mass coefficient C_a of a membrane strip, dimensionless, in [0, 3]: 1 is strip
-    /// theory's flat plate (what `finopt init` writes), 0 (the default of a problem file that
-    /// does not set it) leaves the added mass out as the paper's model does.
+    /// theory's flat plate (the default of a problem file that does not set it, and what
+    /// `finopt init` writes), 0 leaves the added mass out as the paper's model does.
     #[cfg_attr(feature = "serde", serde(default = "FluidParams::default_added_mass_coefficient"))]
     pub added_mass_coefficient: f64,
 }

@@ -32,6 +32,9 @@ pub struct Limits {
     pub mean_thrust_min_n: Option<f64>,
     /// Cap on the mean positive mechanical power P̄⁺, W.
     pub mean_power_max_w: Option<f64>,
+    /// The coefficient box over which every torque limit holds (the file's `[uncertainty]`):
+    /// one torque block per vertex of the box, each played on the fin at that vertex.
+    pub uncertainty: Option<finopt_model::CoefficientBox>,
 }
 
 /// Kind of a constraint row.
@@ -113,6 +116,8 @@ pub struct ConstraintInfo {
     pub ray: Option<usize>,
     /// +1 for the upper side (`value ≤ limit`), −1 for the lower side (`−value ≤ limit`).
     pub side: i8,
+    /// For a torque row under [`Limits::uncertainty`], the vertex of the box it is played at.
+    pub vertex: Option<usize>,
 }
 
 /// The unit in which a kind's limit and value are reported ([`ConstraintKind::unit`]).
@@ -128,6 +133,8 @@ pub struct SampleBlock {
     pub kind: ConstraintKind,
     /// The limit of each series, in the model's units (N m, rad/s, rad).
     pub limits: Vec<f64>,
+    /// For a torque block under [`Limits::uncertainty`], the vertex of the box whose fin plays it.
+    pub vertex: Option<usize>,
 }
 
 impl SampleBlock {
@@ -152,15 +159,17 @@ pub struct PeriodRow {
 }
 
 /// The one ordered list of a problem's constraints: per sample the blocks in order (torque,
-/// speed, angle, separation; each series two rows, side +1 then −1), then the period rows
-/// (mean thrust floor, mean power cap). Every row count, row description and the evaluation's
-/// row writing iterate it.
+/// one block per vertex of [`Limits::uncertainty`] when it is set; speed, angle, separation;
+/// each series two rows, side +1 then −1), then the period rows (mean thrust floor, mean power
+/// cap). Every row count, row description and the evaluation's row writing iterate it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConstraintLayout {
     /// The per-sample blocks, in row order (kinds without a limit are left out).
     pub blocks: Vec<SampleBlock>,
     /// The period rows, in row order, after every sample's rows.
     pub period: Vec<PeriodRow>,
+    /// The box the torque blocks' vertices come from ([`Limits::uncertainty`]).
+    pub uncertainty: Option<finopt_model::CoefficientBox>,
 }
 
 impl ConstraintLayout {
@@ -168,12 +177,21 @@ impl ConstraintLayout {
     pub fn new(limits: &Limits, ray_count: usize) -> Self {
         let n = ray_count;
         let mut blocks = Vec::new();
+        if let Some(torque) = &limits.torque_nm {
+            match &limits.uncertainty {
+                Some(vertices) => blocks.extend((0..vertices.vertex_count()).map(|v| SampleBlock {
+                    kind: ConstraintKind::Torque,
+                    limits: torque.clone(),
+                    vertex: Some(v),
+                })),
+                None => blocks.push(SampleBlock { kind: ConstraintKind::Torque, limits: torque.clone(), vertex: None }),
+            }
+        }
         let mut block = |kind, limits: Option<Vec<f64>>| {
             if let Some(limits) = limits {
-                blocks.push(SampleBlock { kind, limits });
+                blocks.push(SampleBlock { kind, limits, vertex: None });
             }
         };
-        block(ConstraintKind::Torque, limits.torque_nm.clone());
         block(ConstraintKind::Speed, limits.speed_rad_s.map(|v| vec![v; n]));
         block(ConstraintKind::Angle, limits.angle_rad.map(|v| vec![v; n]));
         block(ConstraintKind::Separation, limits.separation_rad.map(|v| vec![v; n.saturating_sub(1)]));
@@ -184,7 +202,8 @@ impl ConstraintLayout {
         if let Some(limit) = limits.mean_power_max_w {
             period.push(PeriodRow { kind: ConstraintKind::MeanPowerCap, limit });
         }
-        Self { blocks, period }
+        let uncertainty = limits.torque_nm.as_ref().and(limits.uncertainty.clone());
+        Self { blocks, period, uncertainty }
     }
 
     /// Rows per sample.
@@ -217,13 +236,14 @@ impl ConstraintLayout {
             for block in &self.blocks {
                 for ray in 0..block.series() {
                     for side in [1, -1] {
-                        out.push(ConstraintInfo { kind: block.kind, sample: Some(sample), ray: Some(ray), side });
+                        let (kind, vertex) = (block.kind, block.vertex);
+                        out.push(ConstraintInfo { kind, sample: Some(sample), ray: Some(ray), side, vertex });
                     }
                 }
             }
         }
         for row in &self.period {
-            out.push(ConstraintInfo { kind: row.kind, sample: None, ray: None, side: 1 });
+            out.push(ConstraintInfo { kind: row.kind, sample: None, ray: None, side: 1, vertex: None });
         }
         out
     }
@@ -236,37 +256,52 @@ impl ConstraintLayout {
         let sampled = samples_per_period * per_sample;
         if row >= sampled {
             let kind = self.period[row - sampled].kind;
-            return ConstraintInfo { kind, sample: None, ray: None, side: 1 };
+            return ConstraintInfo { kind, sample: None, ray: None, side: 1, vertex: None };
         }
         let (sample, mut within) = (row / per_sample, row % per_sample);
         for block in &self.blocks {
             if within < block.rows() {
                 let side = if within % 2 == 0 { 1 } else { -1 };
-                return ConstraintInfo { kind: block.kind, sample: Some(sample), ray: Some(within / 2), side };
+                let (kind, ray, vertex) = (block.kind, Some(within / 2), block.vertex);
+                return ConstraintInfo { kind, sample: Some(sample), ray, side, vertex };
             }
             within -= block.rows();
         }
         unreachable!("row {row} within a sample's rows")
     }
 
-    /// The rows of every kind (kinds without a limit are left out), in row order.
+    /// The rows of every kind (kinds without a limit are left out; a kind's blocks, one per
+    /// vertex for torques under an uncertainty box, together), in row order.
     pub fn counts(&self, samples_per_period: usize) -> Vec<ConstraintCount> {
         let m = samples_per_period;
-        let per_sample = self.blocks.iter().map(|b| ConstraintCount {
-            kind: b.kind,
-            rows_per_sample: b.rows(),
-            samples: m,
-            rows: b.rows() * m,
-        });
-        let period =
-            self.period.iter().map(|p| ConstraintCount { kind: p.kind, rows_per_sample: 0, samples: 1, rows: 1 });
-        per_sample.chain(period).collect()
+        let mut out: Vec<ConstraintCount> = Vec::new();
+        for b in &self.blocks {
+            match out.iter_mut().find(|c| c.kind == b.kind) {
+                Some(count) => {
+                    count.rows_per_sample += b.rows();
+                    count.rows += b.rows() * m;
+                }
+                None => out.push(ConstraintCount {
+                    kind: b.kind,
+                    rows_per_sample: b.rows(),
+                    samples: m,
+                    rows: b.rows() * m,
+                }),
+            }
+        }
+        out.extend(self.period.iter().map(|p| ConstraintCount {
+            kind: p.kind,
+            rows_per_sample: 0,
+            samples: 1,
+            rows: 1,
+        }));
+        out
     }
 
     /// The limit of a row, in the model's units, or None if the layout has no such row.
     pub fn limit_of(&self, info: &ConstraintInfo) -> Option<f64> {
         if info.kind.is_instant() {
-            let block = self.blocks.iter().find(|b| b.kind == info.kind)?;
+            let block = self.blocks.iter().find(|b| b.kind == info.kind && b.vertex == info.vertex)?;
             block.limits.get(info.ray?).copied()
         } else {
             self.period.iter().find(|p| p.kind == info.kind).map(|p| p.limit)
@@ -312,6 +347,7 @@ impl ConstraintLayout {
                 time_s,
                 ray: info.ray,
                 side: periodic.then_some(info.side),
+                vertex: info.vertex,
                 limit,
                 value,
             };
@@ -388,6 +424,9 @@ pub struct KindReport {
     /// +1 where the quantity reaches `+limit`, −1 where it reaches `−limit` (None for a
     /// period constraint).
     pub side: Option<i8>,
+    /// For a torque under an uncertainty box, the vertex of the box at which the worst row is
+    /// ([`finopt_model::CoefficientBox::vertex`]).
+    pub vertex: Option<usize>,
     /// The limit of that row, in [`limit_unit`] (the torque limit of that ray).
     pub limit: f64,
     /// The limited quantity at that row, in [`limit_unit`] (signed: τ_i, q̇_i, q_i or
@@ -438,6 +477,10 @@ pub struct MarginRecord {
     pub ray: Option<usize>,
     /// +1 where the quantity reaches +limit, −1 where it reaches −limit (null for a period one).
     pub side: Option<i8>,
+    /// Under an uncertainty box, the coefficients (by file key) of the vertex where the worst
+    /// torque row is; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_coefficients: Option<std::collections::BTreeMap<&'static str, f64>>,
     /// The limited quantity at the worst row, in `limit_unit`.
     #[serde(serialize_with = "finite_or_null")]
     pub value: f64,
@@ -450,8 +493,15 @@ pub struct MarginRecord {
     pub satisfied: bool,
 }
 
-impl From<&KindReport> for MarginRecord {
-    fn from(r: &KindReport) -> Self {
+impl MarginRecord {
+    /// The record of a kind's worst row; `uncertainty` names its vertex's coefficients.
+    pub fn new(r: &KindReport, uncertainty: Option<&finopt_model::CoefficientBox>) -> Self {
+        let at_coefficients = match (r.vertex, uncertainty) {
+            (Some(v), Some(b)) if v < b.vertex_count() => {
+                Some(b.vertex(v).iter().map(|(c, x)| (c.key(), *x)).collect())
+            }
+            _ => None,
+        };
         Self {
             kind: r.kind.name(),
             rows: r.rows,
@@ -459,6 +509,7 @@ impl From<&KindReport> for MarginRecord {
             time_s: r.time_s,
             ray: r.ray.map(|i| i + 1),
             side: r.side,
+            at_coefficients,
             value: r.value,
             limit: r.limit,
             limit_unit: limit_unit(r.kind),
@@ -509,8 +560,15 @@ pub struct InstantPeaks {
 /// the sine families, Coulomb jumps' one-sided limits when `fin` has the true sign). A fin with
 /// smooth Coulomb friction is evaluated as it is, without jumps.
 ///
+/// With an `uncertainty` box the torque peaks are the largest over the fins at its vertices.
+///
 /// Panics if the gait has another ray count than the fin.
-pub fn instant_peaks(fin: &finopt_model::Fin, gait: &crate::gait::Gait, samples_per_period: usize) -> InstantPeaks {
+pub fn instant_peaks(
+    fin: &finopt_model::Fin,
+    gait: &crate::gait::Gait,
+    samples_per_period: usize,
+    uncertainty: Option<&finopt_model::CoefficientBox>,
+) -> InstantPeaks {
     use crate::optimization::{EvaluationRequest, Friction, LimitMode, Objective, OptimizationProblem};
     let n = fin.ray_count();
     assert_eq!(gait.ray_count(), n, "the gait has {} rays, the fin {n}", gait.ray_count());
@@ -522,6 +580,7 @@ pub fn instant_peaks(fin: &finopt_model::Fin, gait: &crate::gait::Gait, samples_
         separation_rad: Some(1.0),
         mean_thrust_min_n: None,
         mean_power_max_w: None,
+        uncertainty: uncertainty.cloned(),
     };
     let problem = OptimizationProblem::of_gait(
         "",
@@ -604,6 +663,7 @@ mod tests {
             separation_rad: Some(1.0),
             mean_thrust_min_n: Some(0.2),
             mean_power_max_w: Some(3.0),
+            uncertainty: None,
         };
         let layout = ConstraintLayout::new(&limits, 3);
         let kinds: Vec<_> = layout.blocks.iter().map(|b| (b.kind, b.series())).collect();
@@ -620,7 +680,7 @@ mod tests {
         // Sample 1, separation of rays 2-3, side −1: 16 + 12 + 2·1 + 1.
         assert_eq!(
             info[31],
-            ConstraintInfo { kind: ConstraintKind::Separation, sample: Some(1), ray: Some(1), side: -1 }
+            ConstraintInfo { kind: ConstraintKind::Separation, sample: Some(1), ray: Some(1), side: -1, vertex: None }
         );
         assert_eq!(layout.limit_of(&info[31]), Some(1.0));
         assert_eq!(layout.limit_of(&info[2]), Some(0.4));

@@ -67,7 +67,11 @@ const CURVATURE_STEP: f64 = 2e-3;
 /// A limited quantity of one series.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Quantity {
-    Torque(usize),
+    /// τ of a ray, played on one of the torque fins (the fin, or a vertex fin of the box).
+    Torque {
+        ray: usize,
+        fin: usize,
+    },
     Speed(usize),
     Angle(usize),
     Separation(usize),
@@ -90,7 +94,8 @@ enum Source {
 /// Local evaluation of one quantity at any phase, with reusable buffers.
 struct Local<'a> {
     problem: &'a OptimizationProblem,
-    fin: &'a Fin,
+    /// The fins the torque blocks are played on ([`OptimizationProblem::torque_fins`]).
+    torque_fins: &'a [&'a Fin],
     x: &'a [f64],
     omega: f64,
     angles: Vec<f64>,
@@ -104,12 +109,17 @@ struct Local<'a> {
 }
 
 impl<'a> Local<'a> {
-    fn new(problem: &'a OptimizationProblem, fin: &'a Fin, x: &'a [f64], pattern: &'a DerivativePattern) -> Self {
+    fn new(
+        problem: &'a OptimizationProblem,
+        torque_fins: &'a [&'a Fin],
+        x: &'a [f64],
+        pattern: &'a DerivativePattern,
+    ) -> Self {
         let n = problem.ray_count();
         let widest = pattern.series.iter().map(|s| s.columns.len()).max().unwrap_or(0);
         Self {
             problem,
-            fin,
+            torque_fins,
             x,
             omega: TAU * problem.frequency_hz(x),
             angles: vec![0.0; n],
@@ -152,9 +162,9 @@ impl<'a> Local<'a> {
     /// The quantity at `phase` (the same numbers as the samples' at sample phases).
     fn value(&mut self, quantity: Quantity, phase: f64) -> f64 {
         match quantity {
-            Quantity::Torque(i) => {
-                self.fill(i, phase);
-                self.fin.ray_torque(i, &self.state())
+            Quantity::Torque { ray, fin } => {
+                self.fill(ray, phase);
+                self.torque_fins[fin].ray_torque(ray, &self.state())
             }
             Quantity::Speed(i) => self.omega * self.ray(i, phase)[1],
             Quantity::Angle(i) => self.ray(i, phase)[0],
@@ -164,10 +174,10 @@ impl<'a> Local<'a> {
 
     /// τ_i at `phase` with ray i's rate set to 0 (no Coulomb or viscous part): the middle of the
     /// Coulomb jump where q̇_i reverses.
-    fn torque_at_reversal(&mut self, ray: usize, phase: f64) -> f64 {
+    fn torque_at_reversal(&mut self, ray: usize, fin: usize, phase: f64) -> f64 {
         self.fill(ray, phase);
         self.rates[ray] = 0.0;
-        self.fin.ray_torque(ray, &self.state())
+        self.torque_fins[fin].ray_torque(ray, &self.state())
     }
 
     /// The quantity's gradient with respect to its series' columns at fixed `phase`, into
@@ -176,7 +186,7 @@ impl<'a> Local<'a> {
     fn gradient_at(&mut self, quantity: Quantity, series: usize, phase: f64) {
         let pattern = self.pattern;
         let rays = match quantity {
-            Quantity::Torque(i) => self.neighbours(i),
+            Quantity::Torque { ray, .. } => self.neighbours(ray),
             Quantity::Speed(i) | Quantity::Angle(i) => i..i + 1,
             Quantity::Separation(i) => i..i + 2,
         };
@@ -186,14 +196,14 @@ impl<'a> Local<'a> {
         let gradient = &mut self.gradient[..target.columns.len()];
         gradient.fill(0.0);
         match quantity {
-            Quantity::Torque(i) => {
+            Quantity::Torque { ray: i, fin } => {
                 let state = FinState {
                     surge_velocity_m_s: 0.0,
                     angles_rad: &motion.angles,
                     rates_rad_s: &motion.rates,
                     accelerations_rad_s2: &motion.accelerations,
                 };
-                let g = self.fin.ray_torque_with_gradient(i, &state);
+                let g = self.torque_fins[fin].ray_torque_with_gradient(i, &state);
                 for (r, positions) in &target.rays {
                     let slot = r + 1 - i;
                     let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, *r);
@@ -259,32 +269,38 @@ impl OptimizationProblem {
     /// The continuous rows of every series of every block.
     pub(crate) fn continuous_rows(
         &self,
-        fin: &Fin,
+        torque_fins: &[&Fin],
         layout: &ConstraintLayout,
         x: &[f64],
         request: &EvaluationRequest,
         buffers: &SampleBuffers,
     ) -> Vec<SeriesRows> {
-        // One task per series: (kind, series, limit, first row of side +1 in a sample, quantity slot).
+        // One task per series: (quantity, limit, first row of side +1 in a sample, quantity slot).
         let mut tasks = Vec::new();
         let mut row = 0;
         let mut slot = 0;
         for block in &layout.blocks {
             for (i, &limit) in block.limits.iter().enumerate() {
-                tasks.push((block.kind, i, limit, row, slot));
+                let quantity = match block.kind {
+                    ConstraintKind::Torque => Quantity::Torque { ray: i, fin: block.vertex.unwrap_or(0) },
+                    ConstraintKind::Speed => Quantity::Speed(i),
+                    ConstraintKind::Angle => Quantity::Angle(i),
+                    _ => Quantity::Separation(i),
+                };
+                tasks.push((quantity, limit, row, slot));
                 row += 2;
                 slot += 1;
             }
         }
         let rows_per_sample = row;
-        let run = |local: &mut Local, &(kind, i, limit, row, slot): &(ConstraintKind, usize, f64, usize, usize)| {
-            self.series_rows(local, request, buffers, rows_per_sample, kind, i, limit, row, slot)
+        let run = |local: &mut Local, &(quantity, limit, row, slot): &(Quantity, f64, usize, usize)| {
+            self.series_rows(local, request, buffers, rows_per_sample, quantity, limit, row, slot)
         };
         let pattern = buffers.pattern;
         if request.parallel {
-            tasks.par_iter().map_init(|| Local::new(self, fin, x, pattern), run).collect()
+            tasks.par_iter().map_init(|| Local::new(self, torque_fins, x, pattern), run).collect()
         } else {
-            let mut local = Local::new(self, fin, x, pattern);
+            let mut local = Local::new(self, torque_fins, x, pattern);
             tasks.iter().map(|task| run(&mut local, task)).collect()
         }
     }
@@ -298,7 +314,7 @@ impl OptimizationProblem {
         }
         let sine = |ray| layout.sine_of(x, ray).unwrap_or((f64::NAN, f64::NAN));
         let phase = match quantity {
-            Quantity::Torque(_) => return None,
+            Quantity::Torque { .. } => return None,
             // side·A sin(θ − lag) peaks at θ = lag ± π/2.
             Quantity::Angle(i) => {
                 let (a, lag) = sine(i);
@@ -330,8 +346,7 @@ impl OptimizationProblem {
         request: &EvaluationRequest,
         buffers: &SampleBuffers,
         rows_per_sample: usize,
-        kind: ConstraintKind,
-        i: usize,
+        quantity: Quantity,
         limit: f64,
         first_row: usize,
         slot: usize,
@@ -340,37 +355,36 @@ impl OptimizationProblem {
         let width = buffers.pattern.series[slot].columns.len();
         let h = TAU / m as f64;
         let x = local.x;
-        let quantity = match kind {
-            ConstraintKind::Torque => Quantity::Torque(i),
-            ConstraintKind::Speed => Quantity::Speed(i),
-            ConstraintKind::Angle => Quantity::Angle(i),
-            _ => Quantity::Separation(i),
-        };
         let raw: Vec<f64> = (0..m).map(|j| buffers.quantities[j * buffers.quantity_stride + slot]).collect();
         let any_nan = raw.iter().any(|v| v.is_nan());
-        let coulomb = self.fin.rays()[i].coulomb_friction_nm;
         // Rate reversals of ray i by interval, with τ_i there at q̇_i = 0 (torque rows with the
-        // true sign only).
-        let reversals: Vec<Option<(f64, f64)>> =
-            if kind == ConstraintKind::Torque && request.friction == Friction::True && coulomb > 0.0 && !any_nan {
-                let n = self.ray_count();
-                let omega = local.omega;
-                let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
-                (0..m)
-                    .map(|j| {
-                        let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
-                        let reverses =
-                            !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
-                        let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
-                        reverses.then(|| {
-                            let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
-                            (phase, local.torque_at_reversal(i, phase))
-                        })
+        // true sign only), and the torque fin's Coulomb friction.
+        let (i, torque_fin, coulomb) = match quantity {
+            Quantity::Torque { ray, fin } => (ray, fin, local.torque_fins[fin].rays()[ray].coulomb_friction_nm),
+            _ => (0, 0, 0.0),
+        };
+        let reversals: Vec<Option<(f64, f64)>> = if matches!(quantity, Quantity::Torque { .. })
+            && request.friction == Friction::True
+            && coulomb > 0.0
+            && !any_nan
+        {
+            let n = self.ray_count();
+            let omega = local.omega;
+            let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
+            (0..m)
+                .map(|j| {
+                    let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
+                    let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
+                    let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
+                    reverses.then(|| {
+                        let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
+                        (phase, local.torque_at_reversal(i, torque_fin, phase))
                     })
-                    .collect()
-            } else {
-                vec![None; m]
-            };
+                })
+                .collect()
+        } else {
+            vec![None; m]
+        };
         let derivatives = request.derivatives;
         let mut out = SeriesRows {
             rows: Vec::with_capacity(2 * m),

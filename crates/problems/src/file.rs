@@ -7,8 +7,8 @@ use crate::optimize_file::{self, FrequencySpec};
 use crate::plausible;
 use crate::problem::{BodySection, Problem};
 use finopt_model::{
-    CarriageParams, Fin, FinParams, FluidParams, MembraneParams, QuadratureSettings, RayParams, STANDARD_GRAVITY_M_S2,
-    TravelingWave,
+    CarriageParams, Coefficient, CoefficientBox, CoefficientInterval, Fin, FinParams, FluidParams, MembraneParams,
+    QuadratureSettings, RayParams, STANDARD_GRAVITY_M_S2, TravelingWave,
 };
 use serde::Deserialize;
 use std::path::Path;
@@ -87,6 +87,56 @@ pub struct ProblemFile {
     pub optimize: Option<optimize_file::OptimizeSection>,
     /// Actuator and membrane limits (optional).
     pub limits: Option<optimize_file::LimitsSection>,
+    /// The coefficients' intervals over which every torque limit must hold (optional).
+    pub uncertainty: Option<UncertaintySection>,
+}
+
+/// The `[uncertainty]` section: intervals `[low, high]` of the model's coefficients (e.g. the
+/// 95 % intervals `finopt calibrate` writes). With it every torque limit holds at every instant
+/// for every coefficient value in the box; the objective stays at the fin's values.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySection {
+    /// Interval of the drag coefficient C_n.
+    pub drag_coefficient: Option<[f64; 2]>,
+    /// Interval of the added-mass coefficient C_a.
+    pub added_mass_coefficient: Option<[f64; 2]>,
+    /// Interval of every ray's viscous friction b, N m s/rad.
+    pub viscous_friction_nm_s_rad: Option<[f64; 2]>,
+    /// Interval of every ray's Coulomb friction k_c, N m.
+    pub coulomb_friction_nm: Option<[f64; 2]>,
+}
+
+impl UncertaintySection {
+    /// The box of the section, checked against the fin (every interval contains the fin's
+    /// values, each end inside the coefficient's plausible range); None for an empty section.
+    pub fn to_box(&self, origin: &str, fin: &Fin) -> Result<Option<CoefficientBox>, ProblemError> {
+        let entries = [
+            (Coefficient::Drag, self.drag_coefficient, &plausible::DRAG_COEFFICIENT),
+            (Coefficient::AddedMass, self.added_mass_coefficient, &plausible::ADDED_MASS_COEFFICIENT),
+            (Coefficient::ViscousFriction, self.viscous_friction_nm_s_rad, &plausible::RAY_VISCOUS_FRICTION),
+            (Coefficient::CoulombFriction, self.coulomb_friction_nm, &plausible::RAY_COULOMB_FRICTION_NM),
+        ];
+        let mut intervals = Vec::new();
+        for (coefficient, interval, range) in entries {
+            let Some([low, high]) = interval else { continue };
+            let key = format!("uncertainty.{}", coefficient.key());
+            for end in [low, high].into_iter().filter(|v| v.is_finite() && *v > 0.0) {
+                range.check(end).map_err(|reason| ProblemError::Invalid {
+                    origin: origin.to_string(),
+                    key: key.clone(),
+                    reason,
+                })?;
+            }
+            intervals.push(CoefficientInterval { coefficient, low, high });
+        }
+        if intervals.is_empty() {
+            return Ok(None);
+        }
+        let coefficients = CoefficientBox::new(intervals).map_err(|e| model_error("", e, origin))?;
+        coefficients.check_contains(fin).map_err(|e| model_error("", e, origin))?;
+        Ok(Some(coefficients))
+    }
 }
 
 impl Problem {
@@ -254,13 +304,23 @@ impl ProblemFile {
             quadrature: QuadratureSettings::default(),
         };
         // Full validation (every ray and membrane, the fluid, the carriage) by the model itself.
-        Fin::new(fin.clone()).map_err(|e| model_error("", e, origin))?;
+        let built = Fin::new(fin.clone()).map_err(|e| model_error("", e, origin))?;
         let name = self.name.unwrap_or_else(|| default_name.to_string());
         let limits_section = self.limits.unwrap_or_default();
-        let limits = optimize_file::parse_limits(origin, n, &limits_section)?;
+        let mut limits = optimize_file::parse_limits(origin, n, &limits_section)?;
+        limits.uncertainty = match &self.uncertainty {
+            Some(section) => section.to_box(origin, &built)?,
+            None => None,
+        };
+        if limits.uncertainty.is_some() && limits.torque_nm.is_none() {
+            warnings.push(
+                "uncertainty: bounds the torque limits, but the problem has no limits.torque_nm: the box has no effect"
+                    .into(),
+            );
+        }
         let optimization = match &self.optimize {
             None => None,
-            Some(section) => Some(optimize_file::build_optimization(origin, &name, &fin, section, &limits_section)?),
+            Some(section) => Some(optimize_file::build_optimization(origin, &name, &fin, section, &limits)?),
         };
         if let Some(body) = &self.body {
             check_non_negative(&invalid, "body.drag_coefficient", body.drag_coefficient)?;

@@ -4,7 +4,8 @@
 //! For `L(x) = w f(x) + Σ_r λ_r c_r(x)` (f the mean thrust `(1/M) Σ_j Fz(t_j)`, c the rows):
 //! - the objective gives `(w/M) Σ_j ∇²Fz(t_j)`;
 //! - a torque row `s τ_i(t)/τ_max − 1` at instant t (its sample, or in
-//!   [`LimitMode::Continuous`] its worst instant) gives `(λ s/τ_max) ∇²τ_i(t)`; the mean-thrust
+//!   [`LimitMode::Continuous`] its worst instant) gives `(λ s/τ_max) ∇²τ_i(t)`, τ_i of the fin
+//!   the row is played on (under an uncertainty box, its vertex's fin); the mean-thrust
 //!   floor `1 − F̄z/F_min` gives `−(λ/F_min)` times the objective's term;
 //! - angle, speed and separation rows are linear in the coefficients at a fixed instant (0);
 //! - a continuous row whose maximum is an interior peak θ* of `g(x, θ)` (moving with x) adds
@@ -20,7 +21,7 @@ use crate::constraints::ConstraintKind;
 use crate::gait::{GaitFamily, sample_phase_rad};
 use crate::optimization::{EvaluationRequest, LimitMode, Objective, OptimizationProblem};
 use crate::pattern::{DerivativePattern, RayMotion};
-use finopt_model::{FinHessian, FinState, OutputWeights};
+use finopt_model::{Fin, FinHessian, FinState, OutputWeights};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 
@@ -84,11 +85,14 @@ impl OptimizationProblem {
         let evaluation = self.evaluate(x, &EvaluationRequest::derivatives());
         let omega = TAU * self.frequency_hz(x);
 
+        // The fins the torque rows are played on (smoothed, as the gradients): the fin, or the
+        // vertex fins of an uncertainty box.
+        let vertex_fins = self.vertex_fins(&self.smoothed_fin);
+        let torque_fin_count = vertex_fins.len().max(1);
         // Instants with their weights: [the M samples, then each torque row's peak].
         let mut force_weight = objective_weight / m as f64;
-        let mut sample_torque = vec![0.0; m * n];
-        let mut peak_instants: Vec<(f64, usize, f64)> = Vec::new();
-        let torque_limits = layout.blocks.iter().find(|b| b.kind == ConstraintKind::Torque).map(|b| &b.limits);
+        let mut sample_torque = vec![0.0; torque_fin_count * m * n];
+        let mut peak_instants: Vec<(f64, usize, usize, f64)> = Vec::new();
         let mut dense = vec![0.0; nv * nv];
         for &(row, lambda) in multipliers {
             if row >= total_rows {
@@ -105,12 +109,13 @@ impl OptimizationProblem {
                 }
                 (ConstraintKind::MeanPowerCap, _, _) => return Err(HessianUnsupported::PowerRow),
                 (ConstraintKind::Torque, Some(sample), Some(ray)) => {
-                    let limit = torque_limits.map_or(f64::NAN, |limits| limits[ray]);
+                    let limit = layout.limit_of(&info).unwrap_or(f64::NAN);
                     let weight = lambda * f64::from(info.side) / limit;
+                    let fin = info.vertex.unwrap_or(0);
                     let time = evaluation.peak_times_s.as_ref().map(|times| times[row]);
                     match time {
-                        Some(t) if continuous => peak_instants.push(((omega * t).rem_euclid(TAU), ray, weight)),
-                        _ => sample_torque[sample * n + ray] += weight,
+                        Some(t) if continuous => peak_instants.push(((omega * t).rem_euclid(TAU), fin, ray, weight)),
+                        _ => sample_torque[(fin * m + sample) * n + ray] += weight,
                     }
                 }
                 _ => {}
@@ -137,18 +142,18 @@ impl OptimizationProblem {
         let pattern = DerivativePattern::new(&self.layout, &layout);
         let instants: Vec<Instant> = (0..m)
             .map(|j| Instant { phase: sample_phase_rad(j, m), force: force_weight, sample: Some(j), peak: None })
-            .chain(peak_instants.iter().map(|&(phase, ray, weight)| Instant {
+            .chain(peak_instants.iter().map(|&(phase, fin, ray, weight)| Instant {
                 phase,
                 force: 0.0,
                 sample: None,
-                peak: Some((ray, weight)),
+                peak: Some((fin, ray, weight)),
             }))
             .collect();
         // Fixed chunks summed in order: the same numbers on any number of threads.
         let chunk = instants.len().div_ceil(HESSIAN_CHUNKS).max(1);
         let parts: Vec<Vec<f64>> = instants
             .par_chunks(chunk)
-            .map(|instants| self.instants_hessian(&pattern, x, omega, instants, &sample_torque, nv))
+            .map(|instants| self.instants_hessian(&pattern, &vertex_fins, x, omega, instants, &sample_torque, nv))
             .collect();
         for part in parts {
             for (total, value) in dense.iter_mut().zip(part) {
@@ -170,16 +175,20 @@ struct Instant {
     force: f64,
     /// The sample it is, whose rays' torques carry the weights of `sample_torque`.
     sample: Option<usize>,
-    /// At a torque row's worst instant: the ray and the row's weight.
-    peak: Option<(usize, f64)>,
+    /// At a torque row's worst instant: the torque fin, the ray and the row's weight.
+    peak: Option<(usize, usize, f64)>,
 }
 
 impl OptimizationProblem {
-    /// `Σ` over `instants` of the fin's weighted Hessian chained through the gait (dense nv × nv);
-    /// `sample_torque` holds the rays' torque weights of each sample (M × N).
+    /// `Σ` over `instants` of the fins' weighted Hessians chained through the gait (dense
+    /// nv × nv): the surge force on the smoothed fin, the torques on it too or, under an
+    /// uncertainty box, on the `vertex_fins`; `sample_torque` holds the rays' torque weights of
+    /// each torque fin at each sample (fins × M × N).
+    #[allow(clippy::too_many_arguments)]
     fn instants_hessian(
         &self,
         pattern: &DerivativePattern,
+        vertex_fins: &[Fin],
         x: &[f64],
         omega: f64,
         instants: &[Instant],
@@ -190,14 +199,21 @@ impl OptimizationProblem {
         let mut dense = vec![0.0; nv * nv];
         let mut motion = RayMotion::new(pattern, &self.layout);
         let mut fin_hessian = FinHessian::new(n);
-        let mut torque_weights = vec![0.0; n];
+        let torque_fins = Self::torque_fins(&self.smoothed_fin, vertex_fins);
+        let m = sample_torque.len() / (torque_fins.len() * n).max(1);
+        let mut torque_weights = vec![0.0; torque_fins.len() * n];
+        let zeros = vec![0.0; n];
+        // Without a box the force and the torques are one fin's: one weighted Hessian per instant.
+        let shared = vertex_fins.is_empty();
         for instant in instants {
-            match instant.sample {
-                Some(j) => torque_weights.copy_from_slice(&sample_torque[j * n..(j + 1) * n]),
-                None => torque_weights.fill(0.0),
+            for (f, weights) in torque_weights.chunks_mut(n).enumerate() {
+                match instant.sample {
+                    Some(j) => weights.copy_from_slice(&sample_torque[(f * m + j) * n..(f * m + j + 1) * n]),
+                    None => weights.fill(0.0),
+                }
             }
-            if let Some((ray, weight)) = instant.peak {
-                torque_weights[ray] = weight;
+            if let Some((f, ray, weight)) = instant.peak {
+                torque_weights[f * n + ray] = weight;
             }
             if instant.force == 0.0 && torque_weights.iter().all(|w| *w == 0.0) {
                 continue;
@@ -209,16 +225,32 @@ impl OptimizationProblem {
                 rates_rad_s: &motion.rates,
                 accelerations_rad_s2: &motion.accelerations,
             };
-            let weights = OutputWeights { force_n: [0.0, 0.0, instant.force], torque_nm: &torque_weights };
-            self.smoothed_fin.weighted_hessian(&state, &weights, &mut fin_hessian);
-            // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}, q̈_k, q̈_{k+1}], chained through rays
-            // k and k + 1.
-            for (k, block) in fin_hessian.unit_blocks.iter().enumerate() {
-                chain(pattern, &motion, &[k, k + 1], block, nv, &mut dense);
+            // (fin, surge force weight, torque weights) of each weighted Hessian at this instant.
+            let mut parts: Vec<(&Fin, f64, &[f64])> = Vec::new();
+            if shared {
+                parts.push((&self.smoothed_fin, instant.force, &torque_weights[..n]));
+            } else {
+                if instant.force != 0.0 {
+                    parts.push((&self.smoothed_fin, instant.force, &zeros));
+                }
+                for (fin, weights) in torque_fins.iter().zip(torque_weights.chunks(n)) {
+                    if weights.iter().any(|w| *w != 0.0) {
+                        parts.push((fin, 0.0, weights));
+                    }
+                }
             }
-            for (i, block) in fin_hessian.ray_blocks.iter().enumerate() {
-                let square = [[block[0][0], block[0][1], 0.0], [block[1][0], block[1][1], 0.0], [0.0; 3]];
-                chain(pattern, &motion, &[i], &square, nv, &mut dense);
+            for (fin, force, torques) in parts {
+                let weights = OutputWeights { force_n: [0.0, 0.0, force], torque_nm: torques };
+                fin.weighted_hessian(&state, &weights, &mut fin_hessian);
+                // Unit k's block over [q_k, q_{k+1}, q̇_k, q̇_{k+1}, q̈_k, q̈_{k+1}], chained through
+                // rays k and k + 1.
+                for (k, block) in fin_hessian.unit_blocks.iter().enumerate() {
+                    chain(pattern, &motion, &[k, k + 1], block, nv, &mut dense);
+                }
+                for (i, block) in fin_hessian.ray_blocks.iter().enumerate() {
+                    let square = [[block[0][0], block[0][1], 0.0], [block[1][0], block[1][1], 0.0], [0.0; 3]];
+                    chain(pattern, &motion, &[i], &square, nv, &mut dense);
+                }
             }
         }
         dense

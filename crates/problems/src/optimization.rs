@@ -46,7 +46,7 @@ use crate::gait::{Gait, GaitLayout, sample_phase_rad};
 use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues, PeakCurvature};
 use crate::pattern::{DerivativePattern, RayMotion};
 use crate::sparse::SparseRows;
-use finopt_model::{Fin, FinJacobian, FinOutput, FinState};
+use finopt_model::{Fin, FinJacobian, FinOutput, FinState, VertexCombination};
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 
@@ -250,33 +250,97 @@ impl EvaluationRequest {
     }
 }
 
+/// One fin's outputs at a sample: forces, torques and the torques' derivatives.
+#[derive(Clone, Debug)]
+struct FinSample {
+    output: FinOutput,
+    jacobian: FinJacobian,
+    /// Each ray's torque derivatives over its torque pattern, at the workspace's `torque_offsets`.
+    d_torque: Vec<f64>,
+}
+
+impl FinSample {
+    fn new(ray_count: usize, torque_entries: usize) -> Self {
+        Self {
+            output: FinOutput::new(ray_count),
+            jacobian: FinJacobian::new(ray_count),
+            d_torque: vec![0.0; torque_entries],
+        }
+    }
+
+    /// Evaluates `fin` at the motion's state, with the torques' derivatives chained through the
+    /// gait over each ray's torque pattern when `derivatives` is set.
+    fn evaluate(
+        &mut self,
+        fin: &Fin,
+        pattern: &DerivativePattern,
+        motion: &RayMotion,
+        torque_offsets: &[usize],
+        derivatives: bool,
+    ) {
+        let state = FinState {
+            surge_velocity_m_s: 0.0,
+            angles_rad: &motion.angles,
+            rates_rad_s: &motion.rates,
+            accelerations_rad_s2: &motion.accelerations,
+        };
+        if !derivatives {
+            fin.inverse_dynamics(&state, &mut self.output);
+            return;
+        }
+        fin.inverse_dynamics_with_jacobian(&state, &mut self.output, &mut self.jacobian);
+        let (n, jac) = (pattern.ray_columns.len(), &self.jacobian);
+        for i in 0..n {
+            let torque = &pattern.torques[i];
+            let row = &mut self.d_torque[torque_offsets[i]..torque_offsets[i + 1]];
+            row.fill(0.0);
+            // The fin's torque Jacobian is tridiagonal: ray i couples to its neighbours only.
+            for (jr, positions) in &torque.rays {
+                let at = i * n + *jr;
+                let (tq, tqd, tqdd) =
+                    (jac.torque_wrt_angle[at], jac.torque_wrt_rate[at], jac.torque_wrt_acceleration[at]);
+                if tq == 0.0 && tqd == 0.0 && tqdd == 0.0 {
+                    continue;
+                }
+                let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, *jr);
+                for (k, &pos) in positions.iter().enumerate() {
+                    row[pos] += tq * d_angle[k] + tqd * d_rate[k] + tqdd * d_acceleration[k];
+                }
+            }
+        }
+    }
+}
+
 /// Reusable buffers of one sample evaluation (no allocation per sample).
 #[derive(Clone, Debug)]
 pub struct SampleWorkspace {
     motion: RayMotion,
-    output: FinOutput,
-    jacobian: FinJacobian,
-    /// Each ray's torque derivatives over its torque pattern, at `torque_offsets`.
-    d_torque: Vec<f64>,
+    /// The fin's outputs (forces, power, and the torques without an uncertainty box).
+    nominal: FinSample,
+    /// Under an uncertainty box, each direction fin's outputs ([`VertexCombination`]).
+    directions: Vec<FinSample>,
+    /// Under an uncertainty box, each vertex's torques and their derivatives (combined).
+    vertices: Vec<FinSample>,
     torque_offsets: Vec<usize>,
     /// `∂(τ_i q̇_i)` over ray i's torque pattern (scratch).
     d_power: Vec<f64>,
 }
 
 impl SampleWorkspace {
-    /// Buffers for a problem's derivative pattern.
-    pub fn new(pattern: &DerivativePattern, gait: &GaitLayout) -> Self {
+    /// Buffers for a problem's derivative pattern, with the uncertainty box's `combination`.
+    pub fn new(pattern: &DerivativePattern, gait: &GaitLayout, combination: Option<&VertexCombination>) -> Self {
         let n = pattern.ray_columns.len();
         let mut torque_offsets = vec![0];
         for t in &pattern.torques {
             torque_offsets.push(torque_offsets.last().copied().unwrap_or(0) + t.columns.len());
         }
         let widest = pattern.torques.iter().map(|t| t.columns.len()).max().unwrap_or(0);
+        let entries = torque_offsets.last().copied().unwrap_or(0);
         Self {
             motion: RayMotion::new(pattern, gait),
-            output: FinOutput::new(n),
-            jacobian: FinJacobian::new(n),
-            d_torque: vec![0.0; torque_offsets.last().copied().unwrap_or(0)],
+            nominal: FinSample::new(n, entries),
+            directions: vec![FinSample::new(n, entries); combination.map_or(0, |c| c.direction_fins.len())],
+            vertices: vec![FinSample::new(n, entries); combination.map_or(0, VertexCombination::vertex_count)],
             torque_offsets,
             d_power: vec![0.0; widest],
         }
@@ -345,6 +409,37 @@ impl OptimizationProblem {
     pub fn without_added_mass(&self) -> Self {
         let fluid = finopt_model::FluidParams { added_mass_coefficient: 0.0, ..*self.fin.fluid() };
         self.with_fluid(fluid).expect("C_a = 0 is valid")
+    }
+
+    /// Under [`Limits::uncertainty`], `fin` (the problem's fin or its smoothed twin) at every
+    /// vertex of the box, in vertex order; empty without a box or a torque limit.
+    pub fn vertex_fins(&self, fin: &Fin) -> Vec<Fin> {
+        match (&self.limits.uncertainty, &self.limits.torque_nm) {
+            (Some(vertices), Some(_)) => {
+                vertices.vertex_fins(fin).expect("a validated box gives valid fins (coefficients ≥ 0, C_a ≤ 3)")
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Under [`Limits::uncertainty`], how every vertex's torques on `fin` combine from K + 1
+    /// evaluations (None without a box or a torque limit).
+    pub fn vertex_combination(&self, fin: &Fin) -> Option<VertexCombination> {
+        match (&self.limits.uncertainty, &self.limits.torque_nm) {
+            (Some(vertices), Some(_)) => Some(
+                VertexCombination::new(vertices, fin)
+                    .expect("a validated box gives valid fins (coefficients ≥ 0, C_a ≤ 3)"),
+            ),
+            _ => None,
+        }
+    }
+
+    /// The fins the torque blocks are played on, by the blocks' [`SampleBlock::vertex`] (0
+    /// without one): `fin` alone, or the vertex fins.
+    ///
+    /// [`SampleBlock::vertex`]: crate::constraints::SampleBlock::vertex
+    pub fn torque_fins<'a>(fin: &'a Fin, vertex_fins: &'a [Fin]) -> Vec<&'a Fin> {
+        if vertex_fins.is_empty() { vec![fin] } else { vertex_fins.iter().collect() }
     }
 
     /// Number of variables.
@@ -451,7 +546,10 @@ impl OptimizationProblem {
         let mut row_gradients = vec![0.0; m * gradient_stride];
         let mut quantities = vec![0.0; m * quantity_stride];
         let mut rates = vec![0.0; m * n];
-        let context = SampleContext { fin, layout: &layout, pattern: &pattern, x, m, request };
+        let vertex_fins = self.vertex_fins(fin);
+        let combination = self.vertex_combination(fin);
+        let context =
+            SampleContext { fin, combination: combination.as_ref(), layout: &layout, pattern: &pattern, x, m, request };
         let records: Option<Vec<SampleRecord>> = if request.parallel {
             let slots = scalars
                 .par_chunks_mut(scalar_stride)
@@ -462,7 +560,7 @@ impl OptimizationProblem {
                 .enumerate();
             let records: Vec<Option<SampleRecord>> = slots
                 .map_init(
-                    || SampleWorkspace::new(&pattern, &self.layout),
+                    || SampleWorkspace::new(&pattern, &self.layout, combination.as_ref()),
                     |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
                         let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
                         self.sample(&context, j, ws, slots)
@@ -471,7 +569,7 @@ impl OptimizationProblem {
                 .collect();
             request.samples.then(|| records.into_iter().flatten().collect())
         } else {
-            let mut ws = SampleWorkspace::new(&pattern, &self.layout);
+            let mut ws = SampleWorkspace::new(&pattern, &self.layout, combination.as_ref());
             let mut records = Vec::new();
             let slots = scalars
                 .chunks_mut(scalar_stride)
@@ -529,7 +627,8 @@ impl OptimizationProblem {
                 quantity_stride,
                 rates: &rates,
             };
-            self.continuous_rows(fin, &layout, x, request, &buffers)
+            let torque_fins = Self::torque_fins(fin, &vertex_fins);
+            self.continuous_rows(&torque_fins, &layout, x, request, &buffers)
         });
         let mut peak_times = continuous.then(|| vec![f64::NAN; total_rows]);
         if let (Some(series), Some(times)) = (&continuous_rows, &mut peak_times) {
@@ -639,7 +738,7 @@ impl OptimizationProblem {
         ws: &mut SampleWorkspace,
         slots: SampleSlots,
     ) -> Option<SampleRecord> {
-        let SampleContext { fin, layout, pattern, x, m, request } = *context;
+        let SampleContext { fin, combination, layout, pattern, x, m, request } = *context;
         let n = self.ray_count();
         let nv = self.variable_count();
         let frequency = self.frequency_hz(x);
@@ -649,18 +748,39 @@ impl OptimizationProblem {
         let derivatives = request.derivatives;
         ws.motion.set(pattern, x, phase, omega, derivatives, 0..n);
         let motion = &ws.motion;
-        let state = FinState {
-            surge_velocity_m_s: 0.0,
-            angles_rad: &motion.angles,
-            rates_rad_s: &motion.rates,
-            accelerations_rad_s2: &motion.accelerations,
-        };
         let (head, derivative_part) = slots.scalars.split_at_mut(3 + n);
         let (d_thrust, d_positive_power) = derivative_part.split_at_mut(nv);
+        ws.nominal.evaluate(fin, pattern, motion, &ws.torque_offsets, derivatives);
+        if let Some(combination) = combination {
+            // Every vertex's torques from the K direction fins (affine in the coefficients).
+            for (direction, direction_fin) in ws.directions.iter_mut().zip(&combination.direction_fins) {
+                direction.evaluate(direction_fin, pattern, motion, &ws.torque_offsets, derivatives);
+            }
+            let (nominal, directions, offsets) = (&ws.nominal, &ws.directions, &ws.torque_offsets);
+            for (v, vertex) in ws.vertices.iter_mut().enumerate() {
+                for i in 0..n {
+                    let base = nominal.output.torque_nm[i];
+                    let mut torque = base;
+                    for (k, direction) in directions.iter().enumerate() {
+                        torque += combination.weight(v, k, i) * (direction.output.torque_nm[i] - base);
+                    }
+                    vertex.output.torque_nm[i] = torque;
+                    if derivatives {
+                        for p in offsets[i]..offsets[i + 1] {
+                            let base = nominal.d_torque[p];
+                            let mut d = base;
+                            for (k, direction) in directions.iter().enumerate() {
+                                d += combination.weight(v, k, i) * (direction.d_torque[p] - base);
+                            }
+                            vertex.d_torque[p] = d;
+                        }
+                    }
+                }
+            }
+        }
         if derivatives {
-            fin.inverse_dynamics_with_jacobian(&state, &mut ws.output, &mut ws.jacobian);
             // Chain rule through the gait over each ray's columns only.
-            let jac = &ws.jacobian;
+            let jac = &ws.nominal.jacobian;
             d_thrust.fill(0.0);
             for jr in 0..n {
                 let (fq, fqd, fqdd) =
@@ -670,28 +790,8 @@ impl OptimizationProblem {
                     d_thrust[p] += fq * d_angle[k] + fqd * d_rate[k] + fqdd * d_acceleration[k];
                 }
             }
-            for i in 0..n {
-                let torque = &pattern.torques[i];
-                let row = &mut ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
-                row.fill(0.0);
-                // The fin's torque Jacobian is tridiagonal: ray i couples to its neighbours only.
-                for (jr, positions) in &torque.rays {
-                    let at = i * n + *jr;
-                    let (tq, tqd, tqdd) =
-                        (jac.torque_wrt_angle[at], jac.torque_wrt_rate[at], jac.torque_wrt_acceleration[at]);
-                    if tq == 0.0 && tqd == 0.0 && tqdd == 0.0 {
-                        continue;
-                    }
-                    let (d_angle, d_rate, d_acceleration) = motion.ray(pattern, *jr);
-                    for (k, &pos) in positions.iter().enumerate() {
-                        row[pos] += tq * d_angle[k] + tqd * d_rate[k] + tqdd * d_acceleration[k];
-                    }
-                }
-            }
-        } else {
-            fin.inverse_dynamics(&state, &mut ws.output);
         }
-        let out = &ws.output;
+        let out = &ws.nominal.output;
 
         let mut power = 0.0;
         let mut positive_power = 0.0;
@@ -712,7 +812,7 @@ impl OptimizationProblem {
                             d_power[pos] = d_rate[k];
                         }
                     }
-                    let d_torque = &ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
+                    let d_torque = &ws.nominal.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
                     for (pos, &c) in torque.columns.iter().enumerate() {
                         d_positive_power[c] += d_torque[pos] * motion.rates[i] + out.torque_nm[i] * d_power[pos];
                     }
@@ -730,9 +830,11 @@ impl OptimizationProblem {
         let mut row = 0;
         let mut series = 0;
         for block in &layout.blocks {
+            // The fin whose torques the block holds: the vertex's under an uncertainty box.
+            let torque_sample = block.vertex.map_or(&ws.nominal, |v| &ws.vertices[v]);
             for (i, &limit) in block.limits.iter().enumerate() {
                 let value = match block.kind {
-                    ConstraintKind::Torque => out.torque_nm[i],
+                    ConstraintKind::Torque => torque_sample.output.torque_nm[i],
                     ConstraintKind::Speed => motion.rates[i],
                     ConstraintKind::Angle => motion.angles[i],
                     _ => motion.angles[i] - motion.angles[i + 1],
@@ -745,9 +847,8 @@ impl OptimizationProblem {
                     let (plus, minus) = row_gradients[pattern.row_offsets[row]..pattern.row_offsets[row] + 2 * width]
                         .split_at_mut(width);
                     match block.kind {
-                        ConstraintKind::Torque => {
-                            plus.copy_from_slice(&ws.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]])
-                        }
+                        ConstraintKind::Torque => plus
+                            .copy_from_slice(&torque_sample.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]]),
                         ConstraintKind::Speed => plus.copy_from_slice(motion.ray(pattern, i).1),
                         ConstraintKind::Angle => plus.copy_from_slice(motion.ray(pattern, i).0),
                         _ => {
@@ -783,6 +884,8 @@ impl OptimizationProblem {
 #[derive(Clone, Copy)]
 struct SampleContext<'a> {
     fin: &'a Fin,
+    /// Under an uncertainty box, how the vertices' torques combine from K + 1 fins.
+    combination: Option<&'a VertexCombination>,
     layout: &'a ConstraintLayout,
     pattern: &'a DerivativePattern,
     x: &'a [f64],

@@ -196,7 +196,7 @@ pub fn build_optimization(
     name: &str,
     fin_params: &FinParams,
     section: &OptimizeSection,
-    limits: &LimitsSection,
+    limits: &Limits,
 ) -> Result<OptimizationProblem, ProblemError> {
     let invalid =
         |key: &str, reason: String| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason };
@@ -238,12 +238,7 @@ pub fn build_optimization(
     }
     // What the sizes imply, checked before any of it is built.
     let variables = layout.parameter_count_estimate();
-    let per_ray = |present: bool| if present { n as f64 } else { 0.0 };
-    let rows_per_sample = 2.0
-        * (per_ray(limits.torque_nm.is_some())
-            + per_ray(limits.speed_rad_s.is_some())
-            + per_ray(limits.angle_deg.is_some())
-            + if limits.separation_deg.is_some() { n as f64 - 1.0 } else { 0.0 });
+    let rows_per_sample = crate::constraints::ConstraintLayout::new(limits, n).rows_per_sample() as f64;
     // A row touches three rays' coefficients (a torque) for the Fourier family, all else.
     let row_width = match layout.family {
         GaitFamily::Fourier(series) => 3.0 * series.coefficient_count() as f64 + 1.0,
@@ -343,7 +338,7 @@ pub fn build_optimization(
         }
     }
 
-    let limits = parse_limits(origin, n, limits)?;
+    let limits = limits.clone();
 
     let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..fin_params.clone() })
         .map_err(|e| invalid("fin", e.to_string()))?;
@@ -426,6 +421,7 @@ pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> R
         }
     }
     Ok(Limits {
+        uncertainty: None,
         torque_nm,
         speed_rad_s: plausible_limit(origin, "limits.speed_rad_s", limits.speed_rad_s, SPEED_LIMIT_RAD_S)?,
         angle_rad: plausible_limit(origin, "limits.angle_deg", limits.angle_deg, ANGLE_LIMIT_DEG)?.map(f64::to_radians),

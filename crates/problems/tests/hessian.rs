@@ -107,6 +107,25 @@ fn lagrangian_hessian_with_added_mass_matches_central_differences_of_the_gradien
     println!("with added mass: worst {worst_continuous:.2e} (continuous), {worst_sampled:.2e} (sampled)");
 }
 
+/// Under an uncertainty box each torque row is played on its vertex's fin: the Hessian weighs
+/// each vertex fin's second derivatives (the friction's too, smoothed).
+#[test]
+fn lagrangian_hessian_over_an_uncertainty_box_matches_central_differences_of_the_gradient() {
+    use finopt_model::{Coefficient, CoefficientBox, CoefficientInterval};
+    let mut problem = load("eight_ray_fourier");
+    let interval = |coefficient, low, high| CoefficientInterval { coefficient, low, high };
+    let b = CoefficientBox::new(vec![
+        interval(Coefficient::Drag, 2.5, 3.1),
+        interval(Coefficient::AddedMass, 0.8, 1.2),
+        interval(Coefficient::CoulombFriction, 0.0005, 0.002),
+    ])
+    .unwrap();
+    problem.limits.uncertainty = Some(b);
+    let worst_continuous = check(&problem, 11);
+    let worst_sampled = check(&problem.clone().with_limit_mode(LimitMode::Sampled), 12);
+    println!("over a box: worst {worst_continuous:.2e} (continuous), {worst_sampled:.2e} (sampled)");
+}
+
 #[test]
 fn the_sine_families_have_no_exact_hessian_here() {
     let problem = load("eight_ray_sine");

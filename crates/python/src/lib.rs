@@ -589,9 +589,9 @@ fn calibrate<'py>(
     order: usize,
     torque_constant_nm_per_a: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    use finopt_rig::calibrate::{CalibrationSettings, Coefficient, DataFile, Lag};
+    use finopt_rig::calibrate::{CalibrationSettings, DataFile, Lag};
     let value_error = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
-    let fit = Coefficient::parse_list(&fit.join(",")).map_err(|e| value_error(&e))?;
+    let fit = finopt_rig::calibrate::parse_fit_list(&fit.join(",")).map_err(|e| value_error(&e))?;
     let lag = Lag::parse(lag).map_err(|e| value_error(&e))?;
     let gait = gait.map(gait_of).transpose()?;
     let files = data

@@ -212,6 +212,20 @@ def test_export_checks_every_instant(problems_dir, tmp_path):
         finopt.export(sampled, problem, rate_hz=128)
 
 
+def test_an_uncertainty_box_holds_through_optimize_and_export(problems_dir):
+    robust = finopt.load(problems_dir / "two_ray_torque_robust.toml")
+    result = finopt.optimize(robust, starts=2)
+    assert result["status"] == "converged" and result["verification"]["feasible"]
+    assert 0.75 < result["mean_thrust_N"] < 0.85
+    torque = result["constraint_margins"][0]
+    assert torque["kind"] == "torque" and set(torque["at_coefficients"]) == {
+        "drag_coefficient", "added_mass_coefficient", "viscous_friction_nm_s_rad", "coulomb_friction_nm"}
+    assert "t_s" in finopt.export(result, robust, rate_hz=200, periods=1, ramp_s=0.0)
+    nominal = dict(result["gait"], parameters={"amplitude_deg": 43.1746, "phase_deg": 35.2117})
+    with pytest.raises(ValueError, match=r"\[uncertainty\]"):
+        finopt.export(nominal, robust, rate_hz=200, periods=1, ramp_s=0.0)
+
+
 def test_calibrate_matches_the_cli_to_the_last_digit(cfd_dir, tmp_path):
     problem_path = cfd_dir / "cfd_openfoam_phi0.toml"
     series = cfd_dir / "openfoam_two_ray_phi0.csv"

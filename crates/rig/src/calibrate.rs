@@ -107,86 +107,12 @@ pub enum CalibrateError {
     Model(String),
 }
 
-/// A coefficient `finopt calibrate` can fit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Coefficient {
-    /// The drag coefficient C_n (`fluid.drag_coefficient`).
-    Drag,
-    /// The added-mass coefficient C_a (`fluid.added_mass_coefficient`).
-    AddedMass,
-    /// Viscous joint friction b, N m s/rad (`ray.viscous_friction_nm_s_rad`, every ray).
-    ViscousFriction,
-    /// Coulomb joint friction k_c, N m (`ray.coulomb_friction_nm`, every ray).
-    CoulombFriction,
-}
+/// The coefficients `finopt calibrate` can fit (the model's, [`finopt_model::Coefficient`]).
+pub use finopt_model::Coefficient;
 
-impl Coefficient {
-    /// Every coefficient, in the order of the reports.
-    pub const ALL: [Self; 4] = [Self::Drag, Self::AddedMass, Self::ViscousFriction, Self::CoulombFriction];
-
-    /// Its key in a problem file (and in `--fit`).
-    pub fn key(self) -> &'static str {
-        match self {
-            Self::Drag => "drag_coefficient",
-            Self::AddedMass => "added_mass_coefficient",
-            Self::ViscousFriction => "viscous_friction_nm_s_rad",
-            Self::CoulombFriction => "coulomb_friction_nm",
-        }
-    }
-
-    /// The problem file's table holding it.
-    pub fn table(self) -> &'static str {
-        match self {
-            Self::Drag | Self::AddedMass => "fluid",
-            Self::ViscousFriction | Self::CoulombFriction => "ray",
-        }
-    }
-
-    /// Its value in a fin (friction: the first ray's).
-    pub fn get(self, fin: &FinParams) -> f64 {
-        match self {
-            Self::Drag => fin.fluid.drag_coefficient,
-            Self::AddedMass => fin.fluid.added_mass_coefficient,
-            Self::ViscousFriction => fin.rays[0].viscous_friction_nm_s_rad,
-            Self::CoulombFriction => fin.rays[0].coulomb_friction_nm,
-        }
-    }
-
-    /// Sets it in a fin (friction: on every ray).
-    pub fn set(self, fin: &mut FinParams, value: f64) {
-        match self {
-            Self::Drag => fin.fluid.drag_coefficient = value,
-            Self::AddedMass => fin.fluid.added_mass_coefficient = value,
-            Self::ViscousFriction => fin.rays.iter_mut().for_each(|r| r.viscous_friction_nm_s_rad = value),
-            Self::CoulombFriction => fin.rays.iter_mut().for_each(|r| r.coulomb_friction_nm = value),
-        }
-    }
-
-    /// Whether forces depend on it (friction acts on the torques only).
-    fn moves_forces(self) -> bool {
-        matches!(self, Self::Drag | Self::AddedMass)
-    }
-
-    /// Parses a comma-separated `--fit` list: known keys, each once.
-    pub fn parse_list(text: &str) -> Result<Vec<Self>, CalibrateError> {
-        let err = |reason: String| CalibrateError::Settings { key: "--fit".into(), reason };
-        let mut out = Vec::new();
-        for name in text.split(',').map(str::trim) {
-            let coefficient = Self::ALL.into_iter().find(|c| c.key() == name).ok_or_else(|| {
-                let known: Vec<&str> = Self::ALL.iter().map(|c| c.key()).collect();
-                err(format!(
-                    "unknown coefficient `{}` (expected a comma-separated list of {})",
-                    finopt_problems::error::shorten(name),
-                    known.join(", ")
-                ))
-            })?;
-            if out.contains(&coefficient) {
-                return Err(err(format!("`{name}` is listed twice")));
-            }
-            out.push(coefficient);
-        }
-        Ok(out)
-    }
+/// Parses a comma-separated `--fit` list: known keys, each once.
+pub fn parse_fit_list(text: &str) -> Result<Vec<Coefficient>, CalibrateError> {
+    Coefficient::parse_list(text).map_err(|reason| CalibrateError::Settings { key: "--fit".into(), reason })
 }
 
 /// How the time offset between data and model is chosen.
@@ -1320,7 +1246,8 @@ fn series_fit(channel: Channel, measured: &[f64], model: &[Option<f64>]) -> Seri
 }
 
 /// The problem file's text with the fitted values set (comments kept) and their 95 % intervals
-/// in a closing comment; refused when the datasets disagree.
+/// as its `[uncertainty]` box (kept for coefficients not fitted); refused when the datasets
+/// disagree.
 pub fn calibrated_problem_text(problem_text: &str, report: &CalibrationReport) -> Result<String, CalibrateError> {
     if !report.consistent() {
         return Err(CalibrateError::Data {
@@ -1352,18 +1279,31 @@ pub fn calibrated_problem_text(problem_text: &str, report: &CalibrationReport) -
             set(&mut doc[table][c.key]);
         }
     }
-    let mut text = doc.to_string();
-    let intervals: Vec<String> = report
-        .coefficients
-        .iter()
-        .filter_map(|c| c.interval_95.map(|[lo, hi]| format!("# {} = [{}, {}]", c.key, num(lo), num(hi))))
-        .collect();
+    // The 95 % intervals become the [uncertainty] box the torque limits hold over (clamped to
+    // the coefficients' ranges: ≥ 0, C_a ≤ 3).
+    let intervals: Vec<(&str, [f64; 2])> =
+        report.coefficients.iter().filter_map(|c| c.interval_95.map(|interval| (c.key, interval))).collect();
     if !intervals.is_empty() {
-        // Written as a comment: the limits of this version hold at the nominal values only.
-        text.push_str(&format!(
-            "\n# 95 % intervals of the calibration (finopt calibrate; the limits are held at the values above):\n{}\n",
-            intervals.join("\n")
-        ));
+        if !doc.get("uncertainty").is_some_and(toml_edit::Item::is_table) {
+            let mut table = toml_edit::Table::new();
+            table.decor_mut().set_prefix(
+                "\n# 95 % intervals of the calibration (finopt calibrate): the torque limits hold for every value in\n\
+                 # this box, the objective is at the values above.\n",
+            );
+            doc["uncertainty"] = toml_edit::Item::Table(table);
+        }
+        for (key, [low, high]) in intervals {
+            let high = if key == Coefficient::AddedMass.key() {
+                high.min(FluidParams::MAX_ADDED_MASS_COEFFICIENT)
+            } else {
+                high
+            };
+            let mut array = toml_edit::Array::new();
+            array.push(low.max(0.0));
+            array.push(high);
+            doc["uncertainty"][key] = toml_edit::value(array);
+        }
     }
+    let text = doc.to_string();
     Ok(text)
 }

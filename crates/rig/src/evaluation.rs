@@ -4,7 +4,7 @@
 
 use finopt_problems::constraints::{KindReport, MarginRecord, all_within_tolerance, worst_by_kind};
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::optimization::{Evaluation, EvaluationRequest, LimitMode, Objective, OptimizationProblem};
+use finopt_problems::optimization::{Evaluation, EvaluationRequest, OptimizationProblem};
 use finopt_problems::{Problem, ProblemError};
 use serde::Serialize;
 
@@ -34,12 +34,11 @@ impl GaitEvaluation {
         EvaluationRecord::new(
             problem,
             &self.gait,
-            self.problem.objective,
+            &self.problem,
             &self.evaluation,
             &self.reports,
             within_bounds,
             self.samples_per_period,
-            self.problem.limit_mode,
         )
     }
 }
@@ -141,20 +140,20 @@ pub struct EvaluationRecord<'a> {
 }
 
 impl<'a> EvaluationRecord<'a> {
-    /// The report of `evaluation` (objective `objective`, at `samples_per_period`) of `gait` on
-    /// problem `problem`, with the kinds' `reports`, the per-instant limits evaluated in
-    /// `limit_mode`.
-    #[allow(clippy::too_many_arguments)]
+    /// The report of `evaluation` (at `samples_per_period`) of `gait` on problem `problem`, with
+    /// the kinds' `reports`; `evaluated` gives the objective, the limit mode and the
+    /// uncertainty box.
     pub fn new(
         problem: &'a str,
         gait: &Gait,
-        objective: Objective,
+        evaluated: &OptimizationProblem,
         evaluation: &'a Evaluation,
         reports: &[KindReport],
         within_bounds: Option<bool>,
         samples_per_period: usize,
-        limit_mode: LimitMode,
     ) -> Self {
+        let (objective, limit_mode) = (evaluated.objective, evaluated.limit_mode);
+        let uncertainty = evaluated.limits.uncertainty.as_ref();
         Self {
             problem,
             objective_name: objective.name(),
@@ -167,7 +166,7 @@ impl<'a> EvaluationRecord<'a> {
             feasible: all_within_tolerance(&evaluation.constraints),
             max_violation: evaluation.violation(),
             limit_mode: limit_mode.name(),
-            constraints: reports.iter().map(MarginRecord::from).collect(),
+            constraints: reports.iter().map(|r| MarginRecord::new(r, uncertainty)).collect(),
             within_bounds,
             samples_per_period,
             coulomb_friction: "true-sign",

@@ -870,8 +870,9 @@ mod tests {
 
     #[test]
     fn limit_messages_name_the_key_symbol_unit_and_excess() {
-        let text =
-            |kind, limit, found| LimitViolation { kind, ray: 2, time_s: 0.125, value: 1.5, limit, found }.to_string();
+        let text = |kind, limit, found| {
+            LimitViolation { kind, ray: 2, time_s: 0.125, value: 1.5, limit, found, at_coefficients: None }.to_string()
+        };
         assert_eq!(
             text(ConstraintKind::Angle, 1.0, Found::Row),
             "ray 2 exceeds the angle limit (limits.angle_deg) at t = 0.1250 s: |q| = 1.5000 deg > 1.0000 deg (by 0.5000 \
@@ -895,6 +896,7 @@ mod tests {
             value: 0.500089,
             limit: 0.5,
             found: Found::BetweenRows,
+            at_coefficients: None,
         };
         assert_eq!(
             small.to_string(),

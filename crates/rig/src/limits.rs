@@ -11,7 +11,9 @@
 //! limits `τ_i|_{q̇_i = 0} ± k_ci` at the located reversal count too. A value exceeds its limit
 //! when it is above it by more than [`FEASIBILITY_TOLERANCE`] relative (a NaN always does).
 //! With servo units the angle a servo is commanded after rounding to counts (count → angle) must
-//! hold the angle limit too.
+//! hold the angle limit too. Under an uncertainty box ([`Limits::uncertainty`]) the torques are
+//! checked so on the fin at every vertex of the box (a torque is affine in the coefficients, so
+//! its extremes over the box are there), each row's torque recomputed on that fin.
 
 use crate::export::{ExportError, JointTable, ServoSettings, Units};
 use crate::motion::RampedGait;
@@ -53,6 +55,9 @@ pub struct LimitViolation {
     pub limit: f64,
     /// Where it was found.
     pub found: Found,
+    /// Under an uncertainty box, the vertex whose fin exceeds the torque limit, in words
+    /// (`C_n = 3.08, C_a = 1.1`).
+    pub at_coefficients: Option<String>,
 }
 
 impl LimitViolation {
@@ -85,10 +90,11 @@ impl std::fmt::Display for LimitViolation {
         let excess = v - l;
         let percent = 100.0 * excess / l;
         let (d, p) = (decimals(excess, 4), decimals(percent, 1));
+        let vertex = self.at_coefficients.as_ref().map_or(String::new(), |c| format!(" with {c} ([uncertainty])"));
         write!(
             f,
-            "{who} the {} limit ({}) at t = {t:.4} s{place}: {symbol} = {v:.d$} {u} > {l:.d$} {u} (by {excess:.d$} {u}, \
-             {percent:.p$} %)",
+            "{who} the {} limit ({}) at t = {t:.4} s{place}{vertex}: {symbol} = {v:.d$} {u} > {l:.d$} {u} (by \
+             {excess:.d$} {u}, {percent:.p$} %)",
             self.kind.name(),
             self.kind.file_key(),
         )
@@ -104,6 +110,9 @@ pub struct LimitsChecked {
     pub kinds: Vec<&'static str>,
     /// Whether the servo's commanded angles (counts → angle) were checked against the angle limit.
     pub servo_command_angle: bool,
+    /// Under an uncertainty box, the box the torques were checked over (in words).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_over: Option<String>,
     /// The problem's limits that are means over a period (not a property of the motion's
     /// instants; not checked by export).
     pub not_checked: Vec<&'static str>,
@@ -124,7 +133,8 @@ impl LimitsChecked {
         }
         let servo =
             if self.servo_command_angle { ", and the servos' commanded angles after rounding to counts" } else { "" };
-        format!("limits checked at every instant: {}{servo}", self.kinds.join(", "))
+        let over = self.torque_over.as_ref().map_or(String::new(), |b| format!(" (torques for every {b})"));
+        format!("limits checked at every instant: {}{over}{servo}", self.kinds.join(", "))
     }
 }
 
@@ -177,18 +187,27 @@ pub fn check_limits(
     {
         return Err(ExportError::Mismatch(format!("limits.torque_nm has {} entries for {n} rays", torque.len())));
     }
-    let mut series: Vec<(ConstraintKind, Vec<f64>)> = Vec::new();
+    // (kind, limits, vertex of the uncertainty box whose fin plays the torques).
+    let mut series: Vec<(ConstraintKind, Vec<f64>, Option<usize>)> = Vec::new();
     if let Some(limit) = limits.angle_rad {
-        series.push((ConstraintKind::Angle, vec![limit; n]));
+        series.push((ConstraintKind::Angle, vec![limit; n], None));
     }
     if let Some(limit) = limits.separation_rad {
-        series.push((ConstraintKind::Separation, vec![limit; n.saturating_sub(1)]));
+        series.push((ConstraintKind::Separation, vec![limit; n.saturating_sub(1)], None));
     }
     if let Some(limit) = limits.speed_rad_s {
-        series.push((ConstraintKind::Speed, vec![limit; n]));
+        series.push((ConstraintKind::Speed, vec![limit; n], None));
     }
+    let uncertainty = limits.torque_nm.as_ref().and(limits.uncertainty.as_ref());
+    let vertex_fins = match uncertainty {
+        Some(b) => b.vertex_fins(fin).map_err(|e| ExportError::Mismatch(e.to_string()))?,
+        None => Vec::new(),
+    };
     if let Some(torque) = &limits.torque_nm {
-        series.push((ConstraintKind::Torque, torque.clone()));
+        match uncertainty {
+            Some(b) => series.extend((0..b.vertex_count()).map(|v| (ConstraintKind::Torque, torque.clone(), Some(v)))),
+            None => series.push((ConstraintKind::Torque, torque.clone(), None)),
+        }
     }
     let servo = match units {
         Units::Servo(servo) if limits.angle_rad.is_some() => Some(servo),
@@ -196,11 +215,12 @@ pub fn check_limits(
     };
     let order = [ConstraintKind::Torque, ConstraintKind::Speed, ConstraintKind::Angle, ConstraintKind::Separation]
         .into_iter()
-        .filter(|k| series.iter().any(|(s, _)| s == k));
+        .filter(|k| series.iter().any(|(s, _, _)| s == k));
     let checked = LimitsChecked {
         how: "every-instant",
         kinds: order.map(ConstraintKind::name).collect(),
         servo_command_angle: servo.is_some(),
+        torque_over: uncertainty.map(|b| b.describe()),
         not_checked: [
             (ConstraintKind::MeanThrustFloor, limits.mean_thrust_min_n),
             (ConstraintKind::MeanPowerCap, limits.mean_power_max_w),
@@ -209,18 +229,20 @@ pub fn check_limits(
         .filter_map(|(k, l)| l.map(|_| k.name()))
         .collect(),
     };
-    let mut motion = Motion {
-        fin,
-        ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s)
-            .with_gait_time_offset(table.gait_time_offset_s),
-        q: vec![0.0; n],
-        qd: vec![0.0; n],
-        qdd: vec![0.0; n],
-    };
     let mut first: Option<LimitViolation> = None;
-    for (kind, limits) in &series {
+    for (kind, limits, vertex) in &series {
+        let mut motion = Motion {
+            fin: vertex.map_or(fin, |v| &vertex_fins[v]),
+            ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s)
+                .with_gait_time_offset(table.gait_time_offset_s),
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+        };
+        let at_coefficients = vertex.zip(uncertainty).map(|(v, b)| b.describe_vertex(v));
         for (i, &limit) in limits.iter().enumerate() {
-            check_series(&mut motion, table, *kind, i, limit, &mut first);
+            let where_ = Series { kind: *kind, ray: i, limit, at_coefficients: at_coefficients.as_deref() };
+            check_series(&mut motion, table, &where_, &mut first);
         }
     }
     if let (Some(servo), Some(limit)) = (servo, limits.angle_rad) {
@@ -244,15 +266,17 @@ fn offer(first: &mut Option<LimitViolation>, candidate: LimitViolation) {
     }
 }
 
-/// One series' rows, interior peaks and (torques) Coulomb jumps.
-fn check_series(
-    motion: &mut Motion,
-    table: &JointTable,
+/// One limited series: its kind, ray, limit and (under an uncertainty box) its vertex.
+struct Series<'a> {
     kind: ConstraintKind,
-    i: usize,
+    ray: usize,
     limit: f64,
-    first: &mut Option<LimitViolation>,
-) {
+    at_coefficients: Option<&'a str>,
+}
+
+/// One series' rows, interior peaks and (torques) Coulomb jumps.
+fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first: &mut Option<LimitViolation>) {
+    let Series { kind, ray: i, limit, at_coefficients } = *series;
     let t = &table.time_s;
     let rows: Vec<f64> = match kind {
         ConstraintKind::Angle => table.angles_rad[i].clone(),
@@ -260,6 +284,8 @@ fn check_series(
             table.angles_rad[i].iter().zip(&table.angles_rad[i + 1]).map(|(a, b)| a - b).collect()
         }
         ConstraintKind::Speed => table.rates_rad_s[i].clone(),
+        // A vertex fin's torques are not the table's (the nominal model's): recomputed.
+        _ if at_coefficients.is_some() => t.iter().map(|&time| motion.value(kind, i, time)).collect(),
         _ => table.torques_nm[i].clone(),
     };
     let scale = if matches!(kind, ConstraintKind::Angle | ConstraintKind::Separation) {
@@ -270,7 +296,9 @@ fn check_series(
     let report = |first: &mut Option<LimitViolation>, time_s: f64, value: f64, found: Found| {
         if exceeds(value, limit) {
             let value = value * scale;
-            offer(first, LimitViolation { kind, ray: i + 1, time_s, value, limit: limit * scale, found });
+            let at_coefficients = at_coefficients.map(str::to_string);
+            let limit = limit * scale;
+            offer(first, LimitViolation { kind, ray: i + 1, time_s, value, limit, found, at_coefficients });
         }
     };
     let k_last = rows.len().saturating_sub(1);
@@ -328,6 +356,7 @@ fn check_servo(servo: &ServoSettings, table: &JointTable, limit: f64, first: &mu
                     value: commanded.abs(),
                     limit: limit_deg,
                     found,
+                    at_coefficients: None,
                 };
                 offer(first, violation);
                 break;

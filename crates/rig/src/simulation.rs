@@ -312,9 +312,10 @@ pub const MAX_LOCATED_SAMPLES_PER_PERIOD: usize = 100_000;
 
 /// The true peaks of `gait` on `fin` over a period, located at every instant (between the
 /// samples too) by the continuous rows' machinery ([`instant_peaks`]) from the samples of
-/// `sampling` (at most [`MAX_LOCATED_SAMPLES_PER_PERIOD`] per period).
+/// `sampling` (at most [`MAX_LOCATED_SAMPLES_PER_PERIOD`] per period), on this fin alone (no
+/// uncertainty box: a simulation plays one model).
 pub fn located_peaks(fin: &Fin, gait: &Gait, sampling: Sampling) -> InstantPeaks {
-    instant_peaks(fin, gait, sampling.samples_per_period.clamp(1, MAX_LOCATED_SAMPLES_PER_PERIOD))
+    instant_peaks(fin, gait, sampling.samples_per_period.clamp(1, MAX_LOCATED_SAMPLES_PER_PERIOD), None)
 }
 
 /// The JSON summary of a simulation (`simulate --summary`).

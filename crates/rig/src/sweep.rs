@@ -316,7 +316,12 @@ impl SweepPlan {
                     gait.frequency_hz = grid.frequencies_hz[f];
                     let stats = gait_stats(&fins[s], gait, sampling, workspace);
                     let worst_margin = limits.as_ref().map(|(limits, true_sign_fins)| {
-                        let peaks = instant_peaks(&true_sign_fins[s], gait, sampling.samples_per_period);
+                        let peaks = instant_peaks(
+                            &true_sign_fins[s],
+                            gait,
+                            sampling.samples_per_period,
+                            limits.uncertainty.as_ref(),
+                        );
                         worst_margin(limits, &peaks, stats.mean_thrust_n(), stats.mean_positive_power_w)
                     });
                     progress();

@@ -227,9 +227,16 @@ fn the_calibrated_file_keeps_its_comments_and_reads_back() {
         calibrate(&problem, &[data_file("openfoam_two_ray_phi0.csv")], None, &CalibrationSettings::default()).unwrap();
     let written = calibrated_problem_text(&text, &calibration.report).unwrap();
     assert!(written.starts_with("# Two-ray fin of the peer CFD runs"), "{written}");
-    assert!(written.contains("# added_mass_coefficient = ["), "{written}");
+    assert!(written.contains("\n[uncertainty]\ndrag_coefficient = ["), "{written}");
     let back = Problem::from_toml_str(&written, "calibrated.toml", "calibrated").unwrap();
     assert_eq!(back.fin, calibration.fin);
+    // The 95 % intervals are the box the torque limits hold over.
+    let intervals = back.limits.uncertainty.as_ref().expect("[uncertainty]").intervals().to_vec();
+    assert_eq!(intervals.len(), calibration.report.coefficients.len());
+    for (interval, fitted) in intervals.iter().zip(&calibration.report.coefficients) {
+        assert_eq!(interval.coefficient.key(), fitted.key);
+        assert_eq!([interval.low, interval.high], fitted.interval_95.unwrap());
+    }
     // Friction set on every ray of a [[rays]] list.
     let rays = text.replace(
         "[ray]\nmass_kg = 0.01\nlength_m = 0.12\ninertia_kg_m2 = 7.2e-05\nviscous_friction_nm_s_rad = 0.02\ncoulomb_friction_nm = 0.001\n",
@@ -284,7 +291,7 @@ fn bad_data_is_named_by_file_line_and_column() {
     assert!(e.contains("coulomb_friction_nm: forces do not depend on it"), "{e}");
     // Settings.
     assert!(
-        Coefficient::parse_list("drag_coefficient,drag")
+        finopt_rig::calibrate::parse_fit_list("drag_coefficient,drag")
             .unwrap_err()
             .to_string()
             .contains("unknown coefficient `drag`")

@@ -437,7 +437,7 @@ pub fn optimize(
         variables: Variables::of(problem, x),
         samples_per_period: m,
         coulomb_friction: COULOMB_FRICTION,
-        constraint_margins: margins.iter().map(MarginRecord::from).collect(),
+        constraint_margins: margins.iter().map(|r| MarginRecord::new(r, problem.limits.uncertainty.as_ref())).collect(),
         verification: report.verification.clone(),
         statistics: Statistics {
             value_evaluations: report.counts.values,
