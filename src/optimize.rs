@@ -64,10 +64,6 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "MODE", value_enum, default_value_t = LimitMode::Continuous)]
     pub limits: LimitMode,
 
-    /// Deprecated: the same as `--limits continuous` (the default).
-    #[arg(long, hide = true, conflicts_with = "limits")]
-    pub continuous: bool,
-
     /// Result file (JSON): the optimal gait, objective, variables, constraint margins,
     /// verification, statistics and history.
     #[arg(long, value_name = "RESULT.json")]
@@ -156,14 +152,7 @@ fn start_point(problem: &OptimizationProblem, path: &Path) -> Result<Vec<f64>> {
 /// Runs `finopt optimize`.
 pub fn run(args: &OptimizeArgs) -> Result<()> {
     let command_started = Instant::now();
-    let limits = if args.continuous {
-        eprintln!(
-            "note: --continuous is deprecated; the limits hold at every instant by default (--limits continuous)"
-        );
-        LimitMode::Continuous
-    } else {
-        args.limits
-    };
+    let limits = args.limits;
     let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
     let builder = builder.max_evaluations(args.max_evals).limit_mode(limits);
     let settings = builder.build().map_err(solver_error)?;

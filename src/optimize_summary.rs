@@ -24,6 +24,14 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
     if let Some(v) = &r.verification {
         rows.extend(verification_rows(v, unit));
     }
+    if let Some(c) = &r.certificate {
+        let (reaches, gap) = (sig(c.relaxation_objective, 7), sig(100.0 * c.gap_relative, 3));
+        let status = c.relaxation_status;
+        rows.push((
+            "certificate",
+            format!("the sampled relaxation reaches {reaches} {unit} from here ({status}): within {gap} %"),
+        ));
+    }
     let (values, gradients, iterations) = (stats.value_evaluations, stats.gradient_evaluations, stats.iterations);
     rows.push(("evaluations", format!("{values} values, {gradients} gradients, {iterations} iterations")));
     let per_start = match &r.multistart {

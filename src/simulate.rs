@@ -12,7 +12,7 @@ use finopt_plot::SimulationTrace;
 use finopt_rig::gait_choice::describe;
 use finopt_rig::simulation::{
     MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, located_peaks,
-    simulate_clamped,
+    non_finite_value, simulate_clamped,
 };
 use std::path::PathBuf;
 
@@ -76,9 +76,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mut trace = plot_file.as_ref().map(|_| SimulationTrace::with_capacity(n, sampling.sample_count() / stride + 1));
     let mut accumulator = StatsAccumulator::new(n);
     let csv_path = csv_file.path().display().to_string();
-    let mut csv = CsvSink::new(csv_file.writer(), &csv_header(n))?;
+    let header = csv_header(n);
+    let mut csv = CsvSink::new(csv_file.writer(), &header)?;
     let mut row = Vec::with_capacity(1 + 6 * n + 3);
     let mut write_result = Ok(());
+    let mut non_finite = None;
     simulate_clamped(&fin, &gait, sampling, &mut Workspace::new(n), |sample| {
         accumulator.push(&sample);
         if let Some(trace) = trace.as_mut()
@@ -86,11 +88,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         {
             trace.push(&sample);
         }
-        if write_result.is_ok() {
+        if write_result.is_ok() && non_finite.is_none() {
             csv_row(&sample, &mut row);
-            write_result = csv.row(&row);
+            non_finite = non_finite_value(&header, &row);
+            if non_finite.is_none() {
+                write_result = csv.row(&row);
+            }
         }
     });
+    if let Some(reason) = non_finite {
+        anyhow::bail!("gait: {reason}; nothing written");
+    }
     write_result.and_then(|()| csv.finish()).with_context(|| format!("--out: cannot write {csv_path}"))?;
     let stats = accumulator.finish();
 

@@ -2,11 +2,11 @@
 //! overrides. `run` runs one shard (cell k belongs to shard k mod N; the shard comes from
 //! `--shard`, a Slurm job array or a Kubernetes indexed job) into `DIR/shard-I.jsonl`,
 //! resumably; `merge` reads every shard file into one CSV in cell order, with optional plots and
-//! best gaits. The logic is [`finopt_solvers::study`]; this is the command line around it.
+//! best gaits. The logic is [`finopt_study`]; this is the command line around it.
 
 use crate::output::{StagedFile, check_outputs, commit};
 use anyhow::{Context, Result};
-use finopt_solvers::study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
+use finopt_study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;

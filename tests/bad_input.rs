@@ -290,3 +290,31 @@ fn messages_of_the_second_catalogue_are_readable() {
     finopt_ok(&["check", &out]);
     assert_eq!(listing(dir.path()).len(), 3, "the two inputs and the init output only");
 }
+
+/// Input files larger than any finopt file are refused before they are read (a 65 MiB result
+/// or problem file, sparse here), and a gait that does no work has no thrust per power.
+#[test]
+fn huge_input_files_and_undefined_objectives_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["huge.json", "huge.toml"] {
+        let file = path(dir.path(), name);
+        std::fs::File::create(&file).unwrap().set_len(65 << 20).unwrap();
+        let args: Vec<&str> =
+            if name.ends_with(".json") { vec!["evaluate", "PROBLEM", "--gait", &file] } else { vec!["check", &file] };
+        let main = problem("two_ray_torque_limited");
+        let args: Vec<&str> = args.iter().map(|a| if *a == "PROBLEM" { main.as_str() } else { a }).collect();
+        refused(&args, &[name, "68157440 bytes, more than any finopt problem, gait or result file (at most 64 MiB)"]);
+    }
+    let still = path(dir.path(), "still.json");
+    std::fs::write(
+        &still,
+        r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2, "parameters": {"amplitude_deg": 0, "phase_deg": 40}}"#,
+    )
+    .unwrap();
+    let json = path(dir.path(), "still_report.json");
+    refused(
+        &["evaluate", &problem("two_ray_efficiency"), "--gait", &still, "--json", &json],
+        &["gait: thrust per power is undefined for this gait: it does no positive work"],
+    );
+    assert!(!Path::new(&json).exists());
+}

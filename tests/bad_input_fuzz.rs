@@ -1,5 +1,5 @@
-//! Property tests of the three parsers that read user files: the problem loader, the gait JSON
-//! and the replay log. Random and mutated inputs (bytes replaced, inserted, deleted; lines
+//! Property tests of the four parsers that read user files: the problem loader, the gait JSON,
+//! the replay log and the study file (with its base problem). Random and mutated inputs (bytes replaced, inserted, deleted; lines
 //! duplicated; numbers swapped for extreme ones) must give `Ok` or an error whose message is
 //! one short line, never a panic; what is accepted holds only finite values. A fixed case count
 //! bounds the time (the cargo-fuzz targets in fuzz/ run the same parsers without a bound).
@@ -143,6 +143,27 @@ proptest! {
             Ok(run) => {
                 prop_assert!(run.time_s.iter().all(|t| t.is_finite()));
                 prop_assert!(run.angles_rad.iter().flatten().all(|q| q.is_finite()));
+            }
+            Err(error) => check_message(&error.to_string())?,
+        }
+    }
+
+    #[test]
+    fn mutated_study_files_load_or_fail_cleanly(edits in proptest::collection::vec(edit(), 1..4)) {
+        let studies = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/studies");
+        let text = std::fs::read_to_string(studies.join("rays_spacing.toml")).unwrap();
+        let Ok(text) = String::from_utf8(mutate(&text, &edits)) else { return Ok(()) };
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(studies.join("fin_2hz.toml"), dir.path().join("fin_2hz.toml")).unwrap();
+        let file = dir.path().join("study.toml");
+        std::fs::write(&file, &text).unwrap();
+        match finopt_study::Study::load(&file) {
+            Ok(study) => {
+                prop_assert!(!study.cells.is_empty());
+                for cell in study.cells.iter().take(3) {
+                    let problem = study.problem_of(cell).unwrap();
+                    prop_assert!(problem.limits.torque_nm.iter().flatten().all(|t| t.is_finite() && *t > 0.0));
+                }
             }
             Err(error) => check_message(&error.to_string())?,
         }

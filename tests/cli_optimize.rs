@@ -123,12 +123,9 @@ fn the_default_holds_the_limits_at_every_instant_and_says_so() {
     let change = v["fine_objective_change"].as_f64().unwrap();
     assert!(change.abs() < 1e-5, "{change}");
 
-    // The deprecated flag is the default, with a note.
-    let out = finopt(&["optimize", &problem("two_ray_torque_limited"), "--continuous", "--starts", "1", "--out", &out]);
-    assert!(out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(stderr.lines().filter(|l| l.starts_with("note:")).count(), 1, "{stderr}");
-    assert!(stderr.contains("--limits continuous"), "{stderr}");
+    // The old `--continuous` alias is gone: an unknown flag, naming what to use.
+    let stderr = finopt_err(&["optimize", &problem("two_ray_torque_limited"), "--continuous", "--out", &out]);
+    assert!(stderr.contains("--continuous"), "{stderr}");
 }
 
 #[test]
@@ -414,4 +411,29 @@ fn the_robust_main_job_holds_every_corner_and_refuses_the_nominal_optimum() {
     let err = finopt_err(&["export", &nominal, "--problem", &robust, "--ramp-s", "0", "--out", &refused]);
     assert!(err.contains("exceeds the torque limit") && err.contains("([uncertainty])"), "{err}");
     assert!(!Path::new(&refused).exists());
+}
+
+/// The certificate of a result at every instant: the sampled relaxation solved from it. On the
+/// paper's model its optimum is known independently (A = 44.8629°, φ0 = 33.4613°, 0.989870 N at
+/// the samples against 0.986959 N at every instant), so the gap is 0.295 %.
+#[test]
+fn every_result_carries_the_gap_to_its_sampled_relaxation() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "r.json");
+    let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
+    let stdout = finopt_ok(&["optimize", &paper_model, "--out", &out]);
+    assert!(stdout.contains("certificate     the sampled relaxation reaches 0.98986"), "{stdout}");
+    let r = read_json(&out);
+    let c = &r["certificate"];
+    assert_eq!(c["method"], "sampled-relaxation");
+    let relaxation = c["relaxation_objective"].as_f64().unwrap();
+    assert!((relaxation - 0.989870).abs() < 1e-6, "relaxation {relaxation}");
+    let objective = r["objective"].as_f64().unwrap();
+    assert!((objective - 0.986959).abs() < 1e-6, "objective {objective}");
+    let gap = c["gap_relative"].as_f64().unwrap();
+    assert!((gap - (relaxation - objective) / objective).abs() < 1e-12 && (gap - 0.00295).abs() < 2e-5, "{gap}");
+    // At the samples the problem is its own relaxation: no certificate.
+    let sampled = path(dir.path(), "s.json");
+    finopt(&["optimize", &paper_model, "--limits", "sampled", "--out", &sampled]);
+    assert!(read_json(&sampled).get("certificate").is_none());
 }

@@ -100,6 +100,7 @@ fn shards_and_threads_merge_to_the_bytes_of_one_process() {
             "mean_power_W",
             "feasible",
             "worst_torque_margin",
+            "gap_relative",
             "status",
             "starts",
             "starts_at_best"
@@ -108,7 +109,7 @@ fn shards_and_threads_merge_to_the_bytes_of_one_process() {
     assert_eq!(rows.len(), 6);
     assert_eq!(rows[1][..4], ["0.3", "0.06", "", ""]);
     assert_eq!(rows[5][..4], ["", "", "3", "fourier"]);
-    assert!(rows[1..].iter().all(|r| r[7] == "true" && r[10] == "2"), "{table}");
+    assert!(rows[1..].iter().all(|r| r[7] == "true" && r[11] == "2"), "{table}");
 
     // The documented optimum of the base problem (limits at every instant): torque 0.5, D = 0.08.
     let objective = |row: &[&str]| row[4].parse::<f64>().unwrap();

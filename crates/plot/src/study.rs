@@ -3,8 +3,8 @@
 
 use crate::panel::{Curve, FONT, Panel, Stroke, TAB10, render, viridis};
 use crate::{Result, plot_error};
-use finopt_solvers::study::merge::value_text;
-use finopt_solvers::study::{StudyQuantity, StudyTable};
+use finopt_study::merge::value_text;
+use finopt_study::{StudyQuantity, StudyTable};
 use plotters::prelude::*;
 
 /// Most panels drawn; a study with more combinations of its other axes is refused.
@@ -37,7 +37,7 @@ fn short(value: f64) -> String {
 pub fn study_svg(table: &StudyTable, quantity: StudyQuantity, title: &str) -> Result<String> {
     let values = distinct_values(table);
     let varying: Vec<usize> = (0..values.len()).filter(|&c| values[c].len() > 1).collect();
-    let text = |row: &finopt_solvers::study::merge::StudyRow, c: usize| value_text(&row.axes[c]);
+    let text = |row: &finopt_study::merge::StudyRow, c: usize| value_text(&row.axes[c]);
     let mut svg = String::new();
     match varying.as_slice() {
         [] => return Err(plot_error("nothing to plot: no axis of the study has two values")),
@@ -152,7 +152,7 @@ pub fn study_svg(table: &StudyTable, quantity: StudyQuantity, title: &str) -> Re
 mod tests {
     use super::*;
     use finopt_problems::gait::{FamilyName, GaitDocument};
-    use finopt_solvers::study::merge::StudyRow;
+    use finopt_study::merge::StudyRow;
 
     fn table(points: &[(f64, f64, &str, f64, usize)]) -> StudyTable {
         let rows = points
@@ -166,6 +166,7 @@ mod tests {
                 mean_power_w: Some(1.0),
                 feasible: objective > 0.0,
                 margins: Vec::new(),
+                gap_relative: None,
                 status: "converged".into(),
                 starts: 1,
                 starts_at_best: 1,

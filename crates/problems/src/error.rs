@@ -101,9 +101,31 @@ fn shorten_to(text: &str, chars: usize) -> String {
     format!("{head}… (message cut, {} bytes)", text.len())
 }
 
-/// Reads a text file: an I/O error, or invalid UTF-8 named by its line, column and byte offset.
+/// Largest text input finopt reads (a problem, gait or result file), bytes: the largest it writes
+/// is well under 1 MiB per thousand rays.
+pub const MAX_TEXT_INPUT_BYTES: u64 = 64 << 20;
+
+/// Memory a parsed document takes per byte of its text (a JSON or TOML tree holds every number
+/// and key as its own node).
+const PARSED_BYTES_PER_TEXT_BYTE: f64 = 40.0;
+
+/// Reads a text file: an I/O error, a file larger than [`MAX_TEXT_INPUT_BYTES`] or than its
+/// parsed tree fits in memory (checked before reading), or invalid UTF-8 named by its line,
+/// column and byte offset.
 pub fn read_text(path: &std::path::Path) -> Result<String, ProblemError> {
-    let bytes = std::fs::read(path).map_err(|reason| ProblemError::Io { path: path.to_path_buf(), reason })?;
+    let io = |reason: std::io::Error| ProblemError::Io { path: path.to_path_buf(), reason };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    if size > MAX_TEXT_INPUT_BYTES {
+        return Err(io(std::io::Error::other(format!(
+            "it is {} bytes, more than any finopt problem, gait or result file (at most {} MiB)",
+            size,
+            MAX_TEXT_INPUT_BYTES >> 20
+        ))));
+    }
+    let what = format!("parsing {} ({size} bytes)", path.display());
+    crate::memory::check_fits(size as f64 * PARSED_BYTES_PER_TEXT_BYTE, &what)
+        .map_err(|e| io(std::io::Error::other(e)))?;
+    let bytes = std::fs::read(path).map_err(io)?;
     String::from_utf8(bytes).map_err(|error| {
         let offset = error.utf8_error().valid_up_to();
         let valid = std::str::from_utf8(&error.as_bytes()[..offset]).unwrap_or_default();

@@ -45,7 +45,10 @@ pub mod pattern;
 pub mod plausible;
 pub mod problem;
 pub mod provenance;
-pub mod reference;
+/// Optima computed independently of finopt (test data, kept with the integration tests).
+#[cfg(test)]
+#[path = "../tests/common/reference.rs"]
+pub(crate) mod reference;
 pub mod sparse;
 pub mod template;
 

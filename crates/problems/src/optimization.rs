@@ -405,7 +405,7 @@ impl OptimizationProblem {
     }
 
     /// The same problem without added mass (C_a = 0): the paper's model, which the
-    /// independently computed optima of [`crate::reference`] solve.
+    /// independently computed optima in the tests (`tests/common/reference.rs`) solve.
     pub fn without_added_mass(&self) -> Self {
         let fluid = finopt_model::FluidParams { added_mass_coefficient: 0.0, ..*self.fin.fluid() };
         self.with_fluid(fluid).expect("C_a = 0 is valid")

@@ -95,7 +95,7 @@ impl Problem {
     }
 
     /// The same problem without added mass (C_a = 0): the paper's model, which the
-    /// independently computed optima of [`crate::reference`] solve.
+    /// independently computed optima in the tests (`tests/common/reference.rs`) solve.
     pub fn without_added_mass(&self) -> Self {
         let mut out = self.clone();
         out.fin.fluid.added_mass_coefficient = 0.0;

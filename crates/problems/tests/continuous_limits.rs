@@ -6,12 +6,12 @@
 use finopt_model::{FinOutput, FinState};
 mod common;
 
+use common::reference::{TWO_RAY_TORQUE_LIMITED_CONTINUOUS, TWO_RAY_TORQUE_LIMITED_SAMPLED};
 use finopt_problems::Problem;
 use finopt_problems::constraints::ConstraintKind;
 use finopt_problems::gait::{Gait, GaitFamily, GaitLayout, Series};
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
-use finopt_problems::reference::{TWO_RAY_TORQUE_LIMITED_CONTINUOUS, TWO_RAY_TORQUE_LIMITED_SAMPLED};
 
 fn problem(name: &str) -> Problem {
     let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));

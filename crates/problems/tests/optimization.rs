@@ -2,9 +2,9 @@
 
 mod common;
 
+use common::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED;
 use finopt_problems::Problem;
 use finopt_problems::optimization::{EvaluationRequest, Friction, LimitMode, OptimizationProblem};
-use finopt_problems::reference::TWO_RAY_TORQUE_LIMITED_SAMPLED;
 use std::path::PathBuf;
 
 fn load(name: &str) -> OptimizationProblem {

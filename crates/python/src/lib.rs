@@ -126,17 +126,24 @@ impl Problem {
         let fin = &self.fin;
         let n = fin.ray_count();
         let header = csv_header(n);
-        let columns = interruptible(py, |stop| {
+        let (columns, non_finite) = interruptible(py, |stop| {
             let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sampling.sample_count()); header.len()];
             let mut row = Vec::with_capacity(header.len());
+            let mut non_finite = None;
             simulate_clamped_until(fin, &gait, sampling, &mut Workspace::new(n), stop, |sample| {
                 csv_row(&sample, &mut row);
+                if non_finite.is_none() {
+                    non_finite = finopt_rig::simulation::non_finite_value(&header, &row);
+                }
                 for (column, value) in columns.iter_mut().zip(&row) {
                     column.push(*value);
                 }
             });
-            columns
+            (columns, non_finite)
         })?;
+        if let Some(reason) = non_finite {
+            return Err(gait_error(format!("gait: {reason}")));
+        }
         columns_dict(py, header.iter().map(String::as_str), columns)
     }
 
@@ -169,7 +176,11 @@ impl Problem {
         let header = sweep.csv_header();
         let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(sweep.rows.len()); header.len()];
         for row in &sweep.rows {
-            for (column, value) in columns.iter_mut().zip(sweep.csv_row(row)) {
+            let values = sweep.csv_row(row);
+            if let Some(reason) = finopt_rig::simulation::non_finite_value(&header, &values) {
+                return Err(gait_error(format!("sweep: {reason}")));
+            }
+            for (column, value) in columns.iter_mut().zip(values) {
                 column.push(value);
             }
         }
@@ -279,33 +290,77 @@ fn interruptible<R: Send>(
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
 const MAX_NESTING: usize = 32;
 
-/// Refuses a value nested deeper than [`MAX_NESTING`], walked without recursion before any
-/// conversion (a converter that recurses would overflow its stack on a 20,000-deep list).
-fn check_nesting(value: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
-    use pyo3::types::{PyList, PyTuple};
-    let mut stack = vec![(value.clone(), 0usize)];
-    while let Some((item, depth)) = stack.pop() {
-        if depth > MAX_NESTING {
-            return Err(gait_error(format!("{what}: nested deeper than {MAX_NESTING} levels")));
-        }
-        if let Ok(dict) = item.cast::<PyDict>() {
-            stack.extend(dict.iter().map(|(_, v)| (v, depth + 1)));
-        } else if let Ok(list) = item.cast::<PyList>() {
-            stack.extend(list.iter().map(|v| (v, depth + 1)));
-        } else if let Ok(tuple) = item.cast::<PyTuple>() {
-            stack.extend(tuple.iter().map(|v| (v, depth + 1)));
-        }
+/// The one conversion of a Python value into a JSON document: dicts (string keys), lists,
+/// tuples, strings, bools, ints, finite floats, None, and NumPy scalars and arrays (through
+/// `.item()` / `.tolist()`). Nested at most [`MAX_NESTING`] deep (checked before descending, so
+/// the recursion is bounded); anything else, NaN and infinities are refused naming the path.
+fn json_of(value: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<serde_json::Value> {
+    use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
+    use serde_json::Value;
+    if depth > MAX_NESTING {
+        let (outer, nested) = path.split_once('[').map_or((path, ""), |(outer, _)| (outer, "[…]"));
+        return Err(gait_error(format!("{outer}{nested}: nested deeper than {MAX_NESTING} levels")));
     }
-    Ok(())
+    if value.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = value.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if value.cast::<PyInt>().is_ok() {
+        return match (value.extract::<i64>(), value.extract::<u64>()) {
+            (Ok(i), _) => Ok(Value::from(i)),
+            (_, Ok(u)) => Ok(Value::from(u)),
+            _ => Err(gait_error(format!("{path}: the integer is too large"))),
+        };
+    }
+    if let Ok(f) = value.cast::<PyFloat>() {
+        let v = f.value();
+        return serde_json::Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| gait_error(format!("{path}: must be a finite number (got {v})")));
+    }
+    if value.cast::<PyString>().is_ok() {
+        return Ok(Value::String(value.extract::<String>()?));
+    }
+    if let Ok(dict) = value.cast::<PyDict>() {
+        let mut map = serde_json::Map::new();
+        for (key, item) in dict.iter() {
+            let key: String = key.extract().map_err(|_| gait_error(format!("{path}: keys must be strings")))?;
+            let inner = json_of(&item, &format!("{path}.{key}"), depth + 1)?;
+            map.insert(key, inner);
+        }
+        return Ok(Value::Object(map));
+    }
+    let items: Option<Vec<Bound<'_, PyAny>>> = if let Ok(list) = value.cast::<PyList>() {
+        Some(list.iter().collect())
+    } else if let Ok(tuple) = value.cast::<PyTuple>() {
+        Some(tuple.iter().collect())
+    } else {
+        None
+    };
+    if let Some(items) = items {
+        let values = items.iter().enumerate().map(|(k, item)| json_of(item, &format!("{path}[{k}]"), depth + 1));
+        return values.collect::<PyResult<Vec<_>>>().map(Value::Array);
+    }
+    // NumPy scalars (np.float32, np.int64, np.bool_, ...) and arrays, by their own conversions.
+    let numpy = value.get_type().module().is_ok_and(|m| m.extract::<String>().is_ok_and(|m| m == "numpy"));
+    if numpy {
+        let ndim: usize = value.getattr("ndim").and_then(|d| d.extract()).unwrap_or(0);
+        let plain = if ndim == 0 { value.call_method0("item")? } else { value.call_method0("tolist")? };
+        return json_of(&plain, path, depth + 1);
+    }
+    let type_name = value.get_type().name().map_or_else(|_| "?".to_string(), |n| n.to_string());
+    Err(gait_error(format!("{path}: unsupported type {type_name}")))
 }
 
 fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
-    check_nesting(value, "gait")?;
     let value = match value.get_item("gait") {
         Ok(inner) if value.get_item("family").is_err() => inner,
         _ => value.clone(),
     };
-    let document: GaitDocument = pythonize::depythonize(&value).map_err(|e| gait_error(format!("gait: {e}")))?;
+    let document: GaitDocument =
+        serde_json::from_value(json_of(&value, "gait", 0)?).map_err(|e| gait_error(format!("gait: {e}")))?;
     Gait::from_document(&document).map_err(gait_error)
 }
 
@@ -540,8 +595,7 @@ fn export<'py>(
     let mut document = serde_json::Map::new();
     for key in ["provenance", "problem"] {
         if let Ok(value) = result_or_gait.get_item(key) {
-            let value: serde_json::Value =
-                pythonize::depythonize(&value).map_err(|e| gait_error(format!("result_or_gait.{key}: {e}")))?;
+            let value = json_of(&value, &format!("result_or_gait.{key}"), 0)?;
             document.insert(key.to_string(), value);
         }
     }

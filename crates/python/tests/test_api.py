@@ -226,6 +226,14 @@ def test_an_uncertainty_box_holds_through_optimize_and_export(problems_dir):
         finopt.export(nominal, robust, rate_hz=200, periods=1, ramp_s=0.0)
 
 
+def test_a_result_carries_its_certificate(problems_dir):
+    result = finopt.optimize(finopt.load(problems_dir / "two_ray_torque_limited.toml"), starts=1)
+    certificate = result["certificate"]
+    assert certificate["method"] == "sampled-relaxation"
+    assert certificate["relaxation_objective"] >= result["objective"]
+    assert 0.0 < certificate["gap_relative"] < 0.005
+
+
 def test_calibrate_matches_the_cli_to_the_last_digit(cfd_dir, tmp_path):
     problem_path = cfd_dir / "cfd_openfoam_phi0.toml"
     series = cfd_dir / "openfoam_two_ray_phi0.csv"
@@ -272,7 +280,29 @@ except ValueError as e:
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
-    assert "refused: gait: nested deeper than 32 levels" in run.stdout
+    assert "refused: gait.parameters.amplitude_deg[…]: nested deeper than 32 levels" in run.stdout
+
+
+def test_numpy_scalars_are_gait_values_and_nan_is_refused(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    plain = {"family": "traveling-sine", "ray_count": np.int64(2), "frequency_hz": 2.0,
+             "parameters": {"amplitude_deg": 40.0, "phase_deg": 35.0}}
+    numpy = dict(plain, frequency_hz=np.float64(2.0),
+                 parameters={"amplitude_deg": np.float32(40.0), "phase_deg": np.array(35.0)})
+    assert problem.evaluate(numpy)["objective"] == problem.evaluate(plain)["objective"]
+    nan = dict(plain, parameters={"amplitude_deg": np.float32("nan"), "phase_deg": 35.0})
+    with pytest.raises(ValueError, match=r"gait\.parameters\.amplitude_deg: must be a finite number \(got NaN\)"):
+        problem.evaluate(nan)
+    with pytest.raises(ValueError, match="unsupported type object"):
+        problem.evaluate(dict(plain, parameters={"amplitude_deg": object(), "phase_deg": 35.0}))
+
+
+def test_a_gait_that_does_no_work_has_no_thrust_per_power(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_efficiency.toml")
+    still = {"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+             "parameters": {"amplitude_deg": 0.0, "phase_deg": 35.0}}
+    with pytest.raises(ValueError, match="thrust per power is undefined for this gait"):
+        problem.evaluate(still)
 
 
 def test_evaluate_bounds_its_samples_before_allocating(problems_dir):

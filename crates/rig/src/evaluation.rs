@@ -4,7 +4,7 @@
 
 use finopt_problems::constraints::{KindReport, MarginRecord, all_within_tolerance, worst_by_kind};
 use finopt_problems::gait::{Gait, GaitDocument};
-use finopt_problems::optimization::{Evaluation, EvaluationRequest, OptimizationProblem};
+use finopt_problems::optimization::{Evaluation, EvaluationRequest, Objective, OptimizationProblem};
 use finopt_problems::{Problem, ProblemError};
 use serde::Serialize;
 
@@ -60,6 +60,19 @@ pub fn evaluate_gait(
     let x = &evaluation_problem.start;
     let request = EvaluationRequest { samples_per_period: Some(m), parallel: true, ..EvaluationRequest::values() };
     let evaluation = evaluation_problem.evaluate(x, &request);
+    // Nothing non-finite is reported as a number: a gait the model cannot evaluate is an error.
+    let means = [evaluation.objective, evaluation.mean_thrust_n, evaluation.mean_power_w];
+    if let Some(v) = means.iter().chain(&evaluation.constraints).find(|v| !v.is_finite()) {
+        let reason = if evaluation_problem.objective == Objective::ThrustPerPower
+            && evaluation.mean_positive_power_w == 0.0
+            && evaluation.objective.is_nan()
+        {
+            "thrust per power is undefined for this gait: it does no positive work (mean positive power 0 W)".into()
+        } else {
+            format!("the model gives a non-finite value ({v}) for this gait")
+        };
+        return Err(ProblemError::Invalid { origin: problem.name.clone(), key: "gait".into(), reason });
+    }
     let reports = worst_by_kind(&evaluation_problem, x, &evaluation, m);
     let bounds = problem.optimization.as_ref().map(|o| out_of_bounds(o, gait));
     Ok(GaitEvaluation {

@@ -165,6 +165,18 @@ pub fn csv_row(sample: &Sample<'_>, row: &mut Vec<f64>) {
     }
 }
 
+/// The first non-finite value of a CSV `row` (of `header`'s columns, time first), as the error
+/// every front reports: `the model gives a non-finite Fx_N (NaN) at t = 0.125 s`; None when every
+/// value is finite. Nothing non-finite reaches a table or an array.
+pub fn non_finite_value(header: &[String], row: &[f64]) -> Option<String> {
+    let (k, v) = row.iter().enumerate().find(|(_, v)| !v.is_finite())?;
+    let at = row.first().filter(|t| t.is_finite()).map_or(String::new(), |t| format!(" at t = {t} s"));
+    Some(format!(
+        "the model gives a non-finite {} ({v}){at} for this gait",
+        header.get(k).map_or("value", String::as_str)
+    ))
+}
+
 /// Means and peaks of the clamped inverse dynamics over a set of samples.
 ///
 /// Peaks are maxima of absolute values. Means are plain sample means, which for samples
@@ -484,6 +496,21 @@ mod tests {
     use finopt_model::{FinOutput, FinParams, FinState, TravelingWave};
     use finopt_problems::Problem;
     use finopt_problems::optimization::EvaluationRequest;
+
+    #[test]
+    fn non_finite_values_are_named_by_column_and_time() {
+        let header: Vec<String> = ["t_s", "q1_rad", "Fx_N"].map(String::from).to_vec();
+        assert_eq!(non_finite_value(&header, &[0.5, 0.1, 2.0]), None);
+        assert_eq!(
+            non_finite_value(&header, &[0.125, 0.1, f64::NAN]).unwrap(),
+            "the model gives a non-finite Fx_N (NaN) at t = 0.125 s for this gait"
+        );
+        assert!(
+            non_finite_value(&header, &[f64::INFINITY, 0.1, 1.0])
+                .unwrap()
+                .starts_with("the model gives a non-finite t_s (inf) for")
+        );
+    }
 
     #[test]
     fn stats_match_a_direct_computation() {

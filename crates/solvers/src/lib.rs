@@ -28,7 +28,6 @@ pub mod optimize;
 pub mod report;
 pub mod scaling;
 pub mod solver;
-pub mod study;
 pub mod verify;
 
 pub use finopt_problems as problems;

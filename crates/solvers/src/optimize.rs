@@ -359,9 +359,59 @@ pub struct OptimizeResult {
     /// The multi-start run, if there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multistart: Option<MultiStartRecord>,
+    /// How far the result can be from what gaits near it reach (limits at every instant only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificate: Option<Certificate>,
     /// The constraint reports behind `constraint_margins` (not serialized).
     #[serde(skip)]
     pub margins: Vec<KindReport>,
+}
+
+/// A certificate of a result with limits at every instant: the sampled-limit problem relaxes the
+/// every-instant one (its rows are a subset), so its optimum solved from the result is an upper
+/// estimate of what any every-instant gait near there reaches; the gap says how much more that
+/// could be.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Certificate {
+    /// `sampled-relaxation`.
+    pub method: &'static str,
+    /// The relaxation's objective, solved by the same solver from the result (one start).
+    #[serde(serialize_with = "finite_or_null")]
+    pub relaxation_objective: f64,
+    /// The relaxation solve's status.
+    pub relaxation_status: &'static str,
+    /// `(relaxation − objective)/|objective|`, at least 0: the most the result can be short of a
+    /// nearby optimum.
+    #[serde(serialize_with = "finite_or_null")]
+    pub gap_relative: f64,
+    /// The relaxation solve's wall time, s.
+    pub wall_time_s: f64,
+}
+
+/// The certificate of `x` on `problem` (limits at every instant): the sampled relaxation solved
+/// from `x` by `solver`; None when the relaxation solve fails.
+fn certificate(
+    solver: &dyn crate::Solver,
+    problem: &OptimizationProblem,
+    x: &[f64],
+    objective: f64,
+    run: &crate::RunSettings,
+) -> Option<Certificate> {
+    let started = Instant::now();
+    let relaxation = problem.clone().with_limit_mode(LimitMode::Sampled);
+    let report = solver.solve(&relaxation, x, run, &mut crate::NoObserver).ok()?;
+    let best = if report.objective.is_finite() && report.violation <= run.feasibility_tolerance {
+        report.objective.max(objective)
+    } else {
+        objective
+    };
+    Some(Certificate {
+        method: "sampled-relaxation",
+        relaxation_objective: best,
+        relaxation_status: report.status.name(),
+        gap_relative: ((best - objective) / objective.abs().max(f64::MIN_POSITIVE)).max(0.0),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    })
 }
 
 impl OptimizeResult {
@@ -415,6 +465,17 @@ pub fn optimize(
         solve_and_verify(solver.as_ref(), problem, &from, run, observer)?
     };
 
+    let mut report = report;
+    // At the iteration cap a verified point whose objective stopped moving has stalled, not run out.
+    if report.status == SolverStatus::MaxIterations
+        && report.verification.as_ref().is_some_and(|v| v.feasible)
+        && crate::report::stalled(&report.history)
+    {
+        report.status = SolverStatus::Stalled;
+    }
+    let certificate = (settings.limit_mode == LimitMode::Continuous && report.objective.is_finite())
+        .then(|| certificate(solver.as_ref(), problem, &report.x, report.objective, run))
+        .flatten();
     let x = &report.x;
     let m = problem.samples_per_period;
     let evaluation = problem.evaluate(x, &EvaluationRequest { parallel: true, ..EvaluationRequest::values() });
@@ -451,6 +512,7 @@ pub fn optimize(
         },
         history: report.history,
         multistart: multi.as_ref().map(|multi| MultiStartRecord::new(problem, multi, run)),
+        certificate,
         margins,
     })
 }
@@ -502,7 +564,7 @@ mod tests {
         assert_eq!(settings.starts_for(&problem), DEFAULT_LOCAL_STARTS, "sqp on 2 variables");
         let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
         let json = serde_json::to_value(&result).unwrap();
-        assert_eq!(keys(&json), [&KEYS[..], &["multistart"]].concat());
+        assert_eq!(keys(&json), [&KEYS[..], &["multistart", "certificate"]].concat());
         assert_eq!(json["solver"], "sqp");
         assert_eq!(json["limits"], "continuous");
         assert_eq!(json["status"], "converged");

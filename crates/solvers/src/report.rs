@@ -17,6 +17,10 @@ pub enum SolverStatus {
     Converged,
     /// The iteration limit of the solver's settings was reached.
     MaxIterations,
+    /// The iteration limit was reached at a point verified feasible at every instant whose
+    /// objective changed by less than [`STALL_RELATIVE_CHANGE`] over the last
+    /// [`STALL_ITERATIONS`] iterations (set by the optimize driver, with the certificate's gap).
+    Stalled,
     /// The evaluation budget ([`crate::RunSettings::max_evaluations`]) was spent.
     MaxEvaluations,
     /// The time budget ([`crate::RunSettings::max_time`]) was spent.
@@ -35,6 +39,7 @@ impl SolverStatus {
         match self {
             Self::Converged => "converged",
             Self::MaxIterations => "max-iterations",
+            Self::Stalled => "stalled",
             Self::MaxEvaluations => "max-evaluations",
             Self::MaxTime => "max-time",
             Self::Infeasible => "infeasible",
@@ -42,6 +47,24 @@ impl SolverStatus {
             Self::Stopped => "stopped",
         }
     }
+}
+
+/// Iterations over which a stalled solve's objective moved less than [`STALL_RELATIVE_CHANGE`].
+pub const STALL_ITERATIONS: usize = 10;
+
+/// Largest relative change of the objective over [`STALL_ITERATIONS`] iterations of a stalled solve.
+pub const STALL_RELATIVE_CHANGE: f64 = 1e-7;
+
+/// Whether a solve's `history` ends in [`STALL_ITERATIONS`] iterations whose objective moved by
+/// less than [`STALL_RELATIVE_CHANGE`] relative to the last.
+pub fn stalled(history: &[HistoryEntry]) -> bool {
+    if history.len() < STALL_ITERATIONS {
+        return false;
+    }
+    let last = &history[history.len() - STALL_ITERATIONS..];
+    let reference = last[last.len() - 1].objective;
+    let scale = reference.abs().max(f64::MIN_POSITIVE);
+    last.iter().all(|h| h.objective.is_finite() && (h.objective - reference).abs() <= STALL_RELATIVE_CHANGE * scale)
 }
 
 /// Numbers of evaluations a solve made.
@@ -149,4 +172,37 @@ pub struct SolverReport {
     pub history: Vec<HistoryEntry>,
     /// The check of the point at every instant (set by [`crate::solve_and_verify`]).
     pub verification: Option<Verification>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn history(objectives: &[f64]) -> Vec<HistoryEntry> {
+        objectives
+            .iter()
+            .enumerate()
+            .map(|(iteration, &objective)| HistoryEntry {
+                iteration,
+                objective,
+                violation: 0.0,
+                step: 0.0,
+                evaluations: iteration,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_solve_stalls_when_its_objective_stops_moving() {
+        let flat: Vec<f64> = (0..12).map(|k| 31.4790 * (1.0 + 1e-9 * k as f64)).collect();
+        assert!(stalled(&history(&flat)));
+        let mut rising = flat.clone();
+        rising[5] = 31.4790 * (1.0 - 2e-7);
+        assert!(!stalled(&history(&rising)), "moved by 2e-7 within the last 10");
+        assert!(!stalled(&history(&flat[..9])), "fewer than 10 iterations");
+        let mut nan = flat;
+        nan[11] = f64::NAN;
+        assert!(!stalled(&history(&nan)));
+        assert_eq!(SolverStatus::Stalled.name(), "stalled");
+    }
 }

@@ -1,4 +1,7 @@
-//! Shared test helpers: central differences of a problem's evaluation.
+//! Shared test helpers: central differences of a problem's evaluation, and the optima computed
+//! independently of finopt ([`reference`]).
+
+pub mod reference;
 
 use finopt_problems::optimization::{Evaluation, EvaluationRequest, OptimizationProblem};
 

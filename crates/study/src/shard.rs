@@ -4,7 +4,7 @@
 //! `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`), else from a Kubernetes indexed job
 //! (`JOB_COMPLETION_INDEX`, with the count given), else it is 0/1: every cell.
 
-use super::StudyError;
+use crate::StudyError;
 use std::fmt;
 
 /// Shard `index` of `count`: the cells k with k mod count = index.

@@ -1,4 +1,4 @@
-//! Design studies: one optimization per cell of a cross product of problem-file overrides,
+//! finopt-study: design studies, one optimization per cell of a cross product of problem-file overrides,
 //! sharded over processes (a Slurm job array, a Kubernetes indexed job, or `--shard I/N`),
 //! resumable, and merged into one table in cell order.
 //!
@@ -82,7 +82,7 @@ pub enum StudyError {
         /// The cell index.
         cell: usize,
         /// The solver's error.
-        source: crate::SolverError,
+        source: finopt_solvers::SolverError,
     },
 }
 

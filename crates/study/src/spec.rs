@@ -23,11 +23,11 @@
 //! through the normal problem loader; [`Study::load`] validates every cell before any work starts
 //! and an error names the cell, its axis values and the problem key.
 
-use super::{StudyError, io_error};
-use crate::SolverKind;
-use crate::optimize::OptimizeSettings;
+use crate::{StudyError, io_error};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_problems::{Problem, ProblemError};
+use finopt_solvers::SolverKind;
+use finopt_solvers::optimize::OptimizeSettings;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -134,15 +134,15 @@ impl AxisValue {
     }
 }
 
-/// One cell of a study: its axis values, its validated problem, its seed and its hash.
+/// One cell of a study: its axis values, its seed and its hash (its problem, validated when
+/// the study was loaded, is rebuilt when the cell runs: [`Study::problem_of`], so a large study
+/// does not hold every cell's problem in memory).
 #[derive(Clone, Debug)]
 pub struct Cell {
     /// The cell's index, in study order.
     pub index: usize,
     /// The value of every column ([`Study::columns`]); None: the base problem's.
     pub values: Vec<Option<AxisValue>>,
-    /// The cell's problem.
-    pub problem: OptimizationProblem,
     /// The cell's seed: from the study seed and the index only.
     pub seed: u64,
     /// A hash of the cell's problem document and run settings (16 hex digits).
@@ -177,6 +177,8 @@ pub struct Study {
     /// A hash of the whole study (every cell's problem and the run settings, 16 hex digits):
     /// every journal line records it, and resume and merge refuse lines of another version.
     pub fingerprint: String,
+    /// The base problem's document, that each cell's values are set into.
+    base_doc: toml::Table,
 }
 
 /// The seed of cell `index` of a study seeded `study_seed`: ChaCha8 stream `index`.
@@ -226,10 +228,10 @@ fn collision(sets: &[(&str, String)]) -> Option<String> {
     None
 }
 
-/// Memory a study's cell takes before it runs, estimated from the base problem's text (its
-/// parsed document, its problem and fin): bytes.
-fn cell_bytes(base_text_len: usize) -> f64 {
-    32.0 * base_text_len as f64 + 65_536.0
+/// Memory a study's cell takes while the study is loaded (its values and hash; its problem is
+/// built, validated and dropped, and rebuilt when it runs), bytes, for `columns` columns.
+fn cell_bytes(columns: usize) -> f64 {
+    512.0 * columns as f64 + 256.0
 }
 
 /// The cross product of the axes' values, first axis slowest.
@@ -237,6 +239,56 @@ fn grid(axes: &[Vec<AxisValue>]) -> Vec<Vec<AxisValue>> {
     axes.iter().fold(vec![Vec::new()], |cells, values| {
         cells.iter().flat_map(|cell| values.iter().map(move |v| [cell.clone(), vec![v.clone()]].concat())).collect()
     })
+}
+
+/// What building a cell's problem needs: the study's origin and columns, the base problem.
+struct CellContext<'a> {
+    origin: &'a str,
+    columns: &'a [String],
+    base_doc: &'a toml::Table,
+    base_path: &'a Path,
+}
+
+impl CellContext<'_> {
+    /// The error of cell `index`, naming its values (those that set `culprit`, if given).
+    fn error(&self, index: usize, values: &[Option<AxisValue>], culprit: Option<&str>, reason: String) -> StudyError {
+        let named: Vec<String> = self
+            .columns
+            .iter()
+            .zip(values)
+            .filter_map(|(key, v)| v.as_ref().map(|v| (key, v)))
+            .filter(|(_, v)| culprit.is_none_or(|c| v.sets.iter().any(|(k, _)| c.starts_with(k.as_str()))))
+            .map(|(key, v)| v.describe(key))
+            .collect();
+        StudyError::Cell { origin: self.origin.to_string(), cell: index, values: named.join(", "), reason }
+    }
+
+    /// The validated problem of the cell with `values`, and the problem text it was read from.
+    fn build(&self, index: usize, values: &[Option<AxisValue>]) -> Result<(OptimizationProblem, String), StudyError> {
+        let mut doc = self.base_doc.clone();
+        for (key, value) in values.iter().flatten().flat_map(|v| &v.sets) {
+            set_key(&mut doc, key, value.clone())
+                .map_err(|r| self.error(index, values, Some(key), format!("{key}: {r}")))?;
+        }
+        let cell_text = toml::to_string(&doc).map_err(|e| self.error(index, values, None, e.to_string()))?;
+        let base_stem = self.base_path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem");
+        let problem =
+            Problem::from_toml_str(&cell_text, &self.base_path.display().to_string(), base_stem).map_err(|e| {
+                let key = match &e {
+                    ProblemError::Parse { key, .. } => key.clone(),
+                    ProblemError::Invalid { key, .. } => Some(key.clone()),
+                    ProblemError::Io { .. } => None,
+                };
+                let culprit = key
+                    .filter(|k| values.iter().flatten().flat_map(|v| &v.sets).any(|(s, _)| k.starts_with(s.as_str())));
+                self.error(index, values, culprit.as_deref(), e.to_string())
+            })?;
+        let problem = problem.optimization.ok_or_else(|| {
+            let reason = format!("{}: the problem has no [optimize] section", self.base_path.display());
+            self.error(index, values, None, reason)
+        })?;
+        Ok((problem, cell_text))
+    }
 }
 
 impl Study {
@@ -258,18 +310,19 @@ impl Study {
         let base_doc: toml::Table = base_text
             .parse()
             .map_err(|e: toml::de::Error| invalid("base", format!("{}: {}", base_path.display(), e.message())))?;
-        let base_stem = base_path.file_stem().and_then(|s| s.to_str()).unwrap_or("problem").to_string();
 
         let solver = match &file.run.solver {
             None => SolverKind::Sqp,
-            Some(name) => name.parse().map_err(|e: crate::UnknownSolver| invalid("run.solver", e.to_string()))?,
+            Some(name) => {
+                name.parse().map_err(|e: finopt_solvers::UnknownSolver| invalid("run.solver", e.to_string()))?
+            }
         };
         let settings = OptimizeSettings::builder()
             .solver(solver)
             .starts(file.run.starts)
             .max_evaluations(file.run.max_evaluations)
             .build();
-        if let Err(crate::SolverError::InvalidSetting { setting, reason }) = settings {
+        if let Err(finopt_solvers::SolverError::InvalidSetting { setting, reason }) = settings {
             return Err(invalid(&format!("run.{setting}"), reason));
         }
 
@@ -314,7 +367,7 @@ impl Study {
         }
         let grid_cells = axes.iter().fold(1.0_f64, |n, values| n * values.len() as f64) + file.cells.len() as f64;
         finopt_problems::memory::check_fits(
-            grid_cells * cell_bytes(base_text.len()),
+            grid_cells * cell_bytes(columns.len() + file.cells.len().min(64)),
             &format!("a study of {} cells", finopt_problems::error::compact_number(grid_cells)),
         )
         .map_err(|reason| invalid("axes", reason))?;
@@ -353,67 +406,28 @@ impl Study {
 
         let limit_mode = LimitMode::from(file.run.limits);
         let run_text = format!("{solver} {:?} {:?} {limit_mode:?}", file.run.starts, file.run.max_evaluations);
+        let context = CellContext { origin: &origin, columns: &columns, base_doc: &base_doc, base_path: &base_path };
+        // Every cell is built and validated (its solver too) before the first runs, in parallel;
+        // only its values, seed and hash are kept.
+        let solver_impl = solver.solver();
         let cells = rows
             .into_par_iter()
             .enumerate()
             .map(|(index, values)| {
                 let seed = cell_seed(file.run.seed, index);
-                let cell_error = |culprit: Option<&str>, reason: String| {
-                    let named: Vec<String> = columns
-                        .iter()
-                        .zip(&values)
-                        .filter_map(|(key, v)| v.as_ref().map(|v| (key, v)))
-                        .filter(|(_, v)| culprit.is_none_or(|c| v.sets.iter().any(|(k, _)| c.starts_with(k.as_str()))))
-                        .map(|(key, v)| v.describe(key))
-                        .collect();
-                    StudyError::Cell { origin: origin.clone(), cell: index, values: named.join(", "), reason }
-                };
-                let mut doc = base_doc.clone();
-                for (key, value) in values.iter().flatten().flat_map(|v| &v.sets) {
-                    set_key(&mut doc, key, value.clone()).map_err(|r| cell_error(Some(key), format!("{key}: {r}")))?;
+                let (problem, cell_text) = context.build(index, &values)?;
+                if let Err(reason) = solver_impl.supports(&problem) {
+                    return Err(context.error(index, &values, None, format!("run.solver {solver}: {reason}")));
                 }
-                let cell_text = toml::to_string(&doc).map_err(|e| cell_error(None, e.to_string()))?;
-                let problem = Problem::from_toml_str(&cell_text, &base_path.display().to_string(), &base_stem)
-                    .map_err(|e| {
-                        let key = match &e {
-                            ProblemError::Parse { key, .. } => key.clone(),
-                            ProblemError::Invalid { key, .. } => Some(key.clone()),
-                            ProblemError::Io { .. } => None,
-                        };
-                        let culprit = key.filter(|k| {
-                            values.iter().flatten().flat_map(|v| &v.sets).any(|(s, _)| k.starts_with(s.as_str()))
-                        });
-                        cell_error(culprit.as_deref(), e.to_string())
-                    })?;
-                let problem = problem.optimization.ok_or_else(|| {
-                    cell_error(None, format!("{}: the problem has no [optimize] section", base_path.display()))
-                })?;
                 let mut hasher = fnv::FnvHasher::default();
                 hasher.write(cell_text.as_bytes());
                 hasher.write(run_text.as_bytes());
                 hasher.write_u64(seed);
-                Ok(Cell { index, values, problem, seed, problem_hash: format!("{:016x}", hasher.finish()) })
+                Ok(Cell { index, values, seed, problem_hash: format!("{:016x}", hasher.finish()) })
             })
             .collect::<Result<Vec<_>, StudyError>>()?;
         let name =
             file.name.unwrap_or_else(|| path.file_stem().and_then(|s| s.to_str()).unwrap_or("study").to_string());
-        // Every cell's solver is checked before the first cell runs (not when its turn comes).
-        let solver_impl = solver.solver();
-        for cell in &cells {
-            if let Err(reason) = solver_impl.supports(&cell.problem) {
-                let named: Vec<String> = columns
-                    .iter()
-                    .zip(&cell.values)
-                    .filter_map(|(key, v)| v.as_ref().map(|v| v.describe(key)))
-                    .collect();
-                return Err(StudyError::Cell {
-                    origin: origin.clone(),
-                    cell: cell.index,
-                    values: named.join(", "),
-                    reason: format!("run.solver {solver}: {reason}"),
-                });
-            }
-        }
         let run_settings = format!("{run_text}, seed {}", file.run.seed);
         let mut hasher = fnv::FnvHasher::default();
         for cell in &cells {
@@ -434,11 +448,25 @@ impl Study {
             limit_mode,
             run_settings,
             fingerprint,
+            base_doc,
         })
     }
 
+    /// The problem of `cell` (validated when the study was loaded), rebuilt from the base
+    /// problem and the cell's values.
+    pub fn problem_of(&self, cell: &Cell) -> Result<OptimizationProblem, StudyError> {
+        let origin = self.path.display().to_string();
+        let context = CellContext {
+            origin: &origin,
+            columns: &self.columns,
+            base_doc: &self.base_doc,
+            base_path: &self.base_path,
+        };
+        context.build(cell.index, &cell.values).map(|(problem, _)| problem)
+    }
+
     /// The optimize settings of `cell` (its own seed; checked when the study was loaded).
-    pub fn settings_for(&self, cell: &Cell) -> Result<OptimizeSettings, crate::SolverError> {
+    pub fn settings_for(&self, cell: &Cell) -> Result<OptimizeSettings, finopt_solvers::SolverError> {
         OptimizeSettings::builder()
             .solver(self.solver)
             .starts(self.starts)

@@ -5,8 +5,8 @@
 //! not at all (a process killed mid-write leaves at most a trailing partial line). On open, a
 //! trailing partial line is truncated away and the cells already present are read back.
 
-use super::StudyError;
-use super::shard::Shard;
+use crate::StudyError;
+use crate::shard::Shard;
 use serde::Deserialize;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};

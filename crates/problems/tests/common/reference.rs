@@ -7,6 +7,9 @@
 //! found by a 256-sample scan and a Brent search to 1e-12 s. The values are rounded as given
 //! (degrees to 4 decimals, thrust to 6 digits).
 
+// Test data: each test crate uses some of it.
+#![allow(dead_code)]
+
 /// An optimum of a traveling-sine problem.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SineOptimum {

@@ -4,12 +4,12 @@
 //! solvers never wait for the disk; the run returns only once every line is written and synced.
 //! A process killed loses at most the lines still queued: those cells run again on resume.
 
-use super::journal::{Journal, shard_path};
-use super::shard::{Shard, ShardSource};
-use super::spec::{Cell, Study};
-use super::{StudyError, io_error};
-use crate::NoObserver;
-use crate::optimize::{OptimizeResult, optimize};
+use crate::journal::{Journal, shard_path};
+use crate::shard::{Shard, ShardSource};
+use crate::spec::{Cell, Study};
+use crate::{StudyError, io_error};
+use finopt_solvers::NoObserver;
+use finopt_solvers::optimize::{OptimizeResult, optimize};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::HashSet;
@@ -189,7 +189,8 @@ pub fn run_shard(
                 let cell_started = Instant::now();
                 let settings =
                     study.settings_for(cell).map_err(|source| StudyError::Solver { cell: cell.index, source })?;
-                let mut result = optimize(&cell.problem, &settings, &mut NoObserver)
+                let problem = study.problem_of(cell)?;
+                let mut result = optimize(&problem, &settings, &mut NoObserver)
                     .map_err(|source| StudyError::Solver { cell: cell.index, source })?;
                 let optimize_time_s = cell_started.elapsed().as_secs_f64();
                 result.problem_file = study.base_path.display().to_string();

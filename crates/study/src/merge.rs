@@ -3,8 +3,8 @@
 //! The table holds no timings, hosts or shard numbers, and every number is printed in its
 //! shortest exact form, so it is the same bytes whatever the shard and thread counts.
 
-use super::journal::{complete_lines, parse_line};
-use super::{StudyError, io_error};
+use crate::journal::{complete_lines, parse_line};
+use crate::{StudyError, io_error};
 use finopt_problems::gait::GaitDocument;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -37,6 +37,13 @@ struct ResultView {
     constraint_margins: Vec<MarginView>,
     verification: Option<FeasibleView>,
     multistart: Option<MultiStartView>,
+    #[serde(default)]
+    certificate: Option<CertificateView>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+struct CertificateView {
+    gap_relative: Option<f64>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -73,6 +80,9 @@ pub struct StudyRow {
     pub feasible: bool,
     /// The worst scaled margin of each kind of [`StudyTable::margin_kinds`] (≤ 0 holds).
     pub margins: Vec<Option<f64>>,
+    /// The certificate's gap: how much more the sampled relaxation reaches from the optimum,
+    /// relative (None: no certificate, e.g. limits at the samples).
+    pub gap_relative: Option<f64>,
     /// How the best solve ended (`converged`, ...).
     pub status: String,
     /// Starts run.
@@ -154,7 +164,7 @@ impl StudyTable {
     pub fn header(&self) -> Vec<String> {
         let results = ["objective", "mean_thrust_N", "mean_power_W", "feasible"].map(String::from);
         let margins = self.margin_kinds.iter().map(|k| format!("worst_{k}_margin"));
-        let tail = ["status", "starts", "starts_at_best"].map(String::from);
+        let tail = ["gap_relative", "status", "starts", "starts_at_best"].map(String::from);
         self.columns.iter().cloned().chain(results).chain(margins).chain(tail).collect()
     }
 
@@ -171,7 +181,12 @@ impl StudyTable {
                     row.feasible.to_string(),
                 ];
                 let margins = row.margins.iter().map(|m| number_text(*m));
-                let tail = [row.status.clone(), row.starts.to_string(), row.starts_at_best.to_string()];
+                let tail = [
+                    number_text(row.gap_relative),
+                    row.status.clone(),
+                    row.starts.to_string(),
+                    row.starts_at_best.to_string(),
+                ];
                 axes.chain(results).chain(margins).chain(tail).collect()
             })
             .collect()
@@ -298,6 +313,7 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
                 mean_power_w: r.mean_power_w,
                 feasible,
                 margins,
+                gap_relative: r.certificate.and_then(|c| c.gap_relative),
                 status: r.status,
                 starts,
                 starts_at_best,
