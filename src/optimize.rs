@@ -53,6 +53,11 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "K")]
     pub starts: Option<usize>,
 
+    /// Do not solve the traveling sine a larger family contains first (by default its optimum,
+    /// lifted exactly, is one more start, so the result is never below it).
+    #[arg(long)]
+    pub no_contained_start: bool,
+
     /// Start from this gait (JSON; a result file works too) instead of the problem's start; it
     /// must be of the problem's family and sizes and inside the bounds.
     #[arg(long, value_name = "GAIT.json")]
@@ -154,7 +159,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     let command_started = Instant::now();
     let limits = args.limits;
     let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
-    let builder = builder.max_evaluations(args.max_evals).limit_mode(limits);
+    let builder = builder.max_evaluations(args.max_evals).limit_mode(limits).contained_start(!args.no_contained_start);
     let settings = builder.build().map_err(solver_error)?;
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {

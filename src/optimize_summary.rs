@@ -24,6 +24,15 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
     if let Some(v) = &r.verification {
         rows.extend(verification_rows(v, unit));
     }
+    if let Some(c) = &r.contained_start {
+        let objective = sig(c.objective, 7);
+        let outcome = match (c.ran, c.won) {
+            (false, _) => "the result is above it",
+            (true, true) => "the runs ended below it; the run from it, lifted exactly, gave the result",
+            (true, false) => "the runs ended below it; the run from it, lifted exactly, did no better",
+        };
+        rows.push(("contained", format!("the {} optimum is {objective} {unit}: {outcome}", c.family)));
+    }
     if let Some(c) = &r.certificate {
         let (reaches, gap) = (sig(c.relaxation_objective, 7), sig(100.0 * c.gap_relative, 3));
         let status = c.relaxation_status;

@@ -32,6 +32,7 @@
 //! ```
 
 pub mod constraints;
+pub mod contained;
 pub mod continuous;
 pub mod error;
 pub mod file;

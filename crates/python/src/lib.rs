@@ -486,7 +486,7 @@ impl finopt_solvers::StartsObserver for ProgressCallback<'_> {
 /// running in parallel); returning a false value (`False`, `np.False_`) stops the solve (status
 /// `stopped`). Ctrl-C raises `KeyboardInterrupt` within an iteration, with or without `progress`.
 #[pyfunction]
-#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, limits = "continuous", max_evaluations = None, progress = None))]
+#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, limits = "continuous", max_evaluations = None, progress = None, contained_start = true))]
 #[allow(clippy::too_many_arguments)]
 fn optimize<'py>(
     py: Python<'py>,
@@ -498,6 +498,7 @@ fn optimize<'py>(
     limits: &str,
     max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
+    contained_start: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let limit_mode = match limits {
         "continuous" => LimitMode::Continuous,
@@ -522,6 +523,7 @@ fn optimize<'py>(
         .max_evaluations(max_evaluations)
         .start(start)
         .limit_mode(limit_mode)
+        .contained_start(contained_start)
         .build()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     // Ctrl-C stops every start at its next iteration (the flag of `interruptible`).

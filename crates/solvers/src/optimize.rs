@@ -29,7 +29,7 @@ use crate::{
     solve_and_verify,
 };
 use finopt_problems::constraints::{KindReport, MarginRecord, worst_by_kind};
-use finopt_problems::gait::GaitDocument;
+use finopt_problems::gait::{GaitDocument, GaitFamily};
 use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
@@ -55,6 +55,7 @@ pub struct OptimizeSettings {
     start: Option<Vec<f64>>,
     limit_mode: LimitMode,
     run: RunSettings,
+    contained_start: bool,
 }
 
 impl OptimizeSettings {
@@ -87,6 +88,12 @@ impl OptimizeSettings {
     /// The settings of every solve (seed, budget, tolerances).
     pub fn run(&self) -> &RunSettings {
         &self.run
+    }
+
+    /// Whether a problem whose family contains the traveling sine first solves that, and runs
+    /// from its optimum, lifted exactly, when the problem's own starts end below it (default yes).
+    pub fn contained_start(&self) -> bool {
+        self.contained_start
     }
 
     /// The same settings starting from `start` (checked: every value finite).
@@ -122,6 +129,7 @@ pub struct OptimizeSettingsBuilder {
     max_evaluations: Option<usize>,
     start: Option<Vec<f64>>,
     limit_mode: LimitMode,
+    no_contained_start: bool,
 }
 
 impl OptimizeSettingsBuilder {
@@ -162,6 +170,13 @@ impl OptimizeSettingsBuilder {
         self
     }
 
+    /// Whether to start also from the lifted optimum of the traveling sine the family contains
+    /// (default true; [`OptimizeSettings::contained_start`]).
+    pub fn contained_start(mut self, contained_start: bool) -> Self {
+        self.no_contained_start = !contained_start;
+        self
+    }
+
     /// The settings, or an error naming the first one out of range.
     pub fn build(self) -> Result<OptimizeSettings, SolverError> {
         if let Some(starts) = self.starts {
@@ -182,6 +197,7 @@ impl OptimizeSettingsBuilder {
             start: self.start,
             limit_mode: self.limit_mode,
             run,
+            contained_start: !self.no_contained_start,
         })
     }
 }
@@ -362,6 +378,9 @@ pub struct OptimizeResult {
     /// How far the result can be from what gaits near it reach (limits at every instant only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certificate: Option<Certificate>,
+    /// The contained family's optimum the multi-start also started from, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contained_start: Option<ContainedStart>,
     /// The constraint reports behind `constraint_margins` (not serialized).
     #[serde(skip)]
     pub margins: Vec<KindReport>,
@@ -386,6 +405,30 @@ pub struct Certificate {
     pub gap_relative: f64,
     /// The relaxation solve's wall time, s.
     pub wall_time_s: f64,
+}
+
+/// The optimum of a smaller family the problem's family contains: the result is never below it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContainedStart {
+    /// The smaller family (`traveling-sine`).
+    pub family: &'static str,
+    /// Its optimum's objective, verified at every instant.
+    #[serde(serialize_with = "finite_or_null")]
+    pub objective: f64,
+    /// Whether the runs from the problem's starts ended below it (or infeasible), so that a run
+    /// from it, lifted exactly, was made.
+    pub ran: bool,
+    /// Whether that run gave the result.
+    pub won: bool,
+}
+
+/// The traveling-sine optimum of the family `problem`'s contains, lifted into `problem`, with its
+/// objective; None when the family contains none, or its solve is not verified feasible.
+fn contained_sine(problem: &OptimizationProblem, settings: &OptimizeSettings) -> Option<(Vec<f64>, f64)> {
+    let small = problem.contained_traveling_sine()?;
+    let small_settings = OptimizeSettings { starts: None, start: None, contained_start: false, ..settings.clone() };
+    let result = optimize(&small, &small_settings, &mut crate::NoObserver).ok()?;
+    result.succeeded().then(|| (problem.lift_traveling_sine(result.x()), result.objective))
 }
 
 /// The certificate of `x` on `problem` (limits at every instant): the sampled relaxation solved
@@ -450,6 +493,10 @@ pub fn optimize(
     let run = &settings.run;
     let x0 = settings.start.clone().unwrap_or_else(|| problem.start.clone());
     let starts = settings.starts_for(problem);
+    // A family that contains the traveling sine never ends below it: that optimum is solved
+    // first, and when the runs end below it, a run from it lifted exactly (which reports the
+    // best point it evaluated) decides.
+    let contained = if settings.contained_start { contained_sine(problem, settings) } else { None };
 
     let multi = if starts > 1 {
         let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
@@ -466,6 +513,22 @@ pub fn optimize(
     };
 
     let mut report = report;
+    let mut contained_start = None;
+    if let Some((lifted, objective)) = contained {
+        let verified = report.verification.as_ref().is_some_and(|v| v.feasible);
+        let below = !verified || report.objective.is_nan() || report.objective < objective;
+        let mut won = false;
+        if below {
+            let from_sine = solve_and_verify(solver.as_ref(), problem, &lifted, run, &mut crate::NoObserver)?;
+            if from_sine.verification.as_ref().is_some_and(|v| v.feasible)
+                && (!verified || from_sine.objective > report.objective)
+            {
+                report = from_sine;
+                won = true;
+            }
+        }
+        contained_start = Some(ContainedStart { family: GaitFamily::TravelingSine.name(), objective, ran: below, won });
+    }
     // At the iteration cap a verified point whose objective stopped moving has stalled, not run out.
     if report.status == SolverStatus::MaxIterations
         && report.verification.as_ref().is_some_and(|v| v.feasible)
@@ -513,6 +576,7 @@ pub fn optimize(
         history: report.history,
         multistart: multi.as_ref().map(|multi| MultiStartRecord::new(problem, multi, run)),
         certificate,
+        contained_start,
         margins,
     })
 }

@@ -79,9 +79,11 @@ def optimize(
     limits: str = "continuous",
     max_evaluations: Optional[int] = None,
     progress: Optional[Callable[[dict[str, Any]], Optional[bool]]] = None,
+    contained_start: bool = True,
 ) -> dict[str, Any]:
     """Maximizes the problem's objective within its limits; the RESULT.json document, its
-    history as NumPy arrays. `progress` gets each iteration's record; returning False stops."""
+    history as NumPy arrays. `progress` gets each iteration's record; returning False stops.
+    `contained_start=False` skips solving the contained traveling sine first."""
 
 def calibrate(
     problem: Problem,

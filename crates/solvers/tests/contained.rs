@@ -1,0 +1,83 @@
+//! Families never lose to the traveling sine they contain: the optimize driver solves that
+//! first and, when the problem's own starts end below it, runs from its optimum lifted exactly,
+//! so on every shipped problem
+//! whose family contains it the result is at least the traveling sine's optimum (verified at
+//! every instant) — here checked against a traveling-sine solve made independently in the test.
+
+use finopt_problems::Problem;
+use finopt_problems::gait::{GaitFamily, GaitLayout};
+use finopt_problems::optimization::OptimizationProblem;
+use finopt_solvers::NoObserver;
+use finopt_solvers::optimize::{OptimizeSettings, optimize};
+
+fn load(name: &str) -> OptimizationProblem {
+    let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    Problem::from_path(path).unwrap().optimization.unwrap()
+}
+
+/// The traveling sine of `problem`'s fin and limits, built here: (A, φ0) in [0, 60°] × [0, 180°].
+fn traveling_sine(problem: &OptimizationProblem) -> OptimizationProblem {
+    let mut small = problem.clone();
+    small.layout = GaitLayout { family: GaitFamily::TravelingSine, ..problem.layout.clone() };
+    small.variable_names = vec!["amplitude_deg".into(), "phase_deg".into()];
+    small.lower = vec![0.0, 0.0];
+    small.upper = vec![60.0, 180.0];
+    small.start = vec![30.0, 45.0];
+    if problem.layout.frequency_is_parameter {
+        let k = problem.variable_count() - 1;
+        small.variable_names.push("frequency_hz".into());
+        small.lower.push(problem.lower[k]);
+        small.upper.push(problem.upper[k]);
+        small.start.push(problem.start[k]);
+    }
+    small
+}
+
+#[test]
+fn no_shipped_family_ends_below_the_traveling_sine_it_contains() {
+    for name in ["eight_ray_fourier", "sixteen_ray_wave_shape", "rig_d7_servo", "rig_d9_servo_fourier"] {
+        let problem = load(name);
+        let settings = OptimizeSettings::builder().starts(1).build().unwrap();
+        let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+        assert!(result.verified_feasible(), "{name}");
+        let contained = result.contained_start.as_ref().unwrap_or_else(|| panic!("{name}: a contained start"));
+        assert_eq!(contained.family, "traveling-sine");
+        assert!(result.objective >= contained.objective, "{name}: {} < {}", result.objective, contained.objective);
+        // An independent traveling-sine solve (its own bounds, no lifting) is no better.
+        let sine = optimize(&traveling_sine(&problem), &settings, &mut NoObserver).unwrap();
+        let inside = problem.contained_traveling_sine().unwrap();
+        let lifts = (0..2).all(|k| sine.x()[k] >= inside.lower[k] && sine.x()[k] <= inside.upper[k]);
+        if sine.verified_feasible() && lifts {
+            let tolerance = 1e-6 * sine.objective.abs();
+            assert!(
+                result.objective >= sine.objective - tolerance,
+                "{name}: {} < sine {}",
+                result.objective,
+                sine.objective
+            );
+        }
+        // Without the contained start the problem's start alone is run.
+        let alone = OptimizeSettings::builder().starts(1).contained_start(false).build().unwrap();
+        assert!(optimize(&problem, &alone, &mut NoObserver).unwrap().contained_start.is_none());
+    }
+}
+
+/// A cell of the shipped study that ended at 5.26 N, below its traveling sine's 12.56 N (16 rays,
+/// D = 0.06 m, 0.5 N m, a 2-harmonic Fourier series per ray): now at least the sine.
+#[test]
+fn the_study_cell_that_lost_to_its_sine_no_longer_does() {
+    let path = format!("{}/../../problems/studies/fin_2hz.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let cell = text
+        .replace("ray_count = 2", "ray_count = 16")
+        .replace("spacing_m = 0.08", "spacing_m = 0.06")
+        .replace("family = \"traveling-sine\"", "family = \"fourier\"\nharmonics = 2")
+        .replace("amplitude_deg = [0.0, 45.0]\nphase_deg = [0.0, 180.0]", "coefficient_deg = [-45.0, 45.0]");
+    assert!(cell.contains("coefficient_deg") && cell.contains("harmonics = 2"));
+    let problem = Problem::from_toml_str(&cell, "cell.toml", "cell").unwrap().optimization.unwrap();
+    let settings = OptimizeSettings::builder().build().unwrap();
+    let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+    let contained = result.contained_start.as_ref().unwrap();
+    assert!(contained.objective > 12.0, "the sine reaches {}", contained.objective);
+    assert!(result.verified_feasible() && result.objective >= contained.objective, "{} N", result.objective);
+}
