@@ -424,11 +424,43 @@ pub struct ContainedStart {
 
 /// The traveling-sine optimum of the family `problem`'s contains, lifted into `problem`, with its
 /// objective; None when the family contains none, or its solve is not verified feasible.
-fn contained_sine(problem: &OptimizationProblem, settings: &OptimizeSettings) -> Option<(Vec<f64>, f64)> {
+fn contained_sine(
+    problem: &OptimizationProblem,
+    settings: &OptimizeSettings,
+    stop: Option<&dyn crate::StartsObserver>,
+) -> Option<(Vec<f64>, f64)> {
     let small = problem.contained_traveling_sine()?;
     let small_settings = OptimizeSettings { starts: None, start: None, contained_start: false, ..settings.clone() };
-    let result = optimize(&small, &small_settings, &mut crate::NoObserver).ok()?;
-    result.succeeded().then(|| (problem.lift_traveling_sine(result.x()), result.objective))
+    let result = optimize(&small, &small_settings, &mut StopOnly { starts: stop }).ok()?;
+    (result.succeeded() && result.status != SolverStatus::Stopped)
+        .then(|| (problem.lift_traveling_sine(result.x()), result.objective))
+}
+
+/// The stop requests of a caller's observer, without its iteration records: what the driver's
+/// own solves (the contained family, the certificate, a run from the contained optimum) see, so
+/// that a stop or Ctrl-C ends them too within an iteration.
+struct StopOnly<'a> {
+    starts: Option<&'a dyn crate::StartsObserver>,
+}
+
+impl Observer for StopOnly<'_> {
+    fn on_iteration(&mut self, _entry: &crate::HistoryEntry) {}
+
+    fn stop_requested(&self) -> bool {
+        self.starts.is_some_and(|s| s.stop_requested())
+    }
+
+    fn starts_observer(&self) -> Option<&dyn crate::StartsObserver> {
+        Some(self)
+    }
+}
+
+impl crate::StartsObserver for StopOnly<'_> {
+    fn on_iteration(&self, _start: usize, _entry: &crate::HistoryEntry) {}
+
+    fn stop_requested(&self) -> bool {
+        self.starts.is_some_and(|s| s.stop_requested())
+    }
 }
 
 /// The certificate of `x` on `problem` (limits at every instant): the sampled relaxation solved
@@ -439,10 +471,14 @@ fn certificate(
     x: &[f64],
     objective: f64,
     run: &crate::RunSettings,
+    stop: &mut dyn Observer,
 ) -> Option<Certificate> {
     let started = Instant::now();
     let relaxation = problem.clone().with_limit_mode(LimitMode::Sampled);
-    let report = solver.solve(&relaxation, x, run, &mut crate::NoObserver).ok()?;
+    let report = solver.solve(&relaxation, x, run, stop).ok()?;
+    if report.status == SolverStatus::Stopped {
+        return None;
+    }
     let best = if report.objective.is_finite() && report.violation <= run.feasibility_tolerance {
         report.objective.max(objective)
     } else {
@@ -496,7 +532,8 @@ pub fn optimize(
     // A family that contains the traveling sine never ends below it: that optimum is solved
     // first, and when the runs end below it, a run from it lifted exactly (which reports the
     // best point it evaluated) decides.
-    let contained = if settings.contained_start { contained_sine(problem, settings) } else { None };
+    let contained =
+        if settings.contained_start { contained_sine(problem, settings, observer.starts_observer()) } else { None };
 
     let multi = if starts > 1 {
         let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
@@ -514,12 +551,14 @@ pub fn optimize(
 
     let mut report = report;
     let mut contained_start = None;
+    let stopped = report.status == SolverStatus::Stopped;
     if let Some((lifted, objective)) = contained {
         let verified = report.verification.as_ref().is_some_and(|v| v.feasible);
-        let below = !verified || report.objective.is_nan() || report.objective < objective;
+        let below = !stopped && (!verified || report.objective.is_nan() || report.objective < objective);
         let mut won = false;
         if below {
-            let from_sine = solve_and_verify(solver.as_ref(), problem, &lifted, run, &mut crate::NoObserver)?;
+            let mut stop = StopOnly { starts: observer.starts_observer() };
+            let from_sine = solve_and_verify(solver.as_ref(), problem, &lifted, run, &mut stop)?;
             if from_sine.verification.as_ref().is_some_and(|v| v.feasible)
                 && (!verified || from_sine.objective > report.objective)
             {
@@ -536,8 +575,11 @@ pub fn optimize(
     {
         report.status = SolverStatus::Stalled;
     }
-    let certificate = (settings.limit_mode == LimitMode::Continuous && report.objective.is_finite())
-        .then(|| certificate(solver.as_ref(), problem, &report.x, report.objective, run))
+    let certificate = (settings.limit_mode == LimitMode::Continuous && report.objective.is_finite() && !stopped)
+        .then(|| {
+            let mut stop = StopOnly { starts: observer.starts_observer() };
+            certificate(solver.as_ref(), problem, &report.x, report.objective, run, &mut stop)
+        })
         .flatten();
     let x = &report.x;
     let m = problem.samples_per_period;
