@@ -87,10 +87,20 @@ impl std::fmt::Display for LimitViolation {
             Found::BetweenRows => (who, symbol, " (between rows)"),
             Found::ServoCommand(c) => (format!("ray {r}'s servo command exceeds"), format!("{c} counts: |q|"), ""),
         };
+        let vertex = self.at_coefficients.as_ref().map_or(String::new(), |c| format!(" with {c} ([uncertainty])"));
+        // A value that is not a number has no excess to state (and no `NaN %`).
+        if !(v.is_finite() && l.is_finite() && l > 0.0) {
+            let limit = if l.is_finite() { format!(" (limit {l} {u})") } else { String::new() };
+            return write!(
+                f,
+                "{who} the {} limit ({}) at t = {t:.4} s{place}{vertex}: {symbol} is {v}, not a number within it{limit}",
+                self.kind.name(),
+                self.kind.file_key(),
+            );
+        }
         let excess = v - l;
         let percent = 100.0 * excess / l;
         let (d, p) = (decimals(excess, 4), decimals(percent, 1));
-        let vertex = self.at_coefficients.as_ref().map_or(String::new(), |c| format!(" with {c} ([uncertainty])"));
         write!(
             f,
             "{who} the {} limit ({}) at t = {t:.4} s{place}{vertex}: {symbol} = {v:.d$} {u} > {l:.d$} {u} (by \
@@ -391,5 +401,25 @@ mod tests {
         let limits = Limits { angle_rad: Some(40.0_f64.to_radians()), ..Limits::default() };
         let checked = check_limits(&fin, &gait, &table, &limits, &Units::Rad).unwrap();
         assert_eq!(checked.kinds, ["angle"]);
+    }
+
+    #[test]
+    fn a_value_that_is_not_a_number_is_named_without_nan_percent() {
+        let v = LimitViolation {
+            kind: ConstraintKind::Torque,
+            ray: 1,
+            time_s: 0.5,
+            value: f64::NAN,
+            limit: 0.5,
+            found: Found::Row,
+            at_coefficients: None,
+        };
+        assert_eq!(
+            v.to_string(),
+            "ray 1 exceeds the torque limit (limits.torque_nm) at t = 0.5000 s: |τ| is NaN, not a number within it \
+             (limit 0.5 N m)"
+        );
+        let infinite = LimitViolation { value: f64::INFINITY, ..v };
+        assert!(!infinite.to_string().contains('%'), "{infinite}");
     }
 }
