@@ -546,7 +546,6 @@ impl OptimizationProblem {
         let mut row_gradients = vec![0.0; m * gradient_stride];
         let mut quantities = vec![0.0; m * quantity_stride];
         let mut rates = vec![0.0; m * n];
-        let vertex_fins = self.vertex_fins(fin);
         let combination = self.vertex_combination(fin);
         let context =
             SampleContext { fin, combination: combination.as_ref(), layout: &layout, pattern: &pattern, x, m, request };
@@ -627,6 +626,8 @@ impl OptimizationProblem {
                 quantity_stride,
                 rates: &rates,
             };
+            // The vertex fins locate the peaks between samples (the samples combine theirs).
+            let vertex_fins = self.vertex_fins(fin);
             let torque_fins = Self::torque_fins(fin, &vertex_fins);
             self.continuous_rows(&torque_fins, &layout, x, request, &buffers)
         });

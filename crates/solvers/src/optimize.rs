@@ -56,6 +56,8 @@ pub struct OptimizeSettings {
     limit_mode: LimitMode,
     run: RunSettings,
     contained_start: bool,
+    /// Whether the result gets its certificate (the driver's own sub-solves do without).
+    certify: bool,
 }
 
 impl OptimizeSettings {
@@ -198,6 +200,7 @@ impl OptimizeSettingsBuilder {
             limit_mode: self.limit_mode,
             run,
             contained_start: !self.no_contained_start,
+            certify: true,
         })
     }
 }
@@ -430,7 +433,8 @@ fn contained_sine(
     stop: Option<&dyn crate::StartsObserver>,
 ) -> Option<(Vec<f64>, f64)> {
     let small = problem.contained_traveling_sine()?;
-    let small_settings = OptimizeSettings { starts: None, start: None, contained_start: false, ..settings.clone() };
+    let small_settings =
+        OptimizeSettings { starts: None, start: None, contained_start: false, certify: false, ..settings.clone() };
     let result = optimize(&small, &small_settings, &mut StopOnly { starts: stop }).ok()?;
     (result.succeeded() && result.status != SolverStatus::Stopped)
         .then(|| (problem.lift_traveling_sine(result.x()), result.objective))
@@ -575,12 +579,13 @@ pub fn optimize(
     {
         report.status = SolverStatus::Stalled;
     }
-    let certificate = (settings.limit_mode == LimitMode::Continuous && report.objective.is_finite() && !stopped)
-        .then(|| {
-            let mut stop = StopOnly { starts: observer.starts_observer() };
-            certificate(solver.as_ref(), problem, &report.x, report.objective, run, &mut stop)
-        })
-        .flatten();
+    let certificate =
+        (settings.certify && settings.limit_mode == LimitMode::Continuous && report.objective.is_finite() && !stopped)
+            .then(|| {
+                let mut stop = StopOnly { starts: observer.starts_observer() };
+                certificate(solver.as_ref(), problem, &report.x, report.objective, run, &mut stop)
+            })
+            .flatten();
     let x = &report.x;
     let m = problem.samples_per_period;
     let evaluation = problem.evaluate(x, &EvaluationRequest { parallel: true, ..EvaluationRequest::values() });
