@@ -1,16 +1,17 @@
 //! `finopt bench`: every solver on every problem of a directory, repeated with different seeds;
 //! a table per problem × solver and a Dolan–Moré performance profile.
 
-use crate::load::load_problem;
 use crate::optimize::{progress_bar, solver_error};
 use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{num, sig, table};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
-use finopt_solvers::bench::{BenchProgress, BenchResult, BenchSettings, run_bench};
-use finopt_solvers::{RunSettings, Solver, SolverKind};
+use finopt_solvers::bench::{
+    BenchError, BenchProgress, BenchResult, BenchSettings, description, problem_library, run_bench, solver_list,
+};
+use finopt_solvers::{RunSettings, Solver};
 use std::path::PathBuf;
 
 #[path = "bench_scaling.rs"]
@@ -140,26 +141,21 @@ fn markdown(rows: &[Vec<String>]) -> String {
     text
 }
 
+/// A benchmark error as the user sees it, naming the flag.
+fn bench_error(error: BenchError) -> anyhow::Error {
+    match error {
+        BenchError::Invalid { setting, reason } => anyhow::anyhow!("--{setting}: {reason}"),
+        BenchError::Problem(e) => anyhow::anyhow!(e),
+    }
+}
+
 /// Runs `finopt bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(problem) = &args.scaling {
         return scaling::run(args, problem);
     }
-    let names: Vec<String> = match &args.solvers {
-        None => SolverKind::ALL.iter().map(|s| s.to_string()).collect(),
-        Some(list) => list.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
-    };
-    if names.is_empty() {
-        bail!("--solvers: no solver named");
-    }
-    let mut kinds: Vec<SolverKind> = Vec::new();
-    for name in &names {
-        let kind: SolverKind = name.parse().map_err(|e| anyhow::anyhow!("--solvers: {e}"))?;
-        if kinds.contains(&kind) {
-            bail!("--solvers: {name} is named twice");
-        }
-        kinds.push(kind);
-    }
+    let kinds = solver_list(args.solvers.as_deref()).map_err(bench_error)?;
+    let names: Vec<String> = kinds.iter().map(|k| k.to_string()).collect();
     let solvers: Vec<Box<dyn Solver>> = kinds.iter().map(|k| k.solver()).collect();
     let defaults = RunSettings::default();
     let run = RunSettings {
@@ -168,28 +164,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         ..defaults
     };
     let settings = BenchSettings::new(args.repeats, run).map_err(solver_error)?;
-    if !args.problems.is_dir() {
-        bail!("--problems: {} is not a directory", args.problems.display());
-    }
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.problems)
-        .with_context(|| format!("--problems: cannot read {}", args.problems.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.is_file())
-        .collect();
-    paths.sort();
-    let mut problems: Vec<OptimizationProblem> = Vec::new();
-    for path in &paths {
-        let problem = load_problem(path)?;
-        if let Some(o) = problem.optimization {
-            if problems.iter().any(|p| p.name == o.name) {
-                bail!("--problems: two files define problem {} ({})", o.name, path.display());
-            }
-            problems.push(o);
+    let library = problem_library(&args.problems).map_err(bench_error)?;
+    for entry in &library {
+        for warning in &entry.warnings {
+            eprintln!("warning: {}: {warning}", entry.path.display());
         }
     }
-    if problems.is_empty() {
-        bail!("--problems: no problem file with an [optimize] section in {}", args.problems.display());
-    }
+    let problems: Vec<OptimizationProblem> = library.into_iter().map(|entry| entry.problem).collect();
     let out_file = StagedFile::create("--out", &args.out)?;
     let md_file = args.markdown.as_deref().map(|p| StagedFile::create("--markdown", p)).transpose()?;
     let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
@@ -238,16 +219,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     out_file.write_all(&bytes)?;
     let mut files = vec![out_file];
     if let Some(mut file) = md_file {
-        let mut text = format!(
-            "# finopt bench\n\n{} problems from `{}`, {} repeats, at most {} evaluations per run; \
-             objectives verified at every instant with the true Coulomb sign (located peaks at M, and a dense grid of 64 × M samples); solved = feasible at the \
-             problem's samples and within {} (relative) of the best such objective.\n\n",
-            problems.len(),
-            args.problems.display(),
-            args.repeats,
-            settings.run.max_evaluations,
-            num(settings.solved_tolerance)
-        );
+        let mut text = format!("# finopt bench\n\n{}\n\n", description(problems.len(), &args.problems, &settings));
         text.push_str(&markdown(&table_rows));
         if !unsupported_pairs.is_empty() {
             text.push_str(&format!("\nUnsupported: {}.\n", unsupported_pairs.join(", ")));

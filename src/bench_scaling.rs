@@ -1,6 +1,7 @@
 //! `finopt bench --scaling PROBLEM.toml`: the problem rebuilt with each ray count of `--rays`,
 //! solved by SQP from its start (one start), side by side in one process: a table of rays,
-//! variables, constraint rows, Jacobian nonzeros, iterations, time and peak memory, with a
+//! variables, constraint rows, Jacobian nonzeros, iterations, the certificate's gap, time and
+//! peak memory, with a
 //! log-log plot. `--limits sampled` holds the limits at the samples only (default: at every
 //! instant, as `finopt optimize`).
 
@@ -23,6 +24,7 @@ fn rows(result: &[ScalingRow]) -> Vec<Vec<String>> {
             "iterations",
             "status",
             "objective",
+            "gap to relaxation (%)",
             "optimize wall (s)",
             "ms per iteration",
             "peak RSS (MB)",
@@ -39,6 +41,7 @@ fn rows(result: &[ScalingRow]) -> Vec<Vec<String>> {
             r.iterations.to_string(),
             r.status.clone(),
             sig(r.objective, 7),
+            r.gap_relative.map_or("–".into(), |g| sig(100.0 * g, 3)),
             sig(r.wall_time_s, 3),
             sig(r.ms_per_iteration, 3),
             r.peak_rss_bytes.map_or("–".into(), |b| sig(b as f64 / 1e6, 3)),
@@ -93,7 +96,7 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
-    for line in table(&table_rows, &[true; 10], "") {
+    for line in table(&table_rows, &[true; 11], "") {
         crate::report!("{line}");
     }
     crate::report!("wrote {}", written.join(", "));

@@ -114,15 +114,6 @@ pub fn run(args: &ExportArgs) -> Result<()> {
                 .replace("force the export to skip the check", "give --force to skip the check");
             anyhow!("--problem {}: {text}", args.problem.display())
         })?;
-    if gait.ray_count() != problem.ray_count() {
-        anyhow::bail!(
-            "{}: ray_count: the gait has {} rays, the fin of problem {} (--problem) has {}",
-            args.gait.display(),
-            gait.ray_count(),
-            problem.name,
-            problem.ray_count()
-        );
-    }
     let settings = ExportSettings {
         rate_hz: args.rate_hz,
         periods: args.periods,

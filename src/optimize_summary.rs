@@ -31,14 +31,29 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
             (true, true) => "the runs ended below it; the run from it, lifted exactly, gave the result",
             (true, false) => "the runs ended below it; the run from it, lifted exactly, did no better",
         };
-        rows.push(("contained", format!("the {} optimum is {objective} {unit}: {outcome}", c.family)));
+        let at = if c.harmonic > 1 { format!(" at {} × f", c.harmonic) } else { String::new() };
+        rows.push(("contained", format!("the {}{at} optimum is {objective} {unit}: {outcome}", c.family)));
+    }
+    if let Some(k) = &r.kkt_residual {
+        let (s, c, i) = (sig(k.stationarity, 3), sig(k.complementarity, 3), k.iteration);
+        let at = if k.at_result {
+            format!("at the result, iterate {i}")
+        } else {
+            format!("at iterate {i}, the last the solver tested; the result is the best point it evaluated")
+        };
+        rows.push(("KKT residual", format!("stationarity {s}, complementarity {c} ({at})")));
     }
     if let Some(c) = &r.certificate {
         let (reaches, gap) = (sig(c.relaxation_objective, 7), sig(100.0 * c.gap_relative, 3));
         let status = c.relaxation_status;
         rows.push((
             "certificate",
-            format!("the sampled relaxation reaches {reaches} {unit} from here ({status}): within {gap} %"),
+            format!(
+                "the relaxation at {} samples per period reaches {reaches} {unit} from here ({status}; the result \
+                 {} {unit} there): within {gap} %",
+                c.relaxation_samples_per_period,
+                sig(c.objective_at_relaxation_samples, 7)
+            ),
         ));
     }
     let (values, gradients, iterations) = (stats.value_evaluations, stats.gradient_evaluations, stats.iterations);

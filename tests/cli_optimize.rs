@@ -413,25 +413,33 @@ fn the_robust_main_job_holds_every_corner_and_refuses_the_nominal_optimum() {
     assert!(!Path::new(&refused).exists());
 }
 
-/// The certificate of a result at every instant: the sampled relaxation solved from it. On the
-/// paper's model its optimum is known independently (A = 44.8629°, φ0 = 33.4613°, 0.989870 N at
-/// the samples against 0.986959 N at every instant), so the gap is 0.295 %.
+/// The certificate of a result at every instant: the relaxation at 8 M samples solved from it.
+/// On the paper's model both ends are known independently: the optimum at every instant
+/// (0.986959 N) and at the 64 samples (0.989870 N, a looser relaxation than 512 samples, whose
+/// instants include those 64). The relaxation lies between them, and since the most a row rises
+/// between samples falls as the square of their spacing, its gap is at most about (0.989870 −
+/// 0.986959)/64 of the objective (0.0046 %), and not zero.
 #[test]
 fn every_result_carries_the_gap_to_its_sampled_relaxation() {
     let dir = tempfile::tempdir().unwrap();
     let out = path(dir.path(), "r.json");
     let paper_model = paper_model_problem(dir.path(), "two_ray_torque_limited");
     let stdout = finopt_ok(&["optimize", &paper_model, "--out", &out]);
-    assert!(stdout.contains("certificate     the sampled relaxation reaches 0.98986"), "{stdout}");
+    assert!(stdout.contains("certificate     the relaxation at 512 samples per period reaches 0.98"), "{stdout}");
     let r = read_json(&out);
     let c = &r["certificate"];
     assert_eq!(c["method"], "sampled-relaxation");
+    assert_eq!(c["relaxation_samples_per_period"], 512);
     let relaxation = c["relaxation_objective"].as_f64().unwrap();
-    assert!((relaxation - 0.989870).abs() < 1e-6, "relaxation {relaxation}");
+    assert!(relaxation > 0.986959 && relaxation < 0.989870, "relaxation {relaxation}");
     let objective = r["objective"].as_f64().unwrap();
     assert!((objective - 0.986959).abs() < 1e-6, "objective {objective}");
+    let at_samples = c["objective_at_relaxation_samples"].as_f64().unwrap();
+    assert!((at_samples - objective).abs() < 1e-6 * objective, "{at_samples}");
     let gap = c["gap_relative"].as_f64().unwrap();
-    assert!((gap - (relaxation - objective) / objective).abs() < 1e-12 && (gap - 0.00295).abs() < 2e-5, "{gap}");
+    assert!((gap - (relaxation - at_samples) / at_samples).abs() < 1e-12, "{gap}");
+    let expected = (0.989870 - 0.986959) / 0.986959 / 64.0;
+    assert!(gap > 0.0 && gap < 1.5 * expected, "gap {gap}, at most about {expected} expected");
     // At the samples the problem is its own relaxation: no certificate.
     let sampled = path(dir.path(), "s.json");
     finopt(&["optimize", &paper_model, "--limits", "sampled", "--out", &sampled]);

@@ -230,8 +230,10 @@ def test_a_result_carries_its_certificate(problems_dir):
     result = finopt.optimize(finopt.load(problems_dir / "two_ray_torque_limited.toml"), starts=1)
     certificate = result["certificate"]
     assert certificate["method"] == "sampled-relaxation"
-    assert certificate["relaxation_objective"] >= result["objective"]
-    assert 0.0 < certificate["gap_relative"] < 0.005
+    assert certificate["relaxation_samples_per_period"] == 8 * result["samples_per_period"]
+    assert certificate["relaxation_objective"] >= certificate["objective_at_relaxation_samples"]
+    # The relaxation at 512 samples is within a hundredth of the 64-sample one's 0.186 % here.
+    assert 0.0 <= certificate["gap_relative"] < 2e-5
 
 
 def test_calibrate_matches_the_cli_to_the_last_digit(cfd_dir, tmp_path):

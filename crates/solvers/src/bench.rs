@@ -13,9 +13,104 @@
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
 //! use every core inside its own run).
 
+use crate::solver::SolverKind;
 use crate::{NoObserver, RunSettings, Solver, SolverError, check, solve_and_verify};
 use finopt_problems::nlp::NlpProblem;
+use finopt_problems::optimization::OptimizationProblem;
+use finopt_problems::{Problem, ProblemError};
 use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Why a benchmark's problems or solvers could not be gathered.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The solver list or the problem folder is wrong; names the setting (`solvers`, `problems`).
+    #[error("{setting}: {reason}")]
+    Invalid {
+        /// `solvers` or `problems`.
+        setting: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// A problem file of the library is invalid.
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+}
+
+/// The solvers named in `names` (blank names skipped; None: every solver, in
+/// [`SolverKind::ALL`] order); refuses an empty list, an unknown name and a name given twice.
+pub fn solver_list(names: Option<&[String]>) -> Result<Vec<SolverKind>, BenchError> {
+    let Some(names) = names else { return Ok(SolverKind::ALL.to_vec()) };
+    let invalid = |reason: String| BenchError::Invalid { setting: "solvers", reason };
+    let mut kinds = Vec::new();
+    for name in names.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
+        let kind: SolverKind = name.parse().map_err(|e| invalid(format!("{e}")))?;
+        if kinds.contains(&kind) {
+            return Err(invalid(format!("{name} is named twice")));
+        }
+        kinds.push(kind);
+    }
+    if kinds.is_empty() {
+        return Err(invalid("no solver named".into()));
+    }
+    Ok(kinds)
+}
+
+/// A problem of a benchmark's library, with its file and the warnings its loading gave.
+#[derive(Clone, Debug)]
+pub struct LibraryProblem {
+    /// The problem file.
+    pub path: PathBuf,
+    /// Its `[optimize]` problem.
+    pub problem: OptimizationProblem,
+    /// Values accepted but unusual (likely unit typos), one line each.
+    pub warnings: Vec<String>,
+}
+
+/// The problem library of a benchmark: every `*.toml` file directly in `dir` (in name order)
+/// that has an `[optimize]` section; refuses a folder that is not one, a file that is invalid,
+/// two files defining one problem name and a folder with no such problem.
+pub fn problem_library(dir: &Path) -> Result<Vec<LibraryProblem>, BenchError> {
+    let invalid = |reason: String| BenchError::Invalid { setting: "problems", reason };
+    if !dir.is_dir() {
+        return Err(invalid(format!("{} is not a directory", dir.display())));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| invalid(format!("cannot read {}: {e}", dir.display())))?;
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.is_file())
+        .collect();
+    paths.sort();
+    let mut library: Vec<LibraryProblem> = Vec::new();
+    for path in paths {
+        let file = Problem::from_path(&path)?;
+        if let Some(problem) = file.optimization {
+            if library.iter().any(|p| p.problem.name == problem.name) {
+                return Err(invalid(format!("two files define problem {} ({})", problem.name, path.display())));
+            }
+            library.push(LibraryProblem { path, problem, warnings: file.warnings });
+        }
+    }
+    if library.is_empty() {
+        return Err(invalid(format!("no problem file with an [optimize] section in {}", dir.display())));
+    }
+    Ok(library)
+}
+
+/// One line saying what a benchmark measured (its problems, repeats, budget, verification and
+/// what counts as solved), for the head of its table.
+pub fn description(problem_count: usize, problems_dir: &Path, settings: &BenchSettings) -> String {
+    format!(
+        "{problem_count} problems from `{}`, {} repeats, at most {} evaluations per run; objectives verified at \
+         every instant with the true Coulomb sign (located peaks at M, and a dense grid of {} × M samples); solved = \
+         feasible at the problem's samples and within {} (relative) of the best such objective.",
+        problems_dir.display(),
+        settings.repeats,
+        settings.run.max_evaluations,
+        crate::verify::DENSE_FACTOR,
+        finopt_numerics::display::num(settings.solved_tolerance)
+    )
+}
 
 /// The status of a run whose solver cannot take the problem.
 pub const UNSUPPORTED: &str = "unsupported";

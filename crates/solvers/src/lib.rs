@@ -31,7 +31,9 @@ pub mod solver;
 pub mod verify;
 
 pub use finopt_problems as problems;
-pub use report::{EvaluationCounts, HistoryEntry, SolverReport, SolverStatus, Verification, finite_or_null};
+pub use report::{
+    EvaluationCounts, HistoryEntry, KktResidual, SolverReport, SolverStatus, Verification, finite_or_null,
+};
 pub use solver::{SolverKind, UnknownSolver};
 pub use verify::{DENSE_FACTOR, FINE_OBJECTIVE_FACTOR, verify};
 
@@ -517,6 +519,7 @@ impl<'a> Evaluator<'a> {
             wall_time_s: self.started.elapsed().as_secs_f64(),
             history,
             verification: None,
+            kkt: None,
         }
     }
 }

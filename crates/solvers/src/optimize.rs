@@ -38,6 +38,10 @@ use std::time::Instant;
 /// Relative distance to the best objective that still counts a start as a success.
 pub const SUCCESS_TOLERANCE: f64 = 1e-4;
 
+/// The evaluation budget of each contained solve beyond the first harmonic ([`optimize`]'s
+/// contained start).
+pub const CONTAINED_EVALUATIONS: usize = 250;
+
 /// Starts of a local solver (sqp, lbfgs-al) on a small problem when the settings give no count.
 pub const DEFAULT_LOCAL_STARTS: usize = 8;
 
@@ -378,6 +382,9 @@ pub struct OptimizeResult {
     /// The multi-start run, if there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multistart: Option<MultiStartRecord>,
+    /// The KKT residual at the result, where the solver computed it there (SQP).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kkt_residual: Option<crate::KktResidual>,
     /// How far the result can be from what gaits near it reach (limits at every instant only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certificate: Option<Certificate>,
@@ -397,6 +404,13 @@ pub struct OptimizeResult {
 pub struct Certificate {
     /// `sampled-relaxation`.
     pub method: &'static str,
+    /// The relaxation's samples per period ([`relaxation_samples_per_period`]): every sample
+    /// instant is an instant where the limits hold, so the problem at any samples relaxes the
+    /// every-instant one; more samples, a tighter relaxation.
+    pub relaxation_samples_per_period: usize,
+    /// The result's objective by the relaxation's quadrature (its samples), what the gap compares.
+    #[serde(serialize_with = "finite_or_null")]
+    pub objective_at_relaxation_samples: f64,
     /// The relaxation's objective, solved by the same solver from the result (one start).
     #[serde(serialize_with = "finite_or_null")]
     pub relaxation_objective: f64,
@@ -410,11 +424,14 @@ pub struct Certificate {
     pub wall_time_s: f64,
 }
 
-/// The optimum of a smaller family the problem's family contains: the result is never below it.
+/// The best optimum of the smaller families the problem's family contains (the traveling or
+/// per-ray sine at each harmonic it holds): the result is never below it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ContainedStart {
-    /// The smaller family (`traveling-sine`).
+    /// The smaller family (`traveling-sine`, `per-ray-sine`).
     pub family: &'static str,
+    /// The harmonic k whose sine it is (the sine at k times the frequency; 1: the frequency's).
+    pub harmonic: usize,
     /// Its optimum's objective, verified at every instant.
     #[serde(serialize_with = "finite_or_null")]
     pub objective: f64,
@@ -425,19 +442,67 @@ pub struct ContainedStart {
     pub won: bool,
 }
 
-/// The traveling-sine optimum of the family `problem`'s contains, lifted into `problem`, with its
-/// objective; None when the family contains none, or its solve is not verified feasible.
-fn contained_sine(
+/// The best optimum of the smaller families `problem`'s family contains, lifted into `problem`,
+/// with its family, objective and harmonic; None when the family contains none, or no solve is
+/// verified feasible. At each harmonic k the family holds: the traveling sine at k f
+/// ([`OptimizationProblem::contained_traveling_sine_at`]; multi-start at k = 1, from the
+/// problem's start otherwise), and in a Fourier series the per-ray sine at k f
+/// ([`OptimizationProblem::contained_per_ray_sine_at`]), one run from that sine's optimum.
+fn contained_optimum(
     problem: &OptimizationProblem,
     settings: &OptimizeSettings,
     stop: Option<&dyn crate::StartsObserver>,
-) -> Option<(Vec<f64>, f64)> {
-    let small = problem.contained_traveling_sine()?;
-    let small_settings =
-        OptimizeSettings { starts: None, start: None, contained_start: false, certify: false, ..settings.clone() };
-    let result = optimize(&small, &small_settings, &mut StopOnly { starts: stop }).ok()?;
-    (result.succeeded() && result.status != SolverStatus::Stopped)
-        .then(|| (problem.lift_traveling_sine(result.x()), result.objective))
+) -> Option<ContainedOptimum> {
+    // Beyond the first harmonic each solve gets at most CONTAINED_EVALUATIONS evaluations: its
+    // best verified point is a lower bound all the same, and an answer at k f rarely wins.
+    let small_settings = |starts, harmonic: usize| {
+        let mut run = settings.run.clone();
+        if harmonic > 1 {
+            run.max_evaluations = run.max_evaluations.min(CONTAINED_EVALUATIONS);
+        }
+        OptimizeSettings { starts, start: None, contained_start: false, certify: false, run, ..settings.clone() }
+    };
+    let solved = |small: &OptimizationProblem, settings: &OptimizeSettings| -> Result<Option<OptimizeResult>, ()> {
+        match optimize(small, settings, &mut StopOnly { starts: stop }) {
+            Ok(r) if r.status == SolverStatus::Stopped => Err(()),
+            Ok(r) => Ok(r.succeeded().then_some(r)),
+            Err(_) => Ok(None),
+        }
+    };
+    let mut best: Option<ContainedOptimum> = None;
+    let mut offer = |candidate: ContainedOptimum| {
+        if best.as_ref().is_none_or(|b| candidate.objective > b.objective) {
+            best = Some(candidate);
+        }
+    };
+    for harmonic in 1..=problem.contained_harmonics() {
+        let Some(sine) = problem.contained_traveling_sine_at(harmonic) else { continue };
+        let Ok(sine_result) = solved(&sine, &small_settings(if harmonic == 1 { None } else { Some(1) }, harmonic))
+        else {
+            break;
+        };
+        let Some(sine_result) = sine_result else { continue };
+        let family = GaitFamily::TravelingSine.name();
+        let lifted = problem.lift_traveling_sine_at(harmonic, sine_result.x());
+        offer(ContainedOptimum { lifted, family, objective: sine_result.objective, harmonic });
+        let Some(per_ray) = problem.contained_per_ray_sine_at(harmonic) else { continue };
+        let from = per_ray.lift_traveling_sine(sine_result.x());
+        let per_ray_settings = OptimizeSettings { start: Some(from), ..small_settings(Some(1), harmonic) };
+        let Ok(per_ray_result) = solved(&per_ray, &per_ray_settings) else { break };
+        if let Some(r) = per_ray_result {
+            let lifted = problem.lift_per_ray_sine_at(harmonic, r.x());
+            offer(ContainedOptimum { lifted, family: GaitFamily::PerRaySine.name(), objective: r.objective, harmonic });
+        }
+    }
+    best
+}
+
+/// A contained family's optimum, lifted.
+struct ContainedOptimum {
+    lifted: Vec<f64>,
+    family: &'static str,
+    objective: f64,
+    harmonic: usize,
 }
 
 /// The stop requests of a caller's observer, without its iteration records: what the driver's
@@ -467,9 +532,29 @@ impl crate::StartsObserver for StopOnly<'_> {
     }
 }
 
-/// The certificate of `x` on `problem` (limits at every instant): the sampled relaxation solved
-/// from `x` by `solver`; None when the relaxation solve fails.
-fn certificate(
+/// How many times M the certificate's relaxation samples (its gap shrinks as 1/factor²: the
+/// most a row can rise between samples falls with the square of their spacing).
+pub const RELAXATION_SAMPLE_FACTOR: usize = 8;
+
+/// The most ray-samples (rays × samples per period) the certificate's relaxation holds: a larger
+/// fin's relaxation samples fewer times M (at least M).
+pub const RELAXATION_RAY_SAMPLES: usize = 1 << 16;
+
+/// The certificate's samples per period for `problem`: [`RELAXATION_SAMPLE_FACTOR`] × M, halved
+/// while the ray-samples exceed [`RELAXATION_RAY_SAMPLES`], at least M.
+pub fn relaxation_samples_per_period(problem: &OptimizationProblem) -> usize {
+    let m = problem.samples_per_period;
+    let mut factor = RELAXATION_SAMPLE_FACTOR;
+    while factor > 1 && problem.ray_count() * m * factor > RELAXATION_RAY_SAMPLES {
+        factor /= 2;
+    }
+    m * factor
+}
+
+/// The certificate of `x` (objective `objective`) on `problem` (limits at every instant): the
+/// relaxation at [`relaxation_samples_per_period`] solved from `x` by `solver`; None when the
+/// relaxation solve fails or is stopped.
+pub fn certificate(
     solver: &dyn crate::Solver,
     problem: &OptimizationProblem,
     x: &[f64],
@@ -478,7 +563,14 @@ fn certificate(
     stop: &mut dyn Observer,
 ) -> Option<Certificate> {
     let started = Instant::now();
-    let relaxation = problem.clone().with_limit_mode(LimitMode::Sampled);
+    let mut relaxation = problem.clone().with_limit_mode(LimitMode::Sampled);
+    relaxation.samples_per_period = relaxation_samples_per_period(problem);
+    // Both objectives by the same quadrature: the result's at the relaxation's samples.
+    let objective = if relaxation.samples_per_period == problem.samples_per_period {
+        objective
+    } else {
+        relaxation.evaluate(x, &EvaluationRequest { parallel: true, ..EvaluationRequest::values() }).objective
+    };
     let report = solver.solve(&relaxation, x, run, stop).ok()?;
     if report.status == SolverStatus::Stopped {
         return None;
@@ -490,6 +582,8 @@ fn certificate(
     };
     Some(Certificate {
         method: "sampled-relaxation",
+        relaxation_samples_per_period: relaxation.samples_per_period,
+        objective_at_relaxation_samples: objective,
         relaxation_objective: best,
         relaxation_status: report.status.name(),
         gap_relative: ((best - objective) / objective.abs().max(f64::MIN_POSITIVE)).max(0.0),
@@ -537,7 +631,7 @@ pub fn optimize(
     // first, and when the runs end below it, a run from it lifted exactly (which reports the
     // best point it evaluated) decides.
     let contained =
-        if settings.contained_start { contained_sine(problem, settings, observer.starts_observer()) } else { None };
+        if settings.contained_start { contained_optimum(problem, settings, observer.starts_observer()) } else { None };
 
     let multi = if starts > 1 {
         let ms = MultiStartSettings { starts, ..MultiStartSettings::default() };
@@ -556,7 +650,11 @@ pub fn optimize(
     let mut report = report;
     let mut contained_start = None;
     let stopped = report.status == SolverStatus::Stopped;
-    if let Some((lifted, objective)) = contained {
+    if let Some(ContainedOptimum { lifted, family, objective, harmonic }) = contained {
+        // Its objective as this problem computes it at the lifted point (the same motion: equal
+        // but for rounding), so that "never below" is exact.
+        let here = problem.evaluate(&lifted, &EvaluationRequest::values()).objective;
+        let objective = if here.is_finite() { here } else { objective };
         let verified = report.verification.as_ref().is_some_and(|v| v.feasible);
         let below = !stopped && (!verified || report.objective.is_nan() || report.objective < objective);
         let mut won = false;
@@ -570,7 +668,7 @@ pub fn optimize(
                 won = true;
             }
         }
-        contained_start = Some(ContainedStart { family: GaitFamily::TravelingSine.name(), objective, ran: below, won });
+        contained_start = Some(ContainedStart { family, harmonic, objective, ran: below, won });
     }
     // At the iteration cap a verified point whose objective stopped moving has stalled, not run out.
     if report.status == SolverStatus::MaxIterations
@@ -610,6 +708,7 @@ pub fn optimize(
         coulomb_friction: COULOMB_FRICTION,
         constraint_margins: margins.iter().map(|r| MarginRecord::new(r, problem.limits.uncertainty.as_ref())).collect(),
         verification: report.verification.clone(),
+        kkt_residual: report.kkt,
         statistics: Statistics {
             value_evaluations: report.counts.values,
             gradient_evaluations: report.counts.gradients,
@@ -675,7 +774,7 @@ mod tests {
         assert_eq!(settings.starts_for(&problem), DEFAULT_LOCAL_STARTS, "sqp on 2 variables");
         let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
         let json = serde_json::to_value(&result).unwrap();
-        assert_eq!(keys(&json), [&KEYS[..], &["multistart", "certificate"]].concat());
+        assert_eq!(keys(&json), [&KEYS[..], &["multistart", "kkt_residual", "certificate"]].concat());
         assert_eq!(json["solver"], "sqp");
         assert_eq!(json["limits"], "continuous");
         assert_eq!(json["status"], "converged");
@@ -723,7 +822,7 @@ mod tests {
         assert_eq!(settings.limit_mode(), LimitMode::Sampled);
         let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
         let json = serde_json::to_value(&result).unwrap();
-        assert_eq!(keys(&json), KEYS);
+        assert_eq!(keys(&json), [&KEYS[..], &["kkt_residual"]].concat());
         assert_eq!(json["limits"], "sampled");
         assert!((result.objective - 0.989870).abs() < 1e-6, "{}", result.objective);
         let v = result.verification.as_ref().unwrap();

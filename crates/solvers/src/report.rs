@@ -172,6 +172,27 @@ pub struct SolverReport {
     pub history: Vec<HistoryEntry>,
     /// The check of the point at every instant (set by [`crate::solve_and_verify`]).
     pub verification: Option<Verification>,
+    /// The KKT residual at the last iterate where the solver computed it (SQP: with that
+    /// iteration's QP multipliers); None for solvers without one.
+    pub kkt: Option<KktResidual>,
+}
+
+/// The KKT residual at a point, with the multipliers of the QP solved there, both relative to
+/// the objective's gradient scale: stationarity `‖P(g + Jᵀλ)‖∞` (P projects out the bounds'
+/// multipliers) and complementarity `max_r λ_r |c_r|`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct KktResidual {
+    /// Stationarity.
+    #[serde(serialize_with = "finite_or_null")]
+    pub stationarity: f64,
+    /// Complementarity.
+    #[serde(serialize_with = "finite_or_null")]
+    pub complementarity: f64,
+    /// The iteration at whose iterate it was computed.
+    pub iteration: usize,
+    /// Whether that iterate is the reported point (else the reported point is a later or a
+    /// better-evaluated one, whose residual the solver did not compute).
+    pub at_result: bool,
 }
 
 #[cfg(test)]

@@ -2,8 +2,10 @@
 //! as `problems/eight_ray_fourier.toml`) rebuilt with N rays (every ray and membrane as the
 //! file's, the same family, M and limits), each solved by SQP from the problem's start, one
 //! start, timed side by side in one process, with the limits at every instant (the default) or
-//! at the samples only.
+//! at the samples only; at every instant each row also carries its certificate's gap (the
+//! relaxation solved from the result, timed apart).
 
+use crate::optimize::certificate;
 use crate::solver::sqp::Sqp;
 use crate::{NoObserver, RunSettings, Solver, SolverError};
 use finopt_problems::file::ProblemFile;
@@ -55,6 +57,15 @@ pub struct ScalingRow {
     pub wall_time_s: f64,
     /// Milliseconds per iteration.
     pub ms_per_iteration: f64,
+    /// The certificate's gap (limits at every instant only): how far the result can be from the
+    /// optimum of its relaxation at [`crate::optimize::relaxation_samples_per_period`] nearby.
+    pub gap_relative: Option<f64>,
+    /// The relaxation's samples per period (limits at every instant only).
+    pub relaxation_samples_per_period: Option<usize>,
+    /// The relaxation solve's status (limits at every instant only).
+    pub relaxation_status: Option<&'static str>,
+    /// Wall time of the certificate's solve, s (not in `wall_time_s`).
+    pub certificate_wall_time_s: Option<f64>,
     /// Peak resident memory of the process during the solve (`VmHWM`, reset before it where
     /// Linux allows), bytes; None where unknown.
     pub peak_rss_bytes: Option<u64>,
@@ -104,7 +115,20 @@ pub fn run_scaling(
         let clock = Instant::now();
         let report = Sqp::default().solve(&problem, &problem.start, &RunSettings::default(), &mut NoObserver)?;
         let wall_time_s = clock.elapsed().as_secs_f64();
+        let peak_rss = peak_rss_bytes();
         let iterations = report.history.len().saturating_sub(1);
+        let certificate = (limits == LimitMode::Continuous && report.objective.is_finite())
+            .then(|| {
+                certificate(
+                    &Sqp::default(),
+                    &problem,
+                    &report.x,
+                    report.objective,
+                    &RunSettings::default(),
+                    &mut NoObserver,
+                )
+            })
+            .flatten();
         let row = ScalingRow {
             rays: n,
             limits: limits.name(),
@@ -119,7 +143,11 @@ pub fn run_scaling(
             violation: report.violation,
             wall_time_s,
             ms_per_iteration: 1e3 * wall_time_s / iterations.max(1) as f64,
-            peak_rss_bytes: peak_rss_bytes(),
+            gap_relative: certificate.as_ref().map(|c| c.gap_relative),
+            relaxation_samples_per_period: certificate.as_ref().map(|c| c.relaxation_samples_per_period),
+            relaxation_status: certificate.as_ref().map(|c| c.relaxation_status),
+            certificate_wall_time_s: certificate.as_ref().map(|c| c.wall_time_s),
+            peak_rss_bytes: peak_rss,
         };
         done(&row);
         rows.push(row);

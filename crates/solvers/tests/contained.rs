@@ -41,7 +41,7 @@ fn no_shipped_family_ends_below_the_traveling_sine_it_contains() {
         let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
         assert!(result.verified_feasible(), "{name}");
         let contained = result.contained_start.as_ref().unwrap_or_else(|| panic!("{name}: a contained start"));
-        assert_eq!(contained.family, "traveling-sine");
+        assert!(["traveling-sine", "per-ray-sine"].contains(&contained.family), "{name}: {}", contained.family);
         assert!(result.objective >= contained.objective, "{name}: {} < {}", result.objective, contained.objective);
         // An independent traveling-sine solve (its own bounds, no lifting) is no better.
         let sine = optimize(&traveling_sine(&problem), &settings, &mut NoObserver).unwrap();
@@ -80,4 +80,42 @@ fn the_study_cell_that_lost_to_its_sine_no_longer_does() {
     let contained = result.contained_start.as_ref().unwrap();
     assert!(contained.objective > 12.0, "the sine reaches {}", contained.objective);
     assert!(result.verified_feasible() && result.objective >= contained.objective, "{} N", result.objective);
+}
+
+/// A Fourier series of K harmonics holds the per-ray sine at k f for every k ≤ K. The study cell
+/// of 2 rays, D = 0.08 m, 0.5 N m (Fourier K = 2 at 2 Hz) has its best gait there: a per-ray sine
+/// at 4 Hz, which 7 of 8 of the problem's own starts miss (they end at 1.138 N, the 2 Hz branch).
+/// The result is at least the per-ray sine at 4 Hz solved here independently, from its own problem
+/// file (32 samples per period at 4 Hz are the cell's 64 at 2 Hz).
+#[test]
+fn a_fourier_series_never_loses_to_the_per_ray_sine_at_a_harmonic() {
+    let path = format!("{}/../../problems/studies/fin_2hz.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let cell = text
+        .replace("family = \"traveling-sine\"", "family = \"fourier\"\nharmonics = 2")
+        .replace("amplitude_deg = [0.0, 45.0]\nphase_deg = [0.0, 180.0]", "coefficient_deg = [-45.0, 45.0]");
+    assert!(cell.contains("coefficient_deg") && cell.contains("harmonics = 2"));
+    let problem = Problem::from_toml_str(&cell, "cell.toml", "cell").unwrap().optimization.unwrap();
+    let settings = OptimizeSettings::builder().build().unwrap();
+    let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+    assert!(result.verified_feasible());
+
+    let per_ray = text
+        .replace("family = \"traveling-sine\"", "family = \"per-ray-sine\"")
+        .replace("frequency_hz = 2.0", "frequency_hz = 4.0")
+        .replace("samples_per_period = 64", "samples_per_period = 32")
+        .replace("phase_deg = [0.0, 180.0]", "phase_deg = [-360.0, 360.0]");
+    assert!(per_ray.contains("frequency_hz = 4.0") && per_ray.contains("[-360.0, 360.0]"));
+    let per_ray = Problem::from_toml_str(&per_ray, "per_ray.toml", "per_ray").unwrap().optimization.unwrap();
+    let alone = OptimizeSettings::builder().contained_start(false).build().unwrap();
+    let sine = optimize(&per_ray, &alone, &mut NoObserver).unwrap();
+    assert!(sine.verified_feasible() && sine.objective > 2.0, "per-ray sine at 4 Hz: {} N", sine.objective);
+    assert!(
+        result.objective >= sine.objective - 1e-6 * sine.objective,
+        "Fourier {} N < per-ray sine at 4 Hz {} N",
+        result.objective,
+        sine.objective
+    );
+    let contained = result.contained_start.as_ref().unwrap();
+    assert_eq!((contained.family, contained.harmonic), ("per-ray-sine", 2));
 }
