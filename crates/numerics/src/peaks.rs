@@ -20,6 +20,14 @@ pub const POLISH_STEP: f64 = 1e-4;
 /// Most evaluations of one search.
 pub const MAX_EVALUATIONS: usize = 200;
 
+/// Relative tolerance in time (or phase) of a located peak of a sampled signal: what every check
+/// of a limit at every instant uses ([`bracketed_maxima`]).
+pub const PEAK_TOLERANCE: f64 = 1e-12;
+
+/// Relative tolerance in time (or phase) of a located sign change, such as a rate reversal
+/// ([`sign_changes`]).
+pub const ROOT_TOLERANCE: f64 = 1e-15;
+
 /// `(3 − √5)/2`, the golden-section fraction.
 const GOLDEN: f64 = 0.381_966_011_250_105_1;
 
@@ -246,6 +254,56 @@ pub fn find_root(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, fa: f64, fb: f64
     b
 }
 
+/// Whether a signal sampled `a` then `b` changes sign between them: the two are of opposite
+/// signs, or one of them is zero and the other is not (a rate that reverses there).
+pub fn changes_sign(a: f64, b: f64) -> bool {
+    !(a == 0.0 && b == 0.0) && (a == 0.0 || b == 0.0 || (a > 0.0) != (b > 0.0))
+}
+
+/// The interior maxima of a signal `f` that its `count` samples bracket, the one peak search of
+/// every limit-at-every-instant check. Sample k (value `sample(k)`) is a discrete local maximum
+/// when `v_k > v_{k−1}` and `v_k ≥ v_{k+1}`; then the maximum of `f` on `[t_{k−1}, t_{k+1}]`
+/// (`times(k)` = `[t_{k−1}, t_k, t_{k+1}]`) is located by [`maximize_bracketed`] from the three
+/// samples to [`PEAK_TOLERANCE`] and passed to `found(k, peak)`. With `periodic` the first and
+/// last samples' neighbours wrap around (and `times` gives their times beyond the ends);
+/// otherwise only samples 1..count−1 are tested. The samples should be `f` at their times.
+pub fn bracketed_maxima(
+    count: usize,
+    periodic: bool,
+    sample: impl Fn(usize) -> f64,
+    times: impl Fn(usize) -> [f64; 3],
+    mut f: impl FnMut(f64) -> f64,
+    mut found: impl FnMut(usize, Peak),
+) {
+    let range = if periodic { 0..count } else { 1..count.saturating_sub(1) };
+    for k in range {
+        let (previous, next) = if periodic { ((k + count - 1) % count, (k + 1) % count) } else { (k - 1, k + 1) };
+        let (a, mid, b) = (sample(previous), sample(k), sample(next));
+        if !(mid > a && mid >= b) {
+            continue;
+        }
+        let [ta, t, tb] = times(k);
+        found(k, maximize_bracketed(&mut f, (ta, a), (t, mid), (tb, b), PEAK_TOLERANCE));
+    }
+}
+
+/// The sign changes of a signal `f` known at the ends of `count` intervals: for each interval k
+/// whose ends `ends(k)` = `((t_a, f(t_a)), (t_b, f(t_b)))` change sign ([`changes_sign`]), the
+/// root of `f` there by [`find_root`] to [`ROOT_TOLERANCE`], passed to `found(k, t)`.
+pub fn sign_changes(
+    count: usize,
+    ends: impl Fn(usize) -> ((f64, f64), (f64, f64)),
+    mut f: impl FnMut(f64) -> f64,
+    mut found: impl FnMut(usize, f64),
+) {
+    for k in 0..count {
+        let ((ta, a), (tb, b)) = ends(k);
+        if changes_sign(a, b) {
+            found(k, find_root(&mut f, ta, tb, a, b, ROOT_TOLERANCE));
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -268,6 +326,65 @@ mod tests {
         let f = |t: f64| (3.0 * t).cos() + 0.1 * t;
         let (t, v) = maximize_on(f, -0.5, 0.6, 1e-13);
         assert!((t - exact).abs() < 1e-6 && (v - f(exact)).abs() < 1e-13, "{t} vs {exact}");
+    }
+
+    /// cos(3θ − 0.2) over a period at 16 samples: its three maxima, θ = (0.2 + 2πk)/3, each found
+    /// once (periodic, so the one near θ = 2π's wrap too); without wrap the search skips the
+    /// ends' samples.
+    #[test]
+    fn bracketed_maxima_finds_every_peak_of_a_sampled_periodic_signal() {
+        let f = |t: f64| (3.0 * t - 0.2).cos();
+        let (m, h) = (16, std::f64::consts::TAU / 16.0);
+        let time = |k: usize| k as f64 * h;
+        let mut peaks = Vec::new();
+        bracketed_maxima(
+            m,
+            true,
+            |k| f(time(k)),
+            |k| [time(k) - h, time(k), time(k) + h],
+            f,
+            |k, p| peaks.push((k, p)),
+        );
+        assert_eq!(peaks.len(), 3, "{peaks:?}");
+        for (j, (k, p)) in peaks.iter().enumerate() {
+            let exact = (0.2 + std::f64::consts::TAU * j as f64) / 3.0;
+            assert!((p.t - exact).abs() < 1e-6 && (p.value - 1.0).abs() < 1e-13, "{k}: {p:?} vs {exact}");
+            assert!((time(*k) - exact).abs() <= h, "bracketed by its sample");
+        }
+        // A maximum at the last sample of an open series is not an interior one.
+        let mut open = Vec::new();
+        bracketed_maxima(
+            5,
+            false,
+            |k| k as f64,
+            |k| [k as f64 - 1.0, k as f64, k as f64 + 1.0],
+            |t| t,
+            |k, _| open.push(k),
+        );
+        assert!(open.is_empty());
+    }
+
+    /// sin over [−1, 7] at integer samples changes sign at 0 (a sample) and π and 2π: each root
+    /// found in its interval, to the tolerance.
+    #[test]
+    fn sign_changes_finds_the_roots_between_samples() {
+        let mut roots = Vec::new();
+        let ends = |k: usize| {
+            let (a, b) = (k as f64 - 1.0, k as f64);
+            ((a, a.sin()), (b, b.sin()))
+        };
+        sign_changes(8, ends, f64::sin, |k, t| roots.push((k, t)));
+        let want = [0.0, std::f64::consts::PI, std::f64::consts::TAU];
+        // t = 0 is a sample: the intervals on both sides touch zero there.
+        let found: Vec<f64> = roots.iter().map(|r| r.1).collect();
+        assert_eq!(found.len(), 4, "{roots:?}");
+        assert!(found[0] == 0.0 && found[1] == 0.0);
+        for (t, w) in found[2..].iter().zip(&want[1..]) {
+            assert!((t - w).abs() < 1e-12, "{t} vs {w}");
+        }
+        assert!(
+            changes_sign(-1.0, 1.0) && changes_sign(0.0, 2.0) && !changes_sign(0.0, 0.0) && !changes_sign(1.0, 3.0)
+        );
     }
 
     #[test]

@@ -52,27 +52,15 @@ fn located_peaks(problem: &OptimizationProblem, x: &[f64]) -> Vec<PeakMark> {
     let evaluation = problem.evaluate(x, &request);
     let Some(times) = evaluation.peak_times_s.as_deref() else { return Vec::new() };
     let layout = problem.constraint_layout();
-    let mut best: Vec<(PeakMark, f64)> = Vec::new();
-    for (row, info) in layout.info(m).into_iter().enumerate() {
-        let (Some(ray), Some(limit)) = (info.ray, layout.limit_of(&info)) else { continue };
-        if !info.kind.is_instant() {
-            continue;
-        }
-        let c = evaluation.constraints[row];
-        let scale = if matches!(info.kind, ConstraintKind::Angle | ConstraintKind::Separation) {
-            limit.to_degrees()
-        } else {
-            limit
-        };
-        let mark =
-            PeakMark { kind: info.kind, ray, time_s: times[row], value: f64::from(info.side) * (1.0 + c) * scale };
-        match best.iter_mut().find(|(p, _)| p.kind == info.kind && p.ray == ray) {
-            Some(entry) if c > entry.1 => *entry = (mark, c),
-            Some(_) => {}
-            None => best.push((mark, c)),
-        }
-    }
-    best.into_iter().map(|(p, _)| p).collect()
+    layout
+        .worst_by_kind_and_ray(&evaluation.constraints, m)
+        .into_iter()
+        .filter_map(|(row, info)| {
+            let (ray, limit) = (info.ray?, layout.limit_of(&info)?);
+            let value = f64::from(info.side) * (1.0 + evaluation.constraints[row]) * info.kind.report_scale(limit);
+            Some(PeakMark { kind: info.kind, ray, time_s: times[row], value })
+        })
+        .collect()
 }
 
 impl OptimumTrace {

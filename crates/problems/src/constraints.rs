@@ -96,8 +96,9 @@ impl ConstraintKind {
         matches!(self, Self::Torque | Self::Speed | Self::Angle | Self::Separation)
     }
 
-    /// A limit in the model's units (rad for angles) in [`ConstraintKind::unit`].
-    fn report_scale(self, value: f64) -> f64 {
+    /// A quantity or limit in the model's units (rad for angles) in [`ConstraintKind::unit`]
+    /// (degrees for angles and separations): the one conversion every report uses.
+    pub fn report_scale(self, value: f64) -> f64 {
         match self {
             Self::Angle | Self::Separation => degrees_of(value),
             _ => value,
@@ -306,6 +307,38 @@ impl ConstraintLayout {
         } else {
             self.period.iter().find(|p| p.kind == info.kind).map(|p| p.limit)
         }
+    }
+
+    /// The worst row of each (kind, ray) of the per-instant kinds among `constraints` (an
+    /// evaluation's rows at `samples_per_period` samples; both sides and every vertex of an
+    /// uncertainty box together), as `(row, its info)` in the order each (kind, ray) first
+    /// appears: the one per-(kind, ray) reduction behind located peaks and their plots. The
+    /// first row wins ties, and a NaN row is never hidden.
+    ///
+    /// Panics if `constraints` has another number of rows than the layout at that M.
+    pub fn worst_by_kind_and_ray(
+        &self,
+        constraints: &[f64],
+        samples_per_period: usize,
+    ) -> Vec<(usize, ConstraintInfo)> {
+        let info = self.info(samples_per_period);
+        assert_eq!(info.len(), constraints.len(), "evaluation at another M");
+        let mut out: Vec<(usize, ConstraintInfo)> = Vec::new();
+        for (row, (info, &c)) in info.into_iter().zip(constraints).enumerate() {
+            if !info.kind.is_instant() || info.ray.is_none() {
+                continue;
+            }
+            match out.iter_mut().find(|(_, o)| o.kind == info.kind && o.ray == info.ray) {
+                None => out.push((row, info)),
+                Some(entry) => {
+                    let worst = constraints[entry.0];
+                    if c > worst || (c.is_nan() && !worst.is_nan()) {
+                        *entry = (row, info);
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// The worst row of every kind among `constraints` (an evaluation's rows at
@@ -609,7 +642,7 @@ pub fn instant_peaks(
         separation_rad: vec![empty; n.saturating_sub(1)],
     };
     let layout = problem.constraint_layout();
-    for (row, info) in layout.info(samples_per_period).iter().enumerate() {
+    for (row, info) in layout.worst_by_kind_and_ray(&evaluation.constraints, samples_per_period) {
         let (Some(ray), Some(sample)) = (info.ray, info.sample) else { continue };
         let series = match info.kind {
             ConstraintKind::Torque => &mut peaks.torque_nm,
@@ -619,11 +652,7 @@ pub fn instant_peaks(
         };
         let value = evaluation.constraints[row] + 1.0;
         let time_s = evaluation.peak_times_s.as_ref().map_or(sample as f64 * sample_time, |t| t[row]);
-        let peak = &mut series[ray];
-        // The first row wins ties; a NaN is never hidden.
-        if value > peak.value || (value.is_nan() && !peak.value.is_nan()) {
-            *peak = LocatedPeak { value, time_s };
-        }
+        series[ray] = LocatedPeak { value, time_s };
     }
     peaks
 }

@@ -11,14 +11,9 @@ use crate::gait::{GaitFamily, sample_phase_rad};
 use crate::optimization::{EvaluationRequest, Friction, OptimizationProblem};
 use crate::pattern::{DerivativePattern, RayMotion};
 use finopt_model::{Fin, FinState};
-use finopt_numerics::peaks::{find_root, maximize_bracketed};
+use finopt_numerics::peaks::{bracketed_maxima, sign_changes};
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
-
-/// Relative tolerance in phase of a located peak.
-pub const PEAK_TOLERANCE: f64 = 1e-12;
-/// Relative tolerance in phase of a located rate reversal.
-const ROOT_TOLERANCE: f64 = 1e-15;
 
 /// The sampled part of an evaluation that continuous rows start from.
 pub(crate) struct SampleBuffers<'a> {
@@ -371,17 +366,13 @@ impl OptimizationProblem {
             let n = self.ray_count();
             let omega = local.omega;
             let rate = |phase: f64| omega * self.layout.ray_shape(x, i, phase)[1];
-            (0..m)
-                .map(|j| {
-                    let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
-                    let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
-                    let (ta, tb) = (sample_phase_rad(j, m), sample_phase_rad(j + 1, m));
-                    reverses.then(|| {
-                        let phase = find_root(rate, ta, tb, sa, sb, ROOT_TOLERANCE);
-                        (phase, local.torque_at_reversal(i, torque_fin, phase))
-                    })
-                })
-                .collect()
+            let ends = |j: usize| {
+                let (sa, sb) = (buffers.rates[j * n + i], buffers.rates[(j + 1) % m * n + i]);
+                ((sample_phase_rad(j, m), sa), (sample_phase_rad(j + 1, m), sb))
+            };
+            let mut phases = vec![None; m];
+            sign_changes(m, ends, rate, |j, phase| phases[j] = Some(phase));
+            phases.into_iter().map(|p| p.map(|phase| (phase, local.torque_at_reversal(i, torque_fin, phase)))).collect()
         } else {
             vec![None; m]
         };
@@ -428,19 +419,20 @@ impl OptimizationProblem {
                     }
                     Some(None) => {}
                     None => {
-                        for j in 0..m {
-                            let (prev, next) = ((j + m - 1) % m, (j + 1) % m);
-                            if !(r(j) > r(prev) && r(j) >= r(next)) {
-                                continue;
-                            }
+                        let times = |j: usize| {
                             let theta = sample_phase_rad(j, m);
-                            let peak = maximize_bracketed(
-                                |phase| side * local.value(quantity, phase),
-                                (theta - h, side * raw[prev]),
-                                (theta, side * raw[j]),
-                                (theta + h, side * raw[next]),
-                                PEAK_TOLERANCE,
-                            );
+                            [theta - h, theta, theta + h]
+                        };
+                        let mut peaks = Vec::new();
+                        bracketed_maxima(
+                            m,
+                            true,
+                            |j| side * raw[j],
+                            times,
+                            |phase| side * local.value(quantity, phase),
+                            |_, peak| peaks.push(peak),
+                        );
+                        for peak in peaks {
                             let phase = peak.t.rem_euclid(TAU);
                             offer(&mut best, interval_of(peak.t), row_of(peak.value), Source::Phase(phase));
                         }

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -17,8 +18,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 
 def finopt_cli(*args):
-    """Runs the CLI (cargo's dev build, which `cargo test` has already made) and returns its stdout."""
-    command = ["cargo", "run", "--quiet", "--bin", "finopt", "--", *map(str, args)]
+    """Runs the CLI and returns its stdout: the binary `FINOPT` names (scripts/test passes the one
+    `cargo test` built, so nothing is built twice), else cargo's dev build through `cargo run`."""
+    binary = os.environ.get("FINOPT")
+    if binary and pathlib.Path(binary).is_file():
+        command = [binary, *map(str, args)]
+    else:
+        command = ["cargo", "run", "--quiet", "--bin", "finopt", "--", *map(str, args)]
     return subprocess.run(command, cwd=ROOT, check=True, capture_output=True, text=True).stdout
 
 

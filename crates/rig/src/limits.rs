@@ -18,16 +18,11 @@
 use crate::export::{ExportError, JointTable, ServoSettings, Units};
 use crate::motion::RampedGait;
 use finopt_model::{Fin, FinState};
-use finopt_numerics::peaks::{find_root, maximize_bracketed};
+use finopt_numerics::peaks::{bracketed_maxima, sign_changes};
 use finopt_problems::constraints::{ConstraintKind, FEASIBILITY_TOLERANCE};
 use finopt_problems::gait::Gait;
 use finopt_problems::optimization::Limits;
 use serde::Serialize;
-
-/// Relative tolerance in time of a located peak.
-const PEAK_TOLERANCE: f64 = 1e-12;
-/// Relative tolerance in time of a located rate reversal.
-const ROOT_TOLERANCE: f64 = 1e-15;
 
 /// Where a violation was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -298,16 +293,11 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
         _ if at_coefficients.is_some() => t.iter().map(|&time| motion.value(kind, i, time)).collect(),
         _ => table.torques_nm[i].clone(),
     };
-    let scale = if matches!(kind, ConstraintKind::Angle | ConstraintKind::Separation) {
-        180.0 / std::f64::consts::PI
-    } else {
-        1.0
-    };
     let report = |first: &mut Option<LimitViolation>, time_s: f64, value: f64, found: Found| {
         if exceeds(value, limit) {
-            let value = value * scale;
+            let value = kind.report_scale(value);
             let at_coefficients = at_coefficients.map(str::to_string);
-            let limit = limit * scale;
+            let limit = kind.report_scale(limit);
             offer(first, LimitViolation { kind, ray: i + 1, time_s, value, limit, found, at_coefficients });
         }
     };
@@ -316,33 +306,24 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
         report(first, t[k], v.abs(), Found::Row);
     }
     for side in [1.0, -1.0] {
-        for k in 1..k_last {
-            let (a, m, b) = (side * rows[k - 1], side * rows[k], side * rows[k + 1]);
-            if !(m > a && m >= b) {
-                continue;
-            }
-            let peak = maximize_bracketed(
-                |s| side * motion.value(kind, i, s),
-                (t[k - 1], a),
-                (t[k], m),
-                (t[k + 1], b),
-                PEAK_TOLERANCE,
-            );
-            report(first, peak.t, peak.value, Found::BetweenRows);
-        }
+        bracketed_maxima(
+            rows.len(),
+            false,
+            |k| side * rows[k],
+            |k| [t[k - 1], t[k], t[k + 1]],
+            |s| side * motion.value(kind, i, s),
+            |_, peak| report(first, peak.t, peak.value, Found::BetweenRows),
+        );
     }
     let coulomb = motion.fin.rays()[i].coulomb_friction_nm;
     if kind != ConstraintKind::Torque || motion.fin.coulomb_smoothing_rad_s() > 0.0 || coulomb <= 0.0 {
         return;
     }
     let rates = &table.rates_rad_s[i];
-    for k in 0..k_last {
-        let (sa, sb) = (rates[k], rates[k + 1]);
-        let reverses = !(sa == 0.0 && sb == 0.0) && (sa == 0.0 || sb == 0.0 || (sa > 0.0) != (sb > 0.0));
-        if !reverses {
-            continue;
-        }
-        let at = find_root(|s| motion.value(ConstraintKind::Speed, i, s), t[k], t[k + 1], sa, sb, ROOT_TOLERANCE);
+    let mut reversals = Vec::new();
+    let ends = |k: usize| ((t[k], rates[k]), (t[k + 1], rates[k + 1]));
+    sign_changes(k_last, ends, |s| motion.value(ConstraintKind::Speed, i, s), |_, at| reversals.push(at));
+    for at in reversals {
         // The one-sided limits τ_i|_{q̇_i = 0} ± k_ci.
         let tau = motion.torque_at_rest(i, at);
         report(first, at, tau.abs() + coulomb, Found::BetweenRows);
