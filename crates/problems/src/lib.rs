@@ -31,27 +31,22 @@
 //! phase_deg = 60.0
 //! ```
 
-pub mod constraints;
-pub mod contained;
-pub mod continuous;
-pub mod error;
-pub mod file;
+// Three concerns, one folder each: reading problem files, the period evaluation, and the
+// interface solvers see. Every module is also reachable at the crate's root
+// (`finopt_problems::optimization`, …).
+pub mod eval;
 pub mod gait;
-pub mod hessian;
-pub mod memory;
+pub mod input;
 pub mod nlp;
-pub mod optimization;
-pub mod optimize_file;
-pub mod pattern;
-pub mod plausible;
-pub mod problem;
-pub mod provenance;
+
+pub use eval::{constraints, contained, continuous, hessian, optimization, pattern};
+pub use input::{error, file, memory, optimize_file, plausible, problem, provenance, template};
+pub use nlp::sparse;
+
 /// Optima computed independently of finopt (test data, kept with the integration tests).
 #[cfg(test)]
 #[path = "../tests/common/reference.rs"]
 pub(crate) mod reference;
-pub mod sparse;
-pub mod template;
 
 pub use error::{ProblemError, parse_toml};
 pub use file::ProblemFile;

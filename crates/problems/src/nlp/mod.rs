@@ -3,6 +3,8 @@
 //!
 //! Maximize `f(x)` subject to `c(x) ≤ 0` (every row) and `lower ≤ x ≤ upper`.
 
+pub mod sparse;
+
 use crate::sparse::SparseRows;
 
 /// Values (and optionally derivatives) at one point.
