@@ -623,7 +623,7 @@ pub fn optimize(
 ) -> Result<OptimizeResult, SolverError> {
     let started = Instant::now();
     let problem = &problem.clone().with_limit_mode(settings.limit_mode);
-    let solver = settings.solver.solver();
+    let solver = settings.solver.solver_with(&problem.solver_options);
     let run = &settings.run;
     let x0 = settings.start.clone().unwrap_or_else(|| problem.start.clone());
     let starts = settings.starts_for(problem);

@@ -370,3 +370,33 @@ fn exact_hessian_runs_give_the_same_numbers_on_one_thread_or_two() {
     assert_eq!(one.x, two.x);
     assert_eq!(one.history, two.history);
 }
+
+/// `[optimize.sqp]` in a problem file: its iteration cap and exact-Hessian switch reach the
+/// solver `optimize` runs; out-of-range values and unknown keys are refused naming the key.
+#[test]
+fn the_problem_files_sqp_settings_reach_the_solver() {
+    use finopt_solvers::optimize::{OptimizeSettings, optimize};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/eight_ray_fourier.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let with = |sqp: &str| text.replace("[optimize.bounds]", &format!("[optimize.sqp]\n{sqp}\n\n[optimize.bounds]"));
+    let load = |text: &str| finopt_problems::Problem::from_toml_str(text, "p.toml", "p");
+    let problem = load(&with("max_iterations = 3\nexact_hessian_after = 0")).unwrap().optimization.unwrap();
+    assert_eq!(problem.solver_options.sqp_max_iterations, Some(3));
+    assert_eq!(problem.solver_options.sqp_exact_hessian_after, Some(0));
+    let settings = OptimizeSettings::builder().starts(1).contained_start(false).build().unwrap();
+    let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
+    // The start's entry and three iterations (the default runs 50 on this problem).
+    assert_eq!(result.history.len(), 4, "{:?}", result.history);
+    assert!(matches!(result.status, SolverStatus::MaxIterations | SolverStatus::Infeasible), "{:?}", result.status);
+    let defaults = load(&text).unwrap().optimization.unwrap();
+    assert_eq!(defaults.solver_options, Default::default());
+    for (sqp, key) in [
+        ("max_iterations = 0", "optimize.sqp.max_iterations"),
+        ("max_iterations = 1000000", "optimize.sqp.max_iterations"),
+        ("exact_hessian_after = 200000", "optimize.sqp.exact_hessian_after"),
+        ("tolerance = 1e-9", "tolerance"),
+    ] {
+        let error = load(&with(sqp)).unwrap_err().to_string();
+        assert!(error.contains(key), "{sqp}: {error}");
+    }
+}

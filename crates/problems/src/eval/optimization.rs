@@ -144,6 +144,19 @@ pub struct OptimizationProblem {
     pub limits: Limits,
     /// Where the per-instant limits are enforced (files: continuous).
     pub limit_mode: LimitMode,
+    /// The problem file's solver settings (`[optimize.sqp]`); the defaults where it has none.
+    pub solver_options: SolverOptions,
+}
+
+/// Solver settings a problem file may give (`[optimize.sqp]`), each None for the solver's
+/// default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverOptions {
+    /// SQP's iteration cap (`max_iterations`, default 200).
+    pub sqp_max_iterations: Option<usize>,
+    /// After how many BFGS iterations SQP switches to the exact Hessian (`exact_hessian_after`,
+    /// default 30; 0: from the start).
+    pub sqp_exact_hessian_after: Option<usize>,
 }
 
 /// Per-sample quantities of an evaluation (for reports and plots).
@@ -389,6 +402,7 @@ impl OptimizationProblem {
             objective,
             limits,
             limit_mode: LimitMode::Continuous,
+            solver_options: SolverOptions::default(),
         }
     }
 }

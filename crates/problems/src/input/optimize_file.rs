@@ -26,7 +26,7 @@
 
 use crate::error::ProblemError;
 use crate::gait::{FamilyName, GaitFamily, GaitLayout, fourier, wave_shape};
-use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem};
+use crate::optimization::{LimitMode, Limits, Objective, OptimizationProblem, SolverOptions};
 use crate::plausible::{
     ANGLE_LIMIT_DEG, POWER_CAP_W, SEPARATION_LIMIT_DEG, SPEED_LIMIT_RAD_S, THRUST_FLOOR_N, TORQUE_LIMIT_NM,
 };
@@ -114,7 +114,22 @@ pub struct OptimizeSection {
     /// Start point.
     #[serde(default)]
     pub start: StartSection,
+    /// SQP's settings (`[optimize.sqp]`).
+    pub sqp: Option<SqpSection>,
 }
+
+/// The `[optimize.sqp]` section: what a user may tune of the SQP solver.
+#[derive(Clone, Debug, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct SqpSection {
+    /// The iteration cap (1 to [`MAX_SQP_ITERATIONS`]; default 200).
+    pub max_iterations: Option<usize>,
+    /// BFGS iterations before the exact Hessian (0 to [`MAX_SQP_ITERATIONS`]; default 30).
+    pub exact_hessian_after: Option<usize>,
+}
+
+/// The largest `optimize.sqp.max_iterations` (and `exact_hessian_after`) a file may give.
+pub const MAX_SQP_ITERATIONS: usize = 100_000;
 
 /// One value or one per ray.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -360,6 +375,25 @@ pub fn build_optimization(
         },
         limits,
         limit_mode: LimitMode::Continuous,
+        solver_options: solver_options(section.sqp.as_ref(), &invalid)?,
+    })
+}
+
+/// The solver settings of `[optimize.sqp]`, each checked against its range.
+fn solver_options(
+    sqp: Option<&SqpSection>,
+    invalid: &dyn Fn(&str, String) -> ProblemError,
+) -> Result<SolverOptions, ProblemError> {
+    let Some(sqp) = sqp else { return Ok(SolverOptions::default()) };
+    let check = |key: &str, value: Option<usize>, low: usize| match value {
+        Some(v) if !(low..=MAX_SQP_ITERATIONS).contains(&v) => {
+            Err(invalid(&format!("optimize.sqp.{key}"), format!("must be in [{low}, {MAX_SQP_ITERATIONS}] (got {v})")))
+        }
+        _ => Ok(value),
+    };
+    Ok(SolverOptions {
+        sqp_max_iterations: check("max_iterations", sqp.max_iterations, 1)?,
+        sqp_exact_hessian_after: check("exact_hessian_after", sqp.exact_hessian_after, 0)?,
     })
 }
 

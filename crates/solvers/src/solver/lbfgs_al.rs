@@ -54,8 +54,7 @@
 //!
 //! Every outer iterate is evaluated with the exact model ([`Evaluator::values`]); the Evaluator
 //! keeps the best of them by exact values, and that is the reported point. For fins the smoothed
-//! and the true Coulomb torque differ by up to `k_c` near a reversal; with
-//! [`LbfgsAlSettings::exact_constraint_shift`] the subproblem uses
+//! and the true Coulomb torque differ by up to `k_c` near a reversal; the subproblem uses
 //! `ĉ_r(x) = c̃_r(x) + (c_r(x_k) − c̃_r(x_k))` (smoothed rows shifted to match the exact ones at
 //! the latest iterate `x_k`), so the method converges to points that are feasible for the exact
 //! model, not just for the smoothed one. Every row is further tightened by
@@ -150,9 +149,6 @@ pub struct LbfgsAlSettings {
     /// Factor by which the gradient tolerance shrinks per outer iteration, down to a tenth of
     /// [`RunSettings::tolerance`]. Default 0.1.
     pub inner_tolerance_decrease: f64,
-    /// Shift the smoothed constraints to the exact ones at each outer iterate (see the module
-    /// docs). Default true.
-    pub exact_constraint_shift: bool,
     /// Every constraint is tightened by this fraction of [`RunSettings::feasibility_tolerance`].
     /// Default 0.5.
     pub constraint_margin: f64,
@@ -171,7 +167,6 @@ impl Default for LbfgsAlSettings {
             max_multiplier: 1e12,
             initial_inner_tolerance: 1e-3,
             inner_tolerance_decrease: 0.1,
-            exact_constraint_shift: true,
             constraint_margin: 0.5,
         }
     }
@@ -596,10 +591,7 @@ impl Solver for LbfgsAugmentedLagrangian {
         let shift_for = |exact: &NlpValues, smoothed: &NlpValues| -> Vec<f64> {
             (0..rows)
                 .map(|r| {
-                    let correction = if s.exact_constraint_shift
-                        && exact.constraints[r].is_finite()
-                        && smoothed.constraints[r].is_finite()
-                    {
+                    let correction = if exact.constraints[r].is_finite() && smoothed.constraints[r].is_finite() {
                         exact.constraints[r] - smoothed.constraints[r]
                     } else {
                         0.0

@@ -56,6 +56,25 @@ impl SolverKind {
         }
     }
 
+    /// The solver with the settings a problem file gives (`[optimize.sqp]` for sqp), the defaults
+    /// for the rest.
+    pub fn solver_with(self, options: &finopt_problems::optimization::SolverOptions) -> Box<dyn Solver> {
+        match self {
+            Self::Sqp => {
+                let defaults = sqp::SqpSettings::default();
+                Box::new(sqp::Sqp::new(sqp::SqpSettings {
+                    max_iterations: options.sqp_max_iterations.unwrap_or(defaults.max_iterations),
+                    exact_hessian_after: options
+                        .sqp_exact_hessian_after
+                        .map(Some)
+                        .unwrap_or(defaults.exact_hessian_after),
+                    ..defaults
+                }))
+            }
+            other => other.solver(),
+        }
+    }
+
     /// Whether the solver is a local method (sqp, lbfgs-al): cheap to restart from several points.
     pub fn is_local(self) -> bool {
         matches!(self, Self::Sqp | Self::LbfgsAl)

@@ -88,7 +88,7 @@
 //! leaves the feasible set (the max-over-interval rows bend where their argmax moves between a
 //! sample and an interior peak) gets a second-order correction even when acceptable, and the
 //! corrected step is taken when it is acceptable and less violated. Non-finite model values at a
-//! trial point (or a failed QP) shrink Δ by [`SqpSettings::shrink_factor`]; `max_failures` in a
+//! trial point (or a failed QP) shrink Δ by [`SHRINK_FACTOR`]; [`MAX_FAILURES`] in a
 //! row end the run with [`SolverStatus::NumericalError`]. The reported point is the
 //! [`Evaluator`]'s best by exact values.
 
@@ -106,6 +106,19 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT}
 use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
 use finopt_problems::nlp::{NlpProblem, NlpValues, PeakCurvature};
 use finopt_problems::sparse::SparseRows;
+
+/// Factor of every trust-region shrink: after a step with ρ below
+/// [`SqpSettings::shrink_ratio`], a rejected step or non-finite values at the trial point, Δ
+/// becomes this × the step's length; after a failed QP, this × Δ.
+pub const SHRINK_FACTOR: f64 = 0.25;
+
+/// Above this ratio ρ of actual to predicted merit reduction, with the step at the trust
+/// region's boundary, the radius doubles.
+pub const EXPAND_RATIO: f64 = 0.75;
+
+/// Consecutive failures (non-finite model values, failed QP) tolerated, each shrinking Δ, before
+/// a run ends with [`SolverStatus::NumericalError`].
+pub const MAX_FAILURES: usize = 10;
 
 /// Settings of [`Sqp`].
 #[derive(Clone, Debug, PartialEq)]
@@ -137,20 +150,9 @@ pub struct SqpSettings {
     /// A step is accepted when the ratio ρ of actual to predicted merit reduction is at least this.
     /// Default 1e-4.
     pub acceptance_ratio: f64,
-    /// Below this ρ the trust radius shrinks to [`SqpSettings::shrink_factor`] × the step.
-    /// Default 0.25.
+    /// Below this ρ the trust radius shrinks to [`SHRINK_FACTOR`] × the step. In
+    /// (acceptance_ratio, [`EXPAND_RATIO`]). Default 0.25.
     pub shrink_ratio: f64,
-    /// Factor of every trust-region shrink: after a step with ρ below `shrink_ratio`, a rejected
-    /// step or non-finite values at the trial point, Δ becomes this × the step's length; after a
-    /// failed QP, this × Δ. In (0, 1). Default 0.25.
-    pub shrink_factor: f64,
-    /// Above this ρ, with the step at the trust region's boundary, the radius doubles. Default 0.75.
-    pub expand_ratio: f64,
-    /// Try a second-order correction before rejecting a step. Default true.
-    pub second_order_correction: bool,
-    /// Consecutive failures (non-finite model values, failed QP) tolerated, each shrinking Δ, before
-    /// the run ends with [`SolverStatus::NumericalError`]. Default 10.
-    pub max_failures: usize,
     /// An infeasible run stops (as infeasible) after this many consecutive iterations without
     /// reducing the violation by 1 %. Default 30.
     pub stall_iterations: usize,
@@ -177,10 +179,6 @@ impl Default for SqpSettings {
             bfgs_damping: 0.2,
             acceptance_ratio: 1e-4,
             shrink_ratio: 0.25,
-            shrink_factor: 0.25,
-            expand_ratio: 0.75,
-            second_order_correction: true,
-            max_failures: 10,
             stall_iterations: 30,
             qp_tolerance: 1e-10,
             exact_hessian_after: Some(30),
@@ -227,16 +225,12 @@ impl SqpSettings {
                 format!("must be in (0, shrink_ratio) (got {})", self.acceptance_ratio),
             );
         }
-        if !(self.shrink_ratio < self.expand_ratio && self.expand_ratio < 1.0) {
+        if self.shrink_ratio.is_nan() || self.shrink_ratio >= EXPAND_RATIO {
             return invalid(
                 "shrink_ratio",
-                format!(
-                    "needs acceptance_ratio < shrink_ratio < expand_ratio < 1 (got {} and {})",
-                    self.shrink_ratio, self.expand_ratio
-                ),
+                format!("needs acceptance_ratio < shrink_ratio < {EXPAND_RATIO} (got {})", self.shrink_ratio),
             );
         }
-        within("shrink_factor", self.shrink_factor, Open(0.0), Open(1.0))?;
         check::at_least_one("stall_iterations", self.stall_iterations)?;
         within("qp_tolerance", self.qp_tolerance, Open(0.0), Open(0.01))
     }
@@ -1020,11 +1014,11 @@ impl Solver for Sqp {
             }
             let Some(mut qp) = subproblem.solve(initial.clone(), config.qp_tolerance) else {
                 failures += 1;
-                if failures > config.max_failures {
+                if failures > MAX_FAILURES {
                     status = SolverStatus::NumericalError;
                     break;
                 }
-                radius *= config.shrink_factor;
+                radius *= SHRINK_FACTOR;
                 let row = entry(iteration, &current, 0.0, &evaluator);
                 observer.on_iteration(&row);
                 history.push(row);
@@ -1155,7 +1149,6 @@ impl Solver for Sqp {
                     && violation_max(&current.constraints) <= settings.feasibility_tolerance;
                 if (*ratio < config.acceptance_ratio
                     || (leaves_feasible && settings.feasibility_tolerance >= FEASIBILITY_TOLERANCE))
-                    && config.second_order_correction
                     && violation_sum(&values.constraints) > 0.0
                     && evaluator.budget_spent().is_none()
                 {
@@ -1229,11 +1222,11 @@ impl Solver for Sqp {
             match trial {
                 Trial::NotFinite => {
                     failures += 1;
-                    if failures > config.max_failures {
+                    if failures > MAX_FAILURES {
                         status = SolverStatus::NumericalError;
                         break;
                     }
-                    radius = config.shrink_factor * step_norm;
+                    radius = SHRINK_FACTOR * step_norm;
                 }
                 Trial::Evaluated { x, values, ratio } => {
                     if ratio >= config.acceptance_ratio {
@@ -1243,14 +1236,14 @@ impl Solver for Sqp {
                             accepted = Some((scaling.iterate(x, *values, smooth, exact_mode), ratio));
                         } else {
                             failures += 1;
-                            if failures > config.max_failures {
+                            if failures > MAX_FAILURES {
                                 status = SolverStatus::NumericalError;
                                 break;
                             }
-                            radius = config.shrink_factor * step_norm;
+                            radius = SHRINK_FACTOR * step_norm;
                         }
                     } else {
-                        radius = config.shrink_factor * step_norm;
+                        radius = SHRINK_FACTOR * step_norm;
                     }
                 }
             }
@@ -1270,8 +1263,8 @@ impl Solver for Sqp {
                 }
                 let taken = norm_inf(&taken_step);
                 if ratio < config.shrink_ratio {
-                    radius = config.shrink_factor * taken;
-                } else if ratio > config.expand_ratio && taken >= 0.99 * radius {
+                    radius = SHRINK_FACTOR * taken;
+                } else if ratio > EXPAND_RATIO && taken >= 0.99 * radius {
                     radius = (2.0 * radius).min(config.max_trust_radius);
                 }
                 moved = (0..n).fold(0.0f64, |m, j| m.max((next.x[j] - current.x[j]).abs()));
