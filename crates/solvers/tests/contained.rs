@@ -62,18 +62,28 @@ fn no_shipped_family_ends_below_the_traveling_sine_it_contains() {
     }
 }
 
+/// The shipped studies' base problem file (the paper fin at 2 Hz, a traveling sine, 2 rays).
+fn study_base() -> String {
+    let path = format!("{}/../../problems/studies/fin_2hz.toml", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(path).unwrap()
+}
+
+/// `text` (a study base) with the study's Fourier family: K = 2 per ray, coefficients in ±45°.
+fn fourier_cell(text: &str) -> String {
+    let cell = text
+        .replace("family = \"traveling-sine\"", "family = \"fourier\"\nharmonics = 2")
+        .replace("amplitude_deg = [0.0, 45.0]\nphase_deg = [0.0, 180.0]", "coefficient_deg = [-45.0, 45.0]");
+    assert!(cell.contains("coefficient_deg") && cell.contains("harmonics = 2"));
+    cell
+}
+
 /// A cell of the shipped study that ended at 5.26 N, below its traveling sine's 12.56 N (16 rays,
 /// D = 0.06 m, 0.5 N m, a 2-harmonic Fourier series per ray): now at least the sine.
 #[test]
 fn the_study_cell_that_lost_to_its_sine_no_longer_does() {
-    let path = format!("{}/../../problems/studies/fin_2hz.toml", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(path).unwrap();
-    let cell = text
-        .replace("ray_count = 2", "ray_count = 16")
-        .replace("spacing_m = 0.08", "spacing_m = 0.06")
-        .replace("family = \"traveling-sine\"", "family = \"fourier\"\nharmonics = 2")
-        .replace("amplitude_deg = [0.0, 45.0]\nphase_deg = [0.0, 180.0]", "coefficient_deg = [-45.0, 45.0]");
-    assert!(cell.contains("coefficient_deg") && cell.contains("harmonics = 2"));
+    let cell = fourier_cell(
+        &study_base().replace("ray_count = 2", "ray_count = 16").replace("spacing_m = 0.08", "spacing_m = 0.06"),
+    );
     let problem = Problem::from_toml_str(&cell, "cell.toml", "cell").unwrap().optimization.unwrap();
     let settings = OptimizeSettings::builder().build().unwrap();
     let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
@@ -89,12 +99,8 @@ fn the_study_cell_that_lost_to_its_sine_no_longer_does() {
 /// file (32 samples per period at 4 Hz are the cell's 64 at 2 Hz).
 #[test]
 fn a_fourier_series_never_loses_to_the_per_ray_sine_at_a_harmonic() {
-    let path = format!("{}/../../problems/studies/fin_2hz.toml", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(path).unwrap();
-    let cell = text
-        .replace("family = \"traveling-sine\"", "family = \"fourier\"\nharmonics = 2")
-        .replace("amplitude_deg = [0.0, 45.0]\nphase_deg = [0.0, 180.0]", "coefficient_deg = [-45.0, 45.0]");
-    assert!(cell.contains("coefficient_deg") && cell.contains("harmonics = 2"));
+    let text = study_base();
+    let cell = fourier_cell(&text);
     let problem = Problem::from_toml_str(&cell, "cell.toml", "cell").unwrap().optimization.unwrap();
     let settings = OptimizeSettings::builder().build().unwrap();
     let result = optimize(&problem, &settings, &mut NoObserver).unwrap();
