@@ -143,6 +143,8 @@ impl OptimizationProblem {
     /// The point of this (Fourier) problem that plays the per-ray sine `x` (A_1..A_N,
     /// φ_2..φ_N[, k f]) of [`OptimizationProblem::contained_per_ray_sine_at`] `harmonic` exactly
     /// (clamped into the bounds against rounding).
+    ///
+    /// Panics if this problem's family is not a Fourier series.
     pub fn lift_per_ray_sine_at(&self, harmonic: usize, x: &[f64]) -> Vec<f64> {
         let GaitFamily::Fourier(series) = self.layout.family else {
             panic!("lift_per_ray_sine_at: {} is not a Fourier problem", self.name)
