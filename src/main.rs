@@ -20,6 +20,7 @@ mod file_safety;
 mod gait;
 mod init;
 mod load;
+mod map;
 mod optimize;
 mod optimize_summary;
 mod output;
@@ -79,6 +80,10 @@ enum Command {
     /// every instant, verifies the optimum (located peaks and a dense grid, true Coulomb sign)
     /// and writes it (a gait file for `evaluate` and `simulate --gait`), with an optional plot.
     Optimize(optimize::OptimizeArgs),
+    /// The least-power gait for every demanded mean thrust, forward and reverse, within the
+    /// limits at every instant: the ends (the most forward and reverse thrust), then each point
+    /// warm-started from its neighbour, verified, written as a map (JSON, CSV, plot).
+    Map(map::MapArgs),
     /// Benchmarks solvers on every problem of a directory: a table per problem × solver and a
     /// Dolan–Moré performance profile.
     Bench(bench::BenchArgs),
@@ -117,6 +122,7 @@ impl Command {
             Command::Simulate(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
             Command::Sweep(a) => vec![a.problem.as_path()],
             Command::Optimize(a) => [Some(a.problem.as_path()), a.start.as_deref()].into_iter().flatten().collect(),
+            Command::Map(a) => vec![a.problem.as_path()],
             Command::Bench(_) => Vec::new(),
             Command::Export(a) => vec![a.problem.as_path(), a.gait.as_path()],
             Command::Selfprop(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
@@ -225,6 +231,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Optimize(args) => optimize::run(&args),
+        Command::Map(args) => map::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Selfprop(args) => selfprop::run(&args),

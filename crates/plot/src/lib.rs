@@ -10,6 +10,7 @@ use panel::{Curve, Panel, Stroke, TAB10, render};
 use plotters::prelude::*;
 
 pub(crate) mod heatmap;
+pub mod map;
 pub(crate) mod panel;
 pub mod results;
 pub mod runs;

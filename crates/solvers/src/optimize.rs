@@ -102,6 +102,18 @@ impl OptimizeSettings {
         self.contained_start
     }
 
+    /// The settings of one solve from `start` (one start, no contained start, no certificate):
+    /// a warm-started solve of a map's point.
+    pub fn single_start_from(&self, start: Vec<f64>) -> Result<Self, SolverError> {
+        let settings = Self { starts: Some(1), contained_start: false, certify: false, ..self.clone() };
+        settings.with_start(start)
+    }
+
+    /// The same settings without the certificate's relaxation solve (a map's ends).
+    pub(crate) fn without_certificate(self) -> Self {
+        Self { certify: false, ..self }
+    }
+
     /// The same settings starting from `start` (checked: every value finite).
     pub fn with_start(mut self, start: Vec<f64>) -> Result<Self, SolverError> {
         check_finite_start(&start)?;
@@ -508,8 +520,8 @@ struct ContainedOptimum {
 /// The stop requests of a caller's observer, without its iteration records: what the driver's
 /// own solves (the contained family, the certificate, a run from the contained optimum) see, so
 /// that a stop or Ctrl-C ends them too within an iteration.
-struct StopOnly<'a> {
-    starts: Option<&'a dyn crate::StartsObserver>,
+pub(crate) struct StopOnly<'a> {
+    pub(crate) starts: Option<&'a dyn crate::StartsObserver>,
 }
 
 impl Observer for StopOnly<'_> {

@@ -14,13 +14,14 @@ pub const DENSE_FACTOR: usize = finopt_problems::optimization::DENSE_CHECK_FACTO
 pub const FINE_OBJECTIVE_FACTOR: usize = finopt_problems::optimization::FINE_CHECK_FACTOR;
 
 /// The constraint kinds, to name a check's worst one.
-const KINDS: [ConstraintKind; 6] = [
+const KINDS: [ConstraintKind; 7] = [
     ConstraintKind::Torque,
     ConstraintKind::Speed,
     ConstraintKind::Angle,
     ConstraintKind::Separation,
     ConstraintKind::MeanThrustFloor,
     ConstraintKind::MeanPowerCap,
+    ConstraintKind::MeanThrustDemand,
 ];
 
 /// The kind named `name` (`torque`, ...), if any.
@@ -40,7 +41,9 @@ pub fn verify(problem: &dyn NlpProblem, x: &[f64], feasibility_tolerance: f64) -
     let unit = check.worst_constraint.as_deref().and_then(kind_named).map(ConstraintKind::unit);
     // c = |value| / limit − 1 for every row but the thrust floor's c = 1 − value / limit.
     let floor = check.worst_constraint.as_deref() == Some(ConstraintKind::MeanThrustFloor.name());
+    let demand = check.worst_constraint.as_deref() == Some(ConstraintKind::MeanThrustDemand.name());
     let limit = match (check.worst_value, check.worst_margin) {
+        _ if demand => None,
         (Some(value), Some(c)) if floor && c < 1.0 => Some(value / (1.0 - c)),
         (Some(value), Some(c)) if !floor && c > -1.0 => Some(value.abs() / (1.0 + c)),
         _ => None,

@@ -32,10 +32,26 @@ pub struct Limits {
     pub mean_thrust_min_n: Option<f64>,
     /// Cap on the mean positive mechanical power P̄⁺, W.
     pub mean_power_max_w: Option<f64>,
+    /// A demanded mean thrust, held within a band (a thrust map's point; not a problem-file key).
+    pub mean_thrust_demand: Option<ThrustDemand>,
     /// The coefficient box over which every torque limit holds (the file's `[uncertainty]`):
     /// one torque block per vertex of the box, each played on the fin at that vertex.
     pub uncertainty: Option<finopt_model::CoefficientBox>,
 }
+
+/// A demanded mean thrust `F_d`, held as two rows `±(F̄z − F_d)/F_s − β ≤ 0` (β =
+/// [`DEMAND_BAND`]): the mean thrust within `β F_s` of the demand, F_s the map's thrust scale
+/// (the largest |thrust| it spans, so that a zero demand has a band too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrustDemand {
+    /// The demanded mean thrust F_d, N (negative: reverse).
+    pub target_n: f64,
+    /// The scale F_s the band is relative to, N (> 0).
+    pub scale_n: f64,
+}
+
+/// The half-width of a [`ThrustDemand`]'s band, relative to its scale: 1e-6.
+pub const DEMAND_BAND: f64 = 1e-6;
 
 /// Kind of a constraint row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -52,6 +68,8 @@ pub enum ConstraintKind {
     MeanThrustFloor,
     /// `P̄⁺/P_max − 1 ≤ 0` over the period.
     MeanPowerCap,
+    /// `±(F̄z − F_d)/F_s − β ≤ 0` over the period (a [`ThrustDemand`]; side +1 then −1).
+    MeanThrustDemand,
 }
 
 impl ConstraintKind {
@@ -64,6 +82,7 @@ impl ConstraintKind {
             Self::Separation => "separation",
             Self::MeanThrustFloor => "mean_thrust_floor",
             Self::MeanPowerCap => "mean_power_cap",
+            Self::MeanThrustDemand => "mean_thrust_demand",
         }
     }
 
@@ -73,7 +92,7 @@ impl ConstraintKind {
             Self::Torque => "N m",
             Self::Speed => "rad/s",
             Self::Angle | Self::Separation => "deg",
-            Self::MeanThrustFloor => "N",
+            Self::MeanThrustFloor | Self::MeanThrustDemand => "N",
             Self::MeanPowerCap => "W",
         }
     }
@@ -87,6 +106,7 @@ impl ConstraintKind {
             Self::Separation => "limits.separation_deg",
             Self::MeanThrustFloor => "limits.mean_thrust_min_n",
             Self::MeanPowerCap => "limits.mean_power_max_w",
+            Self::MeanThrustDemand => "map demand",
         }
     }
 
@@ -153,10 +173,52 @@ impl SampleBlock {
 /// One constraint over the whole period.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PeriodRow {
-    /// The kind (mean thrust floor or mean power cap).
+    /// The kind (mean thrust floor, mean power cap or a side of a thrust demand).
     pub kind: ConstraintKind,
-    /// Its limit, N or W.
+    /// Its limit, N or W (a demand's F_d).
     pub limit: f64,
+    /// +1, or −1 for the lower side of a thrust demand.
+    pub side: i8,
+    /// What the row is relative to: the limit, or a demand's F_s.
+    pub scale: f64,
+}
+
+impl PeriodRow {
+    /// A row of `kind` with `limit`, side +1, relative to the limit.
+    fn of_limit(kind: ConstraintKind, limit: f64) -> Self {
+        Self { kind, limit, side: 1, scale: limit }
+    }
+
+    /// The row's value `c` at mean thrust `mean_thrust_n` and mean positive power
+    /// `mean_positive_power_w`.
+    pub fn value(&self, mean_thrust_n: f64, mean_positive_power_w: f64) -> f64 {
+        match self.kind {
+            ConstraintKind::MeanThrustFloor => 1.0 - mean_thrust_n / self.limit,
+            ConstraintKind::MeanThrustDemand => {
+                f64::from(self.side) * (mean_thrust_n - self.limit) / self.scale - DEMAND_BAND
+            }
+            _ => mean_positive_power_w / self.limit - 1.0,
+        }
+    }
+
+    /// The row's derivative along a direction in which F̄z changes by `d_thrust` and P̄⁺ by
+    /// `d_positive_power` (the row is linear in the two means).
+    pub fn derivative(&self, d_thrust: f64, d_positive_power: f64) -> f64 {
+        match self.kind {
+            ConstraintKind::MeanThrustFloor => -d_thrust / self.limit,
+            ConstraintKind::MeanThrustDemand => f64::from(self.side) * d_thrust / self.scale,
+            _ => d_positive_power / self.limit,
+        }
+    }
+
+    /// The mean (F̄z or P̄⁺) at which the row's value is `c`.
+    pub fn quantity(&self, c: f64) -> f64 {
+        match self.kind {
+            ConstraintKind::MeanThrustFloor => (1.0 - c) * self.limit,
+            ConstraintKind::MeanThrustDemand => self.limit + f64::from(self.side) * (c + DEMAND_BAND) * self.scale,
+            _ => (c + 1.0) * self.limit,
+        }
+    }
 }
 
 /// The one ordered list of a problem's constraints: per sample the blocks in order (torque,
@@ -198,10 +260,16 @@ impl ConstraintLayout {
         block(ConstraintKind::Separation, limits.separation_rad.map(|v| vec![v; n.saturating_sub(1)]));
         let mut period = Vec::new();
         if let Some(limit) = limits.mean_thrust_min_n {
-            period.push(PeriodRow { kind: ConstraintKind::MeanThrustFloor, limit });
+            period.push(PeriodRow::of_limit(ConstraintKind::MeanThrustFloor, limit));
         }
         if let Some(limit) = limits.mean_power_max_w {
-            period.push(PeriodRow { kind: ConstraintKind::MeanPowerCap, limit });
+            period.push(PeriodRow::of_limit(ConstraintKind::MeanPowerCap, limit));
+        }
+        if let Some(demand) = limits.mean_thrust_demand {
+            for side in [1, -1] {
+                let (kind, limit, scale) = (ConstraintKind::MeanThrustDemand, demand.target_n, demand.scale_n);
+                period.push(PeriodRow { kind, limit, side, scale });
+            }
         }
         let uncertainty = limits.torque_nm.as_ref().and(limits.uncertainty.clone());
         Self { blocks, period, uncertainty }
@@ -244,7 +312,7 @@ impl ConstraintLayout {
             }
         }
         for row in &self.period {
-            out.push(ConstraintInfo { kind: row.kind, sample: None, ray: None, side: 1, vertex: None });
+            out.push(ConstraintInfo { kind: row.kind, sample: None, ray: None, side: row.side, vertex: None });
         }
         out
     }
@@ -256,8 +324,8 @@ impl ConstraintLayout {
         let per_sample = self.rows_per_sample();
         let sampled = samples_per_period * per_sample;
         if row >= sampled {
-            let kind = self.period[row - sampled].kind;
-            return ConstraintInfo { kind, sample: None, ray: None, side: 1, vertex: None };
+            let PeriodRow { kind, side, .. } = self.period[row - sampled];
+            return ConstraintInfo { kind, sample: None, ray: None, side, vertex: None };
         }
         let (sample, mut within) = (row / per_sample, row % per_sample);
         for block in &self.blocks {
@@ -360,11 +428,11 @@ impl ConstraintLayout {
         for (row, (info, &c)) in info.iter().zip(constraints).enumerate() {
             let limit = info.kind.report_scale(self.limit_of(info).unwrap_or(f64::NAN));
             let periodic = info.sample.is_some();
-            // c = side·v/limit − 1 at a sample, so v = side·(c + 1)·limit; 1 − F̄z/F_min for the floor.
-            let value = match info.kind {
-                ConstraintKind::MeanThrustFloor => (1.0 - c) * limit,
-                _ if periodic => f64::from(info.side) * (c + 1.0) * limit,
-                _ => (c + 1.0) * limit,
+            // c = side·v/limit − 1 at a sample, so v = side·(c + 1)·limit; a period row says.
+            let sampled_rows = constraints.len() - self.period.len();
+            let value = match row.checked_sub(sampled_rows) {
+                Some(k) if !periodic => self.period[k].quantity(c),
+                _ => f64::from(info.side) * (c + 1.0) * limit,
             };
             let time_s = match (info.sample, row_times_s) {
                 (None, _) => None,
@@ -613,6 +681,7 @@ pub fn instant_peaks(
         separation_rad: Some(1.0),
         mean_thrust_min_n: None,
         mean_power_max_w: None,
+        mean_thrust_demand: None,
         uncertainty: uncertainty.cloned(),
     };
     let problem = OptimizationProblem::of_gait(
@@ -692,6 +761,7 @@ mod tests {
             separation_rad: Some(1.0),
             mean_thrust_min_n: Some(0.2),
             mean_power_max_w: Some(3.0),
+            mean_thrust_demand: None,
             uncertainty: None,
         };
         let layout = ConstraintLayout::new(&limits, 3);

@@ -57,7 +57,7 @@ impl OptimizationProblem {
         if self.layout.frequency_is_parameter {
             return Err(HessianUnsupported::FrequencyVariable);
         }
-        if self.objective != Objective::MeanThrust {
+        if !matches!(self.objective, Objective::MeanThrust | Objective::ReverseThrust) {
             return Err(HessianUnsupported::Objective);
         }
         Ok(())
@@ -90,7 +90,10 @@ impl OptimizationProblem {
         let vertex_fins = self.vertex_fins(&self.smoothed_fin);
         let torque_fin_count = vertex_fins.len().max(1);
         // Instants with their weights: [the M samples, then each torque row's peak].
-        let mut force_weight = objective_weight / m as f64;
+        let mut force_weight = match self.objective {
+            Objective::ReverseThrust => -objective_weight / m as f64,
+            _ => objective_weight / m as f64,
+        };
         let mut sample_torque = vec![0.0; torque_fin_count * m * n];
         let mut peak_instants: Vec<(f64, usize, usize, f64)> = Vec::new();
         let mut dense = vec![0.0; nv * nv];
@@ -106,6 +109,10 @@ impl OptimizationProblem {
                 (ConstraintKind::MeanThrustFloor, _, _) => {
                     let limit = layout.period[row - m * rows_per_sample].limit;
                     force_weight -= lambda / (limit * m as f64);
+                }
+                (ConstraintKind::MeanThrustDemand, _, _) => {
+                    let row = layout.period[row - m * rows_per_sample];
+                    force_weight += lambda * f64::from(row.side) / (row.scale * m as f64);
                 }
                 (ConstraintKind::MeanPowerCap, _, _) => return Err(HessianUnsupported::PowerRow),
                 (ConstraintKind::Torque, Some(sample), Some(ray)) => {

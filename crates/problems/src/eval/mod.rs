@@ -6,6 +6,7 @@
 pub mod constraints;
 pub mod contained;
 pub mod continuous;
+pub mod demand;
 pub mod hessian;
 pub mod optimization;
 pub mod pattern;

@@ -11,10 +11,13 @@
 //! - `mean-thrust`: `F̄z = (1/M) Σ_j Fz(t_j)`, N.
 //! - `thrust-per-power`: `F̄z / P̄⁺`, N/W, with the mean positive mechanical power
 //!   `P̄⁺ = (1/M) Σ_j Σ_i max(τ_i q̇_i, 0)` (servos do not recover energy).
+//! - `reverse-thrust`: `−F̄z`, N (a thrust map's reverse end).
+//! - `least-mean-positive-power`: `−P̄⁺`, W (a thrust map's points, with a thrust demand).
 //!
 //! Constraints, each written `c(x) ≤ 0` and scaled by its limit (so a value of −0.2 means 20 %
 //! margin): at every sample `±τ_i/τ_max,i − 1`, `±q̇_i/q̇_max − 1`, `±q_i/q_max − 1`,
-//! `±(q_i − q_{i+1})/Δq_max − 1`; over the period `1 − F̄z/F_min` and `P̄⁺/P_max − 1`.
+//! `±(q_i − q_{i+1})/Δq_max − 1`; over the period `1 − F̄z/F_min`, `P̄⁺/P_max − 1` and a thrust
+//! demand's `±(F̄z − F_d)/F_s − β` ([`crate::constraints::ThrustDemand`]).
 //!
 //! Coulomb friction `k_c sgn(q̇)` makes torque constraints jump where a ray reverses. Gradient
 //! solvers may evaluate with the smooth `k_c tanh(q̇/ε)` ([`Friction::Smoothed`]); reports
@@ -57,6 +60,10 @@ pub enum Objective {
     MeanThrust,
     /// Mean thrust per mean positive mechanical power, N/W.
     ThrustPerPower,
+    /// The reverse mean thrust −F̄z, N.
+    ReverseThrust,
+    /// Minus the mean positive mechanical power, −P̄⁺, W (maximizing it spends the least).
+    LeastMeanPositivePower,
 }
 
 impl Objective {
@@ -65,14 +72,17 @@ impl Objective {
         match self {
             Self::MeanThrust => "mean-thrust",
             Self::ThrustPerPower => "thrust-per-power",
+            Self::ReverseThrust => "reverse-thrust",
+            Self::LeastMeanPositivePower => "least-mean-positive-power",
         }
     }
 
     /// The objective's unit.
     pub fn unit(self) -> &'static str {
         match self {
-            Self::MeanThrust => "N",
+            Self::MeanThrust | Self::ReverseThrust => "N",
             Self::ThrustPerPower => "N/W",
+            Self::LeastMeanPositivePower => "W",
         }
     }
 }
@@ -613,6 +623,8 @@ impl OptimizationProblem {
         let objective = match self.objective {
             Objective::MeanThrust => mean_thrust,
             Objective::ThrustPerPower => mean_thrust / mean_positive_power,
+            Objective::ReverseThrust => -mean_thrust,
+            Objective::LeastMeanPositivePower => -mean_positive_power,
         };
 
         let total_rows = layout.row_count(m);
@@ -621,10 +633,7 @@ impl OptimizationProblem {
             constraints.extend_from_slice(&sample_rows[..rows_per_sample]);
         }
         for row in &layout.period {
-            constraints.push(match row.kind {
-                ConstraintKind::MeanThrustFloor => 1.0 - mean_thrust / row.limit,
-                _ => mean_positive_power / row.limit - 1.0,
-            });
+            constraints.push(row.value(mean_thrust, mean_positive_power));
         }
 
         let continuous = request.limit_mode.unwrap_or(self.limit_mode) == LimitMode::Continuous;
@@ -674,6 +683,8 @@ impl OptimizationProblem {
                             / (mean_positive_power * mean_positive_power)
                     })
                     .collect(),
+                Objective::ReverseThrust => d_thrust.iter().map(|d| -d).collect(),
+                Objective::LeastMeanPositivePower => d_power.iter().map(|d| -d).collect(),
             };
             let entries = m * pattern.row_entries() + layout.period.len() * nv;
             let mut jacobian = SparseRows::with_capacity(nv, total_rows, entries);
@@ -718,12 +729,7 @@ impl OptimizationProblem {
             }
             let all: Vec<usize> = (0..nv).collect();
             for row in &layout.period {
-                let values: Vec<f64> = (0..nv)
-                    .map(|p| match row.kind {
-                        ConstraintKind::MeanThrustFloor => -d_thrust[p] / row.limit,
-                        _ => d_power[p] / row.limit,
-                    })
-                    .collect();
+                let values: Vec<f64> = (0..nv).map(|p| row.derivative(d_thrust[p], d_power[p])).collect();
                 jacobian.push_row(&all, &values);
             }
             (Some(gradient), Some(jacobian))

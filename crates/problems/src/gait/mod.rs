@@ -181,6 +181,59 @@ impl GaitLayout {
         self.shape_parameter_count() + usize::from(self.frequency_is_parameter)
     }
 
+    /// The indices of the parameters that are phases (a traveling sine's or wave shape's φ0, a
+    /// per-ray sine's φ_i): the ones whose sign says which way the wave travels.
+    pub fn phase_indices(&self) -> Vec<usize> {
+        let n = self.ray_count;
+        match &self.family {
+            GaitFamily::TravelingSine => vec![1],
+            GaitFamily::PerRaySine => (n..2 * n - 1).collect(),
+            GaitFamily::Fourier(_) => Vec::new(),
+            GaitFamily::WaveShape(series) => vec![wave_shape::phase_index(series)],
+        }
+    }
+
+    /// The parameters of the mirrored gait: ray i plays what ray N − 1 − i played (up to a
+    /// shift in time), so the wave travels the other way. On a fin of equal units the mirrored
+    /// gait has the opposite mean thrust, the same mean power and the mirrored torques.
+    ///
+    /// - traveling sine and wave shape: φ0 → −φ0 (`W(θ + iφ0) = W(θ' − (N−1−i)φ0)`,
+    ///   `θ' = θ + (N−1)φ0`);
+    /// - per-ray sine: `A'_i = A_{N−1−i}`, `φ'_i = φ_{N−1−i} − φ_{N−1}` (φ'_0 = 0);
+    /// - Fourier: the rays' coefficient blocks in reverse order.
+    ///
+    /// The frequency, if a parameter, is kept. Panics if `parameters` is not of this layout.
+    pub fn mirrored(&self, parameters: &[f64]) -> Vec<f64> {
+        assert_eq!(parameters.len(), self.parameter_count(), "parameters of this layout");
+        let n = self.ray_count;
+        let mut out = parameters.to_vec();
+        match &self.family {
+            GaitFamily::TravelingSine | GaitFamily::WaveShape(_) => {
+                for k in self.phase_indices() {
+                    out[k] = -parameters[k];
+                }
+            }
+            GaitFamily::PerRaySine => {
+                let lag = |i: usize| if i == 0 { 0.0 } else { parameters[n + i - 1] };
+                for i in 0..n {
+                    out[i] = parameters[n - 1 - i];
+                    if i > 0 {
+                        out[n + i - 1] = lag(n - 1 - i) - lag(n - 1);
+                    }
+                }
+            }
+            GaitFamily::Fourier(series) => {
+                let width = series.coefficient_count();
+                for i in 0..n {
+                    let from = fourier::first_coefficient(series, n - 1 - i);
+                    let to = fourier::first_coefficient(series, i);
+                    out[to..to + width].copy_from_slice(&parameters[from..from + width]);
+                }
+            }
+        }
+        out
+    }
+
     /// Names of the parameters with their units, in order (`amplitude_deg`, `ray3.b2_deg`, ...).
     pub fn parameter_names(&self) -> Vec<String> {
         let n = self.ray_count;

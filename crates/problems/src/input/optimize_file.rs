@@ -456,6 +456,7 @@ pub fn parse_limits(origin: &str, ray_count: usize, limits: &LimitsSection) -> R
     }
     Ok(Limits {
         uncertainty: None,
+        mean_thrust_demand: None,
         torque_nm,
         speed_rad_s: plausible_limit(origin, "limits.speed_rad_s", limits.speed_rad_s, SPEED_LIMIT_RAD_S)?,
         angle_rad: plausible_limit(origin, "limits.angle_deg", limits.angle_deg, ANGLE_LIMIT_DEG)?.map(f64::to_radians),
