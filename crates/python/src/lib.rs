@@ -568,6 +568,70 @@ fn optimize<'py>(
     Ok(document)
 }
 
+/// The least-power gait for every demanded mean thrust, forward and reverse, within the limits
+/// at every instant; returns the document `finopt map` writes to MAP.json (`forward`, `reverse`,
+/// `points` in increasing demand, each with `demand_N`, `gait`, `mean_thrust_N`,
+/// `mean_positive_power_W`, `peak_torque_Nm`, `worst_margin`, `status`, `feasible`;
+/// `branch_switches`; `statistics`; `provenance`).
+///
+/// `points`: number of demands, evenly spaced, ends included (2 to 1001). `thrust_n`: a
+/// `(from, to)` range in newtons inside what the fin can push; `thrust_fraction`: a range as
+/// fractions of the largest reverse (−1) and forward (1) thrust; neither: the whole range.
+/// `solver`, `starts`, `seed`, `max_evaluations`: as `optimize` (`starts` for the two ends; the
+/// points start from their neighbours). Ctrl-C raises `KeyboardInterrupt` within an iteration.
+#[pyfunction(name = "map")]
+#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, solver = "sqp", starts = None, seed = 0, max_evaluations = None))]
+#[allow(clippy::too_many_arguments)]
+fn thrust_map<'py>(
+    py: Python<'py>,
+    problem: &Problem,
+    points: usize,
+    thrust_n: Option<(f64, f64)>,
+    thrust_fraction: Option<(f64, f64)>,
+    solver: &str,
+    starts: Option<usize>,
+    seed: u64,
+    max_evaluations: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use finopt_solvers::map::{MapRange, MapSettings};
+    let Some(optimization) = problem.inner.optimization.as_ref() else {
+        return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
+    };
+    let range = match (thrust_n, thrust_fraction) {
+        (Some(_), Some(_)) => return Err(PyValueError::new_err("thrust_n and thrust_fraction: give one of them")),
+        (Some((from, to)), None) => MapRange::ThrustN(from, to),
+        (None, Some((from, to))) => MapRange::Fraction(from, to),
+        (None, None) => MapRange::Full,
+    };
+    let kind: SolverKind = solver.parse().map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
+    let settings = OptimizeSettings::builder()
+        .solver(kind)
+        .starts(starts)
+        .seed(seed)
+        .max_evaluations(max_evaluations)
+        .build()
+        .and_then(|optimize| MapSettings::new(points, range, optimize))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let result = interruptible(py, |interrupted| {
+        let mut observer = ProgressCallback {
+            callback: None,
+            stop: std::sync::atomic::AtomicBool::new(false),
+            error: std::sync::Mutex::new(None),
+            interrupted,
+        };
+        finopt_solvers::map::map(optimization, &settings, &mut observer, &|_, _| {})
+    })?;
+    let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let provenance = finopt_problems::provenance::Provenance::new(
+        None,
+        Some(&problem.source),
+        vec!["python".into(), "finopt.map".into()],
+    );
+    let stamped =
+        finopt_problems::provenance::stamp(&result, &provenance).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    to_python(py, &stamped)
+}
+
 /// A servo joint table of `result_or_gait` for the rig of `problem`: the amplitude ramps in over
 /// `ramp_s` (a C² quintic), plays `periods` steady periods and ramps out, sampled at `rate_hz`;
 /// every instant of that motion (ramps included, and the servo commands after rounding to
@@ -680,6 +744,7 @@ fn _finopt(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(gait, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(thrust_map, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     Ok(())

@@ -73,6 +73,28 @@ def test_optimize_matches_the_cli_to_the_last_digit(problems_dir, tmp_path):
     assert got["gait"] == expected["gait"]
 
 
+def test_map_matches_the_cli_and_chains_into_evaluate(problems_dir, tmp_path):
+    path = problems_dir / "two_ray_torque_limited.toml"
+    out = tmp_path / "map.json"
+    finopt_cli("map", path, "--points", 5, "--out", out)
+    expected = json.loads(out.read_text())
+    problem = finopt.load(path)
+    got = finopt.map(problem, points=5)
+    assert [p["demand_N"] for p in got["points"]] == [p["demand_N"] for p in expected["points"]]
+    assert [p["gait"] for p in got["points"]] == [p["gait"] for p in expected["points"]]
+    assert got["provenance"]["problem_sha256"] == expected["provenance"]["problem_sha256"]
+    json.dumps(got)  # plain Python values throughout
+    for point in got["points"]:
+        values = problem.evaluate(point["gait"])
+        assert abs(values["mean_thrust_N"] - point["demand_N"]) <= 1.1 * got["thrust_band_N"]
+    forward = finopt.map(problem, points=3, thrust_fraction=(0.0, 1.0))
+    assert forward["points"][0]["demand_N"] == 0.0
+    with pytest.raises(ValueError, match="points"):
+        finopt.map(problem, points=1)
+    with pytest.raises(ValueError, match="thrust_n"):
+        finopt.map(problem, thrust_n=(0.0, 50.0))
+
+
 def test_sampled_limits_give_the_sampled_optimum(problems_dir):
     problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
     sampled = finopt.optimize(problem, limits="sampled")

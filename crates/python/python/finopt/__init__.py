@@ -10,7 +10,7 @@ and out; units are in every key (``_rad``, ``_N``, ``_Nm``, ``_hz``).
 2
 """
 
-from ._finopt import GaitError, Problem, ProblemError, __version__, calibrate, export, gait, load, loads, optimize
+from ._finopt import GaitError, Problem, ProblemError, __version__, calibrate, export, gait, load, loads, map, optimize
 
 __all__ = [
     "GaitError",
@@ -22,5 +22,6 @@ __all__ = [
     "gait",
     "load",
     "loads",
+    "map",
     "optimize",
 ]

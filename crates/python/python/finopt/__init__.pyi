@@ -85,6 +85,20 @@ def optimize(
     history as NumPy arrays. `progress` gets each iteration's record; returning False stops.
     `contained_start=False` skips solving the contained traveling sine first."""
 
+def map(
+    problem: Problem,
+    *,
+    points: int = 21,
+    thrust_n: Optional[tuple[float, float]] = None,
+    thrust_fraction: Optional[tuple[float, float]] = None,
+    solver: str = "sqp",
+    starts: Optional[int] = None,
+    seed: int = 0,
+    max_evaluations: Optional[int] = None,
+) -> dict[str, Any]:
+    """The least-power gait for every demanded mean thrust, forward and reverse, within the
+    limits at every instant; the MAP.json document (`forward`, `reverse`, `points`, ...)."""
+
 def calibrate(
     problem: Problem,
     data: Sequence[Union[str, PathLike[str]]],
