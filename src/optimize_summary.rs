@@ -36,11 +36,7 @@ pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeR
     }
     if let Some(k) = &r.kkt_residual {
         let (s, c, i) = (sig(k.stationarity, 3), sig(k.complementarity, 3), k.iteration);
-        let at = if k.at_result {
-            format!("at the result, iterate {i}")
-        } else {
-            format!("at iterate {i}, the last the solver tested; the result is the best point it evaluated")
-        };
+        let at = format!("at the result, after {i} iterations");
         rows.push(("KKT residual", format!("stationarity {s}, complementarity {c} ({at})")));
     }
     if let Some(c) = &r.certificate {

@@ -23,6 +23,7 @@
 pub mod analytic;
 pub mod bench;
 pub(crate) mod check;
+pub mod kkt;
 pub mod map;
 pub mod multistart;
 pub mod optimize;

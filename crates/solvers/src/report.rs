@@ -177,9 +177,10 @@ pub struct SolverReport {
     pub kkt: Option<KktResidual>,
 }
 
-/// The KKT residual at a point, with the multipliers of the QP solved there, both relative to
-/// the objective's gradient scale: stationarity `‖P(g + Jᵀλ)‖∞` (P projects out the bounds'
-/// multipliers) and complementarity `max_r λ_r |c_r|`.
+/// The KKT residual at the reported point, with the non-negative least-squares multipliers of
+/// its active rows ([`crate::kkt`]), both relative to the objective's gradient scale:
+/// stationarity `‖P(−g + Jᵀλ)‖∞` (P projects out the bounds' multipliers) and complementarity
+/// `max_r λ_r |c_r|`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct KktResidual {
     /// Stationarity.
@@ -188,10 +189,9 @@ pub struct KktResidual {
     /// Complementarity.
     #[serde(serialize_with = "finite_or_null")]
     pub complementarity: f64,
-    /// The iteration at whose iterate it was computed.
+    /// The iterations the solve ran.
     pub iteration: usize,
-    /// Whether that iterate is the reported point (else the reported point is a later or a
-    /// better-evaluated one, whose residual the solver did not compute).
+    /// Whether it is the residual of the reported point ([`crate::kkt::kkt_residual_at`]: always).
     pub at_result: bool,
 }
 

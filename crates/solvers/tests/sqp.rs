@@ -400,3 +400,19 @@ fn the_problem_files_sqp_settings_reach_the_solver() {
         assert!(error.contains(key), "{sqp}: {error}");
     }
 }
+
+#[test]
+fn the_kkt_residual_is_that_of_the_reported_point() {
+    // At an optimum on a bound (quadratic_at_bound) and on a curved row (rosenbrock_on_disk)
+    // the residual of the reported point is small; it is recomputed there, not the last QP's.
+    // (The reported point is the best within the 1e-7 feasibility tolerance: on the disk it lies
+    // just outside, which moves the residual to a few 1e-6; at the bound it is exact.)
+    for (problem, bound) in [(analytic::quadratic_at_bound(), 1e-9), (analytic::rosenbrock_on_disk(), 1e-5)] {
+        let report = solve(&problem);
+        assert_eq!(report.status, SolverStatus::Converged, "{}", problem.name);
+        let kkt = report.kkt.expect("sqp reports its KKT residual");
+        assert!(kkt.at_result);
+        assert!(kkt.stationarity < bound && kkt.complementarity < bound, "{}: {kkt:?}", problem.name);
+        assert_eq!(kkt, finopt_solvers::kkt::kkt_residual_at(&problem, &report.x, report.history.len()));
+    }
+}

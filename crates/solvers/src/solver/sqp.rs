@@ -98,9 +98,7 @@ use super::hessian::Hessian;
 #[cfg(doc)]
 use crate::RunSettings;
 use crate::check::{self, End::*, within};
-use crate::{
-    Evaluator, HistoryEntry, KktResidual, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus,
-};
+use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 use finopt_problems::constraints::FEASIBILITY_TOLERANCE;
@@ -943,7 +941,8 @@ impl Solver for Sqp {
             if feasible_now(violation_max(&current.constraints)) { current.objective } else { f64::NEG_INFINITY };
         let mut small_changes = 0;
         // The KKT residual at the last iterate where it was computed, with that iterate.
-        let mut last_kkt: Option<(Vec<f64>, KktResidual)> = None;
+        // Whether the KKT test ran (the report then carries the residual at its point).
+        let mut kkt_tested = false;
 
         let entry = |iteration: usize, it: &Iterate, step: f64, evaluator: &Evaluator| HistoryEntry {
             iteration,
@@ -1072,8 +1071,7 @@ impl Solver for Sqp {
 
             // KKT test with the QP multipliers.
             let (stationarity, complementarity) = scaling.kkt(&current, &qp.rows, &qp.multipliers);
-            let kkt = KktResidual { stationarity, complementarity, iteration: iteration - 1, at_result: false };
-            last_kkt = Some((current.x.clone(), kkt));
+            kkt_tested = true;
             let violation_now_max = violation_max(&current.constraints);
             let feasible = violation_now_max <= settings.feasibility_tolerance;
             if violation_now_max <= settings.tolerance.min(settings.feasibility_tolerance)
@@ -1324,7 +1322,8 @@ impl Solver for Sqp {
             }
         }
         let mut report = evaluator.report(self.name(), status, history);
-        report.kkt = last_kkt.map(|(x, kkt)| KktResidual { at_result: x == report.x, ..kkt });
+        // The residual of the reported point itself (not of the last QP's iterate).
+        report.kkt = kkt_tested.then(|| crate::kkt::kkt_residual_at(problem, &report.x, report.history.len()));
         Ok(report)
     }
 }
