@@ -35,8 +35,32 @@ pub enum UnitsName {
 #[derive(Debug, clap::Args)]
 pub struct ExportArgs {
     /// Gait file (JSON, any family) or an optimizer's result file (its `gait` field is read).
-    #[arg(value_name = "RESULT.json|GAIT.json")]
-    pub gait: PathBuf,
+    #[arg(value_name = "RESULT.json|GAIT.json", required_unless_present = "map", conflicts_with = "map")]
+    pub gait: Option<PathBuf>,
+
+    /// A thrust map (`finopt map`'s MAP.json) to play a --schedule of demands with, instead of
+    /// one gait: each demand's gait from the map (interpolated and re-solved between its
+    /// points), the changes blended C² in every ray angle.
+    #[arg(long, value_name = "MAP.json", requires = "schedule")]
+    pub map: Option<PathBuf>,
+
+    /// The thrust demand (CSV with columns t_s, thrust_N; times from 0, non-decreasing: rows at
+    /// different times ramp, two rows at one time step, equal demands hold); needs --map.
+    #[arg(long, value_name = "DEMAND.csv", requires = "map")]
+    pub schedule: Option<PathBuf>,
+
+    /// With --schedule: a step's blend time to start from, s (made longer, up to
+    /// --max-transition-s, until every limit holds).
+    #[arg(long, value_name = "S", default_value_t = 0.5, allow_negative_numbers = true)]
+    pub transition_s: f64,
+
+    /// With --schedule: the longest a step's blend may be made, s.
+    #[arg(long, value_name = "S", default_value_t = 10.0, allow_negative_numbers = true)]
+    pub max_transition_s: f64,
+
+    /// With --schedule: plot the demand and the predicted period-mean thrust against time (SVG).
+    #[arg(long, value_name = "TABLE.svg", requires = "schedule")]
+    pub plot: Option<PathBuf>,
 
     /// Problem file (TOML): the fin (for the predicted torques and thrust) and the limits every
     /// exported sample must respect.
@@ -80,7 +104,7 @@ pub struct ExportArgs {
 }
 
 /// An export error with its flags.
-fn export_error(error: ExportError) -> anyhow::Error {
+pub fn export_error(error: ExportError) -> anyhow::Error {
     match error {
         ExportError::Invalid { key, reason } => anyhow!("{}: {reason}", flag(&key)),
         ExportError::TooManyRows { rows } => {
@@ -98,22 +122,43 @@ fn export_error(error: ExportError) -> anyhow::Error {
     }
 }
 
-/// Runs `finopt export`.
-pub fn run(args: &ExportArgs) -> Result<()> {
-    let problem = load_problem(&args.problem)?;
-    let text = finopt_problems::error::read_text(&args.gait)?;
-    let gait = Gait::from_json_str(&text).map_err(|e| anyhow!("{}: {e}", args.gait.display()))?;
+/// The units the flags ask for (servo settings checked for `ray_count` rays).
+pub fn units(args: &ExportArgs, ray_count: usize) -> Result<Units> {
+    Ok(match args.units {
+        UnitsName::Rad => Units::Rad,
+        UnitsName::Deg => Units::Deg,
+        UnitsName::Servo => {
+            let servo = args.servo.settings(ray_count);
+            servo.validate(ray_count).map_err(export_error)?;
+            Units::Servo(servo)
+        }
+    })
+}
+
+/// The other-problem refusal of a result or map `document` read from `path`, with the flags'
+/// wording.
+pub fn problem_match(args: &ExportArgs, document: &serde_json::Value, path: &std::path::Path) -> Result<ProblemMatch> {
     let problem_bytes =
         std::fs::read(&args.problem).with_context(|| format!("cannot read {}", args.problem.display()))?;
+    ProblemMatch::check(document, &problem_bytes, &path.display().to_string(), args.force).map_err(|e| {
+        let text = e
+            .to_string()
+            .replace("or force the export against this one", "or --force to export it against this one")
+            .replace("force the export to skip the check", "give --force to skip the check");
+        anyhow!("--problem {}: {text}", args.problem.display())
+    })
+}
+
+/// Runs `finopt export`.
+pub fn run(args: &ExportArgs) -> Result<()> {
+    let (Some(gait_path), None) = (&args.gait, &args.map) else {
+        return crate::export_schedule::run(args);
+    };
+    let problem = load_problem(&args.problem)?;
+    let text = finopt_problems::error::read_text(gait_path)?;
+    let gait = Gait::from_json_str(&text).map_err(|e| anyhow!("{}: {e}", gait_path.display()))?;
     let document: serde_json::Value = serde_json::from_str(&text)?;
-    let problem_match = ProblemMatch::check(&document, &problem_bytes, &args.gait.display().to_string(), args.force)
-        .map_err(|e| {
-            let text = e
-                .to_string()
-                .replace("or force the export against this one", "or --force to export it against this one")
-                .replace("force the export to skip the check", "give --force to skip the check");
-            anyhow!("--problem {}: {text}", args.problem.display())
-        })?;
+    let problem_match = problem_match(args, &document, gait_path)?;
     let settings = ExportSettings {
         rate_hz: args.rate_hz,
         periods: args.periods,
@@ -122,15 +167,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     // Settings first, so a bad flag is reported before an unwritable --out.
     settings.validate().map_err(export_error)?;
-    let units = match args.units {
-        UnitsName::Rad => Units::Rad,
-        UnitsName::Deg => Units::Deg,
-        UnitsName::Servo => {
-            let servo = args.servo.settings(problem.ray_count());
-            servo.validate(problem.ray_count()).map_err(export_error)?;
-            Units::Servo(servo)
-        }
-    };
+    let units = units(args, problem.ray_count())?;
     // Fail fast on an unwritable --out, before the computation.
     let mut file = StagedFile::create("--out", &args.out)?;
     let export = export_gait(&problem, &gait, settings, &units).map_err(export_error)?;

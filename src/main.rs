@@ -16,6 +16,7 @@ mod check;
 mod csv_sink;
 mod evaluate;
 mod export;
+mod export_schedule;
 mod file_safety;
 mod gait;
 mod init;
@@ -124,7 +125,12 @@ impl Command {
             Command::Optimize(a) => [Some(a.problem.as_path()), a.start.as_deref()].into_iter().flatten().collect(),
             Command::Map(a) => vec![a.problem.as_path()],
             Command::Bench(_) => Vec::new(),
-            Command::Export(a) => vec![a.problem.as_path(), a.gait.as_path()],
+            Command::Export(a) => {
+                [Some(a.problem.as_path()), a.gait.as_deref(), a.map.as_deref(), a.schedule.as_deref()]
+                    .into_iter()
+                    .flatten()
+                    .collect()
+            }
             Command::Selfprop(a) => [Some(a.problem.as_path()), gait_file(&a.gait)].into_iter().flatten().collect(),
             Command::Replay(a) => vec![a.log.as_path(), a.problem.as_path()],
             Command::Calibrate(a) => {

@@ -70,3 +70,82 @@ fn bad_map_input_is_one_line_and_writes_nothing() {
     assert!(stderr.contains("has no [optimize] section"), "{stderr}");
     assert_untouched(dir.path(), &before);
 }
+
+#[test]
+fn a_schedule_played_from_a_map_delivers_its_demands_when_replayed() {
+    let dir = tempfile::tempdir().unwrap();
+    let problem = problem("two_ray_torque_limited");
+    let map = path(dir.path(), "map.json");
+    finopt_ok(&["map", &problem, "--points", "9", "--out", &map]);
+    let demand = path(dir.path(), "demand.csv");
+    // A hold, a step up, a ramp through zero to reverse, a hold.
+    std::fs::write(&demand, "t_s,thrust_N\n0,0.3\n4,0.3\n4,0.8\n8,0.8\n10,-0.5\n14,-0.5\n").unwrap();
+    let (table, svg) = (path(dir.path(), "table.csv"), path(dir.path(), "table.svg"));
+    let stdout = finopt_ok(&[
+        "export",
+        "--map",
+        &map,
+        "--schedule",
+        &demand,
+        "--problem",
+        &problem,
+        "--out",
+        &table,
+        "--plot",
+        &svg,
+    ]);
+    assert!(stdout.contains("limits checked at every instant"), "{stdout}");
+    // Each change says when it settled: parse "<kind> at <start> s: ... settled (within 5 %) after <s> s".
+    let settled: Vec<(f64, f64)> = stdout
+        .lines()
+        .filter_map(|line| {
+            let start: f64 = line.split(" at ").nth(1)?.split(" s:").next()?.trim().parse().ok()?;
+            let settle: f64 = line.split("after ").nth(1)?.trim_end_matches(" s").parse().ok()?;
+            Some((start, settle))
+        })
+        .collect();
+    assert_eq!(settled.len(), 4, "ramp in, step, ramp, ramp out: {stdout}");
+    let (header, _) = read_csv(&table);
+    assert_eq!(&header[header.len() - 2..], ["demand_N", "mean_thrust_N"]);
+    // Replay the table's angles through the model (filtered and differentiated, not the table's
+    // own rates): after each change has settled, the predicted thrust averaged over whole periods
+    // of the 2 Hz gaits is the demand within 5 % of the change.
+    let predicted = path(dir.path(), "pred.csv");
+    finopt_ok(&["replay", &table, "--problem", &problem, "--out", &predicted]);
+    let (replay_header, replayed) = read_csv(&predicted);
+    let (t, fz) = (column(&replay_header, "t_s"), column(&replay_header, "Fz_predicted_N"));
+    for (level, (start, settle), end, change) in
+        [(0.3, settled[0], 4.0, 0.3), (0.8, settled[1], 8.0, 0.5), (-0.5, settled[2], 14.0, 1.3)]
+    {
+        let from = start + settle;
+        let periods = ((end - from) / 0.5).floor();
+        assert!(periods >= 1.0, "settled too late to check: {from} s");
+        let window: Vec<f64> =
+            replayed.iter().filter(|r| r[t] >= end - periods * 0.5 && r[t] < end).map(|r| r[fz]).collect();
+        let mean = window.iter().sum::<f64>() / window.len() as f64;
+        assert!(
+            (mean - level).abs() <= 0.05 * change,
+            "over [{}, {end}) s the replay gives {mean} N for {level} N",
+            end - periods * 0.5
+        );
+    }
+    // Bad schedules: one line, nothing written.
+    let out = path(dir.path(), "bad.csv");
+    for (text, expected) in [
+        ("t_s,thrust_N\n", "has no rows"),
+        ("t_s,thrust_N\n0,0.3\n2,5.0\n", "is outside the map"),
+        ("t_s,thrust_N\n0,0.3\n2,0.3\n1,0.3\n", "row 3: t_s = 1 is before the row above"),
+        ("t_s,thrust_N\n0,nan\n", "must be finite numbers"),
+    ] {
+        let bad = path(dir.path(), "bad_demand.csv");
+        std::fs::write(&bad, text).unwrap();
+        let before = listing(dir.path());
+        let stderr = finopt_err(&["export", "--map", &map, "--schedule", &bad, "--problem", &problem, "--out", &out]);
+        assert!(stderr.contains(expected), "{text:?}: {stderr}");
+        assert_untouched(dir.path(), &before);
+    }
+    // A map made for another problem file is refused, as a result would be.
+    let other = common::problem("two_ray_efficiency");
+    let stderr = finopt_err(&["export", "--map", &map, "--schedule", &demand, "--problem", &other, "--out", &out]);
+    assert!(stderr.contains("--problem"), "{stderr}");
+}

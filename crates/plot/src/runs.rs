@@ -121,3 +121,51 @@ pub fn calibration_svg(curves: &[SeriesCurves], title: &str) -> Result<String> {
     let rows = panels.len().max(1);
     render(&panels, (rows, 1), (1200, 420 * rows as u32), (title, 22))
 }
+
+/// A played thrust schedule against time: (a) the demand, the predicted period-mean thrust and
+/// the instantaneous Fz, each change's start marked with its settling time, (b) every ray's angle.
+pub fn schedule_svg(
+    export: &finopt_rig::schedule::ScheduleExport,
+    rows: &[finopt_rig::schedule::DemandRow],
+    title: &str,
+) -> Result<String> {
+    let table = &export.table;
+    let t = thinned(&table.time_s);
+    let demand =
+        thinned(&table.time_s.iter().map(|&time| finopt_rig::schedule::demand_at(rows, time)).collect::<Vec<_>>());
+    let column = |name: &str| {
+        export.columns.iter().find(|(n, _)| n == name).and_then(|(_, c)| match c {
+            finopt_rig::export::Column::Real(values) => Some(thinned(values)),
+            finopt_rig::export::Column::Counts(_) => None,
+        })
+    };
+    let mean = column("mean_thrust_N").unwrap_or_default();
+    let fz = thinned(&table.thrust_n);
+    let mut thrust = Panel::new("(a) Demanded and delivered thrust", "t (s)", "thrust (N)");
+    thrust.curves.push(Curve {
+        label: Some("Fz (instantaneous)".into()),
+        x: &t,
+        y: &fz,
+        color: RGB_LIGHT,
+        stroke: Stroke::Solid,
+    });
+    thrust.curves.push(Curve {
+        label: Some("demand".into()),
+        x: &t,
+        y: &demand,
+        color: TAB10[3],
+        stroke: Stroke::Dashed,
+    });
+    thrust.curves.push(Curve::solid("period-mean Fz (predicted)", &t, &mean, TAB10[0]));
+    for change in &export.transitions {
+        let text = change.settle_s.map_or("not settled".to_string(), |s| format!("settles in {s:.2} s"));
+        thrust.markers.push(Marker { x: change.start_s, y: change.to_n, color: TAB10[3], text: Some(text) });
+    }
+    let angles: Vec<Vec<f64>> =
+        table.angles_rad.iter().map(|q| thinned(&q.iter().map(|v| v.to_degrees()).collect::<Vec<_>>())).collect();
+    let rays = Panel::of_rays("(b) Ray angles, blends C² between the gaits", "t (s)", "angle (deg)", &t, &angles, "q");
+    render(&[thrust, rays], (2, 1), (1200, 1100), (title, 24))
+}
+
+/// The light grey of an instantaneous signal behind its mean.
+const RGB_LIGHT: plotters::style::RGBColor = plotters::style::RGBColor(190, 190, 190);

@@ -642,8 +642,15 @@ fn thrust_map<'py>(
 /// counts over 320°, centre 512). A rate below 10 rows per gait period is refused unless
 /// `force` (it would alias the motion), and so is a result whose `provenance` records another
 /// problem file (its SHA-256) or a hash that cannot be read.
+///
+/// With `schedule` (a list of `(t_s, thrust_N)` rows, as `finopt export --schedule` reads them),
+/// `result_or_gait` is a map (`finopt.map`'s document) and the table follows the demand: each
+/// demand's gait from the map, the changes blended C² over `transition_s` (lengthened up to
+/// `max_transition_s` until the limits hold); the dict then also has `demand_N`,
+/// `mean_thrust_N` and `transitions` (each change's `kind`, `start_s`, `duration_s`, `from_N`,
+/// `to_N`, `lengthened`, `settle_s`).
 #[pyfunction]
-#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad", force = false))]
+#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad", force = false, schedule = None, transition_s = 0.5, max_transition_s = 10.0))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, one per export setting
 fn export<'py>(
     py: Python<'py>,
@@ -654,7 +661,14 @@ fn export<'py>(
     ramp_s: f64,
     units: &str,
     force: bool,
+    schedule: Option<Vec<(f64, f64)>>,
+    transition_s: f64,
+    max_transition_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    if let Some(schedule) = schedule {
+        let settings = finopt_rig::schedule::ScheduleSettings { rate_hz, ramp_s, transition_s, max_transition_s };
+        return export_schedule(py, result_or_gait, problem, &schedule, settings, units, force);
+    }
     let gait = gait_of(result_or_gait)?;
     // A result computed for another problem file (by its recorded SHA-256) is refused, as by the CLI.
     // Only what the check reads: a result dict also holds NumPy arrays (its history).
@@ -668,13 +682,7 @@ fn export<'py>(
     let document = serde_json::Value::Object(document);
     finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the result", force)
         .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
-    let n = problem.inner.ray_count();
-    let units = match units {
-        "rad" => Units::Rad,
-        "deg" => Units::Deg,
-        "servo" => Units::Servo(ServoSettings::drs_0201(n)),
-        other => return Err(PyValueError::new_err(format!("units: {other:?} is not one of rad, deg, servo"))),
-    };
+    let units = export_units(units, problem.inner.ray_count())?;
     let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
     let export = py
         .detach(|| export_gait(&problem.inner, &gait, settings, &units))
@@ -686,6 +694,64 @@ fn export<'py>(
             Column::Counts(values) => dict.set_item(name, values.into_pyarray(py))?,
         }
     }
+    Ok(dict)
+}
+
+/// The units of an export by name, for a fin of `n` rays.
+fn export_units(units: &str, n: usize) -> PyResult<Units> {
+    match units {
+        "rad" => Ok(Units::Rad),
+        "deg" => Ok(Units::Deg),
+        "servo" => Ok(Units::Servo(ServoSettings::drs_0201(n))),
+        other => Err(PyValueError::new_err(format!("units: {other:?} is not one of rad, deg, servo"))),
+    }
+}
+
+/// `export` with a schedule: a map's gaits played to follow the demand rows.
+fn export_schedule<'py>(
+    py: Python<'py>,
+    map: &Bound<'py, PyAny>,
+    problem: &Problem,
+    schedule: &[(f64, f64)],
+    settings: finopt_rig::schedule::ScheduleSettings,
+    units: &str,
+    force: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    use finopt_rig::schedule::DemandRow;
+    let Some(optimization) = problem.inner.optimization.as_ref() else {
+        return Err(problem_error(format!(
+            "{}: the problem has no [optimize] section (a map needs one)",
+            problem.inner.name
+        )));
+    };
+    let document = json_of(map, "map", 0)?;
+    let points =
+        finopt_solvers::map::MapPoints::from_json(&document).map_err(|e| PyValueError::new_err(format!("map: {e}")))?;
+    finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the map", force)
+        .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
+    let units = export_units(units, problem.inner.ray_count())?;
+    let rows: Vec<DemandRow> = schedule.iter().map(|&(t_s, thrust_n)| DemandRow { t_s, thrust_n }).collect();
+    let fin = problem.inner.true_sign_fin().map_err(|e| problem_error(e.to_string()))?;
+    let solve = OptimizeSettings::builder().build().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let limits = &problem.inner.limits;
+    let export = interruptible(py, |_| {
+        let mut gait_for = |demand: f64| {
+            points
+                .gait_for(optimization, demand, &solve)
+                .map(|(gait, _)| gait)
+                .map_err(|e| finopt_rig::export::ExportError::Invalid { key: "schedule".into(), reason: e.to_string() })
+        };
+        finopt_rig::schedule::export_schedule(&fin, limits, &rows, &mut gait_for, settings, &units)
+    })?
+    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let dict = PyDict::new(py);
+    for (name, column) in export.columns {
+        match column {
+            Column::Real(values) => dict.set_item(name, values.into_pyarray(py))?,
+            Column::Counts(values) => dict.set_item(name, values.into_pyarray(py))?,
+        }
+    }
+    dict.set_item("transitions", to_python(py, &export.transitions)?)?;
     Ok(dict)
 }
 

@@ -95,6 +95,31 @@ def test_map_matches_the_cli_and_chains_into_evaluate(problems_dir, tmp_path):
         finopt.map(problem, thrust_n=(0.0, 50.0))
 
 
+def test_a_schedule_from_a_map_matches_the_cli(problems_dir, tmp_path):
+    path = problems_dir / "two_ray_torque_limited.toml"
+    problem = finopt.load(path)
+    thrust_map = finopt.map(problem, points=7)
+    schedule = [(0.0, 0.3), (3.0, 0.3), (3.0, 0.7), (6.0, 0.7)]
+    table = finopt.export(thrust_map, problem, schedule=schedule)
+    assert table["demand_N"][0] == 0.3 and table["demand_N"][-1] == 0.0
+    kinds = [t["kind"] for t in table["transitions"]]
+    assert kinds == ["ramp-in", "step", "ramp-out"]
+    assert all(t["settle_s"] is not None for t in table["transitions"])
+    # The same through the CLI, from the map written to a file.
+    map_file, demand, out = tmp_path / "map.json", tmp_path / "demand.csv", tmp_path / "table.csv"
+    map_file.write_text(json.dumps(thrust_map))
+    demand.write_text("t_s,thrust_N\n" + "".join(f"{t},{f}\n" for t, f in schedule))
+    finopt_cli("export", "--map", map_file, "--schedule", demand, "--problem", path, "--out", out)
+    with open(out) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(table["t_s"])
+    assert [float(r["mean_thrust_N"]) for r in rows] == pytest.approx(list(table["mean_thrust_N"]), abs=1e-12)
+    with pytest.raises(ValueError, match="outside the map"):
+        finopt.export(thrust_map, problem, schedule=[(0.0, 0.3), (2.0, 9.0)])
+    with pytest.raises(ValueError, match="has no rows"):
+        finopt.export(thrust_map, problem, schedule=[])
+
+
 def test_sampled_limits_give_the_sampled_optimum(problems_dir):
     problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
     sampled = finopt.optimize(problem, limits="sampled")

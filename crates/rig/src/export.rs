@@ -384,11 +384,35 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         return Err(ExportError::TooManyRows { rows });
     }
     let rows = rows as usize;
+    // A whole number of rows, so that the rows keep the gait phases they have without the offset
+    // (at 128 Hz for a 2 Hz gait, say, the 64 samples' phases).
+    let offset = if ramp > 0.0 {
+        (quiet_join_offset_s(fin, gait, ramp) * settings.rate_hz).round() / settings.rate_hz
+    } else {
+        0.0
+    };
+    let mut ramped = RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset);
+    let mut table = sample_table(fin, &mut ramped, rows, settings, duration);
+    table.steady_s = [ramp, ramp + steady];
+    table.gait_time_offset_s = offset;
+    Ok(table)
+}
+
+/// The joint table of `commanded` on `fin` at `rows` rows `t_k = k / rate_hz`, its duration
+/// `duration_s` (steady window: the whole table; no gait time offset).
+pub fn sample_table(
+    fin: &Fin,
+    commanded: &mut dyn crate::motion::Commanded,
+    rows: usize,
+    settings: ExportSettings,
+    duration_s: f64,
+) -> JointTable {
+    let n = fin.ray_count();
     let column = || vec![Vec::with_capacity(rows); n];
     let mut table = JointTable {
         settings,
-        duration_s: duration,
-        steady_s: [ramp, ramp + steady],
+        duration_s,
+        steady_s: [0.0, duration_s],
         time_s: Vec::with_capacity(rows),
         angles_rad: column(),
         rates_rad_s: column(),
@@ -397,21 +421,12 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         thrust_n: Vec::with_capacity(rows),
         gait_time_offset_s: 0.0,
     };
-    // A whole number of rows, so that the rows keep the gait phases they have without the offset
-    // (at 128 Hz for a 2 Hz gait, say, the 64 samples' phases).
-    let offset = if ramp > 0.0 {
-        (quiet_join_offset_s(fin, gait, ramp) * settings.rate_hz).round() / settings.rate_hz
-    } else {
-        0.0
-    };
-    table.gait_time_offset_s = offset;
-    let mut ramped = RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset);
     let times = (0..rows).map(|k| k as f64 / settings.rate_hz);
     play_clamped(
         fin,
         &mut Player::new(n),
         times,
-        |_, t, q, qd, qdd| ramped.motion_at(t, q, qd, qdd),
+        |_, t, q, qd, qdd| commanded.motion_at(t, q, qd, qdd),
         |sample| {
             table.time_s.push(sample.time_s);
             for i in 0..n {
@@ -424,7 +439,7 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
             table.thrust_n.push(sample.output.force_n[2] + 0.0);
         },
     );
-    Ok(table)
+    table
 }
 
 /// Phases per period scanned for the quietest join.
@@ -433,7 +448,7 @@ const JOIN_PHASES: usize = 256;
 /// The gait time offset `t0` that puts the ramps' joins (at `ramp_s` and whole periods later) at
 /// the phase where `max_i |τ_i|/max_t |τ_i|` is least over one period of the gait (scanned at
 /// [`JOIN_PHASES`] phases).
-fn quiet_join_offset_s(fin: &Fin, gait: &Gait, ramp_s: f64) -> f64 {
+pub(crate) fn quiet_join_offset_s(fin: &Fin, gait: &Gait, ramp_s: f64) -> f64 {
     let n = gait.ray_count();
     let period = 1.0 / gait.frequency_hz;
     let mut torques = vec![vec![0.0; n]; JOIN_PHASES];

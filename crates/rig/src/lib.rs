@@ -31,6 +31,7 @@ pub mod gait_choice;
 pub mod limits;
 pub mod motion;
 pub mod replay;
+pub mod schedule;
 pub mod selfprop;
 pub mod simulation;
 pub mod sweep;

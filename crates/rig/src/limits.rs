@@ -16,7 +16,7 @@
 //! its extremes over the box are there), each row's torque recomputed on that fin.
 
 use crate::export::{ExportError, JointTable, ServoSettings, Units};
-use crate::motion::RampedGait;
+use crate::motion::{Commanded, RampedGait};
 use finopt_model::{Fin, FinState};
 use finopt_numerics::peaks::{bracketed_maxima, sign_changes};
 use finopt_problems::constraints::{ConstraintKind, FEASIBILITY_TOLERANCE};
@@ -143,10 +143,10 @@ impl LimitsChecked {
     }
 }
 
-/// The ramped motion at any instant, with reused buffers.
+/// The commanded motion at any instant, with reused buffers.
 struct Motion<'a> {
     fin: &'a Fin,
-    ramped: RampedGait<'a>,
+    commanded: Box<dyn Commanded + 'a>,
     q: Vec<f64>,
     qd: Vec<f64>,
     qdd: Vec<f64>,
@@ -154,7 +154,7 @@ struct Motion<'a> {
 
 impl Motion<'_> {
     fn at(&mut self, t: f64) {
-        self.ramped.motion_at(t, &mut self.q, &mut self.qd, &mut self.qdd);
+        self.commanded.motion_at(t, &mut self.q, &mut self.qd, &mut self.qdd);
     }
 
     /// The quantity of `kind` of series `i` at `t`.
@@ -182,6 +182,22 @@ impl Motion<'_> {
 pub fn check_limits(
     fin: &Fin,
     gait: &Gait,
+    table: &JointTable,
+    limits: &Limits,
+    units: &Units,
+) -> Result<LimitsChecked, ExportError> {
+    let (ramp, duration, offset) = (table.settings.ramp_s, table.duration_s, table.gait_time_offset_s);
+    let motion = || Box::new(RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset)) as Box<dyn Commanded>;
+    check_motion_limits(fin, &motion, table, limits, units)
+}
+
+/// Checks the motion `commanded` makes (a fresh one per limited series), which `table`
+/// samples, against `limits` at every instant (see the module docs) and, for servo `units`, the
+/// commanded angles; the first violation in time is the error (ties: angle, separation, speed,
+/// torque).
+pub fn check_motion_limits<'a>(
+    fin: &Fin,
+    commanded: &dyn Fn() -> Box<dyn Commanded + 'a>,
     table: &JointTable,
     limits: &Limits,
     units: &Units,
@@ -238,8 +254,7 @@ pub fn check_limits(
     for (kind, limits, vertex) in &series {
         let mut motion = Motion {
             fin: vertex.map_or(fin, |v| &vertex_fins[v]),
-            ramped: RampedGait::new(gait, table.settings.ramp_s, table.duration_s)
-                .with_gait_time_offset(table.gait_time_offset_s),
+            commanded: commanded(),
             q: vec![0.0; n],
             qd: vec![0.0; n],
             qdd: vec![0.0; n],

@@ -110,6 +110,19 @@ pub fn envelope(t: f64, ramp_s: f64, duration_s: f64) -> [f64; 3] {
     }
 }
 
+/// A commanded motion: `q, q̇, q̈` of every ray at any instant (a ramped gait, a thrust
+/// schedule), what a joint table samples and its limit check inspects between the rows.
+pub trait Commanded {
+    /// Writes `q, q̇, q̈` at time `t` into the three slices (one entry per ray).
+    fn motion_at(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]);
+}
+
+impl Commanded for RampedGait<'_> {
+    fn motion_at(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        RampedGait::motion_at(self, t, q, qd, qdd);
+    }
+}
+
 /// A gait under the [`envelope`]: `q(t) = e(t) g(t + t0)` with exact rates and accelerations
 /// (`t0` the gait's time at t = 0, 0 unless set by [`RampedGait::with_gait_time_offset`]).
 #[derive(Clone, Debug)]

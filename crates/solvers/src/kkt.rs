@@ -4,7 +4,8 @@
 //!
 //! - the rows within [`ACTIVE_ROW`] of their limit are the active set A; their multipliers are the
 //!   non-negative least-squares solution of `−∇f + J_Aᵀ λ = 0` over the variables off their
-//!   bounds (an active-set NNLS: rows whose multiplier comes out negative leave, one at a time);
+//!   bounds (Lawson–Hanson: at most as many rows carry a multiplier as there are free
+//!   variables, so the cost is linear in the rows);
 //! - the stationarity is the largest component of `r = −∇f + J_Aᵀ λ`, projected at a bound (at a
 //!   lower bound only `r_j < 0` is a violation, at an upper one only `r_j > 0`);
 //! - the complementarity is the largest `|λ_r c_r|`;
@@ -46,7 +47,8 @@ pub fn kkt_residual_at(problem: &dyn NlpProblem, x: &[f64], iteration: usize) ->
     if h.iter().any(|v| !v.is_finite()) {
         return nan;
     }
-    // Dense scaled rows of the active set over the free variables.
+    // Dense scaled rows of the active set; the multipliers solve the NNLS
+    // min ½‖h_F + Σ_r λ_r a_r,F‖² over λ ≥ 0 on the free variables F (Lawson–Hanson).
     let dense_row = |r: usize| {
         let mut row = vec![0.0; n];
         let (columns, entries) = jacobian.row(r);
@@ -56,35 +58,7 @@ pub fn kkt_residual_at(problem: &dyn NlpProblem, x: &[f64], iteration: usize) ->
         row
     };
     let rows: Vec<Vec<f64>> = active.iter().map(|&r| dense_row(r)).collect();
-    let mut kept: Vec<usize> = (0..active.len()).collect();
-    let mut lambda = vec![0.0; active.len()];
-    while !kept.is_empty() {
-        let k = kept.len();
-        // Normal equations (J Jᵀ + δ I) λ = −J h over the free variables.
-        let mut normal = Mat::<f64>::zeros(k, k);
-        let mut rhs = Mat::<f64>::zeros(k, 1);
-        for (a, &ra) in kept.iter().enumerate() {
-            rhs[(a, 0)] = -free.iter().map(|&j| rows[ra][j] * h[j]).sum::<f64>();
-            for (b, &rb) in kept.iter().enumerate() {
-                normal[(a, b)] = free.iter().map(|&j| rows[ra][j] * rows[rb][j]).sum::<f64>();
-            }
-        }
-        let trace: f64 = (0..k).map(|a| normal[(a, a)]).sum();
-        for a in 0..k {
-            normal[(a, a)] += 1e-12 * trace.max(1e-300);
-        }
-        let solution = normal.full_piv_lu().solve(&rhs);
-        let worst = (0..k).min_by(|&a, &b| solution[(a, 0)].total_cmp(&solution[(b, 0)])).unwrap_or(0);
-        if solution[(worst, 0)] < 0.0 {
-            kept.remove(worst);
-            continue;
-        }
-        lambda.fill(0.0);
-        for (a, &ra) in kept.iter().enumerate() {
-            lambda[ra] = solution[(a, 0)];
-        }
-        break;
-    }
+    let lambda = nnls(&rows, &h, &free);
     let mut residual = h.clone();
     for (a, row) in rows.iter().enumerate() {
         if lambda[a] != 0.0 {
@@ -112,6 +86,95 @@ pub fn kkt_residual_at(problem: &dyn NlpProblem, x: &[f64], iteration: usize) ->
         iteration,
         at_result: true,
     }
+}
+
+/// Lawson–Hanson NNLS: `λ ≥ 0` minimizing `½‖b + Σ_r λ_r a_r‖²` over the columns `free` (`a_r`
+/// the rows, `b` the vector). The passive set grows by the largest positive gradient
+/// component and never holds more rows than there are free variables; the work per iteration
+/// is one pass over the rows and a solve of the passive set's normal equations.
+fn nnls(rows: &[Vec<f64>], b: &[f64], free: &[usize]) -> Vec<f64> {
+    let k = rows.len();
+    let mut lambda = vec![0.0; k];
+    let mut passive: Vec<usize> = Vec::new();
+    let residual_of = |lambda: &[f64]| {
+        let mut r: Vec<f64> = free.iter().map(|&j| b[j]).collect();
+        for (a, &l) in rows.iter().zip(lambda) {
+            if l != 0.0 {
+                for (ri, &j) in r.iter_mut().zip(free) {
+                    *ri += l * a[j];
+                }
+            }
+        }
+        r
+    };
+    let dot = |a: &[f64], r: &[f64]| free.iter().zip(r).map(|(&j, ri)| a[j] * ri).sum::<f64>();
+    let scale = rows.iter().map(|a| free.iter().map(|&j| a[j] * a[j]).sum::<f64>().sqrt()).fold(0.0, f64::max);
+    let tolerance = 1e-12 * scale.max(1e-300) * b.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+    // The least-squares λ on a passive set (the others 0).
+    let solve = |passive: &[usize]| {
+        let p = passive.len();
+        let mut normal = Mat::<f64>::zeros(p, p);
+        let mut rhs = Mat::<f64>::zeros(p, 1);
+        for (x, &rx) in passive.iter().enumerate() {
+            rhs[(x, 0)] = -free.iter().map(|&j| rows[rx][j] * b[j]).sum::<f64>();
+            for (y, &ry) in passive.iter().enumerate() {
+                normal[(x, y)] = free.iter().map(|&j| rows[rx][j] * rows[ry][j]).sum::<f64>();
+            }
+        }
+        let trace: f64 = (0..p).map(|x| normal[(x, x)]).sum();
+        for x in 0..p {
+            normal[(x, x)] += 1e-12 * trace.max(1e-300);
+        }
+        let solution = normal.full_piv_lu().solve(&rhs);
+        (0..p).map(|x| solution[(x, 0)]).collect::<Vec<f64>>()
+    };
+    for _ in 0..3 * (free.len() + 1) {
+        if passive.len() >= free.len().max(1) {
+            break;
+        }
+        let r = residual_of(&lambda);
+        // The descent direction of each row not in the passive set: −a_r·r.
+        let entering = (0..k).filter(|q| !passive.contains(q)).map(|q| (q, -dot(&rows[q], &r))).fold(
+            None,
+            |best: Option<(usize, f64)>, this| match best {
+                Some(b) if b.1 >= this.1 => Some(b),
+                _ => Some(this),
+            },
+        );
+        match entering {
+            Some((q, w)) if w > tolerance => passive.push(q),
+            _ => break,
+        }
+        loop {
+            let z = solve(&passive);
+            if z.iter().all(|&v| v > 0.0) {
+                for (&q, &v) in passive.iter().zip(&z) {
+                    lambda[q] = v;
+                }
+                break;
+            }
+            // Step from λ toward z as far as λ stays ≥ 0; the rows that reach 0 leave.
+            let alpha = passive
+                .iter()
+                .zip(&z)
+                .filter(|(_, v)| **v <= 0.0)
+                .map(|(&q, &v)| lambda[q] / (lambda[q] - v))
+                .fold(1.0_f64, f64::min);
+            for (&q, &v) in passive.iter().zip(&z) {
+                lambda[q] += alpha * (v - lambda[q]);
+            }
+            passive.retain(|&q| lambda[q] > 1e-300);
+            for q in 0..k {
+                if !passive.contains(&q) {
+                    lambda[q] = 0.0;
+                }
+            }
+            if passive.is_empty() {
+                break;
+            }
+        }
+    }
+    lambda
 }
 
 #[cfg(test)]

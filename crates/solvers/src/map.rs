@@ -469,3 +469,136 @@ pub fn map(
         points,
     })
 }
+
+/// Why a map cannot give a gait for a demand.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DemandError {
+    /// The demand lies outside the map's points.
+    #[error("{demand_n} N is outside the map, which spans [{from_n}, {to_n}] N")]
+    Outside {
+        /// The demand, N.
+        demand_n: f64,
+        /// The map's least demand, N.
+        from_n: f64,
+        /// Its largest, N.
+        to_n: f64,
+    },
+    /// A map point's gait is not of the problem's family (a map of another problem).
+    #[error("the map's gait at {demand_n} N is not a gait of this problem: {reason}")]
+    NotOfProblem {
+        /// The point's demand, N.
+        demand_n: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// What a map gives for any demand: its points' demands and gaits, in increasing demand, and its
+/// thrust scale (the largest |thrust| it spans).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapPoints {
+    /// The demands, N, increasing.
+    pub demands_n: Vec<f64>,
+    /// The gait at each.
+    pub gaits: Vec<GaitDocument>,
+    /// The map's thrust scale F_s, N.
+    pub scale_n: f64,
+}
+
+impl MapPoints {
+    /// The points of a map.
+    pub fn of(map: &ThrustMap) -> Self {
+        Self {
+            demands_n: map.points.iter().map(|p| p.demand_n).collect(),
+            gaits: map.points.iter().map(|p| p.gait.clone()).collect(),
+            scale_n: map.forward.mean_thrust_n.abs().max(map.reverse.mean_thrust_n.abs()),
+        }
+    }
+
+    /// The points of a map document (MAP.json); the error names what is missing or wrong.
+    pub fn from_json(document: &serde_json::Value) -> Result<Self, String> {
+        let points = document.get("points").and_then(|p| p.as_array()).ok_or("no `points` list (not a map file)")?;
+        if points.is_empty() {
+            return Err("`points` is empty".into());
+        }
+        let mut demands_n = Vec::with_capacity(points.len());
+        let mut gaits = Vec::with_capacity(points.len());
+        for (k, point) in points.iter().enumerate() {
+            let demand = point.get("demand_N").and_then(|d| d.as_f64()).filter(|d| d.is_finite());
+            let demand = demand.ok_or_else(|| format!("points[{k}].demand_N is not a finite number"))?;
+            if demands_n.last().is_some_and(|&last| demand <= last) {
+                return Err(format!("points[{k}].demand_N = {demand} does not increase"));
+            }
+            let gait = point.get("gait").cloned().ok_or_else(|| format!("points[{k}] has no gait"))?;
+            let gait: GaitDocument = serde_json::from_value(gait).map_err(|e| format!("points[{k}].gait: {e}"))?;
+            demands_n.push(demand);
+            gaits.push(gait);
+        }
+        let end = |key: &str| document.get(key).and_then(|e| e.get("mean_thrust_N")).and_then(|f| f.as_f64());
+        let scale_n = match (end("forward"), end("reverse")) {
+            (Some(f), Some(r)) if f.is_finite() && r.is_finite() => f.abs().max(r.abs()),
+            _ => demands_n.iter().fold(0.0_f64, |m, d| m.max(d.abs())),
+        };
+        if scale_n.is_nan() || scale_n <= 0.0 {
+            return Err("the map spans no thrust".into());
+        }
+        Ok(Self { demands_n, gaits, scale_n })
+    }
+}
+
+impl MapPoints {
+    /// [`gait_at_demand`] as a gait (of the problem with reversible waves), and whether it was
+    /// re-solved: what a schedule's export asks for each demand.
+    pub fn gait_for(
+        &self,
+        problem: &OptimizationProblem,
+        demand_n: f64,
+        settings: &OptimizeSettings,
+    ) -> Result<(finopt_problems::gait::Gait, bool), DemandError> {
+        let (x, solved) = gait_at_demand(problem, self, demand_n, settings)?;
+        Ok((problem.with_reversible_waves().0.gait(&x), solved))
+    }
+}
+
+/// The gait of `problem` for a demanded mean thrust inside the map `points`: a point's gait at
+/// its demand; between two points, their variables interpolated linearly in the demand, then
+/// re-solved at the demand from there (one start, the map's least-power problem, `settings`'
+/// solver and budget) and kept if verified, else the interpolation. Returns the variables (of
+/// the problem with reversible waves) and whether they were re-solved.
+pub fn gait_at_demand(
+    problem: &OptimizationProblem,
+    points: &MapPoints,
+    demand_n: f64,
+    settings: &OptimizeSettings,
+) -> Result<(Vec<f64>, bool), DemandError> {
+    let (reversible, _) = problem.with_reversible_waves();
+    let reversible = reversible.with_limit_mode(LimitMode::Continuous);
+    let demands = &points.demands_n;
+    let (from_n, to_n) = (demands[0], demands[demands.len() - 1]);
+    if !(demand_n >= from_n && demand_n <= to_n) {
+        return Err(DemandError::Outside { demand_n, from_n, to_n });
+    }
+    let variables = |k: usize| {
+        finopt_problems::gait::Gait::from_document(&points.gaits[k])
+            .map_err(|e| e.to_string())
+            .and_then(|gait| reversible.variables_of(&gait))
+            .map_err(|reason| DemandError::NotOfProblem { demand_n: demands[k], reason })
+    };
+    let k = demands.partition_point(|&d| d < demand_n);
+    if demands[k] == demand_n {
+        return Ok((variables(k)?, false));
+    }
+    let (xa, xb) = (variables(k - 1)?, variables(k)?);
+    let t = (demand_n - demands[k - 1]) / (demands[k] - demands[k - 1]);
+    let interpolated: Vec<f64> = xa.iter().zip(&xb).map(|(p, q)| p * (1.0 - t) + q * t).collect();
+    let at = reversible.at_thrust_demand(ThrustDemand { target_n: demand_n, scale_n: points.scale_n });
+    let solved = settings
+        .single_start_from(interpolated.clone())
+        .ok()
+        .and_then(|s| optimize(&at, &s.without_certificate(), &mut crate::NoObserver).ok())
+        .filter(OptimizeResult::succeeded);
+    Ok(match solved {
+        Some(result) => (result.x().to_vec(), true),
+        None => (interpolated, false),
+    })
+}

@@ -121,6 +121,11 @@ def export(
     ramp_s: float = 2.5,
     units: str = "rad",
     force: bool = False,
-) -> dict[str, npt.NDArray[np.float64]]:
+    schedule: Optional[list[tuple[float, float]]] = None,
+    transition_s: float = 0.5,
+    max_transition_s: float = 10.0,
+) -> dict[str, Any]:
     """A servo joint table (columns of `finopt export`), every instant checked against the
-    problem's limits; a rate below 10 rows per gait period is refused unless `force`."""
+    problem's limits; a rate below 10 rows per gait period is refused unless `force`. With
+    `schedule` ((t_s, thrust_N) rows), `result_or_gait` is a map and the table follows the
+    demand (also `demand_N`, `mean_thrust_N` and `transitions`)."""
