@@ -8,7 +8,7 @@ use crate::output::{StagedFile, check_distinct, commit};
 use crate::provenance::stamped;
 use crate::text::sig;
 use anyhow::{Result, anyhow, bail};
-use finopt_solvers::map::{DEFAULT_POINTS, MapRange, MapSettings, ThrustMap, map};
+use finopt_solvers::map::{DEFAULT_POINTS, MapCost, MapRange, MapSettings, ThrustMap, map};
 use finopt_solvers::optimize::OptimizeSettings;
 use finopt_solvers::{NoObserver, SolverError, SolverKind};
 use std::path::PathBuf;
@@ -16,8 +16,8 @@ use std::path::PathBuf;
 /// Arguments of `finopt map`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Each point minimizes the mean positive mechanical power P̄⁺ (servos do not recover \
-energy) with its mean thrust held within 1e-6 of the map's thrust scale of the demand, and every limit at every \
-instant. Exit status: 0 when every point is verified feasible; 3 when one is not (the files are still written); 2 \
+energy), or with --minimize peak-torque the peak torque, with its mean thrust held within 1e-6 of the map's thrust \
+scale of the demand, and every limit at every instant. Exit status: 0 when every point is verified feasible; 3 when one is not (the files are still written); 2 \
 for bad input.")]
 pub struct MapArgs {
     /// Problem file (TOML) with an `[optimize]` section; its objective is replaced (the ends
@@ -38,6 +38,12 @@ pub struct MapArgs {
     /// 0 none, 1 the largest forward (e.g. 0,1 for forward only).
     #[arg(long, value_name = "FROM,TO")]
     pub thrust_fraction: Option<String>,
+
+    /// What each point minimizes: mean-power (the mean positive mechanical power P̄⁺) or
+    /// peak-torque (the least fraction of the torque limits that still reaches the demand, by
+    /// bisection: about 13 solves a point).
+    #[arg(long, value_name = "COST", value_enum, default_value_t = Minimize::MeanPower)]
+    pub minimize: Minimize,
 
     /// Solver of every solve (see `finopt optimize --help`).
     #[arg(long, value_name = "NAME", value_enum, default_value_t = SolverKind::Sqp, hide_possible_values = true)]
@@ -71,6 +77,15 @@ pub struct MapArgs {
     pub plot: Option<PathBuf>,
 }
 
+/// What a map's points minimize.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Minimize {
+    /// The mean positive mechanical power P̄⁺.
+    MeanPower,
+    /// The peak torque (the least uniform fraction of the torque limits).
+    PeakTorque,
+}
+
 /// `FROM,TO` of a range flag.
 fn pair(flag: &str, text: &str) -> Result<(f64, f64)> {
     let values = crate::range::parse_values(flag, text)?;
@@ -84,7 +99,9 @@ fn pair(flag: &str, text: &str) -> Result<(f64, f64)> {
 fn map_error(error: SolverError) -> anyhow::Error {
     match &error {
         SolverError::InvalidSetting { setting, reason } => match setting.as_str() {
-            "points" | "thrust_n" | "thrust_fraction" => anyhow!("--{}: {reason}", setting.replace('_', "-")),
+            "points" | "thrust_n" | "thrust_fraction" | "minimize" => {
+                anyhow!("--{}: {reason}", setting.replace('_', "-"))
+            }
             s if s.starts_with("limits.") => anyhow!("{error}"),
             _ => solver_error(error),
         },
@@ -133,7 +150,11 @@ pub fn run(args: &MapArgs) -> Result<()> {
     };
     let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
     let optimize = builder.max_evaluations(args.max_evals).build().map_err(solver_error)?;
-    let settings = MapSettings::new(args.points, range, optimize).map_err(map_error)?;
+    let cost = match args.minimize {
+        Minimize::MeanPower => MapCost::MeanPositivePower,
+        Minimize::PeakTorque => MapCost::PeakTorque,
+    };
+    let settings = MapSettings::new(args.points, range, optimize).map_err(map_error)?.with_cost(cost);
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {
         bail!("{}: problem {} has no [optimize] section (nothing to map)", args.problem.display(), loaded.name);
@@ -161,7 +182,8 @@ pub fn run(args: &MapArgs) -> Result<()> {
     let mut files = vec![out_file];
     files.extend(csv_file);
     if let Some(mut file) = plot_file {
-        let title = format!("{}: least P̄⁺ for each mean thrust ({})", result.problem, result.solver);
+        let what = if cost == MapCost::PeakTorque { "least peak torque" } else { "least P̄⁺" };
+        let title = format!("{}: {what} for each mean thrust ({})", result.problem, result.solver);
         file.write_svg(finopt_plot::map::map_svg(&result, problem, &title))?;
         files.push(file);
     }

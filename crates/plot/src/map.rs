@@ -35,8 +35,15 @@ pub fn map_svg(map: &ThrustMap, problem: &OptimizationProblem, title: &str) -> R
     let positive_power: Vec<f64> = map.points.iter().map(|p| p.mean_positive_power_w).collect();
     let power: Vec<f64> = map.points.iter().map(|p| p.mean_power_w).collect();
     let x_label = "demanded mean thrust F_d (N)";
-    let mut cost = Panel::new("(a) Least mean positive power P̄⁺ at each demanded thrust", x_label, "power (W)");
-    cost.curves.push(Curve::solid("P̄⁺ (minimized)", &thrust, &positive_power, TAB10[0]));
+    let least_power = map.minimize != "peak-torque";
+    let caption = if least_power {
+        "(a) Least mean positive power P̄⁺ at each demanded thrust"
+    } else {
+        "(a) Mean positive power P̄⁺ of the least-peak-torque gait at each demanded thrust"
+    };
+    let mut cost = Panel::new(caption, x_label, "power (W)");
+    let label = if least_power { "P̄⁺ (minimized)" } else { "P̄⁺" };
+    cost.curves.push(Curve::solid(label, &thrust, &positive_power, TAB10[0]));
     cost.curves.push(Curve {
         label: Some("P̄ (mean)".into()),
         x: &thrust,
@@ -60,7 +67,12 @@ pub fn map_svg(map: &ThrustMap, problem: &OptimizationProblem, title: &str) -> R
 
     let rays = problem.ray_count();
     let torques: Vec<Vec<f64>> = (0..rays).map(|i| map.points.iter().map(|p| p.peak_torque_nm[i]).collect()).collect();
-    let mut torque = Panel::new("(b) Peak |τ_i| of each ray over the period", x_label, "peak torque (N m)");
+    let torque_caption = if least_power {
+        "(b) Peak |τ_i| of each ray over the period"
+    } else {
+        "(b) Peak |τ_i| of each ray (the largest minimized)"
+    };
+    let mut torque = Panel::new(torque_caption, x_label, "peak torque (N m)");
     torque.add_rays(&thrust, &torques, "τ");
     let ends = [thrust.first().copied().unwrap_or(0.0), thrust.last().copied().unwrap_or(0.0)];
     let mut limits: Vec<f64> = problem.limits.torque_nm.clone().unwrap_or_default();

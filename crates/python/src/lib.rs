@@ -577,10 +577,11 @@ fn optimize<'py>(
 /// `points`: number of demands, evenly spaced, ends included (2 to 1001). `thrust_n`: a
 /// `(from, to)` range in newtons inside what the fin can push; `thrust_fraction`: a range as
 /// fractions of the largest reverse (−1) and forward (1) thrust; neither: the whole range.
+/// `minimize`: `mean-power` (the mean positive power P̄⁺) or `peak-torque`.
 /// `solver`, `starts`, `seed`, `max_evaluations`: as `optimize` (`starts` for the two ends; the
 /// points start from their neighbours). Ctrl-C raises `KeyboardInterrupt` within an iteration.
 #[pyfunction(name = "map")]
-#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, solver = "sqp", starts = None, seed = 0, max_evaluations = None))]
+#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, minimize = "mean-power", solver = "sqp", starts = None, seed = 0, max_evaluations = None))]
 #[allow(clippy::too_many_arguments)]
 fn thrust_map<'py>(
     py: Python<'py>,
@@ -588,12 +589,18 @@ fn thrust_map<'py>(
     points: usize,
     thrust_n: Option<(f64, f64)>,
     thrust_fraction: Option<(f64, f64)>,
+    minimize: &str,
     solver: &str,
     starts: Option<usize>,
     seed: u64,
     max_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    use finopt_solvers::map::{MapRange, MapSettings};
+    use finopt_solvers::map::{MapCost, MapRange, MapSettings};
+    let cost = match minimize {
+        "mean-power" => MapCost::MeanPositivePower,
+        "peak-torque" => MapCost::PeakTorque,
+        other => return Err(PyValueError::new_err(format!("minimize: {other:?} is not mean-power or peak-torque"))),
+    };
     let Some(optimization) = problem.inner.optimization.as_ref() else {
         return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
     };
@@ -611,6 +618,7 @@ fn thrust_map<'py>(
         .max_evaluations(max_evaluations)
         .build()
         .and_then(|optimize| MapSettings::new(points, range, optimize))
+        .map(|settings| settings.with_cost(cost))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let result = interruptible(py, |interrupted| {
         let mut observer = ProgressCallback {

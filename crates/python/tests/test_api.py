@@ -89,6 +89,10 @@ def test_map_matches_the_cli_and_chains_into_evaluate(problems_dir, tmp_path):
         assert abs(values["mean_thrust_N"] - point["demand_N"]) <= 1.1 * got["thrust_band_N"]
     forward = finopt.map(problem, points=3, thrust_fraction=(0.0, 1.0))
     assert forward["points"][0]["demand_N"] == 0.0
+    peak = finopt.map(problem, points=3, thrust_fraction=(0.5, 1.0), minimize="peak-torque")
+    assert peak["minimize"] == "peak-torque" and 0.0 < peak["points"][0]["torque_scale"] < 1.0
+    with pytest.raises(ValueError, match="minimize"):
+        finopt.map(problem, minimize="cheapest")
     with pytest.raises(ValueError, match="points"):
         finopt.map(problem, points=1)
     with pytest.raises(ValueError, match="thrust_n"):

@@ -37,6 +37,32 @@ pub const MAX_POINTS: usize = 1001;
 /// are reported as a branch switch.
 pub const BRANCH_JUMP: f64 = 0.2;
 
+/// Bisection steps of a peak-torque point (the torque scale to 2⁻¹² of the limit).
+pub const PEAK_TORQUE_BISECTIONS: usize = 12;
+
+/// What each point of a map minimizes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MapCost {
+    /// The mean positive mechanical power P̄⁺.
+    #[default]
+    MeanPositivePower,
+    /// The peak torque over the rays and the period: the least uniform scale `s` of the torque
+    /// limits at which the demand is still reached, by bisection on s (each step the most
+    /// forward, or reverse, thrust within `s τ_max`, warm-started), then the demand held within
+    /// the limits at that s (the least P̄⁺ there).
+    PeakTorque,
+}
+
+impl MapCost {
+    /// `mean-positive-power` or `peak-torque`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MeanPositivePower => "mean-positive-power",
+            Self::PeakTorque => "peak-torque",
+        }
+    }
+}
+
 /// Which demands the map spans.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum MapRange {
@@ -55,6 +81,7 @@ pub struct MapSettings {
     points: usize,
     range: MapRange,
     optimize: OptimizeSettings,
+    cost: MapCost,
 }
 
 impl MapSettings {
@@ -87,7 +114,12 @@ impl MapSettings {
         if optimize.limit_mode() != LimitMode::Continuous {
             return Err(check::invalid("limits", "a map holds its limits at every instant (continuous)"));
         }
-        Ok(Self { points, range, optimize })
+        Ok(Self { points, range, optimize, cost: MapCost::default() })
+    }
+
+    /// The same settings minimizing `cost` at each point.
+    pub fn with_cost(self, cost: MapCost) -> Self {
+        Self { cost, ..self }
     }
 
     /// The number of points.
@@ -143,6 +175,9 @@ pub struct MapPoint {
     pub evaluations: usize,
     /// Wall time of its solve and verification, s.
     pub wall_time_s: f64,
+    /// For a peak-torque map, the fraction of the torque limits the point was solved within.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_scale: Option<f64>,
     /// Where its solve started: `forward-end`, `reverse-end` (the end itself), `neighbour`, or
     /// `end-retry` (its neighbour's start failed).
     pub started_from: &'static str,
@@ -186,7 +221,8 @@ pub struct ThrustMap {
     pub problem_file: String,
     /// The solver.
     pub solver: crate::SolverKind,
-    /// What each point minimizes: `mean-positive-power` (P̄⁺, servos do not recover energy).
+    /// What each point minimizes: `mean-positive-power` (P̄⁺, servos do not recover energy) or
+    /// `peak-torque`.
     pub minimize: &'static str,
     /// Where the limits hold: `continuous` (at every instant).
     pub limits: &'static str,
@@ -256,6 +292,51 @@ fn demands(settings: &MapSettings, reverse: f64, forward: f64) -> Result<Vec<f64
         .collect())
 }
 
+/// A peak-torque point (see [`MapCost::PeakTorque`]) and its (solves, evaluations).
+fn least_peak_torque(
+    problem: &OptimizationProblem,
+    settings: &OptimizeSettings,
+    demand: f64,
+    from: &[f64],
+    scale_n: f64,
+    observer: &mut dyn Observer,
+) -> Result<(MapPoint, (usize, usize)), SolverError> {
+    let (objective, sign) = if demand >= 0.0 { (Objective::MeanThrust, 1.0) } else { (Objective::ReverseThrust, -1.0) };
+    let band = DEMAND_BAND * scale_n;
+    let (mut lo, mut hi, mut x) = (0.0_f64, 1.0_f64, from.to_vec());
+    let (mut solves, mut evaluations) = (0, 0);
+    for _ in 0..PEAK_TORQUE_BISECTIONS {
+        if observer.stop_requested() {
+            break;
+        }
+        let s = 0.5 * (lo + hi);
+        let most = problem.with_torque_scaled(s).with_objective(objective);
+        let result = optimize(&most, &settings.single_start_from(x.clone())?, observer)?;
+        (solves, evaluations) = (solves + 1, evaluations + result.statistics.evaluations);
+        if result.succeeded() && sign * result.mean_thrust_n >= sign * demand - band {
+            hi = s;
+            x = result.x().to_vec();
+        } else {
+            lo = s;
+        }
+    }
+    let at = problem.with_torque_scaled(hi).at_thrust_demand(ThrustDemand { target_n: demand, scale_n });
+    let result = optimize(&at, &settings.single_start_from(x)?, observer)?;
+    (solves, evaluations) = (solves + 1, evaluations + result.statistics.evaluations);
+    let mut point = point_of(demand, &result, "neighbour");
+    // Margins against the problem's own limits (the solve held the scaled ones).
+    let own = problem.at_thrust_demand(ThrustDemand { target_n: demand, scale_n });
+    let evaluation = own.evaluate(result.x(), &finopt_problems::optimization::EvaluationRequest::values());
+    let margins = finopt_problems::constraints::worst_by_kind(&own, result.x(), &evaluation, own.samples_per_period);
+    (point.worst_margin, point.worst_constraint) =
+        margins.iter().filter(|r| r.kind.is_instant()).fold((f64::NEG_INFINITY, None), |(w, k), r| {
+            if r.worst_margin > w { (r.worst_margin, Some(r.kind.name())) } else { (w, k) }
+        });
+    point.torque_scale = Some(hi);
+    point.evaluations = evaluations;
+    Ok((point, (solves, evaluations)))
+}
+
 /// The worst margin of the per-instant limits of a result, and its kind.
 fn worst_instant_margin(result: &OptimizeResult) -> (f64, Option<&'static str>) {
     result.margins.iter().filter(|r| r.kind.is_instant()).fold((f64::NEG_INFINITY, None), |(worst, kind), r| {
@@ -281,6 +362,7 @@ fn point_of(demand_n: f64, result: &OptimizeResult, started_from: &'static str) 
         worst_constraint,
         status: result.status,
         feasible: result.succeeded(),
+        torque_scale: None,
         evaluations: if started_from.ends_with("-end") { 0 } else { result.statistics.evaluations },
         wall_time_s: if started_from.ends_with("-end") { 0.0 } else { result.statistics.total_wall_time_s },
         started_from,
@@ -335,9 +417,11 @@ type Walked = (Vec<(usize, MapPoint)>, usize, usize);
 /// one's gait (the first from the end's), an end's demand taken as the end itself; a point that
 /// fails from its neighbour is solved again from the end. Returns its points, solves and
 /// evaluations.
+#[allow(clippy::too_many_arguments)]
 fn walk(
     problem: &OptimizationProblem,
     settings: &OptimizeSettings,
+    cost: MapCost,
     (end, end_name): (&OptimizeResult, &'static str),
     (demands, indices): (&[f64], &[usize]),
     scale_n: f64,
@@ -355,6 +439,14 @@ fn walk(
         let point = if (demand - end.mean_thrust_n).abs() <= band {
             point_of(demand, end, end_name)
         } else {
+            if cost == MapCost::PeakTorque {
+                let (point, counts) = least_peak_torque(problem, settings, demand, &from, scale_n, observer)?;
+                (solves, evaluations) = (solves + counts.0, evaluations + counts.1);
+                from.clone_from(&point.variables.values);
+                points.push((k, point));
+                on_point();
+                continue;
+            }
             let at = problem.at_thrust_demand(ThrustDemand { target_n: demand, scale_n });
             let mut result = optimize(&at, &settings.single_start_from(from.clone())?, observer)?;
             let mut started_from = "neighbour";
@@ -391,6 +483,9 @@ pub fn map(
     on_point: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ThrustMap, SolverError> {
     let started = Instant::now();
+    if settings.cost == MapCost::PeakTorque && problem.limits.torque_nm.is_none() {
+        return Err(check::invalid("minimize", "peak-torque needs torque limits (limits.torque_nm) to scale"));
+    }
     let (problem, widened) = problem.with_reversible_waves();
     let problem = &problem.with_limit_mode(LimitMode::Continuous);
     let mut solves = 0;
@@ -434,11 +529,29 @@ pub fn map(
     let (down, up) = rayon::join(
         || {
             let mut stop = StopOnly { starts: stops };
-            walk(problem, base, (&forward, "forward-end"), (&demands, &downward), scale_n, &mut stop, &tick)
+            walk(
+                problem,
+                base,
+                settings.cost,
+                (&forward, "forward-end"),
+                (&demands, &downward),
+                scale_n,
+                &mut stop,
+                &tick,
+            )
         },
         || {
             let mut stop = StopOnly { starts: stops };
-            walk(problem, base, (&reverse, "reverse-end"), (&demands, &upward), scale_n, &mut stop, &tick)
+            walk(
+                problem,
+                base,
+                settings.cost,
+                (&reverse, "reverse-end"),
+                (&demands, &upward),
+                scale_n,
+                &mut stop,
+                &tick,
+            )
         },
     );
     let mut points: Vec<(usize, MapPoint)> = Vec::with_capacity(total);
@@ -453,7 +566,7 @@ pub fn map(
         problem: problem.name.clone(),
         problem_file: String::new(),
         solver: base.solver(),
-        minimize: "mean-positive-power",
+        minimize: settings.cost.name(),
         limits: LimitMode::Continuous.name(),
         thrust_band_n: DEMAND_BAND * scale_n,
         reversible_phases: widened.iter().map(|&k| problem.variable_names[k].clone()).collect(),

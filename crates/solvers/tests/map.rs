@@ -172,3 +172,45 @@ fn bad_settings_are_refused_by_name() {
         other => panic!("expected a refusal, got {other:?}"),
     }
 }
+
+#[test]
+fn a_peak_torque_map_needs_no_less_torque_than_it_says() {
+    use finopt_solvers::map::MapCost;
+    let problem = problem("two_ray_torque_limited");
+    let settings = MapSettings::new(5, MapRange::Fraction(0.25, 1.0), OptimizeSettings::builder().build().unwrap())
+        .unwrap()
+        .with_cost(MapCost::PeakTorque);
+    let peak = map(&problem, &settings, &mut NoObserver, &|_, _| {}).unwrap();
+    assert_eq!(peak.minimize, "peak-torque");
+    let power = mapped(&problem, 5, MapRange::Fraction(0.25, 1.0));
+    assert_points_hold(&problem, &peak);
+    let (reversible, _) = problem.with_reversible_waves();
+    for (p, q) in peak.points.iter().zip(&power.points).take(4) {
+        let scale = p.torque_scale.expect("a peak-torque point says its torque scale");
+        let most = |s: f64| p.peak_torque_nm.iter().fold(0.0_f64, |m, t| m.max(*t)) <= s * 0.5 * (1.0 + 1e-6);
+        assert!(most(scale), "{}: peak {:?} above {scale} of the limit", p.demand_n, p.peak_torque_nm);
+        // The least-power gait at the same demand needs at least this peak.
+        let q_peak = q.peak_torque_nm.iter().fold(0.0_f64, |m, t| m.max(*t));
+        let p_peak = p.peak_torque_nm.iter().fold(0.0_f64, |m, t| m.max(*t));
+        // (the bisection's last step is 2⁻¹² of the 0.5 N m limit.)
+        let step = 0.5 * 2f64.powi(-12);
+        assert!(p_peak <= q_peak + step, "{} N: {p_peak} vs the least-power gait's {q_peak}", p.demand_n);
+        // An independent multi-start solve within 98 % of that torque falls short of the demand.
+        let tighter = reversible.with_torque_scaled(0.98 * scale);
+        let best = optimize(&tighter, &OptimizeSettings::builder().build().unwrap(), &mut NoObserver).unwrap();
+        assert!(
+            best.mean_thrust_n < p.demand_n,
+            "{} N reached at 98 % of the torque: {}",
+            p.demand_n,
+            best.mean_thrust_n
+        );
+    }
+    // No torque limit, nothing to scale.
+    let mut free = problem.clone();
+    free.limits.torque_nm = None;
+    free.limits.angle_rad = Some(1.0);
+    match map(&free, &settings, &mut NoObserver, &|_, _| {}) {
+        Err(SolverError::InvalidSetting { setting, .. }) => assert_eq!(setting, "minimize"),
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}

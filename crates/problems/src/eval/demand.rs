@@ -20,6 +20,17 @@ impl OptimizationProblem {
         problem
     }
 
+    /// The problem with every torque limit multiplied by `factor` (the other limits kept).
+    pub fn with_torque_scaled(&self, factor: f64) -> Self {
+        let mut problem = self.clone();
+        if let Some(torque) = &mut problem.limits.torque_nm {
+            for t in torque.iter_mut() {
+                *t *= factor;
+            }
+        }
+        problem
+    }
+
     /// The problem with every phase bound `[l, u]` with `l ≥ 0` widened to `[−u, u]`, so that
     /// the mirrored gait ([`crate::gait::GaitLayout::mirrored`]), whose wave travels the other
     /// way, is inside the bounds; the indices widened, in order.

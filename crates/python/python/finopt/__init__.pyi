@@ -91,6 +91,7 @@ def map(
     points: int = 21,
     thrust_n: Optional[tuple[float, float]] = None,
     thrust_fraction: Optional[tuple[float, float]] = None,
+    minimize: str = "mean-power",
     solver: str = "sqp",
     starts: Optional[int] = None,
     seed: int = 0,
