@@ -16,9 +16,6 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let (Some(map_path), Some(schedule_path)) = (&args.map, &args.schedule) else {
         bail!("--map and --schedule go together");
     };
-    if args.format == Format::Json {
-        bail!("--format json: a schedule is exported as CSV (give --format csv)");
-    }
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {
         bail!(
@@ -64,7 +61,16 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             }
             other => export_error(other),
         })?;
-    out.write_all(to_csv(&export.columns).as_bytes())?;
+    let bytes = match args.format {
+        Format::Csv => to_csv(&export.columns).into_bytes(),
+        Format::Json => {
+            let document = export.document(&loaded.name, &rows, &settings, &units);
+            let mut text = serde_json::to_string_pretty(&crate::provenance::stamped(&document, &args.problem)?)?;
+            text.push('\n');
+            text.into_bytes()
+        }
+    };
+    out.write_all(&bytes)?;
     let mut files = vec![out];
     if let Some(mut file) = plot {
         let map_name = map_path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());

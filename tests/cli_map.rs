@@ -129,6 +129,32 @@ fn a_schedule_played_from_a_map_delivers_its_demands_when_replayed() {
             end - periods * 0.5
         );
     }
+    // The same as JSON: the levels, the changes as played and the columns.
+    let json = path(dir.path(), "table.json");
+    finopt_ok(&[
+        "export",
+        "--map",
+        &map,
+        "--schedule",
+        &demand,
+        "--problem",
+        &problem,
+        "--format",
+        "json",
+        "--out",
+        &json,
+    ]);
+    let document = read_json(&json);
+    assert_keys(
+        &document,
+        "problem rate_hz ramp_s transition_s demand levels transitions limits_checked columns provenance",
+    );
+    assert_eq!(document["levels"].as_array().unwrap().len(), 3);
+    assert_eq!(document["transitions"].as_array().unwrap().len(), 4);
+    assert_eq!(
+        document["columns"]["mean_thrust_N"].as_array().unwrap().len(),
+        document["rows"].as_u64().unwrap() as usize
+    );
     // Bad schedules: one line, nothing written.
     let out = path(dir.path(), "bad.csv");
     for (text, expected) in [

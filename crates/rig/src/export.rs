@@ -692,6 +692,30 @@ pub struct ServoDocument {
     pub direction: Vec<i32>,
 }
 
+impl ServoDocument {
+    /// The encoding of servo `units` (None for rad and deg).
+    pub fn of(units: &Units) -> Option<Self> {
+        match units {
+            Units::Servo(s) => Some(Self {
+                counts: s.counts,
+                range_deg: s.range_deg,
+                centre: s.centre,
+                direction: s.direction.clone(),
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// The columns as a JSON object, in their order.
+pub fn columns_json(columns: &[(String, Column)]) -> serde_json::Map<String, serde_json::Value> {
+    let mut map = serde_json::Map::new();
+    for (name, column) in columns {
+        map.insert(name.clone(), serde_json::to_value(column).unwrap_or(serde_json::Value::Null));
+    }
+    map
+}
+
 /// Builds the JSON export document (`checked`: what [`check_limits`] checked).
 pub fn document(
     problem: &str,
@@ -701,10 +725,6 @@ pub fn document(
     columns: &[(String, Column)],
     checked: &LimitsChecked,
 ) -> ExportDocument {
-    let mut map = serde_json::Map::new();
-    for (name, column) in columns {
-        map.insert(name.clone(), serde_json::to_value(column).unwrap_or(serde_json::Value::Null));
-    }
     ExportDocument {
         problem: problem.to_string(),
         gait: gait.to_document(),
@@ -714,20 +734,12 @@ pub fn document(
         gait_time_offset_s: table.gait_time_offset_s,
         duration_s: table.duration_s,
         units: units.name().to_string(),
-        servo: match units {
-            Units::Servo(s) => Some(ServoDocument {
-                counts: s.counts,
-                range_deg: s.range_deg,
-                centre: s.centre,
-                direction: s.direction.clone(),
-            }),
-            _ => None,
-        },
+        servo: ServoDocument::of(units),
         rows: table.time_s.len(),
         mean_thrust_n: table.mean_steady_thrust_n(),
         peak_torque_nm: table.peak_torque_nm(),
         limits_checked: checked.clone(),
-        columns: map,
+        columns: columns_json(columns),
     }
 }
 

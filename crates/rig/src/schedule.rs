@@ -295,6 +295,86 @@ pub struct ScheduleExport {
     pub levels: Vec<Level>,
 }
 
+/// The JSON document of a played schedule (`finopt export --schedule --format json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct ScheduleDocument {
+    /// The problem's name.
+    pub problem: String,
+    /// Servo rate, Hz.
+    pub rate_hz: f64,
+    /// Ramp in and out, s.
+    pub ramp_s: f64,
+    /// A step's blend time asked for, s.
+    pub transition_s: f64,
+    /// The longest blend allowed, s.
+    pub max_transition_s: f64,
+    /// Total duration, s.
+    pub duration_s: f64,
+    /// `rad`, `deg` or `servo`.
+    pub units: String,
+    /// The servo encoding, for `servo` units.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub servo: Option<crate::export::ServoDocument>,
+    /// Number of rows.
+    pub rows: usize,
+    /// The demand as given.
+    pub demand: Vec<DemandRow>,
+    /// Each demanded level and its gait.
+    pub levels: Vec<LevelDocument>,
+    /// Every change as played.
+    pub transitions: Vec<Transition>,
+    /// Predicted peak |τ_i| per ray over every row, N m.
+    #[serde(rename = "peak_torque_Nm")]
+    pub peak_torque_nm: Vec<f64>,
+    /// Which limits were checked, and how.
+    pub limits_checked: LimitsChecked,
+    /// Column name → values, in the CSV's order.
+    pub columns: serde_json::Map<String, serde_json::Value>,
+}
+
+/// A level in the JSON document.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelDocument {
+    /// The demand, N.
+    #[serde(rename = "demand_N")]
+    pub demand_n: f64,
+    /// Its gait.
+    pub gait: finopt_problems::gait::GaitDocument,
+}
+
+impl ScheduleExport {
+    /// The JSON document of this export of `demand` for `problem` with `settings` in `units`.
+    pub fn document(
+        &self,
+        problem: &str,
+        demand: &[DemandRow],
+        settings: &ScheduleSettings,
+        units: &Units,
+    ) -> ScheduleDocument {
+        ScheduleDocument {
+            problem: problem.to_string(),
+            rate_hz: settings.rate_hz,
+            ramp_s: settings.ramp_s,
+            transition_s: settings.transition_s,
+            max_transition_s: settings.max_transition_s,
+            duration_s: self.table.duration_s,
+            units: units.name().to_string(),
+            servo: crate::export::ServoDocument::of(units),
+            rows: self.table.time_s.len(),
+            demand: demand.to_vec(),
+            levels: self
+                .levels
+                .iter()
+                .map(|l| LevelDocument { demand_n: l.demand_n, gait: l.gait.to_document() })
+                .collect(),
+            transitions: self.transitions.clone(),
+            peak_torque_nm: self.table.peak_torque_nm(),
+            limits_checked: self.checked.clone(),
+            columns: crate::export::columns_json(&self.columns),
+        }
+    }
+}
+
 /// The levels of a schedule: the demands its rows name, in order of first appearance (with their
 /// indices per row), each gait from `gait_for`.
 fn levels_of(
