@@ -57,6 +57,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let export =
         export_schedule(&fin, &loaded.limits, &rows, &mut gait_for, settings, &units).map_err(|e| match e {
             ExportError::Invalid { key, reason } if key == "schedule" => {
+                let reason = reason.replace("max_transition_s", "--max-transition-s");
                 anyhow!("--schedule {}: {reason}", schedule_path.display())
             }
             other => export_error(other),

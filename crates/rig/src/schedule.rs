@@ -16,10 +16,10 @@
 //! closest to A's over the change (64 offsets over its period), so the blend does not cancel.
 //!
 //! **The check.** The whole table, ramps and blends included, goes through the export's check at
-//! every instant ([`crate::limits::check_motion_limits`]). A violation inside a step's blend makes
-//! that blend 1.5 times longer, up to `max_transition_s`; a violation anywhere else (or in a
-//! ramp the demand fixes, or a blend that would reach the next change) is refused, naming the
-//! change.
+//! every instant ([`crate::limits::check_motion_limits`]). A violation inside a step's blend, or
+//! the ramp in or out, makes it 1.5 times longer, up to `max_transition_s`; a violation anywhere
+//! else (or in a ramp the demand fixes, or a blend that would reach the next change) is refused,
+//! naming the change.
 //!
 //! **Tracking.** The table's `mean_thrust_N` column is the trailing mean of Fz over one period
 //! of the gait being played; a change has settled `settle_s` after it starts, from when that
@@ -485,24 +485,24 @@ pub fn export_schedule(
         from_level: Some(of_row[rows.len() - 1]),
         to_level: None,
     });
-    let duration = last.t_s + settings.ramp_s;
-    let exact = duration * settings.rate_hz;
-    if !(exact.is_finite() && exact < MAX_ROWS) {
-        return Err(ExportError::TooManyRows { rows: exact });
-    }
-    let row_count = exact.floor() as usize + 1;
     let export_settings =
         ExportSettings { rate_hz: settings.rate_hz, periods: 1, ramp_s: settings.ramp_s, allow_coarse_rate: true };
     let describe =
         |c: &Transition| format!("the {} from {} N to {} N at t = {} s", c.kind, c.from_n, c.to_n, c.start_s);
+    // Why the last change made longer was (the refusal says it when it can grow no more).
+    let mut lengthened_for: Option<String> = None;
     loop {
         // Every change must end before the next begins.
         for pair in changes.windows(2) {
             if pair[0].start_s + pair[0].duration_s > pair[1].start_s + 1e-12 {
+                let why = match (&lengthened_for, pair[0].lengthened) {
+                    (Some(violation), true) => format!(" (made longer because {violation})"),
+                    _ => String::new(),
+                };
                 return Err(invalid(
                     "schedule",
                     format!(
-                        "{} needs {} s but {} starts {} s after it: give the demand more time between changes",
+                        "{} needs {} s{why} but {} starts {} s after it: give the demand more time between changes",
                         describe(&pair[0]),
                         pair[0].duration_s,
                         describe(&pair[1]),
@@ -511,6 +511,14 @@ pub fn export_schedule(
                 ));
             }
         }
+        // The table ends with the ramp out (which may have been lengthened).
+        let end = &changes[changes.len() - 1];
+        let duration = end.start_s + end.duration_s;
+        let exact = duration * settings.rate_hz;
+        if !(exact.is_finite() && exact < MAX_ROWS) {
+            return Err(ExportError::TooManyRows { rows: exact });
+        }
+        let row_count = exact.floor() as usize + 1;
         // The clocks: each level's set at the change that first brings it in.
         let mut clocks = vec![0.0; levels.len()];
         let mut clocked = vec![false; levels.len()];
@@ -554,15 +562,18 @@ pub fn export_schedule(
                     violation.time_s >= c.start_s - 1e-9 && violation.time_s <= c.start_s + c.duration_s + 1e-9
                 });
                 match inside {
-                    Some(k) if changes[k].kind == "step" && changes[k].duration_s < settings.max_transition_s => {
+                    Some(k) if changes[k].kind != "ramp" && changes[k].duration_s < settings.max_transition_s => {
                         changes[k].duration_s = (changes[k].duration_s * LENGTHENING).min(settings.max_transition_s);
                         changes[k].lengthened = true;
+                        lengthened_for = Some(violation.to_string());
                     }
                     Some(k) => {
                         let why = match changes[k].kind {
-                            "step" => format!("even blended over {} s (max_transition_s)", settings.max_transition_s),
                             "ramp" => "in the time the demand gives it (make the ramp longer)".to_string(),
-                            _ => "in its ramp_s (make it longer)".to_string(),
+                            _ => format!(
+                                "even over {} s (max_transition_s)",
+                                settings.max_transition_s.max(changes[k].duration_s)
+                            ),
                         };
                         return Err(invalid(
                             "schedule",

@@ -673,11 +673,17 @@ impl MapPoints {
     }
 }
 
-/// The gait of `problem` for a demanded mean thrust inside the map `points`: a point's gait at
-/// its demand; between two points, their variables interpolated linearly in the demand, then
-/// re-solved at the demand from there (one start, the map's least-power problem, `settings`'
-/// solver and budget) and kept if verified, else the interpolation. Returns the variables (of
-/// the problem with reversible waves) and whether they were re-solved.
+/// Headroom a schedule's gaits keep below every per-instant limit (a fraction of it), so that
+/// the ramps and blends into them have room: entering a gait that holds a limit exactly
+/// overshoots it by a little that falls as 1/T³ with the blend time T.
+pub const BLEND_HEADROOM: f64 = 1e-4;
+
+/// The gait of `problem` for a demanded mean thrust inside the map `points`: the map's variables
+/// there (a point's, or between two points interpolated linearly in the demand), re-solved at
+/// the demand from there (one start, the map's least-power problem, `settings`' solver and
+/// budget) with every per-instant limit [`BLEND_HEADROOM`] tighter, and kept if verified; else
+/// the map's variables. Returns the variables (of the problem with reversible waves) and whether
+/// they were re-solved.
 pub fn gait_at_demand(
     problem: &OptimizationProblem,
     points: &MapPoints,
@@ -698,13 +704,16 @@ pub fn gait_at_demand(
             .map_err(|reason| DemandError::NotOfProblem { demand_n: demands[k], reason })
     };
     let k = demands.partition_point(|&d| d < demand_n);
-    if demands[k] == demand_n {
-        return Ok((variables(k)?, false));
-    }
-    let (xa, xb) = (variables(k - 1)?, variables(k)?);
-    let t = (demand_n - demands[k - 1]) / (demands[k] - demands[k - 1]);
-    let interpolated: Vec<f64> = xa.iter().zip(&xb).map(|(p, q)| p * (1.0 - t) + q * t).collect();
-    let at = reversible.at_thrust_demand(ThrustDemand { target_n: demand_n, scale_n: points.scale_n });
+    let interpolated = if demands[k] == demand_n {
+        variables(k)?
+    } else {
+        let (xa, xb) = (variables(k - 1)?, variables(k)?);
+        let t = (demand_n - demands[k - 1]) / (demands[k] - demands[k - 1]);
+        xa.iter().zip(&xb).map(|(p, q)| p * (1.0 - t) + q * t).collect()
+    };
+    let at = reversible
+        .with_scaled_limits(1.0 - BLEND_HEADROOM)
+        .at_thrust_demand(ThrustDemand { target_n: demand_n, scale_n: points.scale_n });
     let solved = settings
         .single_start_from(interpolated.clone())
         .ok()
