@@ -425,25 +425,9 @@ fn aligned_clock(current: Option<(&Gait, f64)>, next: &Gait, start: f64, duratio
         .0
 }
 
-/// Plays `rows` on `fin` within `limits` (see the module docs): each demand's gait from
-/// `gait_for`, the table at `settings.rate_hz` in `units`, checked at every instant, with the
-/// blends of steps lengthened as needed.
-pub fn export_schedule(
-    fin: &Fin,
-    limits: &finopt_problems::optimization::Limits,
-    rows: &[DemandRow],
-    gait_for: &mut dyn FnMut(f64) -> Result<Gait, ExportError>,
-    settings: ScheduleSettings,
-    units: &Units,
-) -> Result<ScheduleExport, ExportError> {
-    settings.validate()?;
-    check_demand(rows)?;
-    let (levels, of_row) = levels_of(rows, gait_for)?;
-    let fastest = levels.iter().map(|l| l.gait.frequency_hz).fold(0.0, f64::max);
-    if settings.rate_hz < crate::export::MIN_ROWS_PER_PERIOD * fastest {
-        return Err(ExportError::CoarseRate { rate_hz: settings.rate_hz, frequency_hz: fastest });
-    }
-    // The changes, in time: the ramp in, the demand's steps and ramps, the ramp out.
+/// The changes of a schedule, in time: the ramp in, the demand's steps and ramps, the ramp out
+/// (`of_row`: each row's level).
+fn changes_of(rows: &[DemandRow], of_row: &[usize], settings: &ScheduleSettings) -> Vec<Transition> {
     let mut changes = vec![Transition {
         kind: "ramp-in",
         start_s: 0.0,
@@ -485,6 +469,28 @@ pub fn export_schedule(
         from_level: Some(of_row[rows.len() - 1]),
         to_level: None,
     });
+    changes
+}
+
+/// Plays `rows` on `fin` within `limits` (see the module docs): each demand's gait from
+/// `gait_for`, the table at `settings.rate_hz` in `units`, checked at every instant, with the
+/// blends of steps lengthened as needed.
+pub fn export_schedule(
+    fin: &Fin,
+    limits: &finopt_problems::optimization::Limits,
+    rows: &[DemandRow],
+    gait_for: &mut dyn FnMut(f64) -> Result<Gait, ExportError>,
+    settings: ScheduleSettings,
+    units: &Units,
+) -> Result<ScheduleExport, ExportError> {
+    settings.validate()?;
+    check_demand(rows)?;
+    let (levels, of_row) = levels_of(rows, gait_for)?;
+    let fastest = levels.iter().map(|l| l.gait.frequency_hz).fold(0.0, f64::max);
+    if settings.rate_hz < crate::export::MIN_ROWS_PER_PERIOD * fastest {
+        return Err(ExportError::CoarseRate { rate_hz: settings.rate_hz, frequency_hz: fastest });
+    }
+    let mut changes = changes_of(rows, &of_row, &settings);
     let export_settings =
         ExportSettings { rate_hz: settings.rate_hz, periods: 1, ramp_s: settings.ramp_s, allow_coarse_rate: true };
     let describe =

@@ -328,18 +328,15 @@ fn least_peak_torque(
     let own = problem.at_thrust_demand(ThrustDemand { target_n: demand, scale_n });
     let evaluation = own.evaluate(result.x(), &finopt_problems::optimization::EvaluationRequest::values());
     let margins = finopt_problems::constraints::worst_by_kind(&own, result.x(), &evaluation, own.samples_per_period);
-    (point.worst_margin, point.worst_constraint) =
-        margins.iter().filter(|r| r.kind.is_instant()).fold((f64::NEG_INFINITY, None), |(w, k), r| {
-            if r.worst_margin > w { (r.worst_margin, Some(r.kind.name())) } else { (w, k) }
-        });
+    (point.worst_margin, point.worst_constraint) = worst_instant_margin(&margins);
     point.torque_scale = Some(hi);
     point.evaluations = evaluations;
     Ok((point, (solves, evaluations)))
 }
 
-/// The worst margin of the per-instant limits of a result, and its kind.
-fn worst_instant_margin(result: &OptimizeResult) -> (f64, Option<&'static str>) {
-    result.margins.iter().filter(|r| r.kind.is_instant()).fold((f64::NEG_INFINITY, None), |(worst, kind), r| {
+/// The worst margin of the per-instant limits among `margins`, and its kind.
+fn worst_instant_margin(margins: &[finopt_problems::constraints::KindReport]) -> (f64, Option<&'static str>) {
+    margins.iter().filter(|r| r.kind.is_instant()).fold((f64::NEG_INFINITY, None), |(worst, kind), r| {
         if r.worst_margin > worst || r.worst_margin.is_nan() {
             (r.worst_margin, Some(r.kind.name()))
         } else {
@@ -350,7 +347,7 @@ fn worst_instant_margin(result: &OptimizeResult) -> (f64, Option<&'static str>) 
 
 /// A map point of a solve's result.
 fn point_of(demand_n: f64, result: &OptimizeResult, started_from: &'static str) -> MapPoint {
-    let (worst_margin, worst_constraint) = worst_instant_margin(result);
+    let (worst_margin, worst_constraint) = worst_instant_margin(&result.margins);
     MapPoint {
         demand_n,
         gait: result.gait.clone(),
@@ -526,34 +523,12 @@ pub fn map(
     let (done, total) = (std::sync::atomic::AtomicUsize::new(0), demands.len());
     let tick = || on_point(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
     let stops = observer.starts_observer();
-    let (down, up) = rayon::join(
-        || {
-            let mut stop = StopOnly { starts: stops };
-            walk(
-                problem,
-                base,
-                settings.cost,
-                (&forward, "forward-end"),
-                (&demands, &downward),
-                scale_n,
-                &mut stop,
-                &tick,
-            )
-        },
-        || {
-            let mut stop = StopOnly { starts: stops };
-            walk(
-                problem,
-                base,
-                settings.cost,
-                (&reverse, "reverse-end"),
-                (&demands, &upward),
-                scale_n,
-                &mut stop,
-                &tick,
-            )
-        },
-    );
+    let walk_from = |end: &OptimizeResult, name: &'static str, indices: &[usize]| {
+        let mut stop = StopOnly { starts: stops };
+        walk(problem, base, settings.cost, (end, name), (&demands, indices), scale_n, &mut stop, &tick)
+    };
+    let (down, up) =
+        rayon::join(|| walk_from(&forward, "forward-end", &downward), || walk_from(&reverse, "reverse-end", &upward));
     let mut points: Vec<(usize, MapPoint)> = Vec::with_capacity(total);
     for (walked, walk_solves, walk_evaluations) in [down?, up?] {
         points.extend(walked);
