@@ -47,9 +47,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let solve = OptimizeSettings::builder().build().map_err(crate::optimize::solver_error)?;
     let mut resolved = Vec::new();
     let mut gait_for = |demand: f64| {
-        let (gait, polished) = points
-            .gait_for(problem, demand, &solve)
-            .map_err(|e| ExportError::Invalid { key: "schedule".into(), reason: e.to_string() })?;
+        let (gait, polished) = points.gait_for(problem, demand, &solve).map_err(|e| e.to_string())?;
         resolved.push((demand, polished));
         Ok(gait)
     };
@@ -76,7 +74,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     if let Some(mut file) = plot {
         let map_name = map_path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
         let title = format!("{}: thrust schedule played from {map_name}", loaded.name);
-        file.write_svg(finopt_plot::runs::schedule_svg(&export, &rows, &title))?;
+        file.write_svg(finopt_plot::runs::schedule_svg(&export, &title))?;
         files.push(file);
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();

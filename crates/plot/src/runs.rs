@@ -124,22 +124,16 @@ pub fn calibration_svg(curves: &[SeriesCurves], title: &str) -> Result<String> {
 
 /// A played thrust schedule against time: (a) the demand, the predicted period-mean thrust and
 /// the instantaneous Fz, each change's start marked with its settling time, (b) every ray's angle.
-pub fn schedule_svg(
-    export: &finopt_rig::schedule::ScheduleExport,
-    rows: &[finopt_rig::schedule::DemandRow],
-    title: &str,
-) -> Result<String> {
+pub fn schedule_svg(export: &finopt_rig::schedule::ScheduleExport, title: &str) -> Result<String> {
     let table = &export.table;
     let t = thinned(&table.time_s);
-    let demand =
-        thinned(&table.time_s.iter().map(|&time| finopt_rig::schedule::demand_at(rows, time)).collect::<Vec<_>>());
     let column = |name: &str| {
         export.columns.iter().find(|(n, _)| n == name).and_then(|(_, c)| match c {
             finopt_rig::export::Column::Real(values) => Some(thinned(values)),
             finopt_rig::export::Column::Counts(_) => None,
         })
     };
-    let mean = column("mean_thrust_N").unwrap_or_default();
+    let (demand, mean) = (column("demand_N").unwrap_or_default(), column("mean_thrust_N").unwrap_or_default());
     let fz = thinned(&table.thrust_n);
     let mut thrust = Panel::new("(a) Demanded and delivered thrust", "t (s)", "thrust (N)");
     thrust.curves.push(Curve {

@@ -744,10 +744,7 @@ fn export_schedule<'py>(
     let limits = &problem.inner.limits;
     let export = interruptible(py, |_| {
         let mut gait_for = |demand: f64| {
-            points
-                .gait_for(optimization, demand, &solve)
-                .map(|(gait, _)| gait)
-                .map_err(|e| finopt_rig::export::ExportError::Invalid { key: "schedule".into(), reason: e.to_string() })
+            points.gait_for(optimization, demand, &solve).map(|(gait, _)| gait).map_err(|e| e.to_string())
         };
         finopt_rig::schedule::export_schedule(&fin, limits, &rows, &mut gait_for, settings, &units)
     })?

@@ -376,10 +376,11 @@ impl ScheduleExport {
 }
 
 /// The levels of a schedule: the demands its rows name, in order of first appearance (with their
-/// indices per row), each gait from `gait_for`.
+/// indices per row), each gait from `gait_for` (its error, the reason a demand has no gait, is
+/// reported under `schedule`).
 fn levels_of(
     rows: &[DemandRow],
-    gait_for: &mut dyn FnMut(f64) -> Result<Gait, ExportError>,
+    gait_for: &mut dyn FnMut(f64) -> Result<Gait, String>,
 ) -> Result<(Vec<Level>, Vec<usize>), ExportError> {
     let mut levels: Vec<Level> = Vec::new();
     let mut of_row = Vec::with_capacity(rows.len());
@@ -387,7 +388,10 @@ fn levels_of(
         let index = match levels.iter().position(|l| l.demand_n == row.thrust_n) {
             Some(k) => k,
             None => {
-                levels.push(Level { demand_n: row.thrust_n, gait: gait_for(row.thrust_n)? });
+                levels.push(Level {
+                    demand_n: row.thrust_n,
+                    gait: gait_for(row.thrust_n).map_err(|why| invalid("schedule", why))?,
+                });
                 levels.len() - 1
             }
         };
@@ -479,7 +483,7 @@ pub fn export_schedule(
     fin: &Fin,
     limits: &finopt_problems::optimization::Limits,
     rows: &[DemandRow],
-    gait_for: &mut dyn FnMut(f64) -> Result<Gait, ExportError>,
+    gait_for: &mut dyn FnMut(f64) -> Result<Gait, String>,
     settings: ScheduleSettings,
     units: &Units,
 ) -> Result<ScheduleExport, ExportError> {
@@ -651,7 +655,7 @@ mod tests {
     }
 
     /// Gaits of growing amplitude (the demand in N picks 20° + 20° per N), at 2 and 2.5 Hz.
-    fn gait_for(demand: f64) -> Result<Gait, ExportError> {
+    fn gait_for(demand: f64) -> Result<Gait, String> {
         let frequency = if demand > 0.5 { 2.5 } else { 2.0 };
         Ok(Gait::traveling_sine(2, 20.0 + 20.0 * demand.abs(), 60.0_f64.copysign(demand), frequency).unwrap())
     }
