@@ -8,7 +8,10 @@
 //! exhaustive grid search ([`solver::grid`]); [`SolverKind`] names them. [`Solver::solve`] checks the
 //! settings and the start once for all of them ([`SolveStart`]); solvers see the problem only
 //! through an [`Evaluator`], which counts evaluations, enforces the budget and keeps the best point
-//! by the exact (true Coulomb sign) values. Every returned point is then verified by [`verify()`]:
+//! by the exact (true Coulomb sign) values. Each solver is a state machine
+//! ([`executor::IterativeSolver`]: `init`, `next_iter`, `terminate`) run by the one loop of
+//! [`executor::execute`], which alone handles the budget, the iteration limit, the history, the
+//! observer and the status. Every returned point is then verified by [`verify()`]:
 //! for fins, with the true Coulomb sign, every limit at every instant by the located peaks of each
 //! limited quantity and independently on a dense grid of [`verify::DENSE_FACTOR`] × the samples.
 //!
@@ -23,6 +26,7 @@
 pub mod analytic;
 pub mod bench;
 pub(crate) mod check;
+pub mod executor;
 pub mod kkt;
 pub mod map;
 pub mod multistart;

@@ -30,7 +30,8 @@
 //! The start point is not used.
 
 use crate::check;
-use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+use crate::executor::{IterativeSolver, Progress, Started, execute};
+use crate::{Evaluator, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 #[cfg(doc)]
 use finopt_problems::nlp::NlpProblem;
 use rayon::prelude::*;
@@ -129,158 +130,198 @@ impl Solver for GridSearch {
 
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
         start.require_variables()?;
-        let (problem, settings) = (start.problem, start.settings);
-        let n = problem.variable_count();
+        self.supports(start.problem).map_err(|reason| start.unsupported(reason))?;
+        start.finite_ranges("grid search needs finite bounds")?;
+        Ok(execute(self, start, observer))
+    }
+}
+
+/// The search between levels.
+pub struct GridState {
+    /// Each variable's bound range.
+    range: Vec<f64>,
+    /// The window of the next level.
+    low: Vec<f64>,
+    /// The window of the next level.
+    high: Vec<f64>,
+    /// The grid spacing of the last level (none before the first).
+    spacing: Option<Vec<f64>>,
+    /// The status the last level ended with (its budget spent, or converged).
+    stop: Option<SolverStatus>,
+}
+
+impl IterativeSolver for GridSearch {
+    type State = GridState;
+
+    fn max_iterations(&self) -> usize {
+        self.settings.max_levels
+    }
+
+    fn init(&self, evaluator: &mut Evaluator<'_>, _x0: Vec<f64>) -> Started<GridState> {
+        let problem = evaluator.problem();
+        // Checked by `run`.
+        let Ok(range) = crate::finite_bound_ranges(problem) else {
+            return Started::Ended { status: SolverStatus::NumericalError, progress: None };
+        };
+        let (low, high) = (problem.lower_bounds().to_vec(), problem.upper_bounds().to_vec());
+        Started::Running { state: GridState { range, low, high, spacing: None, stop: None }, progress: None }
+    }
+
+    fn terminate(&self, state: &mut GridState) -> Option<SolverStatus> {
+        state.stop.take()
+    }
+
+    fn next_iter(&self, state: &mut GridState, evaluator: &mut Evaluator<'_>) -> Result<Progress, SolverStatus> {
+        if let Some(spacing) = &state.spacing {
+            self.zoom(state, spacing.clone(), evaluator);
+        }
+        let (spacing, stopped) = self.evaluate_level(evaluator, &state.low, &state.high);
+        let Some(best) = evaluator.best() else {
+            // Every value so far was NaN or infinite: nothing to zoom on.
+            return Err(SolverStatus::NumericalError);
+        };
+        let cell = spacing.iter().fold(0.0f64, |worst, h| worst.max(*h));
+        let progress = Progress { objective: best.objective, violation: best.violation, step: cell };
+        let tolerance = evaluator.settings().tolerance;
+        let converged = (0..spacing.len()).all(|k| spacing[k] <= tolerance * state.range[k]);
+        state.stop = stopped.or(converged.then_some(SolverStatus::Converged));
+        state.spacing = Some(spacing);
+        Ok(progress)
+    }
+}
+
+impl GridSearch {
+    /// Evaluates the level's grid over the window `[low, high]` and bisects its boundary edges:
+    /// the grid's spacing, and the budget's status if it ran out before the level was done.
+    fn evaluate_level(
+        &self,
+        evaluator: &mut Evaluator<'_>,
+        low: &[f64],
+        high: &[f64],
+    ) -> (Vec<f64>, Option<SolverStatus>) {
+        let settings = evaluator.settings();
+        let n = low.len();
         let m = self.settings.points_for(n);
-        self.supports(problem).map_err(|reason| start.unsupported(reason))?;
-        let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
-        let range = start.finite_ranges("grid search needs finite bounds")?;
         let per_level = m.pow(n as u32);
         let feasible = |score: (f64, f64)| score.1 <= settings.feasibility_tolerance;
-
-        let mut evaluator = start.evaluator;
-        let mut history = Vec::new();
-        // The window of the current level.
-        let (mut low, mut high) = (lower.to_vec(), upper.to_vec());
-        let mut status = SolverStatus::MaxIterations;
-        for level in 0..self.settings.max_levels {
-            let spacing: Vec<f64> = (0..n).map(|k| (high[k] - low[k]) / (m - 1) as f64).collect();
-            // The grid point with multi-index (i_1, ..., i_n), the last variable fastest; the
-            // far end is set exactly so windows at a bound include the bound.
-            let point = |index: usize| -> Vec<f64> {
-                let mut x = vec![0.0; n];
-                let mut rest = index;
-                for k in (0..n).rev() {
-                    let i = rest % m;
-                    rest /= m;
-                    x[k] = if i == m - 1 { high[k] } else { low[k] + i as f64 * spacing[k] };
-                }
-                x
-            };
-            // The budget spent before the level is done, if it is.
-            let mut stopped = None;
-            let mut scores = Vec::with_capacity(per_level);
-            while scores.len() < per_level {
-                let end = per_level.min(scores.len() + BATCH);
-                let points: Vec<Vec<f64>> = (scores.len()..end).map(point).collect();
-                let done = evaluate(&mut evaluator, &points);
-                let cut = done.len() < points.len();
-                scores.extend(done);
-                stopped = evaluator.budget_spent().filter(|_| cut || scores.len() < per_level);
-                if stopped.is_some() {
-                    break;
-                }
+        let spacing: Vec<f64> = (0..n).map(|k| (high[k] - low[k]) / (m - 1) as f64).collect();
+        // The grid point with multi-index (i_1, ..., i_n), the last variable fastest; the
+        // far end is set exactly so windows at a bound include the bound.
+        let point = |index: usize| -> Vec<f64> {
+            let mut x = vec![0.0; n];
+            let mut rest = index;
+            for k in (0..n).rev() {
+                let i = rest % m;
+                rest /= m;
+                x[k] = if i == m - 1 { high[k] } else { low[k] + i as f64 * spacing[k] };
             }
-
-            // Locate the feasible boundary on the grid lines: bisect every edge between a
-            // feasible and an infeasible neighbour whose infeasible end beats the best feasible
-            // objective (so the boundary point between them may too), best first.
-            let mut edges = Vec::new();
-            if self.settings.boundary_edges > 0 && stopped.is_none() {
-                let best_feasible = evaluator.best().filter(|b| b.violation <= settings.feasibility_tolerance);
-                if let Some(best) = best_feasible {
-                    let mut stride = 1;
-                    for k in (0..n).rev() {
-                        for index in 0..per_level {
-                            if (index / stride) % m == m - 1 {
-                                continue;
-                            }
-                            let (a, b) = (scores[index], scores[index + stride]);
-                            let (inside, outside) = match (feasible(a), feasible(b)) {
-                                (true, false) => (index, index + stride),
-                                (false, true) => (index + stride, index),
-                                _ => continue,
-                            };
-                            if scores[outside].0 > best.objective {
-                                edges.push(Edge {
-                                    axis: k,
-                                    inside: point(inside),
-                                    outside: point(outside),
-                                    potential: scores[outside].0,
-                                });
-                            }
-                        }
-                        stride *= m;
-                    }
-                }
-                // Highest potential first; the sort is stable, so ties keep grid order.
-                edges.sort_by(|a, b| b.potential.total_cmp(&a.potential));
-                edges.truncate(self.settings.boundary_edges);
-            }
-            while !edges.is_empty() {
-                let best_objective = evaluator.best().map_or(f64::NEG_INFINITY, |b| b.objective);
-                // To full precision: the feasible end's objective must resolve the objective's
-                // (quadratic) change along the boundary between neighbouring edges.
-                let middle = |e: &Edge| 0.5 * (e.inside[e.axis] + e.outside[e.axis]);
-                edges.retain(|e| {
-                    let mid = middle(e);
-                    e.potential > best_objective && mid != e.inside[e.axis] && mid != e.outside[e.axis]
-                });
-                let midpoints: Vec<Vec<f64>> = edges
-                    .iter()
-                    .map(|e| {
-                        let mut x = e.inside.clone();
-                        x[e.axis] = middle(e);
-                        x
-                    })
-                    .collect();
-                let done = evaluate(&mut evaluator, &midpoints);
-                let cut = done.len() < midpoints.len();
-                for ((edge, x), score) in edges.iter_mut().zip(midpoints).zip(done) {
-                    if feasible(score) {
-                        edge.inside = x;
-                    } else {
-                        edge.outside = x;
-                        edge.potential = if score.0.is_nan() { edge.potential } else { score.0 };
-                    }
-                }
-                stopped = evaluator.budget_spent().filter(|_| cut || !edges.is_empty());
-                if stopped.is_some() {
-                    break;
-                }
-            }
-
-            let Some(best) = evaluator.best().cloned() else {
-                // Every value so far was NaN or infinite: nothing to zoom on.
-                status = SolverStatus::NumericalError;
+            x
+        };
+        // The budget spent before the level is done, if it is.
+        let mut stopped = None;
+        let mut scores = Vec::with_capacity(per_level);
+        while scores.len() < per_level {
+            let end = per_level.min(scores.len() + BATCH);
+            let points: Vec<Vec<f64>> = (scores.len()..end).map(point).collect();
+            let done = evaluate(evaluator, &points);
+            let cut = done.len() < points.len();
+            scores.extend(done);
+            stopped = evaluator.budget_spent().filter(|_| cut || scores.len() < per_level);
+            if stopped.is_some() {
                 break;
-            };
-            let cell = spacing.iter().fold(0.0f64, |worst, h| worst.max(*h));
-            let entry = HistoryEntry {
-                iteration: level,
-                objective: best.objective,
-                violation: best.violation,
-                step: cell,
-                evaluations: evaluator.counts().values,
-            };
-            history.push(entry);
-            observer.on_iteration(&entry);
-            if let Some(spent) = stopped {
-                status = spent;
-                break;
-            }
-            if (0..n).all(|k| spacing[k] <= settings.tolerance * range[k]) {
-                status = SolverStatus::Converged;
-                break;
-            }
-            if let Some(spent) = evaluator.budget_spent() {
-                status = spent;
-                break;
-            }
-            // A best point within a cell of the window's edge (where that is not a bound) may have
-            // the optimum beyond the edge: move the window there at the same resolution instead
-            // of zooming in.
-            let at_edge = (0..n).any(|k| {
-                (low[k] > lower[k] && best.x[k] - low[k] < spacing[k])
-                    || (high[k] < upper[k] && high[k] - best.x[k] < spacing[k])
-            });
-            let half = if at_edge { 0.5 * (m - 1) as f64 } else { self.settings.zoom_cells as f64 };
-            for k in 0..n {
-                low[k] = (best.x[k] - half * spacing[k]).max(lower[k]);
-                high[k] = (best.x[k] + half * spacing[k]).min(upper[k]);
             }
         }
-        Ok(evaluator.report(self.name(), status, history))
+
+        // Locate the feasible boundary on the grid lines: bisect every edge between a
+        // feasible and an infeasible neighbour whose infeasible end beats the best feasible
+        // objective (so the boundary point between them may too), best first.
+        let mut edges = Vec::new();
+        if self.settings.boundary_edges > 0 && stopped.is_none() {
+            let best_feasible = evaluator.best().filter(|b| b.violation <= settings.feasibility_tolerance);
+            if let Some(best) = best_feasible {
+                let mut stride = 1;
+                for k in (0..n).rev() {
+                    for index in 0..per_level {
+                        if (index / stride) % m == m - 1 {
+                            continue;
+                        }
+                        let (a, b) = (scores[index], scores[index + stride]);
+                        let (inside, outside) = match (feasible(a), feasible(b)) {
+                            (true, false) => (index, index + stride),
+                            (false, true) => (index + stride, index),
+                            _ => continue,
+                        };
+                        if scores[outside].0 > best.objective {
+                            edges.push(Edge {
+                                axis: k,
+                                inside: point(inside),
+                                outside: point(outside),
+                                potential: scores[outside].0,
+                            });
+                        }
+                    }
+                    stride *= m;
+                }
+            }
+            // Highest potential first; the sort is stable, so ties keep grid order.
+            edges.sort_by(|a, b| b.potential.total_cmp(&a.potential));
+            edges.truncate(self.settings.boundary_edges);
+        }
+        while !edges.is_empty() {
+            let best_objective = evaluator.best().map_or(f64::NEG_INFINITY, |b| b.objective);
+            // To full precision: the feasible end's objective must resolve the objective's
+            // (quadratic) change along the boundary between neighbouring edges.
+            let middle = |e: &Edge| 0.5 * (e.inside[e.axis] + e.outside[e.axis]);
+            edges.retain(|e| {
+                let mid = middle(e);
+                e.potential > best_objective && mid != e.inside[e.axis] && mid != e.outside[e.axis]
+            });
+            let midpoints: Vec<Vec<f64>> = edges
+                .iter()
+                .map(|e| {
+                    let mut x = e.inside.clone();
+                    x[e.axis] = middle(e);
+                    x
+                })
+                .collect();
+            let done = evaluate(evaluator, &midpoints);
+            let cut = done.len() < midpoints.len();
+            for ((edge, x), score) in edges.iter_mut().zip(midpoints).zip(done) {
+                if feasible(score) {
+                    edge.inside = x;
+                } else {
+                    edge.outside = x;
+                    edge.potential = if score.0.is_nan() { edge.potential } else { score.0 };
+                }
+            }
+            stopped = evaluator.budget_spent().filter(|_| cut || !edges.is_empty());
+            if stopped.is_some() {
+                break;
+            }
+        }
+
+        (spacing, stopped)
+    }
+
+    /// Moves the window to the best point: a best point within a cell of the window's edge
+    /// (where that is not a bound) may have the optimum beyond the edge, so the window moves
+    /// there at the same resolution; otherwise it zooms in to `zoom_cells` cells either side.
+    fn zoom(&self, state: &mut GridState, spacing: Vec<f64>, evaluator: &Evaluator<'_>) {
+        let problem = evaluator.problem();
+        let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
+        let Some(best) = evaluator.best() else { return };
+        let (low, high) = (&mut state.low, &mut state.high);
+        let n = low.len();
+        let m = self.settings.points_for(n);
+        let at_edge = (0..n).any(|k| {
+            (low[k] > lower[k] && best.x[k] - low[k] < spacing[k])
+                || (high[k] < upper[k] && high[k] - best.x[k] < spacing[k])
+        });
+        let half = if at_edge { 0.5 * (m - 1) as f64 } else { self.settings.zoom_cells as f64 };
+        for k in 0..n {
+            low[k] = (best.x[k] - half * spacing[k]).max(lower[k]);
+            high[k] = (best.x[k] + half * spacing[k]).min(upper[k]);
+        }
     }
 }
 

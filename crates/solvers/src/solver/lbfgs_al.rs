@@ -95,7 +95,8 @@
 #[cfg(doc)]
 use crate::RunSettings;
 use crate::check::{self, End::*, within};
-use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+use crate::executor::{IterativeSolver, Progress, Started, execute};
+use crate::{Evaluator, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -543,16 +544,77 @@ impl Solver for LbfgsAugmentedLagrangian {
     }
 
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
-        let SolveStart { problem, settings, x0: clamped, mut evaluator, .. } = start;
-        let s = &self.settings;
-        let mut history = Vec::new();
-        let transform = Transform::new(problem.lower_bounds(), problem.upper_bounds());
-        let mut z = transform.to_z(&clamped);
-        // x(z(start)): the start up to rounding, or moved off a bound it sat on.
-        let mut x = transform.to_x(&z);
-        let rows = problem.constraint_count();
-        let margin = s.constraint_margin * settings.feasibility_tolerance;
+        Ok(execute(self, start, observer))
+    }
+}
 
+/// The outer (multiplier) iteration's state.
+pub struct AugmentedLagrangianState {
+    /// The bound transform x(z).
+    transform: Transform,
+    /// The iterate in z.
+    z: Vec<f64>,
+    /// The iterate in x.
+    x: Vec<f64>,
+    /// The free variables' ranges.
+    ranges: Vec<f64>,
+    /// The largest range.
+    range_scale: f64,
+    /// The objective's scale s.
+    objective_scale: f64,
+    /// The constraint shifts (exact − smoothed values, plus the margin).
+    shift: Vec<f64>,
+    /// λ.
+    multipliers: Vec<f64>,
+    /// μ.
+    penalty: f64,
+    /// The smoothed values (with derivatives) at the iterate.
+    values: NlpValues,
+    /// The PHR measure V of the previous iteration.
+    previous_measure: f64,
+    /// The inner solves' gradient tolerance.
+    inner_tolerance: f64,
+    /// The least violation so far (the infeasibility test).
+    best_violation: f64,
+    /// Iterations at the penalty cap without a lower violation.
+    stalled: usize,
+    /// Feasible iterations in a row that changed nothing (at the finest inner tolerance).
+    unchanged_iterations: usize,
+    /// The previous iterate's exact objective.
+    previous_objective: f64,
+    /// The status the last iteration's tests gave.
+    stop: Option<SolverStatus>,
+}
+
+/// The constraint shifts: each row's exact minus smoothed value (0 where either is not finite)
+/// plus `margin`.
+fn shifts(exact: &NlpValues, smoothed: &NlpValues, margin: f64) -> Vec<f64> {
+    (0..exact.constraints.len())
+        .map(|r| {
+            let correction = if exact.constraints[r].is_finite() && smoothed.constraints[r].is_finite() {
+                exact.constraints[r] - smoothed.constraints[r]
+            } else {
+                0.0
+            };
+            correction + margin
+        })
+        .collect()
+}
+
+impl IterativeSolver for LbfgsAugmentedLagrangian {
+    type State = AugmentedLagrangianState;
+
+    fn max_iterations(&self) -> usize {
+        self.settings.max_outer_iterations
+    }
+
+    fn init(&self, evaluator: &mut Evaluator<'_>, clamped: Vec<f64>) -> Started<AugmentedLagrangianState> {
+        let (problem, settings, s) = (evaluator.problem(), evaluator.settings(), &self.settings);
+        let transform = Transform::new(problem.lower_bounds(), problem.upper_bounds());
+        let z = transform.to_z(&clamped);
+        // x(z(start)): the start up to rounding, or moved off a bound it sat on.
+        let x = transform.to_x(&z);
+        let rows = problem.constraint_count();
         // The start: exact values (for the best point and the shifts) and derivatives (for the
         // objective scale and the first subproblem's start).
         let exact = evaluator.values(&x);
@@ -561,211 +623,189 @@ impl Solver for LbfgsAugmentedLagrangian {
             && exact.constraints.iter().all(|c| c.is_finite())
             && smoothed.objective.is_finite()
             && smoothed.gradient.as_ref().is_some_and(|g| g.iter().all(|v| v.is_finite()));
-        let entry = HistoryEntry {
-            iteration: 0,
-            objective: exact.objective,
-            violation: exact.violation(),
-            step: 0.0,
-            evaluations: 2,
-        };
-        debug_assert_eq!(evaluator.counts().values + evaluator.counts().gradients, 2);
-        history.push(entry);
-        observer.on_iteration(&entry);
+        let progress = Some(Progress { objective: exact.objective, violation: exact.violation(), step: 0.0 });
         if !finite_start || smoothed.jacobian.is_none() || smoothed.constraints.len() != rows {
-            return Ok(evaluator.report(self.name(), SolverStatus::NumericalError, history));
+            return Started::Ended { status: SolverStatus::NumericalError, progress };
         }
         if transform.free.is_empty() {
             // Every variable is fixed: the start is the only point.
-            return Ok(evaluator.report(self.name(), SolverStatus::Converged, history));
+            return Started::Ended { status: SolverStatus::Converged, progress };
         }
         let ranges = transform.ranges();
         let range_scale = ranges.iter().fold(0.0f64, |m, r| m.max(*r));
         // s = 1/max(1, ‖∇f ∘ range‖∞): the objective changes by O(1) over the box at most.
         let objective_scale = {
-            let gradient = smoothed.gradient.as_ref().expect("checked above");
+            let gradient = smoothed.gradient.as_ref().map_or(&[][..], |g| g.as_slice());
             let largest =
                 transform.free.iter().zip(&ranges).fold(0.0f64, |m, (&(k, _), r)| m.max((gradient[k] * r).abs()));
             1.0 / largest.max(1.0)
         };
-
-        let shift_for = |exact: &NlpValues, smoothed: &NlpValues| -> Vec<f64> {
-            (0..rows)
-                .map(|r| {
-                    let correction = if exact.constraints[r].is_finite() && smoothed.constraints[r].is_finite() {
-                        exact.constraints[r] - smoothed.constraints[r]
-                    } else {
-                        0.0
-                    };
-                    correction + margin
-                })
-                .collect()
+        let state = AugmentedLagrangianState {
+            shift: shifts(&exact, &smoothed, s.constraint_margin * settings.feasibility_tolerance),
+            multipliers: vec![0.0; rows],
+            penalty: s.initial_penalty,
+            values: smoothed,
+            previous_measure: f64::INFINITY,
+            inner_tolerance: s.initial_inner_tolerance,
+            best_violation: exact.violation(),
+            stalled: 0,
+            unchanged_iterations: 0,
+            previous_objective: exact.objective,
+            stop: None,
+            transform,
+            z,
+            x,
+            ranges,
+            range_scale,
+            objective_scale,
         };
-        let mut shift = shift_for(&exact, &smoothed);
-        let mut multipliers = vec![0.0; rows];
-        let mut penalty = s.initial_penalty;
-        let mut values = smoothed;
-        let mut previous_measure = f64::INFINITY;
-        let mut inner_tolerance = s.initial_inner_tolerance;
-        let tolerance_floor = 0.1 * settings.tolerance;
-        let mut best_violation = exact.violation();
-        let mut stalled = 0;
-        let mut unchanged_iterations = 0;
-        let mut previous_objective = exact.objective;
-        let mut status = SolverStatus::MaxIterations;
+        Started::Running { state, progress }
+    }
 
+    fn terminate(&self, state: &mut AugmentedLagrangianState) -> Option<SolverStatus> {
+        state.stop.take()
+    }
+
+    fn next_iter(
+        &self,
+        state: &mut AugmentedLagrangianState,
+        evaluator: &mut Evaluator<'_>,
+    ) -> Result<Progress, SolverStatus> {
+        let (settings, s) = (evaluator.settings(), &self.settings);
         let shared = RefCell::new(Shared {
-            evaluator: &mut evaluator,
+            evaluator,
             cache: VecDeque::new(),
             best: None,
             evaluation_limit: settings.max_evaluations.saturating_sub(1),
         });
-
-        for iteration in 1..=s.max_outer_iterations {
-            let subproblem = Subproblem {
-                transform: &transform,
-                multipliers: &multipliers,
-                penalty,
-                shift: &shift,
-                objective_scale,
+        let transform = &state.transform;
+        let subproblem = Subproblem {
+            transform,
+            multipliers: &state.multipliers,
+            penalty: state.penalty,
+            shift: &state.shift,
+            objective_scale: state.objective_scale,
+        };
+        let mut start_point = subproblem.point(&state.z, state.values.clone()).ok_or(SolverStatus::NumericalError)?;
+        // A variable sitting on a bound that the Lagrangian wants to leave would stay there
+        // (dx/dz = 0 on the bounds): move it inside by BOUND_INSET of its range.
+        if transform.leave_bounds(&mut state.z, &start_point.gradient_x, settings.tolerance) {
+            let x_moved = transform.to_x(&state.z);
+            let moved = {
+                let mut shared = shared.borrow_mut();
+                let counts = shared.evaluator.counts();
+                (counts.values + counts.gradients + 2 < settings.max_evaluations)
+                    .then(|| shared.evaluator.derivatives(&x_moved))
             };
-            let Some(mut start_point) = subproblem.point(&z, values.clone()) else {
-                status = SolverStatus::NumericalError;
-                break;
-            };
-            // A variable sitting on a bound that the Lagrangian wants to leave would stay there
-            // (dx/dz = 0 on the bounds): move it inside by BOUND_INSET of its range.
-            if transform.leave_bounds(&mut z, &start_point.gradient_x, settings.tolerance) {
-                let x_moved = transform.to_x(&z);
-                let moved = {
-                    let mut state = shared.borrow_mut();
-                    let counts = state.evaluator.counts();
-                    (counts.values + counts.gradients + 2 < settings.max_evaluations)
-                        .then(|| state.evaluator.derivatives(&x_moved))
-                };
-                let Some(moved) = moved else {
-                    status = SolverStatus::MaxEvaluations;
-                    break;
-                };
-                match subproblem.point(&z, moved) {
-                    Some(point) => start_point = point,
-                    None => {
-                        status = SolverStatus::NumericalError;
-                        break;
-                    }
-                }
-            }
-            let result =
-                solve_subproblem(&subproblem, &shared, start_point, s.memory, s.max_inner_iterations, inner_tolerance);
-
-            // The exact check of the new iterate (one evaluation was kept for it).
-            let x_new = transform.to_x(&result.z);
-            let exact = {
-                let mut state = shared.borrow_mut();
-                let counts = state.evaluator.counts();
-                if counts.values + counts.gradients >= settings.max_evaluations {
-                    None
-                } else {
-                    Some(state.evaluator.values(&x_new))
-                }
-            };
-            let Some(exact) = exact else {
-                status = SolverStatus::MaxEvaluations;
-                break;
-            };
-            let step = x.iter().zip(&x_new).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-
-            // PHR measure V = max_r |max(ĉ_r, −λ_r/μ)| and the first-order update λ ← max(0, λ + μ ĉ).
-            let mut measure = 0.0f64;
-            let mut multiplier_change = 0.0f64;
-            let mut largest_multiplier = 0.0f64;
-            for r in 0..rows {
-                let c = result.values.constraints[r] + shift[r];
-                measure = measure.max(c.max(-multipliers[r] / penalty).abs());
-                let updated = (multipliers[r] + penalty * c).clamp(0.0, s.max_multiplier);
-                multiplier_change = multiplier_change.max((updated - multipliers[r]).abs());
-                largest_multiplier = largest_multiplier.max(updated);
-                multipliers[r] = updated;
-            }
-            // Projected gradient of the Lagrangian in t = (x − l)/(u − l): |clamp(t − ∂L/∂t) − t|.
-            let stationarity = transform.free.iter().zip(&result.gradient_x).zip(&ranges).fold(
-                0.0f64,
-                |m, ((&(k, map), g), range)| {
-                    let scaled = g * range;
-                    let value = match map {
-                        Map::Sine { .. } => {
-                            let t = (x_new[k] - transform.lower[k]) / range;
-                            ((t - scaled).clamp(0.0, 1.0) - t).abs()
-                        }
-                        Map::Lower(l) => (x_new[k] - (x_new[k] - scaled).max(l)).abs(),
-                        Map::Upper(u) => (x_new[k] - (x_new[k] - scaled).min(u)).abs(),
-                        Map::Identity => scaled.abs(),
-                    };
-                    m.max(value)
-                },
-            );
-
-            let violation = exact.violation();
-            let entry = HistoryEntry {
-                iteration,
-                objective: exact.objective,
-                violation,
-                step,
-                evaluations: {
-                    let counts = shared.borrow().evaluator.counts();
-                    counts.values + counts.gradients
-                },
-            };
-            history.push(entry);
-            observer.on_iteration(&entry);
-
-            let feasible = violation <= settings.feasibility_tolerance && measure <= settings.feasibility_tolerance;
-            // Stationary: the projected gradient is within the tolerance, or the multipliers no longer
-            // move (relative to the tolerance) at the finest inner tolerance. Or stalled: for
-            // STALL_ITERATIONS feasible outer iterations at the finest inner tolerance, the
-            // objective changed by at most the tolerance (relative) and the point by at most
-            // √tolerance of the range: the subproblems no longer resolve any progress.
-            let finest = inner_tolerance <= tolerance_floor;
-            let unchanged = finest
-                && step <= settings.tolerance.sqrt() * range_scale
-                && (exact.objective - previous_objective).abs() <= settings.tolerance * exact.objective.abs().max(1.0);
-            unchanged_iterations = if feasible && unchanged { unchanged_iterations + 1 } else { 0 };
-            previous_objective = exact.objective;
-            let stationary = stationarity <= settings.tolerance
-                || (finest && multiplier_change <= settings.tolerance * largest_multiplier.max(1.0));
-            if feasible && (stationary || unchanged_iterations >= STALL_ITERATIONS) && exact.objective.is_finite() {
-                status = SolverStatus::Converged;
-                break;
-            }
-            if let Some(spent) = shared.borrow().evaluator.budget_spent() {
-                status = spent;
-                break;
-            }
-            // An infeasible problem: the penalty is at its cap and the violation no longer falls.
-            if violation < best_violation * (1.0 - 1e-6) {
-                best_violation = violation;
-                stalled = 0;
-            } else if penalty >= s.max_penalty && violation > settings.feasibility_tolerance {
-                stalled += 1;
-                if stalled >= INFEASIBLE_STALL {
-                    break;
-                }
-            }
-
-            // The penalty grows when V did not fall enough, unless V is already far within the
-            // feasibility tolerance (then only the stationarity is left to reach).
-            if measure > s.violation_decrease * previous_measure
-                && measure > (PENALTY_GROWTH_FLOOR * settings.feasibility_tolerance).max(f64::EPSILON)
-            {
-                penalty = (penalty * s.penalty_growth).min(s.max_penalty);
-            }
-            previous_measure = measure;
-            inner_tolerance = (inner_tolerance * s.inner_tolerance_decrease).max(tolerance_floor);
-            shift = shift_for(&exact, &result.values);
-            z = result.z;
-            x = x_new;
-            values = result.values;
+            let moved = moved.ok_or(SolverStatus::MaxEvaluations)?;
+            start_point = subproblem.point(&state.z, moved).ok_or(SolverStatus::NumericalError)?;
         }
-        drop(shared);
-        Ok(evaluator.report(self.name(), status, history))
+        let result = solve_subproblem(
+            &subproblem,
+            &shared,
+            start_point,
+            s.memory,
+            s.max_inner_iterations,
+            state.inner_tolerance,
+        );
+        let evaluator = shared.into_inner().evaluator;
+
+        // The exact check of the new iterate (one evaluation was kept for it).
+        let x_new = transform.to_x(&result.z);
+        let counts = evaluator.counts();
+        if counts.values + counts.gradients >= settings.max_evaluations {
+            return Err(SolverStatus::MaxEvaluations);
+        }
+        let exact = evaluator.values(&x_new);
+        let step = state.x.iter().zip(&x_new).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let stationarity = transform.projected_gradient(&x_new, &result.gradient_x, &state.ranges);
+        let (measure, multiplier_change, largest_multiplier) = state.update_multipliers(&result, s.max_multiplier);
+        let violation = exact.violation();
+        let progress = Progress { objective: exact.objective, violation, step };
+
+        let feasible = violation <= settings.feasibility_tolerance && measure <= settings.feasibility_tolerance;
+        // Stationary: the projected gradient is within the tolerance, or the multipliers no longer
+        // move (relative to the tolerance) at the finest inner tolerance. Or stalled: for
+        // STALL_ITERATIONS feasible outer iterations at the finest inner tolerance, the
+        // objective changed by at most the tolerance (relative) and the point by at most
+        // √tolerance of the range: the subproblems no longer resolve any progress.
+        let tolerance_floor = 0.1 * settings.tolerance;
+        let finest = state.inner_tolerance <= tolerance_floor;
+        let unchanged = finest
+            && step <= settings.tolerance.sqrt() * state.range_scale
+            && (exact.objective - state.previous_objective).abs()
+                <= settings.tolerance * exact.objective.abs().max(1.0);
+        state.unchanged_iterations = if feasible && unchanged { state.unchanged_iterations + 1 } else { 0 };
+        state.previous_objective = exact.objective;
+        let stationary = stationarity <= settings.tolerance
+            || (finest && multiplier_change <= settings.tolerance * largest_multiplier.max(1.0));
+        if feasible && (stationary || state.unchanged_iterations >= STALL_ITERATIONS) && exact.objective.is_finite() {
+            state.stop = Some(SolverStatus::Converged);
+            return Ok(progress);
+        }
+        // An infeasible problem: the penalty is at its cap and the violation no longer falls
+        // (reported as the iteration limit; the report calls an infeasible best point infeasible).
+        if violation < state.best_violation * (1.0 - 1e-6) {
+            state.best_violation = violation;
+            state.stalled = 0;
+        } else if state.penalty >= s.max_penalty && violation > settings.feasibility_tolerance {
+            state.stalled += 1;
+            if state.stalled >= INFEASIBLE_STALL {
+                state.stop = Some(SolverStatus::MaxIterations);
+                return Ok(progress);
+            }
+        }
+        // The penalty grows when V did not fall enough, unless V is already far within the
+        // feasibility tolerance (then only the stationarity is left to reach).
+        if measure > s.violation_decrease * state.previous_measure
+            && measure > (PENALTY_GROWTH_FLOOR * settings.feasibility_tolerance).max(f64::EPSILON)
+        {
+            state.penalty = (state.penalty * s.penalty_growth).min(s.max_penalty);
+        }
+        state.previous_measure = measure;
+        state.inner_tolerance = (state.inner_tolerance * s.inner_tolerance_decrease).max(tolerance_floor);
+        state.shift = shifts(&exact, &result.values, s.constraint_margin * settings.feasibility_tolerance);
+        state.z = result.z;
+        state.x = x_new;
+        state.values = result.values;
+        Ok(progress)
+    }
+}
+
+impl AugmentedLagrangianState {
+    /// The PHR measure V = max_r |max(ĉ_r, −λ_r/μ)| at the subproblem's result and the
+    /// first-order update λ ← max(0, λ + μ ĉ) (capped): (V, the largest change of a multiplier,
+    /// the largest multiplier).
+    fn update_multipliers(&mut self, result: &InnerPoint, max_multiplier: f64) -> (f64, f64, f64) {
+        let (mut measure, mut change, mut largest) = (0.0f64, 0.0f64, 0.0f64);
+        for r in 0..self.multipliers.len() {
+            let c = result.values.constraints[r] + self.shift[r];
+            measure = measure.max(c.max(-self.multipliers[r] / self.penalty).abs());
+            let updated = (self.multipliers[r] + self.penalty * c).clamp(0.0, max_multiplier);
+            change = change.max((updated - self.multipliers[r]).abs());
+            largest = largest.max(updated);
+            self.multipliers[r] = updated;
+        }
+        (measure, change, largest)
+    }
+}
+
+impl Transform {
+    /// The projected gradient of the Lagrangian in t = (x − l)/(u − l): max |clamp(t − ∂L/∂t) − t|
+    /// over the free variables.
+    fn projected_gradient(&self, x: &[f64], gradient_x: &[f64], ranges: &[f64]) -> f64 {
+        self.free.iter().zip(gradient_x).zip(ranges).fold(0.0f64, |m, ((&(k, map), g), range)| {
+            let scaled = g * range;
+            let value = match map {
+                Map::Sine { .. } => {
+                    let t = (x[k] - self.lower[k]) / range;
+                    ((t - scaled).clamp(0.0, 1.0) - t).abs()
+                }
+                Map::Lower(l) => (x[k] - (x[k] - scaled).max(l)).abs(),
+                Map::Upper(u) => (x[k] - (x[k] - scaled).min(u)).abs(),
+                Map::Identity => scaled.abs(),
+            };
+            m.max(value)
+        })
     }
 }

@@ -31,7 +31,8 @@
 //! solve stops after the current iteration.
 
 use crate::check::{self, End::*, within};
-use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+use crate::executor::{IterativeSolver, Progress, Started, execute};
+use crate::{BestPoint, Evaluator, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use argmin::core::{CostFunction, IterState, Problem, Solver as _, State};
 use finopt_problems::nlp::NlpProblem;
 use std::cell::RefCell;
@@ -106,13 +107,13 @@ impl NelderMead {
 }
 
 /// The penalized cost φ that argmin minimizes, evaluating through the shared [`Evaluator`].
-struct PenaltyCost<'r, 'a> {
-    evaluator: &'r RefCell<Evaluator<'a>>,
+struct PenaltyCost<'r, 'e, 'a> {
+    evaluator: &'r RefCell<&'e mut Evaluator<'a>>,
     /// The penalty weight μ (objective units per unit of violation).
     weight: f64,
 }
 
-impl PenaltyCost<'_, '_> {
+impl PenaltyCost<'_, '_, '_> {
     /// φ at x, or +∞ once the budget is spent (then x is not evaluated).
     fn phi(&self, x: &[f64]) -> f64 {
         let mut evaluator = self.evaluator.borrow_mut();
@@ -141,7 +142,7 @@ impl PenaltyCost<'_, '_> {
     }
 }
 
-impl CostFunction for PenaltyCost<'_, '_> {
+impl CostFunction for PenaltyCost<'_, '_, '_> {
     type Param = Vec<f64>;
     type Output = f64;
 
@@ -150,73 +151,82 @@ impl CostFunction for PenaltyCost<'_, '_> {
     }
 }
 
-/// How the runs went: the status and iterations.
-struct Progress {
-    status: Option<SolverStatus>,
-    iteration: usize,
-    history: Vec<HistoryEntry>,
+/// argmin's Nelder–Mead.
+type Simplex = argmin::solver::neldermead::NelderMead<Vec<f64>, f64>;
+
+/// One Nelder–Mead run (between restarts).
+struct Run {
+    /// argmin's solver.
+    solver: Simplex,
+    /// argmin's state.
+    state: IterState<Vec<f64>, (), (), (), (), f64>,
+    /// The simplex's best vertex after the last step.
+    previous: Option<Vec<f64>>,
+    /// Steps so far.
+    iterations: usize,
+    /// The best point when the run started.
+    before: Option<BestPoint>,
+}
+
+/// The restarts' state.
+pub struct NelderMeadState {
+    /// The start.
+    x0: Vec<f64>,
+    /// The penalty weight μ.
+    weight: f64,
+    /// The objective change that counts as an improvement (tolerance × scale).
+    improvement: f64,
+    /// The runs started so far.
+    runs: usize,
+    /// Runs in a row without improvement.
+    stalls: usize,
+    /// The run in progress.
+    run: Option<Run>,
 }
 
 impl NelderMead {
-    /// One Nelder–Mead run from `simplex`; pushes history. Returns whether the run ended on a
-    /// numerical error from argmin.
-    fn run(
-        &self,
-        cell: &RefCell<Evaluator<'_>>,
-        simplex: Vec<Vec<f64>>,
-        weight: f64,
-        sd_tolerance: f64,
-        progress: &mut Progress,
-        observer: &mut dyn Observer,
-    ) -> bool {
+    /// Starts the next run from a simplex around the best point so far, or None if argmin
+    /// refuses it (a numerical error).
+    fn start_run(&self, state: &NelderMeadState, evaluator: &mut Evaluator<'_>) -> Option<Run> {
         let s = &self.settings;
-        let solver = argmin::solver::neldermead::NelderMead::new(simplex)
+        let before = evaluator.best().cloned();
+        let center = before.as_ref().map_or_else(|| state.x0.clone(), |b| b.x.clone());
+        // Sizes initial_step × 10^−k, k = 0 .. restart_scales − 1, in turn; the orientation
+        // flips with every cycle.
+        let cycle = s.restart_scales;
+        let sign = if (state.runs / cycle).is_multiple_of(2) { 1.0 } else { -1.0 };
+        let size = s.initial_step * 0.1f64.powi((state.runs % cycle) as i32);
+        let vertices = simplex(evaluator.problem(), &center, size, sign);
+        let sd_tolerance = state.improvement;
+        let mut solver = Simplex::new(vertices)
             .with_sd_tolerance(sd_tolerance)
             .and_then(|nm| nm.with_alpha(s.reflection))
             .and_then(|nm| nm.with_gamma(s.expansion))
             .and_then(|nm| nm.with_rho(s.contraction))
-            .and_then(|nm| nm.with_sigma(s.shrink));
-        let Ok(mut solver) = solver else { return true };
-        let mut problem = Problem::new(PenaltyCost { evaluator: cell, weight });
-        let Ok((mut state, _)) = solver.init(&mut problem, IterState::new()) else { return true };
-        let mut previous = state.get_param().cloned();
-        for _ in 0..s.max_run_iterations {
-            if argmin::core::Solver::<PenaltyCost, _>::terminate(&mut solver, &state).terminated() {
-                break;
-            }
-            if let Some(spent) = cell.borrow().budget_spent() {
-                progress.status = Some(spent);
-                break;
-            }
-            match solver.next_iter(&mut problem, state) {
-                Ok((next, _)) => state = next,
-                Err(_) => return true,
-            }
-            // The step is the move of the simplex's best vertex.
-            let best_vertex = state.get_param().cloned();
-            let step = match (&previous, &best_vertex) {
-                (Some(a), Some(b)) => a.iter().zip(b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs())),
-                _ => 0.0,
-            };
-            previous = best_vertex;
-            let evaluator = cell.borrow();
-            let (objective, violation) =
-                evaluator.best().map_or((f64::NAN, f64::INFINITY), |b| (b.objective, b.violation));
-            let entry = HistoryEntry {
-                iteration: progress.iteration,
-                objective,
-                violation,
-                step,
-                evaluations: evaluator.counts().values,
-            };
-            progress.iteration += 1;
-            progress.history.push(entry);
-            observer.on_iteration(&entry);
-        }
-        if progress.status.is_none() {
-            progress.status = cell.borrow().budget_spent();
-        }
-        false
+            .and_then(|nm| nm.with_sigma(s.shrink))
+            .ok()?;
+        let cell = RefCell::new(evaluator);
+        let mut problem = Problem::new(PenaltyCost { evaluator: &cell, weight: state.weight });
+        let (run_state, _) = solver.init(&mut problem, IterState::new()).ok()?;
+        let previous = run_state.get_param().cloned();
+        Some(Run { solver, state: run_state, previous, iterations: 0, before })
+    }
+
+    /// Whether the run ended without improving the best point enough.
+    fn stalled(&self, run: &Run, evaluator: &Evaluator<'_>, improvement: f64) -> bool {
+        let settings = evaluator.settings();
+        let feasible = |violation: f64| violation <= settings.feasibility_tolerance;
+        let improved = match (&run.before, evaluator.best()) {
+            (None, Some(_)) => true,
+            (Some(old), Some(new)) => match (feasible(old.violation), feasible(new.violation)) {
+                (true, true) => new.objective > old.objective + improvement,
+                (false, true) => true,
+                (false, false) => new.violation < old.violation - settings.tolerance,
+                (true, false) => false,
+            },
+            _ => false,
+        };
+        !improved
     }
 }
 
@@ -247,51 +257,78 @@ impl Solver for NelderMead {
 
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
         start.require_variables()?;
-        let SolveStart { problem, settings, x0, evaluator, .. } = start;
-        let cell = RefCell::new(evaluator);
-        let start_objective = cell.borrow_mut().values(&x0).objective;
-        let scale = if start_objective.is_finite() { start_objective.abs().max(1.0) } else { 1.0 };
-        let weight = self.settings.penalty_weight * scale;
-        let improvement = settings.tolerance * scale;
+        Ok(execute(self, start, observer))
+    }
+}
 
-        let mut progress = Progress { status: None, iteration: 0, history: Vec::new() };
-        let mut stalls = 0;
-        let mut status = SolverStatus::MaxIterations;
-        for run in 0..=self.settings.max_restarts {
-            let before = cell.borrow().best().cloned();
-            let center = before.as_ref().map_or_else(|| x0.clone(), |b| b.x.clone());
-            // Sizes initial_step × 10^−k, k = 0 .. restart_scales − 1, in turn; the orientation
-            // flips with every cycle.
-            let cycle = self.settings.restart_scales;
-            let sign = if (run / cycle).is_multiple_of(2) { 1.0 } else { -1.0 };
-            let size = self.settings.initial_step * 0.1f64.powi((run % cycle) as i32);
-            let vertices = simplex(problem, &center, size, sign);
-            if self.run(&cell, vertices, weight, settings.tolerance * scale, &mut progress, observer) {
-                status = SolverStatus::NumericalError;
-                break;
+impl IterativeSolver for NelderMead {
+    type State = NelderMeadState;
+
+    /// The runs and restarts bound the iterations.
+    fn max_iterations(&self) -> usize {
+        usize::MAX
+    }
+
+    fn init(&self, evaluator: &mut Evaluator<'_>, x0: Vec<f64>) -> Started<NelderMeadState> {
+        let settings = evaluator.settings();
+        let start_objective = evaluator.values(&x0).objective;
+        let scale = if start_objective.is_finite() { start_objective.abs().max(1.0) } else { 1.0 };
+        let state = NelderMeadState {
+            x0,
+            weight: self.settings.penalty_weight * scale,
+            improvement: settings.tolerance * scale,
+            runs: 0,
+            stalls: 0,
+            run: None,
+        };
+        Started::Running { state, progress: None }
+    }
+
+    /// One Nelder–Mead step, after as many restarts as it takes to get one: a run ends when
+    /// argmin says so or after `max_run_iterations` steps; the solve converges when
+    /// 2 × `restart_scales` runs in a row improve nothing, and ends after `max_restarts`.
+    fn next_iter(&self, state: &mut NelderMeadState, evaluator: &mut Evaluator<'_>) -> Result<Progress, SolverStatus> {
+        loop {
+            if state.run.is_none() {
+                if state.runs > self.settings.max_restarts {
+                    return Err(SolverStatus::MaxIterations);
+                }
+                state.run = Some(self.start_run(state, evaluator).ok_or(SolverStatus::NumericalError)?);
+                state.runs += 1;
             }
-            if let Some(spent) = progress.status {
-                status = spent;
-                break;
+            let run = state.run.as_mut().expect("a run was just started");
+            let ended = run.iterations == self.settings.max_run_iterations
+                || argmin::core::Solver::<PenaltyCost, _>::terminate(&mut run.solver, &run.state).terminated();
+            if !ended {
+                if let Some(spent) = evaluator.budget_spent() {
+                    return Err(spent);
+                }
+                let cell = RefCell::new(&mut *evaluator);
+                let mut problem = Problem::new(PenaltyCost { evaluator: &cell, weight: state.weight });
+                let current = std::mem::replace(&mut run.state, IterState::new());
+                let (next, _) =
+                    run.solver.next_iter(&mut problem, current).map_err(|_| SolverStatus::NumericalError)?;
+                run.state = next;
+                run.iterations += 1;
+                // The step is the move of the simplex's best vertex.
+                let best_vertex = run.state.get_param().cloned();
+                let step = match (&run.previous, &best_vertex) {
+                    (Some(a), Some(b)) => a.iter().zip(b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs())),
+                    _ => 0.0,
+                };
+                run.previous = best_vertex;
+                let (objective, violation) =
+                    evaluator.best().map_or((f64::NAN, f64::INFINITY), |b| (b.objective, b.violation));
+                return Ok(Progress { objective, violation, step });
             }
-            let evaluator = cell.borrow();
-            let feasible = |violation: f64| violation <= settings.feasibility_tolerance;
-            let improved = match (&before, evaluator.best()) {
-                (None, Some(_)) => true,
-                (Some(old), Some(new)) => match (feasible(old.violation), feasible(new.violation)) {
-                    (true, true) => new.objective > old.objective + improvement,
-                    (false, true) => true,
-                    (false, false) => new.violation < old.violation - settings.tolerance,
-                    (true, false) => false,
-                },
-                _ => false,
-            };
-            stalls = if improved { 0 } else { stalls + 1 };
-            if stalls >= 2 * self.settings.restart_scales {
-                status = SolverStatus::Converged;
-                break;
+            if let Some(spent) = evaluator.budget_spent() {
+                return Err(spent);
+            }
+            let run = state.run.take().expect("the run in progress");
+            state.stalls = if self.stalled(&run, evaluator, state.improvement) { state.stalls + 1 } else { 0 };
+            if state.stalls >= 2 * self.settings.restart_scales {
+                return Err(SolverStatus::Converged);
             }
         }
-        Ok(cell.into_inner().report(self.name(), status, progress.history))
     }
 }

@@ -38,7 +38,8 @@
 //! never exceeded: the last iteration evaluates only the particles the budget has left.
 
 use crate::check::{self, End::*, within};
-use crate::{Evaluator, HistoryEntry, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
+use crate::executor::{IterativeSolver, Progress, Started, execute};
+use crate::{Evaluator, Observer, SolveStart, Solver, SolverError, SolverReport, SolverStatus};
 use finopt_problems::nlp::NlpValues;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -175,140 +176,193 @@ impl Solver for ParticleSwarm {
 
     fn run(&self, start: SolveStart<'_>, observer: &mut dyn Observer) -> Result<SolverReport, SolverError> {
         start.require_variables()?;
-        let range = start.finite_ranges("the swarm is spread over the bounds, which must be finite")?;
-        let SolveStart { problem, settings, x0, mut evaluator, .. } = start;
-        let s = &self.settings;
-        let n = problem.variable_count();
-        let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
-        let size = s.size_for(n);
-        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        let better = |evaluator: &Evaluator<'_>, a: (f64, f64), b: (f64, f64)| evaluator.is_better(a, b);
+        start.finite_ranges("the swarm is spread over the bounds, which must be finite")?;
+        Ok(execute(self, start, observer))
+    }
+}
 
+/// The swarm between iterations.
+pub struct SwarmState {
+    /// Each variable's bound range.
+    range: Vec<f64>,
+    /// The random stream.
+    rng: ChaCha8Rng,
+    /// Positions x_i.
+    position: Vec<Vec<f64>>,
+    /// Velocities v_i.
+    velocity: Vec<Vec<f64>>,
+    /// Personal bests p_i.
+    best_position: Vec<Vec<f64>>,
+    /// Their scores.
+    best_score: Vec<(f64, f64)>,
+    /// The index of g.
+    global: usize,
+    /// GCPSO's search radius ρ.
+    radius: f64,
+    /// GCPSO's improvements of g in a row.
+    successes: usize,
+    /// GCPSO's misses in a row.
+    failures: usize,
+    /// The convergence tolerance (of the spread, relative to the ranges).
+    tolerance: f64,
+}
+
+impl SwarmState {
+    /// The history entry: the best point so far and the largest velocity component.
+    fn progress(&self, evaluator: &Evaluator<'_>) -> Progress {
+        let (objective, violation) = evaluator.best().map_or((f64::NAN, f64::INFINITY), |b| (b.objective, b.violation));
+        let step = self.velocity.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        Progress { objective, violation, step }
+    }
+}
+
+/// Evaluations the budget has left.
+fn budget_left(evaluator: &Evaluator<'_>) -> usize {
+    let counts = evaluator.counts();
+    evaluator.settings().max_evaluations.saturating_sub(counts.values + counts.gradients)
+}
+
+impl IterativeSolver for ParticleSwarm {
+    type State = SwarmState;
+
+    fn max_iterations(&self) -> usize {
+        self.settings.max_iterations
+    }
+
+    fn init(&self, evaluator: &mut Evaluator<'_>, x0: Vec<f64>) -> Started<SwarmState> {
+        let (problem, settings) = (evaluator.problem(), evaluator.settings());
+        // Checked by `run`.
+        let Ok(range) = crate::finite_bound_ranges(problem) else {
+            return Started::Ended { status: SolverStatus::NumericalError, progress: None };
+        };
+        let n = problem.variable_count();
+        let lower = problem.lower_bounds();
+        let size = self.settings.size_for(n);
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         // Initial swarm: the start, then uniform points; velocities (U(l, u) − x)/2.
         let mut position: Vec<Vec<f64>> = Vec::with_capacity(size);
         position.push(x0);
         for _ in 1..size {
             position.push((0..n).map(|d| lower[d] + range[d] * rng.random::<f64>()).collect());
         }
-        let mut velocity: Vec<Vec<f64>> = position
+        let velocity: Vec<Vec<f64>> = position
             .iter()
             .map(|x| (0..n).map(|d| (lower[d] + range[d] * rng.random::<f64>() - x[d]) / 2.0).collect())
             .collect();
-        let budget = |evaluator: &Evaluator<'_>| {
-            let counts = evaluator.counts();
-            settings.max_evaluations.saturating_sub(counts.values + counts.gradients)
-        };
-        let first = size.min(budget(&evaluator));
-        let mut scores = evaluate(&mut evaluator, &position[..first]);
+        let first = size.min(budget_left(evaluator));
+        let mut scores = evaluate(evaluator, &position[..first]);
         scores.resize(size, (f64::NEG_INFINITY, f64::INFINITY));
-        let mut best_position = position.clone();
-        let mut best_score = scores.clone();
         let mut global = 0;
         for i in 1..size {
-            if better(&evaluator, best_score[i], best_score[global]) {
+            if evaluator.is_better(scores[i], scores[global]) {
                 global = i;
             }
         }
+        let state = SwarmState {
+            range,
+            rng,
+            best_position: position.clone(),
+            position,
+            velocity,
+            best_score: scores,
+            global,
+            radius: self.settings.search_radius,
+            successes: 0,
+            failures: 0,
+            tolerance: settings.tolerance,
+        };
+        let progress = state.progress(evaluator);
+        Started::Running { state, progress: Some(progress) }
+    }
 
-        let mut history = Vec::new();
-        let mut status = SolverStatus::MaxIterations;
-        let (mut radius, mut successes, mut failures) = (s.search_radius, 0, 0);
-        for iteration in 0..=s.max_iterations {
-            let spread = (0..n).all(|d| {
-                let (low, high) = position
-                    .iter()
-                    .chain(&best_position)
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x[d]), b.max(x[d])));
-                high - low <= settings.tolerance * range[d]
-            });
-            let (objective, violation) =
-                evaluator.best().map_or((f64::NAN, f64::INFINITY), |b| (b.objective, b.violation));
-            let step = velocity.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-            let entry = HistoryEntry { iteration, objective, violation, step, evaluations: evaluator.counts().values };
-            history.push(entry);
-            observer.on_iteration(&entry);
-            if let Some(spent) = evaluator.budget_spent() {
-                status = spent;
-                break;
-            }
-            if spread {
-                status = SolverStatus::Converged;
-                break;
-            }
-            if iteration == s.max_iterations {
-                break;
-            }
-            // Move every particle (serially, so the random stream is in a fixed order).
-            let g = best_position[global].clone();
-            let leader = if s.guaranteed_convergence { Some(global) } else { None };
-            let neighbour: Vec<usize> = (0..size)
-                .map(|i| {
-                    if s.topology == Topology::Global {
-                        return global;
+    fn terminate(&self, state: &mut SwarmState) -> Option<SolverStatus> {
+        // Converged: the swarm (positions and personal bests) spans at most tolerance × range.
+        let spread = (0..state.range.len()).all(|d| {
+            let (low, high) = state
+                .position
+                .iter()
+                .chain(&state.best_position)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x[d]), b.max(x[d])));
+            high - low <= state.tolerance * state.range[d]
+        });
+        spread.then_some(SolverStatus::Converged)
+    }
+
+    fn next_iter(&self, state: &mut SwarmState, evaluator: &mut Evaluator<'_>) -> Result<Progress, SolverStatus> {
+        let s = &self.settings;
+        let problem = evaluator.problem();
+        let (lower, upper) = (problem.lower_bounds(), problem.upper_bounds());
+        let (size, n) = (state.position.len(), state.range.len());
+        let global = state.global;
+        // Move every particle (serially, so the random stream is in a fixed order).
+        let g = state.best_position[global].clone();
+        let leader = if s.guaranteed_convergence { Some(global) } else { None };
+        let neighbour: Vec<usize> = (0..size)
+            .map(|i| {
+                if s.topology == Topology::Global {
+                    return global;
+                }
+                let mut members = [(i + size - 1) % size, i, (i + 1) % size];
+                members.sort_unstable();
+                let mut l = members[0];
+                for j in members {
+                    if evaluator.is_better(state.best_score[j], state.best_score[l]) {
+                        l = j;
                     }
-                    let mut members = [(i + size - 1) % size, i, (i + 1) % size];
-                    members.sort_unstable();
-                    let mut l = members[0];
-                    for j in members {
-                        if better(&evaluator, best_score[j], best_score[l]) {
-                            l = j;
-                        }
-                    }
-                    l
-                })
-                .collect();
-            for i in 0..size {
-                for d in 0..n {
-                    let (r1, r2) = (rng.random::<f64>(), rng.random::<f64>());
-                    let limit = s.max_velocity * range[d];
-                    let x = position[i][d];
-                    let v = if leader == Some(i) {
-                        // GCPSO: the leader samples around g, `x ← g + w v + ρ (1 − 2 r)`.
-                        g[d] - x + s.inertia * velocity[i][d] + radius * range[d] * (1.0 - 2.0 * r1)
-                    } else {
-                        s.inertia * velocity[i][d]
-                            + s.cognitive * r1 * (best_position[i][d] - x)
-                            + s.social * r2 * (best_position[neighbour[i]][d] - x)
-                    };
-                    let v = v.clamp(-limit, limit);
-                    let moved = x + v;
-                    let inside = moved.clamp(lower[d], upper[d]);
-                    position[i][d] = inside;
-                    velocity[i][d] = if inside == moved { v } else { 0.0 };
                 }
-            }
-            let count = size.min(budget(&evaluator));
-            let scores = evaluate(&mut evaluator, &position[..count]);
-            let best_before = best_score[global];
-            for (i, score) in scores.into_iter().enumerate() {
-                if !better(&evaluator, best_score[i], score) {
-                    best_score[i] = score;
-                    best_position[i] = position[i].clone();
-                }
-            }
-            let previous = global;
-            for i in 0..size {
-                if better(&evaluator, best_score[i], best_score[global]) {
-                    global = i;
-                }
-            }
-            // The leader's search radius: doubled after SUCCESSES improvements of g in a row,
-            // halved after FAILURES misses in a row; the counts restart with a new leader.
-            if leader.is_some() {
-                if global != previous {
-                    (successes, failures) = (0, 0);
-                } else if better(&evaluator, best_score[global], best_before) {
-                    (successes, failures) = (successes + 1, 0);
+                l
+            })
+            .collect();
+        for i in 0..size {
+            for d in 0..n {
+                let (r1, r2) = (state.rng.random::<f64>(), state.rng.random::<f64>());
+                let limit = s.max_velocity * state.range[d];
+                let x = state.position[i][d];
+                let v = if leader == Some(i) {
+                    // GCPSO: the leader samples around g, `x ← g + w v + ρ (1 − 2 r)`.
+                    g[d] - x + s.inertia * state.velocity[i][d] + state.radius * state.range[d] * (1.0 - 2.0 * r1)
                 } else {
-                    (successes, failures) = (0, failures + 1);
-                }
-                if successes > SUCCESSES {
-                    radius = (2.0 * radius).min(1.0);
-                } else if failures > FAILURES {
-                    radius *= 0.5;
-                }
+                    s.inertia * state.velocity[i][d]
+                        + s.cognitive * r1 * (state.best_position[i][d] - x)
+                        + s.social * r2 * (state.best_position[neighbour[i]][d] - x)
+                };
+                let v = v.clamp(-limit, limit);
+                let moved = x + v;
+                let inside = moved.clamp(lower[d], upper[d]);
+                state.position[i][d] = inside;
+                state.velocity[i][d] = if inside == moved { v } else { 0.0 };
             }
         }
-        Ok(evaluator.report(self.name(), status, history))
+        let count = size.min(budget_left(evaluator));
+        let scores = evaluate(evaluator, &state.position[..count]);
+        let best_before = state.best_score[global];
+        for (i, score) in scores.into_iter().enumerate() {
+            if !evaluator.is_better(state.best_score[i], score) {
+                state.best_score[i] = score;
+                state.best_position[i] = state.position[i].clone();
+            }
+        }
+        for i in 0..size {
+            if evaluator.is_better(state.best_score[i], state.best_score[state.global]) {
+                state.global = i;
+            }
+        }
+        // The leader's search radius: doubled after SUCCESSES improvements of g in a row,
+        // halved after FAILURES misses in a row; the counts restart with a new leader.
+        if leader.is_some() {
+            if state.global != global {
+                (state.successes, state.failures) = (0, 0);
+            } else if evaluator.is_better(state.best_score[state.global], best_before) {
+                (state.successes, state.failures) = (state.successes + 1, 0);
+            } else {
+                (state.successes, state.failures) = (0, state.failures + 1);
+            }
+            if state.successes > SUCCESSES {
+                state.radius = (2.0 * state.radius).min(1.0);
+            } else if state.failures > FAILURES {
+                state.radius *= 0.5;
+            }
+        }
+        Ok(state.progress(evaluator))
     }
 }
