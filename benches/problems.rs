@@ -37,5 +37,26 @@ fn eight_ray_fourier(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, eight_ray_fourier);
+/// One evaluation with a workspace made for it (`evaluate`) against the same in a workspace made
+/// once and reused (`evaluate_in`, as a solve does), side by side.
+fn workspace_reuse(c: &mut Criterion) {
+    for name in ["two_ray_torque_limited", "eight_ray_fourier"] {
+        let [(problem, _), _] = problem_pair(name);
+        let x = problem.start.clone();
+        for (request, kind) in
+            [(EvaluationRequest::values(), "values"), (EvaluationRequest::derivatives(), "derivatives")]
+        {
+            let mut group = c.benchmark_group(format!("{name}_{kind}_64_samples"));
+            group
+                .bench_function("fresh_workspace", |b| b.iter(|| black_box(problem.evaluate(black_box(&x), &request))));
+            let mut workspace = problem.workspace_for(&request);
+            group.bench_function("reused_workspace", |b| {
+                b.iter(|| black_box(problem.evaluate_in(black_box(&x), &request, &mut workspace)))
+            });
+            group.finish();
+        }
+    }
+}
+
+criterion_group!(benches, eight_ray_fourier, workspace_reuse);
 criterion_main!(benches);

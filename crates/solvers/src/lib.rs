@@ -43,7 +43,7 @@ pub use report::{
 pub use solver::{SolverKind, UnknownSolver};
 pub use verify::{DENSE_FACTOR, FINE_OBJECTIVE_FACTOR, verify};
 
-use finopt_problems::nlp::{NlpProblem, NlpValues};
+use finopt_problems::nlp::{NlpProblem, NlpValues, NlpWorkspace};
 use std::time::{Duration, Instant};
 
 /// Why a solver could not run at all (as opposed to a run that ends without success, which is a
@@ -381,6 +381,8 @@ pub struct Evaluator<'a> {
     best: Option<BestPoint>,
     /// Set when the observer asked the solve to stop.
     stop: std::rc::Rc<std::cell::Cell<bool>>,
+    /// The problem's scratch for this solve's evaluations.
+    workspace: NlpWorkspace,
 }
 
 /// The best point an [`Evaluator`] has seen.
@@ -404,6 +406,7 @@ impl<'a> Evaluator<'a> {
             counts: EvaluationCounts::default(),
             best: None,
             stop: Default::default(),
+            workspace: problem.create_workspace(),
         }
     }
 
@@ -420,7 +423,7 @@ impl<'a> Evaluator<'a> {
     /// Exact values at `x`, counted as one evaluation; updates the best point.
     pub fn values(&mut self, x: &[f64]) -> NlpValues {
         self.counts.values += 1;
-        let values = self.problem.values(x);
+        let values = self.problem.values_in(x, &mut self.workspace);
         self.record(x, &values);
         values
     }
@@ -430,7 +433,7 @@ impl<'a> Evaluator<'a> {
     /// [`Evaluator::consider`] with exact values).
     pub fn derivatives(&mut self, x: &[f64]) -> NlpValues {
         self.counts.gradients += 1;
-        self.problem.derivatives(x)
+        self.problem.derivatives_in(x, &mut self.workspace)
     }
 
     /// Offers exact values computed elsewhere (e.g. in parallel) for the best point, and counts

@@ -45,8 +45,9 @@
 pub use crate::constraints::Limits;
 use crate::constraints::{Constrained, ConstraintInfo, ConstraintKind, ConstraintLayout, ConstraintRows};
 use crate::continuous::SampleBuffers;
+use crate::continuous::SeriesRows;
 use crate::gait::{Gait, GaitLayout, sample_phase_rad};
-use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues, PeakCurvature};
+use crate::nlp::{DenseCheck, FineCheck, NlpProblem, NlpValues, NlpWorkspace, PeakCurvature};
 use crate::pattern::{DerivativePattern, RayMotion};
 use crate::sparse::SparseRows;
 use finopt_model::{Fin, FinJacobian, FinOutput, FinState, VertexCombination};
@@ -370,6 +371,83 @@ impl SampleWorkspace {
     }
 }
 
+/// A solve's workspaces ([`NlpProblem::create_workspace`]): one for exact values, one for
+/// derivatives, each made at its first use.
+#[derive(Debug, Default)]
+struct SolveWorkspaces {
+    /// For [`NlpProblem::values_in`].
+    values: Option<EvaluationWorkspace>,
+    /// For [`NlpProblem::derivatives_in`].
+    derivatives: Option<EvaluationWorkspace>,
+}
+
+/// What an [`EvaluationWorkspace`] was made for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct WorkspaceKey {
+    /// Samples per period.
+    samples: usize,
+    /// Whether derivatives are computed.
+    derivatives: bool,
+    /// The friction model.
+    friction: Friction,
+}
+
+impl WorkspaceKey {
+    /// The key of `request` on `problem`.
+    fn of(problem: &OptimizationProblem, request: &EvaluationRequest) -> Self {
+        Self {
+            samples: request.samples_per_period.unwrap_or(problem.samples_per_period).max(1),
+            derivatives: request.derivatives,
+            friction: request.friction,
+        }
+    }
+}
+
+/// The per-sample strides of an [`EvaluationWorkspace`]'s buffers.
+#[derive(Clone, Copy, Debug)]
+struct Strides {
+    /// `[thrust, power, positive power, |τ_i| (N), d thrust (P), d positive power (P)]`.
+    scalar: usize,
+    /// The sample's rows.
+    row: usize,
+    /// The rows' compact gradients.
+    gradient: usize,
+    /// The limited quantities.
+    quantity: usize,
+    /// The rays' rates.
+    rate: usize,
+}
+
+/// The mean thrust and positive power of an evaluation.
+#[derive(Clone, Copy, Debug)]
+struct Means {
+    /// F̄z, N.
+    thrust: f64,
+    /// P̄⁺, W.
+    positive_power: f64,
+}
+
+/// Everything an evaluation needs besides the point (Crocoddyl's `createData`): the constraint
+/// layout and the derivative pattern, the samples' buffers, the sample workspace and, under an
+/// uncertainty box, the vertex fins. Made by [`OptimizationProblem::workspace_for`] for one kind of
+/// evaluation (samples, derivatives, friction) and reused by
+/// [`OptimizationProblem::evaluate_in`]; a solve keeps one per kind ([`NlpProblem::create_workspace`]).
+#[derive(Clone, Debug)]
+pub struct EvaluationWorkspace {
+    key: WorkspaceKey,
+    strides: Strides,
+    layout: ConstraintLayout,
+    pattern: DerivativePattern,
+    combination: Option<VertexCombination>,
+    vertex_fins: Vec<Fin>,
+    sample: SampleWorkspace,
+    scalars: Vec<f64>,
+    rows: Vec<f64>,
+    row_gradients: Vec<f64>,
+    quantities: Vec<f64>,
+    rates: Vec<f64>,
+}
+
 /// Where one sample writes its results: disjoint slices of the evaluation's buffers.
 struct SampleSlots<'a> {
     /// `[thrust, power, positive power, peak |τ_i| (N), d thrust (P), d positive power (P)]`.
@@ -538,79 +616,83 @@ impl OptimizationProblem {
         Ok(x)
     }
 
-    /// Evaluates the objective and constraints at `x` (and what `request` asks for besides).
+    /// Evaluates the objective and constraints at `x` (and what `request` asks for besides), with
+    /// a workspace made for this call (see [`OptimizationProblem::evaluate_in`] to reuse one).
+    ///
+    /// Panics if `x` does not have one entry per variable.
+    pub fn evaluate(&self, x: &[f64], request: &EvaluationRequest) -> Evaluation {
+        self.evaluate_in(x, request, &mut self.workspace_for(request))
+    }
+
+    /// The workspace of evaluations like `request` (its samples, derivatives and friction):
+    /// Crocoddyl's `createData`, made once and filled by [`OptimizationProblem::evaluate_in`].
+    pub fn workspace_for(&self, request: &EvaluationRequest) -> EvaluationWorkspace {
+        let key = WorkspaceKey::of(self, request);
+        let fin = self.fin_for(key.friction);
+        let layout = self.constraint_layout();
+        let pattern = DerivativePattern::new(&self.layout, &layout);
+        let (n, nv, m) = (self.ray_count(), self.variable_count(), key.samples);
+        // Each sample writes into its own slots of these buffers (a zero-width stride would make
+        // empty chunks, so strides are at least 1).
+        let strides = Strides {
+            scalar: 3 + n + 2 * nv,
+            row: layout.rows_per_sample().max(1),
+            gradient: if key.derivatives { pattern.row_entries().max(1) } else { 1 },
+            quantity: layout.blocks.iter().map(|b| b.series()).sum::<usize>().max(1),
+            rate: n,
+        };
+        let combination = self.vertex_combination(fin);
+        let sample = SampleWorkspace::new(&pattern, &self.layout, combination.as_ref());
+        EvaluationWorkspace {
+            key,
+            scalars: vec![0.0; m * strides.scalar],
+            rows: vec![0.0; m * strides.row],
+            row_gradients: vec![0.0; m * strides.gradient],
+            quantities: vec![0.0; m * strides.quantity],
+            rates: vec![0.0; m * strides.rate],
+            strides,
+            vertex_fins: self.vertex_fins(fin),
+            layout,
+            pattern,
+            combination,
+            sample,
+        }
+    }
+
+    /// The fin of a friction model.
+    fn fin_for(&self, friction: Friction) -> &Fin {
+        match friction {
+            Friction::True => &self.fin,
+            Friction::Smoothed => &self.smoothed_fin,
+        }
+    }
+
+    /// [`OptimizationProblem::evaluate`] in `workspace`: no scratch is allocated when the
+    /// workspace was made for evaluations like `request` (otherwise it is made again first).
     ///
     /// Samples run in parallel when `request.parallel` is set or the evaluation is large
     /// (at least [`PARALLEL_UNIT_SAMPLES`] ray-samples); the numbers are the same either way
     /// (each sample writes its own slots, and the sums run in sample order).
     ///
     /// Panics if `x` does not have one entry per variable.
-    pub fn evaluate(&self, x: &[f64], request: &EvaluationRequest) -> Evaluation {
+    pub fn evaluate_in(
+        &self,
+        x: &[f64],
+        request: &EvaluationRequest,
+        workspace: &mut EvaluationWorkspace,
+    ) -> Evaluation {
         assert_eq!(x.len(), self.variable_count(), "one value per variable");
-        let m = request.samples_per_period.unwrap_or(self.samples_per_period).max(1);
-        let fin = match request.friction {
-            Friction::True => &self.fin,
-            Friction::Smoothed => &self.smoothed_fin,
-        };
-        let n = self.ray_count();
-        let nv = self.variable_count();
-        let layout = self.constraint_layout();
-        let pattern = DerivativePattern::new(&self.layout, &layout);
+        if workspace.key != WorkspaceKey::of(self, request) {
+            *workspace = self.workspace_for(request);
+        }
+        let ws = &mut *workspace;
+        let (m, n) = (ws.key.samples, self.ray_count());
+        let fin = self.fin_for(request.friction);
         let request = &EvaluationRequest { parallel: request.parallel || m * n >= PARALLEL_UNIT_SAMPLES, ..*request };
-        let rows_per_sample = layout.rows_per_sample();
-        let series_per_sample: usize = layout.blocks.iter().map(|b| b.series()).sum();
-        // Each sample writes into its own slots of these buffers (allocated once per evaluation;
-        // a zero-width stride would make empty chunks, so strides are at least 1).
-        let scalar_stride = 3 + n + 2 * nv;
-        let row_stride = rows_per_sample.max(1);
-        let gradient_stride = if request.derivatives { pattern.row_entries().max(1) } else { 1 };
-        let quantity_stride = series_per_sample.max(1);
-        let mut scalars = vec![0.0; m * scalar_stride];
-        let mut rows = vec![0.0; m * row_stride];
-        let mut row_gradients = vec![0.0; m * gradient_stride];
-        let mut quantities = vec![0.0; m * quantity_stride];
-        let mut rates = vec![0.0; m * n];
-        let combination = self.vertex_combination(fin);
-        let context =
-            SampleContext { fin, combination: combination.as_ref(), layout: &layout, pattern: &pattern, x, m, request };
-        let records: Option<Vec<SampleRecord>> = if request.parallel {
-            let slots = scalars
-                .par_chunks_mut(scalar_stride)
-                .zip(rows.par_chunks_mut(row_stride))
-                .zip(row_gradients.par_chunks_mut(gradient_stride))
-                .zip(quantities.par_chunks_mut(quantity_stride))
-                .zip(rates.par_chunks_mut(n))
-                .enumerate();
-            let records: Vec<Option<SampleRecord>> = slots
-                .map_init(
-                    || SampleWorkspace::new(&pattern, &self.layout, combination.as_ref()),
-                    |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
-                        let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
-                        self.sample(&context, j, ws, slots)
-                    },
-                )
-                .collect();
-            request.samples.then(|| records.into_iter().flatten().collect())
-        } else {
-            let mut ws = SampleWorkspace::new(&pattern, &self.layout, combination.as_ref());
-            let mut records = Vec::new();
-            let slots = scalars
-                .chunks_mut(scalar_stride)
-                .zip(rows.chunks_mut(row_stride))
-                .zip(row_gradients.chunks_mut(gradient_stride))
-                .zip(quantities.chunks_mut(quantity_stride))
-                .zip(rates.chunks_mut(n))
-                .enumerate();
-            for (j, ((((scalars, rows), row_gradients), quantities), rates)) in slots {
-                let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
-                let record = self.sample(&context, j, &mut ws, slots);
-                records.extend(record);
-            }
-            request.samples.then_some(records)
-        };
-
+        let records = self.sample_all(fin, x, request, ws);
+        let strides = ws.strides;
         let inv_m = 1.0 / m as f64;
-        let per_sample = || scalars.chunks(scalar_stride);
+        let per_sample = || ws.scalars.chunks(strides.scalar);
         let mean_thrust = per_sample().map(|s| s[0]).sum::<f64>() * inv_m;
         let mean_power = per_sample().map(|s| s[1]).sum::<f64>() * inv_m;
         let mean_positive_power = per_sample().map(|s| s[2]).sum::<f64>() * inv_m;
@@ -626,10 +708,10 @@ impl OptimizationProblem {
             Objective::ReverseThrust => -mean_thrust,
             Objective::LeastMeanPositivePower => -mean_positive_power,
         };
-
-        let total_rows = layout.row_count(m);
+        let layout = &ws.layout;
+        let (rows_per_sample, total_rows) = (layout.rows_per_sample(), layout.row_count(m));
         let mut constraints = Vec::with_capacity(total_rows);
-        for sample_rows in rows.chunks(row_stride) {
+        for sample_rows in ws.rows.chunks(strides.row) {
             constraints.extend_from_slice(&sample_rows[..rows_per_sample]);
         }
         for row in &layout.period {
@@ -640,19 +722,18 @@ impl OptimizationProblem {
         let continuous_rows = continuous.then(|| {
             let buffers = SampleBuffers {
                 m,
-                pattern: &pattern,
-                rows: &rows,
-                row_stride,
-                row_gradients: &row_gradients,
-                gradient_stride,
-                quantities: &quantities,
-                quantity_stride,
-                rates: &rates,
+                pattern: &ws.pattern,
+                rows: &ws.rows,
+                row_stride: strides.row,
+                row_gradients: &ws.row_gradients,
+                gradient_stride: strides.gradient,
+                quantities: &ws.quantities,
+                quantity_stride: strides.quantity,
+                rates: &ws.rates,
             };
             // The vertex fins locate the peaks between samples (the samples combine theirs).
-            let vertex_fins = self.vertex_fins(fin);
-            let torque_fins = Self::torque_fins(fin, &vertex_fins);
-            self.continuous_rows(&torque_fins, &layout, x, request, &buffers)
+            let torque_fins = Self::torque_fins(fin, &ws.vertex_fins);
+            self.continuous_rows(&torque_fins, layout, x, request, &buffers)
         });
         let mut peak_times = continuous.then(|| vec![f64::NAN; total_rows]);
         if let (Some(series), Some(times)) = (&continuous_rows, &mut peak_times) {
@@ -663,78 +744,12 @@ impl OptimizationProblem {
                 }
             }
         }
-
-        let mut peak_curvature = None;
-        let (objective_gradient, jacobian) = if request.derivatives {
-            let mut d_thrust = vec![0.0; nv];
-            let mut d_power = vec![0.0; nv];
-            for s in per_sample() {
-                let (thrust_part, power_part) = s[3 + n..].split_at(nv);
-                for p in 0..nv {
-                    d_thrust[p] += thrust_part[p] * inv_m;
-                    d_power[p] += power_part[p] * inv_m;
-                }
-            }
-            let gradient: Vec<f64> = match self.objective {
-                Objective::MeanThrust => d_thrust.clone(),
-                Objective::ThrustPerPower => (0..nv)
-                    .map(|p| {
-                        (d_thrust[p] * mean_positive_power - mean_thrust * d_power[p])
-                            / (mean_positive_power * mean_positive_power)
-                    })
-                    .collect(),
-                Objective::ReverseThrust => d_thrust.iter().map(|d| -d).collect(),
-                Objective::LeastMeanPositivePower => d_power.iter().map(|d| -d).collect(),
-            };
-            let entries = m * pattern.row_entries() + layout.period.len() * nv;
-            let mut jacobian = SparseRows::with_capacity(nv, total_rows, entries);
-            for gradients in row_gradients.chunks(gradient_stride) {
-                for r in 0..rows_per_sample {
-                    let range = pattern.row_offsets[r]..pattern.row_offsets[r + 1];
-                    jacobian.push_row(&pattern.series_of_row(r).columns, &gradients[range]);
-                }
-            }
-            if let Some(series) = &continuous_rows {
-                for s in series {
-                    let width = s.gradients.len() / s.rows.len().max(1);
-                    for (k, &row) in s.rows.iter().enumerate() {
-                        jacobian.row_values_mut(row).copy_from_slice(&s.gradients[k * width..(k + 1) * width]);
-                    }
-                }
-            }
-            if let Some(series) = &continuous_rows {
-                // (row, series, position in it), in row order.
-                let mut entries: Vec<(usize, usize, usize)> = series
-                    .iter()
-                    .enumerate()
-                    .flat_map(|(k, s)| s.curvature_rows.iter().enumerate().map(move |(i, &row)| (row, k, i)))
-                    .collect();
-                entries.sort_unstable();
-                let stored = series.iter().map(|s| s.curvature_directions.len()).sum();
-                let mut directions = SparseRows::with_capacity(nv, entries.len(), stored);
-                for &(row, k, i) in &entries {
-                    let columns = jacobian.row(row).0;
-                    let width = columns.len();
-                    directions.push_row(columns, &series[k].curvature_directions[i * width..(i + 1) * width]);
-                }
-                let mut shared_samples: Vec<(usize, usize)> =
-                    series.iter().flat_map(|s| s.shared_samples.iter().copied()).collect();
-                shared_samples.sort_unstable();
-                peak_curvature = Some(PeakCurvature {
-                    rows: entries.iter().map(|entry| entry.0).collect(),
-                    kappa: entries.iter().map(|&(_, k, i)| series[k].curvature_kappa[i]).collect(),
-                    directions,
-                    shared_samples,
-                });
-            }
-            let all: Vec<usize> = (0..nv).collect();
-            for row in &layout.period {
-                let values: Vec<f64> = (0..nv).map(|p| row.derivative(d_thrust[p], d_power[p])).collect();
-                jacobian.push_row(&all, &values);
-            }
-            (Some(gradient), Some(jacobian))
+        let (objective_gradient, jacobian, peak_curvature) = if request.derivatives {
+            let means = Means { thrust: mean_thrust, positive_power: mean_positive_power };
+            let (gradient, jacobian, curvature) = self.derivative_outputs(ws, means, continuous_rows.as_deref());
+            (Some(gradient), Some(jacobian), curvature)
         } else {
-            (None, None)
+            (None, None, None)
         };
         Evaluation {
             objective,
@@ -748,6 +763,150 @@ impl OptimizationProblem {
             samples: records,
             peak_times_s: peak_times,
             peak_curvature,
+        }
+    }
+
+    /// Evaluates every sample into the workspace's buffers (in parallel when asked), and returns
+    /// the samples' records if requested.
+    fn sample_all(
+        &self,
+        fin: &Fin,
+        x: &[f64],
+        request: &EvaluationRequest,
+        ws: &mut EvaluationWorkspace,
+    ) -> Option<Vec<SampleRecord>> {
+        let EvaluationWorkspace {
+            key,
+            strides,
+            layout,
+            pattern,
+            combination,
+            sample,
+            scalars,
+            rows,
+            row_gradients,
+            quantities,
+            rates,
+            ..
+        } = ws;
+        let (m, s) = (key.samples, *strides);
+        let combination = combination.as_ref();
+        let context = SampleContext { fin, combination, layout, pattern, x, m, request };
+        if request.parallel {
+            let slots = scalars
+                .par_chunks_mut(s.scalar)
+                .zip(rows.par_chunks_mut(s.row))
+                .zip(row_gradients.par_chunks_mut(s.gradient))
+                .zip(quantities.par_chunks_mut(s.quantity))
+                .zip(rates.par_chunks_mut(s.rate))
+                .enumerate();
+            let records: Vec<Option<SampleRecord>> = slots
+                .map_init(
+                    || SampleWorkspace::new(pattern, &self.layout, combination),
+                    |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
+                        let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
+                        self.sample(&context, j, ws, slots)
+                    },
+                )
+                .collect();
+            request.samples.then(|| records.into_iter().flatten().collect())
+        } else {
+            let mut records = Vec::new();
+            let slots = scalars
+                .chunks_mut(s.scalar)
+                .zip(rows.chunks_mut(s.row))
+                .zip(row_gradients.chunks_mut(s.gradient))
+                .zip(quantities.chunks_mut(s.quantity))
+                .zip(rates.chunks_mut(s.rate))
+                .enumerate();
+            for (j, ((((scalars, rows), row_gradients), quantities), rates)) in slots {
+                let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
+                records.extend(self.sample(&context, j, sample, slots));
+            }
+            request.samples.then_some(records)
+        }
+    }
+
+    /// The objective's gradient, the Jacobian (the samples' rows, the continuous rows' gradients
+    /// at their peaks, the period rows) and the peak curvature of the continuous rows.
+    fn derivative_outputs(
+        &self,
+        ws: &EvaluationWorkspace,
+        means: Means,
+        continuous_rows: Option<&[SeriesRows]>,
+    ) -> (Vec<f64>, SparseRows, Option<PeakCurvature>) {
+        let (m, nv, n) = (ws.key.samples, self.variable_count(), self.ray_count());
+        let (layout, pattern, strides) = (&ws.layout, &ws.pattern, ws.strides);
+        let inv_m = 1.0 / m as f64;
+        let mut d_thrust = vec![0.0; nv];
+        let mut d_power = vec![0.0; nv];
+        for s in ws.scalars.chunks(strides.scalar) {
+            let (thrust_part, power_part) = s[3 + n..].split_at(nv);
+            for p in 0..nv {
+                d_thrust[p] += thrust_part[p] * inv_m;
+                d_power[p] += power_part[p] * inv_m;
+            }
+        }
+        let (thrust, positive_power) = (means.thrust, means.positive_power);
+        let gradient: Vec<f64> = match self.objective {
+            Objective::MeanThrust => d_thrust.clone(),
+            Objective::ThrustPerPower => (0..nv)
+                .map(|p| (d_thrust[p] * positive_power - thrust * d_power[p]) / (positive_power * positive_power))
+                .collect(),
+            Objective::ReverseThrust => d_thrust.iter().map(|d| -d).collect(),
+            Objective::LeastMeanPositivePower => d_power.iter().map(|d| -d).collect(),
+        };
+        let (rows_per_sample, total_rows) = (layout.rows_per_sample(), layout.row_count(m));
+        let entries = m * pattern.row_entries() + layout.period.len() * nv;
+        let mut jacobian = SparseRows::with_capacity(nv, total_rows, entries);
+        for gradients in ws.row_gradients.chunks(strides.gradient) {
+            for r in 0..rows_per_sample {
+                let range = pattern.row_offsets[r]..pattern.row_offsets[r + 1];
+                jacobian.push_row(&pattern.series_of_row(r).columns, &gradients[range]);
+            }
+        }
+        let mut peak_curvature = None;
+        if let Some(series) = continuous_rows {
+            for s in series {
+                let width = s.gradients.len() / s.rows.len().max(1);
+                for (k, &row) in s.rows.iter().enumerate() {
+                    jacobian.row_values_mut(row).copy_from_slice(&s.gradients[k * width..(k + 1) * width]);
+                }
+            }
+            peak_curvature = Some(Self::peak_curvature(series, &jacobian, nv));
+        }
+        let all: Vec<usize> = (0..nv).collect();
+        for row in &layout.period {
+            let values: Vec<f64> = (0..nv).map(|p| row.derivative(d_thrust[p], d_power[p])).collect();
+            jacobian.push_row(&all, &values);
+        }
+        (gradient, jacobian, peak_curvature)
+    }
+
+    /// The continuous rows' peak curvature, in row order, over the Jacobian's columns of each row.
+    fn peak_curvature(series: &[SeriesRows], jacobian: &SparseRows, nv: usize) -> PeakCurvature {
+        // (row, series, position in it), in row order.
+        let mut entries: Vec<(usize, usize, usize)> = series
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| s.curvature_rows.iter().enumerate().map(move |(i, &row)| (row, k, i)))
+            .collect();
+        entries.sort_unstable();
+        let stored = series.iter().map(|s| s.curvature_directions.len()).sum();
+        let mut directions = SparseRows::with_capacity(nv, entries.len(), stored);
+        for &(row, k, i) in &entries {
+            let columns = jacobian.row(row).0;
+            let width = columns.len();
+            directions.push_row(columns, &series[k].curvature_directions[i * width..(i + 1) * width]);
+        }
+        let mut shared_samples: Vec<(usize, usize)> =
+            series.iter().flat_map(|s| s.shared_samples.iter().copied()).collect();
+        shared_samples.sort_unstable();
+        PeakCurvature {
+            rows: entries.iter().map(|entry| entry.0).collect(),
+            kappa: entries.iter().map(|&(_, k, i)| series[k].curvature_kappa[i]).collect(),
+            directions,
+            shared_samples,
         }
     }
 
@@ -975,6 +1134,29 @@ impl NlpProblem for OptimizationProblem {
     }
     fn derivatives(&self, x: &[f64]) -> NlpValues {
         Self::nlp_values(self.evaluate(x, &EvaluationRequest::derivatives()))
+    }
+    fn create_workspace(&self) -> NlpWorkspace {
+        NlpWorkspace::new(SolveWorkspaces::default())
+    }
+    fn values_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
+        let request = EvaluationRequest::values();
+        match workspace.get_mut::<SolveWorkspaces>() {
+            Some(solve) => {
+                let workspace = solve.values.get_or_insert_with(|| self.workspace_for(&request));
+                Self::nlp_values(self.evaluate_in(x, &request, workspace))
+            }
+            None => self.values(x),
+        }
+    }
+    fn derivatives_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
+        let request = EvaluationRequest::derivatives();
+        match workspace.get_mut::<SolveWorkspaces>() {
+            Some(solve) => {
+                let workspace = solve.derivatives.get_or_insert_with(|| self.workspace_for(&request));
+                Self::nlp_values(self.evaluate_in(x, &request, workspace))
+            }
+            None => self.derivatives(x),
+        }
     }
     fn has_exact_lagrangian_hessian(&self) -> bool {
         self.hessian_support().is_ok()

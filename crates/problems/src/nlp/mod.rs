@@ -107,6 +107,30 @@ pub struct DenseCheck {
     pub worst_time_s: Option<f64>,
 }
 
+/// Scratch a problem keeps between the evaluations of one solve (Crocoddyl's `createData`):
+/// made once by [`NlpProblem::create_workspace`] and handed back to [`NlpProblem::values_in`] and
+/// [`NlpProblem::derivatives_in`] at every evaluation. Empty for problems without scratch.
+#[derive(Default)]
+pub struct NlpWorkspace(Option<Box<dyn std::any::Any + Send>>);
+
+impl NlpWorkspace {
+    /// A workspace holding `scratch`.
+    pub fn new<T: std::any::Any + Send>(scratch: T) -> Self {
+        Self(Some(Box::new(scratch)))
+    }
+
+    /// The scratch, if it is a `T`.
+    pub fn get_mut<T: std::any::Any>(&mut self) -> Option<&mut T> {
+        self.0.as_mut().and_then(|scratch| scratch.downcast_mut())
+    }
+}
+
+impl std::fmt::Debug for NlpWorkspace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() { "NlpWorkspace(..)" } else { "NlpWorkspace(empty)" })
+    }
+}
+
 /// A constrained maximization problem as solvers see it.
 pub trait NlpProblem: Sync {
     /// The problem's name.
@@ -126,6 +150,20 @@ pub trait NlpProblem: Sync {
     /// Values, gradient and Jacobian with the differentiable model (for fins: smoothed
     /// Coulomb friction). Solvers that use derivatives must judge points by [`NlpProblem::values`].
     fn derivatives(&self, x: &[f64]) -> NlpValues;
+    /// The scratch of one solve's evaluations (default: none).
+    fn create_workspace(&self) -> NlpWorkspace {
+        NlpWorkspace::default()
+    }
+    /// [`NlpProblem::values`] with the solve's scratch (default: without it).
+    fn values_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
+        let _ = workspace;
+        self.values(x)
+    }
+    /// [`NlpProblem::derivatives`] with the solve's scratch (default: without it).
+    fn derivatives_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
+        let _ = workspace;
+        self.derivatives(x)
+    }
     /// Whether [`NlpProblem::exact_lagrangian_hessian`] gives a Hessian (false by default).
     fn has_exact_lagrangian_hessian(&self) -> bool {
         false
