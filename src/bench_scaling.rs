@@ -56,8 +56,7 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
     if let Some(&n) = rays.iter().find(|&&n| n < 2) {
         bail!("--rays: a fin needs at least 2 rays (got {n})");
     }
-    let text =
-        std::fs::read_to_string(problem).with_context(|| format!("--scaling: cannot read {}", problem.display()))?;
+    let text = finopt_problems::error::read_text(problem).context("--scaling")?;
     let out_file = StagedFile::create("--out", &args.out)?;
     let md_file = StagedFile::optional("--markdown", args.markdown.as_deref())?;
     let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;

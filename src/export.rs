@@ -6,7 +6,7 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::provenance::stamped;
 use crate::range::flag;
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use finopt_problems::gait::Gait;
 use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ProblemMatch, Units, export_gait, to_csv};
 use std::path::PathBuf;
@@ -138,8 +138,7 @@ pub fn units(args: &ExportArgs, ray_count: usize) -> Result<Units> {
 /// The other-problem refusal of a result or map `document` read from `path`, with the flags'
 /// wording.
 pub fn problem_match(args: &ExportArgs, document: &serde_json::Value, path: &std::path::Path) -> Result<ProblemMatch> {
-    let problem_bytes =
-        std::fs::read(&args.problem).with_context(|| format!("cannot read {}", args.problem.display()))?;
+    let problem_bytes = finopt_problems::error::read_input(&args.problem)?;
     ProblemMatch::check(document, &problem_bytes, &path.display().to_string(), args.force).map_err(|e| {
         let text = e
             .to_string()

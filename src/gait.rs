@@ -76,7 +76,10 @@ fn choice_error(error: GaitChoiceError, problem_path: &Path, problem_name: &str,
              all required (missing: {})",
             missing.iter().map(|key| flag(key)).collect::<Vec<_>>().join(", ")
         ),
-        GaitChoiceError::Invalid { key, reason } => anyhow!("{}: {reason}", flag(&key)),
+        // A flag's value is checked as the gait's parameter (`parameters.amplitude_deg`).
+        GaitChoiceError::Invalid { key, reason } => {
+            anyhow!("{}: {reason}", flag(key.strip_prefix("parameters.").unwrap_or(&key)))
+        }
         GaitChoiceError::RayCount { gait: rays, fin } => anyhow!(
             "--gait {}: ray_count: the gait has {rays} rays, the fin of problem {problem_name} has {fin}",
             gait.unwrap_or(Path::new("")).display(),

@@ -1,7 +1,7 @@
 //! `finopt init`: a commented problem file to start from ([`finopt_problems::template`]).
 
 use crate::output::{StagedFile, commit};
-use anyhow::{Result, bail};
+use anyhow::{Result, anyhow, bail};
 use finopt_problems::Problem;
 use finopt_problems::gait::FamilyName;
 use finopt_problems::template::{FinPreset, problem_template};
@@ -35,6 +35,7 @@ pub fn run(args: &InitArgs) -> Result<()> {
     }
     let stem = args.out.file_stem().and_then(|s| s.to_str()).unwrap_or("my_fin");
     let name = args.name.as_deref().unwrap_or(stem);
+    finopt_problems::file::check_name(name).map_err(|reason| anyhow!("--name: {reason}"))?;
     let text = problem_template(name, args.fin, args.family);
     // The template is a valid problem as written; check it before writing anything.
     Problem::from_toml_str(&text, &args.out.display().to_string(), name)?;

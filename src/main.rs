@@ -203,7 +203,7 @@ fn clap_message(error: &clap::Error) -> String {
         let unsigned = error.to_string().contains("invalid digit");
         if unsigned && value.starts_with('-') && value.parse::<f64>().is_ok() {
             let flag = arg.split_whitespace().next().unwrap_or(&arg).to_string();
-            return format!("{flag}: must be ≥ 0 (got {value})");
+            return format!("{flag}: must not be negative (got {value})");
         }
     }
     let rendered = error.render().to_string();
@@ -249,7 +249,9 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            let _ = writeln!(std::io::stderr(), "error: {}", error_message(&error));
+            // Every number of every message in short form, whoever wrote it (`1e308`, not 309 digits).
+            let message = finopt_problems::error::compact_numbers(&error_message(&error));
+            let _ = writeln!(std::io::stderr(), "error: {message}");
             ExitCode::from(EXIT_BAD_INPUT)
         }
     }

@@ -43,6 +43,9 @@ impl StagedFile {
         if path.is_dir() {
             bail!("{flag}: {} is a directory", path.display());
         }
+        if path.as_os_str().to_string_lossy().ends_with(std::path::MAIN_SEPARATOR) {
+            bail!("{flag}: {} ends with a path separator: name a file", path.display());
+        }
         let permissions = check_target(flag, path)?;
         let dir = match path.parent() {
             Some(dir) if !dir.as_os_str().is_empty() => dir,

@@ -1,14 +1,14 @@
 //! The provenance of the CLI's JSON outputs: this binary's version and commit, the problem
 //! file's SHA-256 and the command line ([`finopt_problems::provenance`]).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use finopt_problems::provenance::{Provenance, stamp};
 use std::path::Path;
 
 /// The provenance of this run on the problem file `problem`.
 pub fn provenance(problem: Option<&Path>) -> Result<Provenance> {
     let bytes = match problem {
-        Some(path) => Some(std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?),
+        Some(path) => Some(finopt_problems::error::read_input(path)?),
         None => None,
     };
     let command = std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect();

@@ -11,7 +11,6 @@ use crate::range::positive;
 use anyhow::{Context, Result, bail};
 use finopt_model::surge::{BodyDrag, SelfPropulsion};
 use finopt_rig::selfprop::{SelfPropulsionSettings, SelfPropulsionSummary, simulate_gait};
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Most output samples one run may write.
@@ -117,13 +116,11 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
         file.write_svg(finopt_plot::runs::selfprop_svg(&result, &title))?;
         files.push(file);
     }
-    commit(files)?;
+    let written = commit(files)?;
 
     let steady = result.steady;
-    let mut out = std::io::stdout().lock();
-    writeln!(out, "{}: {}", problem.name, gait_text)?;
-    writeln!(
-        out,
+    crate::report!("{}: {}", problem.name, gait_text);
+    crate::report!(
         "steady speed {:.4} m/s ({}), mean thrust {:.4} N, time to 95 % {}, distance {:.3} m in {} s",
         steady.speed_m_s,
         if steady.converged {
@@ -135,6 +132,7 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
         steady.time_to_95_s.map_or("never".to_string(), |t| format!("{t:.2} s")),
         result.distance_m(),
         args.duration_s
-    )?;
+    );
+    crate::report!("wrote {written}");
     Ok(())
 }

@@ -5,11 +5,11 @@
 //! best gaits. The logic is [`finopt_study`]; this is the command line around it.
 
 use crate::output::{StagedFile, check_outputs, commit};
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use finopt_study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The exit code of a merge with cells missing (the table of the others is still written).
@@ -146,14 +146,24 @@ fn run_study(args: &RunArgs) -> Result<()> {
 /// Runs `finopt study merge`.
 fn merge(args: &MergeArgs) -> Result<()> {
     // The shard journals are the merge's inputs: no output may replace one.
+    let is_journal = |p: &Path| p.file_name().and_then(|n| n.to_str()).is_some_and(finopt_study::is_journal_name);
     if let Ok(entries) = std::fs::read_dir(&args.dir) {
-        let journals: Vec<PathBuf> = entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("shard-") && n.ends_with(".jsonl"))
-            })
-            .collect();
+        let journals: Vec<PathBuf> =
+            entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| is_journal(p)).collect();
         crate::file_safety::note_inputs(journals.iter().map(PathBuf::as_path));
+    }
+    // Nor may an output be named like one in the study's directory: the next merge would read it.
+    let study_dir = std::fs::canonicalize(&args.dir).ok();
+    for (flag, path) in [("--out", Some(args.out.as_path())), ("--plot", args.plot.as_deref())] {
+        let Some(path) = path else { continue };
+        let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        if is_journal(path) && study_dir.is_some() && std::fs::canonicalize(parent).ok() == study_dir {
+            bail!(
+                "{flag}: {} is named like a shard journal in the study's directory, which the next merge would read; \
+                 name it otherwise",
+                path.display()
+            );
+        }
     }
     let table = merge_dir(&args.dir)?;
     let mut out_file = StagedFile::create("--out", &args.out)?;

@@ -23,8 +23,9 @@ pub fn table(rows: &[Vec<String>], right: &[bool], indent: &str) -> Vec<String> 
                 .iter()
                 .enumerate()
                 .map(|(c, cell)| {
-                    let w = widths[c];
-                    if right.get(c).copied().unwrap_or(false) { format!("{cell:>w$}") } else { format!("{cell:<w$}") }
+                    // Padded by hand: format!'s width is limited to u16.
+                    let pad = " ".repeat(widths[c] - cell.chars().count());
+                    if right.get(c).copied().unwrap_or(false) { format!("{pad}{cell}") } else { format!("{cell}{pad}") }
                 })
                 .collect();
             format!("{indent}{}", cells.join("  ").trim_end())

@@ -32,7 +32,7 @@ fn sizes_beyond_memory_are_refused_with_the_key_and_the_figure() {
     let out = path(d, "o.json");
     for rays in ["18446744073709551615", "100000000000"] {
         let p = variant(d, "rays.toml", "eight_ray_fourier", "ray_count = 8", &format!("ray_count = {rays}"));
-        refused(&["check", &p], &["fin.ray_count", "of memory", "available"]);
+        refused(&["check", &p], &["fin.ray_count", "at most 1024 rays"]);
     }
     // A 1,000-ray Fourier problem once needed an 18 GB dense Jacobian; with the sparse one it
     // fits, and is accepted (its optimization is timed in the README's scaling table).
@@ -65,7 +65,7 @@ fn sizes_beyond_memory_are_refused_with_the_key_and_the_figure() {
         refused(&["evaluate", &eight, "--gait", &gait], &["--gait", "parameters"]);
     }
     let efficiency = problem("two_ray_efficiency");
-    refused(&["optimize", &efficiency, "--starts", "1000000000000", "--out", &out], &["--starts:", "of memory"]);
+    refused(&["optimize", &efficiency, "--starts", "1000000000000", "--out", &out], &["--starts:", "at most 1000"]);
     let problems = path(Path::new(env!("CARGO_MANIFEST_DIR")), "problems");
     let bench = ["bench", "--problems", problems.as_str(), "--repeats", "18446744073709551615", "--out", out.as_str()];
     refused(&bench, &["--repeats:", "of memory"]);
@@ -93,7 +93,7 @@ fn values_outside_physical_sense_are_refused_with_the_range_and_typos_warned() {
     let huge = variant(d, "huge.toml", "two_ray_efficiency", "spacing_m = 0.08", "spacing_m = 1e300");
     let o = path(d, "o.json");
     for command in [&["check", huge.as_str()][..], &["optimize", huge.as_str(), "--out", o.as_str()]] {
-        refused(command, &["membrane.spacing_m: 1e300 is outside the plausible range 0 < x ≤ 100 m"]);
+        refused(command, &["membrane.spacing_m: 1e300 is outside the plausible range 0.00001 ≤ x ≤ 100 m"]);
     }
     let torque = variant(d, "t.toml", "two_ray_torque_limited", "torque_nm = 0.5", "torque_nm = 1e300");
     refused(&["check", &torque], &["limits.torque_nm[0]: 1e300 is outside the plausible range"]);
@@ -129,7 +129,7 @@ fn values_outside_physical_sense_are_refused_with_the_range_and_typos_warned() {
 #[test]
 fn flag_errors_are_one_line_naming_the_flag() {
     let p = problem("two_ray_efficiency");
-    refused(&["optimize", &p, "--seed", "-1", "--out", "o.json"], &["--seed: must be ≥ 0 (got -1)"]);
+    refused(&["optimize", &p, "--seed", "-1", "--out", "o.json"], &["--seed: must not be negative (got -1)"]);
     refused(&["optimize", &p, "--seed", "x", "--out", "o.json"], &["--seed"]);
     refused(&["optimize", &p], &["--out"]);
     refused(&["simulate", "--bogus"], &["--bogus"]);
@@ -286,7 +286,8 @@ fn messages_of_the_second_catalogue_are_readable() {
         &["parameters.amplitude_deg", "plausible range"],
     );
     let out = path(dir.path(), "named.toml");
-    finopt_ok(&["init", "--name", "my \"fin\"\nsecond line", "--out", &out]);
+    refused(&["init", "--name", "my fin\nerror: forged", "--out", &out], &["--name: must not hold control characters"]);
+    finopt_ok(&["init", "--name", "my \"fin\" \\ one", "--out", &out]);
     finopt_ok(&["check", &out]);
     assert_eq!(listing(dir.path()).len(), 3, "the two inputs and the init output only");
 }
@@ -317,4 +318,93 @@ fn huge_input_files_and_undefined_objectives_are_refused() {
         &["gait: thrust per power is undefined for this gait: it does no positive work"],
     );
     assert!(!Path::new(&json).exists());
+}
+
+#[test]
+fn inputs_that_are_not_regular_files_or_carry_hostile_values_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = path(d, "o.json");
+    // A FIFO would block a reader forever, /dev/zero never ends: both refused before reading.
+    let fifo = path(d, "p.toml");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    refused(&["check", &fifo], &["p.toml", "not a regular file"]);
+    refused(&["check", "/dev/zero"], &["/dev/zero", "not a regular file"]);
+    let torque = problem("two_ray_torque_limited");
+    refused(&["evaluate", &torque, "--gait", &fifo], &["not a regular file"]);
+    // Names: a 65,536-character name once panicked the report's table; a newline could forge a line.
+    let long_name = format!("name = \"{}\"", "x".repeat(70_000));
+    let long = variant(d, "long.toml", "two_ray_torque_limited", "name = \"two_ray_torque_limited\"", &long_name);
+    refused(&["check", &long], &["name: at most 200 characters"]);
+    let forged = variant(d, "nl.toml", "two_ray_torque_limited", "name = \"", "name = \"a\\nerror: forged ");
+    refused(&["check", &forged], &["name: must not hold control characters"]);
+    // Subnormal limits and lengths turned into infinite ratios.
+    let tiny = variant(d, "tiny.toml", "two_ray_torque_limited", "torque_nm = 0.5", "torque_nm = 1e-320");
+    refused(&["check", &tiny], &["limits.torque_nm", "plausible range 0.000001 ≤ x"]);
+    // Pairs take exactly two numbers; a frequency table no unknown key.
+    let triple =
+        variant(d, "triple.toml", "two_ray_torque_limited", "amplitude_deg = [", "amplitude_deg = [10.0, 50.0, 60.0, ");
+    refused(&["check", &triple], &["optimize.bounds", "exactly two numbers"]);
+    let sine = problem("eight_ray_sine");
+    let text = std::fs::read_to_string(&sine).unwrap();
+    let step = path(d, "step.toml");
+    let re = text.replacen("upper = 3.0", "upper = 3.0, step = 0.5", 1);
+    assert_ne!(re, text, "eight_ray_sine has a frequency table");
+    std::fs::write(&step, re).unwrap();
+    refused(&["check", &step], &["unknown field `step`"]);
+    // A trailing slash on a second output once left the first written.
+    let plot = format!("{}/x.svg/", d.display());
+    refused(&["optimize", &torque, "--out", &out, "--plot", &plot], &["--plot", "ends with a path separator"]);
+    assert!(!Path::new(&out).exists(), "nothing written");
+    // Sweep flags hold the problem file's plausible ranges.
+    let csv = path(d, "s.csv");
+    refused(
+        &["sweep", &torque, "--phase-deg", "0", "--amplitude-deg", "1e6", "--out", &csv],
+        &["--amplitude-deg", "plausible"],
+    );
+    refused(
+        &["sweep", &torque, "--phase-deg", "0", "--spacing-m", "1000", "--out", &csv],
+        &["--spacing-m", "plausible"],
+    );
+    let names: Vec<_> = listing(d).iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| n.ends_with(".toml")), "no output: {names:?}");
+}
+
+#[test]
+fn exports_refuse_servo_ranges_that_never_move_ramps_too_short_and_unchecked_hashes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let torque = problem("two_ray_torque_limited");
+    let result = path(d, "r.json");
+    finopt_ok(&["optimize", &torque, "--out", &result, "--max-evals", "400"]);
+    let csv = path(d, "t.csv");
+    let export = |extra: &[&str]| {
+        let mut args = vec!["export", result.as_str(), "--problem", torque.as_str(), "--out", csv.as_str()];
+        args.extend_from_slice(extra);
+        args.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |extra: &[&str], parts: &[&str]| {
+        let args = export(extra);
+        refused(&args.iter().map(String::as_str).collect::<Vec<_>>(), parts);
+    };
+    run(&["--units", "servo", "--servo-range-deg", "1e9"], &["--servo-range-deg", "3600"]);
+    run(&["--ramp-s", "1e-300"], &["--ramp-s", "1e-300"]);
+    // A result whose problem hash is null, or that names a problem without any provenance.
+    let mut document = common::read_json(&result);
+    document["provenance"]["problem_sha256"] = serde_json::Value::Null;
+    std::fs::write(&result, document.to_string()).unwrap();
+    run(&[], &["problem_sha256 is missing or null"]);
+    document.as_object_mut().unwrap().remove("provenance");
+    std::fs::write(&result, document.to_string()).unwrap();
+    run(&[], &["no provenance.problem_sha256"]);
+    assert!(!Path::new(&csv).exists(), "nothing written");
+}
+
+#[test]
+fn a_merge_output_named_like_a_journal_of_the_study_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().display().to_string();
+    let out = path(dir.path(), "shard-9.jsonl");
+    refused(&["study", "merge", &study, "--out", &out], &["--out", "named like a shard journal"]);
+    assert!(listing(dir.path()).is_empty(), "nothing written");
 }

@@ -400,7 +400,7 @@ fn bad_problem_files_exit_2_naming_the_key_and_write_nothing() {
             "eight_ray_fourier",
             "coefficient_deg = [-45.0, 45.0]",
             "coefficient_deg = []",
-            ["optimize.bounds.coefficient_deg", "length 2"],
+            ["optimize.bounds.coefficient_deg", "exactly two numbers"],
         ),
         (
             "two_ray_torque_limited",

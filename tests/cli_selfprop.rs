@@ -82,3 +82,18 @@ fn bad_flags_exit_2_naming_the_flag_and_write_nothing() {
     assert!(String::from_utf8_lossy(&output.stderr).contains("--body-drag-coefficient"));
     assert!(!Path::new(&csv).exists());
 }
+
+#[test]
+fn quiet_prints_nothing_and_the_report_says_what_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("q.csv").display().to_string();
+    let problem = rig_d7();
+    let mut args = vec!["selfprop", problem.as_str()];
+    args.extend(["--amplitude-deg", "30", "--frequency-hz", "1.6", "--phase-deg", "60", "--duration-s", "2"]);
+    args.extend(["--out", &csv]);
+    let loud = finopt(&args);
+    assert!(String::from_utf8_lossy(&loud.stdout).contains(&format!("wrote {csv}")));
+    args.push("--quiet");
+    let quiet = finopt(&args);
+    assert!(quiet.status.success() && quiet.stdout.is_empty(), "{}", String::from_utf8_lossy(&quiet.stdout));
+}

@@ -17,7 +17,7 @@ fn temporaries(dir: &Path) -> Vec<PathBuf> {
 fn long_sweep(dir: &Path) -> Child {
     let out = path(dir, "sweep.csv");
     Command::new(env!("CARGO_BIN_EXE_finopt"))
-        .args(["sweep", &problem("two_ray_paper"), "--phase-deg", "0:180:0.01", "--amplitude-deg", "1:60:1"])
+        .args(["sweep", &problem("two_ray_paper"), "--phase-deg", "0:180:0.02", "--amplitude-deg", "1:60:1"])
         .args(["--samples-per-period", "4000", "--out", &out])
         .stdout(Stdio::null())
         .stderr(Stdio::null())

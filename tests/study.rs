@@ -285,7 +285,7 @@ fn journals_that_are_not_plain_writable_files_are_refused() {
     assert_ne!(corrupted, text);
     std::fs::write(&journal, corrupted).unwrap();
     let err = finopt_err(&["study", "merge", &out, "--out", &path(dir.path(), "t.csv")]);
-    assert!(err.contains("cell_count 1000000000000000000") && err.contains("memory"), "{err}");
+    assert!(err.contains("cell_count 1e18") && err.contains("memory"), "{err}");
     assert!(!Path::new(&path(dir.path(), "t.csv")).exists());
 }
 
@@ -319,7 +319,7 @@ fn colliding_overrides_are_refused_naming_both_keys() {
         "[axes]\n\"limits.torque_nm\" = [{list}]\n\"membrane.spacing_m\" = [{list}]\n\"ray.mass_kg\" = [{list}]\n"
     );
     let err = finopt_err(&["study", "run", &study(&huge), "--out", &out]);
-    assert!(err.contains("a study of 1000000000 cells") && err.contains("memory"), "{err}");
+    assert!(err.contains("a study of 1000000000 cells") && err.contains("at most 100000"), "{err}");
     assert!(!Path::new(&out).exists());
 }
 
@@ -332,7 +332,7 @@ fn merge_refuses_to_write_over_a_journal() {
     let journal = path(dir.path(), "out/shard-0.jsonl");
     let before = std::fs::read(&journal).unwrap();
     let err = finopt_err(&["study", "merge", &out, "--out", &journal]);
-    assert!(err.contains("--out") && err.contains("input"), "{err}");
+    assert!(err.contains("--out") && err.contains("named like a shard journal"), "{err}");
     assert_eq!(std::fs::read(&journal).unwrap(), before, "the journal is untouched");
 }
 

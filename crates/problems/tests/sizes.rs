@@ -22,7 +22,9 @@ fn huge_problem_sizes_name_the_key() {
         ("harmonics = 3", "harmonics = 100000", "optimize.harmonics"),
     ] {
         let error = Problem::from_toml_str(&eight_ray_fourier_with(from, to), "<test>", "x").unwrap_err().to_string();
-        assert!(error.contains(key) && error.contains("of memory, more than"), "{to}: {error}");
+        // A ray count beyond MAX_RAYS is refused by that cap before its memory is estimated.
+        let reason = if key == "fin.ray_count" { "at most 1024 rays" } else { "of memory, more than" };
+        assert!(error.contains(key) && error.contains(reason), "{to}: {error}");
     }
 }
 

@@ -116,8 +116,8 @@ impl Problem {
         amplitude_deg: Option<f64>,
         frequency_hz: Option<f64>,
         phase_deg: Option<f64>,
-        samples_per_period: usize,
-        periods: usize,
+        #[pyo3(from_py_with = samples_arg)] samples_per_period: usize,
+        #[pyo3(from_py_with = periods_arg)] periods: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
         let file = gait.map(|g| gait_of(g).map(|gait| (std::path::PathBuf::from("<gait>"), gait))).transpose()?;
         let request = GaitRequest { file, amplitude_deg, frequency_hz, phase_deg };
@@ -156,11 +156,11 @@ impl Problem {
     fn sweep<'py>(
         &self,
         py: Python<'py>,
-        phase_deg: Vec<f64>,
-        amplitude_deg: Option<Vec<f64>>,
-        frequency_hz: Option<Vec<f64>>,
-        spacing_m: Option<Vec<f64>>,
-        samples_per_period: usize,
+        #[pyo3(from_py_with = phases_arg)] phase_deg: Vec<f64>,
+        #[pyo3(from_py_with = amplitudes_arg)] amplitude_deg: Option<Vec<f64>>,
+        #[pyo3(from_py_with = frequencies_arg)] frequency_hz: Option<Vec<f64>>,
+        #[pyo3(from_py_with = spacings_arg)] spacing_m: Option<Vec<f64>>,
+        #[pyo3(from_py_with = samples_arg)] samples_per_period: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
         let settings = SweepSettings {
             amplitudes_deg: amplitude_deg,
@@ -195,7 +195,7 @@ impl Problem {
         &self,
         py: Python<'py>,
         gait: &Bound<'py, PyAny>,
-        samples_per_period: Option<usize>,
+        #[pyo3(from_py_with = optional_samples_arg)] samples_per_period: Option<usize>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let gait = gait_of(gait)?;
         if gait.ray_count() != self.inner.ray_count() {
@@ -207,7 +207,8 @@ impl Problem {
             )));
         }
         // The library bounds samples_per_period (≥ 1, a memory estimate) before allocating.
-        let result = py.detach(|| evaluate_gait(&self.inner, &gait, samples_per_period)).map_err(problem_error)?;
+        let result =
+            interruptible(py, |_| evaluate_gait(&self.inner, &gait, samples_per_period))?.map_err(problem_error)?;
         to_python(py, &result.record(&self.inner.name))
     }
 
@@ -285,6 +286,157 @@ fn interruptible<R: Send>(
         return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"));
     }
     Ok(result)
+}
+
+/// The one conversion of a Python integer argument: a non-negative integer (a Python or NumPy
+/// int) of at most `max`, else `ValueError` naming `name` (PyO3's own extraction would raise
+/// OverflowError for -1 or 2**64 and TypeError for 64.0).
+fn count_of(value: &Bound<'_, PyAny>, name: &str, max: u64) -> PyResult<u64> {
+    use pyo3::types::PyBool;
+    let invalid = |reason: String| Err(PyValueError::new_err(format!("{name}: {reason}")));
+    if value.is_instance_of::<PyBool>() || value.hasattr("__index__").ok() != Some(true) {
+        let kind = value.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        return invalid(format!(
+            "must be an integer (got {kind} {})",
+            finopt_problems::error::shorten(&value.to_string())
+        ));
+    }
+    let Ok(number) = value.call_method0("__index__").and_then(|i| i.extract::<i128>()) else {
+        return invalid(format!("must be at most {max} (got a larger integer)"));
+    };
+    if number < 0 {
+        return invalid(format!("must be ≥ 0 (got {number})"));
+    }
+    if number > i128::from(max) {
+        return invalid(format!(
+            "must be at most {max} (got {})",
+            finopt_problems::error::compact_number(number as f64)
+        ));
+    }
+    Ok(number as u64)
+}
+
+/// The one conversion of a Python list-of-numbers argument: a number (one value), a list or
+/// tuple of numbers, or a NumPy array (through `tolist`); `ValueError` naming `name` otherwise.
+fn floats_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let json = json_of(value, name, 0)?;
+    let number = |v: &serde_json::Value, at: String| {
+        v.as_f64().ok_or_else(|| PyValueError::new_err(format!("{at}: must be a number (got {v})")))
+    };
+    match &json {
+        serde_json::Value::Array(items) => {
+            items.iter().enumerate().map(|(k, v)| number(v, format!("{name}[{k}]"))).collect()
+        }
+        other => Ok(vec![number(other, name.to_string())?]),
+    }
+}
+
+/// Pairs of numbers (`[(a, b), ...]`, or an N × 2 NumPy array), `ValueError` naming `name`.
+fn pairs_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<(f64, f64)>> {
+    let json = json_of(value, name, 0)?;
+    let serde_json::Value::Array(items) = &json else {
+        return Err(PyValueError::new_err(format!("{name}: must be a list of pairs (got {json})")));
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(k, item)| match item.as_array().map(Vec::as_slice) {
+            Some([a, b]) if a.is_number() && b.is_number() => {
+                Ok((a.as_f64().unwrap_or(f64::NAN), b.as_f64().unwrap_or(f64::NAN)))
+            }
+            _ => Err(PyValueError::new_err(format!("{name}[{k}]: must be a pair of numbers (got {item})"))),
+        })
+        .collect()
+}
+
+/// `from_py_with` converters of the integer and list arguments, each naming its argument.
+macro_rules! argument_converters {
+    ($($function:ident: $name:literal => $type:ty, $max:expr;)*) => {$(
+        #[doc = concat!("The `", $name, "` argument ([`count_of`]).")]
+        fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
+            count_of(value, $name, $max as u64).map(|v| v as $type)
+        }
+    )*};
+}
+
+argument_converters! {
+    seed_arg: "seed" => u64, u64::MAX;
+    samples_arg: "samples_per_period" => usize, u32::MAX;
+    periods_arg: "periods" => usize, u32::MAX;
+    export_periods_arg: "periods" => u32, u32::MAX;
+    points_arg: "points" => usize, u32::MAX;
+    order_arg: "order" => usize, 64;
+}
+
+/// An optional count (`None` stays `None`).
+fn optional(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<usize>> {
+    if value.is_none() { Ok(None) } else { count_of(value, name, u32::MAX as u64).map(|v| Some(v as usize)) }
+}
+
+/// The `starts` argument.
+fn starts_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    optional(value, "starts")
+}
+
+/// The `max_evaluations` argument.
+fn max_evaluations_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    optional(value, "max_evaluations")
+}
+
+/// The `samples_per_period` argument of `evaluate` (None: the problem's).
+fn optional_samples_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
+    optional(value, "samples_per_period")
+}
+
+/// The `phase_deg` argument of `sweep`.
+fn phases_arg(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    floats_of(value, "phase_deg")
+}
+
+/// An optional list of numbers.
+fn optional_floats(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<f64>>> {
+    if value.is_none() { Ok(None) } else { floats_of(value, name).map(Some) }
+}
+
+/// The `amplitude_deg` argument of `sweep`.
+fn amplitudes_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    optional_floats(value, "amplitude_deg")
+}
+
+/// The `frequency_hz` argument of `sweep`.
+fn frequencies_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    optional_floats(value, "frequency_hz")
+}
+
+/// The `spacing_m` argument of `sweep`.
+fn spacings_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    optional_floats(value, "spacing_m")
+}
+
+/// An optional `(from, to)` range.
+fn optional_range(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<(f64, f64)>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    match floats_of(value, name)?.as_slice() {
+        [from, to] => Ok(Some((*from, *to))),
+        other => Err(PyValueError::new_err(format!("{name}: must be two numbers (from, to) (got {})", other.len()))),
+    }
+}
+
+/// The `thrust_n` argument of `map`.
+fn thrust_range_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
+    optional_range(value, "thrust_n")
+}
+
+/// The `thrust_fraction` argument of `map`.
+fn fraction_range_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
+    optional_range(value, "thrust_fraction")
+}
+
+/// The `schedule` argument of `export`.
+fn schedule_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<(f64, f64)>>> {
+    if value.is_none() { Ok(None) } else { pairs_of(value, "schedule").map(Some) }
 }
 
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
@@ -492,11 +644,11 @@ fn optimize<'py>(
     py: Python<'py>,
     problem: &Problem,
     solver: &str,
-    starts: Option<usize>,
-    seed: u64,
+    #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
+    #[pyo3(from_py_with = seed_arg)] seed: u64,
     start: Option<&Bound<'py, PyAny>>,
     limits: &str,
-    max_evaluations: Option<usize>,
+    #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
     contained_start: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
@@ -553,17 +705,19 @@ fn optimize<'py>(
         finopt_problems::provenance::stamp(&result, &provenance).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let document = to_python(py, &stamped)?;
     let history = &result.history;
-    let series: [(&str, Vec<f64>); 5] = [
-        ("iteration", history.iter().map(|h| h.iteration as f64).collect()),
+    let series: [(&str, Vec<f64>); 3] = [
         ("objective", history.iter().map(|h| h.objective).collect()),
         ("violation", history.iter().map(|h| h.violation).collect()),
         ("step", history.iter().map(|h| h.step).collect()),
-        ("evaluations", history.iter().map(|h| h.evaluations as f64).collect()),
     ];
     let arrays = PyDict::new(py);
+    let counts: Vec<i64> = history.iter().map(|h| h.iteration as i64).collect();
+    arrays.set_item("iteration", counts.into_pyarray(py))?;
     for (name, values) in series {
         arrays.set_item(name, values.into_pyarray(py))?;
     }
+    let counts: Vec<i64> = history.iter().map(|h| h.evaluations as i64).collect();
+    arrays.set_item("evaluations", counts.into_pyarray(py))?;
     document.set_item("history", arrays)?;
     Ok(document)
 }
@@ -586,14 +740,14 @@ fn optimize<'py>(
 fn thrust_map<'py>(
     py: Python<'py>,
     problem: &Problem,
-    points: usize,
-    thrust_n: Option<(f64, f64)>,
-    thrust_fraction: Option<(f64, f64)>,
+    #[pyo3(from_py_with = points_arg)] points: usize,
+    #[pyo3(from_py_with = thrust_range_arg)] thrust_n: Option<(f64, f64)>,
+    #[pyo3(from_py_with = fraction_range_arg)] thrust_fraction: Option<(f64, f64)>,
     minimize: &str,
     solver: &str,
-    starts: Option<usize>,
-    seed: u64,
-    max_evaluations: Option<usize>,
+    #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
+    #[pyo3(from_py_with = seed_arg)] seed: u64,
+    #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use finopt_solvers::map::{MapCost, MapRange, MapSettings};
     let cost = match minimize {
@@ -665,11 +819,11 @@ fn export<'py>(
     result_or_gait: &Bound<'py, PyAny>,
     problem: &Problem,
     rate_hz: f64,
-    periods: u32,
+    #[pyo3(from_py_with = export_periods_arg)] periods: u32,
     ramp_s: f64,
     units: &str,
     force: bool,
-    schedule: Option<Vec<(f64, f64)>>,
+    #[pyo3(from_py_with = schedule_arg)] schedule: Option<Vec<(f64, f64)>>,
     transition_s: f64,
     max_transition_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -692,8 +846,8 @@ fn export<'py>(
         .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
     let units = export_units(units, problem.inner.ray_count())?;
     let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
-    let export = py
-        .detach(|| export_gait(&problem.inner, &gait, settings, &units))
+    // Ctrl-C during the export raises KeyboardInterrupt once it returns (not a NumPy panic later).
+    let export = interruptible(py, |_| export_gait(&problem.inner, &gait, settings, &units))?
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let dict = PyDict::new(py);
     for (name, column) in export.columns {
@@ -777,7 +931,7 @@ fn calibrate<'py>(
     lag: &str,
     gait: Option<&Bound<'py, PyAny>>,
     cutoff_hz: f64,
-    order: usize,
+    #[pyo3(from_py_with = order_arg)] order: usize,
     torque_constant_nm_per_a: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use finopt_rig::calibrate::{CalibrationSettings, DataFile, Lag};

@@ -422,3 +422,51 @@ except KeyboardInterrupt:
     assert run.returncode == 0, run.stderr
     assert run.stdout.startswith("interrupted after"), run.stdout + run.stderr
     assert float(run.stdout.split()[-1]) < 1.0, run.stdout
+
+
+@pytest.mark.parametrize(
+    "call, key",
+    [
+        ("finopt.optimize(problem, seed=-1)", "seed"),
+        ("finopt.optimize(problem, starts=-1)", "starts"),
+        ("finopt.optimize(problem, max_evaluations=2**64)", "max_evaluations"),
+        ("finopt.map(problem, points=-1)", "points"),
+        ("problem.simulate(samples_per_period=-5)", "samples_per_period"),
+        ("problem.simulate(samples_per_period=64.0)", "samples_per_period"),
+        ("problem.simulate(periods=True)", "periods"),
+        ("problem.evaluate(problem_gait, samples_per_period=-1)", "samples_per_period"),
+        ("problem.sweep([10**400])", "phase_deg"),
+        ("problem.sweep('0:180:1')", "phase_deg"),
+        ("problem.sweep([30.0], spacing_m=[])", "spacing_m"),
+        ("problem.sweep([30.0], amplitude_deg=[1e6])", "amplitude_deg"),
+        ("finopt.map(problem, thrust_n=(1.0,))", "thrust_n"),
+        ("finopt.export(problem_gait, problem, periods=-1)", "periods"),
+        ("finopt.export(problem_gait, problem, schedule=[(0.0, 1.0, 2.0)])", "schedule"),
+    ],
+)
+def test_bad_arguments_raise_value_errors_naming_them(problems_dir, call, key):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    problem_gait = {
+        "family": "traveling-sine",
+        "ray_count": 2,
+        "frequency_hz": 2.0,
+        "parameters": {"amplitude_deg": 30.0, "phase_deg": 40.0},
+    }
+    with pytest.raises(ValueError, match=key):
+        eval(call)
+
+
+def test_numpy_arrays_and_scalars_are_accepted_as_arguments(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    swept = problem.sweep(np.array([0.0, 45.0]), amplitude_deg=np.float32(30.0), samples_per_period=np.int64(32))
+    plain = problem.sweep([0.0, 45.0], amplitude_deg=[30.0], samples_per_period=32)
+    assert np.array_equal(swept["mean_thrust_N"], plain["mean_thrust_N"])
+
+
+def test_a_result_goes_to_json_as_the_cli_writes_it(problems_dir):
+    result = finopt.optimize(finopt.load(problems_dir / "two_ray_torque_limited.toml"), max_evaluations=400)
+    text = finopt.to_json(result)
+    back = json.loads(text)
+    assert back["history"]["objective"] == pytest.approx(list(result["history"]["objective"]), rel=0, abs=0)
+    assert all(isinstance(i, int) for i in back["history"]["iteration"])
+    assert back["provenance"]["problem_sha256"] == result["provenance"]["problem_sha256"]

@@ -130,8 +130,14 @@ impl ExportSettings {
         if self.periods == 0 {
             return Err(invalid("periods", "must be ≥ 1 (got 0)"));
         }
-        if !(self.ramp_s.is_finite() && self.ramp_s >= 0.0) {
-            return Err(invalid("ramp_s", format!("must be a finite number ≥ 0 (got {})", self.ramp_s)));
+        if !(self.ramp_s == 0.0 || (MIN_RAMP_S..=MAX_RAMP_S).contains(&self.ramp_s)) {
+            return Err(invalid(
+                "ramp_s",
+                format!(
+                    "must be 0 (no ramps) or from {MIN_RAMP_S} to {MAX_RAMP_S} s (got {})",
+                    finopt_problems::error::compact_number(self.ramp_s)
+                ),
+            ));
         }
         Ok(())
     }
@@ -178,9 +184,21 @@ pub enum ProblemMatch {
 impl ProblemMatch {
     /// Compares the problem hash `document` records with the SHA-256 of `problem_file_bytes`.
     pub fn of(document: &serde_json::Value, problem_file_bytes: &[u8]) -> Self {
-        let Some(provenance) = document.get("provenance") else { return Self::NotRecorded };
+        // A hand-written gait file records no problem; a result or a map records its problem's
+        // name and hash, and one whose hash is missing cannot be checked.
+        let unchecked = |what: &str| Self::Unreadable {
+            reason: format!("{what}, expected the SHA-256 of the problem file it was computed for"),
+        };
+        let Some(provenance) = document.get("provenance") else {
+            return match document.get("problem") {
+                Some(_) => unchecked("it names a problem but has no provenance.problem_sha256"),
+                None => Self::NotRecorded,
+            };
+        };
         let recorded = match provenance.get("problem_sha256") {
-            None | Some(serde_json::Value::Null) if provenance.is_object() => return Self::NotRecorded,
+            None | Some(serde_json::Value::Null) if provenance.is_object() => {
+                return unchecked("provenance.problem_sha256 is missing or null");
+            }
             Some(serde_json::Value::String(hash)) => hash.clone(),
             other => {
                 let got = other.map_or_else(|| "a provenance that is not an object".to_string(), |v| v.to_string());
@@ -474,6 +492,16 @@ pub(crate) fn quiet_join_offset_s(fin: &Fin, gait: &Gait, ramp_s: f64) -> f64 {
     (join - ramp_s).rem_euclid(period)
 }
 
+/// The shortest ramp in or out, s (a shorter one asks infinite accelerations of the servos).
+pub const MIN_RAMP_S: f64 = 1e-3;
+/// The longest ramp in or out, s (an hour).
+pub const MAX_RAMP_S: f64 = 3600.0;
+
+/// The smallest angle span of a servo's counts a table may use, degrees.
+pub const MIN_SERVO_RANGE_DEG: f64 = 1.0;
+/// The largest angle span of a servo's counts, degrees (ten turns).
+pub const MAX_SERVO_RANGE_DEG: f64 = 3600.0;
+
 /// Position encoding of a servo: `counts = round(centre + direction · q_deg · counts/range)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ServoSettings {
@@ -501,14 +529,27 @@ impl ServoSettings {
     }
 
     /// Checks the settings for a fin of `ray_count` rays; errors name the setting.
+    ///
+    /// The range is [`MIN_SERVO_RANGE_DEG`] to [`MAX_SERVO_RANGE_DEG`]: beyond it every angle
+    /// rounds to the centre count and the servos would not move.
     pub fn validate(&self, ray_count: usize) -> Result<(), ExportError> {
         if self.counts < 2 {
             return Err(invalid("servo_counts", format!("must be ≥ 2 (got {})", self.counts)));
         }
-        crate::check_positive(self.range_deg).map_err(|reason| invalid("servo_range_deg", reason))?;
+        let number = finopt_problems::error::compact_number;
+        if !(MIN_SERVO_RANGE_DEG..=MAX_SERVO_RANGE_DEG).contains(&self.range_deg) {
+            return Err(invalid(
+                "servo_range_deg",
+                format!(
+                    "must be in [{MIN_SERVO_RANGE_DEG}, {MAX_SERVO_RANGE_DEG}] degrees (got {}; a servo spans \
+                     from a few degrees to ten turns)",
+                    number(self.range_deg)
+                ),
+            ));
+        }
         let max = f64::from(self.counts - 1);
         if !(self.centre.is_finite() && (0.0..=max).contains(&self.centre)) {
-            return Err(invalid("servo_centre", format!("must be in [0, {max}] (got {})", self.centre)));
+            return Err(invalid("servo_centre", format!("must be in [0, {max}] (got {})", number(self.centre))));
         }
         if self.direction.len() != ray_count {
             return Err(invalid(

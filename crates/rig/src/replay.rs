@@ -722,14 +722,22 @@ pub fn replay(fin: &FinParams, run: &MeasuredRun, settings: ReplaySettings) -> R
     })
 }
 
-/// Refuses a fit that says nothing physical: an undefined R² (constant measured thrust) or a
-/// C_n outside [`PLAUSIBLE_DRAG_COEFFICIENT`].
+/// Refuses a fit that says nothing physical: an undefined or negative R² (constant measured
+/// thrust, or one the model does not explain at all) or a C_n outside
+/// [`PLAUSIBLE_DRAG_COEFFICIENT`].
 fn check_fit(fit: DragFit) -> Result<DragFit, ReplayError> {
     let implausible = |reason: String| Err(ReplayError::Implausible { reason });
     if !fit.r_squared.is_finite() {
         return implausible(
             "the filtered measured thrust is constant, so R² is undefined (is the Fz_N column logged?)".into(),
         );
+    }
+    if fit.r_squared < 0.0 {
+        return implausible(format!(
+            "the fit explains less of the measured thrust than its mean does (R² = {:.3}): the measured thrust does \
+             not follow the model's (constant up to noise, offset or unrelated?)",
+            fit.r_squared
+        ));
     }
     if !PLAUSIBLE_DRAG_COEFFICIENT.contains(&fit.drag_coefficient) {
         return implausible(format!(

@@ -18,8 +18,8 @@ use finopt_problems::optimization::Limits;
 use finopt_problems::{Problem, ProblemError};
 use rayon::prelude::*;
 
-/// Most gaits one sweep may hold.
-pub const MAX_GAITS: usize = 10_000_000;
+/// Most gaits one sweep may hold (a million two-ray gaits take a few minutes on two cores).
+pub const MAX_GAITS: usize = 1_000_000;
 
 /// What to sweep; an axis left `None` takes the problem's value.
 #[derive(Clone, Debug, PartialEq)]
@@ -212,15 +212,18 @@ pub struct Sweep {
     pub limits: Option<Limits>,
 }
 
-/// Checks that every value of an axis is finite (and > 0 if `positive`).
-fn check_axis(key: &'static str, values: &[f64], positive: bool) -> Result<(), SweepError> {
+/// Checks that an axis has values, each inside the plausible range of a problem file's same key
+/// ([`finopt_problems::plausible`]).
+fn check_axis(
+    key: &'static str,
+    values: &[f64],
+    range: &finopt_problems::plausible::PlausibleRange,
+) -> Result<(), SweepError> {
+    if values.is_empty() {
+        return Err(SweepError::Invalid { key, reason: "must hold at least one value".into() });
+    }
     for &v in values {
-        let check = match positive {
-            true => crate::check_positive(v),
-            false if v.is_finite() => Ok(()),
-            false => Err(format!("must be a finite number (got {v})")),
-        };
-        check.map_err(|reason| SweepError::Invalid { key, reason })?;
+        range.check(v).map_err(|reason| SweepError::Invalid { key, reason })?;
     }
     Ok(())
 }
@@ -236,11 +239,12 @@ impl SweepPlan {
         };
         let amplitudes_deg = axis(&settings.amplitudes_deg, "amplitude_deg", |w| w.amplitude_deg)?;
         let frequencies_hz = axis(&settings.frequencies_hz, "frequency_hz", |w| w.frequency_hz)?;
-        check_axis("amplitude_deg", &amplitudes_deg, false)?;
-        check_axis("frequency_hz", &frequencies_hz, true)?;
-        check_axis("phase_deg", &settings.phases_deg, false)?;
+        use finopt_problems::plausible::{AMPLITUDE_DEG, FREQUENCY_HZ, PHASE_DEG, SPACING_M};
+        check_axis("amplitude_deg", &amplitudes_deg, &AMPLITUDE_DEG)?;
+        check_axis("frequency_hz", &frequencies_hz, &FREQUENCY_HZ)?;
+        check_axis("phase_deg", &settings.phases_deg, &PHASE_DEG)?;
         if let Some(spacings) = &settings.spacings_m {
-            check_axis("spacing_m", spacings, true)?;
+            check_axis("spacing_m", spacings, &SPACING_M)?;
         }
         let counts = [
             amplitudes_deg.len(),

@@ -48,6 +48,9 @@ pub const DEFAULT_LOCAL_STARTS: usize = 8;
 /// Local solvers get [`DEFAULT_LOCAL_STARTS`] starts on problems of up to this many variables.
 pub const MULTISTART_MAX_VARIABLES: usize = 12;
 
+/// The most starts one optimization may run (`--starts`, `[run] starts`, Python `starts`).
+pub const MAX_STARTS: usize = 1000;
+
 /// How the Coulomb friction of the reported values is modelled (the true sign, not smoothed).
 pub const COULOMB_FRICTION: &str = "true-sign";
 
@@ -195,11 +198,17 @@ impl OptimizeSettingsBuilder {
         self
     }
 
-    /// The settings, or an error naming the first one out of range.
+    /// The settings, or an error naming the first one out of range (`starts` at most
+    /// [`MAX_STARTS`]).
     pub fn build(self) -> Result<OptimizeSettings, SolverError> {
         if let Some(starts) = self.starts {
             check::at_least_one("starts", starts)?;
-            check::fits_in_memory("starts", starts, "starts")?;
+            if starts > MAX_STARTS {
+                return Err(check::invalid(
+                    "starts",
+                    format!("at most {MAX_STARTS} (got {starts}; each start is a whole local solve)"),
+                ));
+            }
         }
         let mut run = RunSettings::builder().seed(self.seed);
         if let Some(max_evaluations) = self.max_evaluations {

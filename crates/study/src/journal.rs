@@ -7,11 +7,78 @@
 
 use crate::StudyError;
 use crate::shard::Shard;
+use finopt_problems::gait::GaitDocument;
 use serde::Deserialize;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+
+/// The parts of a record the table needs.
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct RecordView {
+    pub(crate) cell: usize,
+    pub(crate) problem_hash: String,
+    #[serde(default)]
+    pub(crate) study_fingerprint: String,
+    #[serde(default)]
+    pub(crate) run_settings: String,
+    pub(crate) cell_count: usize,
+    pub(crate) study: String,
+    pub(crate) axes: serde_json::Map<String, serde_json::Value>,
+    pub(crate) result: ResultView,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct ResultView {
+    pub(crate) gait: GaitDocument,
+    pub(crate) status: String,
+    pub(crate) objective: Option<f64>,
+    #[serde(rename = "mean_thrust_N")]
+    pub(crate) mean_thrust_n: Option<f64>,
+    #[serde(rename = "mean_power_W")]
+    pub(crate) mean_power_w: Option<f64>,
+    pub(crate) constraint_margins: Vec<MarginView>,
+    pub(crate) verification: Option<FeasibleView>,
+    pub(crate) multistart: Option<MultiStartView>,
+    #[serde(default)]
+    pub(crate) certificate: Option<CertificateView>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct CertificateView {
+    pub(crate) gap_relative: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct MarginView {
+    pub(crate) kind: String,
+    pub(crate) worst_margin: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct FeasibleView {
+    pub(crate) feasible: bool,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub(crate) struct MultiStartView {
+    pub(crate) starts: usize,
+    pub(crate) success_count: usize,
+}
+
+/// Parses line `number` of `path` as a whole study record (the one reading `study run` and
+/// `study merge` share: a line one accepts, the other does), its cell within its cell count.
+pub(crate) fn parse_record(path: &Path, number: usize, line: &[u8]) -> Result<RecordView, StudyError> {
+    let record: RecordView = parse_line(path, number, line)?;
+    if record.cell >= record.cell_count {
+        return Err(StudyError::Journal {
+            path: path.to_path_buf(),
+            reason: format!("line {number}: cell {} of {} cells", record.cell, record.cell_count),
+        });
+    }
+    Ok(record)
+}
 
 /// What identifies a record: its cell and the hash of the cell's problem.
 #[derive(Clone, Debug, Deserialize, PartialEq, Eq)]
@@ -26,6 +93,11 @@ pub struct RecordKey {
     /// [`super::Study::run_settings`] it ran with (empty in lines of older versions).
     #[serde(default)]
     pub run_settings: String,
+}
+
+/// Whether a file name is a shard journal's (`shard-*.jsonl`): the files `study merge` reads.
+pub fn is_journal_name(name: &str) -> bool {
+    name.starts_with("shard-") && name.ends_with(".jsonl")
 }
 
 /// The file of shard `shard` in `dir`: `DIR/shard-I.jsonl`.
@@ -108,7 +180,14 @@ impl Journal {
         let keys = lines
             .iter()
             .enumerate()
-            .map(|(k, line)| parse_line(path, k + 1, line))
+            .map(|(k, line)| {
+                parse_record(path, k + 1, line).map(|r| RecordKey {
+                    cell: r.cell,
+                    problem_hash: r.problem_hash,
+                    study_fingerprint: r.study_fingerprint,
+                    run_settings: r.run_settings,
+                })
+            })
             .collect::<Result<Vec<RecordKey>, _>>()?;
         if partial > 0 {
             file.set_len((bytes.len() - partial) as u64).map_err(io)?;
@@ -148,11 +227,21 @@ mod tests {
         assert_eq!(complete_lines(b"abc"), (vec![], 3));
     }
 
+    /// A whole record of cell `cell` with problem hash `hash`, as `study run` writes them.
+    fn record(cell: usize, hash: &str, cell_count: i64) -> String {
+        let gait = r#"{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 1.0, "parameters": {"amplitude_deg": 30.0, "phase_deg": 30.0}}"#;
+        format!(
+            "{{\"cell\":{cell},\"problem_hash\":\"{hash}\",\"cell_count\":{cell_count},\"study\":\"s\",\"axes\":{{}},\
+             \"result\":{{\"gait\":{gait},\"status\":\"converged\",\"objective\":1.0,\"mean_thrust_N\":1.0,\
+             \"mean_power_W\":1.0,\"constraint_margins\":[],\"verification\":null,\"multistart\":null}}}}\n"
+        )
+    }
+
     #[test]
     fn a_trailing_partial_line_is_truncated_on_open() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("shard-0.jsonl");
-        let whole = "{\"cell\":0,\"problem_hash\":\"ab\"}\n";
+        let whole = record(0, "ab", 2);
         std::fs::write(&path, format!("{whole}{{\"cell\":1,\"prob")).unwrap();
         let (journal, keys) = Journal::open(&path).unwrap();
         let key = RecordKey {
@@ -163,7 +252,7 @@ mod tests {
         };
         assert_eq!(keys, [key]);
         assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
-        journal.append("{\"cell\":1,\"problem_hash\":\"cd\"}\n").unwrap();
+        journal.append(&record(1, "cd", 2)).unwrap();
         journal.sync().unwrap();
         drop(journal);
         let (_, keys) = Journal::open(&path).unwrap();
@@ -171,5 +260,22 @@ mod tests {
         std::fs::write(&path, "not json\n").unwrap();
         let err = Journal::open(&path).unwrap_err().to_string();
         assert!(err.contains("line 1 is not a study record"), "{err}");
+    }
+
+    #[test]
+    fn a_record_merge_would_refuse_is_refused_on_resume_too() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("shard-0.jsonl");
+        let broken = [
+            record(0, "ab", -1),
+            record(3, "ab", 2),
+            record(0, "ab", 2).replace("\"objective\":1.0", "\"objective\":\"NaN\""),
+            record(0, "ab", 2).replace("\"result\"", "\"outcome\""),
+        ];
+        for line in broken {
+            std::fs::write(&path, &line).unwrap();
+            let err = Journal::open(&path).unwrap_err().to_string();
+            assert!(err.contains("line 1"), "{line}: {err}");
+        }
     }
 }

@@ -20,6 +20,7 @@ pub mod run;
 pub mod shard;
 pub mod spec;
 
+pub use journal::is_journal_name;
 pub use merge::{StudyQuantity, StudyTable, merge_dir};
 pub use run::{CellDone, ShardSummary, run_shard};
 pub use shard::{Shard, ShardSource};

@@ -3,65 +3,12 @@
 //! The table holds no timings, hosts or shard numbers, and every number is printed in its
 //! shortest exact form, so it is the same bytes whatever the shard and thread counts.
 
-use crate::journal::{complete_lines, parse_line};
+use crate::journal::{RecordView, complete_lines, parse_record};
 use crate::{StudyError, io_error};
 use finopt_problems::gait::GaitDocument;
-use serde::Deserialize;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// The parts of a record the table needs.
-#[derive(Clone, Debug, Deserialize)]
-struct RecordView {
-    cell: usize,
-    problem_hash: String,
-    #[serde(default)]
-    study_fingerprint: String,
-    #[serde(default)]
-    run_settings: String,
-    cell_count: usize,
-    study: String,
-    axes: serde_json::Map<String, serde_json::Value>,
-    result: ResultView,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct ResultView {
-    gait: GaitDocument,
-    status: String,
-    objective: Option<f64>,
-    #[serde(rename = "mean_thrust_N")]
-    mean_thrust_n: Option<f64>,
-    #[serde(rename = "mean_power_W")]
-    mean_power_w: Option<f64>,
-    constraint_margins: Vec<MarginView>,
-    verification: Option<FeasibleView>,
-    multistart: Option<MultiStartView>,
-    #[serde(default)]
-    certificate: Option<CertificateView>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct CertificateView {
-    gap_relative: Option<f64>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct MarginView {
-    kind: String,
-    worst_margin: Option<f64>,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct FeasibleView {
-    feasible: bool,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct MultiStartView {
-    starts: usize,
-    success_count: usize,
-}
 
 /// One finished cell of the table.
 #[derive(Clone, Debug, PartialEq)]
@@ -198,10 +145,7 @@ fn shard_files(dir: &Path) -> Result<Vec<PathBuf>, StudyError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(io_error(dir))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            name.starts_with("shard-") && name.ends_with(".jsonl")
-        })
+        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(crate::journal::is_journal_name))
         .collect();
     files.sort();
     if files.is_empty() {
@@ -222,7 +166,7 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
         let bytes = std::fs::read(&path).map_err(io_error(&path))?;
         let refuse = |reason: String| StudyError::Journal { path: path.clone(), reason };
         for (k, line) in complete_lines(&bytes).0.into_iter().enumerate() {
-            let record: RecordView = parse_line(&path, k + 1, line)?;
+            let record = parse_record(&path, k + 1, line)?;
             let columns: Vec<String> = record.axes.keys().cloned().collect();
             let this = (record.study.clone(), record.cell_count, columns);
             match &study {
@@ -266,9 +210,6 @@ pub fn merge_dir(dir: &Path) -> Result<StudyTable, StudyError> {
                     )));
                 }
                 Some(_) => {}
-            }
-            if record.cell >= record.cell_count {
-                return Err(refuse(format!("line {}: cell {} of {} cells", k + 1, record.cell, record.cell_count)));
             }
             match records.get(&record.cell) {
                 Some(held) if held.problem_hash != record.problem_hash => {

@@ -114,7 +114,9 @@ impl Shard {
             }
             let count = match (number("SLURM_ARRAY_TASK_COUNT")?, number("SLURM_ARRAY_TASK_MAX")?) {
                 (Some(count), _) => count,
-                (None, Some(max)) if max >= min => (max - min) / step + 1,
+                (None, Some(max)) if max >= min => ((max - min) / step)
+                    .checked_add(1)
+                    .ok_or_else(|| error(format!("an array of SLURM_ARRAY_TASK_MAX = {max} tasks is too large")))?,
                 _ => return Err(error("set, but neither SLURM_ARRAY_TASK_COUNT nor SLURM_ARRAY_TASK_MAX is".into())),
             };
             return Ok((Self::new(offset / step, count, ShardSource::Slurm)?, ShardSource::Slurm));

@@ -23,7 +23,7 @@
 //! through the normal problem loader; [`Study::load`] validates every cell before any work starts
 //! and an error names the cell, its axis values and the problem key.
 
-use crate::{StudyError, io_error};
+use crate::StudyError;
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_problems::{Problem, ProblemError};
 use finopt_solvers::SolverKind;
@@ -234,6 +234,9 @@ fn cell_bytes(columns: usize) -> f64 {
     512.0 * columns as f64 + 256.0
 }
 
+/// The most cells one study may have (axes' product plus `[[cells]]`).
+pub const MAX_CELLS: usize = 100_000;
+
 /// The cross product of the axes' values, first axis slowest.
 fn grid(axes: &[Vec<AxisValue>]) -> Vec<Vec<AxisValue>> {
     axes.iter().fold(vec![Vec::new()], |cells, values| {
@@ -295,7 +298,10 @@ impl Study {
     /// Reads a study file, builds its cells and validates every cell's problem.
     pub fn load(path: &Path) -> Result<Self, StudyError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+        let text = finopt_problems::error::read_text(path).map_err(|e| match e {
+            ProblemError::Io { path, reason } => StudyError::Io { path, reason },
+            other => StudyError::Invalid { origin: origin.clone(), key: "file".into(), reason: other.to_string() },
+        })?;
         let invalid =
             |key: &str, reason: String| StudyError::Invalid { origin: origin.clone(), key: key.into(), reason };
         let file: StudyFile = finopt_problems::parse_toml(&text, &origin).map_err(|e| match e {
@@ -305,8 +311,7 @@ impl Study {
             other => invalid("", other.to_string()),
         })?;
         let base_path = path.parent().unwrap_or(Path::new("")).join(&file.base);
-        let base_text = std::fs::read_to_string(&base_path)
-            .map_err(|reason| invalid("base", format!("cannot read {}: {reason}", base_path.display())))?;
+        let base_text = finopt_problems::error::read_text(&base_path).map_err(|e| invalid("base", e.to_string()))?;
         let base_doc: toml::Table = base_text
             .parse()
             .map_err(|e: toml::de::Error| invalid("base", format!("{}: {}", base_path.display(), e.message())))?;
@@ -366,6 +371,15 @@ impl Study {
             return Err(invalid("axes", reason));
         }
         let grid_cells = axes.iter().fold(1.0_f64, |n, values| n * values.len() as f64) + file.cells.len() as f64;
+        if grid_cells > MAX_CELLS as f64 {
+            return Err(invalid(
+                "axes",
+                format!(
+                    "a study of {} cells; at most {MAX_CELLS} (each cell is a whole optimization: split the study)",
+                    finopt_problems::error::compact_number(grid_cells)
+                ),
+            ));
+        }
         finopt_problems::memory::check_fits(
             grid_cells * cell_bytes(columns.len() + file.cells.len().min(64)),
             &format!("a study of {} cells", finopt_problems::error::compact_number(grid_cells)),

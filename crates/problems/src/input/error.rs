@@ -29,7 +29,7 @@ pub enum ProblemError {
         reason: String,
     },
     /// A value is non-physical or inconsistent.
-    #[error("{}: {key}: {}", shorten(.origin), compact_message(.reason))]
+    #[error("{}: {}: {}", shorten(.origin), shorten(.key), compact_message(.reason))]
     Invalid {
         /// Where the text came from.
         origin: String,
@@ -43,8 +43,8 @@ pub enum ProblemError {
 /// `key: reason (line L)`, or `line L, column C: reason` when no key is known.
 fn parse_location(key: Option<&str>, line: usize, column: usize, reason: &str) -> String {
     match key {
-        Some(key) => format!("{key}: {reason} (line {line})"),
-        None => format!("line {line}, column {column}: {reason}"),
+        Some(key) => format!("{}: {} (line {line})", shorten(key), compact_message(reason)),
+        None => format!("line {line}, column {column}: {}", compact_message(reason)),
     }
 }
 
@@ -70,6 +70,13 @@ pub fn shorten(text: &str) -> String {
 /// A message with every run of more than 16 digits (a huge number printed in full) written in
 /// scientific form, and cut to a few quoted lengths.
 pub fn compact_message(text: &str) -> String {
+    let out = compact_numbers(text);
+    if out.chars().count() > 4 * MAX_QUOTED_CHARS { shorten_to(&out, 4 * MAX_QUOTED_CHARS) } else { out }
+}
+
+/// A message with every run of more than 16 digits (a huge number printed in full, `0.000…01`
+/// or `1000…0`) written in scientific form; numbers already in scientific form are kept.
+pub fn compact_numbers(text: &str) -> String {
     let mut out = String::with_capacity(text.len().min(4 * MAX_QUOTED_CHARS));
     let mut rest = text;
     while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
@@ -93,7 +100,7 @@ pub fn compact_message(text: &str) -> String {
         rest = &tail[end..];
     }
     out.push_str(rest);
-    if out.chars().count() > 4 * MAX_QUOTED_CHARS { shorten_to(&out, 4 * MAX_QUOTED_CHARS) } else { out }
+    out
 }
 
 fn shorten_to(text: &str, chars: usize) -> String {
@@ -109,23 +116,45 @@ pub const MAX_TEXT_INPUT_BYTES: u64 = 64 << 20;
 /// and key as its own node).
 const PARSED_BYTES_PER_TEXT_BYTE: f64 = 40.0;
 
-/// Reads a text file: an I/O error, a file larger than [`MAX_TEXT_INPUT_BYTES`] or than its
-/// parsed tree fits in memory (checked before reading), or invalid UTF-8 named by its line,
-/// column and byte offset.
-pub fn read_text(path: &std::path::Path) -> Result<String, ProblemError> {
+/// Reads a file finopt takes as input, whole: an I/O error, anything but a regular file (a FIFO,
+/// a device or a directory would block or never end; a symlink is followed), a file larger than
+/// [`MAX_TEXT_INPUT_BYTES`] or than its parsed tree fits in memory (checked before reading, and
+/// the read stops there if the file grows meanwhile).
+pub fn read_input(path: &std::path::Path) -> Result<Vec<u8>, ProblemError> {
+    use std::io::Read;
     let io = |reason: std::io::Error| ProblemError::Io { path: path.to_path_buf(), reason };
-    let size = std::fs::metadata(path).map_err(io)?.len();
-    if size > MAX_TEXT_INPUT_BYTES {
-        return Err(io(std::io::Error::other(format!(
+    let metadata = std::fs::metadata(path).map_err(io)?;
+    if !metadata.is_file() {
+        let kind = if metadata.is_dir() { "a directory" } else { "not a regular file (a FIFO, socket or device)" };
+        return Err(io(std::io::Error::other(format!("it is {kind}; finopt reads regular files only"))));
+    }
+    let size = metadata.len();
+    let too_large = |size: u64| {
+        io(std::io::Error::other(format!(
             "it is {} bytes, more than any finopt problem, gait or result file (at most {} MiB)",
             size,
             MAX_TEXT_INPUT_BYTES >> 20
-        ))));
+        )))
+    };
+    if size > MAX_TEXT_INPUT_BYTES {
+        return Err(too_large(size));
     }
     let what = format!("parsing {} ({size} bytes)", path.display());
     crate::memory::check_fits(size as f64 * PARSED_BYTES_PER_TEXT_BYTE, &what)
         .map_err(|e| io(std::io::Error::other(e)))?;
-    let bytes = std::fs::read(path).map_err(io)?;
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::with_capacity(size as usize);
+    file.take(MAX_TEXT_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > MAX_TEXT_INPUT_BYTES {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// Reads a text file as [`read_input`] does; invalid UTF-8 is named by its line, column and byte
+/// offset.
+pub fn read_text(path: &std::path::Path) -> Result<String, ProblemError> {
+    let bytes = read_input(path)?;
     String::from_utf8(bytes).map_err(|error| {
         let offset = error.utf8_error().valid_up_to();
         let valid = std::str::from_utf8(&error.as_bytes()[..offset]).unwrap_or_default();

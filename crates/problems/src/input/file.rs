@@ -98,12 +98,16 @@ pub struct ProblemFile {
 #[serde(deny_unknown_fields)]
 pub struct UncertaintySection {
     /// Interval of the drag coefficient C_n.
+    #[serde(default, deserialize_with = "crate::optimize_file::optional_exact_pair")]
     pub drag_coefficient: Option<[f64; 2]>,
     /// Interval of the added-mass coefficient C_a.
+    #[serde(default, deserialize_with = "crate::optimize_file::optional_exact_pair")]
     pub added_mass_coefficient: Option<[f64; 2]>,
     /// Interval of every ray's viscous friction b, N m s/rad.
+    #[serde(default, deserialize_with = "crate::optimize_file::optional_exact_pair")]
     pub viscous_friction_nm_s_rad: Option<[f64; 2]>,
     /// Interval of every ray's Coulomb friction k_c, N m.
+    #[serde(default, deserialize_with = "crate::optimize_file::optional_exact_pair")]
     pub coulomb_friction_nm: Option<[f64; 2]>,
 }
 
@@ -156,123 +160,53 @@ impl Problem {
     }
 }
 
+/// The error of the value at `key` of the file `origin`.
+fn invalid_at(origin: &str) -> impl Fn(&str, String) -> ProblemError + '_ {
+    move |key, reason| ProblemError::Invalid { origin: origin.to_string(), key: key.to_string(), reason }
+}
+
+/// Most rays a problem file may have.
+pub const MAX_RAYS: usize = 1024;
+
+/// Most characters of a problem's `name`.
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// A problem's name is printed in every report and table: at most [`MAX_NAME_CHARS`] characters,
+/// none of them a control character (a newline or an escape could forge a line on the terminal).
+pub fn check_name(name: &str) -> Result<(), String> {
+    let count = name.chars().count();
+    if count > MAX_NAME_CHARS {
+        return Err(format!("at most {MAX_NAME_CHARS} characters (got {count})"));
+    }
+    match name.chars().find(|c| c.is_control()) {
+        Some(c) => Err(format!("must not hold control characters (got {:?})", c)),
+        None => Ok(()),
+    }
+}
+
 impl ProblemFile {
     /// Validates the file and turns it into a [`Problem`].
     pub fn into_problem(self, origin: &str, default_name: &str) -> Result<Problem, ProblemError> {
-        let invalid = |key: &str, reason: String| ProblemError::Invalid {
-            origin: origin.to_string(),
-            key: key.to_string(),
-            reason,
-        };
+        let invalid = invalid_at(origin);
         let n = self.fin.ray_count;
         if n < 2 {
             return Err(invalid("fin.ray_count", format!("a fin needs at least 2 rays (got {n})")));
         }
+        if n > MAX_RAYS {
+            return Err(invalid(
+                "fin.ray_count",
+                format!("at most {MAX_RAYS} rays (got {n}; a real fin has tens, and the cost grows with each ray)"),
+            ));
+        }
+        if let Some(name) = &self.name {
+            check_name(name).map_err(|reason| invalid("name", reason))?;
+        }
         crate::memory::check_fits(crate::memory::fin_bytes(n), &format!("a fin of {n} rays"))
             .map_err(|reason| invalid("fin.ray_count", reason))?;
-        let (shared_ray, shared_membrane) = (self.ray.is_some(), self.membrane.is_some());
-        let rays: Vec<RayParams> = match (self.ray, self.rays) {
-            (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
-            (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
-            (Some(ray), None) => {
-                ray.validate("ray").map_err(|e| model_error("", e, origin))?;
-                vec![ray; n]
-            }
-            (None, Some(list)) => {
-                if list.len() != n {
-                    return Err(invalid(
-                        "rays",
-                        format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len()),
-                    ));
-                }
-                list
-            }
-        };
-        let membranes: Vec<MembraneParams> = match (self.membrane, self.membranes) {
-            (Some(_), Some(_)) => {
-                return Err(invalid("membranes", "give either [membrane] or [[membranes]], not both".into()));
-            }
-            (None, None) => {
-                return Err(invalid("membrane", "missing: give [membrane] (all units) or [[membranes]]".into()));
-            }
-            (Some(m), None) => {
-                m.validate("membrane").map_err(|e| model_error("", e, origin))?;
-                vec![m; n - 1]
-            }
-            (None, Some(list)) => {
-                if list.len() != n - 1 {
-                    return Err(invalid(
-                        "membranes",
-                        format!("fin.ray_count = {n} needs {} [[membranes]] (got {})", n - 1, list.len()),
-                    ));
-                }
-                list
-            }
-        };
+        let rays = self.ray_tables(origin)?;
+        let membranes = self.membrane_tables(origin)?;
+        let mut warnings = self.plausibility_warnings(origin, &rays, &membranes)?;
         let fluid = self.fluid;
-        let mut warnings = Vec::new();
-        {
-            let mut check = |key: &str, value: f64, range: &plausible::PlausibleRange| {
-                check_plausible(&invalid, &mut warnings, key, value, range)
-            };
-            check("fin.gravity_m_s2", self.fin.gravity_m_s2, &plausible::GRAVITY_M_S2)?;
-            check(
-                "fin.coulomb_smoothing_rad_s",
-                self.fin.coulomb_smoothing_rad_s,
-                &plausible::COULOMB_SMOOTHING_RAD_S,
-            )?;
-            for (k, ray) in rays.iter().enumerate().take(if shared_ray { 1 } else { rays.len() }) {
-                let prefix = if shared_ray { "ray".to_string() } else { format!("rays[{k}]") };
-                check(&format!("{prefix}.mass_kg"), ray.mass_kg, &plausible::RAY_MASS_KG)?;
-                check(&format!("{prefix}.length_m"), ray.length_m, &plausible::RAY_LENGTH_M)?;
-                check(&format!("{prefix}.inertia_kg_m2"), ray.inertia_kg_m2, &plausible::RAY_INERTIA_KG_M2)?;
-                let viscous = ray.viscous_friction_nm_s_rad;
-                check(&format!("{prefix}.viscous_friction_nm_s_rad"), viscous, &plausible::RAY_VISCOUS_FRICTION)?;
-                let coulomb = ray.coulomb_friction_nm;
-                check(&format!("{prefix}.coulomb_friction_nm"), coulomb, &plausible::RAY_COULOMB_FRICTION_NM)?;
-            }
-            for (k, m) in membranes.iter().enumerate().take(if shared_membrane { 1 } else { membranes.len() }) {
-                let prefix = if shared_membrane { "membrane".to_string() } else { format!("membranes[{k}]") };
-                check(&format!("{prefix}.spacing_m"), m.spacing_m, &plausible::SPACING_M)?;
-                check(&format!("{prefix}.h_min_m"), m.h_min_m, &plausible::MEMBRANE_HEIGHT_M)?;
-                check(&format!("{prefix}.h_max_m"), m.h_max_m, &plausible::MEMBRANE_HEIGHT_M)?;
-                check(&format!("{prefix}.stiffness_n_m"), m.stiffness_n_m, &plausible::STIFFNESS_N_M)?;
-                check(&format!("{prefix}.tension_ratio"), m.tension_ratio, &plausible::TENSION_RATIO)?;
-            }
-            check("fluid.density_kg_m3", fluid.density_kg_m3, &plausible::DENSITY_KG_M3)?;
-            check("fluid.drag_coefficient", fluid.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
-            let added_mass = fluid.added_mass_coefficient;
-            check("fluid.added_mass_coefficient", added_mass, &plausible::ADDED_MASS_COEFFICIENT)?;
-            if let Some(c) = &self.carriage {
-                if let Some(mass) = c.mass_kg {
-                    check("carriage.mass_kg", mass, &plausible::CARRIAGE_MASS_KG)?;
-                }
-                let viscous = c.viscous_friction_n_s_m;
-                check("carriage.viscous_friction_n_s_m", viscous, &plausible::CARRIAGE_VISCOUS_FRICTION)?;
-                check("carriage.coulomb_friction_n", c.coulomb_friction_n, &plausible::CARRIAGE_COULOMB_FRICTION_N)?;
-            }
-            if let Some(body) = &self.body {
-                check("body.drag_coefficient", body.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
-                check("body.frontal_area_m2", body.frontal_area_m2, &plausible::FRONTAL_AREA_M2)?;
-            }
-            if let Some(g) = &self.gait {
-                check("gait.amplitude_deg", g.amplitude_deg, &plausible::AMPLITUDE_DEG)?;
-                check("gait.frequency_hz", g.frequency_hz, &plausible::FREQUENCY_HZ)?;
-                check("gait.phase_deg", g.phase_deg, &plausible::PHASE_DEG)?;
-            }
-            // Optimized frequencies become gait files: the same range (a non-positive one gets
-            // the section's own message).
-            let frequencies = match self.optimize.as_ref().map(|o| &o.frequency_hz) {
-                Some(FrequencySpec::Fixed(f)) => vec![("optimize.frequency_hz", *f)],
-                Some(FrequencySpec::Free { lower, upper, .. }) => {
-                    vec![("optimize.frequency_hz.lower", *lower), ("optimize.frequency_hz.upper", *upper)]
-                }
-                None => Vec::new(),
-            };
-            for (key, f) in frequencies.into_iter().filter(|(_, f)| f.is_finite() && *f > 0.0) {
-                check(key, f, &plausible::FREQUENCY_HZ)?;
-            }
-        }
         let ray_mass: f64 = rays.iter().map(|r| r.mass_kg).sum();
         let carriage = match self.carriage {
             Some(c) => CarriageParams {
@@ -336,6 +270,135 @@ impl ProblemFile {
             optimization,
             warnings,
         })
+    }
+
+    /// Every ray's table: `[ray]` for all, or the N `[[rays]]` (exactly one of them given).
+    fn ray_tables(&self, origin: &str) -> Result<Vec<RayParams>, ProblemError> {
+        let invalid = invalid_at(origin);
+        let n = self.fin.ray_count;
+        let tables: Vec<RayParams> = match (self.ray, self.rays.clone()) {
+            (Some(_), Some(_)) => return Err(invalid("rays", "give either [ray] or [[rays]], not both".into())),
+            (None, None) => return Err(invalid("ray", "missing: give [ray] (all rays) or [[rays]] (one each)".into())),
+            (Some(ray), None) => {
+                ray.validate("ray").map_err(|e| model_error("", e, origin))?;
+                vec![ray; n]
+            }
+            (None, Some(list)) => {
+                if list.len() != n {
+                    return Err(invalid(
+                        "rays",
+                        format!("fin.ray_count = {n} needs {n} [[rays]] (got {})", list.len()),
+                    ));
+                }
+                list
+            }
+        };
+        Ok(tables)
+    }
+
+    /// Every unit's membrane: `[membrane]` for all, or the N − 1 `[[membranes]]`.
+    fn membrane_tables(&self, origin: &str) -> Result<Vec<MembraneParams>, ProblemError> {
+        let invalid = invalid_at(origin);
+        let n = self.fin.ray_count;
+        let tables: Vec<MembraneParams> = match (self.membrane, self.membranes.clone()) {
+            (Some(_), Some(_)) => {
+                return Err(invalid("membranes", "give either [membrane] or [[membranes]], not both".into()));
+            }
+            (None, None) => {
+                return Err(invalid("membrane", "missing: give [membrane] (all units) or [[membranes]]".into()));
+            }
+            (Some(m), None) => {
+                m.validate("membrane").map_err(|e| model_error("", e, origin))?;
+                vec![m; n - 1]
+            }
+            (None, Some(list)) => {
+                if list.len() != n - 1 {
+                    return Err(invalid(
+                        "membranes",
+                        format!("fin.ray_count = {n} needs {} [[membranes]] (got {})", n - 1, list.len()),
+                    ));
+                }
+                list
+            }
+        };
+        Ok(tables)
+    }
+
+    /// Checks every value against its plausible range ([`plausible`]); the warnings of the
+    /// values accepted but unusually large.
+    fn plausibility_warnings(
+        &self,
+        origin: &str,
+        rays: &[RayParams],
+        membranes: &[MembraneParams],
+    ) -> Result<Vec<String>, ProblemError> {
+        let invalid = invalid_at(origin);
+        let fluid = &self.fluid;
+        let (shared_ray, shared_membrane) = (self.ray.is_some(), self.membrane.is_some());
+        let mut warnings = Vec::new();
+        {
+            let mut check = |key: &str, value: f64, range: &plausible::PlausibleRange| {
+                check_plausible(&invalid, &mut warnings, key, value, range)
+            };
+            check("fin.gravity_m_s2", self.fin.gravity_m_s2, &plausible::GRAVITY_M_S2)?;
+            check(
+                "fin.coulomb_smoothing_rad_s",
+                self.fin.coulomb_smoothing_rad_s,
+                &plausible::COULOMB_SMOOTHING_RAD_S,
+            )?;
+            for (k, ray) in rays.iter().enumerate().take(if shared_ray { 1 } else { rays.len() }) {
+                let prefix = if shared_ray { "ray".to_string() } else { format!("rays[{k}]") };
+                check(&format!("{prefix}.mass_kg"), ray.mass_kg, &plausible::RAY_MASS_KG)?;
+                check(&format!("{prefix}.length_m"), ray.length_m, &plausible::RAY_LENGTH_M)?;
+                check(&format!("{prefix}.inertia_kg_m2"), ray.inertia_kg_m2, &plausible::RAY_INERTIA_KG_M2)?;
+                let viscous = ray.viscous_friction_nm_s_rad;
+                check(&format!("{prefix}.viscous_friction_nm_s_rad"), viscous, &plausible::RAY_VISCOUS_FRICTION)?;
+                let coulomb = ray.coulomb_friction_nm;
+                check(&format!("{prefix}.coulomb_friction_nm"), coulomb, &plausible::RAY_COULOMB_FRICTION_NM)?;
+            }
+            for (k, m) in membranes.iter().enumerate().take(if shared_membrane { 1 } else { membranes.len() }) {
+                let prefix = if shared_membrane { "membrane".to_string() } else { format!("membranes[{k}]") };
+                check(&format!("{prefix}.spacing_m"), m.spacing_m, &plausible::SPACING_M)?;
+                check(&format!("{prefix}.h_min_m"), m.h_min_m, &plausible::MEMBRANE_HEIGHT_M)?;
+                check(&format!("{prefix}.h_max_m"), m.h_max_m, &plausible::MEMBRANE_HEIGHT_M)?;
+                check(&format!("{prefix}.stiffness_n_m"), m.stiffness_n_m, &plausible::STIFFNESS_N_M)?;
+                check(&format!("{prefix}.tension_ratio"), m.tension_ratio, &plausible::TENSION_RATIO)?;
+            }
+            check("fluid.density_kg_m3", fluid.density_kg_m3, &plausible::DENSITY_KG_M3)?;
+            check("fluid.drag_coefficient", fluid.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
+            let added_mass = fluid.added_mass_coefficient;
+            check("fluid.added_mass_coefficient", added_mass, &plausible::ADDED_MASS_COEFFICIENT)?;
+            if let Some(c) = &self.carriage {
+                if let Some(mass) = c.mass_kg {
+                    check("carriage.mass_kg", mass, &plausible::CARRIAGE_MASS_KG)?;
+                }
+                let viscous = c.viscous_friction_n_s_m;
+                check("carriage.viscous_friction_n_s_m", viscous, &plausible::CARRIAGE_VISCOUS_FRICTION)?;
+                check("carriage.coulomb_friction_n", c.coulomb_friction_n, &plausible::CARRIAGE_COULOMB_FRICTION_N)?;
+            }
+            if let Some(body) = &self.body {
+                check("body.drag_coefficient", body.drag_coefficient, &plausible::DRAG_COEFFICIENT)?;
+                check("body.frontal_area_m2", body.frontal_area_m2, &plausible::FRONTAL_AREA_M2)?;
+            }
+            if let Some(g) = &self.gait {
+                check("gait.amplitude_deg", g.amplitude_deg, &plausible::AMPLITUDE_DEG)?;
+                check("gait.frequency_hz", g.frequency_hz, &plausible::FREQUENCY_HZ)?;
+                check("gait.phase_deg", g.phase_deg, &plausible::PHASE_DEG)?;
+            }
+            // Optimized frequencies become gait files: the same range (a non-positive one gets
+            // the section's own message).
+            let frequencies = match self.optimize.as_ref().map(|o| &o.frequency_hz) {
+                Some(FrequencySpec::Fixed(f)) => vec![("optimize.frequency_hz", *f)],
+                Some(FrequencySpec::Free { lower, upper, .. }) => {
+                    vec![("optimize.frequency_hz.lower", *lower), ("optimize.frequency_hz.upper", *upper)]
+                }
+                None => Vec::new(),
+            };
+            for (key, f) in frequencies.into_iter().filter(|(_, f)| f.is_finite() && *f > 0.0) {
+                check(key, f, &plausible::FREQUENCY_HZ)?;
+            }
+        }
+        Ok(warnings)
     }
 }
 
@@ -443,7 +506,7 @@ mod tests {
     fn implausible_values_are_refused_with_the_range_and_unusual_ones_warned() {
         let text = PAPER.replace("spacing_m = 0.08", "spacing_m = 1e300");
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
-        assert_eq!(err, "<test>: membrane.spacing_m: 1e300 is outside the plausible range 0 < x ≤ 100 m");
+        assert_eq!(err, "<test>: membrane.spacing_m: 1e300 is outside the plausible range 0.00001 ≤ x ≤ 100 m");
         let text = PAPER.replace("ray_count = 2", "ray_count = 2\ngravity_m_s2 = nan");
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
         assert!(err.contains(": fin.gravity_m_s2: "), "{err}");
@@ -461,7 +524,10 @@ mod tests {
         let rays = format!("[[rays]]{ray}[[rays]]{}", ray.replace("length_m = 0.12", "length_m = 1e9"));
         let text = PAPER.replace(&format!("[ray]{ray}"), &rays);
         let err = Problem::from_toml_str(&text, "<test>", "paper").unwrap_err().to_string();
-        assert!(err.contains("rays[1].length_m: 1000000000 is outside the plausible range 0 < x ≤ 10 m"), "{err}");
+        assert!(
+            err.contains("rays[1].length_m: 1000000000 is outside the plausible range 0.00001 ≤ x ≤ 10 m"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -39,9 +39,31 @@ pub const DEFAULT_SAMPLES_PER_PERIOD: usize = 64;
 /// Default Coulomb smoothing width ε for gradient solvers, rad/s.
 pub const DEFAULT_COULOMB_SMOOTHING_RAD_S: f64 = 0.05;
 
+/// `[lower, upper]`: exactly two numbers (serde's `[f64; 2]` would drop extra elements).
+fn exact_pair<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<[f64; 2], D::Error> {
+    let values = Vec::<f64>::deserialize(deserializer)?;
+    <[f64; 2]>::try_from(values.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!("needs exactly two numbers [lower, upper] (got {})", values.len()))
+    })
+}
+
+/// A `[lower, upper]` per key, each exactly two numbers.
+fn exact_pairs<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<BTreeMap<String, [f64; 2]>, D::Error> {
+    #[derive(Deserialize)]
+    struct Pair(#[serde(deserialize_with = "exact_pair")] [f64; 2]);
+    let pairs = BTreeMap::<String, Pair>::deserialize(deserializer)?;
+    Ok(pairs.into_iter().map(|(key, pair)| (key, pair.0)).collect())
+}
+
+/// An optional `[lower, upper]` of exactly two numbers.
+pub(crate) fn optional_exact_pair<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Option<[f64; 2]>, D::Error> {
+    exact_pair(deserializer).map(Some)
+}
+
 /// The frequency: fixed, or a bounded variable.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FrequencySpec {
     /// A fixed frequency, Hz.
     Fixed(f64),
@@ -54,6 +76,41 @@ pub enum FrequencySpec {
         /// Starting value, Hz (default: the midpoint).
         start: Option<f64>,
     },
+}
+
+/// The table form of [`FrequencySpec::Free`] (unknown keys refused).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FreeFrequency {
+    lower: f64,
+    upper: f64,
+    start: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for FrequencySpec {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = FrequencySpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a frequency in Hz, or a table { lower, upper, start }")
+            }
+            fn visit_f64<E: serde::de::Error>(self, value: f64) -> Result<FrequencySpec, E> {
+                Ok(FrequencySpec::Fixed(value))
+            }
+            fn visit_i64<E: serde::de::Error>(self, value: i64) -> Result<FrequencySpec, E> {
+                Ok(FrequencySpec::Fixed(value as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, value: u64) -> Result<FrequencySpec, E> {
+                Ok(FrequencySpec::Fixed(value as f64))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<FrequencySpec, A::Error> {
+                let free = FreeFrequency::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(FrequencySpec::Free { lower: free.lower, upper: free.upper, start: free.start })
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
 }
 
 /// Names of the objectives in files.
@@ -109,7 +166,7 @@ pub struct OptimizeSection {
     /// Coulomb smoothing ε for gradient solvers, rad/s (default 0.05).
     pub coulomb_smoothing_rad_s: Option<f64>,
     /// Bounds per variable name (see the module docs for the matching rules).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_pairs")]
     pub bounds: BTreeMap<String, [f64; 2]>,
     /// Start point.
     #[serde(default)]
@@ -132,13 +189,37 @@ pub struct SqpSection {
 pub const MAX_SQP_ITERATIONS: usize = 100_000;
 
 /// One value or one per ray.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum PerRay {
     /// The same value for every ray.
     All(f64),
     /// One value per ray.
     Each(Vec<f64>),
+}
+
+impl<'de> Deserialize<'de> for PerRay {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = PerRay;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number, or a list of one number per ray")
+            }
+            fn visit_f64<E: serde::de::Error>(self, value: f64) -> Result<PerRay, E> {
+                Ok(PerRay::All(value))
+            }
+            fn visit_i64<E: serde::de::Error>(self, value: i64) -> Result<PerRay, E> {
+                Ok(PerRay::All(value as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, value: u64) -> Result<PerRay, E> {
+                Ok(PerRay::All(value as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PerRay, A::Error> {
+                Vec::<f64>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(PerRay::Each)
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
 }
 
 /// The `[limits]` section.
@@ -218,7 +299,63 @@ pub fn build_optimization(
     let n = fin_params.rays.len();
     let family = GaitFamily::new(section.family, section.harmonics, section.offset)
         .map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
-    let (fixed_frequency_hz, frequency_bounds) = match section.frequency_hz {
+    let (fixed_frequency_hz, frequency_bounds) = frequency_of(section.frequency_hz, &invalid)?;
+    let layout = GaitLayout { family, ray_count: n, frequency_is_parameter: frequency_bounds.is_some() };
+    layout.validate().map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
+    let samples_per_period = section.samples_per_period.unwrap_or(DEFAULT_SAMPLES_PER_PERIOD);
+    if samples_per_period < 4 {
+        return Err(invalid("optimize.samples_per_period", format!("must be ≥ 4 (got {samples_per_period})")));
+    }
+    check_evaluation_memory(&layout, samples_per_period, limits, &invalid)?;
+    let smoothing = section.coulomb_smoothing_rad_s.unwrap_or(DEFAULT_COULOMB_SMOOTHING_RAD_S);
+    if !(smoothing.is_finite() && smoothing > 0.0) {
+        return Err(invalid(
+            "optimize.coulomb_smoothing_rad_s",
+            format!("must be a finite number > 0 (got {smoothing})"),
+        ));
+    }
+
+    // Bounds: every shape variable needs one; the frequency's come from frequency_hz.
+    let names = layout.parameter_names();
+    let (lower, upper) = bounds_of(section, &layout, &names, frequency_bounds, &invalid)?;
+
+    let start = start_of(section, &layout, &names, &lower, &upper, &invalid)?;
+
+    let limits = limits.clone();
+
+    let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..fin_params.clone() })
+        .map_err(|e| invalid("fin", e.to_string()))?;
+    let smoothed_fin = fin.with_coulomb_smoothing(smoothing).map_err(|e| invalid("optimize", e.to_string()))?;
+    Ok(OptimizationProblem {
+        name: name.to_string(),
+        fin,
+        smoothed_fin,
+        layout,
+        fixed_frequency_hz,
+        variable_names: names,
+        lower,
+        upper,
+        start,
+        samples_per_period,
+        objective: match section.objective {
+            ObjectiveName::MeanThrust => Objective::MeanThrust,
+            ObjectiveName::ThrustPerPower => Objective::ThrustPerPower,
+        },
+        limits,
+        limit_mode: LimitMode::Continuous,
+        solver_options: solver_options(section.sqp.as_ref(), &invalid)?,
+    })
+}
+
+/// The type of the error builder of a key and a reason.
+type Invalid<'a> = &'a dyn Fn(&str, String) -> ProblemError;
+
+/// A free frequency's `(lower, upper, start)`, Hz.
+type FrequencyBounds = (f64, f64, f64);
+
+/// The fixed frequency, or the start and bounds of a free one.
+fn frequency_of(frequency: FrequencySpec, invalid: Invalid) -> Result<(f64, Option<FrequencyBounds>), ProblemError> {
+    Ok(match frequency {
         FrequencySpec::Fixed(f) => {
             if !(f.is_finite() && f > 0.0) {
                 return Err(invalid("optimize.frequency_hz", format!("must be a finite number > 0 (got {f})")));
@@ -244,14 +381,17 @@ pub fn build_optimization(
             }
             (start, Some((lower, upper, start)))
         }
-    };
-    let layout = GaitLayout { family, ray_count: n, frequency_is_parameter: frequency_bounds.is_some() };
-    layout.validate().map_err(|e| invalid(&format!("optimize.{}", e.key), e.reason))?;
-    let samples_per_period = section.samples_per_period.unwrap_or(DEFAULT_SAMPLES_PER_PERIOD);
-    if samples_per_period < 4 {
-        return Err(invalid("optimize.samples_per_period", format!("must be ≥ 4 (got {samples_per_period})")));
-    }
-    // What the sizes imply, checked before any of it is built.
+    })
+}
+
+/// Refuses sizes whose evaluation would not fit in memory, before any of it is built.
+fn check_evaluation_memory(
+    layout: &GaitLayout,
+    samples_per_period: usize,
+    limits: &Limits,
+    invalid: Invalid,
+) -> Result<(), ProblemError> {
+    let n = layout.ray_count;
     let variables = layout.parameter_count_estimate();
     let rows_per_sample = crate::constraints::ConstraintLayout::new(limits, n).rows_per_sample() as f64;
     // A row touches three rays' coefficients (a torque) for the Fourier family, all else.
@@ -273,17 +413,18 @@ pub fn build_optimization(
             "fin.ray_count"
         };
         invalid(key, reason)
-    })?;
-    let smoothing = section.coulomb_smoothing_rad_s.unwrap_or(DEFAULT_COULOMB_SMOOTHING_RAD_S);
-    if !(smoothing.is_finite() && smoothing > 0.0) {
-        return Err(invalid(
-            "optimize.coulomb_smoothing_rad_s",
-            format!("must be a finite number > 0 (got {smoothing})"),
-        ));
-    }
+    })
+}
 
-    // Bounds: every shape variable needs one; the frequency's come from frequency_hz.
-    let names = layout.parameter_names();
+/// Every variable's bounds `(lower, upper)`: `[optimize.bounds]` for the shape variables (each
+/// matched, finite, ordered and plausible), then the frequency's.
+fn bounds_of(
+    section: &OptimizeSection,
+    layout: &GaitLayout,
+    names: &[String],
+    frequency_bounds: Option<FrequencyBounds>,
+    invalid: Invalid,
+) -> Result<(Vec<f64>, Vec<f64>), ProblemError> {
     let shape_count = layout.shape_parameter_count();
     for key in section.bounds.keys() {
         if !names[..shape_count].iter().any(|v| match_rank(key, v).is_some()) {
@@ -323,13 +464,26 @@ pub fn build_optimization(
         upper.push(hi);
     }
 
-    // Start: the traveling-sine seed converted, else the bounds' midpoints; then overrides.
-    let mut start: Vec<f64> = lower.iter().zip(&upper).map(|(l, u)| 0.5 * (l + u)).collect();
+    Ok((lower, upper))
+}
+
+/// The start: the traveling-sine seed converted, else the bounds' midpoints; then the
+/// `[optimize.start.values]` overrides; inside the bounds.
+fn start_of(
+    section: &OptimizeSection,
+    layout: &GaitLayout,
+    names: &[String],
+    lower: &[f64],
+    upper: &[f64],
+    invalid: Invalid,
+) -> Result<Vec<f64>, ProblemError> {
+    let shape_count = layout.shape_parameter_count();
+    let mut start: Vec<f64> = lower.iter().zip(upper).map(|(l, u)| 0.5 * (l + u)).collect();
     if let Some(seed) = section.start.traveling_sine {
         if !seed.amplitude_deg.is_finite() || !seed.phase_deg.is_finite() {
             return Err(invalid("optimize.start.traveling_sine", "must be finite numbers".into()));
         }
-        start[..shape_count].copy_from_slice(&sine_in_family(&layout, seed));
+        start[..shape_count].copy_from_slice(&sine_in_family(layout, seed));
     }
     for (key, value) in &section.start.values {
         if !value.is_finite() {
@@ -353,30 +507,7 @@ pub fn build_optimization(
         }
     }
 
-    let limits = limits.clone();
-
-    let fin = Fin::new(FinParams { coulomb_smoothing_rad_s: 0.0, ..fin_params.clone() })
-        .map_err(|e| invalid("fin", e.to_string()))?;
-    let smoothed_fin = fin.with_coulomb_smoothing(smoothing).map_err(|e| invalid("optimize", e.to_string()))?;
-    Ok(OptimizationProblem {
-        name: name.to_string(),
-        fin,
-        smoothed_fin,
-        layout,
-        fixed_frequency_hz,
-        variable_names: names,
-        lower,
-        upper,
-        start,
-        samples_per_period,
-        objective: match section.objective {
-            ObjectiveName::MeanThrust => Objective::MeanThrust,
-            ObjectiveName::ThrustPerPower => Objective::ThrustPerPower,
-        },
-        limits,
-        limit_mode: LimitMode::Continuous,
-        solver_options: solver_options(section.sqp.as_ref(), &invalid)?,
-    })
+    Ok(start)
 }
 
 /// The solver settings of `[optimize.sqp]`, each checked against its range.

@@ -4,7 +4,9 @@
 //! have (a membrane spacing of 80 m: millimetres written as metres?) gives a warning.
 //!
 //! The ranges are wide on purpose: they hold every fin from a centimetre-scale robot to a
-//! ship-scale one, in any liquid or gas, and refuse only what no rig can be.
+//! ship-scale one, in any liquid or gas, and refuse only what no rig can be. Lengths and limits
+//! have a smallest value too (10 µm, 1 µN m, ...): a subnormal 1e-320 is positive but turns
+//! into an infinite ratio.
 
 use crate::error::compact_number;
 
@@ -30,7 +32,7 @@ const fn range(min: f64, min_exclusive: bool, max: f64, warn_above: f64, unit: &
 /// Ray mass, kg.
 pub const RAY_MASS_KG: PlausibleRange = range(0.0, false, 100.0, 10.0, "kg");
 /// Ray length, m.
-pub const RAY_LENGTH_M: PlausibleRange = range(0.0, true, 10.0, 1.0, "m");
+pub const RAY_LENGTH_M: PlausibleRange = range(1e-5, false, 10.0, 1.0, "m");
 /// Ray inertia about its centre of mass, kg m².
 pub const RAY_INERTIA_KG_M2: PlausibleRange = range(0.0, false, 100.0, 1.0, "kg m²");
 /// Ray viscous friction, N m s/rad.
@@ -38,7 +40,7 @@ pub const RAY_VISCOUS_FRICTION: PlausibleRange = range(0.0, false, 1e4, 100.0, "
 /// Ray Coulomb friction, N m.
 pub const RAY_COULOMB_FRICTION_NM: PlausibleRange = range(0.0, false, 1e4, 100.0, "N m");
 /// Membrane spacing between neighbouring rays, m.
-pub const SPACING_M: PlausibleRange = range(0.0, true, 100.0, 1.0, "m");
+pub const SPACING_M: PlausibleRange = range(1e-5, false, 100.0, 1.0, "m");
 /// Membrane heights along the rays, m.
 pub const MEMBRANE_HEIGHT_M: PlausibleRange = range(0.0, false, 100.0, 1.0, "m");
 /// Membrane stiffness E·ζ, N/m.
@@ -71,17 +73,17 @@ pub const AMPLITUDE_DEG: PlausibleRange = range(-180.0, false, 180.0, 180.0, "°
 pub const PHASE_DEG: PlausibleRange = range(-720.0, false, 720.0, 720.0, "°");
 
 /// Actuator torque limit, N m.
-pub const TORQUE_LIMIT_NM: PlausibleRange = range(0.0, true, 1e5, 1e3, "N m");
+pub const TORQUE_LIMIT_NM: PlausibleRange = range(1e-6, false, 1e5, 1e3, "N m");
 /// Ray speed limit, rad/s.
-pub const SPEED_LIMIT_RAD_S: PlausibleRange = range(0.0, true, 1e4, 100.0, "rad/s");
+pub const SPEED_LIMIT_RAD_S: PlausibleRange = range(1e-6, false, 1e4, 100.0, "rad/s");
 /// Ray angle limit, degrees.
-pub const ANGLE_LIMIT_DEG: PlausibleRange = range(0.0, true, 360.0, 180.0, "°");
+pub const ANGLE_LIMIT_DEG: PlausibleRange = range(1e-3, false, 360.0, 180.0, "°");
 /// Separation limit between neighbouring rays, degrees.
-pub const SEPARATION_LIMIT_DEG: PlausibleRange = range(0.0, true, 720.0, 360.0, "°");
+pub const SEPARATION_LIMIT_DEG: PlausibleRange = range(1e-3, false, 720.0, 360.0, "°");
 /// Mean thrust floor, N.
-pub const THRUST_FLOOR_N: PlausibleRange = range(0.0, true, 1e7, 1e4, "N");
+pub const THRUST_FLOOR_N: PlausibleRange = range(1e-9, false, 1e7, 1e4, "N");
 /// Mean positive power cap, W.
-pub const POWER_CAP_W: PlausibleRange = range(0.0, true, 1e9, 1e5, "W");
+pub const POWER_CAP_W: PlausibleRange = range(1e-9, false, 1e9, 1e5, "W");
 
 impl PlausibleRange {
     /// The range as written in a message: `0 < x ≤ 100 m`.
@@ -124,7 +126,8 @@ mod tests {
         assert_eq!(SPACING_M.check(0.08), Ok(None));
         assert!(SPACING_M.check(80.0).unwrap().unwrap().contains("unusually large"));
         let reason = SPACING_M.check(1e300).unwrap_err();
-        assert_eq!(reason, "1e300 is outside the plausible range 0 < x ≤ 100 m");
+        assert_eq!(reason, "1e300 is outside the plausible range 0.00001 ≤ x ≤ 100 m");
+        assert!(SPACING_M.check(1e-320).is_err() && TORQUE_LIMIT_NM.check(1e-320).is_err());
         assert!(SPACING_M.check(0.0).is_err() && SPACING_M.check(f64::NAN).is_err());
         assert!(RAY_MASS_KG.check(0.0).is_ok());
         assert!(FREQUENCY_HZ.check(1e308).is_err() && FREQUENCY_HZ.check(1e-320).is_err());

@@ -10,7 +10,23 @@ and out; units are in every key (``_rad``, ``_N``, ``_Nm``, ``_hz``).
 2
 """
 
+import json as _json
+
 from ._finopt import GaitError, Problem, ProblemError, __version__, calibrate, export, gait, load, loads, map, optimize
+
+
+def to_json(document, **dumps_arguments):
+    """The JSON text of a finopt document (a result, map, evaluation, export dict): NumPy arrays
+    as lists and NumPy scalars as numbers, as the CLI writes them; ``dumps_arguments`` go to
+    ``json.dumps`` (e.g. ``indent=2``)."""
+
+    def plain(value):
+        if hasattr(value, "tolist"):
+            return value.tolist()
+        raise TypeError(f"{type(value).__name__} is not part of a finopt document")
+
+    return _json.dumps(document, default=plain, allow_nan=False, **dumps_arguments)
+
 
 __all__ = [
     "GaitError",
@@ -24,4 +40,5 @@ __all__ = [
     "loads",
     "map",
     "optimize",
+    "to_json",
 ]

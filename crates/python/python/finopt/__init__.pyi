@@ -130,3 +130,6 @@ def export(
     problem's limits; a rate below 10 rows per gait period is refused unless `force`. With
     `schedule` ((t_s, thrust_N) rows), `result_or_gait` is a map and the table follows the
     demand (also `demand_N`, `mean_thrust_N` and `transitions`)."""
+
+def to_json(document: dict[str, Any], **dumps_arguments: Any) -> str:
+    """The JSON text of a finopt document, NumPy arrays as lists, as the CLI writes it."""

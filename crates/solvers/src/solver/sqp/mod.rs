@@ -409,6 +409,73 @@ struct QpSolution {
     multipliers: Vec<f64>,
 }
 
+/// `1/√2`, the scaling of a rotated second-order cone's rows.
+const ROOT_HALF: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// How a QP's rows are laid out in clarabel's `A x + s = b`: row blocks [fixed d_j = 0 (zero
+/// cone)] [linear constraint rows] [t ≥ 0] [d ≤ upper] [−d ≤ −lower] [three rows per curved
+/// constraint row (second-order cones)]; columns d then one slack t per elastic row.
+#[derive(Clone, Debug)]
+struct QpLayout {
+    /// Number of elastic rows (constant > 0), each with a slack.
+    elastic: usize,
+    /// The slack column of each of the QP's rows (by position), if elastic.
+    slack_of: Vec<Option<usize>>,
+    /// Positions of the rows held as cones.
+    curved: Vec<usize>,
+    /// Positions of the rows held linear.
+    linear: Vec<usize>,
+    /// The free (not fixed) variables.
+    free: Vec<usize>,
+    /// First linear row (= the number of fixed variables).
+    row_start: usize,
+    /// First slack row.
+    slack_start: usize,
+    /// First upper-bound row.
+    upper_start: usize,
+    /// First lower-bound row.
+    lower_start: usize,
+    /// First cone row.
+    cone_start: usize,
+    /// Rows in all.
+    total_rows: usize,
+}
+
+impl QpLayout {
+    /// The layout of `subproblem` over `rows`, with the curved rows as cones if `cones`.
+    fn new(subproblem: &Subproblem<'_>, rows: &[usize], cones: bool) -> Self {
+        let n = subproblem.gradient.len();
+        let elastic_rows: Vec<usize> = (0..rows.len()).filter(|&k| subproblem.constants[rows[k]] > 0.0).collect();
+        let mut slack_of = vec![None; rows.len()];
+        for (i, &k) in elastic_rows.iter().enumerate() {
+            slack_of[k] = Some(n + i);
+        }
+        let is_cone = |k: &usize| cones && subproblem.curvature.has(rows[*k]);
+        let curved: Vec<usize> = (0..rows.len()).filter(is_cone).collect();
+        let linear: Vec<usize> = (0..rows.len()).filter(|k| !is_cone(k)).collect();
+        let free: Vec<usize> = (0..n).filter(|&j| !subproblem.fixed[j]).collect();
+        let row_start = n - free.len();
+        let slack_start = row_start + linear.len();
+        let upper_start = slack_start + elastic_rows.len();
+        let lower_start = upper_start + free.len();
+        let cone_start = lower_start + free.len();
+        let total_rows = cone_start + 3 * curved.len();
+        Self {
+            elastic: elastic_rows.len(),
+            slack_of,
+            curved,
+            linear,
+            free,
+            row_start,
+            slack_start,
+            upper_start,
+            lower_start,
+            cone_start,
+            total_rows,
+        }
+    }
+}
+
 /// Constraint generation starts with the rows whose linearization can reach 0 within this
 /// fraction of the expected step (with the rows active in the last QP): the rows that bind at the
 /// step are mostly among those, and the few others are added when the step violates them.
@@ -486,98 +553,10 @@ impl Subproblem<'_> {
 
     /// [`Subproblem::solve_rows`], with the curved rows as cones when `cones`, else linearized.
     fn solve_rows_with(&self, rows: &[usize], tolerance: f64, cones: bool) -> Option<QpSolution> {
-        let n = self.gradient.len();
-        let elastic: Vec<usize> = (0..rows.len()).filter(|&k| self.constants[rows[k]] > 0.0).collect();
-        let e = elastic.len();
-        let mut slack_of = vec![None; rows.len()];
-        for (i, &k) in elastic.iter().enumerate() {
-            slack_of[k] = Some(n + i);
-        }
-        let curved: Vec<usize> = (0..rows.len()).filter(|&k| cones && self.curvature.has(rows[k])).collect();
-        let linear: Vec<usize> = (0..rows.len()).filter(|&k| !(cones && self.curvature.has(rows[k]))).collect();
-        let free: Vec<usize> = (0..n).filter(|&j| !self.fixed[j]).collect();
-        let nf = n - free.len();
-        // Row blocks: [fixed d_j = 0 (zero cone)] [linear constraint rows] [t ≥ 0] [d ≤ upper]
-        // [−d ≤ −lower] [three rows per curved constraint row (second-order cones)].
-        let row_start = nf;
-        let slack_start = row_start + linear.len();
-        let upper_start = slack_start + e;
-        let lower_start = upper_start + free.len();
-        let cone_start = lower_start + free.len();
-        let total_rows = cone_start + 3 * curved.len();
-        let root_half = std::f64::consts::FRAC_1_SQRT_2;
-
-        // The entries by column (rows ascending within each column).
-        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n + e];
-        for (position, j) in (0..n).filter(|&j| self.fixed[j]).enumerate() {
-            by_column[j].push((position, 1.0));
-        }
-        for (position, &k) in linear.iter().enumerate() {
-            let (columns, values) = self.jacobian.row(rows[k]);
-            for (&j, &value) in columns.iter().zip(values) {
-                if value != 0.0 {
-                    by_column[j].push((row_start + position, value));
-                }
-            }
-            if let Some(t) = slack_of[k] {
-                by_column[t].push((row_start + position, -1.0));
-            }
-        }
-        for (i, column) in (n..n + e).enumerate() {
-            by_column[column].push((slack_start + i, -1.0));
-        }
-        for (i, &j) in free.iter().enumerate() {
-            by_column[j].push((upper_start + i, 1.0));
-            by_column[j].push((lower_start + i, -1.0));
-        }
-        for (position, &k) in curved.iter().enumerate() {
-            let first = cone_start + 3 * position;
-            let (columns, values) = self.jacobian.row(rows[k]);
-            for (&j, &value) in columns.iter().zip(values) {
-                by_column[j].push((first, root_half * value));
-                by_column[j].push((first + 2, root_half * value));
-            }
-            let (columns, values) = self.curvature.directions.row(rows[k]);
-            for (&j, &value) in columns.iter().zip(values) {
-                by_column[j].push((first + 1, -value));
-            }
-            if let Some(t) = slack_of[k] {
-                by_column[t].push((first, -root_half));
-                by_column[t].push((first + 2, -root_half));
-            }
-        }
-        let stored: usize = by_column.iter().map(Vec::len).sum();
-        let mut colptr = Vec::with_capacity(n + e + 1);
-        let mut rowval = Vec::with_capacity(stored);
-        let mut nzval = Vec::with_capacity(stored);
-        colptr.push(0);
-        for column in &mut by_column {
-            // (A cone's middle row, from u, comes after its other two, from J.)
-            column.sort_unstable_by_key(|entry| entry.0);
-            debug_assert!(column.windows(2).all(|pair| pair[0].0 < pair[1].0));
-            for &(row, value) in column.iter() {
-                rowval.push(row);
-                nzval.push(value);
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(total_rows, n + e, colptr, rowval, nzval);
-
-        let mut b = vec![0.0; total_rows];
-        for (position, &k) in linear.iter().enumerate() {
-            b[row_start + position] = -self.constants[rows[k]];
-        }
-        for (i, &j) in free.iter().enumerate() {
-            b[upper_start + i] = self.upper[j];
-            b[lower_start + i] = -self.lower[j];
-        }
-        for (position, &k) in curved.iter().enumerate() {
-            let first = cone_start + 3 * position;
-            let constant = self.constants[rows[k]];
-            b[first] = root_half * (1.0 - constant);
-            b[first + 2] = root_half * (-1.0 - constant);
-        }
-
+        let layout = QpLayout::new(self, rows, cones);
+        let (n, e) = (self.gradient.len(), layout.elastic);
+        let a = self.constraint_matrix(rows, &layout);
+        let b = self.constraint_constants(rows, &layout);
         // P: the upper triangle of B (zero columns for the slacks).
         let upper = self.hessian.map_or(0, Hessian::upper_count);
         let mut p_colptr = Vec::with_capacity(n + e + 1);
@@ -597,7 +576,6 @@ impl Subproblem<'_> {
             p_colptr.push(p_rowval.len());
         }
         let p = CscMatrix::new(n + e, n + e, p_colptr, p_rowval, p_nzval);
-
         let mut q = vec![0.0; n + e];
         if self.objective {
             q[..n].copy_from_slice(self.gradient);
@@ -605,15 +583,15 @@ impl Subproblem<'_> {
         for value in &mut q[n..] {
             *value = self.penalty;
         }
-
-        let mut cones = Vec::with_capacity(2 + curved.len());
+        let nf = layout.row_start;
+        let mut cones = Vec::with_capacity(2 + layout.curved.len());
         if nf > 0 {
             cones.push(SupportedConeT::ZeroConeT(nf));
         }
-        if cone_start > nf {
-            cones.push(SupportedConeT::NonnegativeConeT(cone_start - nf));
+        if layout.cone_start > nf {
+            cones.push(SupportedConeT::NonnegativeConeT(layout.cone_start - nf));
         }
-        for _ in &curved {
+        for _ in &layout.curved {
             cones.push(SupportedConeT::SecondOrderConeT(3));
         }
         let settings = DefaultSettings {
@@ -635,7 +613,17 @@ impl Subproblem<'_> {
         if !matches!(solver.solution.status, Qp::Solved | Qp::AlmostSolved) {
             return None;
         }
-        let solution = &solver.solution;
+        self.solution_of(&solver.solution, rows, &layout)
+    }
+
+    /// The step (clipped into its box) and the rows' multipliers of clarabel's solution.
+    fn solution_of(
+        &self,
+        solution: &clarabel::solver::DefaultSolution<f64>,
+        rows: &[usize],
+        layout: &QpLayout,
+    ) -> Option<QpSolution> {
+        let n = self.gradient.len();
         let mut step = solution.x[..n].to_vec();
         // Interior-point solutions sit within the tolerance of the box: clip them into it.
         for j in 0..n {
@@ -645,14 +633,95 @@ impl Subproblem<'_> {
             return None;
         }
         let mut multipliers = vec![0.0; rows.len()];
-        for (position, &k) in linear.iter().enumerate() {
-            multipliers[k] = solution.z[row_start + position].max(0.0);
+        for (position, &k) in layout.linear.iter().enumerate() {
+            multipliers[k] = solution.z[layout.row_start + position].max(0.0);
         }
-        for (position, &k) in curved.iter().enumerate() {
-            let first = cone_start + 3 * position;
-            multipliers[k] = (root_half * (solution.z[first] + solution.z[first + 2])).max(0.0);
+        for (position, &k) in layout.curved.iter().enumerate() {
+            let first = layout.cone_start + 3 * position;
+            multipliers[k] = (ROOT_HALF * (solution.z[first] + solution.z[first + 2])).max(0.0);
         }
         Some(QpSolution { step, rows: rows.to_vec(), multipliers })
+    }
+
+    /// The constraint matrix A of the QP (`A x + s = b`, columns d then the slacks t), built by
+    /// column from the rows' nonzeros.
+    fn constraint_matrix(&self, rows: &[usize], layout: &QpLayout) -> CscMatrix<f64> {
+        let n = self.gradient.len();
+        let QpLayout { elastic: e, row_start, slack_start, upper_start, lower_start, cone_start, .. } = *layout;
+        // The entries by column (rows ascending within each column).
+        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n + e];
+        for (position, j) in (0..n).filter(|&j| self.fixed[j]).enumerate() {
+            by_column[j].push((position, 1.0));
+        }
+        for (position, &k) in layout.linear.iter().enumerate() {
+            let (columns, values) = self.jacobian.row(rows[k]);
+            for (&j, &value) in columns.iter().zip(values) {
+                if value != 0.0 {
+                    by_column[j].push((row_start + position, value));
+                }
+            }
+            if let Some(t) = layout.slack_of[k] {
+                by_column[t].push((row_start + position, -1.0));
+            }
+        }
+        for (i, column) in (n..n + e).enumerate() {
+            by_column[column].push((slack_start + i, -1.0));
+        }
+        for (i, &j) in layout.free.iter().enumerate() {
+            by_column[j].push((upper_start + i, 1.0));
+            by_column[j].push((lower_start + i, -1.0));
+        }
+        for (position, &k) in layout.curved.iter().enumerate() {
+            let first = cone_start + 3 * position;
+            let (columns, values) = self.jacobian.row(rows[k]);
+            for (&j, &value) in columns.iter().zip(values) {
+                by_column[j].push((first, ROOT_HALF * value));
+                by_column[j].push((first + 2, ROOT_HALF * value));
+            }
+            let (columns, values) = self.curvature.directions.row(rows[k]);
+            for (&j, &value) in columns.iter().zip(values) {
+                by_column[j].push((first + 1, -value));
+            }
+            if let Some(t) = layout.slack_of[k] {
+                by_column[t].push((first, -ROOT_HALF));
+                by_column[t].push((first + 2, -ROOT_HALF));
+            }
+        }
+        let stored: usize = by_column.iter().map(Vec::len).sum();
+        let mut colptr = Vec::with_capacity(n + e + 1);
+        let mut rowval = Vec::with_capacity(stored);
+        let mut nzval = Vec::with_capacity(stored);
+        colptr.push(0);
+        for column in &mut by_column {
+            // (A cone's middle row, from u, comes after its other two, from J.)
+            column.sort_unstable_by_key(|entry| entry.0);
+            debug_assert!(column.windows(2).all(|pair| pair[0].0 < pair[1].0));
+            for &(row, value) in column.iter() {
+                rowval.push(row);
+                nzval.push(value);
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(layout.total_rows, n + e, colptr, rowval, nzval)
+    }
+
+    /// The QP's constants b (`A x + s = b`).
+    fn constraint_constants(&self, rows: &[usize], layout: &QpLayout) -> Vec<f64> {
+        let mut b = vec![0.0; layout.total_rows];
+        for (position, &k) in layout.linear.iter().enumerate() {
+            b[layout.row_start + position] = -self.constants[rows[k]];
+        }
+        for (i, &j) in layout.free.iter().enumerate() {
+            b[layout.upper_start + i] = self.upper[j];
+            b[layout.lower_start + i] = -self.lower[j];
+        }
+        for (position, &k) in layout.curved.iter().enumerate() {
+            let first = layout.cone_start + 3 * position;
+            let constant = self.constants[rows[k]];
+            b[first] = ROOT_HALF * (1.0 - constant);
+            b[first + 2] = ROOT_HALF * (-1.0 - constant);
+        }
+        b
     }
 
     /// The model's violation `Σ_r max(0, m_r(d))` over the rows (a row that holds at d = 0 counts
