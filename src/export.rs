@@ -6,7 +6,7 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::provenance::stamped;
 use crate::range::flag;
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use finopt_problems::gait::Gait;
 use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ProblemMatch, Units, export_gait, to_csv};
 use std::path::PathBuf;
@@ -115,7 +115,7 @@ pub fn export_error(error: ExportError) -> anyhow::Error {
         e @ ExportError::ServoRange { .. } => {
             anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
         }
-        e @ (ExportError::Limit(_) | ExportError::NotFinite { .. }) => anyhow!(e),
+        e @ (ExportError::Limit(_) | ExportError::NotFinite { .. } | ExportError::BlendBreaksLimit(_)) => anyhow!(e),
         e @ ExportError::CoarseRate { .. } => {
             anyhow!("--{}; or give --force", e.to_string().replacen("rate_hz", "rate-hz", 1))
         }
@@ -148,10 +148,11 @@ pub fn problem_match(args: &ExportArgs, document: &serde_json::Value, path: &std
     })
 }
 
-/// Runs `finopt export`.
+/// Runs `finopt export` of one result or gait (`main` sends `--map --schedule` to
+/// [`crate::export_schedule::run`]).
 pub fn run(args: &ExportArgs) -> Result<()> {
     let (Some(gait_path), None) = (&args.gait, &args.map) else {
-        return crate::export_schedule::run(args);
+        bail!("give a result or gait file, or --map with --schedule");
     };
     let problem = load_problem(&args.problem)?;
     let text = finopt_problems::error::read_text(gait_path)?;

@@ -46,18 +46,20 @@ pub fn run(args: &ExportArgs) -> Result<()> {
 
     let solve = OptimizeSettings::builder().build().map_err(crate::optimize::solver_error)?;
     let mut resolved = Vec::new();
-    let mut gait_for = |demand: f64| {
-        let (gait, polished) = points.gait_for(problem, demand, &solve).map_err(|e| e.to_string())?;
-        resolved.push((demand, polished));
+    let mut gait_for = |demand: f64, headroom: f64| {
+        let (gait, polished) = points.gait_for(problem, demand, &solve, headroom).map_err(|e| e.to_string())?;
+        resolved.push((demand, headroom, polished));
         Ok(gait)
     };
     let fin = loaded.true_sign_fin().map_err(|e| anyhow!("--problem: {e}"))?;
+    let schedule_error = |reason: String| {
+        let reason = reason.replace("max_transition_s", "--max-transition-s");
+        anyhow!("--schedule {}: {reason}", schedule_path.display())
+    };
     let export =
         export_schedule(&fin, &loaded.limits, &rows, &mut gait_for, settings, &units).map_err(|e| match e {
-            ExportError::Invalid { key, reason } if key == "schedule" => {
-                let reason = reason.replace("max_transition_s", "--max-transition-s");
-                anyhow!("--schedule {}: {reason}", schedule_path.display())
-            }
+            ExportError::Invalid { key, reason } if key == "schedule" => schedule_error(reason),
+            ExportError::BlendBreaksLimit(reason) => schedule_error(reason),
             other => export_error(other),
         })?;
     let bytes = match args.format {
@@ -89,9 +91,10 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         export.levels.len(),
         export.checked.text()
     );
-    for (demand, polished) in &resolved {
+    // The gaits of the headroom played (earlier headrooms were refused by a blend).
+    for (demand, _, polished) in resolved.iter().filter(|(_, h, _)| *h == export.headroom) {
         let how = if *polished { "re-solved between map points" } else { "a map point (or interpolated)" };
-        crate::report!("gait for {demand} N: {how}");
+        crate::report!("gait for {demand} N: {how}, {} % below every limit", 100.0 * export.headroom);
     }
     for c in &export.transitions {
         let settle = c.settle_s.map_or("not settled before the next change".to_string(), |s| {

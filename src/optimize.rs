@@ -206,7 +206,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     }
     let written: Vec<String> = files.iter().map(|f| f.path().display().to_string()).collect();
     commit(files)?;
-    let mut lines = crate::optimize_summary::summary(args, problem, &result);
+    let mut lines = crate::optimize_summary::summary(&args.problem, problem, &result);
     lines.push(format!("wrote {}", written.join(", ")));
     for line in lines {
         crate::report!("{line}");

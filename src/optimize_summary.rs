@@ -2,18 +2,17 @@
 //! and the closing verdict.
 
 use crate::gait::describe;
-use crate::optimize::OptimizeArgs;
 use crate::text::{constraint_table, num, sig, table};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
 use finopt_solvers::Verification;
 use finopt_solvers::optimize::OptimizeResult;
 
 /// The summary table: problem, solver, status, objective, verification, multi-start, ....
-pub fn summary(args: &OptimizeArgs, problem: &OptimizationProblem, r: &OptimizeResult) -> Vec<String> {
+pub fn summary(problem_path: &std::path::Path, problem: &OptimizationProblem, r: &OptimizeResult) -> Vec<String> {
     let (unit, m, stats) = (r.objective_unit, r.samples_per_period, &r.statistics);
     let objective = sig(r.objective, 7);
     let mut rows: Vec<(&str, String)> = vec![
-        ("problem", format!("{} ({})", r.problem, args.problem.display())),
+        ("problem", format!("{} ({})", r.problem, problem_path.display())),
         ("solver", r.solver.to_string()),
         ("status", r.status.name().into()),
         ("objective", format!("{objective} {unit} ({}, maximized, {m} samples per period)", r.objective_name)),

@@ -119,7 +119,11 @@ fn run_study(args: &RunArgs) -> Result<()> {
     let summary = run_shard(&study, shard, source, &args.out, &|done| {
         bar.set_position(done.done as u64);
     })
-    .with_context(|| format!("--out {}", args.out.display()))?;
+    // An I/O error names its path itself; only say that it is --out's.
+    .map_err(|e| match e {
+        finopt_study::StudyError::Io { .. } => anyhow::anyhow!("--out: {e}"),
+        other => anyhow::anyhow!(other),
+    })?;
     bar.finish_and_clear();
     crate::report!(
         "study {}: shard {shard} holds {} of {} cells: {} already done, ran {} in {:.1} s ({} not verified feasible)",

@@ -54,15 +54,19 @@ fn sizes_beyond_memory_are_refused_with_the_key_and_the_figure() {
         refused(&["optimize", &p, "--out", &out], &["optimize.harmonics", "of memory"]);
     }
     let eight = problem("eight_ray_fourier");
-    for (rays, harmonics) in
-        [("18446744073709551615", "18446744073709551615"), ("1000000000", "3"), ("8", "1000000000")]
-    {
+    // A ray count beyond a problem file's is refused as such; a harmonic count by the parameters
+    // it would imply.
+    for (rays, harmonics, key) in [
+        ("18446744073709551615", "18446744073709551615", "ray_count: at most 1024 rays"),
+        ("1000000000", "3", "ray_count: at most 1024 rays"),
+        ("8", "1000000000", "parameters"),
+    ] {
         let gait = path(d, "g.json");
         let text = format!(
             r#"{{"family":"fourier","ray_count":{rays},"harmonics":{harmonics},"frequency_hz":2,"parameters":{{}}}}"#
         );
         std::fs::write(&gait, text).unwrap();
-        refused(&["evaluate", &eight, "--gait", &gait], &["--gait", "parameters"]);
+        refused(&["evaluate", &eight, "--gait", &gait], &["--gait", key]);
     }
     let efficiency = problem("two_ray_efficiency");
     refused(&["optimize", &efficiency, "--starts", "1000000000000", "--out", &out], &["--starts:", "at most 1000"]);

@@ -175,3 +175,28 @@ fn a_schedule_played_from_a_map_delivers_its_demands_when_replayed() {
     let stderr = finopt_err(&["export", "--map", &map, "--schedule", &demand, "--problem", &other, "--out", &out]);
     assert!(stderr.contains("--problem"), "{stderr}");
 }
+
+/// A step between two eight-ray gaits that both hold the torque limit needed more torque while
+/// blended than either alone, however long the blend (0.16 % over at 2 → 6 N): the gaits are
+/// solved again with more headroom below the limits until a blend holds, and the table's torques
+/// stay within the limit while its period-mean thrust reaches each demand.
+#[test]
+fn a_step_between_gaits_at_their_torque_limit_is_played_with_the_headroom_it_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    let schedule = path(dir.path(), "demand.csv");
+    std::fs::write(&schedule, "t_s,thrust_N\n0,2\n6,2\n6,6\n16,6\n").unwrap();
+    let map = format!("{}/docs/maps/eight_ray_fourier.json", env!("CARGO_MANIFEST_DIR"));
+    let table = path(dir.path(), "table.csv");
+    let problem = problem("eight_ray_fourier");
+    let report = finopt_ok(&["export", "--map", &map, "--schedule", &schedule, "--problem", &problem, "--out", &table]);
+    assert!(report.contains("% below every limit"), "{report}");
+    assert!(!report.contains(", 0.01 % below every limit"), "more than the first headroom was needed: {report}");
+    let (header, rows) = read_csv(&table);
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let peak = (1..=8).map(|i| rows.iter().map(|r| r[column(&format!("tau{i}_Nm"))].abs()).fold(0.0, f64::max));
+    assert!(peak.clone().all(|p| p <= 0.5), "torques within 0.5 N m: {:?}", peak.collect::<Vec<_>>());
+    let (t, mean) = (column("t_s"), column("mean_thrust_N"));
+    let at = |time: f64| rows.iter().find(|r| r[t] >= time).map(|r| r[mean]).unwrap();
+    assert!((at(5.9) - 2.0).abs() < 0.05 * 2.0, "2 N held before the step: {}", at(5.9));
+    assert!((at(15.9) - 6.0).abs() < 0.05 * 6.0, "6 N after it: {}", at(15.9));
+}

@@ -334,6 +334,18 @@ fn draw_legend<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The axes' ranges of a panel: x exactly over the curves (the time or phase axis needs no
+/// padding unless it is a single point), y padded over the curves and markers.
+fn panel_ranges(panel: &Panel<'_>) -> ((f64, f64), (f64, f64)) {
+    let mut exact = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in panel.curves.iter().flat_map(|c| c.x.iter()).filter(|v| v.is_finite()) {
+        exact = (exact.0.min(v), exact.1.max(v));
+    }
+    let x = if exact.0 < exact.1 { exact } else { padded_range(panel.curves.iter().flat_map(|c| c.x.iter())) };
+    let y = padded_range(panel.curves.iter().flat_map(|c| c.y.iter()).chain(panel.markers.iter().map(|m| &m.y)));
+    (x, y)
+}
+
 /// Draws one panel into `area`: the chart on the left, its legend in a strip on the right.
 pub(crate) fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel<'_>) -> Result<()> {
     let entries = legend_entries(panel);
@@ -341,15 +353,7 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, pane
     let (width, _) = area.dim_in_pixel();
     let (chart_area, legend_area) = area.split_horizontally(width as i32 - strip);
 
-    let mut exact = (f64::INFINITY, f64::NEG_INFINITY);
-    for &v in panel.curves.iter().flat_map(|c| c.x.iter()).filter(|v| v.is_finite()) {
-        exact = (exact.0.min(v), exact.1.max(v));
-    }
-    // The time or phase axis needs no padding unless it is a single point.
-    let (x_lo, x_hi) =
-        if exact.0 < exact.1 { exact } else { padded_range(panel.curves.iter().flat_map(|c| c.x.iter())) };
-    let (y_lo, y_hi) =
-        padded_range(panel.curves.iter().flat_map(|c| c.y.iter()).chain(panel.markers.iter().map(|m| &m.y)));
+    let ((x_lo, x_hi), (y_lo, y_hi)) = panel_ranges(panel);
 
     let mut chart = ChartBuilder::on(&chart_area)
         .caption(&panel.caption, font(18))

@@ -35,14 +35,24 @@ create_exception!(
     "A gait dict does not match the gait schema or the problem; the message names the key."
 );
 
+/// A message for Python, its numbers in short form (`1e308`, not 309 digits), as the CLI's.
+fn message(error: impl std::fmt::Display) -> String {
+    finopt_problems::error::compact_numbers(&error.to_string())
+}
+
 /// A problem error as the Python exception.
 fn problem_error(error: impl std::fmt::Display) -> PyErr {
-    ProblemError::new_err(error.to_string())
+    ProblemError::new_err(message(error))
 }
 
 /// A gait error as the Python exception.
 fn gait_error(error: impl std::fmt::Display) -> PyErr {
-    GaitError::new_err(error.to_string())
+    GaitError::new_err(message(error))
+}
+
+/// Any other bad value as a `ValueError`.
+fn value_error(error: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(message(error))
 }
 
 /// A validated problem: a fin, its limits, and optionally a default gait and an optimization.
@@ -113,9 +123,9 @@ impl Problem {
         &self,
         py: Python<'py>,
         gait: Option<&Bound<'py, PyAny>>,
-        amplitude_deg: Option<f64>,
-        frequency_hz: Option<f64>,
-        phase_deg: Option<f64>,
+        #[pyo3(from_py_with = amplitude_arg)] amplitude_deg: Option<f64>,
+        #[pyo3(from_py_with = frequency_arg)] frequency_hz: Option<f64>,
+        #[pyo3(from_py_with = phase_arg)] phase_deg: Option<f64>,
         #[pyo3(from_py_with = samples_arg)] samples_per_period: usize,
         #[pyo3(from_py_with = periods_arg)] periods: usize,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -264,7 +274,7 @@ fn columns_dict<'py, 'k>(
 
 /// Any serializable value as Python objects (dicts, lists, floats).
 fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
-    pythonize::pythonize(py, value).map_err(|e| PyValueError::new_err(e.to_string()))
+    pythonize::pythonize(py, value).map_err(value_error)
 }
 
 /// A gait dict (or a result dict with a `gait` entry) as a validated gait.
@@ -439,6 +449,86 @@ fn schedule_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<(f64, f64)>>> {
     if value.is_none() { Ok(None) } else { pairs_of(value, "schedule").map(Some) }
 }
 
+/// The one conversion of a Python number argument: a finite int or float (Python or NumPy),
+/// else `ValueError` naming `name` (PyO3's own extraction raises TypeError for `"30"`).
+fn number_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    match json_of(value, name, 0)? {
+        serde_json::Value::Number(number) => number
+            .as_f64()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| PyValueError::new_err(format!("{name}: must be a finite number"))),
+        other => Err(PyValueError::new_err(format!(
+            "{name}: must be a number (got {})",
+            finopt_problems::error::shorten(&other.to_string())
+        ))),
+    }
+}
+
+/// The one conversion of a Python flag argument: `True`/`False` (or a NumPy bool), else
+/// `ValueError` naming `name` (1, "yes" and None are not flags).
+fn flag_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
+    match json_of(value, name, 0)? {
+        serde_json::Value::Bool(flag) => Ok(flag),
+        other => Err(PyValueError::new_err(format!(
+            "{name}: must be True or False (got {})",
+            finopt_problems::error::shorten(&other.to_string())
+        ))),
+    }
+}
+
+/// `from_py_with` converters of the number and flag arguments, each naming its argument.
+macro_rules! number_converters {
+    ($($function:ident: $name:literal;)*) => {$(
+        #[doc = concat!("The `", $name, "` argument ([`number_of`]).")]
+        fn $function(value: &Bound<'_, PyAny>) -> PyResult<f64> {
+            number_of(value, $name)
+        }
+    )*};
+}
+
+number_converters! {
+    rate_arg: "rate_hz";
+    ramp_arg: "ramp_s";
+    transition_arg: "transition_s";
+    max_transition_arg: "max_transition_s";
+    cutoff_arg: "cutoff_hz";
+}
+
+/// An optional number (`None` stays `None`).
+fn optional_number(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
+    if value.is_none() { Ok(None) } else { number_of(value, name).map(Some) }
+}
+
+/// The `amplitude_deg` argument of `simulate`.
+fn amplitude_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    optional_number(value, "amplitude_deg")
+}
+
+/// The `frequency_hz` argument of `simulate`.
+fn frequency_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    optional_number(value, "frequency_hz")
+}
+
+/// The `phase_deg` argument of `simulate`.
+fn phase_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    optional_number(value, "phase_deg")
+}
+
+/// The `torque_constant_nm_per_a` argument of `calibrate`.
+fn torque_constant_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    optional_number(value, "torque_constant_nm_per_a")
+}
+
+/// The `force` argument.
+fn force_arg(value: &Bound<'_, PyAny>) -> PyResult<bool> {
+    flag_of(value, "force")
+}
+
+/// The `contained_start` argument.
+fn contained_start_arg(value: &Bound<'_, PyAny>) -> PyResult<bool> {
+    flag_of(value, "contained_start")
+}
+
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
 const MAX_NESTING: usize = 32;
 
@@ -581,14 +671,14 @@ impl ProgressCallback<'_> {
                 }
                 callback.call1(py, (record,))
             });
-            match record {
-                Ok(value) => {
-                    let value = value.bind(py);
-                    match value.is_none() || value.is_truthy().unwrap_or(true) {
-                        true => {}
-                        false => self.stop.store(true, Relaxed),
-                    }
-                }
+            // None goes on; a value whose truth cannot be told (an array, a raising __bool__)
+            // is the callback's error, raised when the solve returns.
+            match record.and_then(|value| {
+                let value = value.bind(py);
+                if value.is_none() { Ok(true) } else { value.is_truthy() }
+            }) {
+                Ok(true) => {}
+                Ok(false) => self.stop.store(true, Relaxed),
                 Err(error) => fail(error),
             }
         });
@@ -650,7 +740,7 @@ fn optimize<'py>(
     limits: &str,
     #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
-    contained_start: bool,
+    #[pyo3(from_py_with = contained_start_arg)] contained_start: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let limit_mode = match limits {
         "continuous" => LimitMode::Continuous,
@@ -677,7 +767,7 @@ fn optimize<'py>(
         .limit_mode(limit_mode)
         .contained_start(contained_start)
         .build()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(value_error)?;
     // Ctrl-C stops every start at its next iteration (the flag of `interruptible`).
     let (result, error) = interruptible(py, |interrupted| {
         let mut observer = ProgressCallback {
@@ -693,7 +783,7 @@ fn optimize<'py>(
     if let Some(error) = error {
         return Err(error);
     }
-    let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let result = result.map_err(value_error)?;
     // Like every output, the result records where it came from (so `export` can refuse it for
     // another problem file).
     let provenance = finopt_problems::provenance::Provenance::new(
@@ -701,8 +791,7 @@ fn optimize<'py>(
         Some(&problem.source),
         vec!["python".into(), "finopt.optimize".into()],
     );
-    let stamped =
-        finopt_problems::provenance::stamp(&result, &provenance).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let stamped = finopt_problems::provenance::stamp(&result, &provenance).map_err(value_error)?;
     let document = to_python(py, &stamped)?;
     let history = &result.history;
     let series: [(&str, Vec<f64>); 3] = [
@@ -773,7 +862,7 @@ fn thrust_map<'py>(
         .build()
         .and_then(|optimize| MapSettings::new(points, range, optimize))
         .map(|settings| settings.with_cost(cost))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(value_error)?;
     let result = interruptible(py, |interrupted| {
         let mut observer = ProgressCallback {
             callback: None,
@@ -783,14 +872,13 @@ fn thrust_map<'py>(
         };
         finopt_solvers::map::map(optimization, &settings, &mut observer, &|_, _| {})
     })?;
-    let result = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let result = result.map_err(value_error)?;
     let provenance = finopt_problems::provenance::Provenance::new(
         None,
         Some(&problem.source),
         vec!["python".into(), "finopt.map".into()],
     );
-    let stamped =
-        finopt_problems::provenance::stamp(&result, &provenance).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let stamped = finopt_problems::provenance::stamp(&result, &provenance).map_err(value_error)?;
     to_python(py, &stamped)
 }
 
@@ -818,14 +906,14 @@ fn export<'py>(
     py: Python<'py>,
     result_or_gait: &Bound<'py, PyAny>,
     problem: &Problem,
-    rate_hz: f64,
+    #[pyo3(from_py_with = rate_arg)] rate_hz: f64,
     #[pyo3(from_py_with = export_periods_arg)] periods: u32,
-    ramp_s: f64,
+    #[pyo3(from_py_with = ramp_arg)] ramp_s: f64,
     units: &str,
-    force: bool,
+    #[pyo3(from_py_with = force_arg)] force: bool,
     #[pyo3(from_py_with = schedule_arg)] schedule: Option<Vec<(f64, f64)>>,
-    transition_s: f64,
-    max_transition_s: f64,
+    #[pyo3(from_py_with = transition_arg)] transition_s: f64,
+    #[pyo3(from_py_with = max_transition_arg)] max_transition_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     if let Some(schedule) = schedule {
         let settings = finopt_rig::schedule::ScheduleSettings { rate_hz, ramp_s, transition_s, max_transition_s };
@@ -847,8 +935,7 @@ fn export<'py>(
     let units = export_units(units, problem.inner.ray_count())?;
     let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
     // Ctrl-C during the export raises KeyboardInterrupt once it returns (not a NumPy panic later).
-    let export = interruptible(py, |_| export_gait(&problem.inner, &gait, settings, &units))?
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let export = interruptible(py, |_| export_gait(&problem.inner, &gait, settings, &units))?.map_err(value_error)?;
     let dict = PyDict::new(py);
     for (name, column) in export.columns {
         match column {
@@ -894,15 +981,15 @@ fn export_schedule<'py>(
     let units = export_units(units, problem.inner.ray_count())?;
     let rows: Vec<DemandRow> = schedule.iter().map(|&(t_s, thrust_n)| DemandRow { t_s, thrust_n }).collect();
     let fin = problem.inner.true_sign_fin().map_err(|e| problem_error(e.to_string()))?;
-    let solve = OptimizeSettings::builder().build().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let solve = OptimizeSettings::builder().build().map_err(value_error)?;
     let limits = &problem.inner.limits;
     let export = interruptible(py, |_| {
-        let mut gait_for = |demand: f64| {
-            points.gait_for(optimization, demand, &solve).map(|(gait, _)| gait).map_err(|e| e.to_string())
+        let mut gait_for = |demand: f64, headroom: f64| {
+            points.gait_for(optimization, demand, &solve, headroom).map(|(gait, _)| gait).map_err(|e| e.to_string())
         };
         finopt_rig::schedule::export_schedule(&fin, limits, &rows, &mut gait_for, settings, &units)
     })?
-    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    .map_err(value_error)?;
     let dict = PyDict::new(py);
     for (name, column) in export.columns {
         match column {
@@ -930,19 +1017,18 @@ fn calibrate<'py>(
     fit: Vec<String>,
     lag: &str,
     gait: Option<&Bound<'py, PyAny>>,
-    cutoff_hz: f64,
+    #[pyo3(from_py_with = cutoff_arg)] cutoff_hz: f64,
     #[pyo3(from_py_with = order_arg)] order: usize,
-    torque_constant_nm_per_a: Option<f64>,
+    #[pyo3(from_py_with = torque_constant_arg)] torque_constant_nm_per_a: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use finopt_rig::calibrate::{CalibrationSettings, DataFile, Lag};
-    let value_error = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
-    let fit = finopt_rig::calibrate::parse_fit_list(&fit.join(",")).map_err(|e| value_error(&e))?;
-    let lag = Lag::parse(lag).map_err(|e| value_error(&e))?;
+    let fit = finopt_rig::calibrate::parse_fit_list(&fit.join(",")).map_err(value_error)?;
+    let lag = Lag::parse(lag).map_err(value_error)?;
     let gait = gait.map(gait_of).transpose()?;
     let files = data
         .iter()
         .map(|path| {
-            let text = finopt_problems::error::read_text(path).map_err(|e| value_error(&e))?;
+            let text = finopt_problems::error::read_text(path).map_err(value_error)?;
             Ok(DataFile { name: path.display().to_string(), text })
         })
         .collect::<PyResult<Vec<_>>>()?;
@@ -954,7 +1040,7 @@ fn calibrate<'py>(
     };
     let calibration = py
         .detach(|| finopt_rig::calibrate::calibrate(&problem.inner, &files, gait.as_ref(), &settings))
-        .map_err(|e| value_error(&e))?;
+        .map_err(value_error)?;
     to_python(py, &calibration.report)
 }
 

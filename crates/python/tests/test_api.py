@@ -470,3 +470,31 @@ def test_a_result_goes_to_json_as_the_cli_writes_it(problems_dir):
     assert back["history"]["objective"] == pytest.approx(list(result["history"]["objective"]), rel=0, abs=0)
     assert all(isinstance(i, int) for i in back["history"]["iteration"])
     assert back["provenance"]["problem_sha256"] == result["provenance"]["problem_sha256"]
+
+
+@pytest.mark.parametrize(
+    "call, key",
+    [
+        ("problem.simulate(amplitude_deg='30')", "amplitude_deg"),
+        ("problem.simulate(frequency_hz=float('nan'))", "frequency_hz"),
+        ("finopt.export(problem_gait, problem, force=1)", "force"),
+        ("finopt.export(problem_gait, problem, rate_hz='fast')", "rate_hz"),
+        ("finopt.optimize(problem, contained_start=None)", "contained_start"),
+    ],
+)
+def test_bad_numbers_and_flags_raise_value_errors_naming_them(problems_dir, call, key):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    problem_gait = {
+        "family": "traveling-sine",
+        "ray_count": 2,
+        "frequency_hz": 2.0,
+        "parameters": {"amplitude_deg": 30.0, "phase_deg": 40.0},
+    }
+    with pytest.raises(ValueError, match=key):
+        eval(call)
+
+
+def test_a_progress_value_without_a_truth_raises(problems_dir):
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    with pytest.raises(ValueError, match="truth value"):
+        finopt.optimize(problem, starts=1, progress=lambda record: np.array([1, 2]))

@@ -21,6 +21,8 @@
 //!   constraint kind's worst row `c ≤ 0` (scaled by its limit), and the `[optimize]` bounds.
 //! - [`export`]: a servo joint table with C² ramps, exact rates, predicted torques and thrust,
 //!   every row checked against the problem's limits.
+//! - [`table`]: what exports are made of: the sampling settings, the joint table, its units and
+//!   the servo encoding, and the export errors (shared by `export` and `limits`).
 //! - [`limits`]: an export's whole ramped motion checked against the limits at every instant
 //!   (located peaks between rows, Coulomb jumps, servo commands after rounding).
 
@@ -35,6 +37,7 @@ pub mod schedule;
 pub mod selfprop;
 pub mod simulation;
 pub mod sweep;
+pub mod table;
 
 /// CSV text of a header and rows of cells, all of the header's length (the `csv` crate's
 /// writer: comma-separated, `\n` after each record, a field quoted only where it needs it).

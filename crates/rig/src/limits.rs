@@ -15,96 +15,15 @@
 //! checked so on the fin at every vertex of the box (a torque is affine in the coefficients, so
 //! its extremes over the box are there), each row's torque recomputed on that fin.
 
-use crate::export::{ExportError, JointTable, ServoSettings, Units};
 use crate::motion::{Commanded, RampedGait};
+use crate::table::{ExportError, JointTable, ServoSettings, Units};
+pub use crate::table::{Found, LimitViolation};
 use finopt_model::{Fin, FinState};
 use finopt_numerics::peaks::{bracketed_maxima, sign_changes};
 use finopt_problems::constraints::{ConstraintKind, FEASIBILITY_TOLERANCE};
 use finopt_problems::gait::Gait;
 use finopt_problems::optimization::Limits;
 use serde::Serialize;
-
-/// Where a violation was found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Found {
-    /// At a row of the table.
-    Row,
-    /// Between two rows (a located peak, or a Coulomb jump's one-sided limit).
-    BetweenRows,
-    /// In the angle a servo is commanded at a row, after rounding to this count.
-    ServoCommand(i64),
-}
-
-/// The first instant (in time) at which the motion exceeds a limit.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LimitViolation {
-    /// The limit: torque, speed, angle or separation.
-    pub kind: ConstraintKind,
-    /// Ray, 1-based (for the separation: the first ray of the pair).
-    pub ray: usize,
-    /// Time, s.
-    pub time_s: f64,
-    /// The absolute value there, in [`LimitViolation::unit`].
-    pub value: f64,
-    /// The limit, in [`LimitViolation::unit`].
-    pub limit: f64,
-    /// Where it was found.
-    pub found: Found,
-    /// Under an uncertainty box, the vertex whose fin exceeds the torque limit, in words
-    /// (`C_n = 3.08, C_a = 1.1`).
-    pub at_coefficients: Option<String>,
-}
-
-impl LimitViolation {
-    /// Unit of `value` and `limit`: the constraint kind's.
-    pub fn unit(&self) -> &'static str {
-        self.kind.unit()
-    }
-}
-
-/// Decimals that show `x` with 2 significant digits, at least `min`, at most 15.
-fn decimals(x: f64, min: i32) -> usize {
-    let d = if x.is_finite() && x > 0.0 { 1 - x.log10().floor() as i32 } else { min };
-    d.clamp(min, 15) as usize
-}
-
-impl std::fmt::Display for LimitViolation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let (r, t, v, l, u) = (self.ray, self.time_s, self.value, self.limit, self.unit());
-        let (who, symbol) = match self.kind {
-            ConstraintKind::Separation => (format!("rays {r} and {} exceed", r + 1), format!("|q{r} − q{}|", r + 1)),
-            ConstraintKind::Speed => (format!("ray {r} exceeds"), "|q̇|".to_string()),
-            ConstraintKind::Torque => (format!("ray {r} exceeds"), "|τ|".to_string()),
-            _ => (format!("ray {r} exceeds"), "|q|".to_string()),
-        };
-        let (who, symbol, place) = match self.found {
-            Found::Row => (who, symbol, ""),
-            Found::BetweenRows => (who, symbol, " (between rows)"),
-            Found::ServoCommand(c) => (format!("ray {r}'s servo command exceeds"), format!("{c} counts: |q|"), ""),
-        };
-        let vertex = self.at_coefficients.as_ref().map_or(String::new(), |c| format!(" with {c} ([uncertainty])"));
-        // A value that is not a number has no excess to state (and no `NaN %`).
-        if !(v.is_finite() && l.is_finite() && l > 0.0) {
-            let limit = if l.is_finite() { format!(" (limit {l} {u})") } else { String::new() };
-            return write!(
-                f,
-                "{who} the {} limit ({}) at t = {t:.4} s{place}{vertex}: {symbol} is {v}, not a number within it{limit}",
-                self.kind.name(),
-                self.kind.file_key(),
-            );
-        }
-        let excess = v - l;
-        let percent = 100.0 * excess / l;
-        let (d, p) = (decimals(excess, 4), decimals(percent, 1));
-        write!(
-            f,
-            "{who} the {} limit ({}) at t = {t:.4} s{place}{vertex}: {symbol} = {v:.d$} {u} > {l:.d$} {u} (by \
-             {excess:.d$} {u}, {percent:.p$} %)",
-            self.kind.name(),
-            self.kind.file_key(),
-        )
-    }
-}
 
 /// Which limits an export checked, and how.
 #[derive(Clone, Debug, PartialEq, Serialize)]

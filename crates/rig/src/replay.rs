@@ -104,7 +104,7 @@ pub enum ReplayError {
     #[error(transparent)]
     Filter(#[from] FilterError),
     /// The log's ray count differs from the fin's.
-    #[error("line 1 (header): the log has {log} rays (q1..q{log}), the fin has {fin}")]
+    #[error("line 1 (header): the log has {} (q1..q{log}), the fin has {fin}", if *log == 1 { "1 ray".to_string() } else { format!("{log} rays") })]
     RayCount {
         /// Rays in the log.
         log: usize,
@@ -239,31 +239,24 @@ pub fn parse_log(text: &str, sampling_tolerance: f64) -> Result<MeasuredRun, Rep
     parse_log_with_servo(text, sampling_tolerance, None)
 }
 
-/// [`parse_log`], also reading servo position counts `q1_counts..qN_counts` (an `export
-/// --units servo` table) through `servo`: `q = (count − centre)·range/counts / direction`.
-pub fn parse_log_with_servo(
-    text: &str,
-    sampling_tolerance: f64,
-    servo: Option<&crate::export::ServoSettings>,
-) -> Result<MeasuredRun, ReplayError> {
-    // A byte-order mark (spreadsheet exports) is not part of the first column's name.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l.trim())).filter(|(_, l)| !l.is_empty());
-    let (_, header) = lines.find(|(_, l)| !l.starts_with('#')).ok_or(ReplayError::Empty)?;
-    let names: Vec<String> = header.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
-    let mut columns: std::collections::HashMap<&str, usize> = std::collections::HashMap::with_capacity(names.len());
-    for (k, name) in names.iter().enumerate() {
-        if !name.is_empty() && columns.insert(name.as_str(), k).is_some() {
-            return Err(ReplayError::Header {
-                reason: format!("column `{}` appears twice", finopt_problems::error::shorten(name)),
-            });
-        }
+/// Refuses an angle column `qK_…` beyond the rays `q1..qN` found (a gap: `q1`, `q3`).
+fn refuse_detached_angles(names: &[String], n_rays: usize) -> Result<(), ReplayError> {
+    match names.iter().find(|n| {
+        let Some(rest) = n.strip_prefix('q') else { return false };
+        let digits = rest.split('_').next().unwrap_or("");
+        (rest.ends_with("_rad") || rest.ends_with("_deg") || rest.ends_with("_counts"))
+            && digits.parse::<usize>().is_ok_and(|i| i > n_rays + 1 || i == 0)
+    }) {
+        Some(extra) => Err(ReplayError::Header {
+            reason: format!("column `{extra}` without the rays before it (found q1..q{n_rays} only)"),
+        }),
+        None => Ok(()),
     }
-    let find = |name: &str| columns.get(name).copied();
-    let time_col = find("t_s").ok_or_else(|| ReplayError::Header {
-        reason: format!("missing column `t_s` (found: {})", finopt_problems::error::shorten(&names.join(", "))),
-    })?;
-    // Angle columns: q1..qN, all in one unit.
+}
+
+/// The angle columns `q1..qN` of a log's header, all in one unit (`_rad`, `_deg` or `_counts`),
+/// and that unit.
+fn angle_columns(find: &dyn Fn(&str) -> Option<usize>, names: &[String]) -> Result<(Vec<usize>, LogUnit), ReplayError> {
     let mut angle_cols = Vec::new();
     let mut unit = None;
     for i in 1.. {
@@ -299,6 +292,35 @@ pub fn parse_log_with_servo(
             finopt_problems::error::shorten(&names.join(", "))
         ),
     })?;
+    Ok((angle_cols, unit))
+}
+
+/// [`parse_log`], also reading servo position counts `q1_counts..qN_counts` (an `export
+/// --units servo` table) through `servo`: `q = (count − centre)·range/counts / direction`.
+pub fn parse_log_with_servo(
+    text: &str,
+    sampling_tolerance: f64,
+    servo: Option<&crate::table::ServoSettings>,
+) -> Result<MeasuredRun, ReplayError> {
+    // A byte-order mark (spreadsheet exports) is not part of the first column's name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l.trim())).filter(|(_, l)| !l.is_empty());
+    let (_, header) = lines.find(|(_, l)| !l.starts_with('#')).ok_or(ReplayError::Empty)?;
+    let names: Vec<String> = header.split(',').map(|s| s.trim().trim_matches('"').to_string()).collect();
+    let mut columns: std::collections::HashMap<&str, usize> = std::collections::HashMap::with_capacity(names.len());
+    for (k, name) in names.iter().enumerate() {
+        if !name.is_empty() && columns.insert(name.as_str(), k).is_some() {
+            return Err(ReplayError::Header {
+                reason: format!("column `{}` appears twice", finopt_problems::error::shorten(name)),
+            });
+        }
+    }
+    let find = |name: &str| columns.get(name).copied();
+    let time_col = find("t_s").ok_or_else(|| ReplayError::Header {
+        reason: format!("missing column `t_s` (found: {})", finopt_problems::error::shorten(&names.join(", "))),
+    })?;
+    // Angle columns: q1..qN, all in one unit.
+    let (angle_cols, unit) = angle_columns(&find, &names)?;
     let n_rays = angle_cols.len();
     let servo = match (unit, servo) {
         (LogUnit::Counts, None) => {
@@ -312,16 +334,7 @@ pub fn parse_log_with_servo(
         }
         _ => None,
     };
-    if let Some(extra) = names.iter().find(|n| {
-        let Some(rest) = n.strip_prefix('q') else { return false };
-        let digits = rest.split('_').next().unwrap_or("");
-        (rest.ends_with("_rad") || rest.ends_with("_deg") || rest.ends_with("_counts"))
-            && digits.parse::<usize>().is_ok_and(|i| i > n_rays + 1 || i == 0)
-    }) {
-        return Err(ReplayError::Header {
-            reason: format!("column `{extra}` without the rays before it (found q1..q{n_rays} only)"),
-        });
-    }
+    refuse_detached_angles(&names, n_rays)?;
     let thrust_col = find("Fz_N");
     let current_col = find("current_A");
 
@@ -366,9 +379,16 @@ pub fn parse_log_with_servo(
                 return Err(ReplayError::ImplausibleValue {
                     line,
                     column: names[col].clone(),
-                    reason: format!(
-                        "{v} is beyond a full turn (|q| ≤ {MAX_RAY_ANGLE_RAD:.4} rad = 360°): degrees in a _rad column?"
-                    ),
+                    reason: match unit {
+                        LogUnit::Rad => format!(
+                            "{v} is beyond a full turn (|q| ≤ {MAX_RAY_ANGLE_RAD:.4} rad = 360°): degrees in a _rad column?"
+                        ),
+                        LogUnit::Deg => format!("{v}° is beyond a full turn (|q| ≤ 360°)"),
+                        LogUnit::Counts => format!(
+                            "{v} counts is beyond a full turn (|q| ≤ 360°) with these servo settings: check \
+                             --servo-counts, --servo-range-deg and --servo-centre"
+                        ),
+                    },
                 });
             }
             run.angles_rad[ray].push(rad);

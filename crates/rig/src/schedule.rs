@@ -293,6 +293,8 @@ pub struct ScheduleExport {
     pub checked: LimitsChecked,
     /// The levels (one per distinct demand the schedule holds or ramps between).
     pub levels: Vec<Level>,
+    /// The headroom the levels' gaits keep below every limit (one of [`GAIT_HEADROOMS`]).
+    pub headroom: f64,
 }
 
 /// The JSON document of a played schedule (`finopt export --schedule --format json`).
@@ -308,6 +310,8 @@ pub struct ScheduleDocument {
     pub transition_s: f64,
     /// The longest blend allowed, s.
     pub max_transition_s: f64,
+    /// The headroom every level's gait keeps below every limit (a fraction of it).
+    pub gait_headroom: f64,
     /// Total duration, s.
     pub duration_s: f64,
     /// `rad`, `deg` or `servo`.
@@ -357,6 +361,7 @@ impl ScheduleExport {
             ramp_s: settings.ramp_s,
             transition_s: settings.transition_s,
             max_transition_s: settings.max_transition_s,
+            gait_headroom: self.headroom,
             duration_s: self.table.duration_s,
             units: units.name().to_string(),
             servo: crate::export::ServoDocument::of(units),
@@ -476,10 +481,46 @@ fn changes_of(rows: &[DemandRow], of_row: &[usize], settings: &ScheduleSettings)
     changes
 }
 
+/// The headrooms a schedule's gaits keep below every per-instant limit (fractions of it), tried
+/// in turn: entering a gait that holds a limit exactly overshoots it by a little that falls as
+/// 1/T³ with the blend time T, and a blend between two gaits that both hold a limit can need
+/// more torque mid-blend than either, at any T (eight_ray_fourier 2 → 6 N: 0.16 %). When a
+/// change breaks a limit at the longest blend, the levels' gaits are solved again with the
+/// next headroom.
+pub const GAIT_HEADROOMS: [f64; 5] = [1e-4, 1e-3, 1e-2, 3e-2, 1e-1];
+
 /// Plays `rows` on `fin` within `limits` (see the module docs): each demand's gait from
-/// `gait_for`, the table at `settings.rate_hz` in `units`, checked at every instant, with the
-/// blends of steps lengthened as needed.
+/// `gait_for(demand, headroom)` (the gait that meets the demand with every limit `headroom`
+/// tighter), the table at `settings.rate_hz` in `units`, checked at every instant, with the
+/// blends of steps lengthened as needed, and the gaits given the next of [`GAIT_HEADROOMS`]
+/// while a change still breaks a limit.
 pub fn export_schedule(
+    fin: &Fin,
+    limits: &finopt_problems::optimization::Limits,
+    rows: &[DemandRow],
+    gait_for: &mut dyn FnMut(f64, f64) -> Result<Gait, String>,
+    settings: ScheduleSettings,
+    units: &Units,
+) -> Result<ScheduleExport, ExportError> {
+    settings.validate()?;
+    check_demand(rows)?;
+    let mut refusal = None;
+    for headroom in GAIT_HEADROOMS {
+        match play_schedule(fin, limits, rows, &mut |demand| gait_for(demand, headroom), settings, units) {
+            Err(ExportError::BlendBreaksLimit(reason)) => refusal = Some(reason),
+            played => return played.map(|export| ScheduleExport { headroom, ..export }),
+        }
+    }
+    Err(ExportError::BlendBreaksLimit(format!(
+        "{} (with the gaits {} % below every limit too)",
+        refusal.unwrap_or_default(),
+        100.0 * GAIT_HEADROOMS[GAIT_HEADROOMS.len() - 1]
+    )))
+}
+
+/// [`export_schedule`] with one headroom's gaits: a change that breaks a limit at its longest
+/// blend is [`ExportError::BlendBreaksLimit`].
+fn play_schedule(
     fin: &Fin,
     limits: &finopt_problems::optimization::Limits,
     rows: &[DemandRow],
@@ -487,8 +528,6 @@ pub fn export_schedule(
     settings: ScheduleSettings,
     units: &Units,
 ) -> Result<ScheduleExport, ExportError> {
-    settings.validate()?;
-    check_demand(rows)?;
     let (levels, of_row) = levels_of(rows, gait_for)?;
     let fastest = levels.iter().map(|l| l.gait.frequency_hz).fold(0.0, f64::max);
     if settings.rate_hz < crate::export::MIN_ROWS_PER_PERIOD * fastest {
@@ -509,16 +548,18 @@ pub fn export_schedule(
                     (Some(violation), true) => format!(" (made longer because {violation})"),
                     _ => String::new(),
                 };
-                return Err(invalid(
-                    "schedule",
-                    format!(
-                        "{} needs {} s{why} but {} starts {} s after it: give the demand more time between changes",
-                        describe(&pair[0]),
-                        pair[0].duration_s,
-                        describe(&pair[1]),
-                        pair[1].start_s - pair[0].start_s
-                    ),
-                ));
+                let reason = format!(
+                    "{} needs {} s{why} but {} starts {} s after it: give the demand more time between changes",
+                    describe(&pair[0]),
+                    pair[0].duration_s,
+                    describe(&pair[1]),
+                    pair[1].start_s - pair[0].start_s
+                );
+                // Made longer for a limit: gaits with more headroom may need less.
+                return Err(match pair[0].lengthened {
+                    true => ExportError::BlendBreaksLimit(reason),
+                    false => invalid("schedule", reason),
+                });
             }
         }
         // The table ends with the ramp out (which may have been lengthened).
@@ -565,7 +606,8 @@ pub fn export_schedule(
                         return Err(ExportError::NotFinite { row: k + 1, column: name.clone(), value: values[k] });
                     }
                 }
-                return Ok(ScheduleExport { table, columns, transitions: changes, checked, levels });
+                let headroom = 0.0;
+                return Ok(ScheduleExport { table, columns, transitions: changes, checked, levels, headroom });
             }
             Err(ExportError::Limit(violation)) => {
                 let inside = changes.iter().position(|c| {
@@ -585,10 +627,8 @@ pub fn export_schedule(
                                 settings.max_transition_s.max(changes[k].duration_s)
                             ),
                         };
-                        return Err(invalid(
-                            "schedule",
-                            format!("{} breaks a limit {why}: {violation}", describe(&changes[k])),
-                        ));
+                        let reason = format!("{} breaks a limit {why}: {violation}", describe(&changes[k]));
+                        return Err(ExportError::BlendBreaksLimit(reason));
                     }
                     None => return Err(ExportError::Limit(violation)),
                 }
@@ -668,7 +708,8 @@ mod tests {
     fn the_played_motion_is_c2_and_its_rates_are_the_derivatives_of_its_angles() {
         let demand = rows(&[(0.0, 0.2), (2.0, 0.2), (2.0, 0.8), (4.0, 0.8), (5.0, -0.4), (7.0, -0.4)]);
         let export =
-            export_schedule(&fin(), &Limits::default(), &demand, &mut gait_for, settings(), &Units::Rad).unwrap();
+            export_schedule(&fin(), &Limits::default(), &demand, &mut |d, _| gait_for(d), settings(), &Units::Rad)
+                .unwrap();
         let levels = export.levels.clone();
         let mut motion = ScheduledMotion::new(&levels, export_clocks(&export), export.transitions.clone());
         let n = 2;
@@ -735,7 +776,7 @@ mod tests {
         let peak: Vec<f64> = (0..2).map(|i| steady_peak(0.2)[i].max(steady_peak(0.8)[i]) * 1.02).collect();
         let limits = Limits { torque_nm: Some(peak), ..Limits::default() };
         let quick = ScheduleSettings { transition_s: 0.01, ..settings() };
-        match export_schedule(&fin(), &limits, &demand, &mut gait_for, quick, &Units::Rad) {
+        match export_schedule(&fin(), &limits, &demand, &mut |d, _| gait_for(d), quick, &Units::Rad) {
             Ok(export) => {
                 let step = &export.transitions[1];
                 assert_eq!(step.kind, "step");
@@ -743,10 +784,14 @@ mod tests {
             }
             Err(e) => panic!("the blend should have been lengthened: {e}"),
         }
-        // With no room to lengthen, the refusal names the change.
+        // With no room to lengthen, the refusal names the change (after every headroom).
         let cramped = ScheduleSettings { transition_s: 0.01, max_transition_s: 0.01, ..settings() };
-        let error = export_schedule(&fin(), &limits, &demand, &mut gait_for, cramped, &Units::Rad).unwrap_err();
+        let error =
+            export_schedule(&fin(), &limits, &demand, &mut |d, _| gait_for(d), cramped, &Units::Rad).unwrap_err();
         assert!(error.to_string().contains("the step from 0.2 N to 0.8 N at t = 2 s breaks a limit"), "{error}");
+        assert!(error.to_string().contains("with the gaits 10 % below every limit too"), "{error}");
+        // (That gaits with more headroom let a step hold that the first ones cannot is checked
+        // end to end on eight_ray_fourier, tests/cli_map.rs.)
     }
 
     #[test]
@@ -768,7 +813,8 @@ mod tests {
         // Too little time between changes for a blend.
         let demand = rows(&[(0.0, 0.2), (2.0, 0.2), (2.0, 0.8), (2.1, 0.3)]);
         let error =
-            export_schedule(&fin(), &Limits::default(), &demand, &mut gait_for, settings(), &Units::Rad).unwrap_err();
+            export_schedule(&fin(), &Limits::default(), &demand, &mut |d, _| gait_for(d), settings(), &Units::Rad)
+                .unwrap_err();
         assert!(error.to_string().contains("give the demand more time between changes"), "{error}");
     }
 

@@ -273,6 +273,85 @@ pub struct BenchProgress<'a> {
     pub next: Option<(&'a str, &'a str, usize)>,
 }
 
+impl BenchRun {
+    /// The record of a verified run.
+    fn of(report: &crate::SolverReport, repeat: usize, seed: u64) -> Self {
+        let v = report.verification.clone().expect("solve_and_verify verifies");
+        Self {
+            problem: report.problem.clone(),
+            solver: report.solver.clone(),
+            repeat,
+            seed,
+            status: report.status.name().to_string(),
+            objective: report.objective,
+            violation: report.violation,
+            verified_feasible: v.feasible,
+            verified_objective: v.objective,
+            verified_violation: v.violation,
+            peak_violation: v.peak_violation.unwrap_or(v.violation),
+            dense_violation: v.dense.violation.unwrap_or(v.violation),
+            evaluations: report.counts.total(),
+            wall_time_s: report.wall_time_s,
+            solved: false,
+        }
+    }
+
+    /// The record of a solver that cannot take the problem.
+    fn unsupported(problem: &dyn NlpProblem, solver: &dyn Solver, repeat: usize, seed: u64) -> Self {
+        Self {
+            problem: problem.name().to_string(),
+            solver: solver.name().to_string(),
+            repeat,
+            seed,
+            status: UNSUPPORTED.into(),
+            objective: f64::NAN,
+            violation: f64::NAN,
+            verified_feasible: false,
+            verified_objective: f64::NAN,
+            verified_violation: f64::NAN,
+            peak_violation: f64::NAN,
+            dense_violation: f64::NAN,
+            evaluations: 0,
+            wall_time_s: f64::NAN,
+            solved: false,
+        }
+    }
+}
+
+/// The Dolan–Moré performance profile of the solved runs' median times: for each solver, the
+/// fraction of problems it solves within τ × the fastest solver's time, over log-spaced τ.
+fn performance_profile(runs: &[BenchRun], problems: &[&dyn NlpProblem], solvers: &[&dyn Solver]) -> PerformanceProfile {
+    // Performance measure: median time of the solved runs.
+    let measure = |problem: &str, solver: &str| {
+        let mut times: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.problem == problem && r.solver == solver && r.solved)
+            .map(|r| r.wall_time_s)
+            .collect();
+        if times.is_empty() { f64::INFINITY } else { median(&mut times) }
+    };
+    let mut ratios = vec![Vec::with_capacity(problems.len()); solvers.len()];
+    for problem in problems {
+        let times: Vec<f64> = solvers.iter().map(|s| measure(problem.name(), s.name())).collect();
+        let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+        for (s, t) in times.iter().enumerate() {
+            ratios[s].push(if best.is_finite() && t.is_finite() { t / best.max(1e-12) } else { f64::INFINITY });
+        }
+    }
+    let largest = ratios.iter().flatten().copied().filter(|r| r.is_finite()).fold(1.0, f64::max);
+    let steps = 200;
+    let taus: Vec<f64> = (0..=steps).map(|k| largest.max(1.0).powf(k as f64 / steps as f64) * (1.0 + 1e-12)).collect();
+    let fraction = ratios
+        .iter()
+        .map(|r| {
+            taus.iter()
+                .map(|tau| r.iter().filter(|x| **x <= *tau).count() as f64 / problems.len().max(1) as f64)
+                .collect()
+        })
+        .collect();
+    PerformanceProfile { taus, solvers: solvers.iter().map(|s| s.name().to_string()).collect(), fraction }
+}
+
 /// Runs every solver on every problem `settings.repeats` times from each problem's start.
 /// `progress` is called before each run and once at the end.
 pub fn run_bench(
@@ -292,43 +371,8 @@ pub fn run_bench(
                 let seed = settings.run.seed.wrapping_add(repeat as u64);
                 let run = RunSettings { seed, ..settings.run.clone() };
                 let record = match solve_and_verify(*solver, *problem, problem.start_point(), &run, &mut NoObserver) {
-                    Ok(report) => {
-                        let v = report.verification.clone().expect("solve_and_verify verifies");
-                        BenchRun {
-                            problem: problem.name().to_string(),
-                            solver: solver.name().to_string(),
-                            repeat,
-                            seed,
-                            status: report.status.name().to_string(),
-                            objective: report.objective,
-                            violation: report.violation,
-                            verified_feasible: v.feasible,
-                            verified_objective: v.objective,
-                            verified_violation: v.violation,
-                            peak_violation: v.peak_violation.unwrap_or(v.violation),
-                            dense_violation: v.dense.violation.unwrap_or(v.violation),
-                            evaluations: report.counts.total(),
-                            wall_time_s: report.wall_time_s,
-                            solved: false,
-                        }
-                    }
-                    Err(SolverError::Unsupported { .. }) => BenchRun {
-                        problem: problem.name().to_string(),
-                        solver: solver.name().to_string(),
-                        repeat,
-                        seed,
-                        status: UNSUPPORTED.into(),
-                        objective: f64::NAN,
-                        violation: f64::NAN,
-                        verified_feasible: false,
-                        verified_objective: f64::NAN,
-                        verified_violation: f64::NAN,
-                        peak_violation: f64::NAN,
-                        dense_violation: f64::NAN,
-                        evaluations: 0,
-                        wall_time_s: f64::NAN,
-                        solved: false,
-                    },
+                    Ok(report) => BenchRun::of(&report, repeat, seed),
+                    Err(SolverError::Unsupported { .. }) => BenchRun::unsupported(*problem, *solver, repeat, seed),
                     Err(other) => return Err(other),
                 };
                 runs.push(record);
@@ -378,35 +422,6 @@ pub fn run_bench(
         }
     }
 
-    // Performance measure: median time of the solved runs.
-    let measure = |problem: &str, solver: &str| {
-        let mut times: Vec<f64> = runs
-            .iter()
-            .filter(|r| r.problem == problem && r.solver == solver && r.solved)
-            .map(|r| r.wall_time_s)
-            .collect();
-        if times.is_empty() { f64::INFINITY } else { median(&mut times) }
-    };
-    let mut ratios = vec![Vec::with_capacity(problems.len()); solvers.len()];
-    for problem in problems {
-        let times: Vec<f64> = solvers.iter().map(|s| measure(problem.name(), s.name())).collect();
-        let best = times.iter().copied().fold(f64::INFINITY, f64::min);
-        for (s, t) in times.iter().enumerate() {
-            ratios[s].push(if best.is_finite() && t.is_finite() { t / best.max(1e-12) } else { f64::INFINITY });
-        }
-    }
-    let largest = ratios.iter().flatten().copied().filter(|r| r.is_finite()).fold(1.0, f64::max);
-    let steps = 200;
-    let taus: Vec<f64> = (0..=steps).map(|k| largest.max(1.0).powf(k as f64 / steps as f64) * (1.0 + 1e-12)).collect();
-    let fraction = ratios
-        .iter()
-        .map(|r| {
-            taus.iter()
-                .map(|tau| r.iter().filter(|x| **x <= *tau).count() as f64 / problems.len().max(1) as f64)
-                .collect()
-        })
-        .collect();
-    let profile =
-        PerformanceProfile { taus, solvers: solvers.iter().map(|s| s.name().to_string()).collect(), fraction };
+    let profile = performance_profile(&runs, problems, solvers);
     Ok(BenchResult { runs, summaries, profile })
 }

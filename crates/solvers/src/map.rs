@@ -642,21 +642,18 @@ impl MapPoints {
         problem: &OptimizationProblem,
         demand_n: f64,
         settings: &OptimizeSettings,
+        headroom: f64,
     ) -> Result<(finopt_problems::gait::Gait, bool), DemandError> {
-        let (x, solved) = gait_at_demand(problem, self, demand_n, settings)?;
+        let (x, solved) = gait_at_demand(problem, self, demand_n, settings, headroom)?;
         Ok((problem.with_reversible_waves().0.gait(&x), solved))
     }
 }
 
-/// Headroom a schedule's gaits keep below every per-instant limit (a fraction of it), so that
-/// the ramps and blends into them have room: entering a gait that holds a limit exactly
-/// overshoots it by a little that falls as 1/T³ with the blend time T.
-pub const BLEND_HEADROOM: f64 = 1e-4;
-
 /// The gait of `problem` for a demanded mean thrust inside the map `points`: the map's variables
 /// there (a point's, or between two points interpolated linearly in the demand), re-solved at
 /// the demand from there (one start, the map's least-power problem, `settings`' solver and
-/// budget) with every per-instant limit [`BLEND_HEADROOM`] tighter, and kept if verified; else
+/// budget) with every per-instant limit `headroom` tighter (a fraction of it: one of a
+/// schedule's headrooms, `finopt_rig::schedule::GAIT_HEADROOMS`), and kept if verified; else
 /// the map's variables. Returns the variables (of the problem with reversible waves) and whether
 /// they were re-solved.
 pub fn gait_at_demand(
@@ -664,6 +661,7 @@ pub fn gait_at_demand(
     points: &MapPoints,
     demand_n: f64,
     settings: &OptimizeSettings,
+    headroom: f64,
 ) -> Result<(Vec<f64>, bool), DemandError> {
     let (reversible, _) = problem.with_reversible_waves();
     let reversible = reversible.with_limit_mode(LimitMode::Continuous);
@@ -687,7 +685,7 @@ pub fn gait_at_demand(
         xa.iter().zip(&xb).map(|(p, q)| p * (1.0 - t) + q * t).collect()
     };
     let at = reversible
-        .with_scaled_limits(1.0 - BLEND_HEADROOM)
+        .with_scaled_limits(1.0 - headroom)
         .at_thrust_demand(ThrustDemand { target_n: demand_n, scale_n: points.scale_n });
     let solved = settings
         .single_start_from(interpolated.clone())

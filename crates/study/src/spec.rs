@@ -234,6 +234,113 @@ fn cell_bytes(columns: usize) -> f64 {
     512.0 * columns as f64 + 256.0
 }
 
+/// The error builder of a study file's key.
+type Invalid<'a> = &'a dyn Fn(&str, String) -> StudyError;
+
+/// The axes' columns and values, in file order; a key set by two axes (or by an axis value's
+/// `with`, or by a parent table) is refused, since the table would show values not used.
+fn axes_of(file_axes: &toml::Table, invalid: Invalid) -> Result<(Vec<String>, Vec<Vec<AxisValue>>), StudyError> {
+    let mut columns = Vec::new();
+    let mut axes = Vec::new();
+    for (key, values) in file_axes {
+        let axis_key = format!("axes.\"{key}\"");
+        let values = values.as_array().ok_or_else(|| invalid(&axis_key, "must be a list of values".into()))?;
+        if values.is_empty() {
+            return Err(invalid(&axis_key, "has no values".into()));
+        }
+        let values = values
+            .iter()
+            .enumerate()
+            .map(|(k, v)| AxisValue::parse(key, v).map_err(|r| invalid(&format!("{axis_key}[{k}]"), r)))
+            .collect::<Result<Vec<_>, _>>()?;
+        columns.push(key.clone());
+        axes.push(values);
+    }
+    // Keys set by two axes (or an axis value's `with` setting an axis key, or a parent table)
+    // would make the table show values that were not used.
+    let mut axis_sets: Vec<(&str, String)> = Vec::new();
+    for (key, values) in columns.iter().zip(&axes) {
+        let mut keys: Vec<&str> = Vec::new();
+        for value in values {
+            let own: Vec<(&str, String)> =
+                value.sets.iter().map(|(k, _)| (k.as_str(), format!("axis \"{key}\" = {}", value.label))).collect();
+            if let Some(reason) = collision(&own) {
+                return Err(invalid(&format!("axes.\"{key}\""), reason));
+            }
+            for (k, _) in &value.sets {
+                if !keys.contains(&k.as_str()) {
+                    keys.push(k);
+                }
+            }
+        }
+        axis_sets.extend(keys.into_iter().map(|k| (k, format!("axis \"{key}\""))));
+    }
+    if let Some(reason) = collision(&axis_sets) {
+        return Err(invalid("axes", reason));
+    }
+    Ok((columns, axes))
+}
+
+/// The cells: the grid of the axes (first axis slowest), then the `[[cells]]` (their new keys
+/// added to `columns`), within [`MAX_CELLS`] and memory; a `[[cells]]` row setting one value
+/// twice is refused.
+fn cell_rows(
+    axes: &[Vec<AxisValue>],
+    file_cells: &[toml::Table],
+    columns: &mut Vec<String>,
+    invalid: Invalid,
+) -> Result<Vec<Vec<Option<AxisValue>>>, StudyError> {
+    let grid_cells = axes.iter().fold(1.0_f64, |n, values| n * values.len() as f64) + file_cells.len() as f64;
+    if grid_cells > MAX_CELLS as f64 {
+        return Err(invalid(
+            "axes",
+            format!(
+                "a study of {} cells; at most {MAX_CELLS} (each cell is a whole optimization: split the study)",
+                finopt_problems::error::compact_number(grid_cells)
+            ),
+        ));
+    }
+    finopt_problems::memory::check_fits(
+        grid_cells * cell_bytes(columns.len() + file_cells.len().min(64)),
+        &format!("a study of {} cells", finopt_problems::error::compact_number(grid_cells)),
+    )
+    .map_err(|reason| invalid("axes", reason))?;
+    let mut rows: Vec<Vec<Option<AxisValue>>> = if axes.is_empty() {
+        Vec::new()
+    } else {
+        grid(axes).into_iter().map(|cell| cell.into_iter().map(Some).collect()).collect()
+    };
+    for (c, table) in file_cells.iter().enumerate() {
+        let mut row = vec![None; columns.len()];
+        for (key, value) in table {
+            let value = AxisValue::parse(key, value).map_err(|r| invalid(&format!("cells[{c}].\"{key}\""), r))?;
+            match columns.iter().position(|k| k == key) {
+                Some(i) => row[i] = Some(value),
+                None => {
+                    columns.push(key.clone());
+                    rows.iter_mut().for_each(|r| r.push(None));
+                    row.push(Some(value));
+                }
+            }
+        }
+        let sets: Vec<(&str, String)> = row
+            .iter()
+            .zip(columns.iter())
+            .filter_map(|(v, key)| v.as_ref().map(|v| (v, key)))
+            .flat_map(|(v, key)| v.sets.iter().map(move |(k, _)| (k.as_str(), format!("\"{key}\" = {}", v.label))))
+            .collect();
+        if let Some(reason) = collision(&sets) {
+            return Err(invalid(&format!("cells[{c}]"), reason));
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(invalid("axes", "the study has no cells (give [axes] or [[cells]])".into()));
+    }
+
+    Ok(rows)
+}
+
 /// The most cells one study may have (axes' product plus `[[cells]]`).
 pub const MAX_CELLS: usize = 100_000;
 
@@ -331,92 +438,8 @@ impl Study {
             return Err(invalid(&format!("run.{setting}"), reason));
         }
 
-        // The axes, in file order, then the keys of [[cells]].
-        let mut columns = Vec::new();
-        let mut axes = Vec::new();
-        for (key, values) in &file.axes {
-            let axis_key = format!("axes.\"{key}\"");
-            let values = values.as_array().ok_or_else(|| invalid(&axis_key, "must be a list of values".into()))?;
-            if values.is_empty() {
-                return Err(invalid(&axis_key, "has no values".into()));
-            }
-            let values = values
-                .iter()
-                .enumerate()
-                .map(|(k, v)| AxisValue::parse(key, v).map_err(|r| invalid(&format!("{axis_key}[{k}]"), r)))
-                .collect::<Result<Vec<_>, _>>()?;
-            columns.push(key.clone());
-            axes.push(values);
-        }
-        // Keys set by two axes (or an axis value's `with` setting an axis key, or a parent table)
-        // would make the table show values that were not used.
-        let mut axis_sets: Vec<(&str, String)> = Vec::new();
-        for (key, values) in columns.iter().zip(&axes) {
-            let mut keys: Vec<&str> = Vec::new();
-            for value in values {
-                let own: Vec<(&str, String)> =
-                    value.sets.iter().map(|(k, _)| (k.as_str(), format!("axis \"{key}\" = {}", value.label))).collect();
-                if let Some(reason) = collision(&own) {
-                    return Err(invalid(&format!("axes.\"{key}\""), reason));
-                }
-                for (k, _) in &value.sets {
-                    if !keys.contains(&k.as_str()) {
-                        keys.push(k);
-                    }
-                }
-            }
-            axis_sets.extend(keys.into_iter().map(|k| (k, format!("axis \"{key}\""))));
-        }
-        if let Some(reason) = collision(&axis_sets) {
-            return Err(invalid("axes", reason));
-        }
-        let grid_cells = axes.iter().fold(1.0_f64, |n, values| n * values.len() as f64) + file.cells.len() as f64;
-        if grid_cells > MAX_CELLS as f64 {
-            return Err(invalid(
-                "axes",
-                format!(
-                    "a study of {} cells; at most {MAX_CELLS} (each cell is a whole optimization: split the study)",
-                    finopt_problems::error::compact_number(grid_cells)
-                ),
-            ));
-        }
-        finopt_problems::memory::check_fits(
-            grid_cells * cell_bytes(columns.len() + file.cells.len().min(64)),
-            &format!("a study of {} cells", finopt_problems::error::compact_number(grid_cells)),
-        )
-        .map_err(|reason| invalid("axes", reason))?;
-        let mut rows: Vec<Vec<Option<AxisValue>>> = if axes.is_empty() {
-            Vec::new()
-        } else {
-            grid(&axes).into_iter().map(|cell| cell.into_iter().map(Some).collect()).collect()
-        };
-        for (c, table) in file.cells.iter().enumerate() {
-            let mut row = vec![None; columns.len()];
-            for (key, value) in table {
-                let value = AxisValue::parse(key, value).map_err(|r| invalid(&format!("cells[{c}].\"{key}\""), r))?;
-                match columns.iter().position(|k| k == key) {
-                    Some(i) => row[i] = Some(value),
-                    None => {
-                        columns.push(key.clone());
-                        rows.iter_mut().for_each(|r| r.push(None));
-                        row.push(Some(value));
-                    }
-                }
-            }
-            let sets: Vec<(&str, String)> = row
-                .iter()
-                .zip(&columns)
-                .filter_map(|(v, key)| v.as_ref().map(|v| (v, key)))
-                .flat_map(|(v, key)| v.sets.iter().map(move |(k, _)| (k.as_str(), format!("\"{key}\" = {}", v.label))))
-                .collect();
-            if let Some(reason) = collision(&sets) {
-                return Err(invalid(&format!("cells[{c}]"), reason));
-            }
-            rows.push(row);
-        }
-        if rows.is_empty() {
-            return Err(invalid("axes", "the study has no cells (give [axes] or [[cells]])".into()));
-        }
+        let (mut columns, axes) = axes_of(&file.axes, &invalid)?;
+        let rows = cell_rows(&axes, &file.cells, &mut columns, &invalid)?;
 
         let limit_mode = LimitMode::from(file.run.limits);
         let run_text = format!("{solver} {:?} {:?} {limit_mode:?}", file.run.starts, file.run.max_evaluations);

@@ -55,6 +55,22 @@ pub(crate) struct SeriesRows {
     pub shared_samples: Vec<(usize, usize)>,
 }
 
+impl SeriesRows {
+    /// Empty rows with room for `rows` rows and `gradients` gradient entries.
+    fn with_capacity(rows: usize, gradients: usize) -> Self {
+        Self {
+            rows: Vec::with_capacity(rows),
+            values: Vec::with_capacity(rows),
+            times_s: Vec::with_capacity(rows),
+            gradients: Vec::with_capacity(gradients),
+            curvature_rows: Vec::new(),
+            curvature_kappa: Vec::new(),
+            curvature_directions: Vec::new(),
+            shared_samples: Vec::new(),
+        }
+    }
+}
+
 /// Half-width of the central differences in phase that give a peak's curvature, as a fraction
 /// of the sample interval.
 const CURVATURE_STEP: f64 = 2e-3;
@@ -84,6 +100,16 @@ enum Source {
     Closed(f64),
     /// At a rate reversal (the one-sided limit of the Coulomb jump), phase in rad.
     Jump(f64),
+}
+
+impl Source {
+    /// The phase of the row's worst instant, rad (of `m` samples).
+    fn phase(self, m: usize) -> f64 {
+        match self {
+            Source::Sample(k) => sample_phase_rad(k, m),
+            Source::Phase(phase) | Source::Closed(phase) | Source::Jump(phase) => phase,
+        }
+    }
 }
 
 /// Local evaluation of one quantity at any phase, with reusable buffers.
@@ -333,27 +359,17 @@ impl OptimizationProblem {
         Some(phase.map(|p| p.rem_euclid(TAU)))
     }
 
-    /// Both sides' continuous rows of one series.
-    #[allow(clippy::too_many_arguments)]
-    fn series_rows(
+    /// The rate reversals of a torque row's ray by interval, each with its phase and the torque
+    /// there at q̇ = 0 (true Coulomb sign only; none otherwise), and the fin's Coulomb friction.
+    fn rate_reversals(
         &self,
         local: &mut Local,
         request: &EvaluationRequest,
         buffers: &SampleBuffers,
-        rows_per_sample: usize,
         quantity: Quantity,
-        limit: f64,
-        first_row: usize,
-        slot: usize,
-    ) -> SeriesRows {
-        let m = buffers.m;
-        let width = buffers.pattern.series[slot].columns.len();
-        let h = TAU / m as f64;
-        let x = local.x;
-        let raw: Vec<f64> = (0..m).map(|j| buffers.quantities[j * buffers.quantity_stride + slot]).collect();
-        let any_nan = raw.iter().any(|v| v.is_nan());
-        // Rate reversals of ray i by interval, with τ_i there at q̇_i = 0 (torque rows with the
-        // true sign only), and the torque fin's Coulomb friction.
+        any_nan: bool,
+    ) -> (Vec<Option<(f64, f64)>>, f64) {
+        let (m, x) = (buffers.m, local.x);
         let (i, torque_fin, coulomb) = match quantity {
             Quantity::Torque { ray, fin } => (ray, fin, local.torque_fins[fin].rays()[ray].coulomb_friction_nm),
             _ => (0, 0, 0.0),
@@ -376,17 +392,33 @@ impl OptimizationProblem {
         } else {
             vec![None; m]
         };
+        (reversals, coulomb)
+    }
+
+    /// Both sides' continuous rows of one series.
+    #[allow(clippy::too_many_arguments)]
+    fn series_rows(
+        &self,
+        local: &mut Local,
+        request: &EvaluationRequest,
+        buffers: &SampleBuffers,
+        rows_per_sample: usize,
+        quantity: Quantity,
+        limit: f64,
+        first_row: usize,
+        slot: usize,
+    ) -> SeriesRows {
+        let m = buffers.m;
+        let width = buffers.pattern.series[slot].columns.len();
+        let h = TAU / m as f64;
+        let x = local.x;
+        let raw: Vec<f64> = (0..m).map(|j| buffers.quantities[j * buffers.quantity_stride + slot]).collect();
+        let any_nan = raw.iter().any(|v| v.is_nan());
+        // Rate reversals of ray i by interval, with τ_i there at q̇_i = 0 (torque rows with the
+        // true sign only), and the torque fin's Coulomb friction.
+        let (reversals, coulomb) = self.rate_reversals(local, request, buffers, quantity, any_nan);
         let derivatives = request.derivatives;
-        let mut out = SeriesRows {
-            rows: Vec::with_capacity(2 * m),
-            values: Vec::with_capacity(2 * m),
-            times_s: Vec::with_capacity(2 * m),
-            gradients: Vec::with_capacity(if derivatives { 2 * m * width } else { 0 }),
-            curvature_rows: Vec::new(),
-            curvature_kappa: Vec::new(),
-            curvature_directions: Vec::new(),
-            shared_samples: Vec::new(),
-        };
+        let mut out = SeriesRows::with_capacity(2 * m, if derivatives { 2 * m * width } else { 0 });
         for (side_index, side) in [(0, 1.0), (1, -1.0)] {
             let row_in_sample = first_row + side_index;
             let r = |j: usize| buffers.rows[j * buffers.row_stride + row_in_sample];
@@ -448,11 +480,7 @@ impl OptimizationProblem {
             for (j, &(value, source)) in best.iter().enumerate() {
                 out.rows.push(j * rows_per_sample + row_in_sample);
                 out.values.push(value);
-                let phase = match source {
-                    Source::Sample(k) => sample_phase_rad(k, m),
-                    Source::Phase(phase) | Source::Closed(phase) | Source::Jump(phase) => phase,
-                };
-                out.times_s.push(phase / local.omega);
+                out.times_s.push(source.phase(m) / local.omega);
                 if derivatives {
                     match source {
                         Source::Sample(k) => {

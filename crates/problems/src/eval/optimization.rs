@@ -351,6 +351,36 @@ pub struct SampleWorkspace {
 }
 
 impl SampleWorkspace {
+    /// Under an uncertainty box: every vertex's torques (and their derivatives) from the K
+    /// direction fins evaluated at the workspace's motion (affine in the coefficients).
+    fn combine_vertices(&mut self, combination: &VertexCombination, pattern: &DerivativePattern, derivatives: bool) {
+        let n = pattern.ray_columns.len();
+        for (direction, direction_fin) in self.directions.iter_mut().zip(&combination.direction_fins) {
+            direction.evaluate(direction_fin, pattern, &self.motion, &self.torque_offsets, derivatives);
+        }
+        let (nominal, directions, offsets) = (&self.nominal, &self.directions, &self.torque_offsets);
+        for (v, vertex) in self.vertices.iter_mut().enumerate() {
+            for i in 0..n {
+                let base = nominal.output.torque_nm[i];
+                let mut torque = base;
+                for (k, direction) in directions.iter().enumerate() {
+                    torque += combination.weight(v, k, i) * (direction.output.torque_nm[i] - base);
+                }
+                vertex.output.torque_nm[i] = torque;
+                if derivatives {
+                    for p in offsets[i]..offsets[i + 1] {
+                        let base = nominal.d_torque[p];
+                        let mut d = base;
+                        for (k, direction) in directions.iter().enumerate() {
+                            d += combination.weight(v, k, i) * (direction.d_torque[p] - base);
+                        }
+                        vertex.d_torque[p] = d;
+                    }
+                }
+            }
+        }
+    }
+
     /// Buffers for a problem's derivative pattern, with the uncertainty box's `combination`.
     pub fn new(pattern: &DerivativePattern, gait: &GaitLayout, combination: Option<&VertexCombination>) -> Self {
         let n = pattern.ray_columns.len();
@@ -446,6 +476,35 @@ pub struct EvaluationWorkspace {
     row_gradients: Vec<f64>,
     quantities: Vec<f64>,
     rates: Vec<f64>,
+}
+
+/// One ray's mechanical power `τ_i q̇_i` at a sample, for its derivative.
+struct RayPower<'a> {
+    pattern: &'a DerivativePattern,
+    motion: &'a RayMotion,
+    ray: usize,
+    torque_nm: f64,
+    /// `∂τ_i` over the ray's torque pattern.
+    d_torque: &'a [f64],
+}
+
+impl RayPower<'_> {
+    /// Adds `∂(τ_i q̇_i) = ∂τ_i q̇_i + τ_i ∂q̇_i` (over the ray's torque pattern) to `out`
+    /// (`scratch`: at least the pattern's width).
+    fn add_derivative(&self, scratch: &mut [f64], out: &mut [f64]) {
+        let (i, torque) = (self.ray, &self.pattern.torques[self.ray]);
+        let d_power = &mut scratch[..torque.columns.len()];
+        d_power.fill(0.0);
+        let (_, d_rate, _) = self.motion.ray(self.pattern, i);
+        if let Some((_, positions)) = torque.rays.iter().find(|(r, _)| *r == i) {
+            for (k, &pos) in positions.iter().enumerate() {
+                d_power[pos] = d_rate[k];
+            }
+        }
+        for (pos, &c) in torque.columns.iter().enumerate() {
+            out[c] += self.d_torque[pos] * self.motion.rates[i] + self.torque_nm * d_power[pos];
+        }
+    }
 }
 
 /// Where one sample writes its results: disjoint slices of the evaluation's buffers.
@@ -927,37 +986,13 @@ impl OptimizationProblem {
         let time = phase / omega;
         let derivatives = request.derivatives;
         ws.motion.set(pattern, x, phase, omega, derivatives, 0..n);
+        ws.nominal.evaluate(fin, pattern, &ws.motion, &ws.torque_offsets, derivatives);
+        if let Some(combination) = combination {
+            ws.combine_vertices(combination, pattern, derivatives);
+        }
         let motion = &ws.motion;
         let (head, derivative_part) = slots.scalars.split_at_mut(3 + n);
         let (d_thrust, d_positive_power) = derivative_part.split_at_mut(nv);
-        ws.nominal.evaluate(fin, pattern, motion, &ws.torque_offsets, derivatives);
-        if let Some(combination) = combination {
-            // Every vertex's torques from the K direction fins (affine in the coefficients).
-            for (direction, direction_fin) in ws.directions.iter_mut().zip(&combination.direction_fins) {
-                direction.evaluate(direction_fin, pattern, motion, &ws.torque_offsets, derivatives);
-            }
-            let (nominal, directions, offsets) = (&ws.nominal, &ws.directions, &ws.torque_offsets);
-            for (v, vertex) in ws.vertices.iter_mut().enumerate() {
-                for i in 0..n {
-                    let base = nominal.output.torque_nm[i];
-                    let mut torque = base;
-                    for (k, direction) in directions.iter().enumerate() {
-                        torque += combination.weight(v, k, i) * (direction.output.torque_nm[i] - base);
-                    }
-                    vertex.output.torque_nm[i] = torque;
-                    if derivatives {
-                        for p in offsets[i]..offsets[i + 1] {
-                            let base = nominal.d_torque[p];
-                            let mut d = base;
-                            for (k, direction) in directions.iter().enumerate() {
-                                d += combination.weight(v, k, i) * (direction.d_torque[p] - base);
-                            }
-                            vertex.d_torque[p] = d;
-                        }
-                    }
-                }
-            }
-        }
         if derivatives {
             // Chain rule through the gait over each ray's columns only.
             let jac = &ws.nominal.jacobian;
@@ -982,20 +1017,9 @@ impl OptimizationProblem {
             if p > 0.0 {
                 positive_power += p;
                 if derivatives {
-                    // ∂(τ_i q̇_i) = ∂τ_i q̇_i + τ_i ∂q̇_i over ray i's torque pattern.
-                    let torque = &pattern.torques[i];
-                    let d_power = &mut ws.d_power[..torque.columns.len()];
-                    d_power.fill(0.0);
-                    let (_, d_rate, _) = motion.ray(pattern, i);
-                    if let Some((_, positions)) = torque.rays.iter().find(|(r, _)| *r == i) {
-                        for (k, &pos) in positions.iter().enumerate() {
-                            d_power[pos] = d_rate[k];
-                        }
-                    }
-                    let d_torque = &ws.nominal.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
-                    for (pos, &c) in torque.columns.iter().enumerate() {
-                        d_positive_power[c] += d_torque[pos] * motion.rates[i] + out.torque_nm[i] * d_power[pos];
-                    }
+                    let torque = &ws.nominal.d_torque[ws.torque_offsets[i]..ws.torque_offsets[i + 1]];
+                    let power = RayPower { pattern, motion, ray: i, torque_nm: out.torque_nm[i], d_torque: torque };
+                    power.add_derivative(&mut ws.d_power, d_positive_power);
                 }
             }
             head[3 + i] = out.torque_nm[i].abs();

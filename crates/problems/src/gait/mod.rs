@@ -435,6 +435,12 @@ impl GaitLayout {
         if self.ray_count < 2 {
             return Err(gait_error("ray_count", format!("a fin needs at least 2 rays (got {})", self.ray_count)));
         }
+        if self.ray_count > crate::file::MAX_RAYS {
+            return Err(gait_error(
+                "ray_count",
+                format!("at most {} rays, as a problem file (got {})", crate::file::MAX_RAYS, self.ray_count),
+            ));
+        }
         match self.family.series() {
             Some(series) if series.harmonics < 1 => {
                 Err(gait_error("harmonics", format!("must be ≥ 1 (got {})", series.harmonics)))
