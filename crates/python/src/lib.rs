@@ -359,68 +359,29 @@ fn pairs_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<(f64, f64)>> {
         .collect()
 }
 
-/// `from_py_with` converters of the integer and list arguments, each naming its argument.
-macro_rules! argument_converters {
-    ($($function:ident: $name:literal => $type:ty, $max:expr;)*) => {$(
-        #[doc = concat!("The `", $name, "` argument ([`count_of`]).")]
-        fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
-            count_of(value, $name, $max as u64).map(|v| v as $type)
-        }
-    )*};
+/// A count of at most `u32::MAX`.
+fn count(value: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    count_of(value, name, u64::from(u32::MAX)).map(|v| v as usize)
 }
 
-argument_converters! {
-    seed_arg: "seed" => u64, u64::MAX;
-    samples_arg: "samples_per_period" => usize, u32::MAX;
-    periods_arg: "periods" => usize, u32::MAX;
-    export_periods_arg: "periods" => u32, u32::MAX;
-    points_arg: "points" => usize, u32::MAX;
-    order_arg: "order" => usize, 64;
+/// A seed: any `u64`.
+fn seed_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
+    count_of(value, name, u64::MAX)
+}
+
+/// A count of at most `u32::MAX`, as `u32`.
+fn count32(value: &Bound<'_, PyAny>, name: &str) -> PyResult<u32> {
+    count_of(value, name, u64::from(u32::MAX)).map(|v| v as u32)
 }
 
 /// An optional count (`None` stays `None`).
-fn optional(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<usize>> {
-    if value.is_none() { Ok(None) } else { count_of(value, name, u32::MAX as u64).map(|v| Some(v as usize)) }
-}
-
-/// The `starts` argument.
-fn starts_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
-    optional(value, "starts")
-}
-
-/// The `max_evaluations` argument.
-fn max_evaluations_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
-    optional(value, "max_evaluations")
-}
-
-/// The `samples_per_period` argument of `evaluate` (None: the problem's).
-fn optional_samples_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<usize>> {
-    optional(value, "samples_per_period")
-}
-
-/// The `phase_deg` argument of `sweep`.
-fn phases_arg(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    floats_of(value, "phase_deg")
+fn optional_count(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<usize>> {
+    if value.is_none() { Ok(None) } else { count(value, name).map(Some) }
 }
 
 /// An optional list of numbers.
 fn optional_floats(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<f64>>> {
     if value.is_none() { Ok(None) } else { floats_of(value, name).map(Some) }
-}
-
-/// The `amplitude_deg` argument of `sweep`.
-fn amplitudes_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
-    optional_floats(value, "amplitude_deg")
-}
-
-/// The `frequency_hz` argument of `sweep`.
-fn frequencies_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
-    optional_floats(value, "frequency_hz")
-}
-
-/// The `spacing_m` argument of `sweep`.
-fn spacings_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
-    optional_floats(value, "spacing_m")
 }
 
 /// An optional `(from, to)` range.
@@ -434,19 +395,9 @@ fn optional_range(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<(f64,
     }
 }
 
-/// The `thrust_n` argument of `map`.
-fn thrust_range_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
-    optional_range(value, "thrust_n")
-}
-
-/// The `thrust_fraction` argument of `map`.
-fn fraction_range_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<(f64, f64)>> {
-    optional_range(value, "thrust_fraction")
-}
-
-/// The `schedule` argument of `export`.
-fn schedule_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<(f64, f64)>>> {
-    if value.is_none() { Ok(None) } else { pairs_of(value, "schedule").map(Some) }
+/// Optional pairs of numbers (`None` stays `None`).
+fn optional_pairs(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<Vec<(f64, f64)>>> {
+    if value.is_none() { Ok(None) } else { pairs_of(value, name).map(Some) }
 }
 
 /// The one conversion of a Python number argument: a finite int or float (Python or NumPy),
@@ -476,57 +427,50 @@ fn flag_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
     }
 }
 
-/// `from_py_with` converters of the number and flag arguments, each naming its argument.
-macro_rules! number_converters {
-    ($($function:ident: $name:literal;)*) => {$(
-        #[doc = concat!("The `", $name, "` argument ([`number_of`]).")]
-        fn $function(value: &Bound<'_, PyAny>) -> PyResult<f64> {
-            number_of(value, $name)
-        }
-    )*};
-}
-
-number_converters! {
-    rate_arg: "rate_hz";
-    ramp_arg: "ramp_s";
-    transition_arg: "transition_s";
-    max_transition_arg: "max_transition_s";
-    cutoff_arg: "cutoff_hz";
-}
-
 /// An optional number (`None` stays `None`).
 fn optional_number(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
     if value.is_none() { Ok(None) } else { number_of(value, name).map(Some) }
 }
 
-/// The `amplitude_deg` argument of `simulate`.
-fn amplitude_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    optional_number(value, "amplitude_deg")
+/// The `from_py_with` converter of each argument: `name: "python name" => converter -> type`,
+/// the converter one of the conversions above (each error names the argument).
+macro_rules! converters {
+    ($($function:ident: $name:literal => $convert:ident -> $type:ty;)*) => {$(
+        #[doc = concat!("The `", $name, "` argument ([`", stringify!($convert), "`]).")]
+        fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
+            $convert(value, $name)
+        }
+    )*};
 }
 
-/// The `frequency_hz` argument of `simulate`.
-fn frequency_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    optional_number(value, "frequency_hz")
-}
-
-/// The `phase_deg` argument of `simulate`.
-fn phase_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    optional_number(value, "phase_deg")
-}
-
-/// The `torque_constant_nm_per_a` argument of `calibrate`.
-fn torque_constant_arg(value: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    optional_number(value, "torque_constant_nm_per_a")
-}
-
-/// The `force` argument.
-fn force_arg(value: &Bound<'_, PyAny>) -> PyResult<bool> {
-    flag_of(value, "force")
-}
-
-/// The `contained_start` argument.
-fn contained_start_arg(value: &Bound<'_, PyAny>) -> PyResult<bool> {
-    flag_of(value, "contained_start")
+converters! {
+    seed_arg: "seed" => seed_of -> u64;
+    samples_arg: "samples_per_period" => count -> usize;
+    optional_samples_arg: "samples_per_period" => optional_count -> Option<usize>;
+    periods_arg: "periods" => count -> usize;
+    export_periods_arg: "periods" => count32 -> u32;
+    points_arg: "points" => count -> usize;
+    order_arg: "order" => count -> usize;
+    starts_arg: "starts" => optional_count -> Option<usize>;
+    max_evaluations_arg: "max_evaluations" => optional_count -> Option<usize>;
+    phases_arg: "phase_deg" => floats_of -> Vec<f64>;
+    amplitudes_arg: "amplitude_deg" => optional_floats -> Option<Vec<f64>>;
+    frequencies_arg: "frequency_hz" => optional_floats -> Option<Vec<f64>>;
+    spacings_arg: "spacing_m" => optional_floats -> Option<Vec<f64>>;
+    thrust_range_arg: "thrust_n" => optional_range -> Option<(f64, f64)>;
+    fraction_range_arg: "thrust_fraction" => optional_range -> Option<(f64, f64)>;
+    schedule_arg: "schedule" => optional_pairs -> Option<Vec<(f64, f64)>>;
+    rate_arg: "rate_hz" => number_of -> f64;
+    ramp_arg: "ramp_s" => number_of -> f64;
+    transition_arg: "transition_s" => number_of -> f64;
+    max_transition_arg: "max_transition_s" => number_of -> f64;
+    cutoff_arg: "cutoff_hz" => number_of -> f64;
+    amplitude_arg: "amplitude_deg" => optional_number -> Option<f64>;
+    frequency_arg: "frequency_hz" => optional_number -> Option<f64>;
+    phase_arg: "phase_deg" => optional_number -> Option<f64>;
+    torque_constant_arg: "torque_constant_nm_per_a" => optional_number -> Option<f64>;
+    force_arg: "force" => flag_of -> bool;
+    contained_start_arg: "contained_start" => flag_of -> bool;
 }
 
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).

@@ -424,6 +424,18 @@ except KeyboardInterrupt:
     assert float(run.stdout.split()[-1]) < 1.0, run.stdout
 
 
+def _two_ray_and_a_gait(problems_dir):
+    """The main job's problem and a traveling sine of it, for the argument tests."""
+    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
+    gait = {
+        "family": "traveling-sine",
+        "ray_count": 2,
+        "frequency_hz": 2.0,
+        "parameters": {"amplitude_deg": 30.0, "phase_deg": 40.0},
+    }
+    return problem, gait
+
+
 @pytest.mark.parametrize(
     "call, key",
     [
@@ -445,13 +457,7 @@ except KeyboardInterrupt:
     ],
 )
 def test_bad_arguments_raise_value_errors_naming_them(problems_dir, call, key):
-    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
-    problem_gait = {
-        "family": "traveling-sine",
-        "ray_count": 2,
-        "frequency_hz": 2.0,
-        "parameters": {"amplitude_deg": 30.0, "phase_deg": 40.0},
-    }
+    problem, problem_gait = _two_ray_and_a_gait(problems_dir)
     with pytest.raises(ValueError, match=key):
         eval(call)
 
@@ -483,13 +489,7 @@ def test_a_result_goes_to_json_as_the_cli_writes_it(problems_dir):
     ],
 )
 def test_bad_numbers_and_flags_raise_value_errors_naming_them(problems_dir, call, key):
-    problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
-    problem_gait = {
-        "family": "traveling-sine",
-        "ray_count": 2,
-        "frequency_hz": 2.0,
-        "parameters": {"amplitude_deg": 30.0, "phase_deg": 40.0},
-    }
+    problem, problem_gait = _two_ray_and_a_gait(problems_dir)
     with pytest.raises(ValueError, match=key):
         eval(call)
 

@@ -1123,6 +1123,25 @@ impl OptimizationProblem {
         out
     }
 
+    /// `request` at `x` in the solve's workspace of that kind (`slot`), made at its first use;
+    /// without one (a workspace of another problem type), in a workspace of its own.
+    fn solve_evaluation(
+        &self,
+        x: &[f64],
+        request: &EvaluationRequest,
+        workspace: &mut NlpWorkspace,
+        slot: fn(&mut SolveWorkspaces) -> &mut Option<EvaluationWorkspace>,
+    ) -> NlpValues {
+        let evaluation = match workspace.get_mut::<SolveWorkspaces>() {
+            Some(solve) => {
+                let workspace = slot(solve).get_or_insert_with(|| self.workspace_for(request));
+                self.evaluate_in(x, request, workspace)
+            }
+            None => self.evaluate(x, request),
+        };
+        Self::nlp_values(evaluation)
+    }
+
     fn nlp_values(evaluation: Evaluation) -> NlpValues {
         NlpValues {
             objective: evaluation.objective,
@@ -1163,24 +1182,10 @@ impl NlpProblem for OptimizationProblem {
         NlpWorkspace::new(SolveWorkspaces::default())
     }
     fn values_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
-        let request = EvaluationRequest::values();
-        match workspace.get_mut::<SolveWorkspaces>() {
-            Some(solve) => {
-                let workspace = solve.values.get_or_insert_with(|| self.workspace_for(&request));
-                Self::nlp_values(self.evaluate_in(x, &request, workspace))
-            }
-            None => self.values(x),
-        }
+        self.solve_evaluation(x, &EvaluationRequest::values(), workspace, |solve| &mut solve.values)
     }
     fn derivatives_in(&self, x: &[f64], workspace: &mut NlpWorkspace) -> NlpValues {
-        let request = EvaluationRequest::derivatives();
-        match workspace.get_mut::<SolveWorkspaces>() {
-            Some(solve) => {
-                let workspace = solve.derivatives.get_or_insert_with(|| self.workspace_for(&request));
-                Self::nlp_values(self.evaluate_in(x, &request, workspace))
-            }
-            None => self.derivatives(x),
-        }
+        self.solve_evaluation(x, &EvaluationRequest::derivatives(), workspace, |solve| &mut solve.derivatives)
     }
     fn has_exact_lagrangian_hessian(&self) -> bool {
         self.hessian_support().is_ok()
