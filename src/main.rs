@@ -200,7 +200,9 @@ fn clap_message(error: &clap::Error) -> String {
         _ => None,
     };
     if let (Some(arg), Some(value)) = (context(ContextKind::InvalidArg), context(ContextKind::InvalidValue)) {
-        let unsigned = error.to_string().contains("invalid digit");
+        // An unsigned flag's parser says "invalid digit", a ranged one "is not in 0..=MAX".
+        let text = error.to_string();
+        let unsigned = text.contains("invalid digit") || text.contains("is not in 0..=");
         if unsigned && value.starts_with('-') && value.parse::<f64>().is_ok() {
             let flag = arg.split_whitespace().next().unwrap_or(&arg).to_string();
             return format!("{flag}: must not be negative (got {value})");

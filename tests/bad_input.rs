@@ -134,6 +134,10 @@ fn values_outside_physical_sense_are_refused_with_the_range_and_typos_warned() {
 fn flag_errors_are_one_line_naming_the_flag() {
     let p = problem("two_ray_efficiency");
     refused(&["optimize", &p, "--seed", "-1", "--out", "o.json"], &["--seed: must not be negative (got -1)"]);
+    // A ranged unsigned flag says the same (not "-1 is not in 0..=4294967295").
+    let result = path(Path::new(env!("CARGO_MANIFEST_DIR")), "examples/gaits/per_ray_sine.json");
+    let export = ["export", &result, "--problem", &p, "--periods", "-1", "--out", "t.csv"];
+    refused(&export, &["--periods: must not be negative (got -1)"]);
     refused(&["optimize", &p, "--seed", "x", "--out", "o.json"], &["--seed"]);
     refused(&["optimize", &p], &["--out"]);
     refused(&["simulate", "--bogus"], &["--bogus"]);
