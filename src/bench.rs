@@ -3,14 +3,12 @@
 
 use crate::optimize::{progress_bar, solver_error};
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::text::{num, sig, table};
+use crate::text::{sig, table};
 use anyhow::{Context, Result};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
-use finopt_solvers::bench::{
-    BenchError, BenchProgress, BenchResult, BenchSettings, description, problem_library, run_bench, solver_list,
-};
+use finopt_solvers::bench::{BenchError, BenchProgress, BenchSettings, problem_library, run_bench, solver_list};
 use finopt_solvers::{RunSettings, Solver};
 use std::path::PathBuf;
 
@@ -19,6 +17,15 @@ mod scaling;
 
 /// Arguments of `finopt bench`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("BENCH.json").help(
+        "Benchmark file (JSON): every run, the summaries and the performance profile"
+    )),
+    mut_arg("plot", |a| a.value_name("PROFILE.svg").help(
+        "Also plot the performance profile ρ_s(τ) against log₂ τ (SVG; with --scaling: time and memory \
+         against rays, log-log)"
+    ))
+)]
 pub struct BenchArgs {
     /// Directory of problem files: every *.toml with an `[optimize]` section is benchmarked.
     #[arg(long, value_name = "DIR", default_value = "problems")]
@@ -40,18 +47,13 @@ pub struct BenchArgs {
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
 
-    /// Benchmark file (JSON): every run, the summaries and the performance profile.
-    #[arg(long, value_name = "BENCH.json")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// Also write the table as Markdown.
     #[arg(long, value_name = "BENCH.md")]
     pub markdown: Option<PathBuf>,
-
-    /// Also plot the performance profile ρ_s(τ) against log₂ τ (SVG; with --scaling: time
-    /// and memory against rays, log-log).
-    #[arg(long, value_name = "PROFILE.svg")]
-    pub plot: Option<PathBuf>,
 
     /// Instead: how SQP's cost grows with the ray count, on this problem rebuilt with each of
     /// --rays rays (one start from its start, side by side).
@@ -66,79 +68,6 @@ pub struct BenchArgs {
     /// sampled (at the problem's M samples only).
     #[arg(long, value_name = "MODE", value_enum, default_value_t = LimitMode::Continuous, requires = "scaling")]
     pub limits: LimitMode,
-}
-
-/// A median count: whole when it is (an odd number of runs), else with one decimal.
-fn count_cell(v: f64) -> String {
-    if !v.is_finite() {
-        "–".to_string()
-    } else if v.fract() == 0.0 {
-        format!("{v:.0}")
-    } else {
-        format!("{v:.1}")
-    }
-}
-
-/// The table rows: header, then one per problem × solver.
-fn rows(result: &BenchResult, units: &[(String, &'static str)]) -> Vec<Vec<String>> {
-    let mut rows = vec![
-        [
-            "problem",
-            "solver",
-            "best objective (feasible at M)",
-            "best verified objective (every instant)",
-            "violation at every instant (peaks / dense 64M)",
-            "median evals",
-            "median time (s)",
-            "solved",
-        ]
-        .map(String::from)
-        .to_vec(),
-    ];
-    for s in &result.summaries {
-        let unit = units.iter().find(|(n, _)| *n == s.problem).map_or("", |(_, u)| *u);
-        if result.is_unsupported(s) {
-            rows.push(vec![
-                s.problem.clone(),
-                s.solver.clone(),
-                "unsupported".into(),
-                "–".into(),
-                "–".into(),
-                "–".into(),
-                "–".into(),
-                "–".into(),
-            ]);
-            continue;
-        }
-        let cell = |v: f64| if v.is_finite() { format!("{} {unit}", sig(v, 7)) } else { "none feasible".into() };
-        rows.push(vec![
-            s.problem.clone(),
-            s.solver.clone(),
-            cell(s.best_objective),
-            cell(s.best_verified_objective),
-            if s.best_violation.is_finite() {
-                format!("{} / {}", num(s.best_peak_violation), num(s.best_dense_violation))
-            } else {
-                "–".into()
-            },
-            count_cell(s.median_evaluations),
-            if s.median_time_s.is_finite() { sig(s.median_time_s, 3) } else { "–".into() },
-            format!("{}/{}", s.solved_runs, s.runs),
-        ]);
-    }
-    rows
-}
-
-fn markdown(rows: &[Vec<String>]) -> String {
-    let mut text = String::new();
-    for (k, row) in rows.iter().enumerate() {
-        text.push_str(&format!("| {} |\n", row.join(" | ")));
-        if k == 0 {
-            let marks: Vec<&str> = (0..row.len()).map(|c| if c < 2 { "---" } else { "---:" }).collect();
-            text.push_str(&format!("| {} |\n", marks.join(" | ")));
-        }
-    }
-    text
 }
 
 /// A benchmark error as the user sees it, naming the flag.
@@ -171,9 +100,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     let problems: Vec<OptimizationProblem> = library.into_iter().map(|entry| entry.problem).collect();
-    let out_file = StagedFile::create("--out", &args.out)?;
+    let (mut out_file, plot_file) = args.output.stage()?;
     let md_file = args.markdown.as_deref().map(|p| StagedFile::create("--markdown", p)).transpose()?;
-    let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
     {
         let mut all = vec![&out_file];
         all.extend(md_file.as_ref());
@@ -197,33 +125,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let wall_time = started.elapsed().as_secs_f64();
 
     let units: Vec<(String, &'static str)> = problems.iter().map(|p| (p.name.clone(), p.objective.unit())).collect();
-    let table_rows = rows(&result, &units);
+    let table_rows = result.table(&units);
     let unsupported_pairs = result.unsupported_pairs();
 
-    let mut record = serde_json::to_value(&result)?;
-    // NaN cannot be JSON: serde_json writes null for it, which is what readers get.
-    record["settings"] = serde_json::json!({
-        "problems_dir": args.problems.display().to_string(),
-        "solvers": names,
-        "repeats": args.repeats,
-        "max_evaluations": settings.run.max_evaluations,
-        "seed": args.seed,
-        "solved_tolerance": settings.solved_tolerance,
-        "feasibility_tolerance": settings.run.feasibility_tolerance,
-        "wall_time_s": wall_time,
-    });
-    record["unsupported"] = serde_json::json!(unsupported_pairs);
-    let mut out_file = out_file;
-    let mut bytes = serde_json::to_vec_pretty(&record)?;
-    bytes.push(b'\n');
-    out_file.write_all(&bytes)?;
+    out_file.write_json(&result.document(&settings, &args.problems, &names, wall_time))?;
     let mut files = vec![out_file];
     if let Some(mut file) = md_file {
-        let mut text = format!("# finopt bench\n\n{}\n\n", description(problems.len(), &args.problems, &settings));
-        text.push_str(&markdown(&table_rows));
-        if !unsupported_pairs.is_empty() {
-            text.push_str(&format!("\nUnsupported: {}.\n", unsupported_pairs.join(", ")));
-        }
+        let text = result.markdown(problems.len(), &args.problems, &settings, &units);
         file.write_all(text.as_bytes())?;
         files.push(file);
     }

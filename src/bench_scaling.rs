@@ -10,45 +10,9 @@ use crate::output::{StagedFile, check_distinct, commit};
 use crate::text::{sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::scaling::scaling_svg;
-use finopt_solvers::scaling::{ScalingRow, run_scaling};
+use finopt_solvers::bench::markdown_table;
+use finopt_solvers::scaling::{run_scaling, table as scaling_table};
 use std::path::Path;
-
-/// The table: header, then one row per ray count.
-fn rows(result: &[ScalingRow]) -> Vec<Vec<String>> {
-    let mut rows = vec![
-        [
-            "rays",
-            "variables",
-            "constraint rows",
-            "Jacobian nonzeros (dense)",
-            "iterations",
-            "status",
-            "objective",
-            "gap to relaxation (%)",
-            "optimize wall (s)",
-            "ms per iteration",
-            "peak RSS (MB)",
-        ]
-        .map(String::from)
-        .to_vec(),
-    ];
-    for r in result {
-        rows.push(vec![
-            r.rays.to_string(),
-            r.variables.to_string(),
-            r.constraint_rows.to_string(),
-            format!("{} ({})", r.jacobian_nonzeros, r.jacobian_dense_entries),
-            r.iterations.to_string(),
-            r.status.clone(),
-            sig(r.objective, 7),
-            r.gap_relative.map_or("–".into(), |g| sig(100.0 * g, 3)),
-            sig(r.wall_time_s, 3),
-            sig(r.ms_per_iteration, 3),
-            r.peak_rss_bytes.map_or("–".into(), |b| sig(b as f64 / 1e6, 3)),
-        ]);
-    }
-    rows
-}
 
 /// Runs the scaling mode of `finopt bench` on `problem`.
 pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
@@ -57,9 +21,8 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
         bail!("--rays: a fin needs at least 2 rays (got {n})");
     }
     let text = finopt_problems::error::read_text(problem).context("--scaling")?;
-    let out_file = StagedFile::create("--out", &args.out)?;
+    let (mut out_file, plot_file) = args.output.stage()?;
     let md_file = StagedFile::optional("--markdown", args.markdown.as_deref())?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     {
         let mut all = vec![&out_file];
         all.extend(md_file.as_ref());
@@ -73,19 +36,11 @@ pub fn run(args: &BenchArgs, problem: &Path) -> Result<()> {
         crate::report!("{} rays: {} s, {} iterations", row.rays, sig(row.wall_time_s, 3), row.iterations);
     })
     .map_err(|e| anyhow::anyhow!("--scaling: {e}"))?;
-    let table_rows = rows(&result);
-    let mut out_file = out_file;
+    let table_rows = scaling_table(&result);
     out_file.write_json(&serde_json::json!({ "problem": origin, "limits": limits, "rows": result }))?;
     let mut files = vec![out_file];
     if let Some(mut file) = md_file {
-        let mut text = String::new();
-        for (k, row) in table_rows.iter().enumerate() {
-            text.push_str(&format!("| {} |\n", row.join(" | ")));
-            if k == 0 {
-                text.push_str(&format!("|{}\n", " ---: |".repeat(row.len())));
-            }
-        }
-        file.write_all(text.as_bytes())?;
+        file.write_all(markdown_table(&table_rows, 0).as_bytes())?;
         files.push(file);
     }
     if let Some(mut file) = plot_file {

@@ -15,6 +15,15 @@ use std::path::PathBuf;
 
 /// Arguments of `finopt calibrate`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("CALIBRATED.toml").help(
+        "The calibrated problem (TOML): the problem file with the fitted values (comments kept) and an \
+         `[uncertainty]` table of their 95 % intervals; chains into optimize and export"
+    )),
+    mut_arg("plot", |a| a.value_name("FIT.svg").help(
+        "Plot (SVG): each measured series over the model before and after the fit"
+    ))
+)]
 pub struct CalibrateArgs {
     /// Problem file (TOML): the fin to calibrate, and the motion of force series (its `[gait]`).
     #[arg(value_name = "PROBLEM.toml")]
@@ -52,19 +61,14 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "NM_PER_A")]
     pub torque_constant_nm_per_a: Option<f64>,
 
-    /// The calibrated problem (TOML): the problem file with the fitted values (comments kept)
-    /// and an `[uncertainty]` table of their 95 % intervals; chains into optimize and export.
-    #[arg(long, value_name = "CALIBRATED.toml")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// The report (JSON): every coefficient with its standard error and interval, each series'
     /// NRMSE, correlation and lag before and after, each dataset's own fit.
     #[arg(long, value_name = "REPORT.json")]
     pub json: Option<PathBuf>,
-
-    /// Plot (SVG): each measured series over the model before and after the fit.
-    #[arg(long, value_name = "FIT.svg")]
-    pub plot: Option<PathBuf>,
 }
 
 /// Runs `finopt calibrate`.
@@ -82,9 +86,8 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         .iter()
         .map(|path| Ok(DataFile { name: path.display().to_string(), text: finopt_problems::error::read_text(path)? }))
         .collect::<Result<_>>()?;
-    let mut out = StagedFile::create("--out", &args.out)?;
+    let (mut out, plot_file) = args.output.stage()?;
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     check_outputs(&[Some(&out), json_file.as_ref(), plot_file.as_ref()])?;
 
     let settings = CalibrationSettings {
@@ -104,7 +107,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     }
     let text = calibrated_problem_text(&problem_text, &calibration.report)?;
     // The written file must read back as a problem (it chains into optimize and export).
-    finopt_problems::Problem::from_toml_str(&text, &args.out.display().to_string(), &problem.name)
+    finopt_problems::Problem::from_toml_str(&text, &args.output.out.display().to_string(), &problem.name)
         .map_err(|e| anyhow!("the calibrated problem does not read back: {e}"))?;
     out.write_all(text.as_bytes())?;
     let mut files = vec![out];

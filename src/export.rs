@@ -33,6 +33,14 @@ pub enum UnitsName {
 
 /// Arguments of `finopt export`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("FILE").help(
+        "Output file (written atomically, only if every sample respects the limits)"
+    )),
+    mut_arg("plot", |a| a.value_name("TABLE.svg").requires("schedule").help(
+        "With --schedule: plot the demand and the predicted period-mean thrust against time (SVG)"
+    ))
+)]
 pub struct ExportArgs {
     /// Gait file (JSON, any family) or an optimizer's result file (its `gait` field is read).
     #[arg(value_name = "RESULT.json|GAIT.json", required_unless_present = "map", conflicts_with = "map")]
@@ -57,10 +65,6 @@ pub struct ExportArgs {
     /// With --schedule: the longest a step's blend may be made, s.
     #[arg(long, value_name = "S", default_value_t = 10.0, allow_negative_numbers = true)]
     pub max_transition_s: f64,
-
-    /// With --schedule: plot the demand and the predicted period-mean thrust against time (SVG).
-    #[arg(long, value_name = "TABLE.svg", requires = "schedule")]
-    pub plot: Option<PathBuf>,
 
     /// Problem file (TOML): the fin (for the predicted torques and thrust) and the limits every
     /// exported sample must respect.
@@ -92,9 +96,9 @@ pub struct ExportArgs {
     #[command(flatten)]
     pub servo: crate::servo::ServoArgs,
 
-    /// Output file (written atomically, only if every sample respects the limits).
-    #[arg(long, value_name = "FILE")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// Export even when the result records another problem file than --problem (by its
     /// SHA-256), or when --rate-hz gives fewer than 10 rows per gait period. The limits of
@@ -169,7 +173,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     settings.validate().map_err(export_error)?;
     let units = units(args, problem.ray_count())?;
     // Fail fast on an unwritable --out, before the computation.
-    let mut file = StagedFile::create("--out", &args.out)?;
+    let mut file = StagedFile::create("--out", &args.output.out)?;
     let export = export_gait(&problem, &gait, settings, &units).map_err(export_error)?;
     let (table, checked) = (&export.table, &export.checked);
     let bytes = match args.format {
@@ -191,7 +195,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         settings.rate_hz,
         settings.periods,
         settings.ramp_s,
-        args.out.display(),
+        args.output.out.display(),
         table.mean_steady_thrust_n(),
         table.peak_torque_nm().iter().map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", "),
         checked.text()

@@ -4,7 +4,7 @@
 
 use crate::export::{ExportArgs, Format, export_error, problem_match, units};
 use crate::load::load_problem;
-use crate::output::{StagedFile, check_distinct, commit};
+use crate::output::{check_distinct, commit};
 use anyhow::{Result, anyhow, bail};
 use finopt_rig::export::{ExportError, to_csv};
 use finopt_rig::schedule::{ScheduleSettings, export_schedule, read_demand_csv};
@@ -40,8 +40,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     settings.validate().map_err(export_error)?;
     let units = units(args, problem.ray_count())?;
-    let mut out = StagedFile::create("--out", &args.out)?;
-    let plot = StagedFile::optional("--plot", args.plot.as_deref())?;
+    let (mut out, plot) = args.output.stage()?;
     check_distinct(&[Some(&out), plot.as_ref()].into_iter().flatten().collect::<Vec<_>>())?;
 
     let solve = OptimizeSettings::builder().build().map_err(crate::optimize::solver_error)?;

@@ -19,6 +19,15 @@ use std::path::PathBuf;
 energy), or with --minimize peak-torque the peak torque, with its mean thrust held within 1e-6 of the map's thrust \
 scale of the demand, and every limit at every instant. Exit status: 0 when every point is verified feasible; 3 when one is not (the files are still written); 2 \
 for bad input.")]
+#[command(
+    mut_arg("out", |a| a.value_name("MAP.json").help(
+        "Map file (JSON): the ends, every point's gait, thrust, power, peak torques, worst margin and status, \
+         the branch switches"
+    )),
+    mut_arg("plot", |a| a.value_name("MAP.svg").help(
+        "Also plot the map (SVG): power and peak torque against thrust, and the gait's variables"
+    ))
+)]
 pub struct MapArgs {
     /// Problem file (TOML) with an `[optimize]` section; its objective is replaced (the ends
     /// maximize forward and reverse thrust, the points minimize power), its limits kept.
@@ -62,19 +71,14 @@ pub struct MapArgs {
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,
 
-    /// Map file (JSON): the ends, every point's gait, thrust, power, peak torques, worst margin
-    /// and status, the branch switches.
-    #[arg(long, value_name = "MAP.json")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// Also write the points as a table (CSV): demand, thrust, power, peak torque, margin,
     /// feasibility and the gait's variables.
     #[arg(long, value_name = "MAP.csv")]
     pub csv: Option<PathBuf>,
-
-    /// Also plot the map (SVG): power and peak torque against thrust, and the gait's variables.
-    #[arg(long, value_name = "MAP.svg")]
-    pub plot: Option<PathBuf>,
 }
 
 /// What a map's points minimize.
@@ -159,9 +163,8 @@ pub fn run(args: &MapArgs) -> Result<()> {
     let Some(problem) = loaded.optimization.as_ref() else {
         bail!("{}: problem {} has no [optimize] section (nothing to map)", args.problem.display(), loaded.name);
     };
-    let mut out_file = StagedFile::create("--out", &args.out)?;
+    let (mut out_file, plot_file) = args.output.stage()?;
     let mut csv_file = args.csv.as_deref().map(|p| StagedFile::create("--csv", p)).transpose()?;
-    let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
     check_distinct(
         &[Some(&out_file), csv_file.as_ref(), plot_file.as_ref()].into_iter().flatten().collect::<Vec<_>>(),
     )?;

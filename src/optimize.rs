@@ -6,7 +6,7 @@
 
 use crate::gait::{check_ray_count, read_gait_file};
 use crate::load::load_problem;
-use crate::output::{StagedFile, check_distinct, commit};
+use crate::output::{check_distinct, commit};
 use crate::provenance::stamped;
 use crate::text::{num, sig};
 use anyhow::{Context, Result, anyhow, bail};
@@ -27,6 +27,16 @@ pub const EXIT_NOT_VERIFIED: i32 = 3;
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Exit status: 0 when solved and verified feasible at every instant; 3 when the result is \
 infeasible or numerically failed (the result file and plot are still written); 2 for bad input.")]
+#[command(
+    mut_arg("out", |a| a.value_name("RESULT.json").help(
+        "Result file (JSON): the optimal gait, objective, variables, constraint margins, verification, \
+         statistics and history"
+    )),
+    mut_arg("plot", |a| a.value_name("RESULT.svg").help(
+        "Also plot the optimum (SVG): ray angles, rates, forces, torques against their limits over one \
+         period, and the convergence history"
+    ))
+)]
 pub struct OptimizeArgs {
     /// Problem file (TOML) with an `[optimize]` section, e.g. problems/two_ray_torque_limited.toml.
     #[arg(value_name = "PROBLEM.toml")]
@@ -69,15 +79,9 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "MODE", value_enum, default_value_t = LimitMode::Continuous)]
     pub limits: LimitMode,
 
-    /// Result file (JSON): the optimal gait, objective, variables, constraint margins,
-    /// verification, statistics and history.
-    #[arg(long, value_name = "RESULT.json")]
-    pub out: PathBuf,
-
-    /// Also plot the optimum (SVG): ray angles, rates, forces, torques against their limits
-    /// over one period, and the convergence history.
-    #[arg(long, value_name = "RESULT.svg")]
-    pub plot: Option<PathBuf>,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal.
@@ -173,8 +177,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         Some(path) => settings.with_start(start_point(problem, path)?).map_err(solver_error)?,
         None => settings,
     };
-    let mut out_file = StagedFile::create("--out", &args.out)?;
-    let plot_file = args.plot.as_deref().map(|p| StagedFile::create("--plot", p)).transpose()?;
+    let (mut out_file, plot_file) = args.output.stage()?;
     check_distinct(&[&out_file].into_iter().chain(plot_file.as_ref()).collect::<Vec<_>>())?;
 
     let starts = settings.starts_for(problem);

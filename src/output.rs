@@ -14,6 +14,27 @@ pub use crate::csv_sink::CsvSink;
 use std::path::{Path, PathBuf};
 use tempfile::NamedTempFile;
 
+/// The outputs the writing commands share: the command's file (`--out`) and an optional figure
+/// (`--plot`, SVG). Flattened into a command's arguments, which says what they hold with
+/// `#[command(mut_arg("out", …), mut_arg("plot", …))]`.
+#[derive(Debug, clap::Args)]
+pub struct OutputArgs {
+    /// Output file.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+
+    /// Also plot (SVG).
+    #[arg(long, value_name = "PLOT.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+impl OutputArgs {
+    /// Stages `--out` and, when given, `--plot` (before any computation: a bad path fails fast).
+    pub fn stage(&self) -> Result<(StagedFile, Option<StagedFile>)> {
+        Ok((StagedFile::create("--out", &self.out)?, StagedFile::optional("--plot", self.plot.as_deref())?))
+    }
+}
+
 /// An output file being written: a temporary file next to its final path, or (path `-`) a
 /// buffer written to standard output on commit.
 #[derive(Debug)]

@@ -16,6 +16,15 @@ use std::path::PathBuf;
 
 /// Arguments of `finopt replay`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("PRED.csv").help(
+        "Predictions per sample (CSV): filtered angles and rates, filtered measured and predicted thrust, \
+         predicted torques"
+    )),
+    mut_arg("plot", |a| a.value_name("FIT.svg").help(
+        "Plot (SVG): the measured and predicted thrust over time, and their residual"
+    ))
+)]
 pub struct ReplayArgs {
     /// Measured run (CSV): `t_s` and `q1_rad..qN_rad` (or `q1_deg..qN_deg`, or servo counts
     /// `q1_counts..qN_counts` read with the --servo-* encoding, e.g. an `export --units servo`
@@ -41,18 +50,13 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_SAMPLING_TOLERANCE)]
     pub sampling_tolerance: f64,
 
-    /// Predictions per sample (CSV): filtered angles and rates, filtered measured and predicted
-    /// thrust, predicted torques.
-    #[arg(long, value_name = "PRED.csv")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// The fit (JSON): C_n, R², RMSE, mean measured and predicted thrust, filter settings.
     #[arg(long, value_name = "FIT.json")]
     pub json: Option<PathBuf>,
-
-    /// Plot (SVG): the measured and predicted thrust over time, and their residual.
-    #[arg(long, value_name = "FIT.svg")]
-    pub plot: Option<PathBuf>,
 
     /// The servo encoding of `q{i}_counts` columns.
     #[command(flatten)]
@@ -66,9 +70,8 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let log = args.log.display().to_string();
     let text = finopt_problems::error::read_text(&args.log)?;
     // Fail fast on unwritable outputs, before the computation.
-    let mut out = StagedFile::create("--out", &args.out)?;
+    let (mut out, plot_file) = args.output.stage()?;
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     check_outputs(&[Some(&out), json_file.as_ref(), plot_file.as_ref()])?;
 
     let servo = args.servo.settings(problem.ray_count());
@@ -117,13 +120,13 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             fit.rmse_n,
             fit.mean_thrust_measured_n,
             fit.mean_thrust_predicted_n,
-            args.out.display()
+            args.output.out.display()
         ),
         None => crate::report!(
             "{head}: no Fz_N column, predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {}",
             result.drag_coefficient,
             result.mean_thrust_predicted_n(),
-            args.out.display()
+            args.output.out.display()
         ),
     }
     Ok(())

@@ -18,6 +18,14 @@ const MAX_SAMPLES: f64 = 10_000_000.0;
 
 /// Arguments of `finopt selfprop`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("RUN.csv").help(
+        "Output CSV: t_s, q0_m, qd0_m_s, Fz_N, resistance_N per output sample"
+    )),
+    mut_arg("plot", |a| a.value_name("RUN.svg").help(
+        "Also write an SVG plot of speed and position over time with the steady speed marked"
+    ))
+)]
 pub struct SelfpropArgs {
     /// Problem file (TOML); its `[carriage]` gives the mass M0, b0 and kc0.
     #[arg(value_name = "PROBLEM.toml")]
@@ -44,17 +52,13 @@ pub struct SelfpropArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub output_interval_s: Option<f64>,
 
-    /// Output CSV: t_s, q0_m, qd0_m_s, Fz_N, resistance_N per output sample.
-    #[arg(long, value_name = "RUN.csv")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// Also write a JSON summary: steady_speed_m_s, time_to_95_s, mean_thrust_N, distance_m, ….
     #[arg(long, value_name = "SUMMARY.json")]
     pub json: Option<PathBuf>,
-
-    /// Also write an SVG plot of speed and position over time with the steady speed marked.
-    #[arg(long, value_name = "RUN.svg")]
-    pub plot: Option<PathBuf>,
 }
 
 /// Runs `finopt selfprop`.
@@ -88,9 +92,8 @@ pub fn run(args: &SelfpropArgs) -> Result<()> {
         bail!("--output-interval-s: more than {MAX_SAMPLES} samples over --duration-s {}", args.duration_s);
     }
 
-    let mut csv_file = StagedFile::create("--out", &args.out)?;
+    let (mut csv_file, plot_file) = args.output.stage()?;
     let json_file = StagedFile::optional("--json", args.json.as_deref())?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     check_outputs(&[Some(&csv_file), json_file.as_ref(), plot_file.as_ref()])?;
 
     let fin = problem.build_fin().with_context(|| args.problem.display().to_string())?;

@@ -21,6 +21,15 @@ const MAX_PLOT_SAMPLES: usize = 20_000;
 
 /// Arguments of `finopt simulate`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("FILE.csv").help(
+        "Output CSV: one row per sample with t_s, q_i (rad), q̇_i (rad/s), Fx, Fy, Fz (N) and the total, \
+         hydrodynamic, membrane and rigid torque of every ray (N m)"
+    )),
+    mut_arg("plot", |a| a.value_name("FILE.svg").help(
+        "Also write an SVG plot of angles, forces and torque parts over time (paper fig. 3)"
+    ))
+)]
 pub struct SimulateArgs {
     /// Problem file (TOML), e.g. problems/two_ray_paper.toml.
     #[arg(value_name = "PROBLEM.toml")]
@@ -38,10 +47,9 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "M", default_value_t = 100, allow_negative_numbers = true, value_parser = count())]
     pub samples_per_period: u32,
 
-    /// Output CSV: one row per sample with t_s, q_i (rad), q̇_i (rad/s), Fx, Fy, Fz (N) and the
-    /// total, hydrodynamic, membrane and rigid torque of every ray (N m).
-    #[arg(long, value_name = "FILE.csv")]
-    pub out: PathBuf,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// Also write a JSON summary: mean thrust and forces (N), peak forces (N), peak torque per
     /// ray (N m), peak angles and rates at the samples, the true peaks located at every instant
@@ -49,10 +57,6 @@ pub struct SimulateArgs {
     /// a gait document) and the sampling.
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
-
-    /// Also write an SVG plot of angles, forces and torque parts over time (paper fig. 3).
-    #[arg(long, value_name = "FILE.svg")]
-    pub plot: Option<PathBuf>,
 }
 
 /// Runs `finopt simulate`.
@@ -66,9 +70,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let fin = problem.build_fin()?;
     let n = fin.ray_count();
 
-    let mut csv_file = StagedFile::create("--out", &args.out)?;
+    let (mut csv_file, plot_file) = args.output.stage()?;
     let summary_file = StagedFile::optional("--summary", args.summary.as_deref())?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
     check_outputs(&[Some(&csv_file), summary_file.as_ref(), plot_file.as_ref()])?;
 
     // One pass: CSV rows stream into the staged file, statistics and the plot's trace accumulate.

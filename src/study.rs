@@ -63,20 +63,24 @@ pub struct RunArgs {
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Exit status: 0 when every cell is present; 4 when cells are missing (they are \
 listed, and the table of the others is written); 2 for bad input.")]
+#[command(
+    mut_arg("out", |a| a.value_name("TABLE.csv").help(
+        "The table (CSV): a column per axis, then objective, mean_thrust_N, mean_power_W, feasible, the worst \
+         margin of each constraint kind, status, starts, starts_at_best"
+    )),
+    mut_arg("plot", |a| a.value_name("PLOT.svg").help(
+        "Also plot the objective (SVG): a heatmap over the first two axes with more than one value (one panel \
+         per value of the others), or curves over the one such axis"
+    ))
+)]
 pub struct MergeArgs {
     /// The study directory with the shards' shard-*.jsonl files.
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
 
-    /// The table (CSV): a column per axis, then objective, mean_thrust_N, mean_power_W,
-    /// feasible, the worst margin of each constraint kind, status, starts, starts_at_best.
-    #[arg(long, value_name = "TABLE.csv")]
-    pub out: PathBuf,
-
-    /// Also plot the objective (SVG): a heatmap over the first two axes with more than one
-    /// value (one panel per value of the others), or curves over the one such axis.
-    #[arg(long, value_name = "PLOT.svg")]
-    pub plot: Option<PathBuf>,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 
     /// What the plot shows: objective, or objective-per-ray (per servo).
     #[arg(long, value_name = "QUANTITY", value_enum, default_value_t = StudyQuantity::Objective)]
@@ -158,7 +162,7 @@ fn merge(args: &MergeArgs) -> Result<()> {
     }
     // Nor may an output be named like one in the study's directory: the next merge would read it.
     let study_dir = std::fs::canonicalize(&args.dir).ok();
-    for (flag, path) in [("--out", Some(args.out.as_path())), ("--plot", args.plot.as_deref())] {
+    for (flag, path) in [("--out", Some(args.output.out.as_path())), ("--plot", args.output.plot.as_deref())] {
         let Some(path) = path else { continue };
         let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if is_journal(path) && study_dir.is_some() && std::fs::canonicalize(parent).ok() == study_dir {
@@ -170,10 +174,9 @@ fn merge(args: &MergeArgs) -> Result<()> {
         }
     }
     let table = merge_dir(&args.dir)?;
-    let mut out_file = StagedFile::create("--out", &args.out)?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    let (mut out_file, plot_file) = args.output.stage()?;
     check_outputs(&[Some(&out_file), plot_file.as_ref()])?;
-    let context = format!("--out: cannot write {}", args.out.display());
+    let context = format!("--out: cannot write {}", args.output.out.display());
     {
         let mut writer = csv::Writer::from_writer(out_file.writer());
         writer.write_record(table.header()).context(context.clone())?;

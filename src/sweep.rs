@@ -2,7 +2,7 @@
 //! The grid is run by [`finopt_rig::sweep`].
 
 use crate::load::load_problem;
-use crate::output::{StagedFile, check_outputs, commit};
+use crate::output::{check_outputs, commit};
 use crate::range::{count, flag, parse_values, require_positive};
 use crate::text::num;
 use anyhow::{Result, anyhow};
@@ -18,6 +18,17 @@ const PROGRESS_DELAY: Duration = Duration::from_millis(500);
 
 /// Arguments of `finopt sweep`.
 #[derive(Debug, clap::Args)]
+#[command(
+    mut_arg("out", |a| a.value_name("FILE.csv").help(
+        "Output CSV: one row per gait, columns amplitude_deg, frequency_hz, phase_deg, spacing_m, \
+         mean_thrust_N, peak |Fx|, |Fy|, |Fz| (N), peak |τΦ|, |τΓ|, |τ| over the rays (N m). Rows are ordered \
+         by amplitude, then frequency, then spacing, then phase"
+    )),
+    mut_arg("plot", |a| a.value_name("FILE.svg").help(
+        "Also write an SVG plot: mean thrust with each curve's optimum phase, peak torques and peak forces \
+         against phase, one curve per amplitude × frequency × spacing (figs. 4-6)"
+    ))
+)]
 pub struct SweepArgs {
     /// Problem file (TOML), e.g. problems/two_ray_paper.toml.
     #[arg(value_name = "PROBLEM.toml")]
@@ -46,16 +57,9 @@ pub struct SweepArgs {
     #[arg(long, value_name = "M", default_value_t = 64, allow_negative_numbers = true, value_parser = count())]
     pub samples_per_period: u32,
 
-    /// Output CSV: one row per gait, columns amplitude_deg, frequency_hz, phase_deg, spacing_m,
-    /// mean_thrust_N, peak |Fx|, |Fy|, |Fz| (N), peak |τΦ|, |τΓ|, |τ| over the rays (N m).
-    /// Rows are ordered by amplitude, then frequency, then spacing, then phase.
-    #[arg(long, value_name = "FILE.csv")]
-    pub out: PathBuf,
-
-    /// Also write an SVG plot: mean thrust with each curve's optimum phase, peak torques and
-    /// peak forces against phase, one curve per amplitude × frequency × spacing (figs. 4-6).
-    #[arg(long, value_name = "FILE.svg")]
-    pub plot: Option<PathBuf>,
+    /// The output file and the plot.
+    #[command(flatten)]
+    pub output: crate::output::OutputArgs,
 }
 
 /// The values of an optional list flag, `positive` ones checked > 0.
@@ -119,8 +123,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         e => anyhow::Error::new(e),
     })?;
 
-    let mut csv_file = StagedFile::create("--out", &args.out)?;
-    let plot_file = StagedFile::optional("--plot", args.plot.as_deref())?;
+    let (mut csv_file, plot_file) = args.output.stage()?;
     check_outputs(&[Some(&csv_file), plot_file.as_ref()])?;
 
     let total = plan.grid.len();

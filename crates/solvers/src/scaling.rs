@@ -8,6 +8,7 @@
 use crate::optimize::certificate;
 use crate::solver::sqp::Sqp;
 use crate::{NoObserver, RunSettings, Solver, SolverError};
+use finopt_numerics::display::sig;
 use finopt_problems::file::ProblemFile;
 use finopt_problems::optimization::{EvaluationRequest, LimitMode, OptimizationProblem};
 use finopt_problems::{ProblemError, parse_toml};
@@ -69,6 +70,43 @@ pub struct ScalingRow {
     /// Peak resident memory of the process during the solve (`VmHWM`, reset before it where
     /// Linux allows), bytes; None where unknown.
     pub peak_rss_bytes: Option<u64>,
+}
+
+/// The scaling table (`finopt bench --scaling`): a header row, then one row per ray count.
+pub fn table(result: &[ScalingRow]) -> Vec<Vec<String>> {
+    let mut rows = vec![
+        [
+            "rays",
+            "variables",
+            "constraint rows",
+            "Jacobian nonzeros (dense)",
+            "iterations",
+            "status",
+            "objective",
+            "gap to relaxation (%)",
+            "optimize wall (s)",
+            "ms per iteration",
+            "peak RSS (MB)",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for r in result {
+        rows.push(vec![
+            r.rays.to_string(),
+            r.variables.to_string(),
+            r.constraint_rows.to_string(),
+            format!("{} ({})", r.jacobian_nonzeros, r.jacobian_dense_entries),
+            r.iterations.to_string(),
+            r.status.clone(),
+            sig(r.objective, 7),
+            r.gap_relative.map_or("–".into(), |g| sig(100.0 * g, 3)),
+            sig(r.wall_time_s, 3),
+            sig(r.ms_per_iteration, 3),
+            r.peak_rss_bytes.map_or("–".into(), |b| sig(b as f64 / 1e6, 3)),
+        ]);
+    }
+    rows
 }
 
 /// The problem of `text` (a problem file) rebuilt with `rays` rays.

@@ -13,6 +13,10 @@
 //! Runs are made one after the other, so timings do not compete for cores (a solver may still
 //! use every core inside its own run).
 
+mod report;
+
+pub use report::{BenchDocument, DocumentSettings, markdown_table};
+
 use crate::solver::SolverKind;
 use crate::{NoObserver, RunSettings, Solver, SolverError, check, solve_and_verify};
 use finopt_problems::nlp::NlpProblem;
