@@ -9,6 +9,7 @@ use crate::range::flag;
 use anyhow::{Result, anyhow, bail};
 use finopt_problems::gait::Gait;
 use finopt_rig::export::{ExportError, ExportSettings, MAX_ROWS, ProblemMatch, Units, export_gait, to_csv};
+use finopt_rig::table::UnitsName;
 use std::path::PathBuf;
 
 /// Output format.
@@ -18,17 +19,6 @@ pub enum Format {
     Csv,
     /// Metadata and the columns as arrays.
     Json,
-}
-
-/// Units of the angle and rate columns.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum UnitsName {
-    /// q in rad, q̇ in rad/s.
-    Rad,
-    /// q in degrees, q̇ in deg/s.
-    Deg,
-    /// q as integer servo position counts, q̇ in deg/s.
-    Servo,
 }
 
 /// Arguments of `finopt export`.
@@ -128,15 +118,11 @@ pub fn export_error(error: ExportError) -> anyhow::Error {
 
 /// The units the flags ask for (servo settings checked for `ray_count` rays).
 pub fn units(args: &ExportArgs, ray_count: usize) -> Result<Units> {
-    Ok(match args.units {
-        UnitsName::Rad => Units::Rad,
-        UnitsName::Deg => Units::Deg,
-        UnitsName::Servo => {
-            let servo = args.servo.settings(ray_count);
-            servo.validate(ray_count).map_err(export_error)?;
-            Units::Servo(servo)
-        }
-    })
+    let servo = args.servo.settings(ray_count);
+    if args.units == UnitsName::Servo {
+        servo.validate(ray_count).map_err(export_error)?;
+    }
+    Ok(args.units.units(|| servo))
 }
 
 /// The other-problem refusal of a result or map `document` read from `path`, with the flags'

@@ -51,8 +51,8 @@ pub struct MapArgs {
     /// What each point minimizes: mean-power (the mean positive mechanical power P̄⁺) or
     /// peak-torque (the least fraction of the torque limits that still reaches the demand, by
     /// bisection: about 13 solves a point).
-    #[arg(long, value_name = "COST", value_enum, default_value_t = Minimize::MeanPower)]
-    pub minimize: Minimize,
+    #[arg(long, value_name = "COST", value_enum, default_value_t = MapCost::MeanPositivePower)]
+    pub minimize: MapCost,
 
     /// Solver of every solve (see `finopt optimize --help`).
     #[arg(long, value_name = "NAME", value_enum, default_value_t = SolverKind::Sqp, hide_possible_values = true)]
@@ -79,15 +79,6 @@ pub struct MapArgs {
     /// feasibility and the gait's variables.
     #[arg(long, value_name = "MAP.csv")]
     pub csv: Option<PathBuf>,
-}
-
-/// What a map's points minimize.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Minimize {
-    /// The mean positive mechanical power P̄⁺.
-    MeanPower,
-    /// The peak torque (the least uniform fraction of the torque limits).
-    PeakTorque,
 }
 
 /// `FROM,TO` of a range flag.
@@ -154,10 +145,7 @@ pub fn run(args: &MapArgs) -> Result<()> {
     };
     let builder = OptimizeSettings::builder().solver(args.solver).seed(args.seed).starts(args.starts);
     let optimize = builder.max_evaluations(args.max_evals).build().map_err(solver_error)?;
-    let cost = match args.minimize {
-        Minimize::MeanPower => MapCost::MeanPositivePower,
-        Minimize::PeakTorque => MapCost::PeakTorque,
-    };
+    let cost = args.minimize;
     let settings = MapSettings::new(args.points, range, optimize).map_err(map_error)?.with_cost(cost);
     let loaded = load_problem(&args.problem)?;
     let Some(problem) = loaded.optimization.as_ref() else {

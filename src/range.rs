@@ -138,4 +138,20 @@ mod tests {
         assert_eq!(positive("--f", f64::NAN).unwrap_err().to_string(), "--f: must be a finite number > 0 (got NaN)");
         assert_eq!(flag("servo_range_deg"), "--servo-range-deg");
     }
+
+    /// The command line spells every choice as the libraries and Python do.
+    fn spelled_alike<T: finopt_numerics::Choice + clap::ValueEnum>() {
+        let clap: Vec<String> =
+            T::value_variants().iter().map(|v| v.to_possible_value().unwrap().get_name().to_string()).collect();
+        let ours: Vec<&str> = T::ALL.iter().map(|c| c.name()).collect();
+        assert_eq!(clap, ours);
+    }
+
+    #[test]
+    fn choices_are_spelled_alike() {
+        spelled_alike::<finopt_problems::optimization::LimitMode>();
+        spelled_alike::<finopt_solvers::SolverKind>();
+        spelled_alike::<finopt_solvers::map::MapCost>();
+        spelled_alike::<finopt_rig::table::UnitsName>();
+    }
 }

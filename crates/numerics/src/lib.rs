@@ -1,6 +1,7 @@
 //! finopt-numerics: the numerical kernels finopt's crates share. No domain types: plain slices,
 //! closures and numbers.
 //!
+//! - [`choice`]: values chosen by name from a fixed list (one spelling, one parse, one error).
 //! - [`display`]: numbers for people, to a number of significant digits.
 //! - [`quadrature`]: Gauss–Legendre rules on [−1, 1], `∫f ≈ Σ w_k f(x_k)`, exact to degree 2n − 1.
 //! - [`ode`]: the Dormand–Prince 5(4) integrator with error control.
@@ -10,6 +11,7 @@
 //! - [`smoothstep`](mod@smoothstep): the C² quintic ramp `10s³ − 15s⁴ + 6s⁵`.
 //! - [`peaks`]: Brent's safeguarded 1-D maximizer and a bracketing root finder.
 
+pub mod choice;
 pub mod differentiate;
 pub mod display;
 pub mod filter;
@@ -19,6 +21,7 @@ pub mod peaks;
 pub mod quadrature;
 pub mod smoothstep;
 
+pub use choice::{Choice, UnknownChoice};
 pub use differentiate::{derivative, second_derivative};
 pub use filter::{Butterworth, FilterError, Section};
 pub use fit::{ScaleFit, fit_scale};

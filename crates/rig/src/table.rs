@@ -295,6 +295,42 @@ impl Units {
     }
 }
 
+/// The units of a table by name, before their servo settings are known.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum UnitsName {
+    /// q in rad, q̇ in rad/s.
+    #[default]
+    Rad,
+    /// q in degrees, q̇ in deg/s.
+    Deg,
+    /// q as integer servo position counts, q̇ in deg/s.
+    Servo,
+}
+
+impl UnitsName {
+    /// The units, with `servo` for [`UnitsName::Servo`] (called only for it).
+    pub fn units(self, servo: impl FnOnce() -> ServoSettings) -> Units {
+        match self {
+            Self::Rad => Units::Rad,
+            Self::Deg => Units::Deg,
+            Self::Servo => Units::Servo(servo()),
+        }
+    }
+}
+
+impl finopt_numerics::Choice for UnitsName {
+    const ALL: &'static [Self] = &[Self::Rad, Self::Deg, Self::Servo];
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Rad => "rad",
+            Self::Deg => "deg",
+            Self::Servo => "servo",
+        }
+    }
+}
+
 /// Where a violation was found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Found {

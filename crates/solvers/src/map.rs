@@ -40,24 +40,40 @@ pub const BRANCH_JUMP: f64 = 0.2;
 /// Bisection steps of a peak-torque point (the torque scale to 2⁻¹² of the limit).
 pub const PEAK_TORQUE_BISECTIONS: usize = 12;
 
-/// What each point of a map minimizes.
+/// What each point of a map minimizes (spelled `mean-power`, `peak-torque` on the command
+/// line and in Python; the map document records [`MapCost::document_name`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MapCost {
     /// The mean positive mechanical power P̄⁺.
     #[default]
+    #[cfg_attr(feature = "clap", value(name = "mean-power", help = "The mean positive mechanical power P̄⁺"))]
     MeanPositivePower,
     /// The peak torque over the rays and the period: the least uniform scale `s` of the torque
     /// limits at which the demand is still reached, by bisection on s (each step the most
     /// forward, or reverse, thrust within `s τ_max`, warm-started), then the demand held within
     /// the limits at that s (the least P̄⁺ there).
+    #[cfg_attr(feature = "clap", value(help = "The peak torque (the least uniform fraction of the torque limits)"))]
     PeakTorque,
 }
 
 impl MapCost {
-    /// `mean-positive-power` or `peak-torque`.
-    pub fn name(self) -> &'static str {
+    /// As the map document records it: `mean-positive-power` or `peak-torque`.
+    pub fn document_name(self) -> &'static str {
         match self {
             Self::MeanPositivePower => "mean-positive-power",
+            Self::PeakTorque => "peak-torque",
+        }
+    }
+}
+
+impl finopt_numerics::Choice for MapCost {
+    const ALL: &'static [Self] = &[Self::MeanPositivePower, Self::PeakTorque];
+
+    /// As the command line and Python spell it: `mean-power` or `peak-torque`.
+    fn name(self) -> &'static str {
+        match self {
+            Self::MeanPositivePower => "mean-power",
             Self::PeakTorque => "peak-torque",
         }
     }
@@ -541,7 +557,7 @@ pub fn map(
         problem: problem.name.clone(),
         problem_file: String::new(),
         solver: base.solver(),
-        minimize: settings.cost.name(),
+        minimize: settings.cost.document_name(),
         limits: LimitMode::Continuous.name(),
         thrust_band_n: DEMAND_BAND * scale_n,
         reversible_phases: widened.iter().map(|&k| problem.variable_names[k].clone()).collect(),

@@ -117,6 +117,14 @@ impl LimitMode {
     }
 }
 
+impl finopt_numerics::Choice for LimitMode {
+    const ALL: &'static [Self] = &[Self::Sampled, Self::Continuous];
+
+    fn name(self) -> &'static str {
+        Self::name(self)
+    }
+}
+
 /// Coulomb friction model used in an evaluation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Friction {

@@ -99,7 +99,15 @@ impl FromStr for SolverKind {
     type Err = UnknownSolver;
 
     fn from_str(name: &str) -> Result<Self, UnknownSolver> {
-        Self::ALL.into_iter().find(|kind| kind.name() == name).ok_or_else(|| UnknownSolver { name: name.into() })
+        <Self as finopt_numerics::Choice>::from_name(name).map_err(|_| UnknownSolver { name: name.into() })
+    }
+}
+
+impl finopt_numerics::Choice for SolverKind {
+    const ALL: &'static [Self] = &Self::ALL;
+
+    fn name(self) -> &'static str {
+        Self::name(self)
     }
 }
 
