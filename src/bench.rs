@@ -39,7 +39,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "R", default_value_t = 3)]
     pub repeats: usize,
 
-    /// Budget of point evaluations of every run [default: 100000].
+    /// Budget of point evaluations of every run [default: 10000 per variable of the problem, at
+    /// most 100000].
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,
 
@@ -93,6 +94,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         ..defaults
     };
     let settings = BenchSettings::new(args.repeats, run).map_err(solver_error)?;
+    // A budget given is every run's; the default scales with each problem's variables.
+    let settings = if args.max_evals.is_some() { settings.with_fixed_budget() } else { settings };
     let library = problem_library(&args.problems).map_err(bench_error)?;
     for entry in &library {
         for warning in &entry.warnings {
@@ -145,13 +148,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     commit(files)?;
 
     let mut lines = vec![format!(
-        "{} runs ({} problems × {} solvers × {} repeats) in {} s, at most {} evaluations per run",
+        "{} runs ({} problems × {} solvers × {} repeats) in {} s, {} evaluations per run",
         result.runs.len(),
         problems.len(),
         solvers.len(),
         args.repeats,
         sig(wall_time, 3),
-        settings.run.max_evaluations
+        settings.budget_text()
     )];
     lines.extend(table(&table_rows, &[false, false, true, true, true, true, true], ""));
     if !unsupported_pairs.is_empty() {

@@ -103,7 +103,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         file.write_svg(finopt_plot::runs::replay_svg(&result, &title))?;
         files.push(file);
     }
-    commit(files)?;
+    let written = commit(files)?;
 
     let n = result.time_s.len();
     let head = format!(
@@ -114,19 +114,17 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     );
     match &result.fit {
         Some(fit) => crate::report!(
-            "{head}: C_n = {:.4}, R² = {:.4}, RMSE = {:.6} N, mean thrust measured {:.6} N, predicted {:.6} N; wrote {}",
+            "{head}: C_n = {:.4}, R² = {:.4}, RMSE = {:.6} N, mean thrust measured {:.6} N, predicted {:.6} N; wrote {written}",
             fit.drag_coefficient,
             fit.r_squared,
             fit.rmse_n,
             fit.mean_thrust_measured_n,
             fit.mean_thrust_predicted_n,
-            args.output.out.display()
         ),
         None => crate::report!(
-            "{head}: no Fz_N column, predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {}",
+            "{head}: no Fz_N column, predictions at the problem's C_n = {}; mean predicted thrust {:.6} N; wrote {written}",
             result.drag_coefficient,
             result.mean_thrust_predicted_n(),
-            args.output.out.display()
         ),
     }
     Ok(())

@@ -111,3 +111,17 @@ fn bad_logs_exit_2_naming_the_line_and_leave_no_output() {
     left.sort();
     assert_eq!(left, ["bad.csv", "log.csv", "missing.csv", "nan.csv", "short.csv"], "no output, no temporary file");
 }
+
+#[test]
+fn the_shipped_log_replays_to_its_files_drag_coefficient() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = path(Path::new(env!("CARGO_MANIFEST_DIR")), "examples/rig_log.csv");
+    let (out, json) = (path(dir.path(), "pred.csv"), path(dir.path(), "fit.json"));
+    let stdout = finopt_ok(&["replay", &log, "--problem", &problem("rig_d7"), "--out", &out, "--json", &json]);
+    assert!(stdout.trim_end().ends_with(&format!("wrote {out}, {json}")), "{stdout}");
+    let fit: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let drag = fit["drag_coefficient"].as_f64().unwrap();
+    // The log is an export of rig_d7 (C_n = 2.8) with noise: the fit finds it through the noise.
+    assert!((drag - TRUE_DRAG).abs() / TRUE_DRAG < 0.01, "fitted C_n = {drag}, the file's {TRUE_DRAG}");
+    assert!(fit["r_squared"].as_f64().unwrap() > 0.99, "{fit}");
+}

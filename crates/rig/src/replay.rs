@@ -646,8 +646,8 @@ pub fn filtered_motion(run: &MeasuredRun, settings: ReplaySettings) -> Result<Fi
             reason: format!(
                 "{} Hz is far below 1/(the log's duration {} s) = {} Hz: the filter would average the whole run away",
                 finopt_problems::error::compact_number(settings.cutoff_hz),
-                finopt_problems::error::compact_number(duration_s),
-                finopt_problems::error::compact_number(1.0 / duration_s)
+                finopt_numerics::display::sig(duration_s, 4),
+                finopt_numerics::display::sig(1.0 / duration_s, 4)
             ),
         });
     }

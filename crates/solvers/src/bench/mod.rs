@@ -105,12 +105,12 @@ pub fn problem_library(dir: &Path) -> Result<Vec<LibraryProblem>, BenchError> {
 /// what counts as solved), for the head of its table.
 pub fn description(problem_count: usize, problems_dir: &Path, settings: &BenchSettings) -> String {
     format!(
-        "{problem_count} problems from `{}`, {} repeats, at most {} evaluations per run; objectives verified at \
+        "{problem_count} problems from `{}`, {} repeats, {} evaluations per run; objectives verified at \
          every instant with the true Coulomb sign (located peaks at M, and a dense grid of {} × M samples); solved = \
          feasible at the problem's samples and within {} (relative) of the best such objective.",
         problems_dir.display(),
         settings.repeats,
-        settings.run.max_evaluations,
+        settings.budget_text(),
         crate::verify::DENSE_FACTOR,
         finopt_numerics::display::num(settings.solved_tolerance)
     )
@@ -118,6 +118,11 @@ pub fn description(problem_count: usize, problems_dir: &Path, settings: &BenchSe
 
 /// The status of a run whose solver cannot take the problem.
 pub const UNSUPPORTED: &str = "unsupported";
+
+/// The default budget of a benchmark run per variable of its problem (up to
+/// `run.max_evaluations`): a swarm on a 2-variable problem creeping along a curved limit would
+/// otherwise spend a budget sized for 12 variables.
+pub const EVALUATIONS_PER_VARIABLE: usize = 10_000;
 
 /// Settings of a benchmark.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,11 +133,20 @@ pub struct BenchSettings {
     pub run: RunSettings,
     /// Relative distance to the best verified objective that still counts as solved. Default 1e-4.
     pub solved_tolerance: f64,
+    /// When set, each run's budget is at most this many evaluations per variable of its problem
+    /// (and at most `run.max_evaluations`). Default [`EVALUATIONS_PER_VARIABLE`]; `None`: every
+    /// run has `run.max_evaluations`.
+    pub evaluations_per_variable: Option<usize>,
 }
 
 impl Default for BenchSettings {
     fn default() -> Self {
-        Self { repeats: 3, run: RunSettings::default(), solved_tolerance: 1e-4 }
+        Self {
+            repeats: 3,
+            run: RunSettings::default(),
+            solved_tolerance: 1e-4,
+            evaluations_per_variable: Some(EVALUATIONS_PER_VARIABLE),
+        }
     }
 }
 
@@ -145,9 +159,33 @@ impl BenchSettings {
         Ok(settings)
     }
 
+    /// Every run with the same budget, `run.max_evaluations` (no per-variable budget).
+    pub fn with_fixed_budget(self) -> Self {
+        Self { evaluations_per_variable: None, ..self }
+    }
+
+    /// The budget of a run on a problem of `variables` variables.
+    pub fn budget_for(&self, variables: usize) -> usize {
+        match self.evaluations_per_variable {
+            Some(k) => self.run.max_evaluations.min(k.saturating_mul(variables.max(1))),
+            None => self.run.max_evaluations,
+        }
+    }
+
+    /// The budget in words: `at most 100000` or `at most min(100000, 10000 × variables)`.
+    pub fn budget_text(&self) -> String {
+        match self.evaluations_per_variable {
+            Some(k) => format!("at most min({}, {k} × variables)", self.run.max_evaluations),
+            None => format!("at most {}", self.run.max_evaluations),
+        }
+    }
+
     /// Checks the settings; the error names the setting.
     pub fn validate(&self) -> Result<(), SolverError> {
         check::at_least_one("repeats", self.repeats)?;
+        if let Some(k) = self.evaluations_per_variable {
+            check::at_least_one("evaluations_per_variable", k)?;
+        }
         check::fits_in_memory("repeats", self.repeats, "repeats")?;
         check::non_negative("solved_tolerance", self.solved_tolerance)?;
         self.run.validate()
@@ -373,7 +411,8 @@ pub fn run_bench(
                 let next = Some((problem.name(), solver.name(), repeat));
                 progress(BenchProgress { done: runs.len(), total, next });
                 let seed = settings.run.seed.wrapping_add(repeat as u64);
-                let run = RunSettings { seed, ..settings.run.clone() };
+                let max_evaluations = settings.budget_for(problem.variable_count());
+                let run = RunSettings { seed, max_evaluations, ..settings.run.clone() };
                 let record = match solve_and_verify(*solver, *problem, problem.start_point(), &run, &mut NoObserver) {
                     Ok(report) => BenchRun::of(&report, repeat, seed),
                     Err(SolverError::Unsupported { .. }) => BenchRun::unsupported(*problem, *solver, repeat, seed),

@@ -28,8 +28,10 @@ pub struct DocumentSettings {
     pub solvers: Vec<String>,
     /// Runs per problem and solver.
     pub repeats: usize,
-    /// Budget of point evaluations of every run.
+    /// Budget of point evaluations of every run (the cap, with `evaluations_per_variable`).
     pub max_evaluations: usize,
+    /// Each run's budget per variable of its problem, up to `max_evaluations` (null: none).
+    pub evaluations_per_variable: Option<usize>,
     /// Seed of the first repeat.
     pub seed: u64,
     /// Relative distance to the best verified objective that still counts as solved.
@@ -57,6 +59,7 @@ impl BenchResult {
                 solvers: solvers.to_vec(),
                 repeats: settings.repeats,
                 max_evaluations: settings.run.max_evaluations,
+                evaluations_per_variable: settings.evaluations_per_variable,
                 seed: settings.run.seed,
                 solved_tolerance: settings.solved_tolerance,
                 feasibility_tolerance: settings.run.feasibility_tolerance,
