@@ -6,7 +6,7 @@
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=1
 #SBATCH --time=00:10:00
-#SBATCH --output=finopt-merge-%j.out
+#SBATCH --output=out/finopt-merge-%j.out
 set -euo pipefail
 : "${OUT:?set OUT to the study directory}"
 exec "${FINOPT:-finopt}" study merge "$OUT" --out "${TABLE:-$OUT/table.csv}" --plot "${PLOT:-$OUT/table.svg}" --gaits "$OUT/gaits"

@@ -5,13 +5,13 @@
 # SLURM_ARRAY_TASK_COUNT (a whole array). A task killed or timed out loses only the cells it was
 # running: resubmit it and it skips the cells already in $OUT/shard-I.jsonl. Submit with
 # examples/slurm/submit, or by hand:
-#   sbatch --array=0-9 --export=ALL,SHARDS=10,STUDY=problems/studies/rays_spacing.toml,OUT=runs/rays examples/slurm/study.sbatch
+#   sbatch --array=0-9 --export=ALL,SHARDS=10,STUDY=problems/studies/rays_spacing.toml,OUT=out/rays examples/slurm/study.sbatch
 #SBATCH --job-name=finopt-study
 #SBATCH --array=0-9
 #SBATCH --ntasks=1
 #SBATCH --cpus-per-task=2
 #SBATCH --time=02:00:00
-#SBATCH --output=finopt-study-%A_%a.out
+#SBATCH --output=out/finopt-study-%A_%a.out
 set -euo pipefail
 : "${STUDY:?set STUDY to the study file}" "${OUT:?set OUT to the study directory}"
 # Each cell's starts run in parallel on the task's CPUs.

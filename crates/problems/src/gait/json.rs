@@ -19,7 +19,7 @@ pub(crate) fn check_unique_keys(text: &str) -> Result<(), GaitError> {
                 crate::error::shorten(&path),
                 format!("appears twice (line {}); give each key once", error.line()),
             )),
-            None => Err(gait_error("<json>", crate::error::compact_message(&format!("not valid JSON: {error}")))),
+            None => Err(gait_error("", crate::error::compact_message(&format!("not valid JSON: {error}")))),
         },
     }
 }

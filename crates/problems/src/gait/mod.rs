@@ -415,11 +415,41 @@ pub struct GaitDocument {
     pub parameters: serde_json::Map<String, serde_json::Value>,
 }
 
-/// Why a gait document was rejected: the key and the reason.
+/// The gait document of a JSON value: the value itself, or the document under `gait` of a finopt
+/// output that holds one (optimize, evaluate, simulate --summary, selfprop --json). Refuses a
+/// value that is neither, naming what is missing.
+pub fn gait_document_of(value: &serde_json::Value) -> Result<&serde_json::Value, GaitError> {
+    let kind = |v: &serde_json::Value| match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    };
+    const DOCUMENT: &str = "an object with family, ray_count, frequency_hz and parameters";
+    match value.get("gait") {
+        Some(inner) if inner.is_object() => Ok(inner),
+        Some(other) => Err(gait_error("gait", format!("must be a gait document ({DOCUMENT}), not {}", kind(other)))),
+        None if !value.is_object() => {
+            Err(gait_error("", format!("must be a gait document ({DOCUMENT}) or a finopt result, not {}", kind(value))))
+        }
+        None if value.get("family").is_none() => Err(gait_error(
+            "family",
+            "missing: neither a gait document (family, ray_count, frequency_hz, parameters) nor a finopt result with a \
+             `gait`",
+        )),
+        None => Ok(value),
+    }
+}
+
+/// Why a gait document was rejected: the key and the reason (`key: reason`, or the reason alone
+/// when the whole text is at fault).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key}: {}", crate::error::compact_message(.reason))]
+#[error("{}{}", if key.is_empty() { String::new() } else { format!("{key}: ") }, crate::error::compact_message(.reason))]
 pub struct GaitError {
-    /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`.
+    /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`; empty for the whole text
+    /// (not JSON, not an object).
     pub key: String,
     /// Why.
     pub reason: String,
@@ -552,19 +582,14 @@ impl Gait {
     /// (optimize, evaluate, simulate's summary, selfprop's JSON), that document is read.
     pub fn from_json_str(text: &str) -> Result<Self, GaitError> {
         let value: serde_json::Value = serde_json::from_str(text)
-            .map_err(|e| gait_error("<json>", crate::error::compact_message(&format!("not valid JSON: {e}"))))?;
+            .map_err(|e| gait_error("", crate::error::compact_message(&format!("not valid JSON: {e}"))))?;
         json::check_unique_keys(text)?;
-        // Any finopt output that holds a gait (optimize, evaluate, simulate --summary, selfprop
-        // --json) holds it as the document under `gait`.
-        let value = match value.get("gait") {
-            Some(inner) if inner.is_object() => inner.clone(),
-            _ => value,
-        };
+        let value = gait_document_of(&value)?.clone();
         // The deserializer's path names the key of a type error (`ray_count`, `parameters.x`).
         let document: GaitDocument = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
             let reason = crate::error::compact_message(&e.inner().to_string());
-            gait_error(if path == "." { "<gait>".to_string() } else { crate::error::shorten(&path) }, reason)
+            gait_error(if path == "." { String::new() } else { crate::error::shorten(&path) }, reason)
         })?;
         Self::from_document(&document)
     }
@@ -639,6 +664,25 @@ impl Gait {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_document_that_is_no_gait_says_what_it_lacks() {
+        let gait = r#"{ "family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+            "parameters": { "amplitude_deg": 30.0, "phase_deg": 40.0 } }"#;
+        let result = format!(r#"{{ "objective": 1.0, "gait": {gait} }}"#);
+        assert_eq!(super::Gait::from_json_str(gait), super::Gait::from_json_str(&result));
+        let refused = |text: &str| super::Gait::from_json_str(text).unwrap_err().to_string();
+        assert!(
+            refused(r#"{ "gait": "x" }"#).starts_with("gait: must be a gait document"),
+            "{}",
+            refused(r#"{ "gait": "x" }"#)
+        );
+        assert!(refused(r#"{ "objective": 1.0 }"#).starts_with("family: missing: neither a gait document"));
+        assert!(
+            refused("[1, 2]").starts_with("must be a gait document") && refused("[1, 2]").ends_with("not an array")
+        );
+        assert!(refused("nope").starts_with("not valid JSON"), "{}", refused("nope"));
+    }
+
     use super::*;
     use finopt_model::TravelingWave;
 
