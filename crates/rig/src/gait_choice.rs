@@ -173,16 +173,15 @@ const FAMILIES: [FamilyName; 4] =
 pub fn parse_gait(text: &str) -> Result<Gait, GaitError> {
     // The problems crate names every key but an unknown family (a serde enum error has no
     // field name), so that one is checked here first.
-    if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
-        if let Ok(document) = finopt_problems::gait::gait_document_of(&value)
-            && let Some(family) = document.get("family")
-        {
-            let known: Vec<&str> = FAMILIES.iter().map(|f| f.name()).collect();
-            if !family.as_str().is_some_and(|name| known.contains(&name)) {
-                let family = finopt_problems::error::shorten(&family.to_string());
-                let reason = format!("unknown gait family {family} (expected one of {})", known.join(", "));
-                return Err(GaitError { key: "family".to_string(), reason });
-            }
+    if let Ok(value) = serde_json::from_str::<serde_json::Value>(text)
+        && let Ok(document) = finopt_problems::gait::gait_document_of(&value)
+        && let Some(family) = document.get("family")
+    {
+        let known: Vec<&str> = FAMILIES.iter().map(|f| f.name()).collect();
+        if !family.as_str().is_some_and(|name| known.contains(&name)) {
+            let family = finopt_problems::error::shorten(&family.to_string());
+            let reason = format!("unknown gait family {family} (expected one of {})", known.join(", "));
+            return Err(GaitError { key: "family".to_string(), reason });
         }
     }
     Gait::from_json_str(text)
