@@ -3,11 +3,11 @@
 
 use crate::optimize::{progress_bar, solver_error};
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::text::{sig, table};
 use anyhow::{Context, Result};
 use finopt_plot::results::profile_svg;
 use finopt_problems::nlp::NlpProblem;
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
+use finopt_problems::report::{sig, table};
 use finopt_solvers::bench::{BenchError, BenchProgress, BenchSettings, problem_library, run_bench, solver_list};
 use finopt_solvers::{RunSettings, Solver};
 use std::path::PathBuf;

@@ -7,9 +7,9 @@
 
 use crate::bench::BenchArgs;
 use crate::output::{StagedFile, check_distinct, commit};
-use crate::text::{sig, table};
 use anyhow::{Context, Result, bail};
 use finopt_plot::scaling::scaling_svg;
+use finopt_problems::report::{sig, table};
 use finopt_solvers::bench::markdown_table;
 use finopt_solvers::scaling::{run_scaling, table as scaling_table};
 use std::path::Path;

@@ -150,7 +150,7 @@ fn print_report(calibration: &Calibration) {
             c.interval_95.map_or("— (no residual)".into(), |[lo, hi]| format!("{lo:.6} .. {hi:.6}")),
         ]);
     }
-    for line in crate::text::table(&rows, &[false, true, true, true, false], "  ") {
+    for line in finopt_problems::report::table(&rows, &[false, true, true, true, false], "  ") {
         crate::report!("{line}");
     }
     for d in &report.datasets {
@@ -187,7 +187,7 @@ fn print_report(calibration: &Calibration) {
                 format!("{} / {}", num(s.mean_measured), num(s.after.mean_model)),
             ]);
         }
-        for line in crate::text::table(&rows, &[false; 5], "  ") {
+        for line in finopt_problems::report::table(&rows, &[false; 5], "  ") {
             crate::report!("{line}");
         }
     }

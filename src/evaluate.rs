@@ -5,8 +5,8 @@ use crate::load::load_problem;
 use crate::output::{StagedFile, commit};
 use crate::provenance::stamped;
 use crate::range::count;
-use crate::text::{constraint_table, limit_mode_text, num, num_digits, sig};
 use anyhow::{Result, anyhow};
+use finopt_problems::report::{constraint_table, limit_mode_text, num, num_digits, sig};
 use finopt_rig::evaluation::{OutOfBounds, check_samples_per_period, evaluate_gait};
 use std::path::PathBuf;
 
@@ -96,7 +96,7 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
             evaluation.constraints.len(),
             limit_mode_text(mode)
         ));
-        lines.extend(crate::text::uncertainty_line(&result.problem.limits).map(|l| format!("  {l}")));
+        lines.extend(finopt_problems::report::uncertainty_line(&result.problem.limits).map(|l| format!("  {l}")));
         lines.extend(constraint_table(reports, result.problem.limits.uncertainty.as_ref(), "  "));
     }
     lines.push(if record.feasible {

@@ -34,7 +34,6 @@ mod servo;
 mod simulate;
 mod study;
 mod sweep;
-mod text;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::io::Write;

@@ -2,8 +2,8 @@
 //! and the closing verdict.
 
 use crate::gait::describe;
-use crate::text::{constraint_table, num, sig, table};
 use finopt_problems::optimization::{LimitMode, OptimizationProblem};
+use finopt_problems::report::{constraint_table, num, sig, table};
 use finopt_solvers::Verification;
 use finopt_solvers::optimize::OptimizeResult;
 
@@ -79,7 +79,7 @@ pub fn summary(problem_path: &std::path::Path, problem: &OptimizationProblem, r:
     lines.extend(table(&variables, &[false, true, false], "  "));
     if !r.margins.is_empty() {
         lines.push(format!("constraints at the optimum ({m} samples per period, worst row of each kind):"));
-        lines.extend(crate::text::uncertainty_line(&problem.limits).map(|l| format!("  {l}")));
+        lines.extend(finopt_problems::report::uncertainty_line(&problem.limits).map(|l| format!("  {l}")));
         lines.extend(constraint_table(&r.margins, problem.limits.uncertainty.as_ref(), "  "));
     }
     lines.push(verdict(r));

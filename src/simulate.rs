@@ -6,9 +6,9 @@ use crate::load::load_problem;
 use crate::output::{CsvSink, StagedFile, check_outputs, commit};
 use crate::provenance::stamped;
 use crate::range::count;
-use crate::text::num;
 use anyhow::{Context, Result};
 use finopt_plot::SimulationTrace;
+use finopt_problems::report::num;
 use finopt_rig::gait_choice::describe;
 use finopt_rig::simulation::{
     MAX_SAMPLES, Sampling, SimulationSummary, StatsAccumulator, Workspace, csv_header, csv_row, located_peaks,

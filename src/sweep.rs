@@ -4,8 +4,8 @@
 use crate::load::load_problem;
 use crate::output::{check_outputs, commit};
 use crate::range::{count, flag, parse_values, require_positive};
-use crate::text::num;
 use anyhow::{Result, anyhow};
+use finopt_problems::report::num;
 use finopt_rig::sweep::{SweepError, SweepPlan, SweepRow, SweepSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;

@@ -38,6 +38,7 @@ pub mod eval;
 pub mod gait;
 pub mod input;
 pub mod nlp;
+pub mod report;
 
 pub use eval::{constraints, contained, continuous, hessian, optimization, pattern};
 pub use input::{error, file, memory, optimize_file, plausible, problem, provenance, template};

@@ -2,7 +2,6 @@
 //! sine `q_i = A sin(2πft − (i−1)φ0)` of the given settings with the problem's `[gait]`
 //! filling the unset ones, else the problem's default gait ([`Problem::default_gait`]).
 
-use finopt_numerics::display::num;
 use finopt_problems::gait::{FamilyName, Gait, GaitError, GaitFamily};
 use finopt_problems::{GaitSource, Problem};
 use std::path::PathBuf;
@@ -164,6 +163,9 @@ pub fn resolve_gait(problem: &Problem, request: GaitRequest) -> Result<(Gait, Ga
     Ok((wave.gait(n)?, GaitOrigin::Flags))
 }
 
+/// A gait in one line: `A = 30°, f = 2 Hz, φ0 = 60°`, `Fourier K = 2 per ray, f = 2 Hz`, ….
+pub use finopt_problems::gait::describe;
+
 /// The family names accepted in gait files.
 const FAMILIES: [FamilyName; 4] =
     [FamilyName::TravelingSine, FamilyName::PerRaySine, FamilyName::Fourier, FamilyName::WaveShape];
@@ -192,26 +194,6 @@ pub fn sine_parameters(gait: &Gait) -> Option<(f64, f64)> {
     match (gait.layout.family, gait.parameters.as_slice()) {
         (GaitFamily::TravelingSine, [amplitude, phase]) => Some((*amplitude, *phase)),
         _ => None,
-    }
-}
-
-/// A one-line description, numbers to 6 significant digits: `A = 30°, f = 2 Hz, φ0 = 60°` for a
-/// traveling sine, else the family, its size and the frequency (`Fourier K = 3 per ray, f = 2 Hz`).
-pub fn describe(gait: &Gait) -> String {
-    let l = &gait.layout;
-    let f = num(gait.frequency_hz);
-    let offset = if l.offset() { " with offset" } else { "" };
-    match l.family {
-        GaitFamily::TravelingSine => {
-            let (a, p) = sine_parameters(gait).unwrap_or((f64::NAN, f64::NAN));
-            format!("A = {}°, f = {f} Hz, φ0 = {}°", num(a), num(p))
-        }
-        GaitFamily::PerRaySine => format!("per-ray sine, f = {f} Hz"),
-        GaitFamily::Fourier(series) => format!("Fourier K = {} per ray{offset}, f = {f} Hz", series.harmonics),
-        GaitFamily::WaveShape(series) => {
-            let phase = gait.parameters.last().copied().unwrap_or(f64::NAN);
-            format!("wave shape K = {}{offset}, φ0 = {}°, f = {f} Hz", series.harmonics, num(phase))
-        }
     }
 }
 

@@ -415,6 +415,33 @@ pub struct GaitDocument {
     pub parameters: serde_json::Map<String, serde_json::Value>,
 }
 
+/// A one-line description, numbers to 6 significant digits: `A = 30°, f = 2 Hz, φ0 = 60°` for a
+/// traveling sine, else the family, its size and the frequency (`Fourier K = 3 per ray, f = 2 Hz`).
+pub fn describe(gait: &Gait) -> String {
+    let l = &gait.layout;
+    let f = finopt_numerics::display::num(gait.frequency_hz);
+    let offset = if l.offset() { " with offset" } else { "" };
+    match l.family {
+        GaitFamily::TravelingSine => {
+            let (a, p) = match gait.parameters.as_slice() {
+                [a, p] => (*a, *p),
+                _ => (f64::NAN, f64::NAN),
+            };
+            format!("A = {}°, f = {f} Hz, φ0 = {}°", finopt_numerics::display::num(a), finopt_numerics::display::num(p))
+        }
+        GaitFamily::PerRaySine => format!("per-ray sine, f = {f} Hz"),
+        GaitFamily::Fourier(series) => format!("Fourier K = {} per ray{offset}, f = {f} Hz", series.harmonics),
+        GaitFamily::WaveShape(series) => {
+            let phase = gait.parameters.last().copied().unwrap_or(f64::NAN);
+            format!(
+                "wave shape K = {}{offset}, φ0 = {}°, f = {f} Hz",
+                series.harmonics,
+                finopt_numerics::display::num(phase)
+            )
+        }
+    }
+}
+
 /// The gait document of a JSON value: the value itself, or the document under `gait` of a finopt
 /// output that holds one (optimize, evaluate, simulate --summary, selfprop --json). Refuses a
 /// value that is neither, naming what is missing.
