@@ -252,7 +252,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             // Every number of every message in short form, whoever wrote it (`1e308`, not 309 digits).
-            let message = finopt_problems::error::compact_numbers(&error_message(&error));
+            let message =
+                finopt_problems::error::compact_numbers(&finopt_problems::error::one_line(&error_message(&error)));
             let _ = writeln!(std::io::stderr(), "error: {message}");
             ExitCode::from(EXIT_BAD_INPUT)
         }

@@ -473,7 +473,7 @@ pub fn gait_document_of(value: &serde_json::Value) -> Result<&serde_json::Value,
 /// Why a gait document was rejected: the key and the reason (`key: reason`, or the reason alone
 /// when the whole text is at fault).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{}{}", if key.is_empty() { String::new() } else { format!("{key}: ") }, crate::error::compact_message(.reason))]
+#[error("{}", crate::error::compact_message(&if key.is_empty() { reason.clone() } else { format!("{key}: {reason}") }))]
 pub struct GaitError {
     /// The offending key, e.g. `parameters.ray3.a1_deg` or `harmonics`; empty for the whole text
     /// (not JSON, not an object).

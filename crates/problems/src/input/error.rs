@@ -67,10 +67,11 @@ pub fn shorten(text: &str) -> String {
     format!("{head}… ({} bytes)", text.len())
 }
 
-/// A message with every run of more than 16 digits (a huge number printed in full) written in
-/// scientific form, and cut to a few quoted lengths.
+/// A message on one line: every control character (a newline, a tab quoted from the input)
+/// written as its escape (`\n`), every run of more than 16 digits (a huge number printed in full)
+/// in scientific form, and cut to a few quoted lengths.
 pub fn compact_message(text: &str) -> String {
-    let out = compact_numbers(text);
+    let out = compact_numbers(&one_line(text));
     if out.chars().count() > 4 * MAX_QUOTED_CHARS { shorten_to(&out, 4 * MAX_QUOTED_CHARS) } else { out }
 }
 
@@ -101,6 +102,14 @@ pub fn compact_numbers(text: &str) -> String {
     }
     out.push_str(rest);
     out
+}
+
+/// `text` with every control character written as its escape (`\n`, `\t`, `\u{1b}`).
+pub fn one_line(text: &str) -> String {
+    if !text.contains(char::is_control) {
+        return text.to_string();
+    }
+    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn shorten_to(text: &str, chars: usize) -> String {
