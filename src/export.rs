@@ -115,7 +115,10 @@ pub fn export_error(error: ExportError) -> anyhow::Error {
         e @ ExportError::ServoRange { .. } => {
             anyhow!("{e}; check --servo-centre, --servo-counts and --servo-range-deg")
         }
-        e @ (ExportError::Limit(_) | ExportError::NotFinite { .. } | ExportError::BlendBreaksLimit(_)) => anyhow!(e),
+        e @ (ExportError::Limit(_)
+        | ExportError::NotFinite { .. }
+        | ExportError::BlendBreaksLimit(_)
+        | ExportError::Interrupted) => anyhow!(e),
         e @ ExportError::CoarseRate { .. } => {
             anyhow!("--{}; or give --force", e.to_string().replacen("rate_hz", "rate-hz", 1))
         }

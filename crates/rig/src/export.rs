@@ -26,8 +26,9 @@
 //!
 //! Torques and thrust are the fin's inverse dynamics with the surge joint clamped.
 
-pub use crate::limits::{Found, LimitViolation, LimitsChecked, check_limits};
-use crate::motion::{Player, RampedGait, play_clamped};
+pub use crate::limits::{Found, LimitViolation, LimitsChecked, check_limits, check_limits_until};
+use crate::motion::{Player, RampedGait, play_clamped, play_clamped_until};
+use crate::table::check_stop;
 pub use crate::table::{
     ExportError, ExportSettings, JointTable, MAX_RAMP_S, MAX_ROWS, MAX_SERVO_RANGE_DEG, MIN_RAMP_S,
     MIN_ROWS_PER_PERIOD, MIN_SERVO_RANGE_DEG, ServoSettings, Units,
@@ -36,6 +37,7 @@ use finopt_model::Fin;
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::provenance::sha256_hex;
 use serde::Serialize;
+use std::sync::atomic::AtomicBool;
 
 /// Whether a result was computed for the problem file it is exported with, by the SHA-256 its
 /// `provenance` records ([`finopt_problems::provenance`]).
@@ -179,6 +181,19 @@ pub fn export_gait(
     settings: ExportSettings,
     units: &Units,
 ) -> Result<Export, ExportError> {
+    export_gait_until(problem, gait, settings, units, &AtomicBool::new(false))
+}
+
+/// [`export_gait`], stopping with [`ExportError::Interrupted`] soon after `stop` is set (by
+/// another thread or a signal handler): it is looked at every few thousand rows of each step
+/// (sampling, the limit checks, the columns).
+pub fn export_gait_until(
+    problem: &finopt_problems::Problem,
+    gait: &Gait,
+    settings: ExportSettings,
+    units: &Units,
+    stop: &AtomicBool,
+) -> Result<Export, ExportError> {
     if gait.ray_count() != problem.ray_count() {
         return Err(ExportError::Mismatch(format!(
             "the gait has {} rays, the fin of problem {} has {}",
@@ -195,24 +210,42 @@ pub fn export_gait(
         servo.validate(problem.ray_count())?;
     }
     let fin = problem.true_sign_fin().map_err(|e| ExportError::Mismatch(e.to_string()))?;
-    let table = build_table(&fin, gait, settings)?;
-    let checked = check_limits(&fin, gait, &table, &problem.limits, units)?;
-    let columns = columns(&table, units)?;
-    // Nothing non-finite ever reaches a rig, whatever the problem's limits.
-    for (name, column) in &columns {
+    let table = build_table_until(&fin, gait, settings, stop)?;
+    let checked = check_limits_until(&fin, gait, &table, &problem.limits, units, stop)?;
+    let columns = columns_until(&table, units, stop)?;
+    check_finite(&columns, stop)?;
+    Ok(Export { table, checked, columns })
+}
+
+/// Refuses a column value that is not a finite number (nothing non-finite ever reaches a rig,
+/// whatever the problem's limits), looking at `stop` between columns.
+pub(crate) fn check_finite(columns: &[(String, Column)], stop: &AtomicBool) -> Result<(), ExportError> {
+    for (name, column) in columns {
+        check_stop(stop)?;
         if let Column::Real(values) = column
             && let Some(k) = values.iter().position(|v| !v.is_finite())
         {
             return Err(ExportError::NotFinite { row: k + 1, column: name.clone(), value: values[k] });
         }
     }
-    Ok(Export { table, checked, columns })
+    Ok(())
 }
 
 /// Samples `gait` at the servo rate with the ramps and the fin's clamped inverse dynamics.
 ///
 /// `fin` should use the true Coulomb sign (no smoothing).
 pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<JointTable, ExportError> {
+    build_table_until(fin, gait, settings, &AtomicBool::new(false))
+}
+
+/// [`build_table`], stopping with [`ExportError::Interrupted`] before the next row once `stop`
+/// is set.
+pub fn build_table_until(
+    fin: &Fin,
+    gait: &Gait,
+    settings: ExportSettings,
+    stop: &AtomicBool,
+) -> Result<JointTable, ExportError> {
     settings.validate()?;
     let n = gait.ray_count();
     if n != fin.ray_count() {
@@ -241,7 +274,7 @@ pub fn build_table(fin: &Fin, gait: &Gait, settings: ExportSettings) -> Result<J
         0.0
     };
     let mut ramped = RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset);
-    let mut table = sample_table(fin, &mut ramped, rows, settings, duration);
+    let mut table = sample_table_until(fin, &mut ramped, rows, settings, duration, stop)?;
     table.steady_s = [ramp, ramp + steady];
     table.gait_time_offset_s = offset;
     Ok(table)
@@ -256,6 +289,19 @@ pub fn sample_table(
     settings: ExportSettings,
     duration_s: f64,
 ) -> JointTable {
+    sample_table_until(fin, commanded, rows, settings, duration_s, &AtomicBool::new(false)).expect("never stopped")
+}
+
+/// [`sample_table`], stopping with [`ExportError::Interrupted`] before the next row once `stop`
+/// is set.
+pub fn sample_table_until(
+    fin: &Fin,
+    commanded: &mut dyn crate::motion::Commanded,
+    rows: usize,
+    settings: ExportSettings,
+    duration_s: f64,
+    stop: &AtomicBool,
+) -> Result<JointTable, ExportError> {
     let n = fin.ray_count();
     let column = || vec![Vec::with_capacity(rows); n];
     let mut table = JointTable {
@@ -271,11 +317,12 @@ pub fn sample_table(
         gait_time_offset_s: 0.0,
     };
     let times = (0..rows).map(|k| k as f64 / settings.rate_hz);
-    play_clamped(
+    let done = play_clamped_until(
         fin,
         &mut Player::new(n),
         times,
         |_, t, q, qd, qdd| commanded.motion_at(t, q, qd, qdd),
+        stop,
         |sample| {
             table.time_s.push(sample.time_s);
             for i in 0..n {
@@ -288,7 +335,7 @@ pub fn sample_table(
             table.thrust_n.push(sample.output.force_n[2] + 0.0);
         },
     );
-    table
+    if done { Ok(table) } else { Err(ExportError::Interrupted) }
 }
 
 /// Phases per period scanned for the quietest join.
@@ -347,6 +394,15 @@ impl Column {
 /// or `counts` and `<r>` is `rad_s` or `deg_s` (`deg_s` for servos). Servo counts out of range
 /// are an error.
 pub fn columns(table: &JointTable, units: &Units) -> Result<Vec<(String, Column)>, ExportError> {
+    columns_until(table, units, &AtomicBool::new(false))
+}
+
+/// [`columns`], stopping with [`ExportError::Interrupted`] between columns once `stop` is set.
+pub fn columns_until(
+    table: &JointTable,
+    units: &Units,
+    stop: &AtomicBool,
+) -> Result<Vec<(String, Column)>, ExportError> {
     let n = table.ray_count();
     if let Units::Servo(servo) = units {
         servo.validate(n)?;
@@ -360,6 +416,7 @@ pub fn columns(table: &JointTable, units: &Units) -> Result<Vec<(String, Column)
     let mut out = Vec::with_capacity(3 * n + 2);
     out.push(("t_s".to_string(), Column::Real(table.time_s.clone())));
     for i in 0..n {
+        check_stop(stop)?;
         let q = &table.angles_rad[i];
         let column = match units {
             Units::Rad => Column::Real(q.clone()),
@@ -371,6 +428,7 @@ pub fn columns(table: &JointTable, units: &Units) -> Result<Vec<(String, Column)
         out.push((format!("q{}_{angle_unit}", i + 1), column));
     }
     for i in 0..n {
+        check_stop(stop)?;
         let column = Column::Real(table.rates_rad_s[i].iter().map(|v| v * rate_scale).collect());
         out.push((format!("qd{}_{rate_unit}", i + 1), column));
     }
@@ -530,6 +588,69 @@ mod tests {
         let error = export_gait(&problem, &gait, settings(100.0, 1, 0.0), &Units::Rad).unwrap_err();
         assert!(matches!(error, ExportError::NotFinite { .. }), "{error}");
         assert!(error.to_string().contains("not a finite number; nothing was written"), "{error}");
+    }
+
+    /// two_ray_torque_limited (a torque limit, so the limit check runs) and a gait within it.
+    fn limited_problem_and_gait() -> (finopt_problems::Problem, Gait) {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../problems/two_ray_torque_limited.toml");
+        let problem = finopt_problems::Problem::from_path(path).unwrap();
+        (problem, Gait::traveling_sine(2, 30.0, 40.0, 2.0).unwrap())
+    }
+
+    #[test]
+    fn an_export_whose_stop_is_set_is_interrupted() {
+        let (problem, gait) = limited_problem_and_gait();
+        let stop = AtomicBool::new(true);
+        for units in [Units::Rad, Units::Servo(ServoSettings::drs_0201(2))] {
+            let error = export_gait_until(&problem, &gait, settings(100.0, 2, 0.5), &units, &stop).unwrap_err();
+            assert_eq!(error, ExportError::Interrupted);
+        }
+        let fin = problem.true_sign_fin().unwrap();
+        assert_eq!(build_table_until(&fin, &gait, settings(100.0, 2, 0.5), &stop), Err(ExportError::Interrupted));
+        let table = build_table(&fin, &gait, settings(100.0, 2, 0.5)).unwrap();
+        assert_eq!(columns_until(&table, &Units::Deg, &stop), Err(ExportError::Interrupted));
+        let limits = &problem.limits;
+        let checked = check_limits_until(&fin, &gait, &table, limits, &Units::Rad, &stop);
+        assert_eq!(checked, Err(ExportError::Interrupted));
+        // Bad settings are still told first.
+        let error = export_gait_until(&problem, &gait, settings(0.0, 2, 0.5), &Units::Rad, &stop).unwrap_err();
+        assert!(matches!(error, ExportError::Invalid { .. }), "{error}");
+    }
+
+    #[test]
+    fn an_export_whose_stop_is_never_set_is_the_plain_one() {
+        let (problem, gait) = limited_problem_and_gait();
+        let stop = AtomicBool::new(false);
+        let servo = Units::Servo(ServoSettings::drs_0201(2));
+        for (units, ramp_s) in [(Units::Rad, 0.5), (Units::Deg, 0.0), (servo, 1.0)] {
+            let plain = export_gait(&problem, &gait, settings(250.0, 3, ramp_s), &units).unwrap();
+            let until = export_gait_until(&problem, &gait, settings(250.0, 3, ramp_s), &units, &stop).unwrap();
+            assert_eq!(plain.table, until.table);
+            assert_eq!(plain.checked, until.checked);
+            assert_eq!(plain.columns, until.columns);
+            assert_eq!(to_csv(&plain.columns), to_csv(&until.columns));
+        }
+        // A violation is the same violation.
+        let loud = Gait::traveling_sine(2, 60.0, 40.0, 2.0).unwrap();
+        let plain = export_gait(&problem, &loud, settings(250.0, 3, 0.5), &Units::Rad).unwrap_err();
+        let until = export_gait_until(&problem, &loud, settings(250.0, 3, 0.5), &Units::Rad, &stop).unwrap_err();
+        assert!(matches!(plain, ExportError::Limit(_)), "{plain}");
+        assert_eq!(plain, until);
+    }
+
+    #[test]
+    fn an_export_stopped_from_another_thread_ends_early() {
+        // 400,000 rows (a second or more of work), stopped after 20 ms.
+        let (problem, gait) = limited_problem_and_gait();
+        let stop = AtomicBool::new(false);
+        let result = std::thread::scope(|scope| {
+            scope.spawn(|| {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            });
+            export_gait_until(&problem, &gait, settings(20_000.0, 40, 0.0), &Units::Rad, &stop)
+        });
+        assert_eq!(result.unwrap_err(), ExportError::Interrupted);
     }
 
     #[test]

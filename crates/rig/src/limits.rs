@@ -16,7 +16,7 @@
 //! its extremes over the box are there), each row's torque recomputed on that fin.
 
 use crate::motion::{Commanded, RampedGait};
-use crate::table::{ExportError, JointTable, ServoSettings, Units};
+use crate::table::{ExportError, JointTable, ServoSettings, Units, check_stop, check_stop_at};
 pub use crate::table::{Found, LimitViolation};
 use finopt_model::{Fin, FinState};
 use finopt_numerics::peaks::{bracketed_maxima, sign_changes};
@@ -24,6 +24,7 @@ use finopt_problems::constraints::{ConstraintKind, FEASIBILITY_TOLERANCE};
 use finopt_problems::gait::Gait;
 use finopt_problems::optimization::Limits;
 use serde::Serialize;
+use std::sync::atomic::AtomicBool;
 
 /// Which limits an export checked, and how.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -105,9 +106,22 @@ pub fn check_limits(
     limits: &Limits,
     units: &Units,
 ) -> Result<LimitsChecked, ExportError> {
+    check_limits_until(fin, gait, table, limits, units, &AtomicBool::new(false))
+}
+
+/// [`check_limits`], stopping with [`ExportError::Interrupted`] soon after `stop` is set (it is
+/// looked at every few thousand rows).
+pub fn check_limits_until(
+    fin: &Fin,
+    gait: &Gait,
+    table: &JointTable,
+    limits: &Limits,
+    units: &Units,
+    stop: &AtomicBool,
+) -> Result<LimitsChecked, ExportError> {
     let (ramp, duration, offset) = (table.settings.ramp_s, table.duration_s, table.gait_time_offset_s);
     let motion = || Box::new(RampedGait::new(gait, ramp, duration).with_gait_time_offset(offset)) as Box<dyn Commanded>;
-    check_motion_limits(fin, &motion, table, limits, units)
+    check_motion_limits_until(fin, &motion, table, limits, units, stop)
 }
 
 /// Checks the motion `commanded` makes (a fresh one per limited series), which `table`
@@ -120,6 +134,19 @@ pub fn check_motion_limits<'a>(
     table: &JointTable,
     limits: &Limits,
     units: &Units,
+) -> Result<LimitsChecked, ExportError> {
+    check_motion_limits_until(fin, commanded, table, limits, units, &AtomicBool::new(false))
+}
+
+/// [`check_motion_limits`], stopping with [`ExportError::Interrupted`] soon after `stop` is set
+/// (it is looked at every few thousand rows of each series).
+pub fn check_motion_limits_until<'a>(
+    fin: &Fin,
+    commanded: &dyn Fn() -> Box<dyn Commanded + 'a>,
+    table: &JointTable,
+    limits: &Limits,
+    units: &Units,
+    stop: &AtomicBool,
 ) -> Result<LimitsChecked, ExportError> {
     let n = table.ray_count();
     if let Some(torque) = &limits.torque_nm
@@ -181,11 +208,11 @@ pub fn check_motion_limits<'a>(
         let at_coefficients = vertex.zip(uncertainty).map(|(v, b)| b.describe_vertex(v));
         for (i, &limit) in limits.iter().enumerate() {
             let where_ = Series { kind: *kind, ray: i, limit, at_coefficients: at_coefficients.as_deref() };
-            check_series(&mut motion, table, &where_, &mut first);
+            check_series(&mut motion, table, &where_, &mut first, stop)?;
         }
     }
     if let (Some(servo), Some(limit)) = (servo, limits.angle_rad) {
-        check_servo(servo, table, limit, &mut first);
+        check_servo(servo, table, limit, &mut first, stop)?;
     }
     match first {
         Some(violation) => Err(ExportError::Limit(violation)),
@@ -214,9 +241,18 @@ struct Series<'a> {
 }
 
 /// One series' rows, interior peaks and (torques) Coulomb jumps.
-fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first: &mut Option<LimitViolation>) {
+/// Stops with [`ExportError::Interrupted`] once `stop` is set (looked at every few thousand
+/// rows and between the steps).
+fn check_series(
+    motion: &mut Motion,
+    table: &JointTable,
+    series: &Series,
+    first: &mut Option<LimitViolation>,
+    stop: &AtomicBool,
+) -> Result<(), ExportError> {
     let Series { kind, ray: i, limit, at_coefficients } = *series;
     let t = &table.time_s;
+    check_stop(stop)?;
     let rows: Vec<f64> = match kind {
         ConstraintKind::Angle => table.angles_rad[i].clone(),
         ConstraintKind::Separation => {
@@ -224,7 +260,14 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
         }
         ConstraintKind::Speed => table.rates_rad_s[i].clone(),
         // A vertex fin's torques are not the table's (the nominal model's): recomputed.
-        _ if at_coefficients.is_some() => t.iter().map(|&time| motion.value(kind, i, time)).collect(),
+        _ if at_coefficients.is_some() => {
+            let mut rows = Vec::with_capacity(t.len());
+            for (k, &time) in t.iter().enumerate() {
+                check_stop_at(k, stop)?;
+                rows.push(motion.value(kind, i, time));
+            }
+            rows
+        }
         _ => table.torques_nm[i].clone(),
     };
     let report = |first: &mut Option<LimitViolation>, time_s: f64, value: f64, found: Found| {
@@ -237,9 +280,11 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
     };
     let k_last = rows.len().saturating_sub(1);
     for (k, &v) in rows.iter().enumerate() {
+        check_stop_at(k, stop)?;
         report(first, t[k], v.abs(), Found::Row);
     }
     for side in [1.0, -1.0] {
+        check_stop(stop)?;
         bracketed_maxima(
             rows.len(),
             false,
@@ -251,8 +296,9 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
     }
     let coulomb = motion.fin.rays()[i].coulomb_friction_nm;
     if kind != ConstraintKind::Torque || motion.fin.coulomb_smoothing_rad_s() > 0.0 || coulomb <= 0.0 {
-        return;
+        return Ok(());
     }
+    check_stop(stop)?;
     let rates = &table.rates_rad_s[i];
     let mut reversals = Vec::new();
     let ends = |k: usize| ((t[k], rates[k]), (t[k + 1], rates[k + 1]));
@@ -262,14 +308,22 @@ fn check_series(motion: &mut Motion, table: &JointTable, series: &Series, first:
         let tau = motion.torque_at_rest(i, at);
         report(first, at, tau.abs() + coulomb, Found::BetweenRows);
     }
+    Ok(())
 }
 
 /// The servos' commanded angles `(count − centre)·range/counts` at every row against `limit`.
-fn check_servo(servo: &ServoSettings, table: &JointTable, limit: f64, first: &mut Option<LimitViolation>) {
+fn check_servo(
+    servo: &ServoSettings,
+    table: &JointTable,
+    limit: f64,
+    first: &mut Option<LimitViolation>,
+    stop: &AtomicBool,
+) -> Result<(), ExportError> {
     let limit_deg = limit.to_degrees();
     let per_count = servo.range_deg / f64::from(servo.counts);
     for (i, column) in table.angles_rad.iter().enumerate() {
         for (k, &q) in column.iter().enumerate() {
+            check_stop_at(k, stop)?;
             let count = servo.raw_counts(i, q);
             let commanded = (count - servo.centre) * per_count;
             if exceeds(commanded.abs(), limit_deg) {
@@ -288,6 +342,7 @@ fn check_servo(servo: &ServoSettings, table: &JointTable, limit: f64, first: &mu
             }
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -26,13 +26,17 @@
 //! mean stays within [`SETTLE_FRACTION`] of the change (`|F_B − F_A|`) around `F_B` until the next
 //! change.
 
-use crate::export::{Column, ExportError, ExportSettings, JointTable, MAX_ROWS, Units, columns, sample_table};
-use crate::limits::{LimitsChecked, check_motion_limits};
+use crate::export::{
+    Column, ExportError, ExportSettings, JointTable, MAX_ROWS, Units, columns_until, sample_table_until,
+};
+use crate::limits::{LimitsChecked, check_motion_limits_until};
 use crate::motion::Commanded;
+use crate::table::check_stop;
 use finopt_model::Fin;
 use finopt_numerics::smoothstep::smoothstep;
 use finopt_problems::gait::{Gait, ShapeSample};
 use serde::Serialize;
+use std::sync::atomic::AtomicBool;
 
 /// A change has settled once the period-mean thrust stays within this fraction of the change.
 pub const SETTLE_FRACTION: f64 = 0.05;
@@ -386,6 +390,7 @@ impl ScheduleExport {
 fn levels_of(
     rows: &[DemandRow],
     gait_for: &mut dyn FnMut(f64) -> Result<Gait, String>,
+    stop: &AtomicBool,
 ) -> Result<(Vec<Level>, Vec<usize>), ExportError> {
     let mut levels: Vec<Level> = Vec::new();
     let mut of_row = Vec::with_capacity(rows.len());
@@ -393,10 +398,11 @@ fn levels_of(
         let index = match levels.iter().position(|l| l.demand_n == row.thrust_n) {
             Some(k) => k,
             None => {
-                levels.push(Level {
-                    demand_n: row.thrust_n,
-                    gait: gait_for(row.thrust_n).map_err(|why| invalid("schedule", why))?,
-                });
+                check_stop(stop)?;
+                let gait = gait_for(row.thrust_n);
+                // A solve the stop cut short is not the reason the demand has no gait.
+                check_stop(stop)?;
+                levels.push(Level { demand_n: row.thrust_n, gait: gait.map_err(|why| invalid("schedule", why))? });
                 levels.len() - 1
             }
         };
@@ -502,11 +508,27 @@ pub fn export_schedule(
     settings: ScheduleSettings,
     units: &Units,
 ) -> Result<ScheduleExport, ExportError> {
+    export_schedule_until(fin, limits, rows, gait_for, settings, units, &AtomicBool::new(false))
+}
+
+/// [`export_schedule`], stopping with [`ExportError::Interrupted`] soon after `stop` is set (it
+/// is looked at after each gait `gait_for` gives, which should watch it too, and every few
+/// thousand rows of each table played and checked).
+pub fn export_schedule_until(
+    fin: &Fin,
+    limits: &finopt_problems::optimization::Limits,
+    rows: &[DemandRow],
+    gait_for: &mut dyn FnMut(f64, f64) -> Result<Gait, String>,
+    settings: ScheduleSettings,
+    units: &Units,
+    stop: &AtomicBool,
+) -> Result<ScheduleExport, ExportError> {
     settings.validate()?;
     check_demand(rows)?;
     let mut refusal = None;
     for headroom in GAIT_HEADROOMS {
-        match play_schedule(fin, limits, rows, &mut |demand| gait_for(demand, headroom), settings, units) {
+        let mut gait_at = |demand| gait_for(demand, headroom);
+        match play_schedule(fin, limits, rows, &mut gait_at, settings, units, stop) {
             Err(ExportError::BlendBreaksLimit(reason)) => refusal = Some(reason),
             played => return played.map(|export| ScheduleExport { headroom, ..export }),
         }
@@ -520,6 +542,7 @@ pub fn export_schedule(
 
 /// [`export_schedule`] with one headroom's gaits: a change that breaks a limit at its longest
 /// blend is [`ExportError::BlendBreaksLimit`].
+#[allow(clippy::too_many_arguments)] // the export's inputs and its stop flag
 fn play_schedule(
     fin: &Fin,
     limits: &finopt_problems::optimization::Limits,
@@ -527,8 +550,9 @@ fn play_schedule(
     gait_for: &mut dyn FnMut(f64) -> Result<Gait, String>,
     settings: ScheduleSettings,
     units: &Units,
+    stop: &AtomicBool,
 ) -> Result<ScheduleExport, ExportError> {
-    let (levels, of_row) = levels_of(rows, gait_for)?;
+    let (levels, of_row) = levels_of(rows, gait_for, stop)?;
     let fastest = levels.iter().map(|l| l.gait.frequency_hz).fold(0.0, f64::max);
     if settings.rate_hz < crate::export::MIN_ROWS_PER_PERIOD * fastest {
         return Err(ExportError::CoarseRate { rate_hz: settings.rate_hz, frequency_hz: fastest });
@@ -587,25 +611,19 @@ fn play_schedule(
         }
         let motion =
             || -> Box<dyn Commanded + '_> { Box::new(ScheduledMotion::new(&levels, clocks.clone(), changes.clone())) };
-        let table = sample_table(fin, motion().as_mut(), row_count, export_settings, duration);
-        let checked = check_motion_limits(fin, &motion, &table, limits, units);
+        let table = sample_table_until(fin, motion().as_mut(), row_count, export_settings, duration, stop)?;
+        let checked = check_motion_limits_until(fin, &motion, &table, limits, units, stop);
         match checked {
             Ok(checked) => {
                 let mean = trailing_mean(&table, &changes, &levels);
-                settle(&mut changes, &table.time_s, &mean);
-                let mut columns = columns(&table, units)?;
+                settle(&mut changes, &table.time_s, &mean, stop)?;
+                let mut columns = columns_until(&table, units, stop)?;
                 columns.push((
                     "demand_N".into(),
                     Column::Real(table.time_s.iter().map(|&t| demand_at(rows, t)).collect()),
                 ));
                 columns.push(("mean_thrust_N".into(), Column::Real(mean)));
-                for (name, column) in &columns {
-                    if let Column::Real(values) = column
-                        && let Some(k) = values.iter().position(|v| !v.is_finite())
-                    {
-                        return Err(ExportError::NotFinite { row: k + 1, column: name.clone(), value: values[k] });
-                    }
-                }
+                crate::export::check_finite(&columns, stop)?;
                 let headroom = 0.0;
                 return Ok(ScheduleExport { table, columns, transitions: changes, checked, levels, headroom });
             }
@@ -661,10 +679,11 @@ fn trailing_mean(table: &JointTable, changes: &[Transition], levels: &[Level]) -
         .collect()
 }
 
-/// Each change's settling time from the trailing mean.
-fn settle(changes: &mut [Transition], times: &[f64], mean: &[f64]) {
+/// Each change's settling time from the trailing mean (looking at `stop` at each change).
+fn settle(changes: &mut [Transition], times: &[f64], mean: &[f64], stop: &AtomicBool) -> Result<(), ExportError> {
     let ends: Vec<f64> = changes.iter().skip(1).map(|c| c.start_s).chain([f64::INFINITY]).collect();
     for (change, end) in changes.iter_mut().zip(ends) {
+        check_stop(stop)?;
         let tolerance = SETTLE_FRACTION * (change.to_n - change.from_n).abs().max(1e-12);
         let window: Vec<usize> = (0..times.len()).filter(|&k| times[k] >= change.start_s && times[k] < end).collect();
         // The first row from which every later row of the window is within the tolerance.
@@ -678,6 +697,7 @@ fn settle(changes: &mut [Transition], times: &[f64], mean: &[f64]) {
         }
         change.settle_s = settled.map(|k| times[k] - change.start_s);
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -792,6 +812,32 @@ mod tests {
         assert!(error.to_string().contains("with the gaits 10 % below every limit too"), "{error}");
         // (That gaits with more headroom let a step hold that the first ones cannot is checked
         // end to end on eight_ray_fourier, tests/cli_map.rs.)
+    }
+
+    #[test]
+    fn a_schedule_whose_stop_is_set_is_interrupted_and_one_never_set_is_the_plain_one() {
+        let demand = rows(&[(0.0, 0.2), (2.0, 0.2), (2.0, 0.8), (4.0, 0.8)]);
+        let limits = Limits { torque_nm: Some(vec![10.0, 10.0]), ..Limits::default() };
+        let play = |stop: &AtomicBool, gait_for: &mut dyn FnMut(f64, f64) -> Result<Gait, String>| {
+            export_schedule_until(&fin(), &limits, &demand, gait_for, settings(), &Units::Rad, stop)
+        };
+        let set = AtomicBool::new(true);
+        assert_eq!(play(&set, &mut |d, _| gait_for(d)).unwrap_err(), ExportError::Interrupted);
+        // A stop set while a gait is solved (its solve cut short) interrupts, not refuses.
+        let during = AtomicBool::new(false);
+        let mut stopping = |_: f64, _: f64| {
+            during.store(true, std::sync::atomic::Ordering::Relaxed);
+            Err("stopped".to_string())
+        };
+        assert_eq!(play(&during, &mut stopping).unwrap_err(), ExportError::Interrupted);
+        let never = AtomicBool::new(false);
+        let until = play(&never, &mut |d, _| gait_for(d)).unwrap();
+        let plain =
+            export_schedule(&fin(), &limits, &demand, &mut |d, _| gait_for(d), settings(), &Units::Rad).unwrap();
+        assert_eq!(until.table, plain.table);
+        assert_eq!(until.columns, plain.columns);
+        assert_eq!(until.transitions, plain.transitions);
+        assert_eq!((until.checked, until.headroom), (plain.checked, plain.headroom));
     }
 
     #[test]

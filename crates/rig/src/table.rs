@@ -66,6 +66,10 @@ pub enum ExportError {
     /// command).
     #[error("{0}")]
     Limit(LimitViolation),
+    /// The export was stopped (its stop flag set, e.g. by Ctrl-C) before it was done; nothing
+    /// is returned.
+    #[error("interrupted before the export was done; nothing was written")]
+    Interrupted,
     /// A servo position count falls outside `[0, counts − 1]`.
     #[error(
         "ray {ray} leaves the servo's position range at t = {time_s:.4} s: {value} counts outside [0, {limit}] counts \
@@ -86,6 +90,20 @@ pub enum ExportError {
 
 pub(crate) fn invalid(key: &str, reason: impl Into<String>) -> ExportError {
     ExportError::Invalid { key: key.to_string(), reason: reason.into() }
+}
+
+/// Rows between two looks at a stop flag in the loops over a table's rows (a look per row would
+/// cost more than the row; this many take well under a millisecond).
+pub(crate) const STOP_CHECK_ROWS: usize = 4096;
+
+/// [`ExportError::Interrupted`] once `stop` is set.
+pub(crate) fn check_stop(stop: &std::sync::atomic::AtomicBool) -> Result<(), ExportError> {
+    if stop.load(std::sync::atomic::Ordering::Relaxed) { Err(ExportError::Interrupted) } else { Ok(()) }
+}
+
+/// [`check_stop`] at every [`STOP_CHECK_ROWS`]th row `k`.
+pub(crate) fn check_stop_at(k: usize, stop: &std::sync::atomic::AtomicBool) -> Result<(), ExportError> {
+    if k.is_multiple_of(STOP_CHECK_ROWS) { check_stop(stop) } else { Ok(()) }
 }
 
 /// Sampling of an export: servo rate, steady periods and ramp length.

@@ -644,7 +644,20 @@ impl MapPoints {
         settings: &OptimizeSettings,
         headroom: f64,
     ) -> Result<(finopt_problems::gait::Gait, bool), DemandError> {
-        let (x, solved) = gait_at_demand(problem, self, demand_n, settings, headroom)?;
+        self.gait_for_observed(problem, demand_n, settings, headroom, &mut crate::NoObserver)
+    }
+
+    /// [`MapPoints::gait_for`] with the re-solve observed by `observer` (which may stop it: the
+    /// map's variables are then kept, unsolved).
+    pub fn gait_for_observed(
+        &self,
+        problem: &OptimizationProblem,
+        demand_n: f64,
+        settings: &OptimizeSettings,
+        headroom: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<(finopt_problems::gait::Gait, bool), DemandError> {
+        let (x, solved) = gait_at_demand_observed(problem, self, demand_n, settings, headroom, observer)?;
         Ok((problem.with_reversible_waves().0.gait(&x), solved))
     }
 }
@@ -662,6 +675,19 @@ pub fn gait_at_demand(
     demand_n: f64,
     settings: &OptimizeSettings,
     headroom: f64,
+) -> Result<(Vec<f64>, bool), DemandError> {
+    gait_at_demand_observed(problem, points, demand_n, settings, headroom, &mut crate::NoObserver)
+}
+
+/// [`gait_at_demand`] with the re-solve observed by `observer` (a stop it asks for ends the
+/// re-solve, whose stopped result is not kept: the map's variables are returned).
+pub fn gait_at_demand_observed(
+    problem: &OptimizationProblem,
+    points: &MapPoints,
+    demand_n: f64,
+    settings: &OptimizeSettings,
+    headroom: f64,
+    observer: &mut dyn Observer,
 ) -> Result<(Vec<f64>, bool), DemandError> {
     let (reversible, _) = problem.with_reversible_waves();
     let reversible = reversible.with_limit_mode(LimitMode::Continuous);
@@ -690,8 +716,8 @@ pub fn gait_at_demand(
     let solved = settings
         .single_start_from(interpolated.clone())
         .ok()
-        .and_then(|s| optimize(&at, &s.without_certificate(), &mut crate::NoObserver).ok())
-        .filter(OptimizeResult::succeeded);
+        .and_then(|s| optimize(&at, &s.without_certificate(), observer).ok())
+        .filter(|r| r.status != SolverStatus::Stopped && r.succeeded());
     Ok(match solved {
         Some(result) => (result.x().to_vec(), true),
         None => (interpolated, false),
