@@ -183,7 +183,17 @@ pub trait Observer {
     fn starts_observer(&self) -> Option<&dyn StartsObserver> {
         None
     }
+
+    /// A flag that, once set (by a signal handler, another thread), stops the solve as
+    /// [`Observer::stop_requested`] does, but seen within an iteration too: between the
+    /// evaluations of a batch (a grid level), not only after the iteration. Default: none.
+    fn stop_flag(&self) -> Option<StopFlag> {
+        None
+    }
 }
+
+/// A stop flag shared with the thread or signal handler that sets it ([`Observer::stop_flag`]).
+pub type StopFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
 
 /// Observes the parallel starts of a multi-start run: each start's iterations, tagged with its
 /// index, from the thread that runs it; a stop request ends every start.
@@ -194,6 +204,11 @@ pub trait StartsObserver: Sync {
     /// Whether every start should stop now. Default: never.
     fn stop_requested(&self) -> bool {
         false
+    }
+
+    /// [`Observer::stop_flag`] of every start. Default: none.
+    fn stop_flag(&self) -> Option<StopFlag> {
+        None
     }
 }
 
@@ -213,6 +228,10 @@ impl Observer for StartObserver<'_> {
     fn stop_requested(&self) -> bool {
         self.shared.stop_requested()
     }
+
+    fn stop_flag(&self) -> Option<StopFlag> {
+        self.shared.stop_flag()
+    }
 }
 
 /// Forwards iterations to the caller's observer and records a stop request where the
@@ -228,6 +247,10 @@ impl Observer for StopWatch<'_> {
         if self.inner.stop_requested() {
             self.stop.set(true);
         }
+    }
+
+    fn stop_flag(&self) -> Option<StopFlag> {
+        self.inner.stop_flag()
     }
 }
 
@@ -272,7 +295,8 @@ pub trait Solver: Sync {
         observer: &mut dyn Observer,
     ) -> Result<SolverReport, SolverError> {
         self.check_settings()?;
-        let start = SolveStart::new(self.name(), problem, start, settings)?;
+        let mut start = SolveStart::new(self.name(), problem, start, settings)?;
+        start.evaluator.stop_flag = observer.stop_flag();
         let mut watch = StopWatch { inner: observer, stop: start.evaluator.stop.clone() };
         self.run(start, &mut watch)
     }
@@ -381,6 +405,8 @@ pub struct Evaluator<'a> {
     best: Option<BestPoint>,
     /// Set when the observer asked the solve to stop.
     stop: std::rc::Rc<std::cell::Cell<bool>>,
+    /// The observer's [`Observer::stop_flag`], looked at by [`Evaluator::budget_spent`].
+    stop_flag: Option<StopFlag>,
     /// The problem's scratch for this solve's evaluations.
     workspace: NlpWorkspace,
 }
@@ -406,6 +432,7 @@ impl<'a> Evaluator<'a> {
             counts: EvaluationCounts::default(),
             best: None,
             stop: Default::default(),
+            stop_flag: None,
             workspace: problem.create_workspace(),
         }
     }
@@ -485,7 +512,7 @@ impl<'a> Evaluator<'a> {
     /// Whether the evaluation or time budget is spent, or the observer asked to stop (the status
     /// to report, if so).
     pub fn budget_spent(&self) -> Option<SolverStatus> {
-        if self.stop.get() {
+        if self.stop.get() || self.stop_flag_set() {
             return Some(SolverStatus::Stopped);
         }
         if self.counts.values + self.counts.gradients >= self.settings.max_evaluations {
@@ -495,6 +522,17 @@ impl<'a> Evaluator<'a> {
             Some(limit) if self.started.elapsed() >= limit => Some(SolverStatus::MaxTime),
             _ => None,
         }
+    }
+
+    /// Whether the observer's [`Observer::stop_flag`] is set (cheap: one atomic load; solvers
+    /// that evaluate batches look at it between the batch's evaluations).
+    pub fn stop_flag_set(&self) -> bool {
+        self.stop_flag().is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    /// The observer's [`Observer::stop_flag`], for evaluations on other threads.
+    pub fn stop_flag(&self) -> Option<&std::sync::atomic::AtomicBool> {
+        self.stop_flag.as_deref()
     }
 
     /// The best point so far.

@@ -543,6 +543,10 @@ impl Observer for StopOnly<'_> {
     fn starts_observer(&self) -> Option<&dyn crate::StartsObserver> {
         Some(self)
     }
+
+    fn stop_flag(&self) -> Option<crate::StopFlag> {
+        self.starts.and_then(|s| s.stop_flag())
+    }
 }
 
 impl crate::StartsObserver for StopOnly<'_> {
@@ -550,6 +554,10 @@ impl crate::StartsObserver for StopOnly<'_> {
 
     fn stop_requested(&self) -> bool {
         self.starts.is_some_and(|s| s.stop_requested())
+    }
+
+    fn stop_flag(&self) -> Option<crate::StopFlag> {
+        self.starts.and_then(|s| s.stop_flag())
     }
 }
 

@@ -166,6 +166,29 @@ fn grid_stops_at_the_time_budget() {
     assert!(report.wall_time_s < 5.0, "{report:?}");
 }
 
+/// An observer whose stop flag is set from the start (a Ctrl-C before the first evaluation).
+struct Interrupted(finopt_solvers::StopFlag);
+
+impl Observer for Interrupted {
+    fn on_iteration(&mut self, _entry: &HistoryEntry) {}
+
+    fn stop_flag(&self) -> Option<finopt_solvers::StopFlag> {
+        Some(self.0.clone())
+    }
+}
+
+#[test]
+fn grid_stops_within_its_first_level_when_the_stop_flag_is_set() {
+    // The flag is seen between the evaluations of a level, not only after the level (whose
+    // 1,681 points an observer's stop_requested would wait for).
+    let problem = fin("two_ray_torque_limited");
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let report =
+        GridSearch::default().solve(&problem, &problem.start, &RunSettings::default(), &mut Interrupted(flag)).unwrap();
+    assert_eq!(report.status, SolverStatus::Stopped, "{report:?}");
+    assert!(report.counts.values < 100, "{:?}", report.counts);
+}
+
 #[test]
 fn grid_settings_are_validated() {
     let problem = analytic::linear_on_disk();

@@ -177,8 +177,8 @@ impl IterativeSolver for GridSearch {
         }
         let (spacing, stopped) = self.evaluate_level(evaluator, &state.low, &state.high);
         let Some(best) = evaluator.best() else {
-            // Every value so far was NaN or infinite: nothing to zoom on.
-            return Err(SolverStatus::NumericalError);
+            // Stopped before a value, or every value so far was NaN or infinite: nothing to zoom on.
+            return Err(stopped.filter(|s| *s == SolverStatus::Stopped).unwrap_or(SolverStatus::NumericalError));
         };
         let cell = spacing.iter().fold(0.0f64, |worst, h| worst.max(*h));
         let progress = Progress { objective: best.objective, violation: best.violation, step: cell };
@@ -341,7 +341,12 @@ fn evaluate(evaluator: &mut Evaluator<'_>, points: &[Vec<f64>]) -> Vec<(f64, f64
     let left = evaluator.settings().max_evaluations.saturating_sub(counts.values + counts.gradients);
     let points = &points[..points.len().min(left)];
     let problem = evaluator.problem();
-    let values: Vec<_> = points.par_iter().map(|x| problem.values(x)).collect();
+    // A stop flag set during the batch ends it at the points evaluated before (a cut batch).
+    let stop = evaluator.stop_flag();
+    let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
+    let values: Vec<_> = points.par_iter().map(|x| (!stopped()).then(|| problem.values(x))).collect();
+    let values: Vec<_> = values.into_iter().map_while(|v| v).collect();
+    let points = &points[..values.len()];
     points
         .iter()
         .zip(&values)
