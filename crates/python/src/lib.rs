@@ -10,7 +10,7 @@
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::optimization::LimitMode;
 use finopt_rig::evaluation::evaluate_gait;
-use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait};
+use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait_until};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
 use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped, simulate_clamped_until};
 use finopt_rig::sweep::{SweepPlan, SweepSettings};
@@ -277,14 +277,10 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> PyResult<Bo
     pythonize::pythonize(py, value).map_err(value_error)
 }
 
-/// A gait dict (or a result dict with a `gait` entry) as a validated gait.
 /// Runs `work` with the GIL released and Ctrl-C watched: SIGINT sets the flag `work` gets (a
 /// handler chained before Python's own, which still runs), so a long loop stops at its next
 /// step; then the interrupt is raised as `KeyboardInterrupt`.
-fn interruptible<R: Send>(
-    py: Python<'_>,
-    work: impl FnOnce(&std::sync::atomic::AtomicBool) -> R + Send,
-) -> PyResult<R> {
+fn interruptible<R: Send>(py: Python<'_>, work: impl FnOnce(&finopt_solvers::StopFlag) -> R + Send) -> PyResult<R> {
     let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let id = signal_hook::flag::register(signal_hook::consts::SIGINT, interrupted.clone()).ok();
     let result = py.detach(|| work(&interrupted));
@@ -427,6 +423,114 @@ fn flag_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
     }
 }
 
+/// `int 5`, `list [1, 2]`: a wrong value's type and (shortened) text, for a message.
+fn described(value: &Bound<'_, PyAny>) -> String {
+    let kind = value.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+    let text = value.str().map(|s| s.to_string()).unwrap_or_default();
+    format!("{kind} {}", finopt_problems::error::shorten(&text))
+}
+
+/// The one conversion of a Python string argument: a `str` (or a subclass, `np.str_`), else
+/// `ValueError` naming `name` (PyO3's own extraction raises TypeError for 5).
+fn text_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    match value.cast::<pyo3::types::PyString>() {
+        Ok(text) => Ok(text.to_cow()?.into_owned()),
+        Err(_) => Err(PyValueError::new_err(format!("{name}: must be a string (got {})", described(value)))),
+    }
+}
+
+/// A string argument that is one of `choices`, else `ValueError` naming `name` and listing them.
+fn choice_of(value: &Bound<'_, PyAny>, name: &str, choices: &[&str]) -> PyResult<String> {
+    let listed = choices.join(", ");
+    let Ok(text) = value.cast::<pyo3::types::PyString>() else {
+        return Err(PyValueError::new_err(format!(
+            "{name}: must be a string, one of {listed} (got {})",
+            described(value)
+        )));
+    };
+    let text = text.to_cow()?;
+    if !choices.contains(&text.as_ref()) {
+        return Err(PyValueError::new_err(format!(
+            "{name}: must be one of {listed} (got {:?})",
+            finopt_problems::error::shorten(&text)
+        )));
+    }
+    Ok(text.into_owned())
+}
+
+/// A list (or tuple) of strings, one string a list of one; a wrong type's message lists
+/// `choices`, the strings themselves are the library's to check (it names what is wrong).
+fn choices_of(value: &Bound<'_, PyAny>, name: &str, choices: &[&str]) -> PyResult<Vec<String>> {
+    use pyo3::types::{PyList, PyString, PyTuple};
+    let listed = choices.join(", ");
+    let text = |item: &Bound<'_, PyAny>, at: String| match item.cast::<PyString>() {
+        Ok(text) => Ok(text.to_cow()?.into_owned()),
+        Err(_) => {
+            Err(PyValueError::new_err(format!("{at}: must be a string, one of {listed} (got {})", described(item))))
+        }
+    };
+    if value.cast::<PyString>().is_ok() {
+        return Ok(vec![text(value, name.to_string())?]);
+    }
+    let items: Vec<Bound<'_, PyAny>> = if let Ok(list) = value.cast::<PyList>() {
+        list.iter().collect()
+    } else if let Ok(tuple) = value.cast::<PyTuple>() {
+        tuple.iter().collect()
+    } else {
+        return Err(PyValueError::new_err(format!(
+            "{name}: must be a list of strings, each one of {listed} (got {})",
+            described(value)
+        )));
+    };
+    items.iter().enumerate().map(|(k, item)| text(item, format!("{name}[{k}]"))).collect()
+}
+
+/// The one conversion of a Python path argument: a `str` or an `os.PathLike` (`pathlib.Path`),
+/// else `ValueError` naming `name`.
+fn path_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<std::path::PathBuf> {
+    let fspath = value.py().import("os")?.getattr("fspath")?;
+    match fspath.call1((value,)).and_then(|path| path.cast_into::<pyo3::types::PyString>().map_err(PyErr::from)) {
+        Ok(path) => Ok(std::path::PathBuf::from(path.to_cow()?.as_ref())),
+        Err(_) => Err(PyValueError::new_err(format!(
+            "{name}: must be a path, a str or os.PathLike (got {})",
+            described(value)
+        ))),
+    }
+}
+
+/// A list (or tuple) of paths; one path is a list of one.
+fn paths_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<std::path::PathBuf>> {
+    use pyo3::types::{PyList, PyTuple};
+    let items: Vec<Bound<'_, PyAny>> = if let Ok(list) = value.cast::<PyList>() {
+        list.iter().collect()
+    } else if let Ok(tuple) = value.cast::<PyTuple>() {
+        tuple.iter().collect()
+    } else {
+        return path_of(value, name).map(|path| vec![path]).map_err(|_| {
+            PyValueError::new_err(format!(
+                "{name}: must be a list of paths (str or os.PathLike) (got {})",
+                described(value)
+            ))
+        });
+    };
+    items.iter().enumerate().map(|(k, item)| path_of(item, &format!("{name}[{k}]"))).collect()
+}
+
+/// A lag: `"auto"` or seconds, as a string or a number (the text `Lag::parse` reads).
+fn lag_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    if value.cast::<pyo3::types::PyString>().is_ok() {
+        return text_of(value, name);
+    }
+    let number = value.cast::<pyo3::types::PyBool>().is_err().then(|| number_of(value, name).ok()).flatten();
+    match number {
+        Some(seconds) => Ok(format!("{seconds}")),
+        None => Err(PyValueError::new_err(format!(
+            "{name}: must be \"auto\" or a number of seconds (got {})",
+            described(value)
+        ))),
+    }
+}
+
 /// An optional number (`None` stays `None`).
 fn optional_number(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>> {
     if value.is_none() { Ok(None) } else { number_of(value, name).map(Some) }
@@ -434,14 +538,22 @@ fn optional_number(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>
 
 /// The `from_py_with` converter of each argument: `name: "python name" => converter -> type`,
 /// the converter one of the conversions above (each error names the argument).
+/// A converter may take more arguments after the name (`choice_of(&CHOICES)`: the choices).
 macro_rules! converters {
-    ($($function:ident: $name:literal => $convert:ident -> $type:ty;)*) => {$(
+    ($($function:ident: $name:literal => $convert:ident $(($($extra:expr),*))? -> $type:ty;)*) => {$(
         #[doc = concat!("The `", $name, "` argument ([`", stringify!($convert), "`]).")]
         fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
-            $convert(value, $name)
+            $convert(value, $name $($(, $extra)*)?)
         }
     )*};
 }
+
+/// The `limits` of `optimize`.
+const LIMIT_MODES: [&str; 2] = ["continuous", "sampled"];
+/// The `minimize` of `map`.
+const MAP_COSTS: [&str; 2] = ["mean-power", "peak-torque"];
+/// The `units` of `export`.
+const UNITS: [&str; 3] = ["rad", "deg", "servo"];
 
 converters! {
     seed_arg: "seed" => seed_of -> u64;
@@ -471,6 +583,16 @@ converters! {
     torque_constant_arg: "torque_constant_nm_per_a" => optional_number -> Option<f64>;
     force_arg: "force" => flag_of -> bool;
     contained_start_arg: "contained_start" => flag_of -> bool;
+    text_arg: "text" => text_of -> String;
+    name_arg: "name" => text_of -> String;
+    solver_arg: "solver" => choice_of(&SolverKind::ALL.map(SolverKind::name)) -> String;
+    limits_arg: "limits" => choice_of(&LIMIT_MODES) -> String;
+    minimize_arg: "minimize" => choice_of(&MAP_COSTS) -> String;
+    units_arg: "units" => choice_of(&UNITS) -> String;
+    fit_arg: "fit" => choices_of(&finopt_model::Coefficient::ALL.map(finopt_model::Coefficient::key)) -> Vec<String>;
+    lag_arg: "lag" => lag_of -> String;
+    path_arg: "path" => path_of -> std::path::PathBuf;
+    data_arg: "data" => paths_of -> Vec<std::path::PathBuf>;
 }
 
 /// Deepest nesting of dicts, lists and tuples accepted from Python (a gait document has 3).
@@ -540,6 +662,7 @@ fn json_of(value: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<serde
     Err(gait_error(format!("{path}: unsupported type {type_name}")))
 }
 
+/// A gait dict (or a result dict with a `gait` entry) as a validated gait.
 fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
     let value = match value.get_item("gait") {
         Ok(inner) if value.get_item("family").is_err() => inner,
@@ -552,7 +675,7 @@ fn gait_of(value: &Bound<'_, PyAny>) -> PyResult<Gait> {
 
 /// Reads, parses and validates a problem file (TOML).
 #[pyfunction]
-fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
+fn load(py: Python<'_>, #[pyo3(from_py_with = path_arg)] path: std::path::PathBuf) -> PyResult<Problem> {
     let (inner, source) = py
         .detach(|| {
             let text = finopt_problems::error::read_text(&path)?;
@@ -569,9 +692,12 @@ fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Problem> {
 
 /// Parses and validates problem text (TOML); `name` is used when the text has no `name` key.
 #[pyfunction]
-#[pyo3(signature = (text, name = "problem"))]
-fn loads(text: &str, name: &str) -> PyResult<Problem> {
-    let inner = finopt_problems::Problem::from_toml_str(text, "<string>", name).map_err(problem_error)?;
+#[pyo3(signature = (text, name = "problem".to_string()))]
+fn loads(
+    #[pyo3(from_py_with = text_arg)] text: String,
+    #[pyo3(from_py_with = name_arg)] name: String,
+) -> PyResult<Problem> {
+    let inner = finopt_problems::Problem::from_toml_str(&text, "<string>", &name).map_err(problem_error)?;
     Problem::new(inner, text.as_bytes().to_vec())
 }
 
@@ -586,14 +712,24 @@ fn gait<'py>(py: Python<'py>, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, 
 /// iteration of every start, a stop when it returns a false value (`False`, `np.False_`) or
 /// raises, and Ctrl-C: SIGINT sets `interrupted` (a flag the signal handler sets, chained before
 /// Python's own), which every start, on any thread, sees at its next iteration.
-struct ProgressCallback<'a> {
+struct ProgressCallback {
     callback: Option<Py<PyAny>>,
     stop: std::sync::atomic::AtomicBool,
     error: std::sync::Mutex<Option<PyErr>>,
-    interrupted: &'a std::sync::atomic::AtomicBool,
+    interrupted: finopt_solvers::StopFlag,
 }
 
-impl ProgressCallback<'_> {
+impl ProgressCallback {
+    /// No callback: only Ctrl-C (`interrupted`) stops the solve.
+    fn stop_only(interrupted: &finopt_solvers::StopFlag) -> Self {
+        Self {
+            callback: None,
+            stop: std::sync::atomic::AtomicBool::new(false),
+            error: std::sync::Mutex::new(None),
+            interrupted: interrupted.clone(),
+        }
+    }
+
     fn record(&self, start: Option<usize>, entry: &HistoryEntry) {
         use std::sync::atomic::Ordering::Relaxed;
         if self.stop.load(Relaxed) || self.interrupted.load(Relaxed) {
@@ -634,7 +770,7 @@ impl ProgressCallback<'_> {
     }
 }
 
-impl Observer for ProgressCallback<'_> {
+impl Observer for ProgressCallback {
     fn on_iteration(&mut self, entry: &HistoryEntry) {
         self.record(None, entry);
     }
@@ -646,15 +782,23 @@ impl Observer for ProgressCallback<'_> {
     fn starts_observer(&self) -> Option<&dyn finopt_solvers::StartsObserver> {
         Some(self)
     }
+
+    fn stop_flag(&self) -> Option<finopt_solvers::StopFlag> {
+        Some(self.interrupted.clone())
+    }
 }
 
-impl finopt_solvers::StartsObserver for ProgressCallback<'_> {
+impl finopt_solvers::StartsObserver for ProgressCallback {
     fn on_iteration(&self, start: usize, entry: &HistoryEntry) {
         self.record(Some(start), entry);
     }
 
     fn stop_requested(&self) -> bool {
         self.stopping()
+    }
+
+    fn stop_flag(&self) -> Option<finopt_solvers::StopFlag> {
+        Some(self.interrupted.clone())
     }
 }
 
@@ -672,21 +816,21 @@ impl finopt_solvers::StartsObserver for ProgressCallback<'_> {
 /// running in parallel); returning a false value (`False`, `np.False_`) stops the solve (status
 /// `stopped`). Ctrl-C raises `KeyboardInterrupt` within an iteration, with or without `progress`.
 #[pyfunction]
-#[pyo3(signature = (problem, *, solver = "sqp", starts = None, seed = 0, start = None, limits = "continuous", max_evaluations = None, progress = None, contained_start = true))]
+#[pyo3(signature = (problem, *, solver = "sqp".to_string(), starts = None, seed = 0, start = None, limits = "continuous".to_string(), max_evaluations = None, progress = None, contained_start = true))]
 #[allow(clippy::too_many_arguments)]
 fn optimize<'py>(
     py: Python<'py>,
     problem: &Problem,
-    solver: &str,
+    #[pyo3(from_py_with = solver_arg)] solver: String,
     #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
     #[pyo3(from_py_with = seed_arg)] seed: u64,
     start: Option<&Bound<'py, PyAny>>,
-    limits: &str,
+    #[pyo3(from_py_with = limits_arg)] limits: String,
     #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
     #[pyo3(from_py_with = contained_start_arg)] contained_start: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let limit_mode = match limits {
+    let limit_mode = match limits.as_str() {
         "continuous" => LimitMode::Continuous,
         "sampled" => LimitMode::Sampled,
         other => return Err(PyValueError::new_err(format!("limits: {other:?} is not continuous or sampled"))),
@@ -718,7 +862,7 @@ fn optimize<'py>(
             callback: progress,
             stop: std::sync::atomic::AtomicBool::new(false),
             error: std::sync::Mutex::new(None),
-            interrupted,
+            interrupted: interrupted.clone(),
         };
         let result = optimize_problem(optimization, &settings, &mut observer);
         (result, observer.error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()))
@@ -768,7 +912,7 @@ fn optimize<'py>(
 /// `solver`, `starts`, `seed`, `max_evaluations`: as `optimize` (`starts` for the two ends; the
 /// points start from their neighbours). Ctrl-C raises `KeyboardInterrupt` within an iteration.
 #[pyfunction(name = "map")]
-#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, minimize = "mean-power", solver = "sqp", starts = None, seed = 0, max_evaluations = None))]
+#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, minimize = "mean-power".to_string(), solver = "sqp".to_string(), starts = None, seed = 0, max_evaluations = None))]
 #[allow(clippy::too_many_arguments)]
 fn thrust_map<'py>(
     py: Python<'py>,
@@ -776,14 +920,14 @@ fn thrust_map<'py>(
     #[pyo3(from_py_with = points_arg)] points: usize,
     #[pyo3(from_py_with = thrust_range_arg)] thrust_n: Option<(f64, f64)>,
     #[pyo3(from_py_with = fraction_range_arg)] thrust_fraction: Option<(f64, f64)>,
-    minimize: &str,
-    solver: &str,
+    #[pyo3(from_py_with = minimize_arg)] minimize: String,
+    #[pyo3(from_py_with = solver_arg)] solver: String,
     #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
     #[pyo3(from_py_with = seed_arg)] seed: u64,
     #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use finopt_solvers::map::{MapCost, MapRange, MapSettings};
-    let cost = match minimize {
+    let cost = match minimize.as_str() {
         "mean-power" => MapCost::MeanPositivePower,
         "peak-torque" => MapCost::PeakTorque,
         other => return Err(PyValueError::new_err(format!("minimize: {other:?} is not mean-power or peak-torque"))),
@@ -808,12 +952,7 @@ fn thrust_map<'py>(
         .map(|settings| settings.with_cost(cost))
         .map_err(value_error)?;
     let result = interruptible(py, |interrupted| {
-        let mut observer = ProgressCallback {
-            callback: None,
-            stop: std::sync::atomic::AtomicBool::new(false),
-            error: std::sync::Mutex::new(None),
-            interrupted,
-        };
+        let mut observer = ProgressCallback::stop_only(interrupted);
         finopt_solvers::map::map(optimization, &settings, &mut observer, &|_, _| {})
     })?;
     let result = result.map_err(value_error)?;
@@ -842,9 +981,10 @@ fn thrust_map<'py>(
 /// demand's gait from the map, the changes blended C² over `transition_s` (lengthened up to
 /// `max_transition_s` until the limits hold); the dict then also has `demand_N`,
 /// `mean_thrust_N` and `transitions` (each change's `kind`, `start_s`, `duration_s`, `from_N`,
-/// `to_N`, `lengthened`, `settle_s`).
+/// `to_N`, `lengthened`, `settle_s`). Ctrl-C raises `KeyboardInterrupt` within a few thousand
+/// rows (or an iteration of a demand's gait solve).
 #[pyfunction]
-#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad", force = false, schedule = None, transition_s = 0.5, max_transition_s = 10.0))]
+#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad".to_string(), force = false, schedule = None, transition_s = 0.5, max_transition_s = 10.0))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, one per export setting
 fn export<'py>(
     py: Python<'py>,
@@ -853,7 +993,7 @@ fn export<'py>(
     #[pyo3(from_py_with = rate_arg)] rate_hz: f64,
     #[pyo3(from_py_with = export_periods_arg)] periods: u32,
     #[pyo3(from_py_with = ramp_arg)] ramp_s: f64,
-    units: &str,
+    #[pyo3(from_py_with = units_arg)] units: String,
     #[pyo3(from_py_with = force_arg)] force: bool,
     #[pyo3(from_py_with = schedule_arg)] schedule: Option<Vec<(f64, f64)>>,
     #[pyo3(from_py_with = transition_arg)] transition_s: f64,
@@ -861,7 +1001,7 @@ fn export<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     if let Some(schedule) = schedule {
         let settings = finopt_rig::schedule::ScheduleSettings { rate_hz, ramp_s, transition_s, max_transition_s };
-        return export_schedule(py, result_or_gait, problem, &schedule, settings, units, force);
+        return export_schedule(py, result_or_gait, problem, &schedule, settings, &units, force);
     }
     let gait = gait_of(result_or_gait)?;
     // A result computed for another problem file (by its recorded SHA-256) is refused, as by the CLI.
@@ -876,10 +1016,11 @@ fn export<'py>(
     let document = serde_json::Value::Object(document);
     finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the result", force)
         .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
-    let units = export_units(units, problem.inner.ray_count())?;
+    let units = export_units(&units, problem.inner.ray_count())?;
     let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
-    // Ctrl-C during the export raises KeyboardInterrupt once it returns (not a NumPy panic later).
-    let export = interruptible(py, |_| export_gait(&problem.inner, &gait, settings, &units))?.map_err(value_error)?;
+    // Ctrl-C stops the export within a few thousand rows and raises KeyboardInterrupt.
+    let export = interruptible(py, |stop| export_gait_until(&problem.inner, &gait, settings, &units, stop))?
+        .map_err(value_error)?;
     let dict = PyDict::new(py);
     for (name, column) in export.columns {
         match column {
@@ -927,11 +1068,16 @@ fn export_schedule<'py>(
     let fin = problem.inner.true_sign_fin().map_err(|e| problem_error(e.to_string()))?;
     let solve = OptimizeSettings::builder().build().map_err(value_error)?;
     let limits = &problem.inner.limits;
-    let export = interruptible(py, |_| {
+    // Ctrl-C stops a gait's solve within an iteration, the table within a few thousand rows.
+    let export = interruptible(py, |stop| {
         let mut gait_for = |demand: f64, headroom: f64| {
-            points.gait_for(optimization, demand, &solve, headroom).map(|(gait, _)| gait).map_err(|e| e.to_string())
+            let mut observer = ProgressCallback::stop_only(stop);
+            points
+                .gait_for_observed(optimization, demand, &solve, headroom, &mut observer)
+                .map(|(gait, _)| gait)
+                .map_err(|e| e.to_string())
         };
-        finopt_rig::schedule::export_schedule(&fin, limits, &rows, &mut gait_for, settings, &units)
+        finopt_rig::schedule::export_schedule_until(&fin, limits, &rows, &mut gait_for, settings, &units, stop)
     })?
     .map_err(value_error)?;
     let dict = PyDict::new(py);
@@ -947,19 +1093,20 @@ fn export_schedule<'py>(
 
 /// Fits the model's coefficients (`fit`: keys of `drag_coefficient`, `added_mass_coefficient`,
 /// `viscous_friction_nm_s_rad`, `coulomb_friction_nm`) to data files (paths: force series,
-/// mean-thrust tables, rig logs), as `finopt calibrate`; `lag` is `"auto"` or seconds, `gait`
+/// mean-thrust tables, rig logs), as `finopt calibrate`; `lag` is `"auto"` or seconds (a
+/// number or its text), `gait`
 /// the force series' motion (default: the problem's). Returns the report as a dict
 /// (`coefficients` with values, standard errors and 95 % intervals, `datasets`, `disagreements`);
 /// bad data raises `ValueError` naming the file, line and column.
 #[pyfunction]
-#[pyo3(signature = (problem, data, *, fit = vec!["drag_coefficient".to_string(), "added_mass_coefficient".to_string()], lag = "auto", gait = None, cutoff_hz = 10.0, order = 4, torque_constant_nm_per_a = None))]
+#[pyo3(signature = (problem, data, *, fit = vec!["drag_coefficient".to_string(), "added_mass_coefficient".to_string()], lag = "auto".to_string(), gait = None, cutoff_hz = 10.0, order = 4, torque_constant_nm_per_a = None))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, one per calibrate setting
 fn calibrate<'py>(
     py: Python<'py>,
     problem: &Problem,
-    data: Vec<std::path::PathBuf>,
-    fit: Vec<String>,
-    lag: &str,
+    #[pyo3(from_py_with = data_arg)] data: Vec<std::path::PathBuf>,
+    #[pyo3(from_py_with = fit_arg)] fit: Vec<String>,
+    #[pyo3(from_py_with = lag_arg)] lag: String,
     gait: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = cutoff_arg)] cutoff_hz: f64,
     #[pyo3(from_py_with = order_arg)] order: usize,
@@ -967,7 +1114,7 @@ fn calibrate<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     use finopt_rig::calibrate::{CalibrationSettings, DataFile, Lag};
     let fit = finopt_rig::calibrate::parse_fit_list(&fit.join(",")).map_err(value_error)?;
-    let lag = Lag::parse(lag).map_err(value_error)?;
+    let lag = Lag::parse(&lag).map_err(value_error)?;
     let gait = gait.map(gait_of).transpose()?;
     let files = data
         .iter()

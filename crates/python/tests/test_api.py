@@ -398,6 +398,8 @@ def test_progress_sees_every_start_and_numpy_false_stops(problems_dir):
         'finopt.optimize(finopt.load(SIXTEEN), starts=4)',
         'finopt.load(TWO).simulate(samples_per_period=100000, periods=100)',
         'finopt.load(TWO).sweep(list(range(0, 180)), amplitude_deg=[float(a) for a in range(1, 60)], samples_per_period=512)',
+        # A grid level is seconds of evaluations here (every vertex of the uncertainty box).
+        'finopt.optimize(finopt.load(ROBUST), solver="grid")',
     ],
 )
 def test_ctrl_c_raises_keyboard_interrupt_within_a_moment(problems_dir, call):
@@ -406,6 +408,7 @@ import os, signal, threading, time
 import finopt
 SIXTEEN = {str(problems_dir / "sixteen_ray_wave_shape.toml")!r}
 TWO = {str(problems_dir / "two_ray_torque_limited.toml")!r}
+ROBUST = {str(problems_dir / "two_ray_torque_robust.toml")!r}
 sent = []
 def interrupt():
     time.sleep(0.5)
@@ -417,6 +420,47 @@ try:
     print("finished without interruption")
 except KeyboardInterrupt:
     print("interrupted after", time.monotonic() - sent[0])
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("interrupted after"), run.stdout + run.stderr
+    assert float(run.stdout.split()[-1]) < 1.0, run.stdout
+
+
+@pytest.mark.parametrize("schedule", [False, True])
+def test_ctrl_c_stops_an_export_within_a_moment(problems_dir, tmp_path, schedule):
+    # Under an uncertainty box every row's torques are recomputed at every vertex: these exports
+    # take many seconds (a 600,000-row table, or a 20 s schedule at 20 kHz), far longer than
+    # the moment after the interrupt within which KeyboardInterrupt must come, with no table.
+    robust = problems_dir / "two_ray_torque_robust.toml"
+    if schedule:
+        map_file = tmp_path / "map.json"
+        map_file.write_text(finopt.to_json(finopt.map(finopt.load(robust), points=5)))
+        call = ("finopt.export(json.loads(open(MAP).read()), ROBUST, rate_hz=20000, "
+                "schedule=[(0.0, 0.3), (10.0, 0.3), (10.0, 0.6), (20.0, 0.6)])")
+    else:
+        map_file = None
+        call = "finopt.export(GAIT, ROBUST, rate_hz=20000, periods=50)"
+    code = f"""
+import json, os, signal, threading, time
+import finopt
+ROBUST = finopt.load({str(robust)!r})
+MAP = {str(map_file)!r}
+GAIT = {{"family": "traveling-sine", "ray_count": 2, "frequency_hz": 2.0,
+        "parameters": {{"amplitude_deg": 30.0, "phase_deg": 40.0}}}}
+sent = []
+table = None
+def interrupt():
+    time.sleep(0.5)
+    sent.append(time.monotonic())
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Thread(target=interrupt).start()
+try:
+    table = {call}
+    print("finished without interruption")
+except KeyboardInterrupt:
+    print("interrupted after", time.monotonic() - sent[0])
+assert table is None
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
@@ -492,6 +536,48 @@ def test_bad_numbers_and_flags_raise_value_errors_naming_them(problems_dir, call
     problem, problem_gait = _two_ray_and_a_gait(problems_dir)
     with pytest.raises(ValueError, match=key):
         eval(call)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        ("finopt.optimize(problem, solver=5)",
+         "solver: must be a string, one of sqp, lbfgs-al, nelder-mead, pso, grid (got int 5)"),
+        ("finopt.optimize(problem, solver='magic')",
+         'solver: must be one of sqp, lbfgs-al, nelder-mead, pso, grid (got "magic")'),
+        ("finopt.optimize(problem, limits=None)",
+         "limits: must be a string, one of continuous, sampled (got NoneType None)"),
+        ("finopt.map(problem, minimize=1.5)", "minimize: must be a string, one of mean-power, peak-torque (got float 1.5)"),
+        ("finopt.map(problem, solver=['sqp'])", "solver: must be a string, one of sqp, lbfgs-al, nelder-mead, pso, grid (got list ['sqp'])"),
+        ("finopt.export(problem_gait, problem, units=3)", "units: must be a string, one of rad, deg, servo (got int 3)"),
+        ("finopt.export(problem_gait, problem, units='degrees')", 'units: must be one of rad, deg, servo (got "degrees")'),
+        ("finopt.loads(5)", "text: must be a string (got int 5)"),
+        ("finopt.loads('', name=b'x')", "name: must be a string (got bytes b'x')"),
+        ("finopt.load(5)", "path: must be a path, a str or os.PathLike (got int 5)"),
+        ("finopt.calibrate(problem, 5)", "data: must be a list of paths"),
+        ("finopt.calibrate(problem, [None])", "data[0]: must be a path, a str or os.PathLike (got NoneType None)"),
+        ("finopt.calibrate(problem, ['x.csv'], fit=[3])", "fit[0]: must be a string, one of drag_coefficient, "),
+        ("finopt.calibrate(problem, ['x.csv'], fit='drag')", "unknown coefficient"),
+        ("finopt.calibrate(problem, ['x.csv'], fit=7)", "fit: must be a list of strings"),
+        ("finopt.calibrate(problem, ['x.csv'], lag=[0.1])", 'lag: must be "auto" or a number of seconds (got list [0.1])'),
+    ],
+)
+def test_string_arguments_of_another_type_raise_value_errors_naming_them(problems_dir, call, message):
+    problem, problem_gait = _two_ray_and_a_gait(problems_dir)
+    with pytest.raises(ValueError) as error:
+        eval(call)
+    assert message in str(error.value)
+
+
+def test_string_arguments_take_str_subclasses_paths_and_lags_in_seconds(problems_dir, cfd_dir):
+    problem, problem_gait = _two_ray_and_a_gait(problems_dir)
+    assert finopt.load(str(problems_dir / "two_ray_torque_limited.toml")).name == problem.name
+    assert "t_s" in finopt.export(problem_gait, problem, units=np.str_("deg"), periods=1, ramp_s=0.0)
+    # A lag in seconds may be a number: the same as its text (a file that cannot be read is
+    # refused after the arguments are read).
+    for lag in [0.05, "0.05", 0]:
+        with pytest.raises(ValueError, match="cannot read"):
+            finopt.calibrate(problem, [cfd_dir / "missing.csv"], fit="drag_coefficient", lag=lag)
 
 
 def test_a_progress_value_without_a_truth_raises(problems_dir):

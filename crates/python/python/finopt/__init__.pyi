@@ -105,7 +105,7 @@ def calibrate(
     data: Sequence[Union[str, PathLike[str]]],
     *,
     fit: list[str] = ["drag_coefficient", "added_mass_coefficient"],
-    lag: str = "auto",
+    lag: Union[str, float] = "auto",
     gait: Optional[GaitDict] = None,
     cutoff_hz: float = 10.0,
     order: int = 4,
