@@ -9,7 +9,7 @@
 
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::optimization::LimitMode;
-use finopt_rig::evaluation::evaluate_gait;
+use finopt_rig::evaluation::evaluate_gait_until;
 use finopt_rig::export::{Column, ExportSettings, ServoSettings, Units, export_gait_until};
 use finopt_rig::gait_choice::{GaitRequest, resolve_gait};
 use finopt_rig::simulation::{Sampling, Workspace, csv_header, csv_row, simulate_clamped, simulate_clamped_until};
@@ -217,8 +217,10 @@ impl Problem {
             )));
         }
         // The library bounds samples_per_period (≥ 1, a memory estimate) before allocating.
-        let result =
-            interruptible(py, |_| evaluate_gait(&self.inner, &gait, samples_per_period))?.map_err(problem_error)?;
+        // Ctrl-C stops the evaluation within a sample or a limited series.
+        let result = interruptible(py, |stop| evaluate_gait_until(&self.inner, &gait, samples_per_period, stop))?
+            .map_err(problem_error)?
+            .ok_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"))?;
         to_python(py, &result.record(&self.inner.name))
     }
 

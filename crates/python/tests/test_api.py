@@ -400,6 +400,7 @@ def test_progress_sees_every_start_and_numpy_false_stops(problems_dir):
         'finopt.load(TWO).sweep(list(range(0, 180)), amplitude_deg=[float(a) for a in range(1, 60)], samples_per_period=512)',
         # A grid level is seconds of evaluations here (every vertex of the uncertainty box).
         'finopt.optimize(finopt.load(ROBUST), solver="grid")',
+        'finopt.load(SIXTEEN).evaluate(finopt.load(SIXTEEN).default_gait(), samples_per_period=100000)',
     ],
 )
 def test_ctrl_c_raises_keyboard_interrupt_within_a_moment(problems_dir, call):

@@ -50,6 +50,18 @@ pub fn evaluate_gait(
     gait: &Gait,
     samples_per_period: Option<usize>,
 ) -> Result<GaitEvaluation, ProblemError> {
+    let never = std::sync::atomic::AtomicBool::new(false);
+    evaluate_gait_until(problem, gait, samples_per_period, &never).map(|e| e.expect("never stopped"))
+}
+
+/// [`evaluate_gait`], stopping soon after `stop` is set (by another thread or a signal
+/// handler: it is looked at before each sample and each limited series); `Ok(None)` when it was.
+pub fn evaluate_gait_until(
+    problem: &Problem,
+    gait: &Gait,
+    samples_per_period: Option<usize>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<Option<GaitEvaluation>, ProblemError> {
     let evaluation_problem = problem.evaluation_for(gait)?;
     let m = samples_per_period.unwrap_or(evaluation_problem.samples_per_period);
     check_samples_per_period(&evaluation_problem, m).map_err(|reason| ProblemError::Invalid {
@@ -59,7 +71,7 @@ pub fn evaluate_gait(
     })?;
     let x = &evaluation_problem.start;
     let request = EvaluationRequest { samples_per_period: Some(m), parallel: true, ..EvaluationRequest::values() };
-    let evaluation = evaluation_problem.evaluate(x, &request);
+    let Some(evaluation) = evaluation_problem.evaluate_until(x, &request, stop) else { return Ok(None) };
     // Nothing non-finite is reported as a number: a gait the model cannot evaluate is an error.
     let means = [evaluation.objective, evaluation.mean_thrust_n, evaluation.mean_power_w];
     if let Some(v) = means.iter().chain(&evaluation.constraints).find(|v| !v.is_finite()) {
@@ -75,14 +87,14 @@ pub fn evaluate_gait(
     }
     let reports = worst_by_kind(&evaluation_problem, x, &evaluation, m);
     let bounds = problem.optimization.as_ref().map(|o| out_of_bounds(o, gait));
-    Ok(GaitEvaluation {
+    Ok(Some(GaitEvaluation {
         gait: gait.clone(),
         problem: evaluation_problem,
         samples_per_period: m,
         evaluation,
         reports,
         bounds,
-    })
+    }))
 }
 
 /// Most samples per period of one evaluation (every sample holds every constraint row).
@@ -231,5 +243,22 @@ mod tests {
         assert_eq!((outside.len(), outside[0].value), (1, 1e6));
         let three = Gait::traveling_sine(3, 10.0, 20.0, 1.0).unwrap();
         assert!(out_of_bounds(optimization, &three).is_err());
+    }
+
+    #[test]
+    fn an_evaluation_whose_stop_is_set_is_none_and_one_never_set_is_the_plain_one() {
+        use std::sync::atomic::AtomicBool;
+        for name in ["two_ray_torque_limited", "two_ray_torque_robust"] {
+            let path = format!("{}/../../problems/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+            let problem = Problem::from_path(path).unwrap();
+            let gait = Gait::traveling_sine(2, 30.0, 40.0, 2.0).unwrap();
+            let stopped = evaluate_gait_until(&problem, &gait, Some(2000), &AtomicBool::new(true)).unwrap();
+            assert!(stopped.is_none(), "{name}");
+            let plain = evaluate_gait(&problem, &gait, Some(2000)).unwrap();
+            let until = evaluate_gait_until(&problem, &gait, Some(2000), &AtomicBool::new(false)).unwrap().unwrap();
+            let json = |e: &GaitEvaluation| serde_json::to_string(&e.record(name)).unwrap();
+            assert_eq!(json(&plain), json(&until), "{name}");
+            assert_eq!(plain.evaluation.constraints, until.evaluation.constraints, "{name}");
+        }
     }
 }

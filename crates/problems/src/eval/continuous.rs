@@ -39,6 +39,7 @@ pub(crate) struct SampleBuffers<'a> {
 
 /// The continuous rows of one series (both sides): global row indices, values, worst-instant
 /// times and gradients (each row over its series' columns, empty without derivatives).
+#[derive(Default)]
 pub(crate) struct SeriesRows {
     pub rows: Vec<usize>,
     pub values: Vec<f64>,
@@ -295,6 +296,7 @@ impl OptimizationProblem {
         x: &[f64],
         request: &EvaluationRequest,
         buffers: &SampleBuffers,
+        stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Vec<SeriesRows> {
         // One task per series: (quantity, limit, first row of side +1 in a sample, quantity slot).
         let mut tasks = Vec::new();
@@ -315,6 +317,10 @@ impl OptimizationProblem {
         }
         let rows_per_sample = row;
         let run = |local: &mut Local, &(quantity, limit, row, slot): &(Quantity, f64, usize, usize)| {
+            // Once stopped, the series left are empty (the evaluation is dropped).
+            if stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
+                return SeriesRows::default();
+            }
             self.series_rows(local, request, buffers, rows_per_sample, quantity, limit, row, slot)
         };
         let pattern = buffers.pattern;

@@ -740,6 +740,31 @@ impl OptimizationProblem {
         request: &EvaluationRequest,
         workspace: &mut EvaluationWorkspace,
     ) -> Evaluation {
+        self.evaluate_in_until(x, request, workspace, None).expect("never stopped")
+    }
+
+    /// [`OptimizationProblem::evaluate`], stopping soon after `stop` is set (by another thread
+    /// or a signal handler: it is looked at before each sample and each limited series); None
+    /// when it was.
+    pub fn evaluate_until(
+        &self,
+        x: &[f64],
+        request: &EvaluationRequest,
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> Option<Evaluation> {
+        self.evaluate_in_until(x, request, &mut self.workspace_for(request), Some(stop))
+    }
+
+    /// [`OptimizationProblem::evaluate_in`], stopping soon after `stop` (if any) is set; None
+    /// when it was.
+    fn evaluate_in_until(
+        &self,
+        x: &[f64],
+        request: &EvaluationRequest,
+        workspace: &mut EvaluationWorkspace,
+        stop: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Option<Evaluation> {
+        let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
         assert_eq!(x.len(), self.variable_count(), "one value per variable");
         if workspace.key != WorkspaceKey::of(self, request) {
             *workspace = self.workspace_for(request);
@@ -748,7 +773,10 @@ impl OptimizationProblem {
         let (m, n) = (ws.key.samples, self.ray_count());
         let fin = self.fin_for(request.friction);
         let request = &EvaluationRequest { parallel: request.parallel || m * n >= PARALLEL_UNIT_SAMPLES, ..*request };
-        let records = self.sample_all(fin, x, request, ws);
+        let records = self.sample_all(fin, x, request, ws, stop);
+        if stopped() {
+            return None;
+        }
         let strides = ws.strides;
         let inv_m = 1.0 / m as f64;
         let per_sample = || ws.scalars.chunks(strides.scalar);
@@ -792,8 +820,11 @@ impl OptimizationProblem {
             };
             // The vertex fins locate the peaks between samples (the samples combine theirs).
             let torque_fins = Self::torque_fins(fin, &ws.vertex_fins);
-            self.continuous_rows(&torque_fins, layout, x, request, &buffers)
+            self.continuous_rows(&torque_fins, layout, x, request, &buffers, stop)
         });
+        if stopped() {
+            return None;
+        }
         let mut peak_times = continuous.then(|| vec![f64::NAN; total_rows]);
         if let (Some(series), Some(times)) = (&continuous_rows, &mut peak_times) {
             for s in series {
@@ -810,7 +841,7 @@ impl OptimizationProblem {
         } else {
             (None, None, None)
         };
-        Evaluation {
+        Some(Evaluation {
             objective,
             mean_thrust_n: mean_thrust,
             mean_power_w: mean_power,
@@ -822,18 +853,20 @@ impl OptimizationProblem {
             samples: records,
             peak_times_s: peak_times,
             peak_curvature,
-        }
+        })
     }
 
     /// Evaluates every sample into the workspace's buffers (in parallel when asked), and returns
-    /// the samples' records if requested.
+    /// the samples' records if requested; once `stop` is set, the samples left are skipped.
     fn sample_all(
         &self,
         fin: &Fin,
         x: &[f64],
         request: &EvaluationRequest,
         ws: &mut EvaluationWorkspace,
+        stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Option<Vec<SampleRecord>> {
+        let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
         let EvaluationWorkspace {
             key,
             strides,
@@ -863,6 +896,9 @@ impl OptimizationProblem {
                 .map_init(
                     || SampleWorkspace::new(pattern, &self.layout, combination),
                     |ws, (j, ((((scalars, rows), row_gradients), quantities), rates))| {
+                        if stopped() {
+                            return None;
+                        }
                         let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
                         self.sample(&context, j, ws, slots)
                     },
@@ -879,6 +915,9 @@ impl OptimizationProblem {
                 .zip(rates.chunks_mut(s.rate))
                 .enumerate();
             for (j, ((((scalars, rows), row_gradients), quantities), rates)) in slots {
+                if stopped() {
+                    break;
+                }
                 let slots = SampleSlots { scalars, rows, row_gradients, quantities, rates };
                 records.extend(self.sample(&context, j, sample, slots));
             }
