@@ -141,9 +141,11 @@ mod tests {
 
     /// The command line spells every choice as the libraries and Python do.
     fn spelled_alike<T: finopt_numerics::Choice + clap::ValueEnum>() {
-        let clap: Vec<String> =
+        let mut clap: Vec<String> =
             T::value_variants().iter().map(|v| v.to_possible_value().unwrap().get_name().to_string()).collect();
-        let ours: Vec<&str> = T::ALL.iter().map(|c| c.name()).collect();
+        let mut ours: Vec<&str> = T::ALL.iter().map(|c| c.name()).collect();
+        clap.sort();
+        ours.sort();
         assert_eq!(clap, ours);
     }
 

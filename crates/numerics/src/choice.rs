@@ -25,7 +25,7 @@ pub trait Choice: Sized + Copy + PartialEq + 'static {
 
 /// A name that is none of a [`Choice`]'s.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{} is not one of {}", quoted(name), expected.join(", "))]
+#[error("must be one of {} (got {})", expected.join(", "), quoted(name))]
 pub struct UnknownChoice {
     /// The name given.
     pub name: String,
@@ -72,7 +72,7 @@ mod tests {
             assert_eq!(Side::from_name(side.name()), Ok(*side));
         }
         assert_eq!(Side::names(), "left, right");
-        assert_eq!(Side::from_name("up").unwrap_err().to_string(), r#""up" is not one of left, right"#);
+        assert_eq!(Side::from_name("up").unwrap_err().to_string(), r#"must be one of left, right (got "up")"#);
         let long = "x".repeat(1000);
         assert!(Side::from_name(&long).unwrap_err().to_string().len() < 200, "a long name is shortened");
     }

@@ -7,6 +7,7 @@
 //! in parallel. Errors become `finopt.ProblemError` / `finopt.GaitError` (both `ValueError`s)
 //! naming the key; no panic reaches Python.
 
+use finopt_numerics::Choice;
 use finopt_problems::gait::{Gait, GaitDocument};
 use finopt_problems::optimization::LimitMode;
 use finopt_rig::evaluation::evaluate_gait_until;
@@ -63,13 +64,15 @@ struct Problem {
     fin: finopt_model::Fin,
     /// The problem file's bytes (what a result's `provenance.problem_sha256` is checked against).
     source: Vec<u8>,
+    /// Where it was read from: the path, or `<string>` for `loads`.
+    origin: String,
 }
 
 impl Problem {
-    /// Wraps a validated problem, building its fin once.
-    fn new(inner: finopt_problems::Problem, source: Vec<u8>) -> PyResult<Self> {
+    /// Wraps a validated problem read from `origin`, building its fin once.
+    fn new(inner: finopt_problems::Problem, source: Vec<u8>, origin: String) -> PyResult<Self> {
         let fin = inner.build_fin().map_err(problem_error)?;
-        Ok(Self { inner, fin, source })
+        Ok(Self { inner, fin, source, origin })
     }
 }
 
@@ -85,6 +88,13 @@ impl Problem {
     #[getter]
     fn description(&self) -> &str {
         &self.inner.description
+    }
+
+    /// What the problem describes, as `finopt check` prints it: the fin, the limits, the
+    /// optimization's variables and constraint rows, and the start point's objective and worst
+    /// margins (one string, a line each).
+    fn report(&self, py: Python<'_>) -> String {
+        py.detach(|| finopt_problems::report::problem_report(&self.inner, &self.origin).join("\n"))
     }
 
     /// Number of rays N.
@@ -441,23 +451,17 @@ fn text_of(value: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
     }
 }
 
-/// A string argument that is one of `choices`, else `ValueError` naming `name` and listing them.
-fn choice_of(value: &Bound<'_, PyAny>, name: &str, choices: &[&str]) -> PyResult<String> {
-    let listed = choices.join(", ");
+/// A string argument naming one of a [`Choice`]'s values (the library's one spelling), else
+/// `ValueError` naming `name` and listing them.
+fn choice_of<T: Choice>(value: &Bound<'_, PyAny>, name: &str) -> PyResult<T> {
     let Ok(text) = value.cast::<pyo3::types::PyString>() else {
         return Err(PyValueError::new_err(format!(
-            "{name}: must be a string, one of {listed} (got {})",
+            "{name}: must be a string, one of {} (got {})",
+            T::names(),
             described(value)
         )));
     };
-    let text = text.to_cow()?;
-    if !choices.contains(&text.as_ref()) {
-        return Err(PyValueError::new_err(format!(
-            "{name}: must be one of {listed} (got {:?})",
-            finopt_problems::error::shorten(&text)
-        )));
-    }
-    Ok(text.into_owned())
+    T::from_name(&text.to_cow()?).map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
 }
 
 /// A list (or tuple) of strings, one string a list of one; a wrong type's message lists
@@ -550,12 +554,23 @@ macro_rules! converters {
     )*};
 }
 
-/// The `limits` of `optimize`.
-const LIMIT_MODES: [&str; 2] = ["continuous", "sampled"];
-/// The `minimize` of `map`.
-const MAP_COSTS: [&str; 2] = ["mean-power", "peak-torque"];
-/// The `units` of `export`.
-const UNITS: [&str; 3] = ["rad", "deg", "servo"];
+/// The `from_py_with` converter of each named-choice argument: `name: "python name" -> type`,
+/// through [`choice_of`].
+macro_rules! choice_converters {
+    ($($function:ident: $name:literal -> $type:ty;)*) => {$(
+        #[doc = concat!("The `", $name, "` argument ([`choice_of`]).")]
+        fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
+            choice_of::<$type>(value, $name)
+        }
+    )*};
+}
+
+choice_converters! {
+    solver_arg: "solver" -> SolverKind;
+    limits_arg: "limits" -> LimitMode;
+    minimize_arg: "minimize" -> finopt_solvers::map::MapCost;
+    units_arg: "units" -> finopt_rig::table::UnitsName;
+}
 
 converters! {
     seed_arg: "seed" => seed_of -> u64;
@@ -587,10 +602,6 @@ converters! {
     contained_start_arg: "contained_start" => flag_of -> bool;
     text_arg: "text" => text_of -> String;
     name_arg: "name" => text_of -> String;
-    solver_arg: "solver" => choice_of(&SolverKind::ALL.map(SolverKind::name)) -> String;
-    limits_arg: "limits" => choice_of(&LIMIT_MODES) -> String;
-    minimize_arg: "minimize" => choice_of(&MAP_COSTS) -> String;
-    units_arg: "units" => choice_of(&UNITS) -> String;
     fit_arg: "fit" => choices_of(&finopt_model::Coefficient::ALL.map(finopt_model::Coefficient::key)) -> Vec<String>;
     lag_arg: "lag" => lag_of -> String;
     path_arg: "path" => path_of -> std::path::PathBuf;
@@ -689,7 +700,7 @@ fn load(py: Python<'_>, #[pyo3(from_py_with = path_arg)] path: std::path::PathBu
             Ok::<_, finopt_problems::error::ProblemError>((inner, text.into_bytes()))
         })
         .map_err(problem_error)?;
-    Problem::new(inner, source)
+    Problem::new(inner, source, path.display().to_string())
 }
 
 /// Parses and validates problem text (TOML); `name` is used when the text has no `name` key.
@@ -700,7 +711,7 @@ fn loads(
     #[pyo3(from_py_with = name_arg)] name: String,
 ) -> PyResult<Problem> {
     let inner = finopt_problems::Problem::from_toml_str(&text, "<string>", &name).map_err(problem_error)?;
-    Problem::new(inner, text.as_bytes().to_vec())
+    Problem::new(inner, text.as_bytes().to_vec(), "<string>".to_string())
 }
 
 /// Validates a gait dict and returns it in canonical form (every parameter present, numbers as
@@ -818,29 +829,23 @@ impl finopt_solvers::StartsObserver for ProgressCallback {
 /// running in parallel); returning a false value (`False`, `np.False_`) stops the solve (status
 /// `stopped`). Ctrl-C raises `KeyboardInterrupt` within an iteration, with or without `progress`.
 #[pyfunction]
-#[pyo3(signature = (problem, *, solver = "sqp".to_string(), starts = None, seed = 0, start = None, limits = "continuous".to_string(), max_evaluations = None, progress = None, contained_start = true))]
+#[pyo3(signature = (problem, *, solver = SolverKind::Sqp, starts = None, seed = 0, start = None, limits = LimitMode::Continuous, max_evaluations = None, progress = None, contained_start = true))]
 #[allow(clippy::too_many_arguments)]
 fn optimize<'py>(
     py: Python<'py>,
     problem: &Problem,
-    #[pyo3(from_py_with = solver_arg)] solver: String,
+    #[pyo3(from_py_with = solver_arg)] solver: SolverKind,
     #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
     #[pyo3(from_py_with = seed_arg)] seed: u64,
     start: Option<&Bound<'py, PyAny>>,
-    #[pyo3(from_py_with = limits_arg)] limits: String,
+    #[pyo3(from_py_with = limits_arg)] limits: LimitMode,
     #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
     progress: Option<Py<PyAny>>,
     #[pyo3(from_py_with = contained_start_arg)] contained_start: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let limit_mode = match limits.as_str() {
-        "continuous" => LimitMode::Continuous,
-        "sampled" => LimitMode::Sampled,
-        other => return Err(PyValueError::new_err(format!("limits: {other:?} is not continuous or sampled"))),
-    };
     let Some(optimization) = problem.inner.optimization.as_ref() else {
         return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
     };
-    let kind: SolverKind = solver.parse().map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
     let start = match start {
         None => None,
         Some(value) => {
@@ -849,12 +854,12 @@ fn optimize<'py>(
         }
     };
     let settings = OptimizeSettings::builder()
-        .solver(kind)
+        .solver(solver)
         .starts(starts)
         .seed(seed)
         .max_evaluations(max_evaluations)
         .start(start)
-        .limit_mode(limit_mode)
+        .limit_mode(limits)
         .contained_start(contained_start)
         .build()
         .map_err(value_error)?;
@@ -914,7 +919,7 @@ fn optimize<'py>(
 /// `solver`, `starts`, `seed`, `max_evaluations`: as `optimize` (`starts` for the two ends; the
 /// points start from their neighbours). Ctrl-C raises `KeyboardInterrupt` within an iteration.
 #[pyfunction(name = "map")]
-#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, minimize = "mean-power".to_string(), solver = "sqp".to_string(), starts = None, seed = 0, max_evaluations = None))]
+#[pyo3(signature = (problem, *, points = 21, thrust_n = None, thrust_fraction = None, minimize = finopt_solvers::map::MapCost::MeanPositivePower, solver = SolverKind::Sqp, starts = None, seed = 0, max_evaluations = None))]
 #[allow(clippy::too_many_arguments)]
 fn thrust_map<'py>(
     py: Python<'py>,
@@ -922,18 +927,13 @@ fn thrust_map<'py>(
     #[pyo3(from_py_with = points_arg)] points: usize,
     #[pyo3(from_py_with = thrust_range_arg)] thrust_n: Option<(f64, f64)>,
     #[pyo3(from_py_with = fraction_range_arg)] thrust_fraction: Option<(f64, f64)>,
-    #[pyo3(from_py_with = minimize_arg)] minimize: String,
-    #[pyo3(from_py_with = solver_arg)] solver: String,
+    #[pyo3(from_py_with = minimize_arg)] minimize: finopt_solvers::map::MapCost,
+    #[pyo3(from_py_with = solver_arg)] solver: SolverKind,
     #[pyo3(from_py_with = starts_arg)] starts: Option<usize>,
     #[pyo3(from_py_with = seed_arg)] seed: u64,
     #[pyo3(from_py_with = max_evaluations_arg)] max_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    use finopt_solvers::map::{MapCost, MapRange, MapSettings};
-    let cost = match minimize.as_str() {
-        "mean-power" => MapCost::MeanPositivePower,
-        "peak-torque" => MapCost::PeakTorque,
-        other => return Err(PyValueError::new_err(format!("minimize: {other:?} is not mean-power or peak-torque"))),
-    };
+    use finopt_solvers::map::{MapRange, MapSettings};
     let Some(optimization) = problem.inner.optimization.as_ref() else {
         return Err(problem_error(format!("{}: the problem has no [optimize] section", problem.inner.name)));
     };
@@ -943,15 +943,14 @@ fn thrust_map<'py>(
         (None, Some((from, to))) => MapRange::Fraction(from, to),
         (None, None) => MapRange::Full,
     };
-    let kind: SolverKind = solver.parse().map_err(|e| PyValueError::new_err(format!("solver: {e}")))?;
     let settings = OptimizeSettings::builder()
-        .solver(kind)
+        .solver(solver)
         .starts(starts)
         .seed(seed)
         .max_evaluations(max_evaluations)
         .build()
         .and_then(|optimize| MapSettings::new(points, range, optimize))
-        .map(|settings| settings.with_cost(cost))
+        .map(|settings| settings.with_cost(minimize))
         .map_err(value_error)?;
     let result = interruptible(py, |interrupted| {
         let mut observer = ProgressCallback::stop_only(interrupted);
@@ -986,7 +985,7 @@ fn thrust_map<'py>(
 /// `to_N`, `lengthened`, `settle_s`). Ctrl-C raises `KeyboardInterrupt` within a few thousand
 /// rows (or an iteration of a demand's gait solve).
 #[pyfunction]
-#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = "rad".to_string(), force = false, schedule = None, transition_s = 0.5, max_transition_s = 10.0))]
+#[pyo3(signature = (result_or_gait, problem, *, rate_hz = 100.0, periods = 10, ramp_s = 2.5, units = finopt_rig::table::UnitsName::Rad, force = false, schedule = None, transition_s = 0.5, max_transition_s = 10.0))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments, one per export setting
 fn export<'py>(
     py: Python<'py>,
@@ -995,7 +994,7 @@ fn export<'py>(
     #[pyo3(from_py_with = rate_arg)] rate_hz: f64,
     #[pyo3(from_py_with = export_periods_arg)] periods: u32,
     #[pyo3(from_py_with = ramp_arg)] ramp_s: f64,
-    #[pyo3(from_py_with = units_arg)] units: String,
+    #[pyo3(from_py_with = units_arg)] units: finopt_rig::table::UnitsName,
     #[pyo3(from_py_with = force_arg)] force: bool,
     #[pyo3(from_py_with = schedule_arg)] schedule: Option<Vec<(f64, f64)>>,
     #[pyo3(from_py_with = transition_arg)] transition_s: f64,
@@ -1003,7 +1002,7 @@ fn export<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     if let Some(schedule) = schedule {
         let settings = finopt_rig::schedule::ScheduleSettings { rate_hz, ramp_s, transition_s, max_transition_s };
-        return export_schedule(py, result_or_gait, problem, &schedule, settings, &units, force);
+        return export_schedule(py, result_or_gait, problem, &schedule, settings, units, force);
     }
     let gait = gait_of(result_or_gait)?;
     // A result computed for another problem file (by its recorded SHA-256) is refused, as by the CLI.
@@ -1018,7 +1017,7 @@ fn export<'py>(
     let document = serde_json::Value::Object(document);
     finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the result", force)
         .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
-    let units = export_units(&units, problem.inner.ray_count())?;
+    let units = export_units(units, problem.inner.ray_count());
     let settings = ExportSettings { rate_hz, periods, ramp_s, allow_coarse_rate: force };
     // Ctrl-C stops the export within a few thousand rows and raises KeyboardInterrupt.
     let export = interruptible(py, |stop| export_gait_until(&problem.inner, &gait, settings, &units, stop))?
@@ -1033,14 +1032,9 @@ fn export<'py>(
     Ok(dict)
 }
 
-/// The units of an export by name, for a fin of `n` rays.
-fn export_units(units: &str, n: usize) -> PyResult<Units> {
-    match units {
-        "rad" => Ok(Units::Rad),
-        "deg" => Ok(Units::Deg),
-        "servo" => Ok(Units::Servo(ServoSettings::drs_0201(n))),
-        other => Err(PyValueError::new_err(format!("units: {other:?} is not one of rad, deg, servo"))),
-    }
+/// The units of an export, for a fin of `n` rays (servo counts of the DRS-0201).
+fn export_units(units: finopt_rig::table::UnitsName, n: usize) -> Units {
+    units.units(|| ServoSettings::drs_0201(n))
 }
 
 /// `export` with a schedule: a map's gaits played to follow the demand rows.
@@ -1050,7 +1044,7 @@ fn export_schedule<'py>(
     problem: &Problem,
     schedule: &[(f64, f64)],
     settings: finopt_rig::schedule::ScheduleSettings,
-    units: &str,
+    units: finopt_rig::table::UnitsName,
     force: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     use finopt_rig::schedule::DemandRow;
@@ -1065,7 +1059,7 @@ fn export_schedule<'py>(
         finopt_solvers::map::MapPoints::from_json(&document).map_err(|e| PyValueError::new_err(format!("map: {e}")))?;
     finopt_rig::export::ProblemMatch::check(&document, &problem.source, "the map", force)
         .map_err(|e| PyValueError::new_err(e.to_string().replace("force the export", "force=True the export")))?;
-    let units = export_units(units, problem.inner.ray_count())?;
+    let units = export_units(units, problem.inner.ray_count());
     let rows: Vec<DemandRow> = schedule.iter().map(|&(t_s, thrust_n)| DemandRow { t_s, thrust_n }).collect();
     let fin = problem.inner.true_sign_fin().map_err(|e| problem_error(e.to_string()))?;
     let solve = OptimizeSettings::builder().build().map_err(value_error)?;

@@ -49,6 +49,14 @@ def test_simulate_agrees_with_the_cli_csv(name, problems_dir, tmp_path):
         assert np.max(np.abs(got[key] - column)) <= 1e-12 * scale, key
 
 
+@pytest.mark.parametrize("name", ["two_ray_paper", "two_ray_torque_robust", "eight_ray_fourier"])
+def test_the_report_is_what_check_prints(name, problems_dir):
+    path = problems_dir / f"{name}.toml"
+    report = finopt.load(path).report()
+    assert report.startswith(f"problem: {name} ({path})")
+    assert report + "\n" == finopt_cli("check", path)
+
+
 def test_a_results_gait_replays(problems_dir):
     problem = finopt.load(problems_dir / "two_ray_torque_limited.toml")
     result = finopt.optimize(problem, starts=1)

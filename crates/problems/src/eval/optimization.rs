@@ -118,7 +118,7 @@ impl LimitMode {
 }
 
 impl finopt_numerics::Choice for LimitMode {
-    const ALL: &'static [Self] = &[Self::Sampled, Self::Continuous];
+    const ALL: &'static [Self] = &[Self::Continuous, Self::Sampled];
 
     fn name(self) -> &'static str {
         Self::name(self)

@@ -27,6 +27,9 @@ class Problem:
     def description(self) -> str: ...
     @property
     def ray_count(self) -> int: ...
+    def report(self) -> str:
+        """What the problem describes, as `finopt check` prints it (the fin, the limits, the
+        variables and constraint rows, the start point's objective and worst margins)."""
     @property
     def variable_names(self) -> list[str]:
         """The [optimize] variables, with units (amplitude_deg, ray3.b2_deg, frequency_hz, …)."""
