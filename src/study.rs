@@ -6,7 +6,7 @@
 
 use crate::output::{StagedFile, check_outputs, commit};
 use anyhow::{Context, Result, bail};
-use finopt_study::{Shard, Study, StudyQuantity, merge_dir, run_shard};
+use finopt_study::{Shard, Study, StudyQuantity, check_study_dir, merge_dir, run_shard};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -116,6 +116,8 @@ pub fn run(args: &StudyArgs) -> Result<()> {
 /// Runs `finopt study run`.
 fn run_study(args: &RunArgs) -> Result<()> {
     let (shard, source) = Shard::resolve(args.shard.as_deref(), args.shard_count, |name| std::env::var(name).ok())?;
+    // A directory that cannot be is refused before the cells are built and checked.
+    check_study_dir(&args.out).map_err(|e| anyhow::anyhow!("--out: {e}"))?;
     let study = Study::load(&args.study)?;
     let cells = study.cells.iter().filter(|c| shard.holds(c.index)).count();
     let bar = cells_bar(cells);

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{finopt, finopt_err, finopt_ok, paper_model_problem, path, problem, read_json};
+use common::{assert_untouched, finopt, finopt_err, finopt_ok, listing, paper_model_problem, path, problem, read_json};
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -248,6 +248,22 @@ fn bad_studies_fail_with_one_line_naming_the_cell_and_axis() {
 /// Journals must be regular files the tool may append to: a FIFO (which would hang), a symlink
 /// (appended through) and a read-only file are refused by run and merge; a corrupted
 /// `cell_count` is refused by its memory estimate instead of aborting.
+#[test]
+fn a_study_directory_under_a_file_is_refused_before_the_cells_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = path(dir.path(), "a_file");
+    std::fs::write(&file, "x").unwrap();
+    // An invalid cell too: the directory is refused first (before seconds of cell checks).
+    let study = study_on_main_job(dir.path(), "[axes]\n\"fin.ray_count\" = [2, 1]\n");
+    let before = listing(dir.path());
+    for out in [format!("{file}/study"), file.clone()] {
+        let err = finopt_err(&["study", "run", &study, "--out", &out]);
+        let one_line = err.lines().count() == 1;
+        assert!(err.starts_with("error: --out: ") && err.to_lowercase().contains("not a directory") && one_line, "{err}");
+    }
+    assert_untouched(dir.path(), &before);
+}
+
 #[test]
 fn journals_that_are_not_plain_writable_files_are_refused() {
     let dir = tempfile::tempdir().unwrap();

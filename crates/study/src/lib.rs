@@ -22,7 +22,7 @@ pub mod spec;
 
 pub use journal::is_journal_name;
 pub use merge::{StudyQuantity, StudyTable, merge_dir};
-pub use run::{CellDone, ShardSummary, run_shard};
+pub use run::{CellDone, ShardSummary, check_study_dir, run_shard};
 pub use shard::{Shard, ShardSource};
 pub use spec::{AxisValue, Cell, Study};
 

@@ -152,6 +152,28 @@ fn check_existing(
     Ok(done)
 }
 
+/// Checks, before a study is loaded (which validates every cell, seconds for a large study),
+/// that `dir` can be the study directory: it is a directory, or its nearest existing ancestor
+/// is one (so [`run_shard`] can create it). Nothing is created.
+pub fn check_study_dir(dir: &Path) -> Result<(), StudyError> {
+    let not_a_directory = |path: &Path| StudyError::Io {
+        path: path.to_path_buf(),
+        reason: std::io::Error::new(std::io::ErrorKind::NotADirectory, "not a directory"),
+    };
+    let mut at = dir;
+    loop {
+        match std::fs::metadata(at) {
+            Ok(meta) if meta.is_dir() => return Ok(()),
+            Ok(_) => return Err(not_a_directory(at)),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_error(at)(e)),
+            Err(_) => match at.parent() {
+                Some(parent) if !parent.as_os_str().is_empty() => at = parent,
+                _ => return Ok(()),
+            },
+        }
+    }
+}
+
 /// Runs the cells of `shard` not yet in `DIR/shard-I.jsonl` (creating `dir`), in parallel,
 /// appending each as it finishes; `on_done` sees every finished cell.
 pub fn run_shard(
