@@ -259,7 +259,10 @@ fn a_study_directory_under_a_file_is_refused_before_the_cells_are_checked() {
     for out in [format!("{file}/study"), file.clone()] {
         let err = finopt_err(&["study", "run", &study, "--out", &out]);
         let one_line = err.lines().count() == 1;
-        assert!(err.starts_with("error: --out: ") && err.to_lowercase().contains("not a directory") && one_line, "{err}");
+        assert!(
+            err.starts_with("error: --out: ") && err.to_lowercase().contains("not a directory") && one_line,
+            "{err}"
+        );
     }
     assert_untouched(dir.path(), &before);
 }
