@@ -544,32 +544,15 @@ fn optional_number(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Option<f64>
 
 /// The `from_py_with` converter of each argument: `name: "python name" => converter -> type`,
 /// the converter one of the conversions above (each error names the argument).
-/// A converter may take more arguments after the name (`choice_of(&CHOICES)`: the choices).
+/// A converter may be generic (`choice_of::<SolverKind>`) and take more arguments after the name
+/// (`choices_of(&CHOICES)`: the choices).
 macro_rules! converters {
-    ($($function:ident: $name:literal => $convert:ident $(($($extra:expr),*))? -> $type:ty;)*) => {$(
+    ($($function:ident: $name:literal => $convert:ident $(::<$generic:ty>)? $(($($extra:expr),*))? -> $type:ty;)*) => {$(
         #[doc = concat!("The `", $name, "` argument ([`", stringify!($convert), "`]).")]
         fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
-            $convert(value, $name $($(, $extra)*)?)
+            $convert $(::<$generic>)? (value, $name $($(, $extra)*)?)
         }
     )*};
-}
-
-/// The `from_py_with` converter of each named-choice argument: `name: "python name" -> type`,
-/// through [`choice_of`].
-macro_rules! choice_converters {
-    ($($function:ident: $name:literal -> $type:ty;)*) => {$(
-        #[doc = concat!("The `", $name, "` argument ([`choice_of`]).")]
-        fn $function(value: &Bound<'_, PyAny>) -> PyResult<$type> {
-            choice_of::<$type>(value, $name)
-        }
-    )*};
-}
-
-choice_converters! {
-    solver_arg: "solver" -> SolverKind;
-    limits_arg: "limits" -> LimitMode;
-    minimize_arg: "minimize" -> finopt_solvers::map::MapCost;
-    units_arg: "units" -> finopt_rig::table::UnitsName;
 }
 
 converters! {
@@ -602,6 +585,10 @@ converters! {
     contained_start_arg: "contained_start" => flag_of -> bool;
     text_arg: "text" => text_of -> String;
     name_arg: "name" => text_of -> String;
+    solver_arg: "solver" => choice_of::<SolverKind> -> SolverKind;
+    limits_arg: "limits" => choice_of::<LimitMode> -> LimitMode;
+    minimize_arg: "minimize" => choice_of::<finopt_solvers::map::MapCost> -> finopt_solvers::map::MapCost;
+    units_arg: "units" => choice_of::<finopt_rig::table::UnitsName> -> finopt_rig::table::UnitsName;
     fit_arg: "fit" => choices_of(&finopt_model::Coefficient::ALL.map(finopt_model::Coefficient::key)) -> Vec<String>;
     lag_arg: "lag" => lag_of -> String;
     path_arg: "path" => path_of -> std::path::PathBuf;
