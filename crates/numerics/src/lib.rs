@@ -29,3 +29,9 @@ pub use ode::{OdeError, OdeSettings, OdeStats, integrate_dopri5};
 pub use peaks::{Peak, find_root, maximize_bracketed, maximize_on};
 pub use quadrature::GaussLegendre;
 pub use smoothstep::smoothstep;
+
+/// Whether a stop was asked for: `stop` is given and set (by another thread or a signal
+/// handler; one relaxed atomic load, cheap enough to look at per sample).
+pub fn stop_requested(stop: Option<&std::sync::atomic::AtomicBool>) -> bool {
+    stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed))
+}

@@ -507,6 +507,11 @@ def _two_ray_and_a_gait(problems_dir):
         ("finopt.map(problem, thrust_n=(1.0,))", "thrust_n"),
         ("finopt.export(problem_gait, problem, periods=-1)", "periods"),
         ("finopt.export(problem_gait, problem, schedule=[(0.0, 1.0, 2.0)])", "schedule"),
+        ("problem.simulate(amplitude_deg='30')", "amplitude_deg"),
+        ("problem.simulate(frequency_hz=float('nan'))", "frequency_hz"),
+        ("finopt.export(problem_gait, problem, force=1)", "force"),
+        ("finopt.export(problem_gait, problem, rate_hz='fast')", "rate_hz"),
+        ("finopt.optimize(problem, contained_start=None)", "contained_start"),
     ],
 )
 def test_bad_arguments_raise_value_errors_naming_them(problems_dir, call, key):
@@ -529,22 +534,6 @@ def test_a_result_goes_to_json_as_the_cli_writes_it(problems_dir):
     assert back["history"]["objective"] == pytest.approx(list(result["history"]["objective"]), rel=0, abs=0)
     assert all(isinstance(i, int) for i in back["history"]["iteration"])
     assert back["provenance"]["problem_sha256"] == result["provenance"]["problem_sha256"]
-
-
-@pytest.mark.parametrize(
-    "call, key",
-    [
-        ("problem.simulate(amplitude_deg='30')", "amplitude_deg"),
-        ("problem.simulate(frequency_hz=float('nan'))", "frequency_hz"),
-        ("finopt.export(problem_gait, problem, force=1)", "force"),
-        ("finopt.export(problem_gait, problem, rate_hz='fast')", "rate_hz"),
-        ("finopt.optimize(problem, contained_start=None)", "contained_start"),
-    ],
-)
-def test_bad_numbers_and_flags_raise_value_errors_naming_them(problems_dir, call, key):
-    problem, problem_gait = _two_ray_and_a_gait(problems_dir)
-    with pytest.raises(ValueError, match=key):
-        eval(call)
 
 
 @pytest.mark.parametrize(

@@ -527,7 +527,7 @@ impl<'a> Evaluator<'a> {
     /// Whether the observer's [`Observer::stop_flag`] is set (cheap: one atomic load; solvers
     /// that evaluate batches look at it between the batch's evaluations).
     pub fn stop_flag_set(&self) -> bool {
-        self.stop_flag().is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed))
+        finopt_numerics::stop_requested(self.stop_flag())
     }
 
     /// The observer's [`Observer::stop_flag`], for evaluations on other threads.

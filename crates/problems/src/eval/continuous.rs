@@ -318,7 +318,7 @@ impl OptimizationProblem {
         let rows_per_sample = row;
         let run = |local: &mut Local, &(quantity, limit, row, slot): &(Quantity, f64, usize, usize)| {
             // Once stopped, the series left are empty (the evaluation is dropped).
-            if stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
+            if finopt_numerics::stop_requested(stop) {
                 return SeriesRows::default();
             }
             self.series_rows(local, request, buffers, rows_per_sample, quantity, limit, row, slot)

@@ -772,7 +772,7 @@ impl OptimizationProblem {
         workspace: &mut EvaluationWorkspace,
         stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Option<Evaluation> {
-        let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
+        let stopped = || finopt_numerics::stop_requested(stop);
         assert_eq!(x.len(), self.variable_count(), "one value per variable");
         if workspace.key != WorkspaceKey::of(self, request) {
             *workspace = self.workspace_for(request);
@@ -874,7 +874,7 @@ impl OptimizationProblem {
         ws: &mut EvaluationWorkspace,
         stop: Option<&std::sync::atomic::AtomicBool>,
     ) -> Option<Vec<SampleRecord>> {
-        let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
+        let stopped = || finopt_numerics::stop_requested(stop);
         let EvaluationWorkspace {
             key,
             strides,

@@ -343,7 +343,7 @@ fn evaluate(evaluator: &mut Evaluator<'_>, points: &[Vec<f64>]) -> Vec<(f64, f64
     let problem = evaluator.problem();
     // A stop flag set during the batch ends it at the points evaluated before (a cut batch).
     let stop = evaluator.stop_flag();
-    let stopped = || stop.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed));
+    let stopped = || finopt_numerics::stop_requested(stop);
     let values: Vec<_> = points.par_iter().map(|x| (!stopped()).then(|| problem.values(x))).collect();
     let values: Vec<_> = values.into_iter().map_while(|v| v).collect();
     let points = &points[..values.len()];
